@@ -44,12 +44,16 @@ def _episode_batches(episodes, batch_size: int):
         yield len(idx), jax.tree.map(lambda x: jnp.asarray(np.asarray(x)[full]), episodes)
 
 
-def make_episode_runner(env, policy, max_steps: int, transform_obs=None):
-    """A jitted ``run(params, episodes[B], key) -> metrics dict of [B] arrays``.
+def make_episode_runner(env, policy, max_steps: int, transform_obs=None, trace=None):
+    """A jitted ``run(params, episodes[B], key) -> (metrics dict of [B] arrays, finished [B])``.
 
     Runs every env ``max_steps`` steps from its saved start and keeps the metrics of its
     first finished episode (every episode ends by ``max_steps``). ``transform_obs(obs, key)``
-    may alter the expanded observations (e.g. shuffle gestures across episodes)."""
+    may alter the expanded observations (e.g. shuffle gestures across episodes).
+    ``trace(step) -> pytree`` (optional) records each step: ``step`` is a dict with ``obs``
+    (the compact observation the policy saw), ``state`` (before the action), ``hidden``
+    (after it), ``logits``, ``action``, ``reward``, ``info`` and ``active`` (the step belongs
+    to the first episode); run then returns ``(metrics, finished, traces [T, B, ...])``."""
     expand = env.expand_obs
     batch_step = jax.vmap(env.step)
 
@@ -71,15 +75,19 @@ def make_episode_runner(env, policy, max_steps: int, transform_obs=None):
                 net_obs = transform_obs(net_obs, k_obs)
             hidden, logits, _ = policy.apply_step(params, hidden, net_obs, reset)
             action = jax.random.categorical(k_act, logits).astype(jnp.int32)
-            obs, state, _, terminated, truncated, info = batch_step(
+            obs_next, state_next, reward, terminated, truncated, info = batch_step(
                 jax.random.split(k_env, batch), state, action)
+            traced = None if trace is None else trace(dict(
+                obs=obs, state=state, hidden=hidden, logits=logits, action=action, reward=reward,
+                info=info, active=~finished))
             done = (terminated | truncated) & ~finished
             record = jax.tree.map(lambda r, v: jnp.where(done, v, r), record, info["episode"])
-            return (obs, state, hidden, terminated | truncated, record, finished | done), None
+            return (obs_next, state_next, hidden, terminated | truncated, record, finished | done), traced
 
         carry = (obs, state, hidden, reset, record, finished)
-        (_, _, _, _, record, finished), _ = jax.lax.scan(step, carry, jax.random.split(key, max_steps))
-        return record, finished
+        (_, _, _, _, record, finished), traces = jax.lax.scan(step, carry,
+                                                              jax.random.split(key, max_steps))
+        return (record, finished) if trace is None else (record, finished, traces)
 
     return jax.jit(run)
 
@@ -92,23 +100,35 @@ class EpisodeEvaluator:
     Deterministic for a given seed and batch size."""
 
     def __init__(self, env, policy, episodes, seed: int = 0, batch_size: int = 256,
-                 transform_obs=None):
+                 transform_obs=None, trace=None):
         self.episodes, self.seed = episodes, seed
         self.batch_size = max(1, min(batch_size, int(np.shape(episodes.scene)[0])))  # no idle padding
-        self.run = make_episode_runner(env, policy, env.cfg.max_steps, transform_obs)
+        self.traced = trace is not None
+        self.run = make_episode_runner(env, policy, env.cfg.max_steps, transform_obs, trace)
 
     def __call__(self, params) -> dict[str, np.ndarray]:
+        return self.evaluate_with_traces(params)[0]
+
+    def evaluate_with_traces(self, params) -> tuple[dict[str, np.ndarray], Any]:
+        """(the metrics of ``__call__``, the ``trace`` records as numpy [T, N, ...]; None
+        when the evaluator has no ``trace``)."""
         key = jax.random.PRNGKey(self.seed)
         out: dict[str, list[Any]] = {}
+        traces = []
         for i, (count, batch) in enumerate(_episode_batches(self.episodes, self.batch_size)):
-            record, finished = self.run(params, batch, jax.random.fold_in(key, i))
-            record, finished = jax.device_get((record, finished))
+            result = jax.device_get(self.run(params, batch, jax.random.fold_in(key, i)))
+            record, finished = result[:2]
             if not np.all(finished):
                 raise RuntimeError("an evaluation episode did not end within max_steps")
             for name, values in record.items():
                 out.setdefault(name, []).append(np.asarray(values)[:count])
             out.setdefault("scene", []).append(np.asarray(batch.scene)[:count])
-        return {k: np.concatenate(v) for k, v in out.items()}
+            if self.traced:
+                traces.append(jax.tree.map(lambda x: np.asarray(x)[:, :count], result[2]))
+        metrics = {k: np.concatenate(v) for k, v in out.items()}
+        if not self.traced:
+            return metrics, None
+        return metrics, jax.tree.map(lambda *x: np.concatenate(x, axis=1), *traces)
 
 
 def stop_limit_arrays(metrics: dict[str, np.ndarray], limits=(1, 2, 3)) -> tuple[np.ndarray, np.ndarray]:
@@ -129,8 +149,13 @@ def split_evaluator(cfg: TrainConfig, policy, split: str, episodes_per_scene: in
     room_of_scene = np.asarray(env.scenes.room_type)
 
     def evaluate(params) -> dict:
-        metrics = run(params)
-        success, spl = stop_limit_arrays(metrics)
-        return summarize(room_of_scene[metrics["scene"]], success, spl, ROOM_TYPES)
+        return summarize_metrics(run(params), room_of_scene)
 
     return evaluate
+
+
+def summarize_metrics(metrics: dict[str, np.ndarray], room_of_scene) -> dict:
+    """``gesjax.report.summarize`` of an evaluator's per-episode metrics; ``room_of_scene``
+    maps the env's scene indices to room types (``env.scenes.room_type``)."""
+    success, spl = stop_limit_arrays(metrics)
+    return summarize(np.asarray(room_of_scene)[metrics["scene"]], success, spl, ROOM_TYPES)

@@ -1,0 +1,17 @@
+"""Analysis of trained policies: is the gesture's meaning learned?
+
+Modules, one job each:
+
+- ``loading``: a run dir or an export -> config, env, policy, parameters; the saved episodes;
+- ``export``: compact float16 exports of the policy parameters (``python -m gesjax.analysis export``);
+- ``trajectories``: a policy on fixed episodes with every step recorded, first-person frames;
+- ``conditions``: SR/SPL under shuffled gestures or other personas, paired differences;
+- ``probe``: linear probes of the GRU state for the target's bearing (numpy);
+- ``embedding``: PCA of the gesture encoder's output over pointed bearings (numpy SVD);
+- ``evidence``: the pieces above as JSON-able results and markdown;
+- ``plots``: matplotlib figures (trajectories over the map, gesture response, frames,
+  SR/SPL against stops, embedding, probe).
+
+``python -m gesjax.analysis --help`` lists the command-line tools; ``notebooks/analysis.ipynb``
+shows the figures for one run per method.
+"""

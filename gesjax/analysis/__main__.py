@@ -1,0 +1,159 @@
+"""``python -m gesjax.analysis``: compact exports of trained policies and the evidence that
+gesture meaning was learned.
+
+    python -m gesjax.analysis export --run-dir RUN --out checkpoints/kitchen/referencing
+    python -m gesjax.analysis evidence --run-dir RUN [--baseline-run-dir BASE] --split test \\
+        --episodes-per-scene 250 --out OUT
+
+``evidence`` writes OUT/{shuffle,probe,personas,embedding}.{json,md} and OUT/evidence.md;
+the subcommands ``shuffle``, ``probe``, ``personas`` and ``embedding`` write one piece each.
+A run dir may be a training run (``checkpoints/latest.npz``) or an export (``params.npz``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from gesjax.analysis.conditions import shuffle_batch_size
+from gesjax.analysis.evidence import (MARKDOWN, check_same_task, embedding_evidence, persona_evidence,
+                                      probe_evidence, shuffle_evidence, trajectories_of)
+from gesjax.analysis.export import export_run, file_size_mb
+from gesjax.analysis.loading import RunLoadError, eval_episodes, load_run
+from gesjax.ppo.checkpoint import CheckpointError
+from gesjax.runs import write_json_atomic
+from gesjax.scenes import SPLITS
+
+SECTIONS = ("shuffle", "probe", "personas", "embedding")
+
+
+def parse_args(argv=None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(prog="python -m gesjax.analysis", description=__doc__.split("\n\n")[0])
+    sub = p.add_subparsers(dest="command", required=True)
+    e = sub.add_parser("export", help="write config.json + checkpoints/params.npz (float16 policy parameters)")
+    e.add_argument("--run-dir", required=True, help="a run directory of python -m gesjax.train (or an export)")
+    e.add_argument("--out", required=True, help="the export directory to write")
+    for name in ("evidence",) + SECTIONS:
+        s = sub.add_parser(name, help=f"{'all pieces of the evidence' if name == 'evidence' else name} "
+                                      "as JSON + markdown")
+        s.add_argument("--run-dir", required=True, help="the gesture agent (a run dir or an export)")
+        s.add_argument("--baseline-run-dir", help="a baseline agent of the same room type, for comparison")
+        s.add_argument("--split", default="test", choices=SPLITS, help="scenes and saved episodes to use")
+        s.add_argument("--episodes-per-scene", type=int, default=50)
+        s.add_argument("--probe-steps", default="1,3,5", help="k: probe the GRU state after the first k steps")
+        s.add_argument("--seed", type=int, default=0, help="seed of action sampling, probe halves, bootstrap")
+        s.add_argument("--batch-size", type=int, default=256)
+        s.add_argument("--out", required=True, help="output directory")
+    return p.parse_args(argv)
+
+
+def jsonable(obj):
+    """numpy arrays and scalars as lists and Python numbers (recursively)."""
+    if isinstance(obj, dict):
+        return {str(k): jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, np.generic):
+        return obj.item()
+    return obj
+
+
+def probe_steps(text: str) -> tuple[int, ...]:
+    try:
+        ks = tuple(int(k) for k in text.split(","))
+    except ValueError:
+        raise SystemExit(f"--probe-steps: expected comma-separated integers, got {text!r}") from None
+    if not ks or min(ks) < 1:
+        raise SystemExit(f"--probe-steps: every k must be >= 1, got {text!r}")
+    return ks
+
+
+def gather(args, sections) -> dict:
+    """The requested sections' results (sharing one recorded run of each agent)."""
+    ks = probe_steps(args.probe_steps)
+    if args.episodes_per_scene < 1:
+        raise SystemExit("--episodes-per-scene must be >= 1")
+    run = load_run(args.run_dir, args.split)
+    base = load_run(args.baseline_run_dir, args.split) if args.baseline_run_dir else None
+    if base is not None:
+        check_same_task(run, base)
+    label = run.cfg.method
+    episodes = eval_episodes(run.env, args.episodes_per_scene)
+    size = shuffle_batch_size(int(np.shape(episodes.scene)[0]), args.batch_size)
+    print(f"{label} agent ({run.checkpoint}) on {int(np.shape(episodes.scene)[0])} {args.split} episodes"
+          + (f"; baseline {base.checkpoint}" if base is not None else ""), flush=True)
+    traj = base_traj = None
+    if set(sections) & {"shuffle", "probe", "personas"}:
+        traj = trajectories_of(run, episodes, args.seed, size)
+    if base is not None and set(sections) & {"shuffle", "probe"}:
+        base_traj = trajectories_of(base, episodes, args.seed, size)
+    out = {}
+    if "shuffle" in sections:
+        out["shuffle"] = shuffle_evidence(run, episodes, base, args.seed, size, unshuffled=traj.metrics,
+                                          baseline_metrics=None if base_traj is None else base_traj.metrics)
+    if "probe" in sections:
+        trajs = {label: traj} if base_traj is None else {label: traj, "baseline": base_traj}
+        out["probe"] = probe_evidence(trajs, run.env.scenes, ks, args.seed)
+    if "personas" in sections:
+        out["personas"] = persona_evidence(run, episodes, args.seed, size,
+                                           known={run.env.cfg.personas_from: traj.metrics})
+    if "embedding" in sections:
+        agents = {label: (run.cfg, run.params)}
+        if base is not None:
+            agents["baseline"] = (base.cfg, base.params)
+        out["embedding"] = embedding_evidence(agents, seed=args.seed)
+    meta = {"run_dir": str(args.run_dir), "checkpoint": str(run.checkpoint), "method": label,
+            "room_type": run.cfg.room_type, "split": args.split, "episodes_per_scene": args.episodes_per_scene,
+            "episodes": int(np.shape(episodes.scene)[0]), "seed": args.seed,
+            "baseline_run_dir": args.baseline_run_dir}
+    return {name: {"meta": meta, "result": result} for name, result in out.items()}
+
+
+def write_sections(results: dict, out: Path) -> list[Path]:
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+    for name, data in results.items():
+        write_json_atomic(out / f"{name}.json", jsonable(data))
+        md = out / f"{name}.md"
+        md.write_text(MARKDOWN[name](data["result"]))
+        written += [out / f"{name}.json", md]
+    return written
+
+
+def header(meta: dict) -> str:
+    base = f", baseline `{meta['baseline_run_dir']}`" if meta["baseline_run_dir"] else ""
+    return (f"# Evidence: {meta['method']} on {meta['room_type']}\n\n`{meta['checkpoint']}`{base}; "
+            f"{meta['episodes']} {meta['split']} episodes ({meta['episodes_per_scene']} per scene), seed {meta['seed']}.\n\n")
+
+
+def main(argv=None) -> int:
+    args = parse_args(argv)
+    try:
+        if args.command == "export":
+            path = export_run(args.run_dir, args.out)
+            print(f"exported {args.run_dir} -> {path} ({file_size_mb(path):.1f} MB)")
+            return 0
+        sections = SECTIONS if args.command == "evidence" else (args.command,)
+        results = gather(args, sections)
+    except (RunLoadError, CheckpointError, FileNotFoundError) as e:
+        raise SystemExit(f"error: {e}") from None
+    out = Path(args.out)
+    written = write_sections(results, out)
+    meta = next(iter(results.values()))["meta"]
+    if args.command == "evidence":
+        (out / "evidence.md").write_text(header(meta) + "\n".join(MARKDOWN[n](results[n]["result"])
+                                                                 for n in SECTIONS))
+        written.append(out / "evidence.md")
+    for name in results:
+        print((out / f"{name}.md").read_text())
+    print("written: " + ", ".join(str(p) for p in written))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,97 @@
+"""A trained policy read back from a run directory or from a compact export.
+
+A run directory of ``python -m gesjax.train`` holds ``config.json`` and
+``checkpoints/latest.npz`` (the whole training state); an export of
+``python -m gesjax.analysis export`` holds ``config.json`` and ``checkpoints/params.npz``
+(only the policy parameters, float16). ``load_run`` accepts either.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from gesjax.evaluation import first_per_scene
+from gesjax.experiment import (CHECKPOINT_NAME, TrainConfig, build_trainer, config_from_dict,
+                               env_config, policy_config)
+from gesjax.nn.policy import make_policy
+from gesjax.nn.recurrent import RecurrentPolicy
+from gesjax.ppo.checkpoint import CheckpointError
+from gesjax.runs import read_config
+from gesjax.sim import GesThorEnv
+from gesjax.sim.eval_sets import load_eval_set, path_for
+
+EXPORT_NAME = "checkpoints/params.npz"
+
+
+class RunLoadError(ValueError):
+    """A run directory or export that cannot be read (the message names the file)."""
+
+
+@dataclass
+class LoadedRun:
+    """A trained policy and what it needs: its config, an env of one split, its parameters."""
+
+    cfg: TrainConfig
+    env: GesThorEnv
+    policy: RecurrentPolicy
+    params: Any
+    checkpoint: Path
+
+
+def make_env(cfg: TrainConfig, split: str = "test", persona_split: str | None = None) -> GesThorEnv:
+    """A one-env GesThorEnv of the run's room type and method on ``split`` (the evaluator
+    vmaps it over episodes); ``persona_split`` picks who gestures (None: the split's own)."""
+    return GesThorEnv(dataclasses.replace(env_config(cfg, split=split), num_envs=1,
+                                          persona_split=persona_split))
+
+
+def checkpoint_of(run_dir: Path) -> Path:
+    """The run's full checkpoint if it has one, else its exported parameters."""
+    run_dir = Path(run_dir)
+    for name in (CHECKPOINT_NAME, EXPORT_NAME):
+        if (run_dir / name).is_file():
+            return run_dir / name
+    raise RunLoadError(f"{run_dir}: neither {CHECKPOINT_NAME} (a training run) nor {EXPORT_NAME} "
+                       "(an export) is there")
+
+
+def load_policy(run_dir: Path | str) -> tuple[TrainConfig, RecurrentPolicy, Any, Path]:
+    """(config, policy, float32 params, checkpoint path) of a run dir or an export."""
+    from gesjax.analysis.export import read_exported_params
+
+    run_dir = Path(run_dir)
+    if not run_dir.is_dir():
+        raise RunLoadError(f"{run_dir}: no such directory")
+    try:
+        cfg = config_from_dict(read_config(run_dir))
+    except (FileNotFoundError, ValueError, TypeError) as e:
+        raise RunLoadError(str(e)) from e
+    ckpt = checkpoint_of(run_dir)
+    try:
+        if ckpt.name == Path(EXPORT_NAME).name:
+            policy = make_policy(policy_config(cfg))
+            params = read_exported_params(ckpt, cfg, policy)
+        else:
+            _, policy, trainer = build_trainer(cfg)
+            params = trainer.load(str(ckpt)).params  # validates config, shapes and finiteness
+    except CheckpointError as e:
+        raise RunLoadError(str(e)) from e
+    return cfg, policy, params, ckpt
+
+
+def load_run(run_dir: Path | str, split: str = "test", persona_split: str | None = None) -> LoadedRun:
+    """The run's config, an env on ``split``, its policy and parameters (see ``load_policy``)."""
+    cfg, policy, params, ckpt = load_policy(run_dir)
+    return LoadedRun(cfg=cfg, env=make_env(cfg, split, persona_split), policy=policy,
+                     params=params, checkpoint=ckpt)
+
+
+def eval_episodes(env: GesThorEnv, episodes_per_scene: int):
+    """The first ``episodes_per_scene`` saved evaluation episodes of every scene of the env's
+    split (``episodes/{split}.npz``)."""
+    if episodes_per_scene < 1:
+        raise ValueError(f"episodes_per_scene must be >= 1, got {episodes_per_scene}")
+    return first_per_scene(load_eval_set(path_for(env.cfg.split), env.scenes), episodes_per_scene)
