@@ -37,13 +37,27 @@ def peak_memory_gb() -> float | None:
     return None if peak is None else peak / 2**30
 
 
+def rollout_seconds(trainer, ts, repeats: int = 3) -> float:
+    """Best wall time of one rollout alone (env steps + policy inference, no update)."""
+    ts, buf = trainer.rollout(ts)
+    jax.block_until_ready(buf)
+    best = float("inf")
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        ts, buf = trainer.rollout(ts)
+        jax.block_until_ready(buf)
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
 def measure(num_envs: int, resolution: int, num_steps: int, chunks: int, updates_per_chunk: int,
-            method: str, room_type: str, gru_size: int, compute_dtype: str) -> dict:
+            method: str, room_type: str, gru_size: int, compute_dtype: str,
+            num_minibatches: int = 4, breakdown: bool = False) -> dict:
     env = GesThorEnv(EnvConfig(room_type=room_type, method=method, resolution=resolution,
                                num_envs=num_envs))
     policy = make_policy(PolicyConfig(gru_size=gru_size, compute_dtype=compute_dtype))
     cfg = PPOConfig(num_envs=num_envs, num_steps=num_steps, num_updates_per_chunk=updates_per_chunk,
-                    total_steps=10_000_000)
+                    num_minibatches=num_minibatches, total_steps=10_000_000)
     trainer = make_trainer(env_fns(env), policy, cfg)
     t0 = time.perf_counter()
     ts = trainer.init(jax.random.PRNGKey(0))
@@ -55,7 +69,15 @@ def measure(num_envs: int, resolution: int, num_steps: int, chunks: int, updates
     for _ in range(chunks):
         ts, m = trainer.run_chunk(ts)
         sps.append(m["charts/SPS"])
-    return {"num_envs": num_envs, "resolution": resolution, "num_steps": num_steps,
+    row = {}
+    if breakdown:
+        # Rollout alone vs the whole update: the rest of a chunk is GAE + the PPO epochs.
+        t_roll = rollout_seconds(trainer, ts)
+        t_update = cfg.steps_per_update / float(np.median(sps))
+        row = {"rollout_sps": cfg.steps_per_update / t_roll, "rollout_s": t_roll,
+               "learn_s": max(t_update - t_roll, 0.0)}
+    return {**row, "num_envs": num_envs, "resolution": resolution, "num_steps": num_steps,
+            "num_minibatches": num_minibatches,
             "updates_per_chunk": updates_per_chunk, "method": method, "room_type": room_type,
             "gru_size": gru_size, "compute_dtype": compute_dtype, "init_s": init_s,
             "compile_s": compile_s, "sps_median": float(np.median(sps)), "sps_all": sps,
@@ -73,16 +95,22 @@ def main(argv=None) -> None:
     p.add_argument("--method", default="referencing")
     p.add_argument("--room-type", default="kitchen")
     p.add_argument("--gru-size", type=int, default=512)
-    p.add_argument("--compute-dtype", default="float32")
+    p.add_argument("--compute-dtype", nargs="+", default=["float32"],
+                   help="policy compute dtype(s): float32 and/or bfloat16 (one row each)")
+    p.add_argument("--num-minibatches", type=int, default=4)
+    p.add_argument("--breakdown", action="store_true",
+                   help="also time the rollout alone (the rest of an update is learning)")
     p.add_argument("--out", default=str(RESULTS / "train_throughput"))
     args = p.parse_args(argv)
     rows = []
     for n in args.num_envs:
-        row = measure(n, args.resolution, args.num_steps, args.chunks, args.updates_per_chunk,
-                      args.method, args.room_type, args.gru_size, args.compute_dtype)
-        print(json.dumps(row), flush=True)
-        rows.append(row)
-        write(Path(args.out), rows, args)  # after every row: a cut-off run keeps what it measured
+        for dtype in args.compute_dtype:
+            row = measure(n, args.resolution, args.num_steps, args.chunks, args.updates_per_chunk,
+                          args.method, args.room_type, args.gru_size, dtype,
+                          args.num_minibatches, args.breakdown)
+            print(json.dumps(row), flush=True)
+            rows.append(row)
+            write(Path(args.out), rows, args)  # after every row: a cut-off run keeps what it measured
 
 
 def write(out: Path, rows: list, args) -> None:
@@ -92,11 +120,15 @@ def write(out: Path, rows: list, args) -> None:
     out.with_suffix(".json").write_text(json.dumps(result, indent=2) + "\n")
     lines = [f"# Training throughput (recurrent PPO, {args.method}, {args.resolution}x{args.resolution} RGB-D)",
              "", f"Device: **{result['device']}** (jax {jax.__version__}). Steady state excludes compile.", "",
-             "| num_envs | env steps/s | 10M steps in | compile (s) | peak GPU memory (GB) |",
-             "|---:|---:|---:|---:|---:|"]
+             "| num_envs | dtype | minibatches | env steps/s | 10M steps in | rollout alone steps/s "
+             "| learn s/update | compile (s) | peak GPU memory (GB) |",
+             "|---:|---|---:|---:|---:|---:|---:|---:|---:|"]
     for r in rows:
         mem = "–" if r["peak_memory_gb"] is None else f"{r['peak_memory_gb']:.1f}"
-        lines.append(f"| {r['num_envs']} | {r['sps_median']:,.0f} | {r['seconds_per_10M_steps']:.0f} s "
+        roll = f"{r['rollout_sps']:,.0f}" if "rollout_sps" in r else "–"
+        learn = f"{r['learn_s']:.2f}" if "learn_s" in r else "–"
+        lines.append(f"| {r['num_envs']} | {r['compute_dtype']} | {r['num_minibatches']} "
+                     f"| {r['sps_median']:,.0f} | {r['seconds_per_10M_steps']:.0f} s | {roll} | {learn} "
                      f"| {r['compile_s']:.1f} | {mem} |")
     out.with_suffix(".md").write_text("\n".join(lines) + "\n")
 
