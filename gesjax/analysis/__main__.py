@@ -22,8 +22,7 @@ from gesjax.analysis.conditions import shuffle_batch_size
 from gesjax.analysis.evidence import (MARKDOWN, check_same_task, embedding_evidence, persona_evidence,
                                       probe_evidence, shuffle_evidence, trajectories_of)
 from gesjax.analysis.export import export_run, file_size_mb
-from gesjax.analysis.loading import RunLoadError, eval_episodes, load_run
-from gesjax.ppo.checkpoint import CheckpointError
+from gesjax.analysis.loading import eval_episodes, load_run
 from gesjax.runs import write_json_atomic
 from gesjax.scenes import SPLITS
 
@@ -140,7 +139,7 @@ def main(argv=None) -> int:
             return 0
         sections = SECTIONS if args.command == "evidence" else (args.command,)
         results = gather(args, sections)
-    except (RunLoadError, CheckpointError, FileNotFoundError) as e:
+    except (FileNotFoundError, ValueError) as e:  # RunLoadError, CheckpointError: bad input, named
         raise SystemExit(f"error: {e}") from None
     out = Path(args.out)
     written = write_sections(results, out)

@@ -3,7 +3,6 @@ across episodes, or gestures shown by another split's personas; with paired diff
 
 from __future__ import annotations
 
-
 import jax.numpy as jnp
 import numpy as np
 
@@ -99,14 +98,12 @@ def persona_envs(cfg, split: str, persona_splits=("train", "test")):
 
 def persona_comparison(envs: dict, policy, params, episodes, seed: int = 0, batch_size: int = 256,
                        known: dict | None = None) -> dict[str, dict[str, np.ndarray]]:
-    """Per-episode metrics with each persona split gesturing on the same episodes. The
-    episodes' saved persona indices are kept for the persona split matching the episodes'
-    own (``known`` may hold its metrics already); other splits draw indices uniformly."""
-    out = {}
+    """Per-episode metrics with each persona split gesturing on the same episodes: ``known``
+    metrics as given, the others by running on ``envs[split]``. The episodes' saved persona
+    indices are kept for the persona split matching the episodes' own (its metrics are the
+    agent's ordinary evaluation); other splits draw indices uniformly."""
+    out = dict(known or {})
     for name, env in envs.items():
-        if known is not None and name in known:
-            out[name] = known[name]
-            continue
         own = env.cfg.personas_from == env.cfg.split
         eps = episodes if own else with_personas(episodes, env.num_personas, seed)
         out[name] = evaluate(env, policy, params, eps, seed, batch_size)

@@ -3,7 +3,8 @@ targets on a fan of bearings around the human, projected on its two principal co
 
 A trained referencing agent should lay the gestures out by where they point; how well the two
 components predict the pointed direction is reported as R^2 of a linear fit of
-(cos, sin) of the bearing.
+(cos, sin) of the bearing, also after removing each persona's mean feature (personas differ in
+handedness and style, which can dominate the first components).
 """
 
 from __future__ import annotations
@@ -28,9 +29,9 @@ def targets_at(bearings_deg, distance: float = TARGET_DISTANCE, height: float = 
 
 
 def pointing_gestures(persona_split: str = "test", bearings_deg=BEARINGS_DEG, keys_per_persona: int = 2,
-                      seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
-    """(gestures float32[M, 100, 95], bearing in degrees [M]): every persona of the split points
-    at every bearing with ``keys_per_persona`` noise draws each."""
+                      seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(gestures float32[M, 100, 95], bearing in degrees [M], persona index [M]): every persona
+    of the split points at every bearing with ``keys_per_persona`` noise draws each."""
     personas = load_personas(persona_split)
     num = int(jax.tree.leaves(personas)[0].shape[0])
     targets = targets_at(bearings_deg)
@@ -45,7 +46,7 @@ def pointing_gestures(persona_split: str = "test", bearings_deg=BEARINGS_DEG, ke
 
     keys = p_idx * keys_per_persona + k_idx
     gestures = make(jnp.asarray(p_idx), jnp.asarray(targets[b_idx]), jnp.asarray(keys))
-    return np.asarray(gestures), np.asarray(bearings_deg, np.float64)[b_idx]
+    return np.asarray(gestures), np.asarray(bearings_deg, np.float64)[b_idx], p_idx
 
 
 def encode_gestures(cfg, params, gestures, batch: int = 256) -> np.ndarray:
@@ -83,10 +84,22 @@ def bearing_r2(coords, bearing_deg) -> float:
     return float(1.0 - ss_res / ss_tot) if ss_tot > 0 else 0.0
 
 
-def embedding_pca(cfg, params, gestures, bearing_deg) -> dict:
-    """PCA of the encoder's output for ``gestures``: coordinates, explained variance, R^2."""
+def centred_per_group(x, group) -> np.ndarray:
+    """``x`` minus the mean of its group's rows."""
+    x, group = np.asarray(x, np.float64), np.asarray(group)
+    out = x.copy()
+    for g in np.unique(group):
+        out[group == g] -= x[group == g].mean(axis=0)
+    return out
+
+
+def embedding_pca(cfg, params, gestures, bearing_deg, persona) -> dict:
+    """PCA of the encoder's output for ``gestures``: coordinates, explained variance, R^2 of the
+    bearing from the two components, with and without each persona's mean removed."""
     features = encode_gestures(cfg, params, gestures)
     coords, var = pca_2d(features)
-    return {"coords": coords, "bearing_deg": np.asarray(bearing_deg), "explained_variance": var,
-            "bearing_r2": bearing_r2(coords, bearing_deg),
+    within, _ = pca_2d(centred_per_group(features, persona))
+    return {"coords": coords, "bearing_deg": np.asarray(bearing_deg), "persona": np.asarray(persona),
+            "explained_variance": var, "bearing_r2": bearing_r2(coords, bearing_deg),
+            "bearing_r2_within_persona": bearing_r2(within, bearing_deg),
             "active_units": int((features.std(axis=0) > 1e-6).sum()), "gesture_dim": int(features.shape[1])}

@@ -19,10 +19,9 @@ from gesjax.report import to_markdown
 
 def check_same_task(run, other, what: str = "baseline") -> None:
     """Refuses a comparison run of another room type or split (its episodes would differ)."""
-    for field in ("room_type",):
-        if getattr(run.cfg, field) != getattr(other.cfg, field):
-            raise ValueError(f"the {what} run is on {field} {getattr(other.cfg, field)!r}, the agent on "
-                             f"{getattr(run.cfg, field)!r}: they must meet the same episodes")
+    if run.cfg.room_type != other.cfg.room_type:
+        raise ValueError(f"the {what} run is on room type {other.cfg.room_type!r}, the agent on "
+                         f"{run.cfg.room_type!r}: they must meet the same episodes")
     if run.env.cfg.split != other.env.cfg.split:
         raise ValueError(f"the {what} env is on split {other.env.cfg.split!r}, the agent's on {run.env.cfg.split!r}")
 
@@ -54,8 +53,11 @@ def probe_evidence(trajectories: dict, scenes, ks=(1, 3, 5), seed: int = 0) -> d
 
 def persona_evidence(run, episodes, seed: int = 0, batch_size: int = 256, known=None) -> dict:
     """The agent with train personas vs test personas gesturing, on the run env's scenes."""
-    envs = conditions.persona_envs(run.cfg, run.env.cfg.split)
+    known = dict(known or {})
+    wanted = [p for p in ("train", "test") if p not in known]
+    envs = conditions.persona_envs(run.cfg, run.env.cfg.split, wanted)
     runs = conditions.persona_comparison(envs, run.policy, run.params, episodes, seed, batch_size, known)
+    runs = {p: runs[p] for p in ("train", "test")}
     out = conditions.compare(runs, run.env.scenes.room_type, reference="test", seed=seed)
     out["batch_size"] = batch_size
     out["note"] = ("persona indices: the episodes' saved ones for the persona split matching the "
@@ -65,8 +67,9 @@ def persona_evidence(run, episodes, seed: int = 0, batch_size: int = 256, known=
 
 def embedding_evidence(agents: dict, persona_split: str = "test", seed: int = 0) -> dict:
     """``{agent: embedding_pca}`` for ``{agent: (cfg, params)}`` on one set of gestures."""
-    gestures, bearing = embedding.pointing_gestures(persona_split, seed=seed)
-    out = {label: embedding.embedding_pca(cfg, params, gestures, bearing) for label, (cfg, params) in agents.items()}
+    gestures, bearing, persona = embedding.pointing_gestures(persona_split, seed=seed)
+    out = {label: embedding.embedding_pca(cfg, params, gestures, bearing, persona)
+           for label, (cfg, params) in agents.items()}
     for r in out.values():
         r["persona_split"] = persona_split
     return out
@@ -119,12 +122,13 @@ def probe_markdown(result: dict) -> str:
 
 
 def embedding_markdown(result: dict) -> str:
-    rows = [["agent", "PC1 var %", "PC2 var %", "R² of bearing from PC1-2", "active units"]]
+    rows = [["agent", "PC1 var %", "PC2 var %", "R² of bearing from PC1-2", "R², persona means removed",
+             "active units"]]
     for label, r in result.items():
         ev = r["explained_variance"]
         rows.append([label, f"{100 * ev[0]:.1f}", f"{100 * ev[1]:.1f}", f"{r['bearing_r2']:.3f}",
-                     f"{r['active_units']}/{r['gesture_dim']}"])
-    return ("## Gesture embedding\n\n" + embedding.__doc__.split("\n\n", 1)[0].strip() + "\n\n"
+                     f"{r['bearing_r2_within_persona']:.3f}", f"{r['active_units']}/{r['gesture_dim']}"])
+    return ("## Gesture embedding\n\n" + embedding.__doc__.strip() + "\n\n"
             + to_markdown(rows))
 
 

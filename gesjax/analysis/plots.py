@@ -6,6 +6,7 @@ Each function returns a ``matplotlib.figure.Figure``; nothing is shown or saved 
 from __future__ import annotations
 
 from types import SimpleNamespace
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -14,6 +15,9 @@ from gesjax.scenes import CATEGORIES, CELL_SIZE
 from gesjax.scenes.loader import world_boxes
 from gesjax.scenes.mjcf import PARK_Z
 from gesjax.sim.physics import ACTION_NAMES
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 PATH_COLOURS = ("tab:blue", "tab:red", "tab:green", "tab:purple", "tab:orange")
 
@@ -73,7 +77,7 @@ def _path(ax, traj, i, colour, label) -> None:
     ax.plot(xy[-1:, 0], xy[-1:, 1], "X" if not ok else "o", color=colour, ms=8, mec="black", zorder=5)
 
 
-def plot_trajectories(scenes, runs: dict, indices, title: str = "") -> "Figure":
+def plot_trajectories(scenes, runs: dict, indices, title: str = "") -> Figure:
     """One panel per episode index: every run's path over the map (square: start, circle:
     successful stop, cross: end without success), the target (star), the human (brown, with
     its facing). ``runs`` maps a label to ``Trajectories`` of the same episodes."""
@@ -95,7 +99,7 @@ def plot_trajectories(scenes, runs: dict, indices, title: str = "") -> "Figure":
     return fig
 
 
-def plot_gesture_response(traj, i: int, away_deg, title: str = "") -> "Figure":
+def plot_gesture_response(traj, i: int, away_deg, title: str = "") -> Figure:
     """An episode over time: the angle between the heading and the bearing to the target
     (``away_deg`` [T]), the action taken, and shading where a gesture was visible."""
     plt = _plt()
@@ -119,15 +123,16 @@ def plot_gesture_response(traj, i: int, away_deg, title: str = "") -> "Figure":
     return fig
 
 
-def plot_frames(rgb, depth, steps, marked=(), title: str = "") -> "Figure":
+def plot_frames(rgb, depth, steps, marked=(), title: str = "") -> Figure:
     """First-person RGB (top) and depth (bottom) at the given steps; ``marked`` steps (e.g. a
     gesture visible) get a red frame."""
     plt = _plt()
     steps = list(steps)
+    far = max(float(np.max(depth[steps])), 1e-3)  # one depth scale for the row (1 = 10 m)
     fig, axes = plt.subplots(2, len(steps), figsize=(1.9 * len(steps), 4.0), squeeze=False)
     for c, s in enumerate(steps):
         axes[0, c].imshow(np.clip(rgb[s], 0, 1))
-        axes[1, c].imshow(depth[s, ..., 0], cmap="magma", vmin=0, vmax=1)
+        axes[1, c].imshow(depth[s, ..., 0], cmap="magma", vmin=0, vmax=far)
         axes[0, c].set_title(f"t={s}", fontsize=8, color="tab:red" if s in marked else "black")
         for r in range(2):
             axes[r, c].set_xticks([])
@@ -137,14 +142,14 @@ def plot_frames(rgb, depth, steps, marked=(), title: str = "") -> "Figure":
                     spine.set_edgecolor("tab:red")
                     spine.set_linewidth(2.5)
     axes[0, 0].set_ylabel("RGB")
-    axes[1, 0].set_ylabel("depth")
+    axes[1, 0].set_ylabel(f"depth (0-{10 * far:.1f} m)")
     if title:
         fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     return fig
 
 
-def plot_stop_limits(averages: dict) -> "Figure":
+def plot_stop_limits(averages: dict) -> Figure:
     """SR and SPL (percent) against the number of stops allowed, one line per method;
     ``averages`` maps a method to ``{limit: {"SR", "SPL"}}``."""
     plt = _plt()
@@ -163,7 +168,7 @@ def plot_stop_limits(averages: dict) -> "Figure":
     return fig
 
 
-def plot_embedding(results: dict) -> "Figure":
+def plot_embedding(results: dict) -> Figure:
     """2-D PCA of gesture features coloured by the pointed bearing; one panel per agent
     (``results`` maps a label to ``embedding.embedding_pca`` output)."""
     plt = _plt()
@@ -174,13 +179,14 @@ def plot_embedding(results: dict) -> "Figure":
         ev = r["explained_variance"]
         ax.set_xlabel(f"PC1 ({100 * ev[0]:.0f}%)")
         ax.set_ylabel(f"PC2 ({100 * ev[1]:.0f}%)")
-        ax.set_title(f"{label}: R² of bearing from PCs {r['bearing_r2']:.2f}", fontsize=9)
+        ax.set_title(f"{label}: R² of bearing from PCs {r['bearing_r2']:.2f} "
+                     f"({r['bearing_r2_within_persona']:.2f} within persona)", fontsize=9)
         fig.colorbar(sc, ax=ax, label="pointed bearing (deg, + = human's left)")
     fig.tight_layout()
     return fig
 
 
-def plot_probe(results: dict) -> "Figure":
+def plot_probe(results: dict) -> Figure:
     """Probe accuracy against steps seen, with chance and the shuffled-label control; one
     panel per label kind, one line per agent (``results``: label -> hidden_state_probe)."""
     plt = _plt()

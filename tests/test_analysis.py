@@ -1,0 +1,210 @@
+"""gesjax.analysis: probes on planted signals, the gesture shuffle, float16 exports, recorded
+trajectories and the evidence command on a tiny trained run."""
+
+import json
+import shutil
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from analysis_runs import export_set, trained_referencing
+from gesjax.analysis import __main__ as cli
+from gesjax.analysis.conditions import paired_difference, roll_gestures, shuffle_batch_size
+from gesjax.analysis.embedding import bearing_r2, pca_2d
+from gesjax.analysis.export import STORAGE_DTYPE, export_record, to_storage
+from gesjax.analysis.loading import EXPORT_NAME, RunLoadError, eval_episodes, load_policy, load_run
+from gesjax.analysis.probe import bearing_labels, probe_accuracy, relative_bearing
+from gesjax.analysis.trajectories import record_trajectories, render_frames
+from gesjax.experiment import CHECKPOINT_NAME, config_from_dict
+from gesjax.ppo.checkpoint import CheckpointError, save_checkpoint
+from gesjax.sim.methods import gesture_spec
+from gesjax.sim.physics import heading_angle
+
+EPISODES_PER_SCENE = 2          # kitchen test: 5 scenes -> 10 episodes
+BATCH = 256
+
+
+# ----- numpy pieces -------------------------------------------------------------------------
+
+def test_probe_recovers_a_planted_linear_signal_and_not_shuffled_labels():
+    rng = np.random.default_rng(0)
+    x = rng.normal(size=(400, 32))
+    side = (x @ rng.normal(size=32) > 0).astype(int)
+    r = probe_accuracy(x, side, 2, seed=1)
+    assert r["accuracy"] > 0.9
+    assert abs(r["chance"] - 0.5) < 0.1 and r["shuffled_label_accuracy"] < r["chance"] + 0.1
+    sector = np.argmax(x @ rng.normal(size=(32, 8)), axis=1)
+    r8 = probe_accuracy(x, sector, 8, seed=1)
+    assert r8["accuracy"] > 0.5 > r8["chance"] + 0.2
+    assert r8["shuffled_label_accuracy"] < r8["chance"] + 0.1
+    noise = probe_accuracy(rng.normal(size=(400, 32)), side, 2, seed=1)
+    assert noise["accuracy"] < noise["chance"] + 0.1
+    with pytest.raises(ValueError, match="at least 8"):
+        probe_accuracy(x[:5], side[:5], 2)
+
+
+def test_bearing_labels_follow_the_agent_frame():
+    # Agent at the origin facing +y (yaw 90 deg): +x is to its right, -x to its left.
+    targets = np.array([[0, 2], [-2, 0], [2, 0], [0, -2], [-1, 1]], float)
+    b = np.rad2deg(relative_bearing(np.zeros((5, 2)), np.full(5, np.pi / 2), targets))
+    np.testing.assert_allclose(b, [0, 90, -90, -180, 45], atol=1e-9)
+    assert bearing_labels(np.deg2rad(b), "side").tolist() == [0, 1, 0, 0, 1]
+    assert bearing_labels(np.deg2rad(b), "sector8").tolist() == [0, 2, 6, 4, 1]
+    with pytest.raises(ValueError, match="unknown label kind"):
+        bearing_labels(b, "octant")
+
+
+def test_roll_gestures_gives_every_env_another_gesture_and_keeps_the_rest():
+    obs = {"gesture": jnp.arange(5.0)[:, None, None] * jnp.ones((5, 100, 95)), "rgb": jnp.ones((5, 2))}
+    rolled = roll_gestures(obs)
+    assert rolled["rgb"] is obs["rgb"]
+    assert np.asarray(rolled["gesture"][:, 0, 0]).tolist() == [4, 0, 1, 2, 3]
+    for n in range(2, 70):
+        for requested in range(1, 40):
+            size = shuffle_batch_size(n, requested)
+            assert n % size != 1 or size == n, (n, requested, size)  # never a lone real episode
+    with pytest.raises(ValueError):
+        shuffle_batch_size(1, 8)
+
+
+def test_pca_and_paired_difference():
+    bearing = np.linspace(-90, 90, 50)
+    x = np.stack([np.cos(np.deg2rad(bearing)), np.sin(np.deg2rad(bearing)), np.zeros(50)], -1) @ \
+        np.random.default_rng(0).normal(size=(3, 16))
+    coords, var = pca_2d(x)
+    assert var.sum() == pytest.approx(1.0, abs=1e-9) and bearing_r2(coords, bearing) > 0.999
+    assert bearing_r2(np.random.default_rng(1).normal(size=(50, 2)), bearing) < 0.3
+    d = paired_difference(np.ones(40), np.r_[np.ones(20), np.zeros(20)])
+    assert d["mean"] == pytest.approx(50.0) and d["ci95"][0] > 30 and d["episodes"] == 40
+
+
+# ----- exports ------------------------------------------------------------------------------
+
+def test_export_round_trips_within_float16_and_is_small():
+    run_dir = trained_referencing()
+    cfg, _, full, _ = load_policy(run_dir)
+    _, _, exported, path = load_policy(export_set() / "referencing")
+    assert path.name == "params.npz"
+    for a, b in zip(jax.tree.leaves(full), jax.tree.leaves(exported)):
+        a, b = np.asarray(a), np.asarray(b)
+        assert b.dtype == np.float32
+        np.testing.assert_allclose(b, a, rtol=2.0 ** -11, atol=6e-8)
+    assert path.stat().st_size < 0.5 * (run_dir / CHECKPOINT_NAME).stat().st_size
+    assert config_from_dict(json.loads((path.parent.parent / "config.json").read_text())) == cfg
+
+
+def test_export_rejects_nan_out_of_range_and_wrong_shapes(tmp_path):
+    src = export_set() / "referencing"
+    cfg, _, params, _ = load_policy(src)
+    with pytest.raises(CheckpointError, match=r"\['gru'\]\['w_h'\].*NaN"):
+        to_storage({**params, "gru": {**params["gru"], "w_h": params["gru"]["w_h"].at[0, 0].set(jnp.nan)}})
+    with pytest.raises(CheckpointError, match="float16 range"):
+        to_storage({"w": jnp.array([1e6])})
+
+    def write(bad_params, name):
+        d = tmp_path / name
+        shutil.copytree(src, d)
+        save_checkpoint(str(d / EXPORT_NAME), bad_params, export_record(cfg))
+        return d
+
+    f16 = to_storage(params)
+    nan = write({**f16, "actor": [{**f16["actor"][0], "w": np.full_like(f16["actor"][0]["w"], np.nan)}]}, "nan")
+    with pytest.raises(RunLoadError, match=r"nan/checkpoints/params.npz.*\['actor'\]\[0\]\['w'\].*NaN"):
+        load_run(nan)
+    wrong = write({**f16, "gru": {**f16["gru"], "b_h": np.zeros(7, STORAGE_DTYPE)}}, "shape")
+    with pytest.raises(RunLoadError, match=r"shape/checkpoints/params.npz.*\['gru'\]\['b_h'\] is float16\[7\]"):
+        load_run(wrong)
+    other = tmp_path / "other"
+    shutil.copytree(src, other)
+    config = json.loads((other / "config.json").read_text())
+    (other / "config.json").write_text(json.dumps({**config, "gru_size": 64}))
+    with pytest.raises(RunLoadError, match="gru_size"):
+        load_run(other)
+    with pytest.raises(RunLoadError, match="neither"):
+        (tmp_path / "empty").mkdir()
+        (tmp_path / "empty" / "config.json").write_text(json.dumps(config))
+        load_run(tmp_path / "empty")
+
+
+# ----- on the env ---------------------------------------------------------------------------
+
+def test_shuffle_moves_real_gestures_and_leaves_baseline_inputs_alone():
+    runs = export_set()
+    episodes = jax.tree.map(lambda x: x[:4], eval_episodes(load_run(runs / "referencing").env, 1))
+    for name, shown in (("referencing", True), ("baseline", False)):
+        env = load_run(runs / name).env
+
+        def spec(ep):  # the gesture spec of each episode's first step
+            return gesture_spec(env.method_id, ep, env.tables.target_pos[ep.scene, ep.instance],
+                                ep.start_xy, heading_angle(ep.start_heading))
+
+        expanded = jax.jit(lambda eps: env.expand_obs({"gesture_spec": jax.vmap(spec)(eps)}))(episodes)
+        g, rolled = np.asarray(expanded["gesture"]), np.asarray(roll_gestures(expanded)["gesture"])
+        if shown:  # four different pointing gestures, each replaced by another episode's
+            assert all(np.abs(g[i]).sum() > 1 for i in range(4))
+            assert all(np.abs(rolled[i] - g[i]).max() > 0.05 for i in range(4))
+            np.testing.assert_array_equal(rolled[1:], g[:-1])
+        else:      # the baseline sees zeros: shuffling changes nothing it is given
+            assert not g.any() and not rolled.any()
+
+
+@pytest.fixture(scope="module")
+def evidence(tmp_path_factory):
+    runs = export_set()
+    out = tmp_path_factory.mktemp("evidence")
+    assert cli.main(["evidence", "--run-dir", str(runs / "referencing"), "--baseline-run-dir",
+                     str(runs / "baseline"), "--split", "test", "--episodes-per-scene",
+                     str(EPISODES_PER_SCENE), "--batch-size", str(BATCH), "--out", str(out)]) == 0
+    return out
+
+
+def test_evidence_command_writes_every_piece(evidence):
+    for name in ("shuffle", "probe", "personas", "embedding"):
+        data = json.loads((evidence / f"{name}.json").read_text())
+        assert data["meta"]["episodes"] == 10 and data["meta"]["method"] == "referencing"
+        assert (evidence / f"{name}.md").read_text().startswith("## ")
+    shuffle = json.loads((evidence / "shuffle.json").read_text())["result"]
+    assert set(shuffle["conditions"]) == {"unshuffled", "shuffled", "baseline"}
+    for cond in shuffle["conditions"].values():
+        assert cond["1"]["episodes"] == 10 and 0 <= cond["1"]["SPL"] <= cond["1"]["SR"] <= cond["inf"]["SR"]
+    assert shuffle["batch_size"] == 10
+    personas = json.loads((evidence / "personas.json").read_text())["result"]
+    assert set(personas["conditions"]) == {"train", "test"}
+    assert set(personas["difference_from_reference"]["train"]) == {"SR@1", "SPL@1", "SR@inf"}
+    probe = json.loads((evidence / "probe.json").read_text())["result"]
+    for agent in ("referencing", "baseline"):
+        for kind, classes in (("side", 2), ("sector8", 8)):
+            for k in ("1", "3", "5"):
+                r = probe[agent][kind][k]
+                assert r["classes"] == classes and r["fit_episodes"] + r["test_episodes"] == 10
+                assert 0 <= r["accuracy"] <= 1 and 1 / classes <= r["chance"] <= 1
+    emb = json.loads((evidence / "embedding.json").read_text())["result"]
+    # 4 test personas x 13 bearings x 2 noise draws
+    assert len(emb["referencing"]["coords"]) == 104 and len(emb["baseline"]["bearing_deg"]) == 104
+    assert "# Evidence: referencing on kitchen" in (evidence / "evidence.md").read_text()
+
+
+def test_trajectories_record_the_episode_the_evaluator_scored(evidence):
+    run = load_run(export_set() / "referencing")
+    episodes = eval_episodes(run.env, EPISODES_PER_SCENE)
+    traj = record_trajectories(run.env, run.policy, run.params, episodes, batch_size=shuffle_batch_size(10, BATCH))
+    shuffle = json.loads((evidence / "shuffle.json").read_text())["result"]
+    assert 100 * traj.metrics["success_1"].mean() == pytest.approx(shuffle["conditions"]["unshuffled"]["1"]["SR"])
+    steps, length = traj.steps, traj.length
+    np.testing.assert_array_equal(length, traj.metrics["steps"])
+    np.testing.assert_allclose(steps["xy"][:, 0], np.asarray(episodes.start_xy))
+    np.testing.assert_array_equal(steps["heading"][:, 0], np.asarray(episodes.start_heading))
+    active = steps["active"]
+    np.testing.assert_array_equal((steps["success"] & active).any(axis=1), traj.metrics["success"] > 0)
+    np.testing.assert_array_equal(((steps["action"] == 3) & active).sum(axis=1), traj.metrics["stops"])
+    assert np.all(steps["gesture_visible"][active] == 1)       # referencing: pointing every step
+    assert steps["hidden"].shape == (10, 100, 32) and np.abs(steps["hidden"][:, 0]).max() > 0
+    moved = np.linalg.norm(np.diff(steps["xy"], axis=1), axis=-1)[active[:, 1:]]
+    assert moved.max() <= 0.25 + 1e-3                          # at most one MoveAhead per step
+    rgb, depth = render_frames(run.env, traj, 0)
+    obs, _ = run.env.reset_to(traj.episode(0))
+    assert rgb.shape == (length[0], 32, 32, 3) and depth.shape == (length[0], 32, 32, 1)
+    np.testing.assert_allclose(rgb[0], np.asarray(obs["rgb"]), atol=1e-3)
+    np.testing.assert_allclose(depth[0], np.asarray(obs["depth"]), atol=1e-3)
