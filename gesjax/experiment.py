@@ -19,6 +19,7 @@ import numpy as np
 from gesjax.nn.policy import GESTURE_ENCODERS, PolicyConfig, make_policy
 from gesjax.ppo import PPOConfig, make_trainer
 from gesjax.ppo.env import EnvFns, quantize_obs
+from gesjax.ppo.seeds import check_seeds
 from gesjax.scenes import ROOM_TYPES
 from gesjax.sim import METHODS, EnvConfig, GesThorEnv
 
@@ -37,6 +38,11 @@ class TrainConfig:
     num_steps: int | None = field(default=None, metadata={"help": "rollout length per update (GPU 128, CPU 32)"})
     resolution: int | None = field(default=None, metadata={"help": "image side, 32..224 (GPU 64, CPU 32)"})
     seed: int = field(default=1, metadata={"help": "random seed"})
+    seeds: str = field(default="", metadata={
+        "help": "train several seeds side by side in one jit, e.g. 1,2,3 (replaces --seed; one device "
+                "only). Every seed gets its own ordinary run dir: runs/{room}__{method}__{seed}__{time}, "
+                "or --run-dir with {seed} in it, or BASE/seed{N} under --run-dir BASE. Resume all of "
+                "them with --resume BASE or --resume DIR1,DIR2,...; each also resumes alone"})
     lr: float = field(default=3e-4, metadata={"help": "Adam learning rate (linear decay to 0)"})
     num_epochs: int = field(default=4, metadata={"help": "PPO epochs per rollout"})
     num_minibatches: int = field(default=4, metadata={"help": "minibatches per epoch (whole env sequences)"})
@@ -49,8 +55,11 @@ class TrainConfig:
                 "of synthesized gestures"})
     compute_dtype: str = field(default="float32", metadata={"help": "float32 or bfloat16"})
     run_dir: str | None = field(default=None, metadata={
-        "help": "where to write the run (default runs/{room}__{method}__{seed}__{time})"})
-    resume: str | None = field(default=None, metadata={"help": "a run directory to continue"})
+        "help": "where to write the run (default runs/{room}__{method}__{seed}__{time}); with "
+                "--seeds a path with {seed} in it, or a base dir holding seed{N}/ per seed"})
+    resume: str | None = field(default=None, metadata={
+        "help": "a run directory to continue; a seed batch: its base dir (holding one run dir "
+                "per seed) or run dirs joined by commas"})
     checkpoint_every: int = field(default=5, metadata={"help": "chunks between checkpoints"})
     eval_every: int = field(default=0, metadata={"help": "chunks between validation evaluations (0: only at the end)"})
     eval_split: str = field(default="val", metadata={"help": "split of the final evaluation"})
@@ -100,6 +109,29 @@ def validate(cfg: TrainConfig) -> None:
                          f"({cfg.num_minibatches})")
     if cfg.eval_every < 0 or cfg.eval_episodes_per_scene < 0 or cfg.max_chunks < 0:
         raise SystemExit("--eval-every, --eval-episodes-per-scene and --max-chunks must be >= 0")
+    if cfg.seeds:
+        parse_seeds(cfg.seeds)
+        check_one_device(cfg)
+
+
+def check_one_device(cfg: TrainConfig) -> None:
+    """--seeds batches every seed on one device: no --num-devices > 1, no --distributed."""
+    if cfg.seeds and (cfg.num_devices > 1 or cfg.distributed):
+        raise SystemExit("--seeds trains every seed on one device: it cannot be combined with "
+                         "--num-devices > 1 or --distributed; train the seeds one at a time instead")
+
+
+def parse_seeds(text: str) -> list[int]:
+    """``--seeds 1,2,3`` as distinct ints, or a clear error."""
+    parts = [p.strip() for p in text.split(",")]
+    try:
+        seeds = [int(p) for p in parts]
+    except ValueError:
+        raise SystemExit(f"--seeds: expected comma-separated integers such as 1,2,3, got {text!r}") from None
+    try:
+        return check_seeds(seeds)
+    except ValueError as e:
+        raise SystemExit(f"--seeds: {e}") from None
 
 
 # ----- building the pieces ---------------------------------------------------------------

@@ -6,7 +6,8 @@ writes a run directory (``gesjax.runs``) with ``config.json``, ``metrics.jsonl``
 
 Defaults depend on the machine: on a CPU a small run that finishes in minutes; on a GPU
 the paper's 10M-step budget at 64×64. ``--resume RUN_DIR`` continues a run exactly where its
-last checkpoint stopped (parameters, Adam state, RNG, env states and step).
+last checkpoint stopped (parameters, Adam state, RNG, env states and step). ``--seeds 1,2,3``
+trains several seeds in one jit (vmapped, one compile), each into its own ordinary run dir.
 """
 
 from __future__ import annotations
@@ -22,8 +23,9 @@ from pathlib import Path
 import jax
 
 from gesjax.evaluation import split_evaluator
-from gesjax.experiment import (CHECKPOINT_NAME, TrainConfig, build_trainer, config_from_dict,
-                               device_mesh, resolve_defaults, validate)
+from gesjax.experiment import (CHECKPOINT_NAME, TrainConfig, build_trainer, check_one_device,
+                               config_from_dict, device_mesh, parse_seeds, resolve_defaults, validate)
+from gesjax.ppo.seeds import SeedBatch
 from gesjax.ppo.trainer import NonFiniteLossError
 from gesjax.report import table2, to_markdown
 from gesjax.runs import MetricsLog, format_duration, read_config, run_name, write_json_atomic
@@ -90,78 +92,201 @@ def enable_compilation_cache() -> None:
     jax.config.update("jax_persistent_cache_min_compile_time_secs", 1.0)
 
 
+class OneSeed:
+    """A single Trainer behind SeedBatch's list-per-seed interface (the plain --seed path)."""
+
+    def __init__(self, trainer, seed: int):
+        self.trainer, self.seeds = trainer, [seed]
+
+    def init(self):
+        return self.trainer.init(jax.random.PRNGKey(self.seeds[0]))
+
+    def load(self, paths):
+        return self.trainer.load(paths[0])
+
+    def compile(self, ts) -> float:
+        return self.trainer.compile(ts)
+
+    def split(self, ts):
+        return [ts]
+
+    def train(self, ts, num_chunks, checkpoint_paths, checkpoint_every, log):
+        return self.trainer.train(ts, num_chunks=num_chunks, checkpoint_path=checkpoint_paths[0],
+                                  checkpoint_every=checkpoint_every, log=lambda m: log([m]))
+
+
+@dataclasses.dataclass
+class Run:
+    """One seed's run: its config, directory and metrics log."""
+    cfg: TrainConfig
+    dir: Path
+
+    def __post_init__(self):
+        self.log = MetricsLog(self.dir)
+        self.checkpoint = str(self.dir / CHECKPOINT_NAME)
+
+
+def is_seed_group(resume: str) -> bool:
+    """True for ``--resume DIR1,DIR2`` or a base dir without config.json holding run dirs."""
+    path = Path(resume)
+    return "," in resume or (path.is_dir() and not (path / "config.json").exists()
+                             and any((d / "config.json").is_file() for d in path.iterdir()))
+
+
+def seed_run_dirs(cfg: TrainConfig, seeds: list[int]) -> list[Path]:
+    """Run dirs of a new seed batch: {seed} filled into --run-dir, BASE/seed{N}, or the default names."""
+    if not cfg.run_dir:
+        when = time.time()
+        return [Path("runs") / run_name(cfg.room_type, cfg.method, s, when) for s in seeds]
+    if "{seed}" in cfg.run_dir:
+        return [Path(cfg.run_dir.replace("{seed}", str(s))) for s in seeds]
+    return [Path(cfg.run_dir) / f"seed{s}" for s in seeds]
+
+
+def group_resume_dirs(resume: str) -> list[Path]:
+    if "," in resume:
+        return [Path(p) for p in resume.split(",") if p]
+    base = Path(resume)
+    return sorted((d for d in base.iterdir() if (d / "config.json").is_file()), key=lambda d: d.name)
+
+
+def prepare_seed_runs(cfg: TrainConfig) -> tuple[list[Run], bool]:
+    """(one Run per seed, resuming?) for --seeds or a seed-group --resume; the seeds' configs
+    must agree in everything but the seed and the run dir."""
+    if cfg.resume:
+        if cfg.seeds:
+            raise SystemExit("--seeds starts new runs; --resume takes the seeds from the run dirs")
+        runs = [Run(*prepare_run_dir(dataclasses.replace(cfg, resume=str(d)))[:2])
+                for d in group_resume_dirs(cfg.resume)]
+        seeds = [r.cfg.seed for r in runs]
+        if len(set(seeds)) < len(seeds):
+            raise SystemExit(f"--resume {cfg.resume}: the run dirs repeat a seed ({seeds})")
+        shared = lambda c: {k: v for k, v in dataclasses.asdict(c).items() if k not in ("seed", "run_dir", "resume")}
+        for r in runs[1:]:
+            diff = sorted(k for k, v in shared(r.cfg).items() if shared(runs[0].cfg)[k] != v)
+            if diff:
+                raise SystemExit(f"--resume {cfg.resume}: {r.dir} and {runs[0].dir} differ in {', '.join(diff)}; "
+                                 "a seed batch must share every setting but the seed")
+        validate(dataclasses.replace(runs[0].cfg, seeds=",".join(map(str, seeds))))
+        return runs, True
+    seeds = parse_seeds(cfg.seeds)
+    dirs = seed_run_dirs(cfg, seeds)
+    for d in dirs:
+        if (d / "config.json").exists():
+            raise SystemExit(f"{d} already holds a run; use --resume to continue it or choose another --run-dir")
+    runs = [Run(*prepare_run_dir(dataclasses.replace(cfg, seed=s, seeds="", run_dir=str(d)))[:2])
+            for s, d in zip(seeds, dirs)]
+    return runs, False
+
+
+def resume_hint(cfg: TrainConfig, runs: list[Run]) -> str:
+    if not cfg.seeds and not (cfg.resume and is_seed_group(cfg.resume)):
+        return str(runs[0].dir)
+    base = {r.dir.parent for r in runs}
+    if cfg.run_dir and "{seed}" not in cfg.run_dir and not cfg.resume and len(base) == 1:
+        return str(base.pop())
+    return cfg.resume if cfg.resume else ",".join(str(r.dir) for r in runs)
+
+
+def write_final_eval(run: Run, summary: dict) -> None:
+    cfg, run_dir = run.cfg, run.dir
+    out = run_dir / "eval"
+    out.mkdir(parents=True, exist_ok=True)
+    write_json_atomic(out / f"{cfg.eval_split}.json", {"summary": summary})
+    (out / f"{cfg.eval_split}.md").write_text(f"# {cfg.method} on {cfg.room_type}, {cfg.eval_split}\n\n"
+                                              + to_markdown(table2(summary)))
+    avg = summary["average"]
+    print(f"final evaluation on {cfg.eval_split}: SR@1 {avg['1']['SR']:.1f}%  "
+          f"SPL@1 {avg['1']['SPL']:.1f}%  SR@inf {avg['inf']['SR']:.1f}%  "
+          f"({avg['1']['episodes']} episodes) -> {run_dir / 'eval'}")
+
+
 def main(argv=None) -> int:
     cfg = parse_args(argv)
     enable_compilation_cache()
+    check_one_device(cfg)
     if cfg.distributed:
         jax.distributed.initialize()
+    batched = bool(cfg.seeds) or bool(cfg.resume and is_seed_group(cfg.resume))
     if not cfg.resume:
         cfg = resolve_defaults(cfg)
         validate(cfg)
-    cfg, run_dir, resuming = prepare_run_dir(cfg)
-    print(f"gesjax.train on {jax.default_backend()} ({jax.device_count()} device(s)); run dir {run_dir}")
-    print(json.dumps(dataclasses.asdict(cfg), indent=2))
-
-    _, policy, trainer = build_trainer(cfg, mesh=device_mesh(cfg))
-    ckpt = str(run_dir / CHECKPOINT_NAME)
-    log = MetricsLog(run_dir)
-    if resuming:
-        ts = trainer.load(ckpt)
-        done_steps = int(ts.update) * trainer.cfg.steps_per_update
-        log.truncate_after(done_steps)
-        print(f"resumed from {ckpt} at step {done_steps:,d}")
+    if batched:
+        runs, resuming = prepare_seed_runs(cfg)
+        dirs = ", ".join(str(r.dir) for r in runs)
+        print(f"gesjax.train on {jax.default_backend()} ({jax.device_count()} device(s)); "
+              f"{len(runs)} seeds batched in one jit; run dirs {dirs}")
+        print(json.dumps({**dataclasses.asdict(runs[0].cfg), "seed": [r.cfg.seed for r in runs],
+                          "run_dir": [str(r.dir) for r in runs]}, indent=2))
+        _, policy, trainer = build_trainer(runs[0].cfg)
+        engine = SeedBatch(trainer, [r.cfg.seed for r in runs])
     else:
-        ts = trainer.init(jax.random.PRNGKey(cfg.seed))
+        cfg_one, run_dir, resuming = prepare_run_dir(cfg)
+        runs = [Run(cfg_one, run_dir)]
+        print(f"gesjax.train on {jax.default_backend()} ({jax.device_count()} device(s)); run dir {run_dir}")
+        print(json.dumps(dataclasses.asdict(cfg_one), indent=2))
+        _, policy, trainer = build_trainer(cfg_one, mesh=device_mesh(cfg_one))
+        engine = OneSeed(trainer, cfg_one.seed)
+    head = runs[0].cfg
+    prefix = (lambda r: f"seed {r.cfg.seed}: ") if batched else (lambda r: "")
+    if resuming:
+        try:
+            ts = engine.load([r.checkpoint for r in runs])
+        except ValueError as e:
+            if not batched:
+                raise
+            raise SystemExit(f"--resume: {e}") from None
+        done_steps = int(engine.split(ts)[0].update) * trainer.cfg.steps_per_update
+        for r in runs:
+            r.log.truncate_after(done_steps)
+            print(f"{prefix(r)}resumed from {r.checkpoint} at step {done_steps:,d}")
+    else:
+        ts = engine.init()
 
-    compile_s = trainer.compile(ts)
+    compile_s = engine.compile(ts)
     print(f"compile time: {compile_s:.1f} s")
     total = trainer.cfg.num_updates * trainer.cfg.steps_per_update
     start = time.perf_counter()
 
-    def on_chunk(m: dict):
-        log.append({"step": m["env_steps"], "time/compile_s": compile_s, **m})
-        print(progress_line(m, total, time.perf_counter() - start), flush=True)
+    def on_chunk(rows: list[dict]):
+        for r, m in zip(runs, rows):
+            r.log.append({"step": m["env_steps"], "time/compile_s": compile_s, **m})
+            print(prefix(r) + progress_line(m, total, time.perf_counter() - start), flush=True)
 
-    evaluate = (split_evaluator(cfg, policy, cfg.eval_split, cfg.eval_episodes_per_scene, seed=cfg.seed)
-                if cfg.eval_episodes_per_scene else None)
-    remaining = trainer.cfg.num_chunks - int(ts.update) // trainer.cfg.num_updates_per_chunk
+    evaluators = ([split_evaluator(r.cfg, policy, r.cfg.eval_split, r.cfg.eval_episodes_per_scene, seed=r.cfg.seed)
+                   for r in runs] if head.eval_episodes_per_scene else None)
+    remaining = trainer.cfg.num_chunks - int(engine.split(ts)[0].update) // trainer.cfg.num_updates_per_chunk
     finishes = not cfg.max_chunks or cfg.max_chunks >= remaining
     if not finishes:
         remaining = cfg.max_chunks
     try:
         while remaining > 0:
-            n = min(remaining, cfg.eval_every or remaining)
-            ts, _ = trainer.train(ts, num_chunks=n, checkpoint_path=ckpt,
-                                  checkpoint_every=cfg.checkpoint_every, log=on_chunk)
+            n = min(remaining, head.eval_every or remaining)
+            ts, _ = engine.train(ts, n, [r.checkpoint for r in runs], head.checkpoint_every, on_chunk)
             remaining -= n
-            if remaining > 0 and evaluate is not None:
-                s = evaluate(ts.params)["average"]["1"]
-                step = int(ts.update) * trainer.cfg.steps_per_update
-                log.append({"step": step, f"eval/{cfg.eval_split}_SR@1": s["SR"],
-                            f"eval/{cfg.eval_split}_SPL@1": s["SPL"]})
-                print(f"eval on {cfg.eval_split} at step {step:,d}: SR@1 {s['SR']:.1f}%  "
-                      f"SPL@1 {s['SPL']:.1f}%", flush=True)
+            if remaining > 0 and evaluators is not None:
+                for r, evaluate, one in zip(runs, evaluators, engine.split(ts)):
+                    s = evaluate(one.params)["average"]["1"]
+                    step = int(one.update) * trainer.cfg.steps_per_update
+                    r.log.append({"step": step, f"eval/{head.eval_split}_SR@1": s["SR"],
+                                  f"eval/{head.eval_split}_SPL@1": s["SPL"]})
+                    print(f"{prefix(r)}eval on {head.eval_split} at step {step:,d}: SR@1 {s['SR']:.1f}%  "
+                          f"SPL@1 {s['SPL']:.1f}%", flush=True)
     except NonFiniteLossError as e:
         print(f"error: {e}", file=sys.stderr)
         return 1
 
     if not finishes:
         print(f"stopped after --max-chunks {cfg.max_chunks} at step "
-              f"{int(ts.update) * trainer.cfg.steps_per_update:,d}; continue with: "
-              f"python -m gesjax.train --resume {run_dir}")
+              f"{int(engine.split(ts)[0].update) * trainer.cfg.steps_per_update:,d}; continue with: "
+              f"python -m gesjax.train --resume {resume_hint(cfg, runs)}")
         return 0
-    if evaluate is not None:
-        summary = evaluate(ts.params)
-        out = run_dir / "eval"
-        out.mkdir(parents=True, exist_ok=True)
-        write_json_atomic(out / f"{cfg.eval_split}.json", {"summary": summary})
-        (out / f"{cfg.eval_split}.md").write_text(f"# {cfg.method} on {cfg.room_type}, {cfg.eval_split}\n\n"
-                                                  + to_markdown(table2(summary)))
-        avg = summary["average"]
-        print(f"final evaluation on {cfg.eval_split}: SR@1 {avg['1']['SR']:.1f}%  "
-              f"SPL@1 {avg['1']['SPL']:.1f}%  SR@inf {avg['inf']['SR']:.1f}%  "
-              f"({avg['1']['episodes']} episodes) -> {run_dir / 'eval'}")
-    print(f"done: {run_dir}")
+    if evaluators is not None:
+        for r, evaluate, one in zip(runs, evaluators, engine.split(ts)):
+            print(prefix(r), end="")
+            write_final_eval(r, evaluate(one.params))
+    for r in runs:
+        print(f"done: {r.dir}")
     return 0
 
 

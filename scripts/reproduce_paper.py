@@ -4,7 +4,9 @@
     python scripts/reproduce_paper.py --aggregate-only                  # rebuild the tables
 
 Resumable: each run lives in ``--runs-dir/{room}__{method}__{seed}``; a run that has not
-finished is continued with ``--resume``, and an evaluated run is skipped. Training for one
+finished is continued with ``--resume``, and an evaluated run is skipped. The unfinished seeds
+of one room and method train together in one jit (``gesjax.train --seeds``; ``--seed-batch``
+sets how many at once, 1 trains them one at a time). Training for one
 run stops (at a checkpoint, ``--max-chunks``) when the wall-clock budget is spent, so the
 work spreads over several device commands and sessions. Each finished run is evaluated on
 the device right away (train / val / test episode sets), so the small ``results.json`` files
@@ -41,24 +43,54 @@ def run_finished(run_dir: Path) -> bool:
     cfg = read_config(run_dir)
     per_update = cfg["num_envs"] * cfg["num_steps"]
     target = max(1, cfg["total_steps"] // per_update) * per_update
-    return max((r.get("step", 0) for r in MetricsLog(run_dir).rows()), default=0) >= target
+    return logged_step(run_dir) >= target
 
 
-def train_some(run_dir: Path, room: str, method: str, seed: int, args, deadline: float) -> bool:
-    """Train (or continue) one run until it finishes or the deadline; True if finished."""
+def seed_batches(seeds: list[int], size: int) -> list[list[int]]:
+    """The seeds in consecutive batches of ``size`` (0: all in one batch)."""
+    size = size or len(seeds)
+    return [seeds[i:i + size] for i in range(0, len(seeds), size)]
+
+
+def logged_step(run_dir: Path) -> int:
+    """The last env step in the run's metrics log (0 before the first chunk)."""
+    return max((r.get("step", 0) for r in MetricsLog(run_dir).rows()), default=0)
+
+
+def train_command(room: str, method: str, seeds: list[int], dirs: dict, args) -> list[str]:
+    """``gesjax.train`` arguments that start (or continue) the runs of ``seeds`` in one call:
+    --seeds with a {seed} run-dir pattern for several, the plain --seed/--resume for one."""
     chunks = ["--max-chunks", str(args.chunks_per_call)] if args.chunks_per_call else []
+    if (dirs[seeds[0]] / "config.json").is_file():
+        return ["--resume", ",".join(str(dirs[s]) for s in seeds)] + chunks
+    which = (["--seed", str(seeds[0]), "--run-dir", str(dirs[seeds[0]])] if len(seeds) == 1 else
+             ["--seeds", ",".join(map(str, seeds)),
+              "--run-dir", str(dirs[seeds[0]].parent / run_name(room, method, "{seed}"))])
+    return (["--room-type", room, "--method", method, "--total-steps", str(args.total_steps),
+             "--eval-episodes-per-scene", "0"] + which + args.train_args + chunks)
+
+
+def train_seeds(runs: Path, room: str, method: str, seeds: list[int], args, deadline: float) -> list[int]:
+    """Train (or continue) the runs of ``seeds`` side by side until they finish or the
+    deadline; returns the seeds whose runs have finished. Fresh runs start together; started
+    runs continue together when they stopped at the same step."""
+    dirs = {s: runs / run_name(room, method, s) for s in seeds}
+    started = lambda s: (dirs[s] / "config.json").is_file()
+    finished = lambda: [s for s in seeds if started(s) and run_finished(dirs[s])]
     while time.time() < deadline:
-        if (run_dir / "config.json").is_file():
-            if run_finished(run_dir):
-                return True
-            train.main(["--resume", str(run_dir)] + chunks)
-        else:
-            train.main(["--room-type", room, "--method", method, "--seed", str(seed),
-                        "--total-steps", str(args.total_steps), "--run-dir", str(run_dir),
-                        "--eval-episodes-per-scene", "0"] + args.train_args + chunks)
+        pending = [s for s in seeds if s not in finished()]
+        if not pending:
+            break
+        groups = [[s for s in pending if not started(s)]]
+        for step in sorted({logged_step(dirs[s]) for s in pending if started(s)}):
+            groups.append([s for s in pending if started(s) and logged_step(dirs[s]) == step])
+        for group in (g for g in groups if g):
+            if time.time() >= deadline:
+                break
+            train.main(train_command(room, method, group, dirs, args))
         if not args.chunks_per_call:
-            return run_finished(run_dir)
-    return run_finished(run_dir)
+            break
+    return finished()
 
 
 def aggregate(results_dir: Path) -> None:
@@ -100,6 +132,9 @@ def main(argv=None) -> int:
     p.add_argument("--rooms", nargs="+", default=list(ROOMS))
     p.add_argument("--methods", nargs="+", default=list(METHODS))
     p.add_argument("--seeds", nargs="+", type=int, default=[1, 2, 3])
+    p.add_argument("--seed-batch", type=int, default=0,
+                   help="train this many seeds of one room and method together in one jit "
+                        "(gesjax.train --seeds); 0: all of them, 1: one at a time")
     p.add_argument("--total-steps", type=int, default=10_000_000)
     p.add_argument("--episodes-per-scene", type=int, default=250)
     p.add_argument("--runs-dir", default="runs/paper")
@@ -113,21 +148,25 @@ def main(argv=None) -> int:
                    help="after '--': more flags for python -m gesjax.train (e.g. --num-envs 2048)")
     args = p.parse_args(argv)
     args.train_args = [a for a in args.train_args if a != "--"]
+    if args.seed_batch < 0:
+        p.error(f"--seed-batch must be >= 0, got {args.seed_batch}")
+    if len(set(args.seeds)) < len(args.seeds):
+        p.error(f"--seeds must be distinct, got {args.seeds}")
     runs, results = Path(args.runs_dir), Path(args.results_dir)
     results.mkdir(parents=True, exist_ok=True)
     deadline = time.time() + args.budget_seconds
     if not args.aggregate_only:
         for room in args.rooms:
             for method in args.methods:
-                for seed in args.seeds:
-                    name = run_name(room, method, seed)
-                    if (results / name / "results.json").is_file():
-                        continue
+                todo = [s for s in args.seeds
+                        if not (results / run_name(room, method, s) / "results.json").is_file()]
+                for batch in seed_batches(todo, args.seed_batch):
                     if time.time() >= deadline:
-                        print(f"budget spent; next: {name}")
+                        print(f"budget spent; next: {run_name(room, method, batch[0])}")
                         aggregate(results)
                         return 0
-                    if train_some(runs / name, room, method, seed, args, deadline):
+                    for seed in train_seeds(runs, room, method, batch, args, deadline):
+                        name = run_name(room, method, seed)
                         evaluate.main(["--run-dir", str(runs / name), "--split", ",".join(SPLITS),
                                        "--episodes-per-scene", str(args.episodes_per_scene),
                                        "--out", str(results / name)])
