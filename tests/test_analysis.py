@@ -16,7 +16,8 @@ from gesjax.analysis.embedding import bearing_r2, pca_2d
 from gesjax.analysis.export import STORAGE_DTYPE, export_record, to_storage
 from gesjax.analysis.loading import EXPORT_NAME, RunLoadError, eval_episodes, load_policy, load_run
 from gesjax.analysis.probe import bearing_labels, probe_accuracy, relative_bearing
-from gesjax.analysis.trajectories import record_trajectories, render_frames
+from gesjax.analysis.intervention import answered, away_degrees, showcase_episode, turn_response
+from gesjax.analysis.trajectories import Trajectories, record_trajectories, render_frames
 from gesjax.experiment import CHECKPOINT_NAME, config_from_dict
 from gesjax.ppo.checkpoint import CheckpointError, save_checkpoint
 from gesjax.sim.methods import gesture_spec
@@ -80,6 +81,20 @@ def test_pca_and_paired_difference():
     assert d["mean"] == pytest.approx(50.0) and d["ci95"][0] > 30 and d["episodes"] == 40
 
 
+def test_turn_response_counts_rotations_with_and_without_the_rejective_gesture():
+    t = Trajectories(episodes=None, metrics={}, steps={
+        "gesture_kind": np.array([[2, 2, 0, 0, 2, 0], [0, 0, 0, 0, 0, 0]]),
+        "gesture_visible": np.array([[1, 1, 0, 0, 1, 0], [0, 0, 0, 0, 0, 0]], np.float32),
+        "active": np.array([[1, 1, 1, 1, 1, 0], [1, 1, 1, 0, 0, 0]], bool),
+        "action": np.array([[1, 1, 0, 0, 2, 3], [2, 0, 3, 0, 0, 0]]),
+        "xy": np.zeros((2, 6, 2)), "heading": np.zeros((2, 6), np.int32)})
+    r = turn_response(t)
+    assert (r["steps_with_gesture"], r["steps_without"], r["answered"]) == (3, 5, 1)
+    assert r["p_rotate_with_gesture"] == 1.0 and r["p_rotate_without"] == pytest.approx(1 / 5)
+    assert answered(t).tolist() == [1, 0] and showcase_episode(t) == 0
+    np.testing.assert_allclose(away_degrees(t, np.array([[0.0, 1.0], [-1.0, 0.0]]))[:, 0], [90, 180], atol=1e-4)
+
+
 # ----- exports ------------------------------------------------------------------------------
 
 def test_export_round_trips_within_float16_and_is_small():
@@ -122,6 +137,11 @@ def test_export_rejects_nan_out_of_range_and_wrong_shapes(tmp_path):
     (other / "config.json").write_text(json.dumps({**config, "gru_size": 64}))
     with pytest.raises(RunLoadError, match="gru_size"):
         load_run(other)
+    full = tmp_path / "full"
+    shutil.copytree(trained_referencing(), full)
+    (full / "config.json").write_text(json.dumps({**config, "method": "baseline"}))
+    with pytest.raises(RunLoadError, match="latest.npz was written with a different config: method"):
+        load_run(full)
     with pytest.raises(RunLoadError, match="neither"):
         (tmp_path / "empty").mkdir()
         (tmp_path / "empty" / "config.json").write_text(json.dumps(config))

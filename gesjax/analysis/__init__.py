@@ -6,6 +6,7 @@ Modules, one job each:
 - ``export``: compact float16 exports of the policy parameters (``python -m gesjax.analysis export``);
 - ``trajectories``: a policy on fixed episodes with every step recorded, first-person frames;
 - ``conditions``: SR/SPL under shuffled gestures or other personas, paired differences;
+- ``intervention``: the agent's turning with and without the rejective gesture;
 - ``probe``: linear probes of the GRU state for the target's bearing (numpy);
 - ``embedding``: PCA of the gesture encoder's output over pointed bearings (numpy SVD);
 - ``evidence``: the pieces above as JSON-able results and markdown;

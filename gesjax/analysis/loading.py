@@ -9,16 +9,21 @@ A run directory of ``python -m gesjax.train`` holds ``config.json`` and
 from __future__ import annotations
 
 import dataclasses
+import json
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import jax
+
 from gesjax.evaluation import first_per_scene
-from gesjax.experiment import (CHECKPOINT_NAME, TrainConfig, build_trainer, config_from_dict,
-                               env_config, policy_config)
+from gesjax.experiment import (CHECKPOINT_NAME, TrainConfig, config_from_dict, env_config, policy_config,
+                               run_config_record)
 from gesjax.nn.policy import make_policy
 from gesjax.nn.recurrent import RecurrentPolicy
-from gesjax.ppo.checkpoint import CheckpointError
+from gesjax.ppo.checkpoint import CheckpointError, load_checkpoint
+from gesjax.ppo.checkpoint import read_config as read_checkpoint_config
+from gesjax.ppo.trainer import TrainState
 from gesjax.runs import read_config
 from gesjax.sim import GesThorEnv
 from gesjax.sim.eval_sets import load_eval_set, path_for
@@ -75,11 +80,27 @@ def load_policy(run_dir: Path | str) -> tuple[TrainConfig, RecurrentPolicy, Any,
             policy = make_policy(policy_config(cfg))
             params = read_exported_params(ckpt, cfg, policy)
         else:
-            _, policy, trainer = build_trainer(cfg)
-            params = trainer.load(str(ckpt)).params  # validates config, shapes and finiteness
+            policy = make_policy(policy_config(cfg))
+            params = read_checkpoint_params(ckpt, cfg, policy)
     except CheckpointError as e:
         raise RunLoadError(str(e)) from e
     return cfg, policy, params, ckpt
+
+
+def read_checkpoint_params(path: Path, cfg: TrainConfig, policy: RecurrentPolicy):
+    """The policy parameters of a full training checkpoint, without building the trainer and
+    its training envs: the run config stored in the checkpoint must match ``cfg`` (its PPO
+    settings are not needed to act), each parameter array the policy's shape, and be finite."""
+    stored = read_checkpoint_config(str(path))
+    expected = json.loads(json.dumps(run_config_record(cfg), sort_keys=True, default=str))
+    diffs = [f"{k}: checkpoint {stored.get(k, '<absent>')!r} vs config.json {v!r}"
+             for k, v in expected.items() if stored.get(k, "<absent>") != v]
+    if diffs:
+        raise CheckpointError(f"checkpoint {path} was written with a different config: {'; '.join(diffs)}")
+    template = jax.eval_shape(policy.init, jax.random.PRNGKey(0))
+    # Only the .params leaves: the Adam state, RNG and env states stay unread.
+    state = TrainState(params=template, opt_state=None, key=None, runner=None, update=None)
+    return load_checkpoint(str(path), state).params
 
 
 def load_run(run_dir: Path | str, split: str = "test", persona_split: str | None = None) -> LoadedRun:
