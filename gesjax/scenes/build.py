@@ -9,6 +9,7 @@ import numpy as np
 
 from .catalog import CATEGORIES, ROOM_TYPES, SCENES_PER_ROOM, SPLIT_SCENES
 from .generator import generate_room, scene_name
+from .layout import Room
 from .mjcf import fmt, room_mjcf
 
 MANIFEST = "manifest.json"
@@ -24,7 +25,11 @@ def split_of(number: int) -> str:
 
 def build_scene(room_type: str, number: int, seed: int = 0) -> tuple[str, dict]:
     """(MJCF text, manifest entry) of one scene."""
-    room = generate_room(room_type, number, seed)
+    return scene_files(generate_room(room_type, number, seed), split_of(number))
+
+
+def scene_files(room: Room, split: str) -> tuple[str, dict]:
+    """(MJCF text, manifest entry) of a generated ``Room`` assigned to ``split``."""
     xml, obj_slots = room_mjcf(room)
     targets = []
     for i, o in enumerate(room.objects):
@@ -44,13 +49,22 @@ def build_scene(room_type: str, number: int, seed: int = 0) -> tuple[str, dict]:
     entry = {
         "name": room.name,
         "file": f"{room.name}.xml",
-        "room_type": room_type,
-        "split": split_of(number),
+        "room_type": room.room_type,
+        "split": split,
         "size": [room.width, room.depth],
         "seed": list(room.seed),
         "targets": targets,
     }
     return xml, entry
+
+
+def write_manifest(out_dir: Path, scenes: list[dict], seed: int = 0) -> dict:
+    """Write ``manifest.json`` listing the manifest entries ``scenes``; returns it."""
+    manifest = {"version": MANIFEST_VERSION, "seed": int(seed), "cell_size": 0.25,
+                "categories": list(CATEGORIES), "room_types": list(ROOM_TYPES),
+                "scenes": scenes}
+    (Path(out_dir) / MANIFEST).write_text(json.dumps(manifest, indent=1) + "\n")
+    return manifest
 
 
 def build_all(out_dir: Path, seed: int = 0, room_types=ROOM_TYPES, numbers=None,
@@ -68,11 +82,7 @@ def build_all(out_dir: Path, seed: int = 0, room_types=ROOM_TYPES, numbers=None,
             if verbose:
                 print(f"{entry['name']}: {entry['size'][0]} x {entry['size'][1]} m, "
                       f"{len(entry['targets'])} targets")
-    manifest = {"version": MANIFEST_VERSION, "seed": int(seed), "cell_size": 0.25,
-                "categories": list(CATEGORIES), "room_types": list(ROOM_TYPES),
-                "scenes": scenes}
-    (out_dir / MANIFEST).write_text(json.dumps(manifest, indent=1) + "\n")
-    return manifest
+    return write_manifest(out_dir, scenes, seed)
 
 
 def all_scene_names() -> list[str]:

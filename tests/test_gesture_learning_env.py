@@ -1,0 +1,183 @@
+"""The learning check of issue #5 on the real environment: in one small room holding two
+instances of the target category, mirror-symmetric left and right of the agent's start, the
+referencing agent (shown the real synthesized pointing gesture) must beat the baseline (zero
+gestures) by at least 20 points of success at the first Stop on fresh evaluation episodes.
+
+Everything is real: GesThorEnv with MJX physics and ray-cast images, the env's own success
+test, the Ges-THOR policy (tiny sizes) and the PPO trainer fed through experiment.env_fns.
+Only the episode distribution is narrowed: every episode starts at the room centre facing
+north (the two instances one turn to the left and one to the right), with the human standing
+ahead of the agent facing it; the target instance, the persona and the gesture's randomness
+vary. With ``MAX_STEPS`` steps a wrong first choice cannot be corrected, so without the
+gesture the first Stop succeeds at most half of the time. One compiled trainer trains both
+agents: the baseline is the same env with every gesture switched off (what the env's baseline
+method shows: zeros); each agent is then evaluated in the env of its own method.
+"""
+
+import time
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from gesjax.evaluation import EpisodeEvaluator
+from gesjax.experiment import env_fns
+from gesjax.nn import PolicyConfig, make_policy
+from gesjax.ppo import EnvFns, PPOConfig, make_trainer
+from gesjax.scenes import load_scenes
+from gesjax.scenes.tiny import TWIN_SCENE_NAME, write_twin_scene
+from gesjax.sim import EnvConfig, GesThorEnv, methods, physics
+from gesjax.sim.episodes import Episode, geodesic_at
+
+RES = 32
+MAX_STEPS = 3
+START_XY = (0.0, 0.0)
+START_HEADING = 6                    # 90°: facing north; each instance is one turn away
+HUMAN_XY = (0.0, 1.25)
+HUMAN_YAW = -np.pi / 2               # facing the agent (south)
+EVAL_EPISODES = 128
+# The flatten gesture encoder (one 9500-input dense layer) moves too far per Adam step at
+# this learning rate; the temporal one (conv1d over the 100 frames) learns the task.
+POLICY_CFG = PolicyConfig(cnn_channels=(4, 8), cnn_kernels=(8, 3), cnn_strides=(4, 2), cnn_pool=2,
+                          image_dim=8, target_dim=4, gesture_encoder="temporal",
+                          temporal_channels=(16, 16), gesture_dim=32, pose_dim=8, gru_size=32)
+# gamma 0.6: a wrong Stop is truncated at MAX_STEPS and bootstrapped with V(final_obs); a
+# short horizon keeps that bootstrap from making a wrong choice look almost as good as a
+# right one while the critic cannot yet read the gesture.
+NUM_ENVS = 32
+PPO_CFG = PPOConfig(num_envs=NUM_ENVS, num_steps=8, total_steps=50 * NUM_ENVS * 8,
+                    num_updates_per_chunk=5, num_minibatches=2, lr=1e-3, clip_eps=0.2, gamma=0.6,
+                    ent_coef=0.02, final_value_capacity=NUM_ENVS)
+
+
+class TwinRoomEnv(GesThorEnv):
+    """GesThorEnv whose episodes (fresh ones at resets and auto-resets alike) all start at the
+    room centre facing north, the human ahead facing the agent; the target instance, the
+    persona and the gesture key are random."""
+
+    def sample_episode(self, key) -> Episode:
+        k_inst, k_pers, k_gest = jax.random.split(key, 3)
+        instance = jax.random.randint(k_inst, (), 0, 2)
+        start = jnp.asarray(START_XY, jnp.float32)
+        return Episode(
+            scene=jnp.int32(0), instance=instance,
+            category=self.tables.target_category[0, instance],
+            start_xy=start, start_heading=jnp.int32(START_HEADING),
+            shortest_path=geodesic_at(self.tables, 0, instance, start),
+            human_xy=jnp.asarray(HUMAN_XY, jnp.float32), human_yaw=jnp.float32(HUMAN_YAW),
+            persona=jax.random.randint(k_pers, (), 0, self.num_personas),
+            gesture_key=jax.random.bits(k_gest, (2,), jnp.uint32),
+            gesture_id=jnp.int32(0))
+
+
+def make_env(scenes, method: str, num_envs: int) -> TwinRoomEnv:
+    return TwinRoomEnv(EnvConfig(room_type="living_room", method=method, resolution=RES,
+                                 max_steps=MAX_STEPS, num_envs=num_envs,
+                                 final_obs_capacity=num_envs), scenes=scenes)
+
+
+def _hide(obs, shown):
+    """The obs with the gesture spec marked as not shown where ``shown`` is 0 (what the env's
+    baseline method reports: kind NO_GESTURE, visible 0, so the gesture expands to zeros)."""
+    spec = obs["gesture_spec"]
+    kind = jnp.where(shown > 0, spec["kind"], methods.NO_GESTURE)
+    return dict(obs, gesture_spec=dict(spec, kind=kind, visible=spec["visible"] * shown))
+
+
+def with_gesture_switch(fns: EnvFns) -> EnvFns:
+    """EnvFns whose state carries a per-env ``shown`` flag (1 at reset) that survives
+    auto-resets: one compiled trainer trains the referencing agent (flag 1) and the baseline
+    (flag 0: zero gestures), as in the synthetic test."""
+
+    def reset(key):
+        obs, state = fns.reset(key)
+        shown = jnp.ones(obs["target"].shape, jnp.float32)
+        return _hide(obs, shown), (state, shown)
+
+    def step(key, state, action):
+        inner, shown = state
+        obs, inner, reward, terminated, truncated, info = fns.step(key, inner, action)
+        info = dict(info, final_obs=_hide(info["final_obs"], shown))
+        return _hide(obs, shown), (inner, shown), reward, terminated, truncated, info
+
+    return EnvFns(reset, step, fns.expand_obs)
+
+
+def as_baseline(ts):
+    """The same training state with every env switched to zero gestures."""
+    runner = ts.runner
+    inner, shown = runner.env_state
+    off = jnp.zeros_like(shown)
+    return ts._replace(runner=runner._replace(env_state=(inner, off), obs=_hide(runner.obs, off)))
+
+
+@pytest.fixture(scope="module")
+def scenes(tmp_path_factory):
+    out = write_twin_scene(tmp_path_factory.mktemp("twin_scene"))
+    return load_scenes(None, names=[TWIN_SCENE_NAME], scenes_dir=out)
+
+
+@pytest.fixture(scope="module")
+def setup(scenes):
+    """(fns, policy, trainer, initial state): the referencing env behind the switch."""
+    fns = with_gesture_switch(env_fns(make_env(scenes, "referencing", NUM_ENVS)))
+    policy = make_policy(POLICY_CFG)
+    trainer = make_trainer(fns, policy, PPO_CFG, donate=False)
+    return fns, policy, trainer, trainer.init(jax.random.PRNGKey(0))
+
+
+def test_twin_room_is_ambiguous_without_the_gesture(scenes):
+    """From the start each instance is one turn away on its own side, never both in view at
+    once, and the wrong side first leaves no time to reach the other within MAX_STEPS."""
+    env = make_env(scenes, "referencing", 1)
+    start = env.start_state(env.sample_episode(jax.random.PRNGKey(0)))
+    heads = jnp.arange(physics.NUM_HEADINGS)
+    ok = jax.jit(jax.vmap(jax.vmap(lambda inst, h: env.would_succeed(start._replace(
+        heading=h, episode=start.episode._replace(instance=inst))), (None, 0)), (0, None)))(
+        jnp.arange(2), heads)
+    ok = np.asarray(ok)
+    assert not (ok[0] & ok[1]).any()
+    assert not ok[:, START_HEADING].any()
+    assert ok[0, START_HEADING + 1] and ok[1, START_HEADING - 1]
+    nearest = [min(abs(h - START_HEADING) for h in np.nonzero(ok[i])[0]) for i in range(2)]
+    assert nearest == [1, 1]
+    # A wrong first choice (1 turn + Stop), then 2 turns back + Stop, overruns the limit.
+    assert 1 + 1 + 2 + 1 > MAX_STEPS >= 1 + 1
+
+
+def test_baseline_switch_shows_zero_gestures(setup):
+    fns, _, _, ts = setup
+    expand = jax.jit(fns.expand_obs)
+    shown = np.asarray(expand(ts.runner.obs)["gesture"])
+    hidden = np.asarray(expand(as_baseline(ts).runner.obs)["gesture"])
+    assert np.abs(shown).max() > 0.5 and np.all(hidden == 0)
+
+
+def evaluate_sr1(scenes, policy, params, method: str, seed: int) -> float:
+    """SR at the first Stop on fresh episodes in the env of ``method`` itself."""
+    env = make_env(scenes, method, 1)
+    keys = jax.random.split(jax.random.PRNGKey(10_000 + seed), EVAL_EPISODES)
+    episodes = jax.vmap(env.sample_episode)(keys)
+    assert 0.3 < float(episodes.instance.mean()) < 0.7
+    metrics = EpisodeEvaluator(env, policy, episodes, seed=seed, batch_size=EVAL_EPISODES)(params)
+    return float(metrics["success_1"].mean())
+
+
+@pytest.mark.slow
+def test_referencing_beats_baseline_by_20_points_in_the_twin_room(scenes, setup):
+    _, policy, trainer, ts0 = setup
+    t0 = time.perf_counter()
+    compile_s = trainer.compile(ts0)
+    result = {}
+    for method, ts in (("referencing", ts0), ("baseline", as_baseline(ts0))):
+        t = time.perf_counter()
+        ts, history = trainer.train(ts)
+        sr = evaluate_sr1(scenes, policy, ts.params, method, seed=0)
+        result[method] = sr
+        print(f"{method}: {time.perf_counter() - t:.0f}s, training SR@1 per chunk",
+              [round(h["charts/success_1"], 2) for h in history], f"eval SR@1 {sr:.3f}")
+    print(f"compile {compile_s:.0f}s, total {time.perf_counter() - t0:.0f}s; SR@1 referencing "
+          f"{result['referencing']:.3f} baseline {result['baseline']:.3f}")
+    assert result["referencing"] >= result["baseline"] + 0.20, result
+    assert result["baseline"] <= 0.65, result   # without the gesture: a coin at best
