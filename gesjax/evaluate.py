@@ -15,8 +15,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from gesjax.evaluation import split_evaluator
-from gesjax.experiment import CHECKPOINT_NAME, build_trainer, config_from_dict
+from gesjax.evaluation import SplitsEvaluator
+from gesjax.experiment import CHECKPOINT_NAME, build_trainer, config_from_dict, run_config_record
 from gesjax.ppo.checkpoint import CheckpointError
 from gesjax.report import STOP_LIMITS, table1, table2, to_csv, to_markdown
 from gesjax.runs import read_config, write_json_atomic
@@ -26,7 +26,8 @@ from gesjax.scenes import SPLITS
 def parse_args(argv=None) -> argparse.Namespace:
     p = argparse.ArgumentParser(prog="python -m gesjax.evaluate", description=__doc__.split("\n\n")[0])
     src = p.add_mutually_exclusive_group(required=True)
-    src.add_argument("--run-dir", help="a run directory of python -m gesjax.train")
+    src.add_argument("--run-dir", help="a run directory of python -m gesjax.train, or several "
+                     "(comma-separated) of one config with different seeds, evaluated by one compile")
     src.add_argument("--checkpoint", help="a checkpoint file inside a run directory's checkpoints/")
     p.add_argument("--split", default="test", help="comma-separated splits among train,val,test")
     p.add_argument("--episodes-per-scene", type=int, default=250)
@@ -34,25 +35,56 @@ def parse_args(argv=None) -> argparse.Namespace:
                    help="stop limits to report (the tables always hold 1,2,3,inf)")
     p.add_argument("--seed", type=int, default=0, help="seed of the policy's action sampling")
     p.add_argument("--batch-size", type=int, default=256)
-    p.add_argument("--out", help="output directory (default RUN_DIR/eval)")
+    p.add_argument("--out", help="output directory of one run (default RUN_DIR/eval)")
+    p.add_argument("--out-root", help="write each run's tables to OUT_ROOT/<run dir name>")
     return p.parse_args(argv)
 
 
-def resolve_source(args) -> tuple[Path, Path]:
-    """(run dir, checkpoint path) from --run-dir or --checkpoint, with clear errors."""
+def resolve_source(args) -> list[tuple[Path, Path]]:
+    """[(run dir, checkpoint path)] from --run-dir (one or several, comma-separated) or
+    --checkpoint, with clear errors."""
     if args.checkpoint:
         ckpt = Path(args.checkpoint)
         if not ckpt.is_file():
             raise SystemExit(f"--checkpoint {ckpt}: no such file")
-        run_dir = ckpt.parent.parent
-    else:
-        run_dir = Path(args.run_dir)
+        return [(ckpt.parent.parent, ckpt)]
+    sources = []
+    for text in [t.strip() for t in args.run_dir.split(",") if t.strip()]:
+        run_dir = Path(text)
         ckpt = run_dir / CHECKPOINT_NAME
         if not run_dir.is_dir():
             raise SystemExit(f"--run-dir {run_dir}: no such directory")
         if not ckpt.is_file():
             raise SystemExit(f"--run-dir {run_dir}: no checkpoint at {ckpt} (has the run saved one yet?)")
-    return run_dir, ckpt
+        sources.append((run_dir, ckpt))
+    if not sources:
+        raise SystemExit("--run-dir: no run directory given")
+    return sources
+
+
+def load_runs(sources):
+    """(config of the first run, policy, [params]) of runs that share one config apart from
+    the seed, so that one compiled evaluator serves them all."""
+    configs = []
+    for run_dir, ckpt in sources:
+        try:
+            configs.append(config_from_dict(read_config(run_dir)))
+        except (FileNotFoundError, ValueError) as e:
+            raise SystemExit(f"{ckpt}: {e}")
+    first = run_config_record(configs[0])
+    for (run_dir, _), cfg in zip(sources[1:], configs[1:]):
+        if run_config_record(cfg) != first:
+            diff = {k: (first[k], v) for k, v in run_config_record(cfg).items() if first[k] != v}
+            raise SystemExit(f"--run-dir {run_dir}: its config differs from {sources[0][0]}'s "
+                             f"{diff}; evaluate runs of one config together (seeds may differ)")
+    _, policy, trainer = build_trainer(configs[0])
+    params = []
+    for _, ckpt in sources:
+        try:
+            params.append(trainer.load(str(ckpt)).params)  # validates the config and every array
+        except CheckpointError as e:
+            raise SystemExit(f"cannot evaluate: {e}")
+    return configs, policy, params
 
 
 def splits_of(text: str) -> list[str]:
@@ -71,29 +103,27 @@ def main(argv=None) -> int:
         raise SystemExit(f"--max-stops: expected some of {','.join(STOP_LIMITS)}, got {args.max_stops!r}")
     if args.episodes_per_scene < 1:
         raise SystemExit("--episodes-per-scene must be >= 1")
-    run_dir, ckpt = resolve_source(args)
-    try:
-        stored = read_config(run_dir)
-    except (FileNotFoundError, ValueError) as e:
-        raise SystemExit(f"{ckpt}: {e}")
-    cfg = config_from_dict(stored)
-    _, policy, trainer = build_trainer(cfg)
-    try:
-        params = trainer.load(str(ckpt)).params  # validates the config and every array
-    except CheckpointError as e:
-        raise SystemExit(f"cannot evaluate: {e}")
+    sources = resolve_source(args)
+    if args.out and len(sources) > 1:
+        raise SystemExit("--out takes one run; with several --run-dir each run writes RUN_DIR/eval "
+                         "(or use --out-root)")
+    configs, policy, all_params = load_runs(sources)
+    evaluate = SplitsEvaluator(configs[0], policy, splits, args.episodes_per_scene, seed=args.seed,
+                                batch_size=args.batch_size)
+    for (run_dir, ckpt), cfg, params in zip(sources, configs, all_params):
+        out = (Path(args.out) if args.out else
+               Path(args.out_root) / run_dir.name if args.out_root else run_dir / "eval")
+        write_tables(out, evaluate(params), splits, limits, cfg, ckpt, args)
+    return 0
 
-    summaries, results = {}, {}
+
+def write_tables(out: Path, summaries: dict, splits, limits, cfg, ckpt, args) -> None:
+    """table1/table2 (md, csv) and results.json of one run's per-split summaries."""
+    results = {split: {"summary": summaries[split], "episodes": summaries[split]["average"]["1"]["episodes"]}
+               for split in splits}
     for split in splits:
-        evaluate = split_evaluator(cfg, policy, split, args.episodes_per_scene, seed=args.seed,
-                                   batch_size=args.batch_size)
-        summaries[split] = evaluate(params)
-        results[split] = {"summary": summaries[split],
-                          "episodes": summaries[split]["average"]["1"]["episodes"]}
-        print(f"{split}: " + "  ".join(f"SR@{lim} {summaries[split]['average'][lim]['SR']:.1f}%"
-                                       for lim in limits), flush=True)
-
-    out = Path(args.out) if args.out else run_dir / "eval"
+        print(f"{ckpt} {split}: " + "  ".join(f"SR@{lim} {summaries[split]['average'][lim]['SR']:.1f}%"
+                                              for lim in limits), flush=True)
     out.mkdir(parents=True, exist_ok=True)
     t1, t2 = table1(summaries), table2(summaries[splits[-1]])
     title = f"{cfg.method} on {cfg.room_type} ({ckpt})"
@@ -103,11 +133,11 @@ def main(argv=None) -> int:
     (out / "table2.csv").write_text(to_csv(t2))
     write_json_atomic(out / "results.json", {"checkpoint": str(ckpt), "method": cfg.method,
                                              "room_type": cfg.room_type, "seed": args.seed,
+                                             "train_seed": cfg.seed,
                                              "episodes_per_scene": args.episodes_per_scene,
                                              "splits": results})
     print(to_markdown(t2), end="")
     print(f"tables written to {out}")
-    return 0
 
 
 if __name__ == "__main__":

@@ -17,7 +17,9 @@ import numpy as np
 
 from gesjax.experiment import TrainConfig, env_config
 from gesjax.report import summarize
+from gesjax.gestures.personas import split_indices
 from gesjax.scenes import ROOM_TYPES
+from gesjax.scenes.loader import read_manifest, select_scenes
 from gesjax.sim import GesThorEnv
 from gesjax.sim.eval_sets import load_eval_set, path_for
 
@@ -35,8 +37,19 @@ def first_per_scene(episodes, k: int):
     return jax.tree.map(lambda x: jnp.asarray(np.asarray(x)[keep]), episodes)
 
 
+def episode_keys(seed: int, episodes):
+    """uint32[N, 2]: the policy's PRNG key of each episode under ``seed``, derived from the
+    episode's own ``gesture_key``, so an episode samples the same actions in any batch, subset
+    or split evaluator."""
+    root = jax.random.PRNGKey(seed)
+    gk = jnp.asarray(episodes.gesture_key, jnp.uint32)
+    return jax.vmap(lambda g: jax.random.fold_in(jax.random.fold_in(root, g[0]), g[1]))(gk)
+
+
 def _episode_batches(episodes, batch_size: int):
-    n = int(np.shape(episodes.scene)[0])
+    """(count, batch) pairs of any pytree with leading axis N; the last batch is padded by
+    repeating its last row."""
+    n = int(np.shape(jax.tree.leaves(episodes)[0])[0])
     for start in range(0, n, batch_size):
         idx = np.arange(start, min(start + batch_size, n))
         pad = batch_size - len(idx)
@@ -45,11 +58,13 @@ def _episode_batches(episodes, batch_size: int):
 
 
 def make_episode_runner(env, policy, max_steps: int, transform_obs=None, trace=None):
-    """A jitted ``run(params, episodes[B], key) -> (metrics dict of [B] arrays, finished [B])``.
+    """A jitted ``run(params, episodes[B], keys[B]) -> (metrics dict of [B] arrays, finished [B])``
+    (``keys``: one PRNG key per episode, so an episode's result does not depend on its batch).
 
     Runs every env ``max_steps`` steps from its saved start and keeps the metrics of its
     first finished episode (every episode ends by ``max_steps``). ``transform_obs(obs, key)``
-    may alter the expanded observations (e.g. shuffle gestures across episodes).
+    may alter the expanded observations (e.g. shuffle gestures across the batch; ``key`` is
+    the batch's first episode's stream for that step).
     ``trace(step) -> pytree`` (optional) records each step: ``step`` is a dict with ``obs``
     (the compact observation the policy saw), ``state`` (before the action), ``hidden``
     (after it), ``logits``, ``action``, ``reward``, ``info`` and ``active`` (the step belongs
@@ -57,26 +72,28 @@ def make_episode_runner(env, policy, max_steps: int, transform_obs=None, trace=N
     expand = env.expand_obs
     batch_step = jax.vmap(env.step)
 
-    def run(params, episodes, key):
+    def run(params, episodes, keys):
         batch = episodes.scene.shape[0]
         obs, state = jax.vmap(env.reset_to)(episodes)
+        # One key stream per episode: an episode's result does not depend on its batch.
+        step_keys = jnp.swapaxes(jax.vmap(lambda k: jax.random.split(k, max_steps))(keys), 0, 1)
         hidden = policy.initial_hidden(batch)
         reset = jnp.ones((batch,), bool)
-        template = jax.eval_shape(lambda: batch_step(jax.random.split(key, batch), state,
+        template = jax.eval_shape(lambda: batch_step(keys, state,
                                                    jnp.zeros((batch,), jnp.int32))[5]["episode"])
         record = jax.tree.map(lambda s: jnp.zeros(s.shape, s.dtype), template)
         finished = jnp.zeros((batch,), bool)
 
         def step(carry, k):
             obs, state, hidden, reset, record, finished = carry
-            k_act, k_env, k_obs = jax.random.split(k, 3)
+            k_act, k_env, k_obs = jnp.swapaxes(jax.vmap(lambda x: jax.random.split(x, 3))(k), 0, 1)
             net_obs = expand(obs)
             if transform_obs is not None:
-                net_obs = transform_obs(net_obs, k_obs)
+                net_obs = transform_obs(net_obs, k_obs[0])
             hidden, logits, _ = policy.apply_step(params, hidden, net_obs, reset)
-            action = jax.random.categorical(k_act, logits).astype(jnp.int32)
+            action = jax.vmap(jax.random.categorical)(k_act, logits).astype(jnp.int32)
             obs_next, state_next, reward, terminated, truncated, info = batch_step(
-                jax.random.split(k_env, batch), state, action)
+                k_env, state, action)
             traced = None if trace is None else trace(dict(
                 obs=obs, state=state, hidden=hidden, logits=logits, action=action, reward=reward,
                 info=info, active=~finished))
@@ -85,8 +102,7 @@ def make_episode_runner(env, policy, max_steps: int, transform_obs=None, trace=N
             return (obs_next, state_next, hidden, terminated | truncated, record, finished | done), traced
 
         carry = (obs, state, hidden, reset, record, finished)
-        (_, _, _, _, record, finished), traces = jax.lax.scan(step, carry,
-                                                              jax.random.split(key, max_steps))
+        (_, _, _, _, record, finished), traces = jax.lax.scan(step, carry, step_keys)
         return (record, finished) if trace is None else (record, finished, traces)
 
     return jax.jit(run)
@@ -97,11 +113,16 @@ class EpisodeEvaluator:
 
     Calling it returns per-episode metrics (numpy, [N]): those of
     ``gesjax.sim.metrics.summary`` plus ``scene`` (index into the env's scenes).
-    Deterministic for a given seed and batch size."""
+    Episode i samples from ``keys[i]`` (default: ``episode_keys(seed, episodes)``), so the
+    numbers are deterministic and do not depend on the batch size."""
 
     def __init__(self, env, policy, episodes, seed: int = 0, batch_size: int = 256,
-                 transform_obs=None, trace=None):
+                 transform_obs=None, trace=None, keys=None):
         self.episodes, self.seed = episodes, seed
+        n = int(np.shape(episodes.scene)[0])
+        self.keys = np.asarray(episode_keys(seed, episodes) if keys is None else keys)
+        if self.keys.shape[0] != n:
+            raise ValueError(f"keys has {self.keys.shape[0]} rows for {n} episodes")
         self.batch_size = max(1, min(batch_size, int(np.shape(episodes.scene)[0])))  # no idle padding
         self.traced = trace is not None
         self.run = make_episode_runner(env, policy, env.cfg.max_steps, transform_obs, trace)
@@ -112,11 +133,11 @@ class EpisodeEvaluator:
     def evaluate_with_traces(self, params) -> tuple[dict[str, np.ndarray], Any]:
         """(the metrics of ``__call__``, the ``trace`` records as numpy [T, N, ...]; None
         when the evaluator has no ``trace``)."""
-        key = jax.random.PRNGKey(self.seed)
         out: dict[str, list[Any]] = {}
         traces = []
-        for i, (count, batch) in enumerate(_episode_batches(self.episodes, self.batch_size)):
-            result = jax.device_get(self.run(params, batch, jax.random.fold_in(key, i)))
+        batches = _episode_batches((self.episodes, self.keys), self.batch_size)
+        for count, (batch, keys) in batches:
+            result = jax.device_get(self.run(params, batch, keys))
             record, finished = result[:2]
             if not np.all(finished):
                 raise RuntimeError("an evaluation episode did not end within max_steps")
@@ -143,15 +164,42 @@ def split_evaluator(cfg: TrainConfig, policy, split: str, episodes_per_scene: in
     """``evaluate(params) -> summary`` (``gesjax.report.summarize``) on the first
     ``episodes_per_scene`` saved episodes of every scene of the run's room type in ``split``.
     The env and the compiled episode runner are built once, however often it is called."""
-    env = GesThorEnv(dataclasses.replace(env_config(cfg, split=split), num_envs=1))
-    episodes = first_per_scene(load_eval_set(path_for(split), env.scenes), episodes_per_scene)
-    run = EpisodeEvaluator(env, policy, episodes, seed=seed, batch_size=batch_size)
-    room_of_scene = np.asarray(env.scenes.room_type)
+    evaluate = SplitsEvaluator(cfg, policy, (split,), episodes_per_scene, seed, batch_size)
+    return lambda params: evaluate(params)[split]
 
-    def evaluate(params) -> dict:
-        return summarize_metrics(run(params), room_of_scene)
 
-    return evaluate
+class SplitsEvaluator:
+    """``evaluate(params) -> {split: summary}`` for several splits in one go: one env holds
+    the scenes of every split (and all personas, each episode mapped to its split's), so one
+    compiled runner serves every split and any parameters of this config (e.g. all seeds of
+    a method). An episode's numbers are the same as in a one-split evaluator."""
+
+    def __init__(self, cfg: TrainConfig, policy, splits, episodes_per_scene: int, seed: int = 0,
+                 batch_size: int = 256):
+        self.splits = tuple(dict.fromkeys(splits))
+        manifest = read_manifest()
+        names = tuple(e["name"] for split in self.splits
+                      for e in select_scenes(manifest, split, cfg.room_type))
+        self.env = GesThorEnv(dataclasses.replace(env_config(cfg, split=self.splits[0]), num_envs=1,
+                                                  scene_names=names, persona_split="all"))
+        parts, labels = [], []
+        for split in self.splits:
+            episodes = first_per_scene(load_eval_set(path_for(split), self.env.scenes), episodes_per_scene)
+            parts.append(episodes._replace(persona=jnp.asarray(split_indices(split))[episodes.persona]))
+            labels.append(np.full(int(np.shape(episodes.scene)[0]), split))
+        self.run = EpisodeEvaluator(self.env, policy, jax.tree.map(lambda *x: jnp.concatenate(x), *parts),
+                                    seed=seed, batch_size=batch_size)
+        self.label = np.concatenate(labels)
+        self.room_of_scene = np.asarray(self.env.scenes.room_type)
+
+    def episode_metrics(self, params) -> dict[str, dict[str, np.ndarray]]:
+        """{split: per-episode metrics (``EpisodeEvaluator``)}; ``scene`` indexes ``self.env``."""
+        metrics = self.run(params)
+        return {split: {k: v[self.label == split] for k, v in metrics.items()} for split in self.splits}
+
+    def __call__(self, params) -> dict:
+        return {split: summarize_metrics(m, self.room_of_scene)
+                for split, m in self.episode_metrics(params).items()}
 
 
 def summarize_metrics(metrics: dict[str, np.ndarray], room_of_scene) -> dict:
