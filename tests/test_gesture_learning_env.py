@@ -44,11 +44,13 @@ POLICY_CFG = PolicyConfig(cnn_channels=(4, 8), cnn_kernels=(8, 3), cnn_strides=(
                           temporal_channels=(16, 16), gesture_dim=32, pose_dim=8, gru_size=32)
 # gamma 0.6: a wrong Stop is truncated at MAX_STEPS and bootstrapped with V(final_obs); a
 # short horizon keeps that bootstrap from making a wrong choice look almost as good as a
-# right one while the critic cannot yet read the gesture.
+# right one while the critic cannot yet read the gesture. A constant learning rate: with the
+# linear decay over this short run the referencing agent had only reached ~0.75 (vs ~0.95).
 NUM_ENVS = 32
-PPO_CFG = PPOConfig(num_envs=NUM_ENVS, num_steps=8, total_steps=50 * NUM_ENVS * 8,
-                    num_updates_per_chunk=5, num_minibatches=2, lr=1e-3, clip_eps=0.2, gamma=0.6,
-                    ent_coef=0.02, final_value_capacity=NUM_ENVS)
+NUM_UPDATES = 45
+PPO_CFG = PPOConfig(num_envs=NUM_ENVS, num_steps=8, total_steps=NUM_UPDATES * NUM_ENVS * 8,
+                    num_updates_per_chunk=5, num_minibatches=2, lr=1e-3, anneal_lr=False,
+                    clip_eps=0.2, gamma=0.6, ent_coef=0.02, final_value_capacity=NUM_ENVS)
 
 
 class TwinRoomEnv(GesThorEnv):
