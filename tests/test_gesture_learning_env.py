@@ -129,6 +129,20 @@ def setup(scenes):
     return fns, policy, trainer, trainer.init(jax.random.PRNGKey(0))
 
 
+def test_twin_room_layout_and_bad_arguments(scenes):
+    from gesjax.scenes.tiny import twin_room
+
+    pos = np.asarray(scenes.target_pos[0])
+    np.testing.assert_allclose(pos[0, :2] * [-1, 1], pos[1, :2], atol=1e-6)   # mirror images
+    assert pos[0, 0] < 0 < pos[1, 0] and scenes.target_category[0, 0] == scenes.target_category[0, 1]
+    with pytest.raises(ValueError, match="unknown category"):
+        twin_room(category="Sofa2")
+    with pytest.raises(ValueError, match="multiple of 0.25"):
+        twin_room(size=(3.7, 3.75))
+    with pytest.raises(ValueError, match="outside"):
+        twin_room(offset=(3.0, 0.0))
+
+
 def test_twin_room_is_ambiguous_without_the_gesture(scenes):
     """From the start each instance is one turn away on its own side, never both in view at
     once, and the wrong side first leaves no time to reach the other within MAX_STEPS."""
