@@ -137,6 +137,8 @@ def main(argv=None) -> int:
                         "(gesjax.train --seeds); 0: all of them, 1: one at a time")
     p.add_argument("--total-steps", type=int, default=10_000_000)
     p.add_argument("--episodes-per-scene", type=int, default=250)
+    p.add_argument("--eval-batch-size", type=int, default=256,
+                   help="evaluation episodes run side by side (larger is faster on a GPU)")
     p.add_argument("--runs-dir", default="runs/paper")
     p.add_argument("--results-dir", default="results")
     p.add_argument("--budget-seconds", type=float, default=math.inf,
@@ -165,11 +167,14 @@ def main(argv=None) -> int:
                         print(f"budget spent; next: {run_name(room, method, batch[0])}")
                         aggregate(results)
                         return 0
-                    for seed in train_seeds(runs, room, method, batch, args, deadline):
-                        name = run_name(room, method, seed)
-                        evaluate.main(["--run-dir", str(runs / name), "--split", ",".join(SPLITS),
+                    done = train_seeds(runs, room, method, batch, args, deadline)
+                    if done:  # every finished seed by one compiled evaluator
+                        evaluate.main(["--run-dir", ",".join(str(runs / run_name(room, method, s))
+                                                             for s in done),
+                                       "--split", ",".join(SPLITS),
                                        "--episodes-per-scene", str(args.episodes_per_scene),
-                                       "--out", str(results / name)])
+                                       "--batch-size", str(args.eval_batch_size),
+                                       "--out-root", str(results)])
     aggregate(results)
     return 0
 

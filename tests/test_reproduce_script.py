@@ -1,6 +1,6 @@
 """scripts/reproduce_paper.py end to end on a tiny CPU budget: train two seeds together in one
-jit, in two calls (resumed across the budget), hand each finished seed to evaluation (seed 1
-evaluated for real on all three splits), and build both tables; and how seeds are split into
+jit, in two calls (resumed across the budget), evaluate the finished seeds together (one
+evaluator, all three splits), and build both tables; and how seeds are split into
 batches and commands."""
 
 import importlib.util
@@ -26,9 +26,9 @@ def test_reproduce_paper_tiny(tmp_path, monkeypatch):
     real_train, real_evaluate = script.train.main, script.evaluate.main
     monkeypatch.setattr(script.train, "main", lambda argv: calls.append(argv) or real_train(argv))
 
-    def evaluate(argv):  # every finished seed is evaluated; seed 1 for real (seed 2 costs CI time)
+    def evaluate(argv):  # one call evaluates every finished seed (one compiled evaluator)
         evaluated.append(argv[argv.index("--run-dir") + 1])
-        return real_evaluate(argv) if evaluated[-1].endswith("__1") else 0
+        return real_evaluate(argv)
     monkeypatch.setattr(script.evaluate, "main", evaluate)
     common = ["--rooms", "kitchen", "--methods", "referencing", "--seeds", "1", "2",
               "--total-steps", "128", "--episodes-per-scene", "1",
@@ -44,10 +44,11 @@ def test_reproduce_paper_tiny(tmp_path, monkeypatch):
     # The second call resumes both together, finishes, evaluates each and writes the tables.
     assert script.main(common + ["--chunks-per-call", "1"] + TINY_TRAIN) == 0
     assert calls[1][:2] == ["--resume", ",".join(map(str, runs))] and len(calls) == 2
-    assert evaluated == [str(run) for run in runs] and all(script.run_finished(run) for run in runs)
-    results = json.loads((tmp_path / "results" / "kitchen__referencing__1" / "results.json").read_text())
-    assert set(results["splits"]) == {"train", "val", "test"}
-    assert results["splits"]["test"]["episodes"] == 5
+    assert evaluated == [",".join(map(str, runs))] and all(script.run_finished(run) for run in runs)
+    for seed in (1, 2):
+        results = json.loads((tmp_path / "results" / f"kitchen__referencing__{seed}" / "results.json").read_text())
+        assert set(results["splits"]) == {"train", "val", "test"} and results["train_seed"] == seed
+        assert results["splits"]["test"]["episodes"] == 5
     table2 = (tmp_path / "results" / "table2.md").read_text()
     assert "| referencing | Kitchen |" in table2 and "19.2" in table2  # beside the paper's SR@1
     assert "± 0.0" in (tmp_path / "results" / "table1.md").read_text()
