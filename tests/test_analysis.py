@@ -11,13 +11,13 @@ import pytest
 
 from analysis_runs import export_set, trained_referencing
 from gesjax.analysis import __main__ as cli
-from gesjax.analysis.conditions import paired_difference, roll_gestures, shuffle_batch_size
+from gesjax.analysis.conditions import CONDITIONS, ConditionRunner, paired_difference, roll_block, shuffle_batch_size
 from gesjax.analysis.embedding import bearing_r2, pca_2d
 from gesjax.analysis.export import STORAGE_DTYPE, export_record, to_storage
 from gesjax.analysis.loading import EXPORT_NAME, RunLoadError, eval_episodes, load_policy, load_run
 from gesjax.analysis.probe import bearing_labels, probe_accuracy, relative_bearing
 from gesjax.analysis.intervention import answered, away_degrees, showcase_episode, turn_response
-from gesjax.analysis.trajectories import Trajectories, record_trajectories, render_frames
+from gesjax.analysis.trajectories import Trajectories, render_frames
 from gesjax.experiment import CHECKPOINT_NAME, config_from_dict
 from gesjax.ppo.checkpoint import CheckpointError, save_checkpoint
 from gesjax.sim.methods import gesture_spec
@@ -57,11 +57,11 @@ def test_bearing_labels_follow_the_agent_frame():
         bearing_labels(b, "octant")
 
 
-def test_roll_gestures_gives_every_env_another_gesture_and_keeps_the_rest():
-    obs = {"gesture": jnp.arange(5.0)[:, None, None] * jnp.ones((5, 100, 95)), "rgb": jnp.ones((5, 2))}
-    rolled = roll_gestures(obs)
+def test_roll_block_gives_every_env_of_the_block_another_gesture_and_keeps_the_rest():
+    obs = {"gesture": jnp.arange(7.0)[:, None, None] * jnp.ones((7, 100, 95)), "rgb": jnp.ones((7, 2))}
+    rolled = roll_block(2, 6)(obs)
     assert rolled["rgb"] is obs["rgb"]
-    assert np.asarray(rolled["gesture"][:, 0, 0]).tolist() == [4, 0, 1, 2, 3]
+    assert np.asarray(rolled["gesture"][:, 0, 0]).tolist() == [0, 1, 5, 2, 3, 4, 6]
     for n in range(2, 70):
         for requested in range(1, 40):
             size = shuffle_batch_size(n, requested)
@@ -142,6 +142,10 @@ def test_export_rejects_nan_out_of_range_and_wrong_shapes(tmp_path):
     (full / "config.json").write_text(json.dumps({**config, "method": "baseline"}))
     with pytest.raises(RunLoadError, match="latest.npz was written with a different config: method"):
         load_run(full)
+    with pytest.raises(SystemExit, match="nowhere: no such directory"):
+        cli.main(["export", "--run-dir", str(tmp_path / "nowhere"), "--out", str(tmp_path / "x")])
+    with pytest.raises(SystemExit, match="--probe-steps: every k must be >= 1"):
+        cli.main(["probe", "--run-dir", str(src), "--probe-steps", "0,3", "--out", str(tmp_path / "x")])
     with pytest.raises(RunLoadError, match="neither"):
         (tmp_path / "empty").mkdir()
         (tmp_path / "empty" / "config.json").write_text(json.dumps(config))
@@ -161,7 +165,7 @@ def test_shuffle_moves_real_gestures_and_leaves_baseline_inputs_alone():
                                 ep.start_xy, heading_angle(ep.start_heading))
 
         expanded = jax.jit(lambda eps: env.expand_obs({"gesture_spec": jax.vmap(spec)(eps)}))(episodes)
-        g, rolled = np.asarray(expanded["gesture"]), np.asarray(roll_gestures(expanded)["gesture"])
+        g, rolled = np.asarray(expanded["gesture"]), np.asarray(roll_block(0, 4)(expanded)["gesture"])
         if shown:  # four different pointing gestures, each replaced by another episode's
             assert all(np.abs(g[i]).sum() > 1 for i in range(4))
             assert all(np.abs(rolled[i] - g[i]).max() > 0.05 for i in range(4))
@@ -186,12 +190,14 @@ def test_evidence_command_writes_every_piece(evidence):
         assert data["meta"]["episodes"] == 10 and data["meta"]["method"] == "referencing"
         assert (evidence / f"{name}.md").read_text().startswith("## ")
     shuffle = json.loads((evidence / "shuffle.json").read_text())["result"]
-    assert set(shuffle["conditions"]) == {"unshuffled", "shuffled", "baseline"}
+    assert set(shuffle["conditions"]) == {"unshuffled", "shuffled", "baseline", "baseline, shuffled"}
     for cond in shuffle["conditions"].values():
         assert cond["1"]["episodes"] == 10 and 0 <= cond["1"]["SPL"] <= cond["1"]["SR"] <= cond["inf"]["SR"]
-    assert shuffle["batch_size"] == 10
+    # The baseline sees zeros either way, and shares the action sampling: shuffling moves nothing.
+    assert shuffle["conditions"]["baseline, shuffled"] == shuffle["conditions"]["baseline"]
+    assert shuffle["difference_from_reference"]["baseline, shuffled"] == shuffle["difference_from_reference"]["baseline"]
     personas = json.loads((evidence / "personas.json").read_text())["result"]
-    assert set(personas["conditions"]) == {"train", "test"}
+    assert set(personas["conditions"]) == {"train", "test"} and personas["reference"] == "test"
     assert set(personas["difference_from_reference"]["train"]) == {"SR@1", "SPL@1", "SR@inf"}
     probe = json.loads((evidence / "probe.json").read_text())["result"]
     for agent in ("referencing", "baseline"):
@@ -207,15 +213,22 @@ def test_evidence_command_writes_every_piece(evidence):
 
 
 def test_trajectories_record_the_episode_the_evaluator_scored(evidence):
-    run = load_run(export_set() / "referencing")
+    run = load_run(export_set() / "referencing", persona_split="all")
     episodes = eval_episodes(run.env, EPISODES_PER_SCENE)
-    traj = record_trajectories(run.env, run.policy, run.params, episodes, batch_size=shuffle_batch_size(10, BATCH))
+    runs = ConditionRunner(run.env, run.policy, episodes, batch_size=BATCH)(run.params)  # the CLI's program
+    assert set(runs) == set(CONDITIONS)
     shuffle = json.loads((evidence / "shuffle.json").read_text())["result"]
+    traj = runs["unshuffled"]
     assert 100 * traj.metrics["success_1"].mean() == pytest.approx(shuffle["conditions"]["unshuffled"]["1"]["SR"])
+    assert 100 * runs["shuffled"].metrics["success"].mean() == pytest.approx(shuffle["conditions"]["shuffled"]["inf"]["SR"])
     steps, length = traj.steps, traj.length
     np.testing.assert_array_equal(length, traj.metrics["steps"])
     np.testing.assert_allclose(steps["xy"][:, 0], np.asarray(episodes.start_xy))
     np.testing.assert_array_equal(steps["heading"][:, 0], np.asarray(episodes.start_heading))
+    for name, t in runs.items():  # the same episodes in every condition, their personas remapped
+        np.testing.assert_array_equal(t.episodes.instance, np.asarray(episodes.instance))
+    np.testing.assert_array_equal(traj.episodes.persona, 20 + np.asarray(episodes.persona))  # test: 20-23
+    assert runs["train_personas"].episodes.persona.max() < 16                                 # train: 0-15
     active = steps["active"]
     np.testing.assert_array_equal((steps["success"] & active).any(axis=1), traj.metrics["success"] > 0)
     np.testing.assert_array_equal(((steps["action"] == 3) & active).sum(axis=1), traj.metrics["stops"])

@@ -18,15 +18,19 @@ from pathlib import Path
 
 import numpy as np
 
-from gesjax.analysis.conditions import shuffle_batch_size
 from gesjax.analysis.evidence import (MARKDOWN, check_same_task, embedding_evidence, persona_evidence,
-                                      probe_evidence, shuffle_evidence, trajectories_of)
+                                      probe_evidence, run_conditions, shuffle_evidence)
 from gesjax.analysis.export import export_run, file_size_mb
 from gesjax.analysis.loading import eval_episodes, load_run
 from gesjax.runs import write_json_atomic
 from gesjax.scenes import SPLITS
 
 SECTIONS = ("shuffle", "probe", "personas", "embedding")
+HELP = {"evidence": "every piece below, sharing one recorded run per agent",
+        "shuffle": "SR/SPL with gestures shuffled across episodes vs unshuffled (and the baseline)",
+        "probe": "linear probe of the GRU state for the target's bearing after k steps",
+        "personas": "SR/SPL with the training personas vs the test personas gesturing",
+        "embedding": "PCA of the gesture encoder's output over pointed bearings"}
 
 
 def parse_args(argv=None) -> argparse.Namespace:
@@ -36,15 +40,15 @@ def parse_args(argv=None) -> argparse.Namespace:
     e.add_argument("--run-dir", required=True, help="a run directory of python -m gesjax.train (or an export)")
     e.add_argument("--out", required=True, help="the export directory to write")
     for name in ("evidence",) + SECTIONS:
-        s = sub.add_parser(name, help=f"{'all pieces of the evidence' if name == 'evidence' else name} "
-                                      "as JSON + markdown")
+        s = sub.add_parser(name, help=HELP[name] + " (JSON + markdown)")
         s.add_argument("--run-dir", required=True, help="the gesture agent (a run dir or an export)")
         s.add_argument("--baseline-run-dir", help="a baseline agent of the same room type, for comparison")
         s.add_argument("--split", default="test", choices=SPLITS, help="scenes and saved episodes to use")
         s.add_argument("--episodes-per-scene", type=int, default=50)
         s.add_argument("--probe-steps", default="1,3,5", help="k: probe the GRU state after the first k steps")
         s.add_argument("--seed", type=int, default=0, help="seed of action sampling, probe halves, bootstrap")
-        s.add_argument("--batch-size", type=int, default=256)
+        s.add_argument("--batch-size", type=int, default=256,
+                       help="envs per compiled batch (a third per condition)")
         s.add_argument("--out", required=True, help="output directory")
     return p.parse_args(argv)
 
@@ -77,30 +81,30 @@ def gather(args, sections) -> dict:
     ks = probe_steps(args.probe_steps)
     if args.episodes_per_scene < 1:
         raise SystemExit("--episodes-per-scene must be >= 1")
-    run = load_run(args.run_dir, args.split)
-    base = load_run(args.baseline_run_dir, args.split) if args.baseline_run_dir else None
+    run = load_run(args.run_dir, args.split, persona_split="all")
+    base = load_run(args.baseline_run_dir, args.split, persona_split="all") if args.baseline_run_dir else None
     if base is not None:
         check_same_task(run, base)
     label = run.cfg.method
     episodes = eval_episodes(run.env, args.episodes_per_scene)
-    size = shuffle_batch_size(int(np.shape(episodes.scene)[0]), args.batch_size)
     print(f"{label} agent ({run.checkpoint}) on {int(np.shape(episodes.scene)[0])} {args.split} episodes"
           + (f"; baseline {base.checkpoint}" if base is not None else ""), flush=True)
-    traj = base_traj = None
+    agent = base_runs = None
     if set(sections) & {"shuffle", "probe", "personas"}:
-        traj = trajectories_of(run, episodes, args.seed, size)
+        agent = run_conditions(run, episodes, args.seed, args.batch_size)
     if base is not None and set(sections) & {"shuffle", "probe"}:
-        base_traj = trajectories_of(base, episodes, args.seed, size)
+        base_runs = run_conditions(base, episodes, args.seed, args.batch_size)
+    rooms = run.env.scenes.room_type
     out = {}
     if "shuffle" in sections:
-        out["shuffle"] = shuffle_evidence(run, episodes, base, args.seed, size, unshuffled=traj.metrics,
-                                          baseline_metrics=None if base_traj is None else base_traj.metrics)
+        out["shuffle"] = shuffle_evidence(agent, rooms, base_runs, args.seed)
     if "probe" in sections:
-        trajs = {label: traj} if base_traj is None else {label: traj, "baseline": base_traj}
+        trajs = {label: agent["unshuffled"]}
+        if base_runs is not None:
+            trajs["baseline"] = base_runs["unshuffled"]
         out["probe"] = probe_evidence(trajs, run.env.scenes, ks, args.seed)
     if "personas" in sections:
-        out["personas"] = persona_evidence(run, episodes, args.seed, size,
-                                           known={run.env.cfg.personas_from: traj.metrics})
+        out["personas"] = persona_evidence(agent, rooms, args.split, args.seed)
     if "embedding" in sections:
         agents = {label: (run.cfg, run.params)}
         if base is not None:
@@ -108,7 +112,7 @@ def gather(args, sections) -> dict:
         out["embedding"] = embedding_evidence(agents, seed=args.seed)
     meta = {"run_dir": str(args.run_dir), "checkpoint": str(run.checkpoint), "method": label,
             "room_type": run.cfg.room_type, "split": args.split, "episodes_per_scene": args.episodes_per_scene,
-            "episodes": int(np.shape(episodes.scene)[0]), "seed": args.seed,
+            "episodes": int(np.shape(episodes.scene)[0]), "seed": args.seed, "batch_size": args.batch_size,
             "baseline_run_dir": args.baseline_run_dir}
     return {name: {"meta": meta, "result": result} for name, result in out.items()}
 

@@ -1,20 +1,14 @@
-"""SR/SPL of one policy under altered conditions on the same fixed episodes: gestures shuffled
-across episodes, or gestures shown by another split's personas; with paired differences."""
+"""One policy under altered conditions on the same fixed episodes (gestures shuffled across
+episodes, the training personas gesturing) in one compiled run, and the paired differences."""
 
 from __future__ import annotations
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 
 from gesjax.evaluation import EpisodeEvaluator, summarize_metrics
 from gesjax.report import STOP_LIMITS
-
-
-def roll_gestures(obs: dict, key=None) -> dict:
-    """Every env sees the gesture of the env before it in the batch (env 0 that of the last):
-    a fixed derangement, the same at every step, leaving all other inputs alone. Use as an
-    evaluator's ``transform_obs``."""
-    return {**obs, "gesture": jnp.roll(obs["gesture"], 1, axis=0)}
 
 
 def shuffle_batch_size(num_episodes: int, requested: int) -> int:
@@ -43,13 +37,6 @@ def paired_difference(a, b, seed: int = 0, resamples: int = 2000) -> dict:
     return {"mean": float(diff.mean()), "ci95": [float(lo), float(hi)], "episodes": int(len(diff))}
 
 
-def evaluate(env, policy, params, episodes, seed: int = 0, batch_size: int = 256,
-             transform_obs=None) -> dict[str, np.ndarray]:
-    """Per-episode metrics of ``policy`` on ``episodes`` (``EpisodeEvaluator``)."""
-    return EpisodeEvaluator(env, policy, episodes, seed=seed, batch_size=batch_size,
-                            transform_obs=transform_obs)(params)
-
-
 def compare(conditions: dict[str, dict[str, np.ndarray]], room_of_scene, reference: str,
             seed: int = 0) -> dict:
     """SR/SPL of each condition and its paired difference (SR@1, SPL@1, SR@inf) from
@@ -69,45 +56,79 @@ def compare(conditions: dict[str, dict[str, np.ndarray]], room_of_scene, referen
     return out
 
 
-def gesture_shuffle(env, policy, params, episodes, seed: int = 0, batch_size: int = 256,
-                    unshuffled: dict | None = None) -> dict[str, dict[str, np.ndarray]]:
-    """Per-episode metrics unshuffled and with gestures rolled across the episodes of each
-    batch (the batch size from ``shuffle_batch_size``; pass ``unshuffled`` metrics computed
-    with that batch size and seed to skip rerunning them)."""
-    size = shuffle_batch_size(int(np.shape(episodes.scene)[0]), batch_size)
-    if unshuffled is None:
-        unshuffled = evaluate(env, policy, params, episodes, seed, size)
-    shuffled = evaluate(env, policy, params, episodes, seed, size, transform_obs=roll_gestures)
-    return {"unshuffled": unshuffled, "shuffled": shuffled}
+# ----- every condition in one compiled run -----------------------------------------------------
+
+#: The conditions of ``ConditionRunner``: the split's own personas (the ordinary evaluation),
+#: the same with gestures shuffled, and the training personas gesturing.
+CONDITIONS = ("unshuffled", "shuffled", "train_personas")
 
 
-def with_personas(episodes, num_personas: int, seed: int = 0):
-    """The episodes with persona indices drawn afresh, uniformly over ``num_personas``
-    (everything else, the gesture noise key included, unchanged)."""
-    n = int(np.shape(episodes.persona)[0])
-    persona = np.random.default_rng(seed).integers(0, num_personas, n).astype(np.int32)
-    return episodes._replace(persona=jnp.asarray(persona))
+def roll_block(lo: int, hi: int):
+    """``transform_obs`` rolling the gestures by one within batch rows [lo, hi) only: each of
+    those envs sees the gesture of the env before it (row lo that of row hi - 1), a fixed
+    derangement, the same at every step; every other input is left alone."""
+    def transform(obs: dict, key=None) -> dict:
+        g = obs["gesture"]
+        return {**obs, "gesture": g.at[lo:hi].set(jnp.roll(g[lo:hi], 1, axis=0))}
+    return transform
 
 
-def persona_envs(cfg, split: str, persona_splits=("train", "test")):
-    """``{persona split: env}`` on the scenes of ``split``."""
-    from gesjax.analysis.loading import make_env
+class ConditionRunner:
+    """An agent on fixed episodes under every condition of ``CONDITIONS`` at once: each batch
+    holds a chunk of ``m`` episodes three times (own personas; own personas, gestures rolled
+    within the chunk; training personas), so one compiled program serves all three. Every copy
+    of an episode samples from that episode's key (``episode_keys``): the conditions are
+    paired with common random numbers, and the numbers equal a one-condition evaluation's.
 
-    return {p: make_env(cfg, split, persona_split=p) for p in persona_splits}
+    ``env`` must hold all personas (``persona_split="all"``); persona indices are mapped to
+    the split's block (``split_indices``), the training personas drawn uniformly (seeded)."""
+
+    def __init__(self, env, policy, episodes, seed: int = 0, batch_size: int = 256):
+        from gesjax.analysis.trajectories import trace_step
+        from gesjax.evaluation import episode_keys
+        from gesjax.gestures.personas import split_indices
+
+        if env.cfg.personas_from != "all":
+            raise ValueError("ConditionRunner needs an env with every persona (persona_split='all'), "
+                             f"got persona split {env.cfg.personas_from!r}")
+        n = int(np.shape(episodes.scene)[0])
+        m = shuffle_batch_size(n, max(2, batch_size // len(CONDITIONS)))
+        own = split_indices(env.cfg.split)[np.asarray(episodes.persona)]
+        train = split_indices("train")
+        train = train[np.random.default_rng(seed).integers(0, len(train), n)]
+        rows, cond, real, persona = [], [], [], []
+        for start in range(0, n, m):
+            idx = np.arange(start, min(start + m, n))
+            padded = np.concatenate([idx, np.full(m - len(idx), idx[-1])])
+            for c, who in enumerate((own, own, train)):
+                rows.append(padded)
+                cond.append(np.full(m, c))
+                real.append(np.arange(m) < len(idx))
+                persona.append(who[padded])
+        self.rows, self.cond, self.real = np.concatenate(rows), np.concatenate(cond), np.concatenate(real)
+        persona = np.concatenate(persona).astype(np.int32)
+        laid = jax.tree.map(lambda x: jnp.asarray(np.asarray(x)[self.rows]), episodes)
+        self.episodes = laid._replace(persona=jnp.asarray(persona))
+        keys = np.asarray(episode_keys(seed, episodes))[self.rows]
+        self.chunk = m
+        self.evaluator = EpisodeEvaluator(env, policy, self.episodes, seed=seed, batch_size=len(CONDITIONS) * m,
+                                          transform_obs=roll_block(m, 2 * m), trace=trace_step, keys=keys)
+
+    def __call__(self, params) -> dict:
+        """``{condition: Trajectories}``, each over the episodes in their given order."""
+        from gesjax.analysis.trajectories import Trajectories
+
+        metrics, traces = self.evaluator.evaluate_with_traces(params)
+        out = {}
+        for c, name in enumerate(CONDITIONS):
+            sel = np.flatnonzero((self.cond == c) & self.real)   # ascending episode order
+            out[name] = Trajectories(
+                episodes=jax.tree.map(lambda x: np.asarray(x)[sel], self.episodes),
+                metrics={k: v[sel] for k, v in metrics.items()},
+                steps={k: np.swapaxes(v, 0, 1)[sel] for k, v in traces.items()})
+        return out
 
 
-def persona_comparison(envs: dict, policy, params, episodes, seed: int = 0, batch_size: int = 256,
-                       known: dict | None = None) -> dict[str, dict[str, np.ndarray]]:
-    """Per-episode metrics with each persona split gesturing on the same episodes: ``known``
-    metrics as given, the others by running on ``envs[split]``. The episodes' saved persona
-    indices are kept for the persona split matching the episodes' own (its metrics are the
-    agent's ordinary evaluation); other splits draw indices uniformly."""
-    out = dict(known or {})
-    for name, env in envs.items():
-        own = env.cfg.personas_from == env.cfg.split
-        eps = episodes if own else with_personas(episodes, env.num_personas, seed)
-        out[name] = evaluate(env, policy, params, eps, seed, batch_size)
-    return out
 
 
 def stop_limits_table(summary_by_name: dict) -> list[list[str]]:

@@ -10,10 +10,9 @@ dict, and its markdown summary:
 
 from __future__ import annotations
 
-import numpy as np
 
 from gesjax.analysis import conditions, embedding, probe
-from gesjax.analysis.trajectories import record_trajectories, target_xy
+from gesjax.analysis.trajectories import target_xy
 from gesjax.report import to_markdown
 
 
@@ -26,23 +25,20 @@ def check_same_task(run, other, what: str = "baseline") -> None:
         raise ValueError(f"the {what} env is on split {other.env.cfg.split!r}, the agent's on {run.env.cfg.split!r}")
 
 
-def trajectories_of(run, episodes, seed: int, batch_size: int):
-    return record_trajectories(run.env, run.policy, run.params, episodes, seed=seed, batch_size=batch_size)
+def run_conditions(run, episodes, seed: int = 0, batch_size: int = 256) -> dict:
+    """``{condition: Trajectories}`` of a loaded run (its env with every persona) on
+    ``episodes`` (``conditions.ConditionRunner``)."""
+    return conditions.ConditionRunner(run.env, run.policy, episodes, seed, batch_size)(run.params)
 
 
-def shuffle_evidence(run, episodes, baseline=None, seed: int = 0, batch_size: int = 256,
-                     unshuffled=None, baseline_metrics=None) -> dict:
-    """Shuffled vs unshuffled gestures (and the baseline agent) on the same episodes. Pass
-    per-episode metrics already computed with ``conditions.shuffle_batch_size`` to reuse them."""
-    size = conditions.shuffle_batch_size(int(np.shape(episodes.scene)[0]), batch_size)
-    runs = conditions.gesture_shuffle(run.env, run.policy, run.params, episodes, seed, size, unshuffled)
+def shuffle_evidence(agent: dict, room_of_scene, baseline: dict | None = None, seed: int = 0) -> dict:
+    """Shuffled vs unshuffled gestures (and the baseline agent, shuffled too: it must not
+    change) from ``run_conditions`` outputs on the same episodes."""
+    runs = {"unshuffled": agent["unshuffled"].metrics, "shuffled": agent["shuffled"].metrics}
     if baseline is not None:
-        check_same_task(run, baseline)
-        runs["baseline"] = (baseline_metrics if baseline_metrics is not None else
-                            conditions.evaluate(baseline.env, baseline.policy, baseline.params, episodes, seed, size))
-    out = conditions.compare(runs, run.env.scenes.room_type, reference="unshuffled", seed=seed)
-    out["batch_size"] = size
-    return out
+        runs["baseline"] = baseline["unshuffled"].metrics
+        runs["baseline, shuffled"] = baseline["shuffled"].metrics
+    return conditions.compare(runs, room_of_scene, reference="unshuffled", seed=seed)
 
 
 def probe_evidence(trajectories: dict, scenes, ks=(1, 3, 5), seed: int = 0) -> dict:
@@ -51,17 +47,13 @@ def probe_evidence(trajectories: dict, scenes, ks=(1, 3, 5), seed: int = 0) -> d
             for label, traj in trajectories.items()}
 
 
-def persona_evidence(run, episodes, seed: int = 0, batch_size: int = 256, known=None) -> dict:
-    """The agent with train personas vs test personas gesturing, on the run env's scenes."""
-    known = dict(known or {})
-    wanted = [p for p in ("train", "test") if p not in known]
-    envs = conditions.persona_envs(run.cfg, run.env.cfg.split, wanted)
-    runs = conditions.persona_comparison(envs, run.policy, run.params, episodes, seed, batch_size, known)
-    runs = {p: runs[p] for p in ("train", "test")}
-    out = conditions.compare(runs, run.env.scenes.room_type, reference="test", seed=seed)
-    out["batch_size"] = batch_size
-    out["note"] = ("persona indices: the episodes' saved ones for the persona split matching the "
-                   "episodes' split, drawn uniformly (seeded) for the others")
+def persona_evidence(agent: dict, room_of_scene, split: str, seed: int = 0) -> dict:
+    """The agent with the training personas vs the split's own personas gesturing, from
+    ``run_conditions`` output on the same episodes."""
+    runs = {"train": agent["train_personas"].metrics, split: agent["unshuffled"].metrics}
+    out = conditions.compare(runs, room_of_scene, reference=split, seed=seed)
+    out["note"] = (f"the {split} personas as the saved episodes assign them; the training personas "
+                   "drawn uniformly (seeded) per episode; gesture noise and action sampling shared")
     return out
 
 
@@ -98,15 +90,16 @@ def shuffle_markdown(result: dict) -> str:
     return comparison_markdown(
         "Gesture shuffle", result,
         "The same agent on the same episodes, each episode shown another episode's gesture "
-        "(rolled by one within batches; every other input unchanged). An agent that reads the "
-        "gestures loses SR/SPL when they are shuffled; a baseline agent, when given, is the floor.")
+        "(rolled by one within chunks of episodes; every other input, the action sampling "
+        "included, unchanged). An agent that reads the gestures loses SR/SPL when they are "
+        "shuffled; a baseline agent, when given, is the floor, and shuffling must not move it.")
 
 
 def persona_markdown(result: dict) -> str:
     return comparison_markdown(
         "Personas", result,
-        "The same agent on the same episodes with the training personas gesturing vs the unseen "
-        f"test personas. {result['note']}.")
+        "The same agent on the same episodes with the training personas gesturing vs the "
+        f"personas of the evaluation split (unseen in training unless it is train): {result['note']}.")
 
 
 def probe_markdown(result: dict) -> str:

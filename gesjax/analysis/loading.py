@@ -75,13 +75,10 @@ def load_policy(run_dir: Path | str) -> tuple[TrainConfig, RecurrentPolicy, Any,
     except (FileNotFoundError, ValueError, TypeError) as e:
         raise RunLoadError(str(e)) from e
     ckpt = checkpoint_of(run_dir)
+    policy = make_policy(policy_config(cfg))
+    read = read_exported_params if ckpt.name == Path(EXPORT_NAME).name else read_checkpoint_params
     try:
-        if ckpt.name == Path(EXPORT_NAME).name:
-            policy = make_policy(policy_config(cfg))
-            params = read_exported_params(ckpt, cfg, policy)
-        else:
-            policy = make_policy(policy_config(cfg))
-            params = read_checkpoint_params(ckpt, cfg, policy)
+        params = read(ckpt, cfg, policy)
     except CheckpointError as e:
         raise RunLoadError(str(e)) from e
     return cfg, policy, params, ckpt
@@ -99,7 +96,7 @@ def read_checkpoint_params(path: Path, cfg: TrainConfig, policy: RecurrentPolicy
         raise CheckpointError(f"checkpoint {path} was written with a different config: {'; '.join(diffs)}")
     template = jax.eval_shape(policy.init, jax.random.PRNGKey(0))
     # Only the .params leaves: the Adam state, RNG and env states stay unread.
-    state = TrainState(params=template, opt_state=None, key=None, runner=None, update=None)
+    state = TrainState(*[None] * len(TrainState._fields))._replace(params=template)
     return load_checkpoint(str(path), state).params
 
 
