@@ -5,6 +5,8 @@ from typing import Any, NamedTuple
 import jax
 import jax.numpy as jnp
 
+from gesjax.selected import map_selected
+
 
 class Runner(NamedTuple):
     """Per-env state carried between rollouts (every leaf has leading axis N)."""
@@ -90,28 +92,13 @@ def collect(policy, env, gamma: float, num_steps: int, params, runner: Runner, k
 
 def truncated_values(policy, env, params, hidden, final_obs, truncated, capacity: int = 0):
     """V(final_obs) where ``truncated`` (zeros elsewhere), with the given (pre-reset) hidden
-    state. The network runs on at most ``capacity`` gathered envs (0: num_envs // 8) unless
-    more truncate at once, and not at all when none does."""
+    state. The network runs on groups of at most ``capacity`` gathered envs (0: num_envs // 8),
+    as many as the truncated envs fill, and not at all when none is truncated."""
     n = truncated.shape[0]
     cap = min(n, capacity or max(1, n // 8))
-    no_reset = jnp.zeros((n,), bool)
-
-    def every():
-        return forward_step(policy, env, params, hidden, final_obs, no_reset)[2]
-
-    def some():
-        # Padding repeats env 0; its duplicate writes carry the same value.
-        idx = jnp.nonzero(truncated, size=cap, fill_value=0)[0]
-        pick = lambda x: x[idx]
-        v = forward_step(policy, env, params, pick(hidden), jax.tree.map(pick, final_obs),
-                         no_reset[:cap])[2]
-        return jnp.zeros((n,), v.dtype).at[idx].set(v)
-
-    count = truncated.sum()
-    if cap >= n:
-        return jax.lax.cond(count > 0, every, lambda: jnp.zeros((n,), jnp.float32))
-    branch = jnp.where(count == 0, 0, jnp.where(count <= cap, 1, 2))
-    return jax.lax.switch(branch, [lambda: jnp.zeros((n,), jnp.float32), some, every])
+    no_reset = jnp.zeros((cap,), bool)
+    value = lambda h, o: forward_step(policy, env, params, h, o, no_reset)[2]  # noqa: E731
+    return map_selected(value, truncated, cap, jnp.zeros((n,), jnp.float32), hidden, final_obs)
 
 
 def init_episode_sums(env, runner: Runner) -> dict:

@@ -21,6 +21,7 @@ from mujoco import mjx
 from gesjax.gestures import NUM_FRAMES, NUM_MUSCLES, intervention, load_personas, persona_at, reference
 from gesjax.scenes import load_scenes
 from gesjax.scenes.catalog import SUCCESS_DISTANCE
+from gesjax.selected import map_selected
 from gesjax.sim import episodes, human, methods, metrics, physics
 from gesjax.sim.camera import camera_frame
 from gesjax.sim.config import EnvConfig
@@ -250,8 +251,8 @@ class GesThorEnv:
         return jax.vmap(self.reset)(jax.random.split(key, self.cfg.num_envs))
 
     def batch_step(self, key, state: EnvState, action):
-        """``step`` over a batch; the finished envs' final images are rendered for at most
-        ``final_obs_capacity`` of them per call unless more finish together."""
+        """``step`` over a batch; the finished envs' final images are rendered in groups of at
+        most ``final_obs_capacity`` envs, as many groups as the finished envs fill."""
         n = self.cfg.num_envs
         keys = jax.random.split(key, n)
         after, reward, terminated, truncated, succeeded = jax.vmap(self._advance)(state, action)
@@ -261,22 +262,7 @@ class GesThorEnv:
         final_obs = {**obs, **jax.vmap(self._compact_obs)(after)}
         capacity = self.cfg.final_obs_capacity or max(1, n // 8)
         images = {k: obs[k] for k in IMAGE_KEYS if k in obs}
-
-        def some(images):
-            # Padding repeats env 0, whose final image equals its obs image when not done.
-            idx = jnp.nonzero(done, size=min(capacity, n), fill_value=0)[0]
-            picked = jax.vmap(self._images)(jax.tree.map(lambda x: x[idx], after))
-            return jax.tree.map(lambda im, p: im.at[idx].set(p), images, picked)
-
-        def every(images):
-            rendered = jax.vmap(self._images)(after)
-            return jax.tree.map(lambda im, r: jnp.where(
-                done.reshape((-1,) + (1,) * (im.ndim - 1)), r, im), images, rendered)
-
-        if capacity >= n:
-            final_images = every(images)
-        else:
-            final_images = jax.lax.cond(done.sum() <= capacity, some, every, images)
+        final_images = map_selected(jax.vmap(self._images), done, capacity, images, after)
         final_obs.update(final_images)
         info = {"final_obs": final_obs, "episode": jax.vmap(metrics.summary)(after.stats),
                 "success": succeeded}
