@@ -158,7 +158,9 @@ def plot_stop_limits(averages: dict) -> Figure:
     for (name, avg), colour in zip(averages.items(), PATH_COLOURS):
         for ax, metric in zip(axes, ("SR", "SPL")):
             ax.plot(x, [avg[lim][metric] for lim in STOP_LIMITS], "-o", color=colour, label=name)
+    top = max([avg[lim][m] for avg in averages.values() for lim in STOP_LIMITS for m in ("SR", "SPL")] + [1.0])
     for ax, metric in zip(axes, ("SR", "SPL")):
+        ax.set_ylim(0, 1.1 * top)
         ax.set_xticks(x, ["1", "2", "3", "∞"])
         ax.set_xlabel("stops allowed")
         ax.set_ylabel(f"{metric} (%)")
