@@ -2,7 +2,7 @@
 success, GRU state and the gesture shown; first-person RGB-D frames re-rendered on request.
 
 The run is ``gesjax.evaluation.EpisodeEvaluator`` with a ``trace`` hook, so its per-episode
-metrics are exactly those of ``python -m gesjax.evaluate`` for the same seed and batch size.
+metrics are exactly those of ``python -m gesjax.evaluate`` for the same seed.
 Steps are those of each env's first episode (``active``); later steps are padding.
 """
 
