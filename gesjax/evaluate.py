@@ -16,7 +16,8 @@ import sys
 from pathlib import Path
 
 from gesjax.evaluation import SplitsEvaluator
-from gesjax.experiment import CHECKPOINT_NAME, build_trainer, config_from_dict, run_config_record
+from gesjax.experiment import (CHECKPOINT_NAME, build_trainer, config_from_dict,
+                               enable_compilation_cache, run_config_record)
 from gesjax.ppo.checkpoint import CheckpointError
 from gesjax.report import STOP_LIMITS, table1, table2, to_csv, to_markdown
 from gesjax.runs import read_config, write_json_atomic
@@ -104,6 +105,7 @@ def main(argv=None) -> int:
     if args.episodes_per_scene < 1:
         raise SystemExit("--episodes-per-scene must be >= 1")
     sources = resolve_source(args)
+    enable_compilation_cache()
     if args.out and len(sources) > 1:
         raise SystemExit("--out takes one run; with several --run-dir each run writes RUN_DIR/eval "
                          "(or use --out-root)")

@@ -9,6 +9,7 @@ the structure that wrote it.
 from __future__ import annotations
 
 import dataclasses
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -191,8 +192,22 @@ def config_from_dict(stored: dict) -> TrainConfig:
     return TrainConfig(**{k: v for k, v in stored.items() if k in known})
 
 
+def enable_compilation_cache() -> None:
+    """JAX's persistent compilation cache (``~/.cache/gesjax/jax`` or ``$GESJAX_CACHE_DIR``):
+    a second run with the same shapes skips compiling."""
+    cache = Path(os.environ.get("GESJAX_CACHE_DIR", Path.home() / ".cache" / "gesjax" / "jax"))
+    cache.mkdir(parents=True, exist_ok=True)
+    jax.config.update("jax_compilation_cache_dir", str(cache))
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 1.0)
+
+
 def build_trainer(cfg: TrainConfig, mesh=None):
-    """(env, policy, trainer) of a resolved config."""
+    """(env, policy, trainer) of a resolved config.
+
+    JAX's trace caches are cleared first: what was traced before in this process changes the
+    names inside the lowered program, so without this a second identical build in one process
+    (a resumed piece, the next seed, a test) would miss the persistent compilation cache."""
+    jax.clear_caches()
     env = GesThorEnv(env_config(cfg))
     policy = make_policy(policy_config(cfg))
     trainer = make_trainer(env_fns(env), policy, ppo_config(cfg), mesh=mesh,

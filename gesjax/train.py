@@ -15,7 +15,6 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
-import os
 import sys
 import time
 from pathlib import Path
@@ -24,7 +23,8 @@ import jax
 
 from gesjax.evaluation import split_evaluator
 from gesjax.experiment import (CHECKPOINT_NAME, TrainConfig, build_trainer, check_one_device,
-                               config_from_dict, device_mesh, parse_seeds, resolve_defaults, validate)
+                               config_from_dict, device_mesh, enable_compilation_cache, parse_seeds,
+                               resolve_defaults, validate)
 from gesjax.ppo.seeds import SeedBatch
 from gesjax.ppo.trainer import NonFiniteLossError
 from gesjax.report import table2, to_markdown
@@ -82,14 +82,6 @@ def prepare_run_dir(cfg: TrainConfig) -> tuple[TrainConfig, Path, bool]:
     cfg = dataclasses.replace(cfg, run_dir=str(run_dir))
     write_json_atomic(run_dir / "config.json", dataclasses.asdict(cfg))
     return cfg, run_dir, False
-
-
-def enable_compilation_cache() -> None:
-    """JAX's persistent compilation cache: a second run with the same shapes skips compiling."""
-    cache = Path(os.environ.get("GESJAX_CACHE_DIR", Path.home() / ".cache" / "gesjax" / "jax"))
-    cache.mkdir(parents=True, exist_ok=True)
-    jax.config.update("jax_compilation_cache_dir", str(cache))
-    jax.config.update("jax_persistent_cache_min_compile_time_secs", 1.0)
 
 
 class OneSeed:

@@ -1,11 +1,19 @@
-"""Shared pytest setup: CPU by default; tests marked ``gpu`` run only where JAX sees a GPU."""
+"""Shared pytest setup: CPU by default; tests marked ``gpu`` run only where JAX sees a GPU;
+one fresh persistent compilation cache per test session, so tests that build the same
+trainer or evaluator compile it once."""
 
 import os
+import tempfile
 
 os.environ.setdefault("XLA_PYTHON_CLIENT_PREALLOCATE", "false")
+os.environ.setdefault("GESJAX_CACHE_DIR", tempfile.mkdtemp(prefix="gesjax-test-jax-cache-"))
 
-import jax
-import pytest
+import jax  # noqa: E402
+import pytest  # noqa: E402
+
+from gesjax.experiment import enable_compilation_cache  # noqa: E402
+
+enable_compilation_cache()
 
 
 def _has_gpu() -> bool:
