@@ -245,8 +245,10 @@ def main(argv=None) -> int:
             r.log.append({"step": m["env_steps"], "time/compile_s": compile_s, **m})
             print(prefix(r) + progress_line(m, total, time.perf_counter() - start), flush=True)
 
-    evaluators = ([split_evaluator(r.cfg, policy, r.cfg.eval_split, r.cfg.eval_episodes_per_scene, seed=r.cfg.seed)
-                   for r in runs] if head.eval_episodes_per_scene else None)
+    # One evaluator (one compile) for every seed; actions sampled with evaluate's default seed 0,
+    # so these numbers equal `python -m gesjax.evaluate` on the same split.
+    evaluators = ([split_evaluator(head, policy, head.eval_split, head.eval_episodes_per_scene)] * len(runs)
+                  if head.eval_episodes_per_scene else None)
     remaining = trainer.cfg.num_chunks - int(engine.split(ts)[0].update) // trainer.cfg.num_updates_per_chunk
     finishes = not cfg.max_chunks or cfg.max_chunks >= remaining
     if not finishes:
