@@ -28,7 +28,8 @@ def parse_args(argv=None) -> argparse.Namespace:
     p = argparse.ArgumentParser(prog="python -m gesjax.evaluate", description=__doc__.split("\n\n")[0])
     src = p.add_mutually_exclusive_group(required=True)
     src.add_argument("--run-dir", help="a run directory of python -m gesjax.train, or several "
-                     "(comma-separated) of one config with different seeds, evaluated by one compile")
+                     "(comma-separated) of one config with different seeds or methods, evaluated "
+                     "by one compile")
     src.add_argument("--checkpoint", help="a checkpoint file inside a run directory's checkpoints/")
     p.add_argument("--split", default="test", help="comma-separated splits among train,val,test")
     p.add_argument("--episodes-per-scene", type=int, default=250)
@@ -64,25 +65,26 @@ def resolve_source(args) -> list[tuple[Path, Path]]:
 
 
 def load_runs(sources):
-    """(config of the first run, policy, [params]) of runs that share one config apart from
-    the seed, so that one compiled evaluator serves them all."""
+    """([config], policy, [params]) of runs that share one config apart from the seed and the
+    method, so that one compiled evaluator serves them all."""
     configs = []
     for run_dir, ckpt in sources:
         try:
             configs.append(config_from_dict(read_config(run_dir)))
         except (FileNotFoundError, ValueError) as e:
             raise SystemExit(f"{ckpt}: {e}")
-    first = run_config_record(configs[0])
+    shared = lambda cfg: {k: v for k, v in run_config_record(cfg).items() if k != "method"}
+    first = shared(configs[0])
     for (run_dir, _), cfg in zip(sources[1:], configs[1:]):
-        if run_config_record(cfg) != first:
-            diff = {k: (first[k], v) for k, v in run_config_record(cfg).items() if first[k] != v}
+        if shared(cfg) != first:
+            diff = {k: (first[k], v) for k, v in shared(cfg).items() if first[k] != v}
             raise SystemExit(f"--run-dir {run_dir}: its config differs from {sources[0][0]}'s "
-                             f"{diff}; evaluate runs of one config together (seeds may differ)")
+                             f"{diff}; evaluate runs of one config together (seeds and methods may differ)")
     _, policy, trainer = build_trainer(configs[0])
     params = []
-    for _, ckpt in sources:
-        try:
-            params.append(trainer.load(str(ckpt)).params)  # validates the config and every array
+    for (_, ckpt), cfg in zip(sources, configs):
+        try:  # validates the run's own config and every array
+            params.append(trainer.load(str(ckpt), run_config_record(cfg)).params)
         except CheckpointError as e:
             raise SystemExit(f"cannot evaluate: {e}")
     return configs, policy, params
@@ -111,11 +113,11 @@ def main(argv=None) -> int:
                          "(or use --out-root)")
     configs, policy, all_params = load_runs(sources)
     evaluate = SplitsEvaluator(configs[0], policy, splits, args.episodes_per_scene, seed=args.seed,
-                                batch_size=args.batch_size)
+                                batch_size=args.batch_size, methods=[c.method for c in configs])
     for (run_dir, ckpt), cfg, params in zip(sources, configs, all_params):
         out = (Path(args.out) if args.out else
                Path(args.out_root) / run_dir.name if args.out_root else run_dir / "eval")
-        write_tables(out, evaluate(params), splits, limits, cfg, ckpt, args)
+        write_tables(out, evaluate(params, cfg.method), splits, limits, cfg, ckpt, args)
     return 0
 
 

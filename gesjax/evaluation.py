@@ -58,8 +58,10 @@ def _episode_batches(episodes, batch_size: int):
 
 
 def make_episode_runner(env, policy, max_steps: int, transform_obs=None, trace=None):
-    """A jitted ``run(params, episodes[B], keys[B]) -> (metrics dict of [B] arrays, finished [B])``
-    (``keys``: one PRNG key per episode, so an episode's result does not depend on its batch).
+    """A jitted ``run(params, episodes[B], keys[B], method) -> (metrics dict of [B] arrays,
+    finished [B])`` (``keys``: one PRNG key per episode, so an episode's result does not depend
+    on its batch; ``method``: the int32 gesture condition every episode runs under, traced, so
+    one compile serves every method of the env's ``batch_methods``).
 
     Runs every env ``max_steps`` steps from its saved start and keeps the metrics of its
     first finished episode (every episode ends by ``max_steps``). ``transform_obs(obs, key)``
@@ -72,9 +74,9 @@ def make_episode_runner(env, policy, max_steps: int, transform_obs=None, trace=N
     expand = env.expand_obs
     batch_step = jax.vmap(env.step)
 
-    def run(params, episodes, keys):
+    def run(params, episodes, keys, method):
         batch = episodes.scene.shape[0]
-        obs, state = jax.vmap(env.reset_to)(episodes)
+        obs, state = jax.vmap(lambda e: env.reset_to(e, method))(episodes)
         # One key stream per episode: an episode's result does not depend on its batch.
         step_keys = jnp.swapaxes(jax.vmap(lambda k: jax.random.split(k, max_steps))(keys), 0, 1)
         hidden = policy.initial_hidden(batch)
@@ -111,7 +113,8 @@ def make_episode_runner(env, policy, max_steps: int, transform_obs=None, trace=N
 class EpisodeEvaluator:
     """Evaluates parameters on fixed ``episodes``; compiles once, however often it is called.
 
-    Calling it returns per-episode metrics (numpy, [N]): those of
+    Calling it (``evaluator(params, method=None)``; ``method`` a name among the env's methods,
+    default its config's) returns per-episode metrics (numpy, [N]): those of
     ``gesjax.sim.metrics.summary`` plus ``scene`` (index into the env's scenes).
     Episode i samples from ``keys[i]`` (default: ``episode_keys(seed, episodes)``), so the
     numbers are deterministic and do not depend on the batch size."""
@@ -125,19 +128,21 @@ class EpisodeEvaluator:
             raise ValueError(f"keys has {self.keys.shape[0]} rows for {n} episodes")
         self.batch_size = max(1, min(batch_size, int(np.shape(episodes.scene)[0])))  # no idle padding
         self.traced = trace is not None
+        self.env = env
         self.run = make_episode_runner(env, policy, env.cfg.max_steps, transform_obs, trace)
 
-    def __call__(self, params) -> dict[str, np.ndarray]:
-        return self.evaluate_with_traces(params)[0]
+    def __call__(self, params, method=None) -> dict[str, np.ndarray]:
+        return self.evaluate_with_traces(params, method)[0]
 
-    def evaluate_with_traces(self, params) -> tuple[dict[str, np.ndarray], Any]:
+    def evaluate_with_traces(self, params, method=None) -> tuple[dict[str, np.ndarray], Any]:
         """(the metrics of ``__call__``, the ``trace`` records as numpy [T, N, ...]; None
         when the evaluator has no ``trace``)."""
         out: dict[str, list[Any]] = {}
         traces = []
+        method_id = self.env.method_of(method)
         batches = _episode_batches((self.episodes, self.keys), self.batch_size)
         for count, (batch, keys) in batches:
-            result = jax.device_get(self.run(params, batch, keys))
+            result = jax.device_get(self.run(params, batch, keys, method_id))
             record, finished = result[:2]
             if not np.all(finished):
                 raise RuntimeError("an evaluation episode did not end within max_steps")
@@ -160,28 +165,30 @@ def stop_limit_arrays(metrics: dict[str, np.ndarray], limits=(1, 2, 3)) -> tuple
 
 
 def split_evaluator(cfg: TrainConfig, policy, split: str, episodes_per_scene: int, seed: int = 0,
-                    batch_size: int = 256):
-    """``evaluate(params) -> summary`` (``gesjax.report.summarize``) on the first
+                    batch_size: int = 256, methods=None):
+    """``evaluate(params, method=None) -> summary`` (``gesjax.report.summarize``) on the first
     ``episodes_per_scene`` saved episodes of every scene of the run's room type in ``split``.
     The env and the compiled episode runner are built once, however often it is called."""
-    evaluate = SplitsEvaluator(cfg, policy, (split,), episodes_per_scene, seed, batch_size)
-    return lambda params: evaluate(params)[split]
+    evaluate = SplitsEvaluator(cfg, policy, (split,), episodes_per_scene, seed, batch_size, methods)
+    return lambda params, method=None: evaluate(params, method)[split]
 
 
 class SplitsEvaluator:
     """``evaluate(params) -> {split: summary}`` for several splits in one go: one env holds
     the scenes of every split (and all personas, each episode mapped to its split's), so one
     compiled runner serves every split and any parameters of this config (e.g. all seeds of
-    a method). An episode's numbers are the same as in a one-split evaluator."""
+    a method; with ``methods``, of every one of those methods, each called with its own).
+    An episode's numbers are the same as in a one-split evaluator."""
 
     def __init__(self, cfg: TrainConfig, policy, splits, episodes_per_scene: int, seed: int = 0,
-                 batch_size: int = 256):
+                 batch_size: int = 256, methods=None):
         self.splits = tuple(dict.fromkeys(splits))
         manifest = read_manifest()
         names = tuple(e["name"] for split in self.splits
                       for e in select_scenes(manifest, split, cfg.room_type))
-        self.env = GesThorEnv(dataclasses.replace(env_config(cfg, split=self.splits[0]), num_envs=1,
-                                                  scene_names=names, persona_split="all"))
+        several = tuple(dict.fromkeys(methods)) if methods and len(set(methods)) > 1 else None
+        self.env = GesThorEnv(dataclasses.replace(env_config(cfg, split=self.splits[0], batch_methods=several),
+                                                  num_envs=1, scene_names=names, persona_split="all"))
         parts, labels = [], []
         for split in self.splits:
             episodes = first_per_scene(load_eval_set(path_for(split), self.env.scenes), episodes_per_scene)
@@ -192,14 +199,14 @@ class SplitsEvaluator:
         self.label = np.concatenate(labels)
         self.room_of_scene = np.asarray(self.env.scenes.room_type)
 
-    def episode_metrics(self, params) -> dict[str, dict[str, np.ndarray]]:
+    def episode_metrics(self, params, method=None) -> dict[str, dict[str, np.ndarray]]:
         """{split: per-episode metrics (``EpisodeEvaluator``)}; ``scene`` indexes ``self.env``."""
-        metrics = self.run(params)
+        metrics = self.run(params, method)
         return {split: {k: v[self.label == split] for k, v in metrics.items()} for split in self.splits}
 
-    def __call__(self, params) -> dict:
+    def __call__(self, params, method=None) -> dict:
         return {split: summarize_metrics(m, self.room_of_scene)
-                for split, m in self.episode_metrics(params).items()}
+                for split, m in self.episode_metrics(params, method).items()}
 
 
 def summarize_metrics(metrics: dict[str, np.ndarray], room_of_scene) -> dict:

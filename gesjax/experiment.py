@@ -33,6 +33,11 @@ class TrainConfig:
 
     room_type: str = field(default="kitchen", metadata={"help": f"one of {ROOM_TYPES} or 'all'"})
     method: str = field(default="referencing", metadata={"help": f"one of {METHODS}"})
+    methods: str = field(default="", metadata={
+        "help": "train several methods side by side in one jit, e.g. baseline,referencing "
+                "(replaces --method; with --seeds every method x seed; one device only). Each "
+                "(method, seed) gets its own ordinary run dir: --run-dir with {method} and {seed} "
+                "in it, or BASE/{method}-seed{N} under --run-dir BASE"})
     total_steps: int | None = field(default=None, metadata={
         "help": "env steps of the whole run (GPU: 10M as the paper; CPU: a few minutes' worth)"})
     num_envs: int | None = field(default=None, metadata={"help": "parallel envs (GPU 1024, CPU 16)"})
@@ -112,14 +117,29 @@ def validate(cfg: TrainConfig) -> None:
         raise SystemExit("--eval-every, --eval-episodes-per-scene and --max-chunks must be >= 0")
     if cfg.seeds:
         parse_seeds(cfg.seeds)
-        check_one_device(cfg)
+    if cfg.methods:
+        parse_methods(cfg.methods)
+    check_one_device(cfg)
 
 
 def check_one_device(cfg: TrainConfig) -> None:
-    """--seeds batches every seed on one device: no --num-devices > 1, no --distributed."""
-    if cfg.seeds and (cfg.num_devices > 1 or cfg.distributed):
-        raise SystemExit("--seeds trains every seed on one device: it cannot be combined with "
-                         "--num-devices > 1 or --distributed; train the seeds one at a time instead")
+    """--seeds / --methods batch every run on one device: no --num-devices > 1, no --distributed."""
+    if (cfg.seeds or cfg.methods) and (cfg.num_devices > 1 or cfg.distributed):
+        flag = "--seeds" if cfg.seeds else "--methods"
+        raise SystemExit(f"{flag} trains every run on one device: it cannot be combined with "
+                         "--num-devices > 1 or --distributed; train the runs one at a time instead")
+
+
+def parse_methods(text: str) -> list[str]:
+    """``--methods baseline,referencing`` as distinct known methods, or a clear error."""
+    names = [p.strip() for p in text.split(",")]
+    unknown = [n for n in names if n not in METHODS]
+    if unknown:
+        raise SystemExit(f"--methods: unknown method(s) {unknown}; expected some of {', '.join(METHODS)}")
+    repeated = sorted({n for n in names if names.count(n) > 1})
+    if repeated:
+        raise SystemExit(f"--methods: duplicate method(s) {repeated}")
+    return names
 
 
 def parse_seeds(text: str) -> list[int]:
@@ -137,10 +157,14 @@ def parse_seeds(text: str) -> list[int]:
 
 # ----- building the pieces ---------------------------------------------------------------
 
-def env_config(cfg: TrainConfig, split: str = "train", num_envs: int | None = None) -> EnvConfig:
+def env_config(cfg: TrainConfig, split: str = "train", num_envs: int | None = None,
+               batch_methods=None) -> EnvConfig:
+    """The env of a run; ``batch_methods``: every method of a batch that trains several
+    side by side (each env keeps its own in its state)."""
     return EnvConfig(room_type=cfg.room_type, split=split, method=cfg.method,
                      resolution=cfg.resolution, num_envs=num_envs or cfg.num_envs,
-                     gesture_bank=cfg.gesture_bank)
+                     gesture_bank=cfg.gesture_bank,
+                     batch_methods=tuple(batch_methods) if batch_methods else None)
 
 
 def policy_config(cfg: TrainConfig) -> PolicyConfig:
@@ -201,14 +225,14 @@ def enable_compilation_cache() -> None:
     jax.config.update("jax_persistent_cache_min_compile_time_secs", 1.0)
 
 
-def build_trainer(cfg: TrainConfig, mesh=None):
-    """(env, policy, trainer) of a resolved config.
+def build_trainer(cfg: TrainConfig, mesh=None, batch_methods=None):
+    """(env, policy, trainer) of a resolved config (``batch_methods``: see ``env_config``).
 
     JAX's trace caches are cleared first: what was traced before in this process changes the
     names inside the lowered program, so without this a second identical build in one process
     (a resumed piece, the next seed, a test) would miss the persistent compilation cache."""
     jax.clear_caches()
-    env = GesThorEnv(env_config(cfg))
+    env = GesThorEnv(env_config(cfg, batch_methods=batch_methods))
     policy = make_policy(policy_config(cfg))
     trainer = make_trainer(env_fns(env), policy, ppo_config(cfg), mesh=mesh,
                            run_config=run_config_record(cfg))

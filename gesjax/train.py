@@ -7,13 +7,15 @@ writes a run directory (``gesjax.runs``) with ``config.json``, ``metrics.jsonl``
 Defaults depend on the machine: on a CPU a small run that finishes in minutes; on a GPU
 the paper's 10M-step budget at 64×64. ``--resume RUN_DIR`` continues a run exactly where its
 last checkpoint stopped (parameters, Adam state, RNG, env states and step). ``--seeds 1,2,3``
-trains several seeds in one jit (vmapped, one compile), each into its own ordinary run dir.
+and ``--methods baseline,referencing`` train several runs in one jit (one compile), each into
+its own ordinary run dir.
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import functools
 import json
 import sys
 import time
@@ -23,11 +25,12 @@ import jax
 
 from gesjax.evaluation import split_evaluator
 from gesjax.experiment import (CHECKPOINT_NAME, TrainConfig, build_trainer, check_one_device,
-                               config_from_dict, device_mesh, enable_compilation_cache, parse_seeds,
-                               resolve_defaults, validate)
+                               config_from_dict, device_mesh, enable_compilation_cache, parse_methods,
+                               parse_seeds, resolve_defaults, run_config_record, validate)
 from gesjax.ppo.seeds import SeedBatch
 from gesjax.ppo.trainer import NonFiniteLossError
 from gesjax.report import table2, to_markdown
+from gesjax.sim import METHODS
 from gesjax.runs import MetricsLog, format_duration, read_config, run_name, write_json_atomic
 
 
@@ -125,14 +128,34 @@ def is_seed_group(resume: str) -> bool:
                              and any((d / "config.json").is_file() for d in path.iterdir()))
 
 
-def seed_run_dirs(cfg: TrainConfig, seeds: list[int]) -> list[Path]:
-    """Run dirs of a new seed batch: {seed} filled into --run-dir, BASE/seed{N}, or the default names."""
+def batch_members(cfg: TrainConfig) -> list[tuple[str, int]]:
+    """(method, seed) of every run of a new batch: --methods × --seeds (each defaulting to
+    --method / --seed)."""
+    methods = parse_methods(cfg.methods) if cfg.methods else [cfg.method]
+    seeds = parse_seeds(cfg.seeds) if cfg.seeds else [cfg.seed]
+    return [(m, s) for m in methods for s in seeds]
+
+
+def method_slug(method: str) -> str:
+    return method.replace("+", "-")
+
+
+def batch_run_dirs(cfg: TrainConfig, members: list[tuple[str, int]]) -> list[Path]:
+    """Run dirs of a new batch: {method}/{seed} filled into --run-dir, BASE/seed{N} (one
+    method) or BASE/{method}-seed{N} (several), or the default names."""
+    several = len({m for m, _ in members}) > 1
     if not cfg.run_dir:
         when = time.time()
-        return [Path("runs") / run_name(cfg.room_type, cfg.method, s, when) for s in seeds]
-    if "{seed}" in cfg.run_dir:
-        return [Path(cfg.run_dir.replace("{seed}", str(s))) for s in seeds]
-    return [Path(cfg.run_dir) / f"seed{s}" for s in seeds]
+        return [Path("runs") / run_name(cfg.room_type, m, s, when) for m, s in members]
+    if "{seed}" in cfg.run_dir or "{method}" in cfg.run_dir:
+        missing = [k for k, needed in (("{method}", several), ("{seed}", len({s for _, s in members}) > 1))
+                   if needed and k not in cfg.run_dir]
+        if missing:
+            raise SystemExit(f"--run-dir {cfg.run_dir}: a batch of several runs needs {' and '.join(missing)} "
+                             "in the pattern (or give a base dir)")
+        return [Path(cfg.run_dir.replace("{method}", method_slug(m)).replace("{seed}", str(s)))
+                for m, s in members]
+    return [Path(cfg.run_dir) / (f"{method_slug(m)}-seed{s}" if several else f"seed{s}") for m, s in members]
 
 
 def group_resume_dirs(resume: str) -> list[Path]:
@@ -142,40 +165,61 @@ def group_resume_dirs(resume: str) -> list[Path]:
     return sorted((d for d in base.iterdir() if (d / "config.json").is_file()), key=lambda d: d.name)
 
 
+#: What the runs of one batch may differ in (everything else is one compiled program).
+PER_RUN = ("seed", "method", "run_dir", "resume", "seeds", "methods")
+
+
 def prepare_seed_runs(cfg: TrainConfig) -> tuple[list[Run], bool]:
-    """(one Run per seed, resuming?) for --seeds or a seed-group --resume; the seeds' configs
-    must agree in everything but the seed and the run dir."""
+    """(one Run per method and seed, resuming?) for --seeds / --methods or a group --resume;
+    the runs' configs must agree in everything but the method, seed and run dir."""
     if cfg.resume:
-        if cfg.seeds:
-            raise SystemExit("--seeds starts new runs; --resume takes the seeds from the run dirs")
+        if cfg.seeds or cfg.methods:
+            raise SystemExit("--seeds/--methods start new runs; --resume takes them from the run dirs")
         runs = [Run(*prepare_run_dir(dataclasses.replace(cfg, resume=str(d)))[:2])
                 for d in group_resume_dirs(cfg.resume)]
-        seeds = [r.cfg.seed for r in runs]
-        if len(set(seeds)) < len(seeds):
-            raise SystemExit(f"--resume {cfg.resume}: the run dirs repeat a seed ({seeds})")
-        shared = lambda c: {k: v for k, v in dataclasses.asdict(c).items() if k not in ("seed", "run_dir", "resume")}
+        members = [(r.cfg.method, r.cfg.seed) for r in runs]
+        if len(set(members)) < len(members):
+            raise SystemExit(f"--resume {cfg.resume}: the run dirs repeat a method and seed ({members})")
+        shared = lambda c: {k: v for k, v in dataclasses.asdict(c).items() if k not in PER_RUN}
         for r in runs[1:]:
             diff = sorted(k for k, v in shared(r.cfg).items() if shared(runs[0].cfg)[k] != v)
             if diff:
                 raise SystemExit(f"--resume {cfg.resume}: {r.dir} and {runs[0].dir} differ in {', '.join(diff)}; "
-                                 "a seed batch must share every setting but the seed")
-        validate(dataclasses.replace(runs[0].cfg, seeds=",".join(map(str, seeds))))
+                                 "a batch must share every setting but the method and seed")
+        validate(dataclasses.replace(runs[0].cfg, seeds=",".join(sorted({str(s) for _, s in members}))))
         return runs, True
-    seeds = parse_seeds(cfg.seeds)
-    dirs = seed_run_dirs(cfg, seeds)
+    members = batch_members(cfg)
+    dirs = batch_run_dirs(cfg, members)
     for d in dirs:
         if (d / "config.json").exists():
             raise SystemExit(f"{d} already holds a run; use --resume to continue it or choose another --run-dir")
-    runs = [Run(*prepare_run_dir(dataclasses.replace(cfg, seed=s, seeds="", run_dir=str(d)))[:2])
-            for s, d in zip(seeds, dirs)]
+    runs = [Run(*prepare_run_dir(dataclasses.replace(cfg, method=m, seed=s, seeds="", methods="",
+                                                     run_dir=str(d)))[:2])
+            for (m, s), d in zip(members, dirs)]
     return runs, False
 
 
+def batch_engine(runs: list[Run]):
+    """(policy, trainer, SeedBatch) of a batch: one env holding every method of the runs,
+    each run's envs starting under its own method and checkpointing under its own config."""
+    methods = tuple(dict.fromkeys(r.cfg.method for r in runs))
+    seeds = [r.cfg.seed for r in runs]
+    if len(methods) == 1:
+        _, policy, trainer = build_trainer(runs[0].cfg)
+        return policy, trainer, SeedBatch(trainer, seeds)
+    _, policy, trainer = build_trainer(runs[0].cfg, batch_methods=methods)
+    return policy, trainer, SeedBatch(
+        trainer, seeds, env_args=[{"method": METHODS.index(r.cfg.method)} for r in runs],
+        run_configs=[run_config_record(r.cfg) for r in runs],
+        labels=[f"{r.cfg.method} seed {r.cfg.seed}" for r in runs])
+
+
 def resume_hint(cfg: TrainConfig, runs: list[Run]) -> str:
-    if not cfg.seeds and not (cfg.resume and is_seed_group(cfg.resume)):
+    if not (cfg.seeds or cfg.methods) and not (cfg.resume and is_seed_group(cfg.resume)):
         return str(runs[0].dir)
     base = {r.dir.parent for r in runs}
-    if cfg.run_dir and "{seed}" not in cfg.run_dir and not cfg.resume and len(base) == 1:
+    pattern = cfg.run_dir and ("{seed}" in cfg.run_dir or "{method}" in cfg.run_dir)
+    if cfg.run_dir and not pattern and not cfg.resume and len(base) == 1:
         return str(base.pop())
     return cfg.resume if cfg.resume else ",".join(str(r.dir) for r in runs)
 
@@ -199,7 +243,7 @@ def main(argv=None) -> int:
     check_one_device(cfg)
     if cfg.distributed:
         jax.distributed.initialize()
-    batched = bool(cfg.seeds) or bool(cfg.resume and is_seed_group(cfg.resume))
+    batched = bool(cfg.seeds or cfg.methods) or bool(cfg.resume and is_seed_group(cfg.resume))
     if not cfg.resume:
         cfg = resolve_defaults(cfg)
         validate(cfg)
@@ -207,11 +251,11 @@ def main(argv=None) -> int:
         runs, resuming = prepare_seed_runs(cfg)
         dirs = ", ".join(str(r.dir) for r in runs)
         print(f"gesjax.train on {jax.default_backend()} ({jax.device_count()} device(s)); "
-              f"{len(runs)} seeds batched in one jit; run dirs {dirs}")
-        print(json.dumps({**dataclasses.asdict(runs[0].cfg), "seed": [r.cfg.seed for r in runs],
+              f"{len(runs)} runs batched in one jit; run dirs {dirs}")
+        print(json.dumps({**dataclasses.asdict(runs[0].cfg), "method": [r.cfg.method for r in runs],
+                          "seed": [r.cfg.seed for r in runs],
                           "run_dir": [str(r.dir) for r in runs]}, indent=2))
-        _, policy, trainer = build_trainer(runs[0].cfg)
-        engine = SeedBatch(trainer, [r.cfg.seed for r in runs])
+        policy, trainer, engine = batch_engine(runs)
     else:
         cfg_one, run_dir, resuming = prepare_run_dir(cfg)
         runs = [Run(cfg_one, run_dir)]
@@ -220,7 +264,9 @@ def main(argv=None) -> int:
         _, policy, trainer = build_trainer(cfg_one, mesh=device_mesh(cfg_one))
         engine = OneSeed(trainer, cfg_one.seed)
     head = runs[0].cfg
-    prefix = (lambda r: f"seed {r.cfg.seed}: ") if batched else (lambda r: "")
+    several_methods = len({r.cfg.method for r in runs}) > 1
+    prefix = ((lambda r: f"{r.cfg.method} seed {r.cfg.seed}: ") if several_methods else
+              (lambda r: f"seed {r.cfg.seed}: ") if batched else (lambda r: ""))
     if resuming:
         try:
             ts = engine.load([r.checkpoint for r in runs])
@@ -245,10 +291,14 @@ def main(argv=None) -> int:
             r.log.append({"step": m["env_steps"], "time/compile_s": compile_s, **m})
             print(prefix(r) + progress_line(m, total, time.perf_counter() - start), flush=True)
 
-    # One evaluator (one compile) for every seed; actions sampled with evaluate's default seed 0,
-    # so these numbers equal `python -m gesjax.evaluate` on the same split.
-    evaluators = ([split_evaluator(head, policy, head.eval_split, head.eval_episodes_per_scene)] * len(runs)
-                  if head.eval_episodes_per_scene else None)
+    # One evaluator (one compile) for every run, each under its own method; actions sampled with
+    # evaluate's default seed 0, so these numbers equal `python -m gesjax.evaluate` on the same split.
+    if head.eval_episodes_per_scene:
+        evaluate_split = split_evaluator(head, policy, head.eval_split, head.eval_episodes_per_scene,
+                                         methods=tuple(dict.fromkeys(r.cfg.method for r in runs)))
+        evaluators = [functools.partial(evaluate_split, method=r.cfg.method) for r in runs]
+    else:
+        evaluators = None
     remaining = trainer.cfg.num_chunks - int(engine.split(ts)[0].update) // trainer.cfg.num_updates_per_chunk
     finishes = not cfg.max_chunks or cfg.max_chunks >= remaining
     if not finishes:

@@ -6,7 +6,8 @@
 Resumable: each run lives in ``--runs-dir/{room}__{method}__{seed}``; a run that has not
 finished is continued with ``--resume``, and an evaluated run is skipped. The unfinished seeds
 of one room and method train together in one jit (``gesjax.train --seeds``; ``--seed-batch``
-sets how many at once, 1 trains them one at a time). Training for one
+sets how many at once, 1 trains them one at a time), and with ``--method-batch 0`` so do the
+methods of one room (``--methods``: one compile per room). Training for one
 run stops (at a checkpoint, ``--max-chunks``) when the wall-clock budget is spent, so the
 work spreads over several device commands and sessions. Each finished run is evaluated on
 the device right away (train / val / test episode sets), so the small ``results.json`` files
@@ -38,6 +39,12 @@ def run_name(room: str, method: str, seed: int) -> str:
     return f"{room}__{method.replace('+', '-')}__{seed}"
 
 
+def batches(items: list, size: int) -> list[list]:
+    """The items in consecutive batches of ``size`` (0: all in one batch)."""
+    size = size or len(items)
+    return [items[i:i + size] for i in range(0, len(items), size)]
+
+
 def run_finished(run_dir: Path) -> bool:
     """True when the run's logged steps reached all the updates its total steps allow."""
     cfg = read_config(run_dir)
@@ -46,48 +53,62 @@ def run_finished(run_dir: Path) -> bool:
     return logged_step(run_dir) >= target
 
 
-def seed_batches(seeds: list[int], size: int) -> list[list[int]]:
-    """The seeds in consecutive batches of ``size`` (0: all in one batch)."""
-    size = size or len(seeds)
-    return [seeds[i:i + size] for i in range(0, len(seeds), size)]
-
-
 def logged_step(run_dir: Path) -> int:
     """The last env step in the run's metrics log (0 before the first chunk)."""
     return max((r.get("step", 0) for r in MetricsLog(run_dir).rows()), default=0)
 
 
-def train_command(room: str, method: str, seeds: list[int], dirs: dict, args) -> list[str]:
-    """``gesjax.train`` arguments that start (or continue) the runs of ``seeds`` in one call:
-    --seeds with a {seed} run-dir pattern for several, the plain --seed/--resume for one."""
+def fresh_groups(members: list[tuple[str, int]]) -> list[tuple[list[str], list[int]]]:
+    """Unstarted (method, seed) runs as (methods, seeds) products, each one ``gesjax.train``
+    call: methods that still need the same seeds go together."""
+    by_seeds: dict[tuple[int, ...], list[str]] = {}
+    for method in dict.fromkeys(m for m, _ in members):
+        by_seeds.setdefault(tuple(s for m, s in members if m == method), []).append(method)
+    return [(methods, list(seeds)) for seeds, methods in by_seeds.items()]
+
+
+def start_command(room: str, methods: list[str], seeds: list[int], runs: Path, args) -> list[str]:
+    """``gesjax.train`` arguments that start the runs methods × seeds together in one jit
+    (--methods/--seeds with a {method}/{seed} run-dir pattern, or the plain flags for one)."""
     chunks = ["--max-chunks", str(args.chunks_per_call)] if args.chunks_per_call else []
-    if (dirs[seeds[0]] / "config.json").is_file():
-        return ["--resume", ",".join(str(dirs[s]) for s in seeds)] + chunks
-    which = (["--seed", str(seeds[0]), "--run-dir", str(dirs[seeds[0]])] if len(seeds) == 1 else
-             ["--seeds", ",".join(map(str, seeds)),
-              "--run-dir", str(dirs[seeds[0]].parent / run_name(room, method, "{seed}"))])
-    return (["--room-type", room, "--method", method, "--total-steps", str(args.total_steps),
+    if len(methods) == 1 and len(seeds) == 1:
+        which = ["--method", methods[0], "--seed", str(seeds[0]),
+                 "--run-dir", str(runs / run_name(room, methods[0], seeds[0]))]
+    else:
+        which = (["--methods" if len(methods) > 1 else "--method", ",".join(methods)]
+                 + ["--seeds", ",".join(map(str, seeds))]
+                 + ["--run-dir", str(runs / f"{room}__{{method}}__{{seed}}")])
+    return (["--room-type", room, "--total-steps", str(args.total_steps),
              "--eval-episodes-per-scene", "0"] + which + args.train_args + chunks)
 
 
-def train_seeds(runs: Path, room: str, method: str, seeds: list[int], args, deadline: float) -> list[int]:
-    """Train (or continue) the runs of ``seeds`` side by side until they finish or the
-    deadline; returns the seeds whose runs have finished. Fresh runs start together; started
-    runs continue together when they stopped at the same step."""
-    dirs = {s: runs / run_name(room, method, s) for s in seeds}
-    started = lambda s: (dirs[s] / "config.json").is_file()
-    finished = lambda: [s for s in seeds if started(s) and run_finished(dirs[s])]
+def resume_command(dirs: list[Path], args) -> list[str]:
+    chunks = ["--max-chunks", str(args.chunks_per_call)] if args.chunks_per_call else []
+    return ["--resume", ",".join(map(str, dirs))] + chunks
+
+
+def train_members(runs: Path, room: str, members: list[tuple[str, int]], args,
+                  deadline: float) -> list[tuple[str, int]]:
+    """Train (or continue) the (method, seed) runs side by side until they finish or the
+    deadline; returns those whose runs have finished. Fresh runs start together (every
+    method with the same pending seeds in one call); started runs continue together when
+    they stopped at the same step."""
+    dirs = {ms: runs / run_name(room, *ms) for ms in members}
+    started = lambda ms: (dirs[ms] / "config.json").is_file()
+    finished = lambda: [ms for ms in members if started(ms) and run_finished(dirs[ms])]
     while time.time() < deadline:
-        pending = [s for s in seeds if s not in finished()]
+        pending = [ms for ms in members if ms not in finished()]
         if not pending:
             break
-        groups = [[s for s in pending if not started(s)]]
-        for step in sorted({logged_step(dirs[s]) for s in pending if started(s)}):
-            groups.append([s for s in pending if started(s) and logged_step(dirs[s]) == step])
-        for group in (g for g in groups if g):
+        calls = [start_command(room, methods, seeds, runs, args)
+                 for methods, seeds in fresh_groups([ms for ms in pending if not started(ms)])]
+        for step in sorted({logged_step(dirs[ms]) for ms in pending if started(ms)}):
+            calls.append(resume_command([dirs[ms] for ms in pending
+                                         if started(ms) and logged_step(dirs[ms]) == step], args))
+        for call in calls:
             if time.time() >= deadline:
                 break
-            train.main(train_command(room, method, group, dirs, args))
+            train.main(call)
         if not args.chunks_per_call:
             break
     return finished()
@@ -135,6 +156,9 @@ def main(argv=None) -> int:
     p.add_argument("--seed-batch", type=int, default=0,
                    help="train this many seeds of one room and method together in one jit "
                         "(gesjax.train --seeds); 0: all of them, 1: one at a time")
+    p.add_argument("--method-batch", type=int, default=1,
+                   help="train this many methods of one room together in one jit (gesjax.train "
+                        "--methods: one compile for all of them); 0: all of them")
     p.add_argument("--total-steps", type=int, default=10_000_000)
     p.add_argument("--episodes-per-scene", type=int, default=250)
     p.add_argument("--eval-batch-size", type=int, default=256,
@@ -150,8 +174,8 @@ def main(argv=None) -> int:
                    help="after '--': more flags for python -m gesjax.train (e.g. --num-envs 2048)")
     args = p.parse_args(argv)
     args.train_args = [a for a in args.train_args if a != "--"]
-    if args.seed_batch < 0:
-        p.error(f"--seed-batch must be >= 0, got {args.seed_batch}")
+    if args.seed_batch < 0 or args.method_batch < 0:
+        p.error(f"--seed-batch and --method-batch must be >= 0, got {args.seed_batch}, {args.method_batch}")
     if len(set(args.seeds)) < len(args.seeds):
         p.error(f"--seeds must be distinct, got {args.seeds}")
     runs, results = Path(args.runs_dir), Path(args.results_dir)
@@ -159,18 +183,19 @@ def main(argv=None) -> int:
     deadline = time.time() + args.budget_seconds
     if not args.aggregate_only:
         for room in args.rooms:
-            for method in args.methods:
-                todo = [s for s in args.seeds
-                        if not (results / run_name(room, method, s) / "results.json").is_file()]
-                for batch in seed_batches(todo, args.seed_batch):
+            for method_group in batches(list(args.methods), args.method_batch):
+                for seed_group in batches(list(args.seeds), args.seed_batch):
+                    todo = [(m, s) for m in method_group for s in seed_group
+                            if not (results / run_name(room, m, s) / "results.json").is_file()]
+                    if not todo:
+                        continue
                     if time.time() >= deadline:
-                        print(f"budget spent; next: {run_name(room, method, batch[0])}")
+                        print(f"budget spent; next: {run_name(room, *todo[0])}")
                         aggregate(results)
                         return 0
-                    done = train_seeds(runs, room, method, batch, args, deadline)
-                    if done:  # every finished seed by one compiled evaluator
-                        evaluate.main(["--run-dir", ",".join(str(runs / run_name(room, method, s))
-                                                             for s in done),
+                    done = train_members(runs, room, todo, args, deadline)
+                    if done:  # every finished run by one compiled evaluator
+                        evaluate.main(["--run-dir", ",".join(str(runs / run_name(room, *ms)) for ms in done),
                                        "--split", ",".join(SPLITS),
                                        "--episodes-per-scene", str(args.episodes_per_scene),
                                        "--batch-size", str(args.eval_batch_size),

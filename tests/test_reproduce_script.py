@@ -1,7 +1,7 @@
-"""scripts/reproduce_paper.py end to end on a tiny CPU budget: train two seeds together in one
-jit, in two calls (resumed across the budget), evaluate the finished seeds together (one
-evaluator, all three splits), and build both tables; and how seeds are split into
-batches and commands."""
+"""scripts/reproduce_paper.py end to end on a tiny CPU budget: train two methods together in
+one jit, in two calls (resumed across the budget), evaluate the finished runs together (one
+evaluator, every split, each run under its own method), and build both tables; and how
+methods and seeds are split into batches and commands."""
 
 import importlib.util
 import json
@@ -30,43 +30,57 @@ def test_reproduce_paper_tiny(tmp_path, monkeypatch):
         evaluated.append(argv[argv.index("--run-dir") + 1])
         return real_evaluate(argv)
     monkeypatch.setattr(script.evaluate, "main", evaluate)
-    common = ["--rooms", "kitchen", "--methods", "referencing", "--seeds", "1", "2",
-              "--total-steps", "128", "--episodes-per-scene", "1",
+    common = ["--rooms", "kitchen", "--methods", "baseline", "referencing", "--method-batch", "0",
+              "--seeds", "1", "--total-steps", "128", "--episodes-per-scene", "1",
               "--runs-dir", str(tmp_path / "runs"), "--results-dir", str(tmp_path / "results")]
-    # The first call trains one chunk of two of both seeds in one batch and runs out of budget.
+    # The first call trains one chunk of two of both methods in one batch and runs out of budget.
     assert script.main(common + ["--chunks-per-call", "1", "--budget-seconds", "10"] + TINY_TRAIN) == 0
-    runs = [tmp_path / "runs" / f"kitchen__referencing__{s}" for s in (1, 2)]
-    assert len(calls) == 1 and calls[0][calls[0].index("--seeds") + 1] == "1,2"
-    for run in runs:
+    runs = [tmp_path / "runs" / f"kitchen__{m}__1" for m in ("baseline", "referencing")]
+    assert len(calls) == 1 and calls[0][calls[0].index("--methods") + 1] == "baseline,referencing"
+    for run, method in zip(runs, ("baseline", "referencing")):
         assert (run / "checkpoints" / "latest.npz").is_file() and not script.run_finished(run)
-        assert json.loads((run / "config.json").read_text())["seed"] == int(run.name[-1])
+        assert json.loads((run / "config.json").read_text())["method"] == method
     assert not evaluated and not (tmp_path / "results" / "kitchen__referencing__1").exists()
     # The second call resumes both together, finishes, evaluates each and writes the tables.
     assert script.main(common + ["--chunks-per-call", "1"] + TINY_TRAIN) == 0
     assert calls[1][:2] == ["--resume", ",".join(map(str, runs))] and len(calls) == 2
     assert evaluated == [",".join(map(str, runs))] and all(script.run_finished(run) for run in runs)
-    for seed in (1, 2):
-        results = json.loads((tmp_path / "results" / f"kitchen__referencing__{seed}" / "results.json").read_text())
-        assert set(results["splits"]) == {"train", "val", "test"} and results["train_seed"] == seed
-        assert results["splits"]["test"]["episodes"] == 5
+    summaries = {}
+    for method in ("baseline", "referencing"):
+        results = json.loads((tmp_path / "results" / f"kitchen__{method}__1" / "results.json").read_text())
+        assert set(results["splits"]) == {"train", "val", "test"} and results["train_seed"] == 1
+        assert results["method"] == method and results["splits"]["test"]["episodes"] == 5
+        summaries[method] = results["splits"]["train"]["summary"]
     table2 = (tmp_path / "results" / "table2.md").read_text()
     assert "| referencing | Kitchen |" in table2 and "19.2" in table2  # beside the paper's SR@1
+    assert "| baseline | Kitchen |" in table2 and "11.5" in table2
     assert "± 0.0" in (tmp_path / "results" / "table1.md").read_text()
 
 
-def test_seed_batches_and_commands(tmp_path):
+def test_batches_and_commands(tmp_path):
     script = _script()
-    assert script.seed_batches([1, 2, 3], 0) == [[1, 2, 3]]
-    assert script.seed_batches([1, 2, 3], 2) == [[1, 2], [3]]
-    assert script.seed_batches([1, 2, 3], 1) == [[1], [2], [3]]
+    assert script.batches([1, 2, 3], 0) == [[1, 2, 3]]
+    assert script.batches([1, 2, 3], 2) == [[1, 2], [3]]
+    assert script.batches([1, 2, 3], 1) == [[1], [2], [3]]
+    # Methods that still need the same seeds start in one call; others in their own.
+    assert script.fresh_groups([("baseline", 1), ("baseline", 2), ("referencing", 1),
+                                ("referencing", 2), ("intervention", 2)]) == [
+        (["baseline", "referencing"], [1, 2]), (["intervention"], [2])]
     args = SimpleNamespace(chunks_per_call=0, total_steps=128, train_args=["--num-envs", "4"])
-    dirs = {s: tmp_path / f"kitchen__baseline__{s}" for s in (1, 2)}
-    one = script.train_command("kitchen", "baseline", [1], dirs, args)
-    assert one[one.index("--seed") + 1] == "1" and one[one.index("--run-dir") + 1] == str(dirs[1])
-    assert "--seeds" not in one  # --seed-batch 1: the plain single-seed command, as before
-    two = script.train_command("kitchen", "baseline", [1, 2], dirs, args)
-    assert two[two.index("--seeds") + 1] == "1,2"
-    assert two[two.index("--run-dir") + 1] == str(tmp_path / "kitchen__baseline__{seed}")
-    dirs[1].mkdir()
-    (dirs[1] / "config.json").write_text("{}")
-    assert script.train_command("kitchen", "baseline", [1], dirs, args) == ["--resume", str(dirs[1])]
+    one = script.start_command("kitchen", ["baseline"], [1], tmp_path, args)
+    assert one[one.index("--seed") + 1] == "1" and "--seeds" not in one and "--methods" not in one
+    assert one[one.index("--run-dir") + 1] == str(tmp_path / "kitchen__baseline__1")
+    two = script.start_command("kitchen", ["baseline"], [1, 2], tmp_path, args)
+    assert two[two.index("--seeds") + 1] == "1,2" and two[two.index("--method") + 1] == "baseline"
+    assert two[two.index("--run-dir") + 1] == str(tmp_path / "kitchen__{method}__{seed}")
+    mixed = script.start_command("kitchen", ["baseline", "referencing+intervention"], [3], tmp_path, args)
+    assert mixed[mixed.index("--methods") + 1] == "baseline,referencing+intervention"
+    # The pattern names each run as run_name does ('+' becomes '-').
+    from gesjax.train import batch_run_dirs
+    from gesjax.experiment import TrainConfig
+    dirs = batch_run_dirs(TrainConfig(run_dir=str(tmp_path / "kitchen__{method}__{seed}")),
+                          [("baseline", 3), ("referencing+intervention", 3)])
+    assert dirs == [tmp_path / script.run_name("kitchen", m, 3) for m in ("baseline", "referencing+intervention")]
+    args.chunks_per_call = 2
+    assert script.resume_command([tmp_path / "a", tmp_path / "b"], args) == [
+        "--resume", f"{tmp_path / 'a'},{tmp_path / 'b'}", "--max-chunks", "2"]

@@ -1,6 +1,7 @@
-"""`python -m gesjax.train --seeds`: several seeds in one vmapped jit on a tiny CPU run (the
-tiny config of test_train_end_to_end) match the same seeds trained separately, resume exactly (as a batch and one seed alone), stop on a
-NaN seed keeping the last good checkpoints, and reject bad seed flags clearly."""
+"""`python -m gesjax.train --methods ... --seeds ...`: several methods and seeds in one vmapped
+jit on a tiny CPU run (the tiny config of test_train_end_to_end) match the same runs trained
+separately, resume exactly (as a batch and one run alone), stop on a NaN run keeping the last
+good checkpoints, and reject bad seed and method flags clearly."""
 
 import json
 import shutil
@@ -12,9 +13,11 @@ import pytest
 
 from gesjax import train
 from gesjax.experiment import CHECKPOINT_NAME, build_trainer, config_from_dict
+from gesjax.ppo.checkpoint import read_config as read_checkpoint_config
 from gesjax.ppo.seeds import SeedBatch, check_seeds
 from gesjax.ppo.trainer import NonFiniteLossError
 from gesjax.runs import MetricsLog
+from gesjax.sim import METHODS
 
 TINY = ["--room-type", "kitchen", "--method", "referencing", "--total-steps", "128",
         "--num-envs", "4", "--num-steps", "16", "--num-minibatches", "2",
@@ -23,19 +26,25 @@ TINY = ["--room-type", "kitchen", "--method", "referencing", "--total-steps", "1
 TIMING = ("charts/SPS", "time/compile_s")
 
 
+MEMBERS = [("baseline", 1), ("baseline", 2), ("referencing", 1), ("referencing", 2)]
+
+
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
-    """CLI: a batch of seeds 1, 2 stopped after one chunk and resumed by its base dir; seed 1
-    trained alone; seed 2's dir of the stopped batch resumed alone. In process: the same batch
-    uninterrupted (a SeedBatch, reused by the NaN test)."""
+    """CLI: a batch of baseline and referencing × seeds 1, 2 stopped after one chunk and
+    resumed by its base dir; referencing seed 1 trained alone; baseline seed 2's dir of the
+    stopped batch resumed alone. In process: the same batch uninterrupted (a SeedBatch,
+    reused by the NaN test)."""
     root = tmp_path_factory.mktemp("seeds")
-    assert train.main(TINY + ["--seeds", "1,2", "--run-dir", str(root / "split"), "--max-chunks", "1"]) == 0
-    shutil.copytree(root / "split" / "seed2", root / "single2")
+    assert train.main(TINY + ["--methods", "baseline,referencing", "--seeds", "1,2",
+                              "--run-dir", str(root / "split"), "--max-chunks", "1"]) == 0
+    shutil.copytree(root / "split" / "baseline-seed2", root / "single2")
     assert train.main(["--resume", str(root / "split")]) == 0
     assert train.main(TINY + ["--seed", "1", "--run-dir", str(root / "single1")]) == 0
     assert train.main(["--resume", str(root / "single2")]) == 0
-    cfg = config_from_dict(json.loads((root / "single1" / "config.json").read_text()))
-    batch = SeedBatch(build_trainer(cfg)[2], [1, 2])
+    dirs = [root / "split" / f"{m}-seed{s}" for m, s in MEMBERS]
+    runs = [train.Run(config_from_dict(json.loads((d / "config.json").read_text())), d) for d in dirs]
+    _, _, batch = train.batch_engine(runs)
     ts, history = batch.train(batch.init())
     return root, batch, jax.device_get(ts), history
 
@@ -69,51 +78,61 @@ def _in_process(history, i):
     return [{k: v for k, v in chunk[i].items() if k not in TIMING} for chunk in history]
 
 
-def test_batched_seeds_match_separate_runs(runs):
-    """Seed 1 against its own single run; seed 2 against its batch checkpoint resumed alone."""
+def test_batched_runs_match_separate_runs(runs):
+    """Referencing seed 1 against its own single run; baseline seed 2 against its batch
+    checkpoint resumed alone (a plain baseline env, which synthesizes no gesture)."""
     root = runs[0]
-    for seed in (1, 2):
-        _assert_rows(_rows(root / "split" / f"seed{seed}"), _rows(root / f"single{seed}"))
-        got, want = _arrays(root / "split" / f"seed{seed}"), _arrays(root / f"single{seed}")
+    for member, single in (("referencing-seed1", "single1"), ("baseline-seed2", "single2")):
+        _assert_rows(_rows(root / "split" / member), _rows(root / single))
+        got, want = _arrays(root / "split" / member), _arrays(root / single)
         assert got.keys() == want.keys()
         for k in want:
             np.testing.assert_allclose(got[k], want[k], rtol=1e-4, atol=1e-6, err_msg=k)
-    # The two seeds really differ (a batch that ran one seed twice would fail here).
-    assert _rows(root / "single1")[0]["losses/loss"] != _rows(root / "single2")[0]["losses/loss"]
+    # The runs really differ: seeds, and methods with one seed (a batch that ran one member
+    # several times, or showed every member the same gestures, would fail here).
+    loss = {d: _rows(root / "split" / d)[0]["losses/loss"] for d in
+            ("baseline-seed1", "baseline-seed2", "referencing-seed1", "referencing-seed2")}
+    assert len(set(loss.values())) == 4, loss
 
 
-def test_each_seed_writes_an_ordinary_run_dir(runs):
+def test_each_run_writes_an_ordinary_run_dir(runs):
     root = runs[0]
-    assert sorted(p.name for p in (root / "split").iterdir()) == ["seed1", "seed2"]
-    for seed in (1, 2):
-        run = root / "split" / f"seed{seed}"
+    assert sorted(p.name for p in (root / "split").iterdir()) == [f"{m}-seed{s}" for m, s in MEMBERS]
+    for method, seed in MEMBERS:
+        run = root / "split" / f"{method}-seed{seed}"
         config = json.loads((run / "config.json").read_text())
-        assert (config["seed"], config["seeds"], config["run_dir"]) == (seed, "", str(run))
+        assert (config["method"], config["seed"], config["seeds"], config["methods"],
+                config["run_dir"]) == (method, seed, "", "", str(run))
         assert [r["step"] for r in MetricsLog(run).rows()] == [64, 128]
         assert (run / "metrics.csv").read_text().splitlines()[0].startswith("step,")
+        # Each checkpoint records its own method (so the run resumes or evaluates alone).
+        assert read_checkpoint_config(str(run / CHECKPOINT_NAME))["method"] == method
 
 
 def test_resume_of_a_batch_matches_the_uninterrupted_batch(runs):
     root, batch, ts, history = runs
-    for i, seed in enumerate((1, 2)):
-        _assert_rows(_rows(root / "split" / f"seed{seed}"), _in_process(history, i), exact=True)
-        saved = _arrays(root / "split" / f"seed{seed}")
+    for i, (method, seed) in enumerate(MEMBERS):
+        run = root / "split" / f"{method}-seed{seed}"
+        _assert_rows(_rows(run), _in_process(history, i), exact=True)
+        saved = _arrays(run)
         one = batch.split(ts)[i]
         for path, leaf in jax.tree_util.tree_flatten_with_path(one)[0]:
             np.testing.assert_array_equal(saved[jax.tree_util.keystr(path)], leaf)
+        # Every env of the member runs under its own method.
+        assert set(np.asarray(one.runner.env_state.method).tolist()) == {METHODS.index(method)}
 
 
 def test_a_nan_seed_stops_the_batch_and_keeps_the_checkpoints(runs, tmp_path):
     root, batch, _, _ = runs
-    paths = [str(tmp_path / f"seed{s}.npz") for s in (1, 2)]
-    for s, p in zip((1, 2), paths):
-        shutil.copy(root / "split" / f"seed{s}" / CHECKPOINT_NAME, p)
+    paths = [str(tmp_path / f"{m}-seed{s}.npz") for m, s in MEMBERS]
+    for (m, s), p in zip(MEMBERS, paths):
+        shutil.copy(root / "split" / f"{m}-seed{s}" / CHECKPOINT_NAME, p)
     before = [open(p, "rb").read() for p in paths]
     ts = batch.load(paths)
-    assert ts.update.tolist() == [2, 2]
+    assert ts.update.tolist() == [2, 2, 2, 2]
     leaves = jax.tree.leaves(ts.params)
     bad = jax.tree.unflatten(jax.tree.structure(ts.params), [leaves[0].at[1].set(jnp.nan)] + leaves[1:])
-    with pytest.raises(NonFiniteLossError, match=r"non-finite seed 2 .*last good checkpoints kept at"):
+    with pytest.raises(NonFiniteLossError, match=r"non-finite baseline seed 2 .*last good checkpoints kept at"):
         batch.train(ts._replace(params=bad), num_chunks=1, checkpoint_paths=paths)
     assert [open(p, "rb").read() for p in paths] == before
 
@@ -124,11 +143,17 @@ def test_a_nan_seed_stops_the_batch_and_keeps_the_checkpoints(runs, tmp_path):
     (["--seeds", "1,,2"], "--seeds: expected comma-separated integers"),
     (["--seeds", "1,2", "--num-devices", "2"], "--seeds .* cannot be combined with --num-devices"),
     (["--seeds", "1,2", "--distributed"], "--seeds .* cannot be combined with --num-devices > 1 or --distributed"),
+    (["--methods", "baseline,pointing"], r"--methods: unknown method\(s\) \['pointing'\]"),
+    (["--methods", "baseline,baseline"], r"--methods: duplicate method\(s\) \['baseline'\]"),
+    (["--methods", "baseline,referencing", "--num-devices", "2"], "--methods .* cannot be combined"),
+    (["--methods", "baseline,referencing", "--seeds", "1,2", "--run-dir", "x/{seed}"],
+     r"needs \{method\} in the pattern"),
 ])
-def test_bad_seed_flags_fail_before_anything_is_written(argv, message, tmp_path):
+def test_bad_seed_flags_fail_before_anything_is_written(argv, message, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
     with pytest.raises(SystemExit, match=message):
-        train.main(argv + ["--run-dir", str(tmp_path / "run")])
-    assert not (tmp_path / "run").exists()
+        train.main(argv + ([] if "--run-dir" in argv else ["--run-dir", str(tmp_path / "run")]))
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_seed_batch_rejects_bad_seeds_and_a_mesh(runs):
@@ -144,14 +169,19 @@ def test_seed_batch_rejects_bad_seeds_and_a_mesh(runs):
     _, _, trainer = build_trainer(cfg, mesh=mesh)
     with pytest.raises(ValueError, match="cannot batch seeds of a Trainer with a mesh"):
         SeedBatch(trainer, [1, 2])
+    plain = runs[1].trainer
+    with pytest.raises(ValueError, match=r"1 env_args for 2 seeds \[1, 2\]"):
+        SeedBatch(plain, [1, 2], env_args=[{"method": 0}])
+    with pytest.raises(ValueError, match="members of a seed batch must be distinct"):
+        SeedBatch(plain, [1, 1], env_args=[{"method": 0}] * 2)
 
 
 def test_group_resume_refuses_mixed_runs(runs, tmp_path):
     root = runs[0]
-    with pytest.raises(SystemExit, match="--seeds starts new runs"):
+    with pytest.raises(SystemExit, match="--seeds/--methods start new runs"):
         train.main(["--resume", str(root / "split"), "--seeds", "1,2"])
-    with pytest.raises(SystemExit, match="repeat a seed"):
-        train.main(["--resume", f"{root / 'split' / 'seed1'},{root / 'single1'}"])
+    with pytest.raises(SystemExit, match="repeat a method and seed"):
+        train.main(["--resume", f"{root / 'split' / 'referencing-seed1'},{root / 'single1'}"])
     other = tmp_path / "other"
     shutil.copytree(root / "single2", other)
     config = json.loads((other / "config.json").read_text())

@@ -7,7 +7,7 @@ import pytest
 
 from gesjax.gestures import intervention, load_personas, persona_at, reference
 from gesjax.scenes import load_scenes
-from gesjax.sim import EnvConfig, GesThorEnv, methods
+from gesjax.sim import METHODS, EnvConfig, GesThorEnv, methods
 
 
 @pytest.fixture(scope="module")
@@ -84,3 +84,41 @@ def test_recorded_pointing_picks_the_closest_direction():
     assert float(recorded_pointing(rec, key, jnp.asarray([0.2, 3.0, 1.0]))[0, 0]) == pytest.approx(0.2)
     assert float(recorded_pointing(rec, key, jnp.asarray([0.2, -3.0, 1.0]))[0, 0]) == pytest.approx(0.3)
     assert float(recorded_pointing(rec, key, jnp.asarray([5.0, 0.1, 0.0]))[0, 0]) == pytest.approx(0.1)
+
+
+def test_an_env_of_several_methods_shows_each_env_its_own(shared):
+    """batch_methods: each env keeps the method it was reset with (also across auto-reset),
+    and its gesture spec and gesture equal those of an env of that method alone."""
+    scenes, personas = shared
+    names = ("baseline", "referencing", "intervention")
+    mixed = GesThorEnv(EnvConfig(split="val", method="baseline", resolution=32, batch_methods=names),
+                       scenes=scenes, personas=personas)
+    assert methods.kinds_shown(mixed.cfg.batch_method_ids) == (methods.POINTING, methods.REJECTIVE)
+    episode = mixed.sample_episode(jax.random.PRNGKey(3))
+    # Poses facing towards and away from the target, so intervention shows and hides.
+    poses = [(episode.start_xy, h) for h in range(0, 24, 3)]
+    seen_kinds = set()
+    for name in names:
+        alone = GesThorEnv(EnvConfig(split="val", method=name, resolution=32), scenes=scenes,
+                           personas=personas)
+        for xy, heading in poses:
+            start = mixed.start_state(episode, name)._replace(heading=jnp.int32(heading))
+            assert int(start.method) == METHODS.index(name)
+            got = mixed._compact_obs(start)["gesture_spec"]
+            want = alone._compact_obs(alone.start_state(episode)._replace(heading=jnp.int32(heading)))["gesture_spec"]
+            for k in want:
+                np.testing.assert_array_equal(got[k], want[k], err_msg=f"{name} {k}")
+            np.testing.assert_array_equal(mixed.gesture(got), alone.gesture(want))
+            seen_kinds.add(int(got["kind"]))
+    assert seen_kinds == {methods.NO_GESTURE, methods.POINTING, methods.REJECTIVE}
+    # The method survives an auto-reset (the fresh episode keeps the finished one's method).
+    state = mixed.start_state(episode, "intervention")
+    fresh = mixed._continue_or_reset(jax.random.PRNGKey(9), state, jnp.bool_(True))
+    assert int(fresh.method) == methods.INTERVENTION
+    assert not np.array_equal(fresh.episode.gesture_key, state.episode.gesture_key)  # a new episode
+    with pytest.raises(ValueError, match="'referencing\\+intervention' is not among this env's methods"):
+        mixed.start_state(episode, "referencing+intervention")
+    with pytest.raises(ValueError, match="batch_methods .* must include method 'referencing'"):
+        EnvConfig(method="referencing", batch_methods=("baseline",))
+    with pytest.raises(ValueError, match=r"unknown method\(s\) \['waving'\]"):
+        EnvConfig(method="baseline", batch_methods=("baseline", "waving"))

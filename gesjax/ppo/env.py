@@ -12,7 +12,8 @@ def identity(obs):
 class EnvFns(NamedTuple):
     """Batched env functions.
 
-    reset(key) -> (obs, state); step(key, state, action int32[N]) ->
+    reset(key, **env_args) -> (obs, state) (``env_args``: optional per-batch settings the env
+    accepts, e.g. GesThorEnv's ``method``); step(key, state, action int32[N]) ->
     (obs, state, reward f32[N], terminated bool[N], truncated bool[N], info). Obs is any pytree
     with leading axis N. On an episode end the returned obs/state are already the next
     episode's; info["final_obs"] holds the finished episode's last obs, and the optional
@@ -88,8 +89,8 @@ def quantize_obs(env: EnvFns, fields: dict) -> EnvFns:
             out[name] = obs[name].astype(jnp.float32) / float(jnp.iinfo(dtype).max)
         return env.expand_obs(out)
 
-    def reset(key):
-        obs, state = env.reset(key)
+    def reset(key, **env_args):
+        obs, state = env.reset(key, **env_args)
         return encode(obs), state
 
     def step(key, state, action):

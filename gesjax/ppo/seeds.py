@@ -1,10 +1,14 @@
-"""Several seeds of one Trainer side by side: one jit, vmapped over a leading seed axis.
+"""Several seeds of one Trainer side by side: one jit over a leading seed axis.
 
 ``SeedBatch(trainer, seeds)`` stacks K TrainStates (every leaf gains a leading [K] axis)
 and runs ``trainer._run_chunk`` on all of them in one compiled call, so K seeds cost one
 compile and share the device. Each seed still saves and loads an ordinary single-seed
 checkpoint (``Trainer.save`` / ``Trainer.load``), so a seed of a batch can be resumed or
 evaluated on its own.
+
+Members may also differ in what their envs start with (``env_args``, e.g. the gesture
+condition of an env that keeps it in its state): then one compiled chunk trains several
+methods, each member checkpointing under its own ``run_configs`` record.
 """
 
 from __future__ import annotations
@@ -46,18 +50,40 @@ def stack_states(states: Sequence[TrainState]) -> TrainState:
 
 
 class SeedBatch:
-    """K seeds of one Trainer trained together in one jitted, vmapped chunk.
+    """K seeds of one Trainer trained together in one jitted chunk (one compile).
 
     The Trainer must have no mesh (all seeds run on one device). ``run_chunk`` donates its
     input state. Metrics come back per seed: a dict of float arrays [K] (``run_chunk``) or
     a list of K ordinary metrics dicts (``per_seed``, ``train``'s log callback)."""
 
-    def __init__(self, trainer: Trainer, seeds: Sequence[int], donate: bool = True):
+    def __init__(self, trainer: Trainer, seeds: Sequence[int], donate: bool = True,
+                 env_args: Sequence[dict] | None = None, run_configs: Sequence[dict] | None = None,
+                 labels: Sequence[str] | None = None):
         if trainer.mesh is not None:
             raise ValueError("SeedBatch runs every seed on one device: it cannot batch seeds of a "
                              "Trainer with a mesh (multi-device); use one device or train seeds separately")
-        self.trainer, self.seeds = trainer, check_seeds(seeds)
-        self._chunk = jax.jit(jax.vmap(trainer._run_chunk), donate_argnums=(0,) if donate else ())
+        self.trainer = trainer
+        if env_args is None:
+            self.seeds = check_seeds(seeds)
+        else:
+            self.seeds = [int(s) for s in seeds]
+            check_seeds(sorted(set(self.seeds)))
+        k = len(self.seeds)
+        self.env_args = [None] * k if env_args is None else list(env_args)
+        self.run_configs = [None] * k if run_configs is None else list(run_configs)
+        self.labels = [f"seed {s}" for s in self.seeds] if labels is None else list(labels)
+        for name, values in (("env_args", self.env_args), ("run_configs", self.run_configs),
+                             ("labels", self.labels)):
+            if len(values) != k:
+                raise ValueError(f"{len(values)} {name} for {k} seeds {self.seeds}")
+        if len(set(self.labels)) < k:
+            raise ValueError(f"the members of a seed batch must be distinct, got {self.labels}")
+        # The members run one after another inside the one program (lax.map), not vmapped:
+        # vmapped, 2 members trained at 9.8k env steps/s each (19.5k together) on an H200,
+        # against 69k for one run alone on an H100 (a vmap over per-member parameters makes
+        # every convolution a grouped one, the likely cause).
+        self._chunk = jax.jit(lambda stacked: jax.lax.map(trainer._run_chunk, stacked),
+                              donate_argnums=(0,) if donate else ())
         self._compiled = None
 
     @property
@@ -68,10 +94,11 @@ class SeedBatch:
         """A stacked fresh TrainState: seed s starts bit for bit as ``trainer.init(PRNGKey(s))``
         (the trainer's compiled init, run once per seed; a vmapped init never finished
         executing on XLA:CPU with jax 0.10.2)."""
-        return stack_states([self.trainer.init(jax.random.PRNGKey(s)) for s in self.seeds])
+        return stack_states([self.trainer.init(jax.random.PRNGKey(s), a)
+                             for s, a in zip(self.seeds, self.env_args)])
 
     def compile(self, stacked: TrainState) -> float:
-        """Ahead-of-time compile the vmapped chunk for stacked's shapes; returns the seconds."""
+        """Ahead-of-time compile the batched chunk for stacked's shapes; returns the seconds."""
         start = time.perf_counter()
         self._compiled = self._chunk.lower(stacked).compile()
         return time.perf_counter() - start
@@ -103,13 +130,13 @@ class SeedBatch:
     def save(self, paths: Sequence[str], stacked: TrainState) -> None:
         """One ordinary single-seed checkpoint per seed (each written atomically)."""
         self._check_paths(paths)
-        for path, ts in zip(paths, split_states(jax.device_get(stacked))):
-            self.trainer.save(path, ts)
+        for path, ts, rc in zip(paths, split_states(jax.device_get(stacked)), self.run_configs):
+            self.trainer.save(path, ts, rc)
 
     def load(self, paths: Sequence[str]) -> TrainState:
         """Stack single-seed checkpoints (validated by ``Trainer.load``); they must be at one step."""
         self._check_paths(paths)
-        states = [self.trainer.load(p) for p in paths]
+        states = [self.trainer.load(p, rc) for p, rc in zip(paths, self.run_configs)]
         updates = [int(ts.update) for ts in states]
         if len(set(updates)) > 1:
             at = ", ".join(f"{p} at update {u}" for p, u in zip(paths, updates))
@@ -139,9 +166,9 @@ class SeedBatch:
             stacked, metrics = self.run_chunk(stacked)
             finite = np.isfinite(metrics["losses/loss"]) & (metrics["params_finite"] == 1.0)
             if not finite.all():
-                bad = ", ".join(f"seed {s} (loss {metrics['losses/loss'][j]}, params finite: "
+                bad = ", ".join(f"{label} (loss {metrics['losses/loss'][j]}, params finite: "
                                 f"{bool(metrics['params_finite'][j])})"
-                                for j, s in enumerate(self.seeds) if not finite[j])
+                                for j, label in enumerate(self.labels) if not finite[j])
                 kept = f"; last good checkpoints kept at {', '.join(checkpoint_paths)}" if checkpoint_paths else ""
                 raise NonFiniteLossError(f"training stopped: non-finite {bad} after update "
                                          f"{int(metrics['update'][0])}{kept}")

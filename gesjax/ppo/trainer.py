@@ -62,10 +62,10 @@ class Trainer:
         self._compiled = None
 
     # ----- state -----------------------------------------------------------------------
-    def _init_state(self, key) -> TrainState:
+    def _init_state(self, key, env_args=None) -> TrainState:
         k_params, k_env, k_train = jax.random.split(key, 3)
         params = self.policy.init(k_params)
-        obs, env_state = self.env.reset(k_env)
+        obs, env_state = self.env.reset(k_env, **(env_args or {}))
         n = self.cfg.num_envs
         for leaf in jax.tree.leaves(obs):
             if leaf.ndim == 0 or leaf.shape[0] != n:
@@ -88,9 +88,12 @@ class Trainer:
                           jax.tree.map(lambda _: replicated, shapes.opt_state), replicated,
                           jax.tree.map(env_axis, shapes.runner), replicated)
 
-    def init(self, key: jax.Array) -> TrainState:
-        """A fresh TrainState: new params, Adam state, reset envs (every env at an episode start)."""
-        return self._init(key)
+    def init(self, key: jax.Array, env_args: dict | None = None) -> TrainState:
+        """A fresh TrainState: new params, Adam state, reset envs (every env at an episode start).
+        ``env_args`` (arrays, traced: one compile serves all values) go to ``env.reset``, e.g.
+        ``{"method": 1}`` for an env whose states carry their gesture condition."""
+        return self._init(key, None if env_args is None else
+                          {k: jnp.asarray(v) for k, v in env_args.items()})
 
     # ----- one update ------------------------------------------------------------------
     def _expand_sequence(self, obs):
@@ -191,17 +194,24 @@ class Trainer:
         """One rollout without an update (jitted): (ts with advanced envs/key, the [T, N] buffer)."""
         return self._rollout(ts)
 
-    def save(self, path: str, ts: TrainState) -> None:
-        """Atomic checkpoint of the whole TrainState (params, Adam, RNG, envs, step) and config."""
-        save_checkpoint(path, ts, self.run_config)
+    def save(self, path: str, ts: TrainState, run_config: dict | None = None) -> None:
+        """Atomic checkpoint of the whole TrainState (params, Adam, RNG, envs, step) and config
+        (``run_config``: as make_trainer's, for a batch member with its own; default the trainer's)."""
+        save_checkpoint(path, ts, self._record(run_config))
 
-    def load(self, path: str) -> TrainState:
-        """A TrainState read from `path`, validated against this trainer's config and shapes."""
+    def load(self, path: str, run_config: dict | None = None) -> TrainState:
+        """A TrainState read from `path`, validated against this trainer's config (or
+        ``run_config``) and shapes."""
         template = jax.eval_shape(self._init_state, jax.random.PRNGKey(0))
         if self.mesh is not None:
             template = jax.tree.map(lambda s, sh: jax.ShapeDtypeStruct(s.shape, s.dtype, sharding=sh),
                                     template, self._state_shardings())
-        return load_checkpoint(path, template, self.run_config)
+        return load_checkpoint(path, template, self._record(run_config))
+
+    def _record(self, run_config: dict | None) -> dict:
+        """What a checkpoint stores and must match: the PPO config and the run's record
+        (``run_config`` replaces the trainer's own, e.g. for a member of a method batch)."""
+        return self.run_config if run_config is None else {"ppo": self.cfg.to_dict(), **run_config}
 
     def train(self, ts: TrainState, num_chunks: int | None = None, checkpoint_path: str | None = None,
               checkpoint_every: int = 1, log: Callable[[dict], None] | None = None):

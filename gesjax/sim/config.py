@@ -22,7 +22,12 @@ class EnvConfig:
     split: str = "train"
     """Scene split: "train" (scenes 01-20), "val" (21-25) or "test" (26-30)."""
     method: str = "referencing"
-    """Gesture condition: baseline, referencing, intervention or referencing+intervention."""
+    """Gesture condition: baseline, referencing, intervention or referencing+intervention
+    (the condition of episodes that ``reset`` starts without an explicit method)."""
+    batch_methods: tuple[str, ...] | None = None
+    """Every method this env's states may carry, when one batch trains or evaluates several
+    methods side by side (each env's method lives in its state; gestures are synthesized for
+    all their kinds). None: just ``method``."""
     resolution: int = 64
     """Square image side in pixels (32 to 224)."""
     max_steps: int = 100
@@ -60,6 +65,17 @@ class EnvConfig:
         if self.method not in METHODS:
             raise ValueError(f"EnvConfig.method: unknown method {self.method!r}; "
                              f"expected one of {METHODS}")
+        if self.batch_methods is not None:
+            if isinstance(self.batch_methods, str) or not len(self.batch_methods):
+                raise ValueError("EnvConfig.batch_methods must be a non-empty tuple of methods or None")
+            unknown = [m for m in self.batch_methods if m not in METHODS]
+            if unknown:
+                raise ValueError(f"EnvConfig.batch_methods: unknown method(s) {unknown}; "
+                                 f"expected some of {METHODS}")
+            if self.method not in self.batch_methods:
+                raise ValueError(f"EnvConfig.batch_methods {tuple(self.batch_methods)} must include "
+                                 f"method {self.method!r}")
+            object.__setattr__(self, "batch_methods", tuple(self.batch_methods))
         _check_int("resolution", self.resolution, MIN_RESOLUTION, MAX_RESOLUTION)
         _check_int("max_steps", self.max_steps, 1, None)
         _check_int("num_envs", self.num_envs, 1, None)
@@ -82,6 +98,11 @@ class EnvConfig:
     @property
     def method_id(self) -> int:
         return METHODS.index(self.method)
+
+    @property
+    def batch_method_ids(self) -> tuple[int, ...]:
+        """Ids of every method this env's states may carry (``batch_methods`` or ``method``)."""
+        return tuple(METHODS.index(m) for m in (self.batch_methods or (self.method,)))
 
     @property
     def personas_from(self) -> str:

@@ -24,7 +24,7 @@ from gesjax.scenes.catalog import SUCCESS_DISTANCE
 from gesjax.selected import map_selected
 from gesjax.sim import episodes, human, methods, metrics, physics
 from gesjax.sim.camera import camera_frame
-from gesjax.sim.config import EnvConfig
+from gesjax.sim.config import METHODS, EnvConfig
 from gesjax.sim.episodes import Episode
 from gesjax.sim.raycast import Caster, SceneGeometry
 from gesjax.sim.recorded import load_recorded, recorded_pointing, recorded_rejective
@@ -50,6 +50,7 @@ class EnvState(NamedTuple):
     heading: jnp.ndarray         # int32 heading index (× 15°)
     t: jnp.ndarray               # int32 steps taken in this episode
     collision: jnp.ndarray       # float32 the last step's collision flag
+    method: jnp.ndarray          # int32 gesture condition (methods.BASELINE ...), kept on auto-reset
     episode: Episode
     stats: metrics.EpisodeStats
 
@@ -78,7 +79,7 @@ class GesThorEnv:
                              fast_math=cfg.fast_math)
         self.plan = {k: jnp.asarray(v) for k, v in self.caster.plan(self._active_geoms()).items()}
         self.method_id = cfg.method_id
-        kinds = methods.kinds_shown(self.method_id)
+        kinds = methods.kinds_shown(cfg.batch_method_ids)
         self.recorded = (None if cfg.gesture_bank is None else
                          load_recorded(cfg.gesture_bank, methods.POINTING in kinds,
                                        methods.REJECTIVE in kinds))
@@ -109,7 +110,7 @@ class GesThorEnv:
         yaw = physics.heading_angle(state.heading)
         return {
             "target": ep.category.astype(jnp.int32),
-            "gesture_spec": methods.gesture_spec(self.method_id, ep, self._target_pos(ep),
+            "gesture_spec": methods.gesture_spec(state.method, ep, self._target_pos(ep),
                                                  state.xy, yaw),
             "human_pose": human.pose_in_agent_frame(ep.human_xy, ep.human_yaw, state.xy, yaw),
             "collision": jnp.asarray(state.collision, jnp.float32),
@@ -133,7 +134,7 @@ class GesThorEnv:
     def gesture(self, spec: dict) -> jnp.ndarray:
         """float32[100, 95]: the gesture a spec stands for (zeros when none is shown); from the
         recorded bank when ``cfg.gesture_bank`` is set, else synthesized."""
-        kinds = methods.kinds_shown(self.method_id)
+        kinds = methods.kinds_shown(self.cfg.batch_method_ids)
         if not kinds:  # baseline: nothing to synthesize
             return jnp.zeros((NUM_FRAMES, NUM_MUSCLES), jnp.float32)
         persona = persona_at(self.personas, spec["persona"])
@@ -146,9 +147,9 @@ class GesThorEnv:
         if methods.REJECTIVE in kinds:
             made[methods.REJECTIVE] = (intervention(key, persona, spec["gesture_id"]) if rec is None
                                        else recorded_rejective(rec, key, spec["gesture_id"]))
-        shown = (made[kinds[0]] if len(kinds) == 1 else
-                 jnp.where(spec["kind"] == methods.POINTING, made[methods.POINTING],
-                           made[methods.REJECTIVE]))
+        shown = jnp.zeros((NUM_FRAMES, NUM_MUSCLES), jnp.float32)
+        for kind in kinds:  # a kind this env does not synthesize shows nothing
+            shown = jnp.where(spec["kind"] == kind, made[kind], shown)
         return (shown * spec["visible"]).astype(jnp.float32)
 
     def expand_obs(self, obs: dict) -> dict:
@@ -164,20 +165,32 @@ class GesThorEnv:
     def sample_episode(self, key) -> Episode:
         return episodes.sample_episode(key, self.tables, self.num_personas)
 
-    def start_state(self, episode: Episode) -> EnvState:
-        """The state at the start of ``episode``."""
+    def method_of(self, method=None):
+        """int32 method id: ``method`` (a name, an id, or a traced id) or the config's."""
+        if method is None:
+            return jnp.asarray(self.method_id, jnp.int32)
+        if isinstance(method, str):
+            if method not in (self.cfg.batch_methods or (self.cfg.method,)):
+                raise ValueError(f"method {method!r} is not among this env's methods "
+                                 f"{self.cfg.batch_methods or (self.cfg.method,)} (EnvConfig.batch_methods)")
+            return jnp.asarray(METHODS.index(method), jnp.int32)
+        return jnp.asarray(method, jnp.int32)
+
+    def start_state(self, episode: Episode, method=None) -> EnvState:
+        """The state at the start of ``episode`` under ``method`` (default: the config's)."""
         return EnvState(xy=jnp.asarray(episode.start_xy, jnp.float32),
                         heading=jnp.asarray(episode.start_heading, jnp.int32),
                         t=jnp.zeros((), jnp.int32), collision=jnp.zeros((), jnp.float32),
-                        episode=episode, stats=metrics.start(episode.shortest_path))
+                        method=self.method_of(method), episode=episode,
+                        stats=metrics.start(episode.shortest_path))
 
-    def reset(self, key):
-        """(obs, state) of a fresh random episode."""
-        return self.reset_to(self.sample_episode(key))
+    def reset(self, key, method=None):
+        """(obs, state) of a fresh random episode (under ``method``, default the config's)."""
+        return self.reset_to(self.sample_episode(key), method)
 
-    def reset_to(self, episode: Episode):
+    def reset_to(self, episode: Episode, method=None):
         """(obs, state) at the start of a given (e.g. saved evaluation) episode."""
-        state = self.start_state(episode)
+        state = self.start_state(episode, method)
         return self.observe(state), state
 
     # -- dynamics -----------------------------------------------------------------------------
@@ -232,7 +245,7 @@ class GesThorEnv:
         return after, reward, terminated, truncated, succeeded
 
     def _continue_or_reset(self, key, after: EnvState, done):
-        fresh = self.start_state(self.sample_episode(key))
+        fresh = self.start_state(self.sample_episode(key), after.method)
         return jax.tree.map(lambda a, b: jnp.where(done, a, b), fresh, after)
 
     def step(self, key, state: EnvState, action):
@@ -246,9 +259,11 @@ class GesThorEnv:
 
     # -- batches ------------------------------------------------------------------------------
 
-    def batch_reset(self, key):
-        """(obs, state) of ``cfg.num_envs`` fresh episodes (leading axis num_envs)."""
-        return jax.vmap(self.reset)(jax.random.split(key, self.cfg.num_envs))
+    def batch_reset(self, key, method=None):
+        """(obs, state) of ``cfg.num_envs`` fresh episodes (leading axis num_envs), all under
+        ``method`` (default the config's)."""
+        method = self.method_of(method)
+        return jax.vmap(lambda k: self.reset(k, method))(jax.random.split(key, self.cfg.num_envs))
 
     def batch_step(self, key, state: EnvState, action):
         """``step`` over a batch; the finished envs' final images are rendered in groups of at

@@ -25,23 +25,28 @@ def heading_away(agent_xy, agent_yaw, target_xy):
     return jnp.cos(agent_yaw) * d[0] + jnp.sin(agent_yaw) * d[1] < 0
 
 
-def gesture_kind(method_id: int, away):
-    """NO_GESTURE, POINTING or REJECTIVE shown this step (``method_id`` static)."""
-    if method_id == BASELINE:
-        return jnp.zeros_like(away, jnp.int32)
-    if method_id == REFERENCING:
-        return jnp.full_like(away, POINTING, jnp.int32)
-    if method_id == INTERVENTION:
-        return jnp.where(away, REJECTIVE, NO_GESTURE).astype(jnp.int32)
-    if method_id == REFERENCING_INTERVENTION:
-        return jnp.where(away, REJECTIVE, POINTING).astype(jnp.int32)
-    raise ValueError(f"unknown method id {method_id}")
+def gesture_kind(method_id, away):
+    """NO_GESTURE, POINTING or REJECTIVE shown this step; ``method_id`` may be a traced int
+    (an env whose batch trains several methods keeps each env's method in its state)."""
+    method_id = jnp.asarray(method_id, jnp.int32)
+    away = jnp.asarray(away, bool)
+    when_away = jnp.where(method_id == BASELINE, NO_GESTURE,
+                          jnp.where(method_id == REFERENCING, POINTING, REJECTIVE))
+    when_facing = jnp.where((method_id == REFERENCING) | (method_id == REFERENCING_INTERVENTION),
+                            POINTING, NO_GESTURE)
+    return jnp.where(away, when_away, when_facing).astype(jnp.int32)
 
 
-def kinds_shown(method_id: int) -> tuple[int, ...]:
-    """The gesture kinds a method can ever show (static): which synthesizers must run."""
-    return {BASELINE: (), REFERENCING: (POINTING,), INTERVENTION: (REJECTIVE,),
-            REFERENCING_INTERVENTION: (POINTING, REJECTIVE)}[method_id]
+def kinds_shown(method_ids) -> tuple[int, ...]:
+    """The gesture kinds any of these methods (an id or a sequence of ids, static) can ever
+    show: which synthesizers must run."""
+    ids = (method_ids,) if isinstance(method_ids, int) else tuple(method_ids)
+    by_method = {BASELINE: (), REFERENCING: (POINTING,), INTERVENTION: (REJECTIVE,),
+                 REFERENCING_INTERVENTION: (POINTING, REJECTIVE)}
+    for i in ids:
+        if i not in by_method:
+            raise ValueError(f"unknown method id {i}")
+    return tuple(k for k in (POINTING, REJECTIVE) if any(k in by_method[i] for i in ids))
 
 
 def gesture_spec(method_id: int, episode, target_pos, agent_xy, agent_yaw) -> dict:
