@@ -48,8 +48,8 @@ def test_evaluate_cli_takes_several_runs_of_one_config(tmp_path):
 
     from analysis_runs import trained_referencing
     trained = trained_referencing()  # the tiny run of test_train_end_to_end's flags
-    runs = [tmp_path / "s1", tmp_path / "s2", tmp_path / "other"]
-    for run, change in zip(runs, ({}, {"seed": 4}, {"method": "baseline"})):
+    runs = [tmp_path / "s1", tmp_path / "s2", tmp_path / "other", tmp_path / "relabelled"]
+    for run, change in zip(runs, ({}, {"seed": 4}, {"gru_size": 64}, {"method": "baseline"})):
         shutil.copytree(trained, run)  # same checkpoint; only the config differs
         config = json.loads((run / "config.json").read_text())
         (run / "config.json").write_text(json.dumps({**config, **change}))
@@ -59,5 +59,9 @@ def test_evaluate_cli_takes_several_runs_of_one_config(tmp_path):
     results = [json.loads((tmp_path / "eval" / r.name / "results.json").read_text()) for r in runs[:2]]
     assert [r["train_seed"] for r in results] == [3, 4]
     assert results[0]["splits"] == results[1]["splits"] and results[0]["splits"]["val"]["episodes"] == 5
-    with pytest.raises(SystemExit, match="config differs"):
+    with pytest.raises(SystemExit, match=r"config differs .*'gru_size': \(32, 64\)"):
         evaluate.main(["--run-dir", f"{runs[0]},{runs[2]}", "--out-root", str(tmp_path / "bad")] + args)
+    # Methods may differ (each run is evaluated under its own), but each checkpoint must be
+    # its run's: a referencing checkpoint under a baseline config is refused by name.
+    with pytest.raises(SystemExit, match="different config: method: checkpoint 'referencing' vs run 'baseline'"):
+        evaluate.main(["--run-dir", f"{runs[0]},{runs[3]}", "--out-root", str(tmp_path / "bad")] + args)
