@@ -10,8 +10,8 @@ north (the two instances one turn to the left and one to the right), with the hu
 ahead of the agent facing it; the target instance, the persona and the gesture's randomness
 vary. With ``MAX_STEPS`` steps a wrong first choice cannot be corrected, so without the
 gesture the first Stop succeeds at most half of the time. One compiled trainer trains both
-agents: the baseline is the same env with every gesture switched off (what the env's baseline
-method shows: zeros); each agent is then evaluated in the env of its own method.
+agents: its env holds both methods (``EnvConfig.batch_methods``) and each agent's envs start
+under its own; each agent is then evaluated in the env of its own method alone.
 """
 
 import time
@@ -24,10 +24,10 @@ import pytest
 from gesjax.evaluation import EpisodeEvaluator
 from gesjax.experiment import env_fns
 from gesjax.nn import PolicyConfig, make_policy
-from gesjax.ppo import EnvFns, PPOConfig, make_trainer
+from gesjax.ppo import PPOConfig, make_trainer
 from gesjax.scenes import load_scenes
 from gesjax.scenes.tiny import TWIN_SCENE_NAME, write_twin_scene
-from gesjax.sim import EnvConfig, GesThorEnv, methods, physics
+from gesjax.sim import METHODS, EnvConfig, GesThorEnv, physics
 from gesjax.sim.episodes import Episode, geodesic_at
 
 RES = 32
@@ -73,45 +73,13 @@ class TwinRoomEnv(GesThorEnv):
             gesture_id=jnp.int32(0))
 
 
-def make_env(scenes, method: str, num_envs: int) -> TwinRoomEnv:
+def make_env(scenes, method: str, num_envs: int, batch_methods=None) -> TwinRoomEnv:
     return TwinRoomEnv(EnvConfig(room_type="living_room", method=method, resolution=RES,
-                                 max_steps=MAX_STEPS, num_envs=num_envs,
+                                 max_steps=MAX_STEPS, num_envs=num_envs, batch_methods=batch_methods,
                                  final_obs_capacity=num_envs), scenes=scenes)
 
 
-def _hide(obs, shown):
-    """The obs with the gesture spec marked as not shown where ``shown`` is 0 (what the env's
-    baseline method reports: kind NO_GESTURE, visible 0, so the gesture expands to zeros)."""
-    spec = obs["gesture_spec"]
-    kind = jnp.where(shown > 0, spec["kind"], methods.NO_GESTURE)
-    return dict(obs, gesture_spec=dict(spec, kind=kind, visible=spec["visible"] * shown))
-
-
-def with_gesture_switch(fns: EnvFns) -> EnvFns:
-    """EnvFns whose state carries a per-env ``shown`` flag (1 at reset) that survives
-    auto-resets: one compiled trainer trains the referencing agent (flag 1) and the baseline
-    (flag 0: zero gestures), as in the synthetic test."""
-
-    def reset(key):
-        obs, state = fns.reset(key)
-        shown = jnp.ones(obs["target"].shape, jnp.float32)
-        return _hide(obs, shown), (state, shown)
-
-    def step(key, state, action):
-        inner, shown = state
-        obs, inner, reward, terminated, truncated, info = fns.step(key, inner, action)
-        info = dict(info, final_obs=_hide(info["final_obs"], shown))
-        return _hide(obs, shown), (inner, shown), reward, terminated, truncated, info
-
-    return EnvFns(reset, step, fns.expand_obs)
-
-
-def as_baseline(ts):
-    """The same training state with every env switched to zero gestures."""
-    runner = ts.runner
-    inner, shown = runner.env_state
-    off = jnp.zeros_like(shown)
-    return ts._replace(runner=runner._replace(env_state=(inner, off), obs=_hide(runner.obs, off)))
+AGENTS = ("referencing", "baseline")
 
 
 @pytest.fixture(scope="module")
@@ -122,11 +90,13 @@ def scenes(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def setup(scenes):
-    """(fns, policy, trainer, initial state): the referencing env behind the switch."""
-    fns = with_gesture_switch(env_fns(make_env(scenes, "referencing", NUM_ENVS)))
+    """(fns, policy, trainer, {agent: initial state}): one env of both methods; both agents
+    start from the same parameters and episodes, each under its own method."""
+    fns = env_fns(make_env(scenes, "referencing", NUM_ENVS, batch_methods=AGENTS))
     policy = make_policy(POLICY_CFG)
     trainer = make_trainer(fns, policy, PPO_CFG, donate=False)
-    return fns, policy, trainer, trainer.init(jax.random.PRNGKey(0))
+    starts = {m: trainer.init(jax.random.PRNGKey(0), {"method": METHODS.index(m)}) for m in AGENTS}
+    return fns, policy, trainer, starts
 
 
 def test_twin_room_layout_and_bad_arguments(scenes):
@@ -162,12 +132,15 @@ def test_twin_room_is_ambiguous_without_the_gesture(scenes):
     assert 1 + 1 + 2 + 1 > MAX_STEPS >= 1 + 1
 
 
-def test_baseline_switch_shows_zero_gestures(setup):
-    fns, _, _, ts = setup
+def test_the_baseline_agent_sees_zero_gestures_in_the_same_episodes(setup):
+    fns, _, _, starts = setup
     expand = jax.jit(fns.expand_obs)
-    shown = np.asarray(expand(ts.runner.obs)["gesture"])
-    hidden = np.asarray(expand(as_baseline(ts).runner.obs)["gesture"])
+    shown = np.asarray(expand(starts["referencing"].runner.obs)["gesture"])
+    hidden = np.asarray(expand(starts["baseline"].runner.obs)["gesture"])
     assert np.abs(shown).max() > 0.5 and np.all(hidden == 0)
+    same = lambda a, b: np.array_equal(np.asarray(a), np.asarray(b))
+    episodes = [starts[m].runner.env_state.episode for m in AGENTS]
+    assert all(jax.tree.leaves(jax.tree.map(same, *episodes)))
 
 
 def evaluate_sr1(scenes, policy, params, method: str, seed: int) -> float:
@@ -182,11 +155,11 @@ def evaluate_sr1(scenes, policy, params, method: str, seed: int) -> float:
 
 @pytest.mark.slow
 def test_referencing_beats_baseline_by_20_points_in_the_twin_room(scenes, setup):
-    _, policy, trainer, ts0 = setup
+    _, policy, trainer, starts = setup
     t0 = time.perf_counter()
-    compile_s = trainer.compile(ts0)
+    compile_s = trainer.compile(starts["referencing"])
     result = {}
-    for method, ts in (("referencing", ts0), ("baseline", as_baseline(ts0))):
+    for method, ts in starts.items():
         t = time.perf_counter()
         ts, history = trainer.train(ts)
         sr = evaluate_sr1(scenes, policy, ts.params, method, seed=0)
