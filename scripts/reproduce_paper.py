@@ -114,6 +114,16 @@ def train_members(runs: Path, room: str, members: list[tuple[str, int]], args,
     return finished()
 
 
+def export_first_seed(runs: Path, room: str, done: list[tuple[str, int]], seed: int, out: Path) -> None:
+    """Compact float16 exports of the finished runs of ``seed``: ``out/{room}/{method}``."""
+    from gesjax.analysis.export import export_run, file_size_mb
+
+    for method, s in done:
+        if s == seed:
+            path = export_run(runs / run_name(room, method, s), out / room / method.replace("+", "-"))
+            print(f"exported {run_name(room, method, s)} to {path} ({file_size_mb(path):.1f} MiB)")
+
+
 def aggregate(results_dir: Path) -> None:
     """table1.md and table2.md from every results.json under results_dir."""
     by_method: dict[str, dict[str, list]] = {}
@@ -169,6 +179,9 @@ def main(argv=None) -> int:
                    help="start no training after this many seconds")
     p.add_argument("--chunks-per-call", type=int, default=0,
                    help="train in pieces of this many chunks (checks the budget in between)")
+    p.add_argument("--export-dir",
+                   help="also export each finished run of the first seed as a compact float16 policy "
+                        "to EXPORT_DIR/{room}/{method} (the notebook's checkpoints/ layout)")
     p.add_argument("--aggregate-only", action="store_true")
     p.add_argument("train_args", nargs=argparse.REMAINDER,
                    help="after '--': more flags for python -m gesjax.train (e.g. --num-envs 2048)")
@@ -200,6 +213,8 @@ def main(argv=None) -> int:
                                        "--episodes-per-scene", str(args.episodes_per_scene),
                                        "--batch-size", str(args.eval_batch_size),
                                        "--out-root", str(results)])
+                        if args.export_dir:
+                            export_first_seed(runs, room, done, min(args.seeds), Path(args.export_dir))
     aggregate(results)
     return 0
 

@@ -42,7 +42,8 @@ def test_reproduce_paper_tiny(tmp_path, monkeypatch):
         assert json.loads((run / "config.json").read_text())["method"] == method
     assert not evaluated and not (tmp_path / "results" / "kitchen__referencing__1").exists()
     # The second call resumes both together, finishes, evaluates each and writes the tables.
-    assert script.main(common + ["--chunks-per-call", "1"] + TINY_TRAIN) == 0
+    assert script.main(common + ["--chunks-per-call", "1", "--export-dir", str(tmp_path / "exports")]
+                       + TINY_TRAIN) == 0
     assert calls[1][:2] == ["--resume", ",".join(map(str, runs))] and len(calls) == 2
     assert evaluated == [",".join(map(str, runs))] and all(script.run_finished(run) for run in runs)
     summaries = {}
@@ -51,6 +52,11 @@ def test_reproduce_paper_tiny(tmp_path, monkeypatch):
         assert set(results["splits"]) == {"train", "val", "test"} and results["train_seed"] == 1
         assert results["method"] == method and results["splits"]["test"]["episodes"] == 5
         summaries[method] = results["splits"]["train"]["summary"]
+    # The notebook's layout: one compact policy per method, loading as its own method.
+    from gesjax.analysis.loading import load_policy
+    for method in ("baseline", "referencing"):
+        cfg, _, params, ckpt = load_policy(tmp_path / "exports" / "kitchen" / method)
+        assert cfg.method == method and ckpt.name == "params.npz"
     table2 = (tmp_path / "results" / "table2.md").read_text()
     assert "| referencing | Kitchen |" in table2 and "19.2" in table2  # beside the paper's SR@1
     assert "| baseline | Kitchen |" in table2 and "11.5" in table2
