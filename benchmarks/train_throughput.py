@@ -5,6 +5,10 @@ timed chunks (rollout + GAE + 4 epochs of minibatch updates, everything inside o
 and the device's peak memory. Writes ``benchmarks/results/train_throughput.{json,md}``.
 
     python benchmarks/train_throughput.py --num-envs 1024 4096 --resolution 64
+    python benchmarks/train_throughput.py --num-envs 1024 --batch-methods baseline,referencing
+
+``--batch-methods`` adds a row per num_envs for those methods trained as one batch (the
+program of ``gesjax.train --methods``): its env steps/s are all the runs' together.
 """
 
 from __future__ import annotations
@@ -21,7 +25,8 @@ import numpy as np
 from gesjax.experiment import env_fns
 from gesjax.nn.policy import PolicyConfig, make_policy
 from gesjax.ppo import PPOConfig, make_trainer
-from gesjax.sim import EnvConfig, GesThorEnv
+from gesjax.ppo.seeds import SeedBatch
+from gesjax.sim import METHODS, EnvConfig, GesThorEnv
 
 RESULTS = Path(__file__).resolve().parent / "results"
 
@@ -50,27 +55,40 @@ def rollout_seconds(trainer, ts, repeats: int = 3) -> float:
     return best
 
 
-def measure(num_envs: int, resolution: int, num_steps: int, chunks: int, updates_per_chunk: int,
-            method: str, room_type: str, gru_size: int, compute_dtype: str,
-            num_minibatches: int = 4, breakdown: bool = False) -> dict:
+def build(num_envs, resolution, num_steps, updates_per_chunk, method, room_type, gru_size,
+          compute_dtype, num_minibatches, batch_methods=None):
     env = GesThorEnv(EnvConfig(room_type=room_type, method=method, resolution=resolution,
-                               num_envs=num_envs))
+                               num_envs=num_envs, batch_methods=batch_methods))
     policy = make_policy(PolicyConfig(gru_size=gru_size, compute_dtype=compute_dtype))
     cfg = PPOConfig(num_envs=num_envs, num_steps=num_steps, num_updates_per_chunk=updates_per_chunk,
                     num_minibatches=num_minibatches, total_steps=10_000_000)
-    trainer = make_trainer(env_fns(env), policy, cfg)
+    return cfg, make_trainer(env_fns(env), policy, cfg)
+
+
+def measure(num_envs: int, resolution: int, num_steps: int, chunks: int, updates_per_chunk: int,
+            method: str, room_type: str, gru_size: int, compute_dtype: str,
+            num_minibatches: int = 4, breakdown: bool = False, batch_methods=None) -> dict:
+    """One row; with ``batch_methods`` the runs of those methods train as one batch
+    (``SeedBatch``, one program) and ``sps_*`` count all of their env steps together."""
+    cfg, trainer = build(num_envs, resolution, num_steps, updates_per_chunk,
+                         batch_methods[0] if batch_methods else method, room_type, gru_size,
+                         compute_dtype, num_minibatches, batch_methods)
+    engine = trainer if not batch_methods else SeedBatch(
+        trainer, [0] * len(batch_methods), env_args=[{"method": METHODS.index(m)} for m in batch_methods],
+        labels=list(batch_methods))
+    runs = len(batch_methods) if batch_methods else 1
     t0 = time.perf_counter()
-    ts = trainer.init(jax.random.PRNGKey(0))
+    ts = engine.init(jax.random.PRNGKey(0)) if engine is trainer else engine.init()
     jax.block_until_ready(ts)
     init_s = time.perf_counter() - t0
-    compile_s = trainer.compile(ts)
-    ts, _ = trainer.run_chunk(ts)  # warm-up (first execution)
+    compile_s = engine.compile(ts)
+    ts, _ = engine.run_chunk(ts)  # warm-up (first execution)
     sps = []
     for _ in range(chunks):
-        ts, m = trainer.run_chunk(ts)
-        sps.append(m["charts/SPS"])
+        ts, m = engine.run_chunk(ts)
+        sps.append(float(np.sum(m["charts/SPS"])))  # a batch: every run's rate, added up
     row = {}
-    if breakdown:
+    if breakdown and engine is trainer:
         # Rollout alone vs the whole update: the rest of a chunk is GAE + the PPO epochs.
         t_roll = rollout_seconds(trainer, ts)
         t_update = cfg.steps_per_update / float(np.median(sps))
@@ -78,7 +96,8 @@ def measure(num_envs: int, resolution: int, num_steps: int, chunks: int, updates
                "learn_s": max(t_update - t_roll, 0.0)}
     return {**row, "num_envs": num_envs, "resolution": resolution, "num_steps": num_steps,
             "num_minibatches": num_minibatches,
-            "updates_per_chunk": updates_per_chunk, "method": method, "room_type": room_type,
+            "updates_per_chunk": updates_per_chunk, "method": ",".join(batch_methods) if batch_methods else method,
+            "runs": runs, "room_type": room_type,
             "gru_size": gru_size, "compute_dtype": compute_dtype, "init_s": init_s,
             "compile_s": compile_s, "sps_median": float(np.median(sps)), "sps_all": sps,
             "seconds_per_10M_steps": 1e7 / float(np.median(sps)),
@@ -100,17 +119,24 @@ def main(argv=None) -> None:
     p.add_argument("--num-minibatches", type=int, default=4)
     p.add_argument("--breakdown", action="store_true",
                    help="also time the rollout alone (the rest of an update is learning)")
+    p.add_argument("--batch-methods", default="",
+                   help="comma-separated methods: also a row of them trained as one batch (gesjax.train --methods)")
     p.add_argument("--out", default=str(RESULTS / "train_throughput"))
     args = p.parse_args(argv)
+    batch = [m.strip() for m in args.batch_methods.split(",") if m.strip()]
+    unknown = [m for m in batch if m not in METHODS]
+    if unknown or len(batch) == 1:
+        p.error(f"--batch-methods: expected two or more of {', '.join(METHODS)}, got {args.batch_methods!r}")
     rows = []
     for n in args.num_envs:
         for dtype in args.compute_dtype:
-            row = measure(n, args.resolution, args.num_steps, args.chunks, args.updates_per_chunk,
-                          args.method, args.room_type, args.gru_size, dtype,
-                          args.num_minibatches, args.breakdown)
-            print(json.dumps(row), flush=True)
-            rows.append(row)
-            write(Path(args.out), rows, args)  # after every row: a cut-off run keeps what it measured
+            for methods in [None] + ([batch] if batch else []):
+                row = measure(n, args.resolution, args.num_steps, args.chunks, args.updates_per_chunk,
+                              args.method, args.room_type, args.gru_size, dtype,
+                              args.num_minibatches, args.breakdown, methods)
+                print(json.dumps(row), flush=True)
+                rows.append(row)
+                write(Path(args.out), rows, args)  # after every row: a cut-off run keeps what it measured
 
 
 def write(out: Path, rows: list, args) -> None:
@@ -120,14 +146,15 @@ def write(out: Path, rows: list, args) -> None:
     out.with_suffix(".json").write_text(json.dumps(result, indent=2) + "\n")
     lines = [f"# Training throughput (recurrent PPO, {args.method}, {args.resolution}x{args.resolution} RGB-D)",
              "", f"Device: **{result['device']}** (jax {jax.__version__}). Steady state excludes compile.", "",
-             "| num_envs | dtype | minibatches | env steps/s | 10M steps in | rollout alone steps/s "
+             "| num_envs | runs | dtype | minibatches | env steps/s | 10M steps in | rollout alone steps/s "
              "| learn s/update | compile (s) | peak GPU memory (GB) |",
-             "|---:|---|---:|---:|---:|---:|---:|---:|---:|"]
+             "|---:|---|---|---:|---:|---:|---:|---:|---:|---:|"]
     for r in rows:
         mem = "–" if r["peak_memory_gb"] is None else f"{r['peak_memory_gb']:.1f}"
         roll = f"{r['rollout_sps']:,.0f}" if "rollout_sps" in r else "–"
         learn = f"{r['learn_s']:.2f}" if "learn_s" in r else "–"
-        lines.append(f"| {r['num_envs']} | {r['compute_dtype']} | {r['num_minibatches']} "
+        runs = "1" if r.get("runs", 1) == 1 else f"{r['runs']} ({r['method']})"
+        lines.append(f"| {r['num_envs']} | {runs} | {r['compute_dtype']} | {r['num_minibatches']} "
                      f"| {r['sps_median']:,.0f} | {r['seconds_per_10M_steps']:.0f} s | {roll} | {learn} "
                      f"| {r['compile_s']:.1f} | {mem} |")
     out.with_suffix(".md").write_text("\n".join(lines) + "\n")

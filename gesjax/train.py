@@ -290,6 +290,9 @@ def main(argv=None) -> int:
         for r, m in zip(runs, rows):
             r.log.append({"step": m["env_steps"], "time/compile_s": compile_s, **m})
             print(prefix(r) + progress_line(m, total, time.perf_counter() - start), flush=True)
+        if len(rows) > 1:  # the runs share the device: their rates add up
+            print(f"batch of {len(rows)} runs: {sum(m['charts/SPS'] for m in rows):,.0f} env steps/s together",
+                  flush=True)
 
     # One evaluator (one compile) for every run, each under its own method; actions sampled with
     # evaluate's default seed 0, so these numbers equal `python -m gesjax.evaluate` on the same split.
