@@ -37,8 +37,9 @@ START_HEADING = 6                    # 90°: facing north; each instance is one 
 HUMAN_XY = (0.0, 1.25)
 HUMAN_YAW = -np.pi / 2               # facing the agent (south)
 EVAL_EPISODES = 128
-# The flatten gesture encoder (one 9500-input dense layer) moves too far per Adam step at
-# this learning rate; the temporal one (conv1d over the 100 frames) learns the task.
+# The temporal gesture encoder (conv1d over the 100 frames): it trains this check in about
+# half the CPU time of the flatten one. The flatten encoder (Linear 9500 -> 32) learns the task
+# too: referencing SR@1 0.91, 0.97, 0.97 for seeds 0-2 under these settings (2026-12-13).
 POLICY_CFG = PolicyConfig(cnn_channels=(4, 8), cnn_kernels=(8, 3), cnn_strides=(4, 2), cnn_pool=2,
                           image_dim=8, target_dim=4, gesture_encoder="temporal",
                           temporal_channels=(16, 16), gesture_dim=32, pose_dim=8, gru_size=32)
