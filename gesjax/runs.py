@@ -24,10 +24,15 @@ from pathlib import Path
 from typing import Any, Mapping
 
 
+def method_slug(method: str) -> str:
+    """A method as it appears in file names: '+' becomes '-'."""
+    return method.replace("+", "-")
+
+
 def run_name(room_type: str, method: str, seed: int, when: float | None = None) -> str:
-    """``{room_type}__{method}__{seed}__{time}``; '+' in a method becomes '-'."""
+    """``{room_type}__{method}__{seed}__{time}`` (the method as ``method_slug``)."""
     stamp = time.strftime("%Y%m%d-%H%M%S", time.localtime(when if when is not None else time.time()))
-    return f"{room_type}__{method.replace('+', '-')}__{seed}__{stamp}"
+    return f"{room_type}__{method_slug(method)}__{seed}__{stamp}"
 
 
 def _jsonable(value: Any) -> Any:

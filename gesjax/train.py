@@ -31,7 +31,7 @@ from gesjax.ppo.seeds import SeedBatch
 from gesjax.ppo.trainer import NonFiniteLossError
 from gesjax.report import table2, to_markdown
 from gesjax.sim import METHODS
-from gesjax.runs import MetricsLog, format_duration, read_config, run_name, write_json_atomic
+from gesjax.runs import MetricsLog, format_duration, method_slug, read_config, run_name, write_json_atomic
 
 
 def parse_args(argv=None) -> TrainConfig:
@@ -136,10 +136,6 @@ def batch_members(cfg: TrainConfig) -> list[tuple[str, int]]:
     return [(m, s) for m in methods for s in seeds]
 
 
-def method_slug(method: str) -> str:
-    return method.replace("+", "-")
-
-
 def batch_run_dirs(cfg: TrainConfig, members: list[tuple[str, int]]) -> list[Path]:
     """Run dirs of a new batch: {method}/{seed} filled into --run-dir, BASE/seed{N} (one
     method) or BASE/{method}-seed{N} (several), or the default names."""
@@ -199,10 +195,15 @@ def prepare_seed_runs(cfg: TrainConfig) -> tuple[list[Run], bool]:
     return runs, False
 
 
+def run_methods(runs: list[Run]) -> tuple[str, ...]:
+    """The distinct methods of a batch's runs, in order."""
+    return tuple(dict.fromkeys(r.cfg.method for r in runs))
+
+
 def batch_engine(runs: list[Run]):
     """(policy, trainer, SeedBatch) of a batch: one env holding every method of the runs,
     each run's envs starting under its own method and checkpointing under its own config."""
-    methods = tuple(dict.fromkeys(r.cfg.method for r in runs))
+    methods = run_methods(runs)
     seeds = [r.cfg.seed for r in runs]
     if len(methods) == 1:
         _, policy, trainer = build_trainer(runs[0].cfg)
@@ -298,7 +299,7 @@ def main(argv=None) -> int:
     # evaluate's default seed 0, so these numbers equal `python -m gesjax.evaluate` on the same split.
     if head.eval_episodes_per_scene:
         evaluate_split = split_evaluator(head, policy, head.eval_split, head.eval_episodes_per_scene,
-                                         methods=tuple(dict.fromkeys(r.cfg.method for r in runs)))
+                                         methods=run_methods(runs))
         evaluators = [functools.partial(evaluate_split, method=r.cfg.method) for r in runs]
     else:
         evaluators = None

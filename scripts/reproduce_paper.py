@@ -28,7 +28,7 @@ from pathlib import Path
 from gesjax import evaluate, train
 from gesjax.report import (STOP_LIMITS, room_label, aggregate_seeds, paper_comparison_table,
                            to_markdown)
-from gesjax.runs import MetricsLog, read_config
+from gesjax.runs import MetricsLog, method_slug, read_config
 
 ROOMS = ("kitchen", "living_room", "bedroom", "bathroom")
 METHODS = ("baseline", "referencing", "intervention", "referencing+intervention")
@@ -36,7 +36,7 @@ SPLITS = ("train", "val", "test")
 
 
 def run_name(room: str, method: str, seed: int) -> str:
-    return f"{room}__{method.replace('+', '-')}__{seed}"
+    return f"{room}__{method_slug(method)}__{seed}"
 
 
 def batches(items: list, size: int) -> list[list]:
@@ -120,7 +120,7 @@ def export_first_seed(runs: Path, room: str, done: list[tuple[str, int]], seed: 
 
     for method, s in done:
         if s == seed:
-            path = export_run(runs / run_name(room, method, s), out / room / method.replace("+", "-"))
+            path = export_run(runs / run_name(room, method, s), out / room / method_slug(method))
             print(f"exported {run_name(room, method, s)} to {path} ({file_size_mb(path):.1f} MiB)")
 
 

@@ -100,9 +100,14 @@ class EnvConfig:
         return METHODS.index(self.method)
 
     @property
+    def carried_methods(self) -> tuple[str, ...]:
+        """Every method this env's states may carry: ``batch_methods``, or just ``method``."""
+        return self.batch_methods or (self.method,)
+
+    @property
     def batch_method_ids(self) -> tuple[int, ...]:
-        """Ids of every method this env's states may carry (``batch_methods`` or ``method``)."""
-        return tuple(METHODS.index(m) for m in (self.batch_methods or (self.method,)))
+        """Ids of ``carried_methods``."""
+        return tuple(METHODS.index(m) for m in self.carried_methods)
 
     @property
     def personas_from(self) -> str:

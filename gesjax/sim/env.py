@@ -170,9 +170,9 @@ class GesThorEnv:
         if method is None:
             return jnp.asarray(self.method_id, jnp.int32)
         if isinstance(method, str):
-            if method not in (self.cfg.batch_methods or (self.cfg.method,)):
+            if method not in self.cfg.carried_methods:
                 raise ValueError(f"method {method!r} is not among this env's methods "
-                                 f"{self.cfg.batch_methods or (self.cfg.method,)} (EnvConfig.batch_methods)")
+                                 f"{self.cfg.carried_methods} (EnvConfig.batch_methods)")
             return jnp.asarray(METHODS.index(method), jnp.int32)
         return jnp.asarray(method, jnp.int32)
 
