@@ -38,6 +38,10 @@ class TrainConfig:
                 "(replaces --method; with --seeds every method x seed; one device only). Each "
                 "(method, seed) gets its own ordinary run dir: --run-dir with {method} and {seed} "
                 "in it, or BASE/{method}-seed{N} under --run-dir BASE"})
+    env_methods: str = field(default="", metadata={
+        "help": "the methods the env synthesizes gestures for, e.g. all four (default: the methods "
+                "trained). It must include them; every batch that names the same set compiles to the "
+                "same program, so the compilation cache of one serves the next"})
     total_steps: int | None = field(default=None, metadata={
         "help": "env steps of the whole run (GPU: 10M as the paper; CPU: a few minutes' worth)"})
     num_envs: int | None = field(default=None, metadata={"help": "parallel envs (GPU 1024, CPU 16)"})
@@ -119,6 +123,7 @@ def validate(cfg: TrainConfig) -> None:
         parse_seeds(cfg.seeds)
     if cfg.methods:
         parse_methods(cfg.methods)
+    carried_methods(cfg, parse_methods(cfg.methods) if cfg.methods else None)
     check_one_device(cfg)
 
 
@@ -130,16 +135,31 @@ def check_one_device(cfg: TrainConfig) -> None:
                          "--num-devices > 1 or --distributed; train the runs one at a time instead")
 
 
-def parse_methods(text: str) -> list[str]:
+def parse_methods(text: str, flag: str = "--methods") -> list[str]:
     """``--methods baseline,referencing`` as distinct known methods, or a clear error."""
     names = [p.strip() for p in text.split(",")]
     unknown = [n for n in names if n not in METHODS]
     if unknown:
-        raise SystemExit(f"--methods: unknown method(s) {unknown}; expected some of {', '.join(METHODS)}")
+        raise SystemExit(f"{flag}: unknown method(s) {unknown}; expected some of {', '.join(METHODS)}")
     repeated = sorted({n for n in names if names.count(n) > 1})
     if repeated:
-        raise SystemExit(f"--methods: duplicate method(s) {repeated}")
+        raise SystemExit(f"{flag}: duplicate method(s) {repeated}")
     return names
+
+
+def carried_methods(cfg: TrainConfig, methods=None) -> tuple[str, ...]:
+    """The methods an env for runs of ``methods`` (default: the run's own) carries:
+    ``--env-methods`` (in METHODS order, so that every batch naming the set is one program)
+    when given, which must include them; else those methods."""
+    methods = tuple(dict.fromkeys(methods or (cfg.method,)))
+    if not cfg.env_methods:
+        return methods
+    wider = parse_methods(cfg.env_methods, flag="--env-methods")
+    missing = [m for m in methods if m not in wider]
+    if missing:
+        raise SystemExit(f"--env-methods {cfg.env_methods}: lacks {', '.join(missing)}, "
+                         "which this env must run")
+    return tuple(m for m in METHODS if m in wider)
 
 
 def parse_seeds(text: str) -> list[int]:
@@ -160,11 +180,12 @@ def parse_seeds(text: str) -> list[int]:
 def env_config(cfg: TrainConfig, split: str = "train", num_envs: int | None = None,
                batch_methods=None) -> EnvConfig:
     """The env of a run; ``batch_methods``: every method of a batch that trains several
-    side by side (each env keeps its own in its state)."""
+    side by side (each env keeps its own in its state), widened by ``--env-methods``."""
+    methods = carried_methods(cfg, batch_methods)
     return EnvConfig(room_type=cfg.room_type, split=split, method=cfg.method,
                      resolution=cfg.resolution, num_envs=num_envs or cfg.num_envs,
                      gesture_bank=cfg.gesture_bank,
-                     batch_methods=tuple(batch_methods) if batch_methods else None)
+                     batch_methods=methods if len(methods) > 1 else None)
 
 
 def policy_config(cfg: TrainConfig) -> PolicyConfig:

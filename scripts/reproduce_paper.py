@@ -7,7 +7,9 @@ Resumable: each run lives in ``--runs-dir/{room}__{method}__{seed}``; a run that
 finished is continued with ``--resume``, and an evaluated run is skipped. The unfinished seeds
 of one room and method train together in one jit (``gesjax.train --seeds``; ``--seed-batch``
 sets how many at once, 1 trains them one at a time), and with ``--method-batch 0`` so do the
-methods of one room (``--methods``: one compile per room). Training for one
+methods of one room (``--methods``: one compile per room). Every run's env carries all four
+methods (``--env-methods``), so every batch of a room of the same size is one program and a
+persistent compilation cache carried between commands skips its compile. Training for one
 run stops (at a checkpoint, ``--max-chunks``) when the wall-clock budget is spent, so the
 work spreads over several device commands and sessions. Each finished run is evaluated on
 the device right away (train / val / test episode sets), so the small ``results.json`` files
@@ -78,8 +80,11 @@ def start_command(room: str, methods: list[str], seeds: list[int], runs: Path, a
         which = (["--methods" if len(methods) > 1 else "--method", ",".join(methods)]
                  + ["--seeds", ",".join(map(str, seeds))]
                  + ["--run-dir", str(runs / f"{room}__{{method}}__{{seed}}")])
+    # Every batch carries all four methods' gestures: the same program for every batch of a
+    # room, so the compilation cache of one device command serves the next.
     return (["--room-type", room, "--total-steps", str(args.total_steps),
-             "--eval-episodes-per-scene", "0"] + which + args.train_args + chunks)
+             "--eval-episodes-per-scene", "0", "--env-methods", ",".join(METHODS)]
+            + which + args.train_args + chunks)
 
 
 def resume_command(dirs: list[Path], args) -> list[str]:

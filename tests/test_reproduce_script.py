@@ -81,6 +81,8 @@ def test_batches_and_commands(tmp_path):
     assert two[two.index("--run-dir") + 1] == str(tmp_path / "kitchen__{method}__{seed}")
     mixed = script.start_command("kitchen", ["baseline", "referencing+intervention"], [3], tmp_path, args)
     assert mixed[mixed.index("--methods") + 1] == "baseline,referencing+intervention"
+    # Every batch carries all four methods, so batches of one size are one program.
+    assert {tuple(c[c.index("--env-methods") + 1].split(",")) for c in (one, two, mixed)} == {script.METHODS}
     # The pattern names each run as run_name does ('+' becomes '-').
     from gesjax.train import batch_run_dirs
     from gesjax.experiment import TrainConfig

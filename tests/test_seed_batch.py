@@ -5,6 +5,7 @@ good checkpoints, and reject bad seed and method flags clearly."""
 
 import json
 import shutil
+from pathlib import Path
 
 import jax
 import jax.numpy as jnp
@@ -189,3 +190,25 @@ def test_group_resume_refuses_mixed_runs(runs, tmp_path):
     (other / "config.json").write_text(json.dumps(config))
     with pytest.raises(SystemExit, match="differ in lr"):
         train.main(["--resume", f"{root / 'single1'},{other}"])
+
+
+def _lowered_batch(methods, env_methods=""):
+    """The text of the compiled-chunk program of a batch of ``methods`` (seed 1 each)."""
+    import dataclasses
+    from gesjax.experiment import resolve_defaults
+    cfg = resolve_defaults(train.parse_args(TINY + (["--env-methods", env_methods] if env_methods else [])))
+    runs = [train.Run(dataclasses.replace(cfg, method=m), Path(f"unused-{m}")) for m in methods]
+    _, _, batch = train.batch_engine(runs)
+    return batch._chunk.lower(batch.init()).as_text()
+
+
+def test_batches_naming_one_env_methods_set_compile_to_one_program():
+    """--env-methods widens what the env carries: two batches of different methods are then one
+    program (what lets a compilation cache carried between device commands skip the compile);
+    without it they are two, and a set that lacks a trained method is refused by name."""
+    every = ",".join(METHODS)
+    first = _lowered_batch(["baseline", "referencing"], every)
+    assert first == _lowered_batch(["intervention", "referencing+intervention"], every)
+    assert first != _lowered_batch(["baseline", "referencing"])
+    with pytest.raises(SystemExit, match="--env-methods baseline: lacks referencing"):
+        train.main(TINY + ["--methods", "baseline,referencing", "--env-methods", "baseline"])
