@@ -149,14 +149,18 @@ def aggregate_seeds(summaries: Sequence[dict]) -> dict:
     return out
 
 
-def _pm(cell, metric: str) -> str:
+def mean_pm(cell, metric: str) -> str:
+    """``mean ± std`` over seeds of an ``aggregate_seeds`` cell; a single seed has no spread
+    to show, so just its value."""
     mean, std = cell[metric]
-    return f"{mean:.1f} ± {std:.1f}"
+    return f"{mean:.1f}" if cell["seeds"] == 1 else f"{mean:.1f} ± {std:.1f}"
 
 
 def paper_comparison_table(by_method: Mapping[str, dict], limit: str = "1") -> list[list[str]]:
     """Rows: method × room (+ average) with our test SR/SPL (mean ± std over seeds) at
-    ``limit`` stops beside the paper's published test SR@1 (and Table 2's average SR/SPL)."""
+    ``limit`` stops beside the paper's published test SR@1 (and Table 2's average SR/SPL,
+    which is over all four room types: beside an average of fewer rooms it would mislead,
+    so that row then names its rooms and shows no paper numbers)."""
     header = ["Method", "Room", f"SR@{limit}", f"SPL@{limit}", "paper SR@1", "paper SPL@1", "seeds"]
     rows = [header]
     for method, agg in by_method.items():
@@ -165,12 +169,17 @@ def paper_comparison_table(by_method: Mapping[str, dict], limit: str = "1") -> l
             if room not in agg:
                 continue
             cell = agg[room][limit]
-            if room == "average":
+            rooms = [r for r in agg if r != "average"]
+            label = room_label(room)
+            if room == "average" and len(rooms) < len(paper):
+                p_sr = p_spl = None
+                label = f"Average ({', '.join(room_label(r) for r in rooms)} only)"
+            elif room == "average":
                 ref = PAPER_TEST_AVERAGE.get(method, {})
                 p_sr, p_spl = ref.get("SR"), ref.get("SPL")
             else:
                 p_sr, p_spl = paper.get(room), None
-            rows.append([method, room_label(room), _pm(cell, "SR"), _pm(cell, "SPL"),
+            rows.append([method, label, mean_pm(cell, "SR"), mean_pm(cell, "SPL"),
                          "–" if p_sr is None else f"{p_sr:.1f}",
                          "–" if p_spl is None else f"{p_spl:.1f}", str(cell["seeds"])])
     return rows

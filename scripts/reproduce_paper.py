@@ -28,8 +28,8 @@ import time
 from pathlib import Path
 
 from gesjax import evaluate, train
-from gesjax.report import (STOP_LIMITS, room_label, aggregate_seeds, paper_comparison_table,
-                           to_markdown)
+from gesjax.report import (STOP_LIMITS, room_label, aggregate_seeds, mean_pm,
+                           paper_comparison_table, to_markdown)
 from gesjax.runs import MetricsLog, method_slug, read_config
 
 ROOMS = ("kitchen", "living_room", "bedroom", "bathroom")
@@ -139,7 +139,9 @@ def aggregate(results_dir: Path) -> None:
     if not by_method:
         print(f"no results under {results_dir} yet")
         return
-    lines = ["# Table 1 layout: SR / SPL at 1 stop (mean ± std over seeds, %)", ""]
+    seeds = {len(v) for splits in by_method.values() for v in splits.values()}
+    lines = ["# Table 1 layout: SR / SPL at 1 stop (mean ± std over seeds, %)", "",
+             f"Seeds per cell: {', '.join(map(str, sorted(seeds)))} (one seed shows no ± spread).", ""]
     for method, splits in by_method.items():
         lines += [f"## {method}", "", "| Room | " + " | ".join(f"{s} SR | {s} SPL" for s in SPLITS
                                                             if s in splits) + " |"]
@@ -151,7 +153,7 @@ def aggregate(results_dir: Path) -> None:
             cells = []
             for s in present:
                 c = aggs[s].get(room, {}).get("1")
-                cells += [f"{c['SR'][0]:.1f} ± {c['SR'][1]:.1f}", f"{c['SPL'][0]:.1f} ± {c['SPL'][1]:.1f}"] if c else ["–", "–"]
+                cells += [mean_pm(c, "SR"), mean_pm(c, "SPL")] if c else ["–", "–"]
             lines.append(f"| {room_label(room)} | " + " | ".join(cells) + " |")
         lines.append("")
     (results_dir / "table1.md").write_text("\n".join(lines))

@@ -81,7 +81,16 @@ def test_seed_aggregation_and_paper_comparison():
     rows = paper_comparison_table({"referencing": agg})
     kitchen = next(r for r in rows if r[:2] == ["referencing", "Kitchen"])
     assert kitchen[2] == "62.5 ± 53.0" and kitchen[4] == "19.2"
-    average = next(r for r in rows if r[1] == "Average")
-    assert average[4:6] == ["14.3", "8.8"]
+    average = next(r for r in rows if r[1].startswith("Average"))
+    assert average[1] == "Average (Kitchen, Living room only)" and average[4:6] == ["–", "–"]
+    four_rooms = {r: agg["kitchen"] for r in ROOMS} | {"average": agg["average"]}
+    average = next(r for r in paper_comparison_table({"referencing": four_rooms}) if r[1] == "Average")
+    assert average[4:6] == ["14.3", "8.8"]  # the paper's Table 2 average, over all four rooms
+    # One seed: its value alone. Fewer rooms than the paper's four: no paper average beside it.
+    one_room = {k: v for k, v in aggregate_seeds([a]).items() if k in ("kitchen", "average")}
+    rows = paper_comparison_table({"referencing": one_room})
+    assert next(r for r in rows if r[1] == "Kitchen")[2] == "25.0"
+    average = next(r for r in rows if r[1].startswith("Average"))
+    assert average[1] == "Average (Kitchen only)" and average[4:] == ["–", "–", "1"]
     with pytest.raises(ValueError, match="no runs"):
         aggregate_seeds([])

@@ -60,7 +60,8 @@ def test_reproduce_paper_tiny(tmp_path, monkeypatch):
     table2 = (tmp_path / "results" / "table2.md").read_text()
     assert "| referencing | Kitchen |" in table2 and "19.2" in table2  # beside the paper's SR@1
     assert "| baseline | Kitchen |" in table2 and "11.5" in table2
-    assert "± 0.0" in (tmp_path / "results" / "table1.md").read_text()
+    table1 = (tmp_path / "results" / "table1.md").read_text()
+    assert "Seeds per cell: 1" in table1 and "±" not in table1.split("\n", 3)[3]  # one seed: no spread
 
 
 def test_batches_and_commands(tmp_path):
