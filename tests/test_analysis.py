@@ -110,6 +110,38 @@ def test_export_round_trips_within_float16_and_is_small():
     assert config_from_dict(json.loads((path.parent.parent / "config.json").read_text())) == cfg
 
 
+def test_int8_export_is_within_half_a_step_per_column_and_acts_like_the_float_policy(tmp_path):
+    """int8: each matrix within half a quantization step of its column's scale (vectors as
+    float16), a quarter of the float32 size or less, and the policy's logits and values on
+    real observations barely move; the quantizer's own arithmetic on a hand-made matrix."""
+    from gesjax.analysis.export import dequantize, quantize_int8
+    w = np.array([[0.5, -2.0, 0.0], [-1.0, 1.0, 0.0]], np.float32)
+    q = quantize_int8(w)
+    assert q["q"].dtype == np.int8 and q["q"][:, 1].tolist() == [-127, 64]  # -2 -> -127, 1 -> 63.5 -> 64
+    np.testing.assert_allclose(q["scale"], [1.0 / 127, 2.0 / 127, 1.0])  # an all-zero column keeps scale 1
+    assert np.all(np.abs(np.asarray(dequantize(q)) - w) <= np.abs(w).max(0) / 254 + 1e-9)
+
+    src = export_set() / "referencing"
+    cli.main(["export", "--run-dir", str(src), "--out", str(tmp_path / "int8"), "--precision", "int8"])
+    cfg, policy, f16, _ = load_policy(src)
+    _, _, i8, path = load_policy(tmp_path / "int8")
+    for a, b in zip(jax.tree.leaves(f16), jax.tree.leaves(i8)):
+        a, b = np.asarray(a), np.asarray(b)
+        assert b.dtype == np.float32 and a.shape == b.shape
+        step = np.abs(a.reshape(-1, a.shape[-1])).max(0) / 127 if a.ndim >= 2 else np.abs(a) * 2.0 ** -11
+        assert np.all(np.abs(b - a).reshape(-1, a.shape[-1] if a.ndim >= 2 else 1) <= step.reshape(1, -1) / 2 + 1e-7)
+    n_float32 = sum(np.asarray(x).size for x in jax.tree.leaves(f16)) * 4
+    assert path.stat().st_size < n_float32 / 4 + 4096
+    run = load_run(tmp_path / "int8", split="test")
+    obs, _ = jax.vmap(run.env.reset)(jax.random.split(jax.random.PRNGKey(3), 4))
+    obs, h = run.env.expand_obs(obs), policy.initial_hidden(4)
+    (la, va), (lb, vb) = (policy.apply_step(p, h, obs, jnp.ones(4, bool))[1:] for p in (f16, i8))
+    np.testing.assert_allclose(np.asarray(lb), np.asarray(la), atol=0.05)
+    np.testing.assert_allclose(np.asarray(vb), np.asarray(va), atol=0.05)
+    with pytest.raises(ValueError, match="export precision must be one of float16, int8"):
+        to_storage(f16, precision="int4")
+
+
 def test_export_rejects_nan_out_of_range_and_wrong_shapes(tmp_path):
     src = export_set() / "referencing"
     cfg, _, params, _ = load_policy(src)

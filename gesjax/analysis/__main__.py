@@ -36,9 +36,11 @@ HELP = {"evidence": "every piece below, sharing one recorded run per agent",
 def parse_args(argv=None) -> argparse.Namespace:
     p = argparse.ArgumentParser(prog="python -m gesjax.analysis", description=__doc__.split("\n\n")[0])
     sub = p.add_subparsers(dest="command", required=True)
-    e = sub.add_parser("export", help="write config.json + checkpoints/params.npz (float16 policy parameters)")
+    e = sub.add_parser("export", help="write config.json + checkpoints/params.npz (float16 or int8 policy parameters)")
     e.add_argument("--run-dir", required=True, help="a run directory of python -m gesjax.train (or an export)")
     e.add_argument("--out", required=True, help="the export directory to write")
+    e.add_argument("--precision", choices=("float16", "int8"), default="float16",
+                   help="float16, or int8 matrices with a scale per output column (half the size)")
     for name in ("evidence",) + SECTIONS:
         s = sub.add_parser(name, help=HELP[name] + " (JSON + markdown)")
         s.add_argument("--run-dir", required=True, help="the gesture agent (a run dir or an export)")
@@ -138,7 +140,7 @@ def main(argv=None) -> int:
     args = parse_args(argv)
     try:
         if args.command == "export":
-            path = export_run(args.run_dir, args.out)
+            path = export_run(args.run_dir, args.out, args.precision)
             print(f"exported {args.run_dir} -> {path} ({file_size_mb(path):.1f} MB)")
             return 0
         sections = SECTIONS if args.command == "evidence" else (args.command,)

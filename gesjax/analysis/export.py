@@ -1,5 +1,9 @@
 """Compact exports of trained policies: ``config.json`` + ``checkpoints/params.npz`` holding only
-the policy parameters as float16 (a full checkpoint also holds Adam moments and env states).
+the policy parameters (a full checkpoint also holds Adam moments and env states), as float16
+(``precision="float16"``, the default) or, half that size again, as int8 (``"int8"``: every
+matrix and kernel as symmetric int8 with one float32 scale per output column, deflated;
+vectors stay float16). The paper-size kitchen policy is 15.3 MiB as float16 and 6.9 MiB as
+int8. Reading an export gives float32 parameters either way.
 
 The npz is written by ``gesjax.ppo.checkpoint.save_checkpoint`` (atomic, each array under its
 pytree path, the config under ``__config__``) and read back by ``load_checkpoint``, which
@@ -18,23 +22,51 @@ from gesjax.experiment import TrainConfig, config_from_dict, run_config_record
 from gesjax.ppo.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 from gesjax.runs import read_config, write_json_atomic
 
-#: Stored in the export's config so that a full checkpoint is never mistaken for it.
-EXPORT_FORMAT = "gesjax-policy-float16"
+#: Stored in the export's config so that a full checkpoint is never mistaken for one.
+FORMATS = {"float16": "gesjax-policy-float16", "int8": "gesjax-policy-int8"}
+EXPORT_FORMAT = FORMATS["float16"]
 STORAGE_DTYPE = np.float16
 
 
-def export_record(cfg: TrainConfig) -> dict:
+def export_record(cfg: TrainConfig, precision: str = "float16") -> dict:
     """What an export must agree with: the run's shape-determining config and the format."""
-    return {"format": EXPORT_FORMAT, **run_config_record(cfg)}
+    return {"format": FORMATS[precision], **run_config_record(cfg)}
 
 
-def to_storage(params, source: str = "params"):
-    """The parameters as float16 numpy arrays; refuses NaN/Inf and values float16 cannot hold."""
+def is_quantized(shape) -> bool:
+    """int8 exports quantize the parameters with two or more axes (matrices, conv kernels)."""
+    return len(shape) >= 2
+
+
+def quantize_int8(value: np.ndarray) -> dict:
+    """``{"q": int8 like value, "scale": float32[last axis]}``, value ≈ q * scale, each output
+    column (last axis) scaled so that its largest magnitude is 127."""
+    flat = value.reshape(-1, value.shape[-1]).astype(np.float32)
+    scale = np.abs(flat).max(axis=0) / 127.0
+    scale = np.where(scale > 0, scale, 1.0).astype(np.float32)
+    q = np.clip(np.round(flat / scale), -127, 127).astype(np.int8)
+    return {"q": q.reshape(value.shape), "scale": scale}
+
+
+def dequantize(stored) -> jax.Array:
+    """float32 parameters from a stored leaf: a ``quantize_int8`` dict or a float16 array."""
+    if isinstance(stored, dict):
+        return jnp.asarray(stored["q"], jnp.float32) * jnp.asarray(stored["scale"])
+    return jnp.asarray(stored, jnp.float32)
+
+
+def to_storage(params, source: str = "params", precision: str = "float16"):
+    """The parameters as float16 numpy arrays (``int8``: matrices as ``quantize_int8`` dicts);
+    refuses NaN/Inf and values float16 cannot hold."""
+    if precision not in FORMATS:
+        raise ValueError(f"export precision must be one of {', '.join(FORMATS)}, got {precision!r}")
 
     def convert(path, leaf):
         name, value = jax.tree_util.keystr(path), np.asarray(jax.device_get(leaf))
         if not np.all(np.isfinite(value)):
             raise CheckpointError(f"{source}: array {name} contains NaN or Inf")
+        if precision == "int8" and is_quantized(value.shape):
+            return quantize_int8(value)
         stored = value.astype(STORAGE_DTYPE)
         if not np.all(np.isfinite(stored)):
             raise CheckpointError(f"{source}: array {name} exceeds the float16 range "
@@ -44,35 +76,52 @@ def to_storage(params, source: str = "params"):
     return jax.tree_util.tree_map_with_path(convert, params)
 
 
-def export_params(config: dict, params, out_dir: Path | str) -> Path:
+def export_params(config: dict, params, out_dir: Path | str, precision: str = "float16") -> Path:
     """Writes ``out_dir/config.json`` (``config``, a run's config.json dict) and
-    ``out_dir/checkpoints/params.npz`` (``params`` as float16), both atomically."""
+    ``out_dir/checkpoints/params.npz`` (``params`` at ``precision``), both atomically."""
     from gesjax.analysis.loading import EXPORT_NAME
 
     out_dir = Path(out_dir)
     cfg = config_from_dict(config)
-    stored = to_storage(params)
+    stored = to_storage(params, precision=precision)
     path = out_dir / EXPORT_NAME
     path.parent.mkdir(parents=True, exist_ok=True)
-    save_checkpoint(str(path), stored, export_record(cfg))
+    save_checkpoint(str(path), stored, export_record(cfg, precision), compress=precision == "int8")
     write_json_atomic(out_dir / "config.json", config)
     return path
 
 
-def export_run(run_dir: Path | str, out_dir: Path | str) -> Path:
+def export_run(run_dir: Path | str, out_dir: Path | str, precision: str = "float16") -> Path:
     """Exports a run directory's (or another export's) policy to ``out_dir``."""
     from gesjax.analysis.loading import load_policy
 
     _, _, params, _ = load_policy(run_dir)
-    return export_params(read_config(Path(run_dir)), params, out_dir)
+    return export_params(read_config(Path(run_dir)), params, out_dir, precision)
+
+
+def stored_template(template, precision: str):
+    """The shapes and dtypes an export of ``precision`` stores for a policy's ``template``."""
+    def leaf(s):
+        if precision == "int8" and is_quantized(s.shape):
+            return {"q": jax.ShapeDtypeStruct(s.shape, np.int8),
+                    "scale": jax.ShapeDtypeStruct(s.shape[-1:], np.float32)}
+        return jax.ShapeDtypeStruct(s.shape, STORAGE_DTYPE)
+    return jax.tree.map(leaf, template)
 
 
 def read_exported_params(path: Path | str, cfg: TrainConfig, policy):
-    """float32 parameters of an export, checked against ``cfg`` and the policy's shapes."""
+    """float32 parameters of an export (either precision), checked against ``cfg`` and the
+    policy's shapes."""
+    from gesjax.ppo.checkpoint import read_config as read_checkpoint_config
+
+    stored_format = read_checkpoint_config(str(path)).get("format")
+    precision = next((p for p, f in FORMATS.items() if f == stored_format), None)
+    if precision is None:
+        raise CheckpointError(f"export {path}: unknown format {stored_format!r}; expected one of "
+                              f"{', '.join(FORMATS.values())}")
     template = jax.eval_shape(policy.init, jax.random.PRNGKey(0))
-    stored = jax.tree.map(lambda s: jax.ShapeDtypeStruct(s.shape, STORAGE_DTYPE), template)
-    params = load_checkpoint(str(path), stored, export_record(cfg))
-    return jax.tree.map(lambda x: jnp.asarray(x, jnp.float32), params)
+    stored = load_checkpoint(str(path), stored_template(template, precision), export_record(cfg, precision))
+    return jax.tree.map(dequantize, stored, is_leaf=lambda x: isinstance(x, dict) and set(x) == {"q", "scale"})
 
 
 def file_size_mb(path: Path | str) -> float:

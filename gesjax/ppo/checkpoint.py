@@ -41,8 +41,9 @@ def _host_array(leaf) -> np.ndarray:
     return np.asarray(jax.device_get(leaf))
 
 
-def save_checkpoint(path: str, state, config: dict) -> None:
-    """Write `state` (any pytree of arrays) and `config` (JSON-able dict) to `path` atomically.
+def save_checkpoint(path: str, state, config: dict, compress: bool = False) -> None:
+    """Write `state` (any pytree of arrays) and `config` (JSON-able dict) to `path` atomically
+    (`compress`: a deflated npz, which `load_checkpoint` reads the same way).
 
     In a multi-host run every process must call it (arrays are gathered); process 0 writes."""
     arrays = {}
@@ -59,7 +60,7 @@ def save_checkpoint(path: str, state, config: dict) -> None:
     fd, tmp = tempfile.mkstemp(prefix=".tmp_ckpt_", suffix=".npz", dir=directory)
     try:
         with os.fdopen(fd, "wb") as f:
-            np.savez(f, **arrays)
+            (np.savez_compressed if compress else np.savez)(f, **arrays)
             f.flush()
             os.fsync(f.fileno())
         os.replace(tmp, path)
