@@ -1,6 +1,7 @@
 """``python -m gesjax.evaluate``: SR/SPL of a trained checkpoint on the fixed episode sets.
 
     python -m gesjax.evaluate --run-dir runs/kitchen__referencing__1__... --split train,val,test
+    python -m gesjax.evaluate --run-dir checkpoints/kitchen/referencing    # a compact export
 
 Writes, under ``--out`` (default ``RUN_DIR/eval``): ``table1.{md,csv}`` (SR/SPL at 1 stop for
 each split, the layout of the paper's Table 1), ``table2.{md,csv}`` (test — or the last split
@@ -15,9 +16,12 @@ import argparse
 import sys
 from pathlib import Path
 
+from gesjax.analysis.export import read_exported_params
+from gesjax.analysis.loading import EXPORT_NAME, RunLoadError, checkpoint_of, read_checkpoint_params
 from gesjax.evaluation import SplitsEvaluator
-from gesjax.experiment import (CHECKPOINT_NAME, build_trainer, config_from_dict,
-                               enable_compilation_cache, run_config_record)
+from gesjax.experiment import (CHECKPOINT_NAME, config_from_dict, enable_compilation_cache,
+                               policy_config, run_config_record)
+from gesjax.nn.policy import make_policy
 from gesjax.ppo.checkpoint import CheckpointError
 from gesjax.report import STOP_LIMITS, table1, table2, to_csv, to_markdown
 from gesjax.runs import read_config, write_json_atomic
@@ -27,9 +31,9 @@ from gesjax.scenes import SPLITS
 def parse_args(argv=None) -> argparse.Namespace:
     p = argparse.ArgumentParser(prog="python -m gesjax.evaluate", description=__doc__.split("\n\n")[0])
     src = p.add_mutually_exclusive_group(required=True)
-    src.add_argument("--run-dir", help="a run directory of python -m gesjax.train, or several "
-                     "(comma-separated) of one config with different seeds or methods, evaluated "
-                     "by one compile")
+    src.add_argument("--run-dir", help="a run directory of python -m gesjax.train (or an export of "
+                     "python -m gesjax.analysis export), or several (comma-separated) of one config "
+                     "with different seeds or methods, evaluated by one compile")
     src.add_argument("--checkpoint", help="a checkpoint file inside a run directory's checkpoints/")
     p.add_argument("--split", default="test", help="comma-separated splits among train,val,test")
     p.add_argument("--episodes-per-scene", type=int, default=250)
@@ -53,11 +57,13 @@ def resolve_source(args) -> list[tuple[Path, Path]]:
     sources = []
     for text in [t.strip() for t in args.run_dir.split(",") if t.strip()]:
         run_dir = Path(text)
-        ckpt = run_dir / CHECKPOINT_NAME
         if not run_dir.is_dir():
             raise SystemExit(f"--run-dir {run_dir}: no such directory")
-        if not ckpt.is_file():
-            raise SystemExit(f"--run-dir {run_dir}: no checkpoint at {ckpt} (has the run saved one yet?)")
+        try:
+            ckpt = checkpoint_of(run_dir)
+        except RunLoadError:
+            raise SystemExit(f"--run-dir {run_dir}: no checkpoint at {run_dir / CHECKPOINT_NAME} "
+                             f"(has the run saved one yet?) and no export at {run_dir / EXPORT_NAME}") from None
         sources.append((run_dir, ckpt))
     if not sources:
         raise SystemExit("--run-dir: no run directory given")
@@ -80,11 +86,12 @@ def load_runs(sources):
             diff = {k: (first[k], v) for k, v in shared(cfg).items() if first[k] != v}
             raise SystemExit(f"--run-dir {run_dir}: its config differs from {sources[0][0]}'s "
                              f"{diff}; evaluate runs of one config together (seeds and methods may differ)")
-    _, policy, trainer = build_trainer(configs[0])
+    policy = make_policy(policy_config(configs[0]))
     params = []
     for (_, ckpt), cfg in zip(sources, configs):
+        read = read_exported_params if ckpt.name == Path(EXPORT_NAME).name else read_checkpoint_params
         try:  # validates the run's own config and every array
-            params.append(trainer.load(str(ckpt), run_config_record(cfg)).params)
+            params.append(read(ckpt, cfg, policy))
         except CheckpointError as e:
             raise SystemExit(f"cannot evaluate: {e}")
     return configs, policy, params

@@ -63,5 +63,5 @@ def test_evaluate_cli_takes_several_runs_of_one_config(tmp_path):
         evaluate.main(["--run-dir", f"{runs[0]},{runs[2]}", "--out-root", str(tmp_path / "bad")] + args)
     # Methods may differ (each run is evaluated under its own), but each checkpoint must be
     # its run's: a referencing checkpoint under a baseline config is refused by name.
-    with pytest.raises(SystemExit, match="different config: method: checkpoint 'referencing' vs run 'baseline'"):
+    with pytest.raises(SystemExit, match="different config: method: checkpoint 'referencing' vs config.json 'baseline'"):
         evaluate.main(["--run-dir", f"{runs[0]},{runs[3]}", "--out-root", str(tmp_path / "bad")] + args)

@@ -72,3 +72,24 @@ def test_evaluation_is_repeatable_and_checks_the_config(runs):
     (other / "config.json").write_text(json.dumps(config))
     with pytest.raises(SystemExit, match="different config"):
         evaluate.main(["--run-dir", str(other), "--split", "val", "--episodes-per-scene", "1"])
+
+
+def test_evaluate_takes_a_compact_export_of_either_precision(runs):
+    """An export (float16 or int8) evaluates like its run: the same tables' layout, the
+    export named as the checkpoint, and the same val outcomes as the full checkpoint here."""
+    from gesjax.analysis.export import export_run
+    root, straight, _, _ = runs
+    args = ["--split", "val", "--episodes-per-scene", "1", "--batch-size", "5"]
+    assert evaluate.main(["--run-dir", str(straight), "--out", str(root / "full")] + args) == 0
+    full = json.loads((root / "full" / "results.json").read_text())["splits"]["val"]["summary"]
+    for precision in ("float16", "int8"):
+        export = root / f"export_{precision}"
+        export_run(straight, export, precision)
+        assert evaluate.main(["--run-dir", str(export), "--out", str(root / f"eval_{precision}")] + args) == 0
+        results = json.loads((root / f"eval_{precision}" / "results.json").read_text())
+        assert results["checkpoint"].endswith("checkpoints/params.npz")
+        assert results["splits"]["val"]["episodes"] == 5
+        assert results["splits"]["val"]["summary"]["kitchen"]["inf"]["SR"] == full["kitchen"]["inf"]["SR"]
+    (root / "export_int8" / "checkpoints" / "params.npz").unlink()
+    with pytest.raises(SystemExit, match="no checkpoint at .* and no export at"):
+        evaluate.main(["--run-dir", str(root / "export_int8")] + args)
