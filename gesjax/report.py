@@ -171,7 +171,7 @@ def paper_comparison_table(by_method: Mapping[str, dict], limit: str = "1") -> l
             cell = agg[room][limit]
             rooms = [r for r in agg if r != "average"]
             label = room_label(room)
-            if room == "average" and len(rooms) < len(paper):
+            if room == "average" and len(rooms) < len(ROOM_LABELS):
                 p_sr = p_spl = None
                 label = f"Average ({', '.join(room_label(r) for r in rooms)} only)"
             elif room == "average":
