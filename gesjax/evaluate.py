@@ -16,8 +16,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from gesjax.analysis.export import read_exported_params
-from gesjax.analysis.loading import EXPORT_NAME, RunLoadError, checkpoint_of, read_checkpoint_params
+from gesjax.analysis.loading import EXPORT_NAME, RunLoadError, checkpoint_of, read_params
 from gesjax.evaluation import SplitsEvaluator
 from gesjax.experiment import (CHECKPOINT_NAME, config_from_dict, enable_compilation_cache,
                                policy_config, run_config_record)
@@ -89,9 +88,8 @@ def load_runs(sources):
     policy = make_policy(policy_config(configs[0]))
     params = []
     for (_, ckpt), cfg in zip(sources, configs):
-        read = read_exported_params if ckpt.name == Path(EXPORT_NAME).name else read_checkpoint_params
         try:  # validates the run's own config and every array
-            params.append(read(ckpt, cfg, policy))
+            params.append(read_params(ckpt, cfg, policy))
         except CheckpointError as e:
             raise SystemExit(f"cannot evaluate: {e}")
     return configs, policy, params

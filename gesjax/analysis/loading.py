@@ -65,8 +65,6 @@ def checkpoint_of(run_dir: Path) -> Path:
 
 def load_policy(run_dir: Path | str) -> tuple[TrainConfig, RecurrentPolicy, Any, Path]:
     """(config, policy, float32 params, checkpoint path) of a run dir or an export."""
-    from gesjax.analysis.export import read_exported_params
-
     run_dir = Path(run_dir)
     if not run_dir.is_dir():
         raise RunLoadError(f"{run_dir}: no such directory")
@@ -76,12 +74,21 @@ def load_policy(run_dir: Path | str) -> tuple[TrainConfig, RecurrentPolicy, Any,
         raise RunLoadError(str(e)) from e
     ckpt = checkpoint_of(run_dir)
     policy = make_policy(policy_config(cfg))
-    read = read_exported_params if ckpt.name == Path(EXPORT_NAME).name else read_checkpoint_params
     try:
-        params = read(ckpt, cfg, policy)
+        params = read_params(ckpt, cfg, policy)
     except CheckpointError as e:
         raise RunLoadError(str(e)) from e
     return cfg, policy, params, ckpt
+
+
+def read_params(ckpt: Path, cfg: TrainConfig, policy: RecurrentPolicy):
+    """float32 policy parameters of a full training checkpoint or an export (by its name),
+    checked against ``cfg`` and the policy's shapes (CheckpointError otherwise)."""
+    from gesjax.analysis.export import read_exported_params
+
+    if Path(ckpt).name == Path(EXPORT_NAME).name:
+        return read_exported_params(ckpt, cfg, policy)
+    return read_checkpoint_params(ckpt, cfg, policy)
 
 
 def read_checkpoint_params(path: Path, cfg: TrainConfig, policy: RecurrentPolicy):
