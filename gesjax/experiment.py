@@ -121,8 +121,6 @@ def validate(cfg: TrainConfig) -> None:
         raise SystemExit("--eval-every, --eval-episodes-per-scene and --max-chunks must be >= 0")
     if cfg.seeds:
         parse_seeds(cfg.seeds)
-    if cfg.methods:
-        parse_methods(cfg.methods)
     carried_methods(cfg, parse_methods(cfg.methods) if cfg.methods else None)
     check_one_device(cfg)
 
