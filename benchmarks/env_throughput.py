@@ -3,11 +3,14 @@
     python benchmarks/env_throughput.py                       # full grid (GPU)
     python benchmarks/env_throughput.py --quick               # small smoke run (CPU ok)
     python benchmarks/env_throughput.py --num-envs 4096 --resolutions 64 224
+    python benchmarks/env_throughput.py --physics mjx planar  # both physics, planar/mjx ratio
 
 Each configuration jit-compiles a ``lax.scan`` of ``--steps`` batched env steps (physics,
 auto-reset, RGB-D from the fused ray caster, success tests); compile time (first call) is
-reported apart from the steady state (best of ``--repeats`` later calls). Side by side, in
-the same run and on the same scenes:
+reported apart from the steady state (best of ``--repeats`` later calls). ``--physics``
+names the agent physics to measure (``EnvConfig.physics``: mjx, planar or both; with both,
+each configuration runs under each and the planar/mjx ratio is reported). Side by side, in
+the same run and on the same scenes (with the first ``--physics``):
 
 - ``mjx_ray``: the same env with its images rendered the generic way (``mjx.ray`` vmapped
   over pixels, flat colours), for ``--peer-envs`` envs;
@@ -34,6 +37,7 @@ import numpy as np  # noqa: E402
 from mujoco import mjx  # noqa: E402
 
 from gesjax.sim import EnvConfig, GesThorEnv, camera, physics  # noqa: E402
+from gesjax.sim.config import PHYSICS  # noqa: E402
 from gesjax.sim.raycast import mjx_reference_cast  # noqa: E402
 from gesjax.sim.render import MAX_DEPTH  # noqa: E402
 
@@ -199,22 +203,41 @@ def write(results, out_dir):
     os.makedirs(out_dir, exist_ok=True)
     with open(os.path.join(out_dir, "env_throughput.json"), "w") as f:
         json.dump(results, f, indent=2)
+    # A physics column only where something other than the default mjx was measured.
+    named = results["physics"] != ["mjx"]
+    col, rule = (" physics |", " --- |") if named else ("", "")
+    cell = (lambda r: f" {r['physics']} |") if named else (lambda r: "")
     lines = [f"# GesThorEnv throughput on {results['device']}", "",
              f"jax {results['jax']}, mujoco {results['mujoco']}, scenes {results['scenes']}, "
              f"{results['steps']} steps per timed call, random actions, method "
-             f"{results['method']}, physics substeps {results['physics_substeps']}+1.", "",
-             "| num_envs | resolution | env steps/s | compile s | ms/step | peak GPU GB |",
-             "| ---: | ---: | ---: | ---: | ---: | ---: |"]
+             f"{results['method']}, physics substeps {results['physics_substeps']}+1"
+             + (f", physics {', '.join(results['physics'])}." if named else "."), "",
+             f"|{col} num_envs | resolution | env steps/s | compile s | ms/step | peak GPU GB |",
+             f"|{rule} ---: | ---: | ---: | ---: | ---: | ---: |"]
     for r in results["gesjax"]:
-        lines.append(f"| {r['num_envs']} | {r['resolution']} | {r['steps_per_s']:,.0f} | "
+        lines.append(f"|{cell(r)} {r['num_envs']} | {r['resolution']} | {r['steps_per_s']:,.0f} | "
                      f"{r['compile_s']:.1f} | {r['step_ms']:.2f} | {r['peak_gpu_gb']} |")
     parts = [r for r in results["gesjax"] if "physics_steps_per_s" in r]
     if parts:
         lines += ["", "Halves of a step alone (steps/s):", "",
-                  "| num_envs | resolution | physics + reward | observation (render) |",
-                  "| ---: | ---: | ---: | ---: |"]
-        lines += [f"| {r['num_envs']} | {r['resolution']} | {r['physics_steps_per_s']:,.0f} | "
+                  f"|{col} num_envs | resolution | physics + reward | observation (render) |",
+                  f"|{rule} ---: | ---: | ---: | ---: |"]
+        lines += [f"|{cell(r)} {r['num_envs']} | {r['resolution']} | {r['physics_steps_per_s']:,.0f} | "
                   f"{r['observe_steps_per_s']:,.0f} |" for r in parts]
+    if results.get("physics_ratio"):
+        halves = any("planar_physics_steps_per_s" in r for r in results["physics_ratio"])
+        lines += ["", "Planar against MJX physics (same run, same scenes and batch):", "",
+                  "| num_envs | resolution | mjx env steps/s | planar env steps/s | planar / mjx |"
+                  + (" mjx physics + reward | planar physics + reward | planar / mjx |" if halves else ""),
+                  "| ---: | ---: | ---: | ---: | ---: |" + (" ---: | ---: | ---: |" if halves else "")]
+        for r in results["physics_ratio"]:
+            line = (f"| {r['num_envs']} | {r['resolution']} | {r['mjx_steps_per_s']:,.0f} | "
+                    f"{r['planar_steps_per_s']:,.0f} | {r['ratio']:.2f}x |")
+            if halves:
+                line += (f" {r['mjx_physics_steps_per_s']:,.0f} | {r['planar_physics_steps_per_s']:,.0f} | "
+                         f"{r['physics_ratio']:.2f}x |" if "planar_physics_steps_per_s" in r
+                         else " n/a | n/a | n/a |")
+            lines.append(line)
     if results["peers"]:
         lines += ["", "Peers in the same run (same scenes, same physics):", "",
                   "| peer | num_envs | resolution | steps/s | gesjax steps/s | gesjax / peer |",
@@ -239,6 +262,9 @@ def main(argv=None):
     p.add_argument("--method", default="referencing")
     p.add_argument("--physics-substeps", type=int, default=EnvConfig.physics_substeps)
     p.add_argument("--solver-iterations", type=int, default=EnvConfig.solver_iterations)
+    p.add_argument("--physics", nargs="+", choices=PHYSICS, default=[EnvConfig.physics],
+                   help="agent physics to measure (EnvConfig.physics); with mjx and planar both, "
+                        "each configuration runs under each and the planar/mjx ratio is reported")
     p.add_argument("--final-obs-capacity", type=int, default=EnvConfig.final_obs_capacity,
                    help="finished envs whose final images one step renders (0: num_envs//8)")
     p.add_argument("--peer-envs", type=int, default=1024, help="num_envs of the mjx.ray peer")
@@ -251,6 +277,7 @@ def main(argv=None):
     p.add_argument("--quick", action="store_true", help="256 envs, 32 px, 5 steps")
     p.add_argument("--out-dir", default=os.path.join(os.path.dirname(__file__), "results"))
     a = p.parse_args(argv)
+    a.physics = list(dict.fromkeys(a.physics))
     if a.quick:
         a.num_envs, a.resolutions, a.steps, a.repeats = [256], [32], 5, 1
         a.peer_envs, a.peer_resolutions, a.cpu_seconds = 64, [32], 1.0
@@ -258,24 +285,44 @@ def main(argv=None):
     scenes = load_scenes(a.split, a.room_type)
     base = EnvConfig(room_type=a.room_type, split=a.split, method=a.method,
                      physics_substeps=a.physics_substeps, solver_iterations=a.solver_iterations,
-                     final_obs_capacity=a.final_obs_capacity)
+                     final_obs_capacity=a.final_obs_capacity, physics=a.physics[0])
     results = {"device": device_name(), "platform": platform.platform(), "jax": jax.__version__,
                "mujoco": mujoco.__version__, "scenes": f"{a.split}/{a.room_type} "
                f"({len(scenes.names)} scenes, {scenes.mj_model.ngeom} geoms)",
                "steps": a.steps, "method": a.method,
                "physics_substeps": base.physics_substeps,
-               "solver_iterations": base.solver_iterations, "gesjax": [], "peers": []}
+               "solver_iterations": base.solver_iterations, "physics": a.physics,
+               "gesjax": [], "peers": []}
+    if len(a.physics) > 1:
+        results["physics_ratio"] = []
     ours = {}
     for res in a.resolutions:
         for n in a.num_envs:
-            cfg = EnvConfig(**{**base.__dict__, "num_envs": n, "resolution": res})
-            r = measure_jax(GesThorEnv, cfg, a.steps, a.repeats, scenes)
-            if a.breakdown:
-                r.update(breakdown(cfg, a.steps, scenes))
-            ours[(n, res)] = r["steps_per_s"]
-            results["gesjax"].append(r)
-            print(json.dumps(r), flush=True)
-            write(results, a.out_dir)
+            row = {}
+            for phys in a.physics:
+                cfg = EnvConfig(**{**base.__dict__, "num_envs": n, "resolution": res,
+                                   "physics": phys})
+                r = {"physics": phys, **measure_jax(GesThorEnv, cfg, a.steps, a.repeats, scenes)}
+                if a.breakdown:
+                    r.update(breakdown(cfg, a.steps, scenes))
+                if phys == base.physics:
+                    ours[(n, res)] = r["steps_per_s"]
+                row[phys] = r
+                results["gesjax"].append(r)
+                print(json.dumps(r), flush=True)
+                write(results, a.out_dir)
+            if len(row) > 1:
+                mj, pl = row["mjx"], row["planar"]
+                ratio = {"num_envs": n, "resolution": res, "mjx_steps_per_s": mj["steps_per_s"],
+                         "planar_steps_per_s": pl["steps_per_s"],
+                         "ratio": pl["steps_per_s"] / mj["steps_per_s"]}
+                if a.breakdown:
+                    ratio.update(mjx_physics_steps_per_s=mj["physics_steps_per_s"],
+                                 planar_physics_steps_per_s=pl["physics_steps_per_s"],
+                                 physics_ratio=pl["physics_steps_per_s"] / mj["physics_steps_per_s"])
+                results["physics_ratio"].append(ratio)
+                print(json.dumps(ratio), flush=True)
+                write(results, a.out_dir)
     if not a.no_peers:
         for res in a.peer_resolutions:
             cfg = EnvConfig(**{**base.__dict__, "num_envs": a.peer_envs, "resolution": res})

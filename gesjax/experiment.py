@@ -23,6 +23,7 @@ from gesjax.ppo.env import EnvFns, quantize_obs
 from gesjax.ppo.seeds import check_seeds
 from gesjax.scenes import ROOM_TYPES
 from gesjax.sim import METHODS, EnvConfig, GesThorEnv
+from gesjax.sim.config import PHYSICS
 
 CHECKPOINT_NAME = "checkpoints/latest.npz"
 
@@ -63,6 +64,9 @@ class TrainConfig:
     gesture_bank: str | None = field(default=None, metadata={
         "help": "a recorded gesture bank (.npz, e.g. imported Ges-THOR recordings) shown instead "
                 "of synthesized gestures"})
+    physics: str = field(default="mjx", metadata={
+        "help": f"agent motion, one of {PHYSICS}: MuJoCo MJX contact physics, or planar "
+                "move-and-slide of the agent disk (same moves, much cheaper)"})
     compute_dtype: str = field(default="float32", metadata={"help": "float32 or bfloat16"})
     run_dir: str | None = field(default=None, metadata={
         "help": "where to write the run (default runs/{room}__{method}__{seed}__{time}); with "
@@ -104,6 +108,8 @@ def validate(cfg: TrainConfig) -> None:
                          f"{', '.join(ROOM_TYPES)} or all")
     if cfg.method not in METHODS:
         raise SystemExit(f"--method: unknown method {cfg.method!r}; expected one of {', '.join(METHODS)}")
+    if cfg.physics not in PHYSICS:
+        raise SystemExit(f"--physics: unknown physics {cfg.physics!r}; expected one of {', '.join(PHYSICS)}")
     if cfg.gesture_encoder not in GESTURE_ENCODERS:
         raise SystemExit(f"--gesture-encoder: expected one of {GESTURE_ENCODERS}, got {cfg.gesture_encoder!r}")
     for name in ("total_steps", "num_envs", "num_steps", "num_epochs", "num_minibatches",
@@ -182,7 +188,7 @@ def env_config(cfg: TrainConfig, split: str = "train", num_envs: int | None = No
     methods = carried_methods(cfg, batch_methods)
     return EnvConfig(room_type=cfg.room_type, split=split, method=cfg.method,
                      resolution=cfg.resolution, num_envs=num_envs or cfg.num_envs,
-                     gesture_bank=cfg.gesture_bank,
+                     gesture_bank=cfg.gesture_bank, physics=cfg.physics,
                      batch_methods=methods if len(methods) > 1 else None)
 
 

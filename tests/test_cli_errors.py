@@ -15,6 +15,7 @@ from gesjax import evaluate, train
     (["--num-envs", "6", "--num-minibatches", "4"], "must be divisible by --num-minibatches"),
     (["--lr", "-1"], "--lr must be > 0"),
     (["--gesture-encoder", "lstm"], "--gesture-encoder"),
+    (["--physics", "bogus"], "--physics: unknown physics 'bogus'"),
     (["--gesture-bank", "no/such/bank.npz"], "--gesture-bank: no such file"),
 ])
 def test_train_rejects_bad_flags(argv, message, tmp_path):

@@ -11,6 +11,8 @@ from gesjax.sim.camera import MAX_RESOLUTION, MIN_RESOLUTION
 #: Gesture conditions, in the order of their integer ids.
 METHODS = ("baseline", "referencing", "intervention", "referencing+intervention")
 PERSONA_SPLITS = ("train", "val", "test", "all")
+#: Agent motion: MuJoCo MJX contact physics (the reference) or planar move-and-slide.
+PHYSICS = ("mjx", "planar")
 
 
 @dataclass(frozen=True)
@@ -34,8 +36,12 @@ class EnvConfig:
     """Steps before an episode is truncated."""
     num_envs: int = 1
     """Batch size of ``GesThorEnv.batch_reset`` / ``batch_step``."""
+    physics: str = "mjx"
+    """Agent motion: "mjx" (MuJoCo MJX contact physics) or "planar" (``gesjax.sim.planar``:
+    the same moves as 2-D move-and-slide of the agent disk among the box footprints and the
+    human, much cheaper; tests/test_planar.py compares both)."""
     physics_substeps: int = 2
-    """MJX steps that carry a MoveAhead (one more settles contacts)."""
+    """MJX steps that carry a MoveAhead (one more settles contacts); planar: its increments."""
     physics_timestep: float = 0.05
     """Seconds per MJX step."""
     solver_iterations: int = 4
@@ -76,6 +82,9 @@ class EnvConfig:
                 raise ValueError(f"EnvConfig.batch_methods {tuple(self.batch_methods)} must include "
                                  f"method {self.method!r}")
             object.__setattr__(self, "batch_methods", tuple(self.batch_methods))
+        if self.physics not in PHYSICS:
+            raise ValueError(f"EnvConfig.physics: unknown physics {self.physics!r}; "
+                             f"expected one of {PHYSICS}")
         _check_int("resolution", self.resolution, MIN_RESOLUTION, MAX_RESOLUTION)
         _check_int("max_steps", self.max_steps, 1, None)
         _check_int("num_envs", self.num_envs, 1, None)

@@ -22,7 +22,7 @@ from gesjax.gestures import NUM_FRAMES, NUM_MUSCLES, intervention, load_personas
 from gesjax.scenes import load_scenes
 from gesjax.scenes.catalog import SUCCESS_DISTANCE
 from gesjax.selected import map_selected
-from gesjax.sim import episodes, human, methods, metrics, physics
+from gesjax.sim import episodes, human, methods, metrics, physics, planar
 from gesjax.sim.camera import camera_frame
 from gesjax.sim.config import METHODS, EnvConfig
 from gesjax.sim.episodes import Episode
@@ -74,6 +74,9 @@ class GesThorEnv:
         self.mocap = human.mocap_index(tuned)
         self.tables = episodes.scene_tables(scenes)
         self.data0 = mjx.make_data(tuned)
+        if cfg.physics == "planar":
+            self.footprints = planar.scene_footprints(tuned, scenes.geom_fields)
+            self.human_shape = planar.human_shape(tuned)
         self.caster = Caster(tuned, exclude_geoms=[self.layout.geom],
                              scene_geom_quat=scenes.geom_fields["geom_quat"],
                              fast_math=cfg.fast_math)
@@ -226,11 +229,19 @@ class GesThorEnv:
         action = jnp.asarray(action, jnp.int32)
         ep = state.episode
         m = self.scene_model(ep.scene)
-        moved = physics.act(m, self.layout, self._data(state), state.heading, action,
-                            self.cfg.physics_substeps)
+        if self.cfg.physics == "planar":
+            moved = planar.move(planar.select(self.footprints, ep.scene),
+                                planar.human_disks(self.human_shape, ep.human_xy, ep.human_yaw),
+                                state.xy, state.heading, action, self.cfg.physics_substeps)
+            data = mjx.kinematics(m, self._data(state._replace(xy=moved.xy,
+                                                                heading=moved.heading)))
+        else:
+            moved = physics.act(m, self.layout, self._data(state), state.heading, action,
+                                self.cfg.physics_substeps)
+            data = moved.data
         yaw = physics.heading_angle(moved.heading)
         stopped = action == physics.STOP
-        succeeded = stopped & self.target_visible(m, moved.data, ep, moved.xy, yaw)
+        succeeded = stopped & self.target_visible(m, data, ep, moved.xy, yaw)
         reward = (SUCCESS_REWARD * succeeded - STEP_PENALTY
                   - COLLISION_PENALTY * moved.collided
                   - FAILED_STOP_PENALTY * (stopped & ~succeeded)).astype(jnp.float32)
