@@ -82,7 +82,9 @@ def load_runs(sources):
     first = shared(configs[0])
     for (run_dir, _), cfg in zip(sources[1:], configs[1:]):
         if shared(cfg) != first:
-            diff = {k: (first[k], v) for k, v in shared(cfg).items() if first[k] != v}
+            other = shared(cfg)
+            diff = {k: (first.get(k), other.get(k)) for k in set(first) | set(other)
+                    if first.get(k) != other.get(k)}
             raise SystemExit(f"--run-dir {run_dir}: its config differs from {sources[0][0]}'s "
                              f"{diff}; evaluate runs of one config together (seeds and methods may differ)")
     policy = make_policy(policy_config(configs[0]))
@@ -141,7 +143,8 @@ def write_tables(out: Path, summaries: dict, splits, limits, cfg, ckpt, args) ->
     (out / "table1.csv").write_text(to_csv(t1))
     (out / "table2.csv").write_text(to_csv(t2))
     write_json_atomic(out / "results.json", {"checkpoint": str(ckpt), "method": cfg.method,
-                                             "room_type": cfg.room_type, "seed": args.seed,
+                                             "room_type": cfg.room_type, "physics": cfg.physics,
+                                             "seed": args.seed,
                                              "train_seed": cfg.seed,
                                              "episodes_per_scene": args.episodes_per_scene,
                                              "splits": results})

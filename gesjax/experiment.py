@@ -64,9 +64,9 @@ class TrainConfig:
     gesture_bank: str | None = field(default=None, metadata={
         "help": "a recorded gesture bank (.npz, e.g. imported Ges-THOR recordings) shown instead "
                 "of synthesized gestures"})
-    physics: str = field(default="mjx", metadata={
-        "help": f"agent motion, one of {PHYSICS}: MuJoCo MJX contact physics, or planar "
-                "move-and-slide of the agent disk (same moves, much cheaper)"})
+    physics: str = field(default="planar", metadata={
+        "help": f"agent motion, one of {PHYSICS}: planar move-and-slide of the agent disk "
+                "(default: exact contacts, cheap), or MuJoCo MJX contact physics (the reference)"})
     compute_dtype: str = field(default="float32", metadata={"help": "float32 or bfloat16"})
     run_dir: str | None = field(default=None, metadata={
         "help": "where to write the run (default runs/{room}__{method}__{seed}__{time}); with "
@@ -228,17 +228,29 @@ def device_mesh(cfg: TrainConfig):
     return jax.sharding.Mesh(np.array(devices[:n]), ("envs",))
 
 
+#: Physics of every run written before ``--physics`` existed (its config.json and checkpoint
+#: records do not name one).
+LEGACY_PHYSICS = "mjx"
+
+
 def run_config_record(cfg: TrainConfig) -> dict:
-    """What a checkpoint must agree with on load (shapes and the task, not bookkeeping)."""
+    """What a checkpoint must agree with on load (shapes and the task, not bookkeeping). The
+    physics is named only when it is not LEGACY_PHYSICS, so records written before the flag
+    existed still match their runs."""
     keep = ("room_type", "method", "num_envs", "num_steps", "resolution", "gru_size",
             "gesture_encoder", "compute_dtype", "gesture_bank")
-    return {k: getattr(cfg, k) for k in keep}
+    record = {k: getattr(cfg, k) for k in keep}
+    if cfg.physics != LEGACY_PHYSICS:
+        record["physics"] = cfg.physics
+    return record
 
 
 def config_from_dict(stored: dict) -> TrainConfig:
-    """A TrainConfig from a run's config.json (unknown keys are ignored)."""
+    """A TrainConfig from a run's config.json (unknown keys are ignored; a config without
+    ``physics`` predates the flag and ran LEGACY_PHYSICS)."""
     known = {f.name for f in dataclasses.fields(TrainConfig)}
-    return TrainConfig(**{k: v for k, v in stored.items() if k in known})
+    return TrainConfig(**{"physics": LEGACY_PHYSICS,
+                          **{k: v for k, v in stored.items() if k in known}})
 
 
 def enable_compilation_cache() -> None:

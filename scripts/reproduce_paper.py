@@ -15,7 +15,9 @@ work spreads over several device commands and sessions. Each finished run is eva
 the device right away (train / val / test episode sets), so the small ``results.json`` files
 come back even when checkpoints are too big to. Then ``--results-dir/table1.md`` (SR/SPL at
 1 stop for train, val and test, mean ± std over seeds) and ``table2.md`` (test at 1, 2, 3 and
-unlimited stops, beside the paper's published numbers) are rebuilt from every result there.
+unlimited stops, beside the paper's published numbers) are rebuilt from every result there
+under the chosen ``--physics`` (a table never mixes physics; results of another physics are
+left in place and retrained, never counted).
 """
 
 from __future__ import annotations
@@ -28,9 +30,11 @@ import time
 from pathlib import Path
 
 from gesjax import evaluate, train
+from gesjax.experiment import LEGACY_PHYSICS, TrainConfig
 from gesjax.report import (STOP_LIMITS, room_label, aggregate_seeds, mean_pm,
                            paper_comparison_table, to_markdown)
 from gesjax.runs import MetricsLog, method_slug, read_config
+from gesjax.sim.config import PHYSICS
 
 ROOMS = ("kitchen", "living_room", "bedroom", "bathroom")
 METHODS = ("baseline", "referencing", "intervention", "referencing+intervention")
@@ -53,6 +57,17 @@ def run_finished(run_dir: Path) -> bool:
     per_update = cfg["num_envs"] * cfg["num_steps"]
     target = max(1, cfg["total_steps"] // per_update) * per_update
     return logged_step(run_dir) >= target
+
+
+def run_physics(record: dict) -> str:
+    """The physics of a run's config.json or results.json (LEGACY_PHYSICS before the flag)."""
+    return record.get("physics", LEGACY_PHYSICS)
+
+
+def evaluated(results: Path, room: str, method: str, seed: int, physics: str) -> bool:
+    """True when the run has a results.json under ``physics``."""
+    path = results / run_name(room, method, seed) / "results.json"
+    return path.is_file() and run_physics(json.loads(path.read_text())) == physics
 
 
 def logged_step(run_dir: Path) -> int:
@@ -82,7 +97,7 @@ def start_command(room: str, methods: list[str], seeds: list[int], runs: Path, a
                  + ["--run-dir", str(runs / f"{room}__{{method}}__{{seed}}")])
     # Every batch carries all four methods' gestures: the same program for every batch of a
     # room, so the compilation cache of one device command serves the next.
-    return (["--room-type", room, "--total-steps", str(args.total_steps),
+    return (["--room-type", room, "--total-steps", str(args.total_steps), "--physics", args.physics,
              "--eval-episodes-per-scene", "0", "--env-methods", ",".join(METHODS)]
             + which + args.train_args + chunks)
 
@@ -100,6 +115,11 @@ def train_members(runs: Path, room: str, members: list[tuple[str, int]], args,
     they stopped at the same step."""
     dirs = {ms: runs / run_name(room, *ms) for ms in members}
     started = lambda ms: (dirs[ms] / "config.json").is_file()
+    for ms in filter(started, members):
+        if run_physics(read_config(dirs[ms])) != args.physics:
+            raise SystemExit(f"{dirs[ms]} was started under --physics "
+                             f"{run_physics(read_config(dirs[ms]))}, not {args.physics}: move it "
+                             f"away or pass --physics {run_physics(read_config(dirs[ms]))}")
     finished = lambda: [ms for ms in members if started(ms) and run_finished(dirs[ms])]
     while time.time() < deadline:
         pending = [ms for ms in members if ms not in finished()]
@@ -129,19 +149,26 @@ def export_first_seed(runs: Path, room: str, done: list[tuple[str, int]], seed: 
             print(f"exported {run_name(room, method, s)} to {path} ({file_size_mb(path):.1f} MiB)")
 
 
-def aggregate(results_dir: Path) -> None:
-    """table1.md and table2.md from every results.json under results_dir."""
+def aggregate(results_dir: Path, physics: str) -> None:
+    """table1.md and table2.md from every results.json under results_dir run under ``physics``."""
     by_method: dict[str, dict[str, list]] = {}
+    other: dict[str, int] = {}
     for path in sorted(results_dir.glob("*/results.json")):
         r = json.loads(path.read_text())
+        if run_physics(r) != physics:
+            other[run_physics(r)] = other.get(run_physics(r), 0) + 1
+            continue
         for split, rec in r["splits"].items():
             by_method.setdefault(r["method"], {}).setdefault(split, []).append(rec["summary"])
+    if other:
+        print(f"left out of the tables: " + ", ".join(f"{n} result(s) under --physics {p}"
+                                                     for p, n in sorted(other.items())))
     if not by_method:
-        print(f"no results under {results_dir} yet")
+        print(f"no results under --physics {physics} in {results_dir} yet")
         return
     seeds = {len(v) for splits in by_method.values() for v in splits.values()}
-    lines = ["# Table 1 layout: SR / SPL at 1 stop (mean ± std over seeds, %)", "",
-             f"Seeds per cell: {', '.join(map(str, sorted(seeds)))} (one seed shows no ± spread).", ""]
+    note = f"Agent physics: {physics}. Seeds per cell: {', '.join(map(str, sorted(seeds)))} (one seed shows no ± spread)."
+    lines = ["# Table 1 layout: SR / SPL at 1 stop (mean ± std over seeds, %)", "", note, ""]
     for method, splits in by_method.items():
         lines += [f"## {method}", "", "| Room | " + " | ".join(f"{s} SR | {s} SPL" for s in SPLITS
                                                             if s in splits) + " |"]
@@ -158,7 +185,7 @@ def aggregate(results_dir: Path) -> None:
         lines.append("")
     (results_dir / "table1.md").write_text("\n".join(lines))
     tests = {m: aggregate_seeds(s["test"]) for m, s in by_method.items() if "test" in s}
-    out = ["# Table 2 layout: test SR / SPL (mean ± std over seeds, %) beside the paper", ""]
+    out = ["# Table 2 layout: test SR / SPL (mean ± std over seeds, %) beside the paper", "", note, ""]
     for lim in STOP_LIMITS:
         out += [f"## within {lim} stop(s)", "", to_markdown(paper_comparison_table(tests, lim))]
     (results_dir / "table2.md").write_text("\n".join(out))
@@ -177,6 +204,9 @@ def main(argv=None) -> int:
                    help="train this many methods of one room together in one jit (gesjax.train "
                         "--methods: one compile for all of them); 0: all of them")
     p.add_argument("--total-steps", type=int, default=10_000_000)
+    p.add_argument("--physics", choices=PHYSICS, default=TrainConfig.physics,
+                   help="agent physics of every run (gesjax.train --physics); the tables hold "
+                        "only results under it")
     p.add_argument("--episodes-per-scene", type=int, default=250)
     p.add_argument("--eval-batch-size", type=int, default=256,
                    help="evaluation episodes run side by side (larger is faster on a GPU)")
@@ -206,12 +236,12 @@ def main(argv=None) -> int:
             for method_group in batches(list(args.methods), args.method_batch):
                 for seed_group in batches(list(args.seeds), args.seed_batch):
                     todo = [(m, s) for m in method_group for s in seed_group
-                            if not (results / run_name(room, m, s) / "results.json").is_file()]
+                            if not evaluated(results, room, m, s, args.physics)]
                     if not todo:
                         continue
                     if time.time() >= deadline:
                         print(f"budget spent; next: {run_name(room, *todo[0])}")
-                        aggregate(results)
+                        aggregate(results, args.physics)
                         return 0
                     done = train_members(runs, room, todo, args, deadline)
                     if done:  # every finished run by one compiled evaluator
@@ -222,7 +252,7 @@ def main(argv=None) -> int:
                                        "--out-root", str(results)])
                         if args.export_dir:
                             export_first_seed(runs, room, done, min(args.seeds), Path(args.export_dir))
-    aggregate(results)
+    aggregate(results, args.physics)
     return 0
 
 

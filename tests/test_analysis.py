@@ -107,7 +107,10 @@ def test_export_round_trips_within_float16_and_is_small():
         assert b.dtype == np.float32
         np.testing.assert_allclose(b, a, rtol=2.0 ** -11, atol=6e-8)
     assert path.stat().st_size < 0.5 * (run_dir / CHECKPOINT_NAME).stat().st_size
-    assert config_from_dict(json.loads((path.parent.parent / "config.json").read_text())) == cfg
+    stored = json.loads((path.parent.parent / "config.json").read_text())
+    assert config_from_dict(stored) == cfg and cfg.physics == "planar"
+    # A config.json from before --physics existed describes an MJX run.
+    assert config_from_dict({k: v for k, v in stored.items() if k != "physics"}).physics == "mjx"
 
 
 def test_int8_export_is_within_half_a_step_per_column_and_acts_like_the_float_policy(tmp_path):
@@ -173,6 +176,9 @@ def test_export_rejects_nan_out_of_range_and_wrong_shapes(tmp_path):
     shutil.copytree(trained_referencing(), full)
     (full / "config.json").write_text(json.dumps({**config, "method": "baseline"}))
     with pytest.raises(RunLoadError, match="latest.npz was written with a different config: method"):
+        load_run(full)
+    (full / "config.json").write_text(json.dumps({**config, "physics": "mjx"}))
+    with pytest.raises(RunLoadError, match="different config: physics: checkpoint 'planar'"):
         load_run(full)
     with pytest.raises(SystemExit, match="nowhere: no such directory"):
         cli.main(["export", "--run-dir", str(tmp_path / "nowhere"), "--out", str(tmp_path / "x")])

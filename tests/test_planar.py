@@ -349,5 +349,71 @@ def test_planar_env_steps_a_batch_deterministically(env):
 def test_unknown_physics_is_rejected():
     with pytest.raises(ValueError, match="EnvConfig.physics.*'bogus'.*mjx.*planar"):
         EnvConfig(physics="bogus")
-    assert EnvConfig().physics == "mjx"
-    assert dataclasses.replace(EnvConfig(), physics="planar").physics == "planar"
+    assert EnvConfig().physics == "planar"
+    assert dataclasses.replace(EnvConfig(), physics="mjx").physics == "mjx"
+
+
+def test_an_mjx_env_steps_like_the_planar_env(env):
+    """The env's MJX branch moves as ``physics.act`` does; from the same starts its agents
+    end where the planar env's do, except where MJX sinks into an obstacle (MuJoCo's own
+    collider on the CPU measures the overlap)."""
+    mjx_env = GesThorEnv(dataclasses.replace(env.cfg, physics="mjx"), scenes=env.scenes,
+                         personas=env.personas)
+    action = jnp.array([physics.MOVE_AHEAD, physics.MOVE_AHEAD, physics.ROTATE_LEFT, physics.STOP])
+    out = []
+    for e in (env, mjx_env):
+        _, state = jax.jit(e.batch_reset)(jax.random.PRNGKey(3))
+        _, after, reward, *_ = jax.jit(e.batch_step)(jax.random.PRNGKey(0), state, action)
+        out.append(jax.device_get((state, after.xy, reward)))
+    (state, xy, reward), (state_m, xy_m, reward_m) = out
+    np.testing.assert_array_equal(state.xy, state_m.xy)
+
+    def act(s, a):
+        return physics.act(mjx_env.scene_model(s.episode.scene), mjx_env.layout, mjx_env._data(s),
+                           s.heading, a, mjx_env.cfg.physics_substeps).xy
+    np.testing.assert_allclose(xy_m, jax.jit(jax.vmap(act))(state_m, action), atol=1e-6)
+    assert np.linalg.norm(xy - state.xy, axis=1)[:2].max() > 0.1          # the MoveAheads moved
+    apart = np.linalg.norm(xy_m - xy, axis=1) > 0.02
+    ep = state.episode
+    sunk = _deepest_overlap(env, ep.scene, xy_m, ep.human_xy, ep.human_yaw) > 0.02
+    assert not (apart & ~sunk).any(), (xy, xy_m)
+    assert apart.sum() <= 1
+    np.testing.assert_allclose(reward_m[~apart], reward[~apart], atol=1e-6)
+
+
+def _deepest_overlap(env, scene, xy, human_xy, human_yaw):
+    """Per pose, MuJoCo's (CPU, exact collider) deepest overlap in metres of the agent capsule
+    with anything it collides with: each scene's geoms in the template, the human placed."""
+    mj = env.mj_model.__copy__()
+    agent = env.layout.geom
+    others = np.nonzero(planar._collides_with(mj, agent, np.arange(mj.ngeom)))[0]
+    depth = np.zeros(len(xy))
+    for s in np.unique(scene):
+        for k, v in env.scenes.geom_fields.items():
+            getattr(mj, k)[:] = np.asarray(v)[s]
+        d = mujoco.MjData(mj)
+        for i in np.nonzero(scene == s)[0]:
+            d.qpos[list(env.layout.qpos[:2])] = xy[i]
+            d.mocap_pos[0] = [*human_xy[i], 0.0]
+            d.mocap_quat[0] = [np.cos(human_yaw[i] / 2), 0, 0, np.sin(human_yaw[i] / 2)]
+            mujoco.mj_kinematics(mj, d)
+            gap = min(mujoco.mj_geomDistance(mj, d, agent, int(g), 1.0, None) for g in others)
+            depth[i] = max(0.0, -gap)
+    return depth
+
+
+def test_planar_never_enters_furniture_where_mjx_does(env, agreement):
+    """Measured by MuJoCo's own collider on the CPU over the agreement sample: planar's end
+    poses overlap nothing by more than 2 cm; MJX's contact budget lets some of its poses sink
+    deeper into furniture beside long walls (the reason planar is the default)."""
+    a = agreement
+    rng = np.random.default_rng(0)  # the agreement fixture's draw: the same scenes and humans
+    scene, _, _, human_xy, human_yaw = _start_poses(env, N_POSES, rng)
+    reps = lambda x: np.concatenate([x, x])
+    scene, human_xy, human_yaw = reps(scene), reps(human_xy), reps(human_yaw)
+    ours = _deepest_overlap(env, scene, a["xy"], human_xy, human_yaw)
+    ref = _deepest_overlap(env, scene, a["ref_xy"], human_xy, human_yaw)
+    print(f"\ndeepest overlap: planar {ours.max():.4f} m, MJX {ref.max():.4f} m "
+          f"(MJX > 2 cm in {(ref > 0.02).sum()} of {len(ref)} poses)")
+    assert ours.max() < 0.02
+    assert ref.max() > 0.05

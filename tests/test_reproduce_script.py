@@ -62,6 +62,7 @@ def test_reproduce_paper_tiny(tmp_path, monkeypatch):
     assert "| baseline | Kitchen |" in table2 and "11.5" in table2
     table1 = (tmp_path / "results" / "table1.md").read_text()
     assert "Seeds per cell: 1" in table1 and "±" not in table1.split("\n", 3)[3]  # one seed: no spread
+    assert "Agent physics: planar" in table1 and results["physics"] == "planar"
 
 
 def test_batches_and_commands(tmp_path):
@@ -73,13 +74,15 @@ def test_batches_and_commands(tmp_path):
     assert script.fresh_groups([("baseline", 1), ("baseline", 2), ("referencing", 1),
                                 ("referencing", 2), ("intervention", 2)]) == [
         (["baseline", "referencing"], [1, 2]), (["intervention"], [2])]
-    args = SimpleNamespace(chunks_per_call=0, total_steps=128, train_args=["--num-envs", "4"])
+    args = SimpleNamespace(chunks_per_call=0, total_steps=128, train_args=["--num-envs", "4"],
+                           physics="planar")
     one = script.start_command("kitchen", ["baseline"], [1], tmp_path, args)
     assert one[one.index("--seed") + 1] == "1" and "--seeds" not in one and "--methods" not in one
     assert one[one.index("--run-dir") + 1] == str(tmp_path / "kitchen__baseline__1")
     two = script.start_command("kitchen", ["baseline"], [1, 2], tmp_path, args)
     assert two[two.index("--seeds") + 1] == "1,2" and two[two.index("--method") + 1] == "baseline"
     assert two[two.index("--run-dir") + 1] == str(tmp_path / "kitchen__{method}__{seed}")
+    assert one[one.index("--physics") + 1] == "planar"
     mixed = script.start_command("kitchen", ["baseline", "referencing+intervention"], [3], tmp_path, args)
     assert mixed[mixed.index("--methods") + 1] == "baseline,referencing+intervention"
     # Every batch carries all four methods, so batches of one size are one program.
@@ -93,3 +96,29 @@ def test_batches_and_commands(tmp_path):
     args.chunks_per_call = 2
     assert script.resume_command([tmp_path / "a", tmp_path / "b"], args) == [
         "--resume", f"{tmp_path / 'a'},{tmp_path / 'b'}", "--max-chunks", "2"]
+
+
+def test_tables_never_mix_physics(tmp_path, capsys):
+    """A result without a physics (written before --physics existed) counts as MJX: it is done
+    and tabled under --physics mjx, retrained and left out under planar; a started run of the
+    other physics is refused by name."""
+    import shutil
+    script = _script()
+    legacy = REPO_ROOT / "results" / "kitchen__baseline__1"
+    shutil.copytree(legacy, tmp_path / "kitchen__baseline__1")
+    assert "physics" not in json.loads((legacy / "results.json").read_text())
+    assert script.evaluated(tmp_path, "kitchen", "baseline", 1, "mjx")
+    assert not script.evaluated(tmp_path, "kitchen", "baseline", 1, "planar")
+    script.aggregate(tmp_path, "planar")
+    assert "1 result(s) under --physics mjx" in capsys.readouterr().out
+    assert not (tmp_path / "table1.md").exists()
+    script.aggregate(tmp_path, "mjx")
+    table2 = (tmp_path / "table2.md").read_text()
+    assert "Agent physics: mjx" in table2 and "| baseline | Kitchen | 30.3" in table2
+    run = tmp_path / "runs" / "kitchen__baseline__1"
+    run.mkdir(parents=True)
+    (run / "config.json").write_text(json.dumps({"method": "baseline", "num_envs": 4}))
+    args = SimpleNamespace(physics="planar")
+    import pytest
+    with pytest.raises(SystemExit, match="started under --physics mjx, not planar"):
+        script.train_members(tmp_path / "runs", "kitchen", [("baseline", 1)], args, deadline=0)

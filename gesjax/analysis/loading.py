@@ -97,8 +97,9 @@ def read_checkpoint_params(path: Path, cfg: TrainConfig, policy: RecurrentPolicy
     settings are not needed to act), each parameter array the policy's shape, and be finite."""
     stored = read_checkpoint_config(str(path))
     expected = json.loads(json.dumps(run_config_record(cfg), sort_keys=True, default=str))
-    diffs = [f"{k}: checkpoint {stored.get(k, '<absent>')!r} vs config.json {v!r}"
-             for k, v in expected.items() if stored.get(k, "<absent>") != v]
+    diffs = [f"{k}: checkpoint {stored.get(k, '<absent>')!r} vs config.json {expected.get(k, '<absent>')!r}"
+             for k in sorted(set(expected) | set(stored) - {"ppo"})
+             if stored.get(k, "<absent>") != expected.get(k, "<absent>")]
     if diffs:
         raise CheckpointError(f"checkpoint {path} was written with a different config: {'; '.join(diffs)}")
     template = jax.eval_shape(policy.init, jax.random.PRNGKey(0))

@@ -36,10 +36,11 @@ class EnvConfig:
     """Steps before an episode is truncated."""
     num_envs: int = 1
     """Batch size of ``GesThorEnv.batch_reset`` / ``batch_step``."""
-    physics: str = "mjx"
-    """Agent motion: "mjx" (MuJoCo MJX contact physics) or "planar" (``gesjax.sim.planar``:
-    the same moves as 2-D move-and-slide of the agent disk among the box footprints and the
-    human, much cheaper; tests/test_planar.py compares both)."""
+    physics: str = "planar"
+    """Agent motion: "planar" (``gesjax.sim.planar``: MoveAhead as 2-D move-and-slide of the
+    agent disk among the box footprints and the human, exact contacts, cheap) or "mjx"
+    (MuJoCo MJX contact physics, the reference that tests/test_planar.py compares against;
+    its 8-pair contact budget can miss furniture beside long walls and box corners)."""
     physics_substeps: int = 2
     """MJX steps that carry a MoveAhead (one more settles contacts); planar: its increments."""
     physics_timestep: float = 0.05
