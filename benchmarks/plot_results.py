@@ -28,10 +28,13 @@ def main() -> Path:
     trainer = _load("h100/train_throughput.json")
     fig, ax = plt.subplots(figsize=(7.5, 4.8))
     for res, colour in ((64, "tab:blue"), (224, "tab:orange")):
-        rows = sorted((r for r in env["gesjax"] if r["resolution"] == res), key=lambda r: r["num_envs"])
-        if rows:
-            ax.plot([r["num_envs"] for r in rows], [r["steps_per_s"] for r in rows], "o-",
-                    color=colour, label=f"gesjax env, {res}x{res} RGB-D")
+        # one line per physics: rows from before the flag existed ran MJX
+        for physics, style in (("mjx", "o-"), ("planar", "^-")):
+            rows = sorted((r for r in env["gesjax"] if r["resolution"] == res
+                           and r.get("physics", "mjx") == physics), key=lambda r: r["num_envs"])
+            if rows:
+                ax.plot([r["num_envs"] for r in rows], [r["steps_per_s"] for r in rows], style,
+                        color=colour, label=f"gesjax env, {res}x{res} RGB-D, {physics} physics")
         best = {}
         for r in render["rows"]:
             if r["resolution"] == res and r["method"].startswith("fused+plan"):

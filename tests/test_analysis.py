@@ -279,3 +279,20 @@ def test_trajectories_record_the_episode_the_evaluator_scored(evidence):
     assert rgb.shape == (length[0], 32, 32, 3) and depth.shape == (length[0], 32, 32, 1)
     np.testing.assert_allclose(rgb[0], np.asarray(obs["rgb"]), atol=1e-3)
     np.testing.assert_allclose(depth[0], np.asarray(obs["depth"]), atol=1e-3)
+
+
+def test_evidence_refuses_a_baseline_of_another_room_split_or_physics():
+    from types import SimpleNamespace as NS
+
+    from gesjax.analysis.evidence import check_same_task
+    from gesjax.sim import EnvConfig
+
+    def run(room="kitchen", split="test", physics="planar"):
+        return NS(cfg=NS(room_type=room), env=NS(cfg=EnvConfig(room_type=room, split=split, physics=physics)))
+    check_same_task(run(), run())
+    with pytest.raises(ValueError, match="room type 'bedroom'"):
+        check_same_task(run(), run(room="bedroom"))
+    with pytest.raises(ValueError, match="split 'val'"):
+        check_same_task(run(), run(split="val"))
+    with pytest.raises(ValueError, match="baseline run moves under 'mjx' physics, the agent under 'planar'"):
+        check_same_task(run(), run(physics="mjx"))

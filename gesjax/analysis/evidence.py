@@ -17,12 +17,16 @@ from gesjax.report import to_markdown
 
 
 def check_same_task(run, other, what: str = "baseline") -> None:
-    """Refuses a comparison run of another room type or split (its episodes would differ)."""
+    """Refuses a comparison run of another room type or split (its episodes would differ) or
+    of another physics (its agent would move differently)."""
     if run.cfg.room_type != other.cfg.room_type:
         raise ValueError(f"the {what} run is on room type {other.cfg.room_type!r}, the agent on "
                          f"{run.cfg.room_type!r}: they must meet the same episodes")
     if run.env.cfg.split != other.env.cfg.split:
         raise ValueError(f"the {what} env is on split {other.env.cfg.split!r}, the agent's on {run.env.cfg.split!r}")
+    if run.env.cfg.physics != other.env.cfg.physics:
+        raise ValueError(f"the {what} run moves under {other.env.cfg.physics!r} physics, the agent "
+                         f"under {run.env.cfg.physics!r}: compare runs of one physics")
 
 
 def run_conditions(run, episodes, seed: int = 0, batch_size: int = 256) -> dict:
