@@ -116,10 +116,10 @@ def train_members(runs: Path, room: str, members: list[tuple[str, int]], args,
     dirs = {ms: runs / run_name(room, *ms) for ms in members}
     started = lambda ms: (dirs[ms] / "config.json").is_file()
     for ms in filter(started, members):
-        if run_physics(read_config(dirs[ms])) != args.physics:
-            raise SystemExit(f"{dirs[ms]} was started under --physics "
-                             f"{run_physics(read_config(dirs[ms]))}, not {args.physics}: move it "
-                             f"away or pass --physics {run_physics(read_config(dirs[ms]))}")
+        physics = run_physics(read_config(dirs[ms]))
+        if physics != args.physics:
+            raise SystemExit(f"{dirs[ms]} was started under --physics {physics}, not "
+                             f"{args.physics}: move it away or pass --physics {physics}")
     finished = lambda: [ms for ms in members if started(ms) and run_finished(dirs[ms])]
     while time.time() < deadline:
         pending = [ms for ms in members if ms not in finished()]

@@ -21,7 +21,7 @@ from gesjax.experiment import (CHECKPOINT_NAME, TrainConfig, config_from_dict, e
                                run_config_record)
 from gesjax.nn.policy import make_policy
 from gesjax.nn.recurrent import RecurrentPolicy
-from gesjax.ppo.checkpoint import CheckpointError, load_checkpoint
+from gesjax.ppo.checkpoint import CheckpointError, config_diff, load_checkpoint
 from gesjax.ppo.checkpoint import read_config as read_checkpoint_config
 from gesjax.ppo.trainer import TrainState
 from gesjax.runs import read_config
@@ -97,11 +97,9 @@ def read_checkpoint_params(path: Path, cfg: TrainConfig, policy: RecurrentPolicy
     settings are not needed to act), each parameter array the policy's shape, and be finite."""
     stored = read_checkpoint_config(str(path))
     expected = json.loads(json.dumps(run_config_record(cfg), sort_keys=True, default=str))
-    diffs = [f"{k}: checkpoint {stored.get(k, '<absent>')!r} vs config.json {expected.get(k, '<absent>')!r}"
-             for k in sorted(set(expected) | set(stored) - {"ppo"})
-             if stored.get(k, "<absent>") != expected.get(k, "<absent>")]
+    diffs = config_diff({k: v for k, v in stored.items() if k != "ppo"}, expected, "config.json")
     if diffs:
-        raise CheckpointError(f"checkpoint {path} was written with a different config: {'; '.join(diffs)}")
+        raise CheckpointError(f"checkpoint {path} was written with a different config: {diffs}")
     template = jax.eval_shape(policy.init, jax.random.PRNGKey(0))
     # Only the .params leaves: the Adam state, RNG and env states stay unread.
     state = TrainState(*[None] * len(TrainState._fields))._replace(params=template)

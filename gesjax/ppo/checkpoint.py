@@ -105,7 +105,7 @@ def load_checkpoint(path: str, template, config: dict | None = None):
         expected = _canonical(config)
         if stored != expected:
             raise CheckpointError(f"checkpoint {path} was written with a different config: "
-                                  f"{_config_diff(stored, expected)}")
+                                  f"{config_diff(stored, expected)}")
     named, treedef = _leaves_with_names(template)
     leaves = []
     for name, ref in named:
@@ -125,14 +125,16 @@ def load_checkpoint(path: str, template, config: dict | None = None):
     return jax.tree_util.tree_unflatten(treedef, leaves)
 
 
-def _config_diff(stored: dict, expected: dict, prefix: str = "") -> str:
+def config_diff(stored: dict, expected: dict, against: str = "run", prefix: str = "") -> str:
+    """Every key on which a checkpoint's stored config and the expected one differ (nested
+    dicts key by key; a key missing on one side is ``<absent>``), as one line."""
     diffs = []
     for k in sorted(set(stored) | set(expected)):
         a, b = stored.get(k, "<absent>"), expected.get(k, "<absent>")
         if isinstance(a, dict) and isinstance(b, dict):
-            sub = _config_diff(a, b, prefix + k + ".")
+            sub = config_diff(a, b, against, prefix + k + ".")
             if sub:
                 diffs.append(sub)
         elif a != b:
-            diffs.append(f"{prefix}{k}: checkpoint {a!r} vs run {b!r}")
+            diffs.append(f"{prefix}{k}: checkpoint {a!r} vs {against} {b!r}")
     return "; ".join(diffs)
