@@ -103,6 +103,10 @@ class GesThorEnv:
         d = physics.set_pose(self.layout, self.data0, state.xy, state.heading)
         return human.place(d, self.mocap, state.episode.human_xy, state.episode.human_yaw)
 
+    def _posed(self, m, state: EnvState):
+        """MJX data with every geom posed for ``state`` (agent and human placed)."""
+        return mjx.kinematics(m, self._data(state))
+
     def _target_pos(self, episode: Episode):
         return self.tables.target_pos[episode.scene, episode.instance]
 
@@ -122,7 +126,7 @@ class GesThorEnv:
     def _images(self, state: EnvState) -> dict:
         scene = state.episode.scene
         m = self.scene_model(scene)
-        d = mjx.kinematics(m, self._data(state))
+        d = self._posed(m, state)
         geom = SceneGeometry(xpos=d.geom_xpos, xmat=d.geom_xmat.reshape(-1, 9),
                              size=m.geom_size, rgba=m.geom_rgba)
         plan = {k: v[scene] for k, v in self.plan.items()}
@@ -220,7 +224,7 @@ class GesThorEnv:
     def would_succeed(self, state: EnvState):
         """True if a Stop now would succeed (the success test at the current pose)."""
         m = self.scene_model(state.episode.scene)
-        d = mjx.kinematics(m, self._data(state))
+        d = self._posed(m, state)
         return self.target_visible(m, d, state.episode, state.xy,
                                    physics.heading_angle(state.heading))
 
@@ -233,8 +237,7 @@ class GesThorEnv:
             moved = planar.move(planar.select(self.footprints, ep.scene),
                                 planar.human_disks(self.human_shape, ep.human_xy, ep.human_yaw),
                                 state.xy, state.heading, action, self.cfg.physics_substeps)
-            data = mjx.kinematics(m, self._data(state._replace(xy=moved.xy,
-                                                                heading=moved.heading)))
+            data = self._posed(m, state._replace(xy=moved.xy, heading=moved.heading))
         else:
             moved = physics.act(m, self.layout, self._data(state), state.heading, action,
                                 self.cfg.physics_substeps)
