@@ -84,18 +84,17 @@ def rollout_fn(env, steps):
 
 
 def breakdown(cfg, steps, scenes):
-    """Steps/s of the physics+reward half (``_advance``) and of the observation half
+    """Steps/s of the physics+reward half (``batch_advance``) and of the observation half
     (``observe``: kinematics + RGB-D render) alone, same batch."""
     env = GesThorEnv(cfg, scenes=scenes)
     _, state = jax.jit(env.batch_reset)(jax.random.PRNGKey(0))
     n = cfg.num_envs
-    advance = jax.vmap(env._advance)
     observe = jax.vmap(env.observe)
 
     def phys(state, key):
         def body(s, k):
             a = jax.random.randint(k, (n,), 0, physics.NUM_ACTIONS)
-            after = advance(s, a)[0]
+            after = env.batch_advance(s, a)[0]
             return after._replace(t=jnp.zeros_like(after.t)), None
         return jax.lax.scan(body, state, jax.random.split(key, steps))[0]
 

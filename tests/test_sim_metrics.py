@@ -94,6 +94,7 @@ def test_human_spots_keep_open_space():
     (dict(max_steps=0), "max_steps"),
     (dict(persona_split="x"), "persona split"),
     (dict(physics_timestep=-1.0), "physics_timestep"),
+    (dict(stop_capacity=-1), "stop_capacity"),
 ])
 def test_bad_configs_are_refused_clearly(kwargs, match):
     with pytest.raises(ValueError, match=match):

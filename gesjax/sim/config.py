@@ -61,6 +61,9 @@ class EnvConfig:
     final_obs_capacity: int = 0
     """batch_step renders info["final_obs"] images for at most this many finished envs at
     once (all of them when more finish together); 0: num_envs // 8, at least 1."""
+    stop_capacity: int = 0
+    """batch_step runs the success test for at most this many stopping envs at once (all of
+    them when more stop together); 0: 30% of num_envs, at least 1 (random actions stop 25%)."""
 
     def __post_init__(self):
         if self.room_type != "all" and self.room_type not in ROOM_TYPES:
@@ -92,6 +95,7 @@ class EnvConfig:
         _check_int("physics_substeps", self.physics_substeps, 1, None)
         _check_int("solver_iterations", self.solver_iterations, 1, None)
         _check_int("final_obs_capacity", self.final_obs_capacity, 0, None)
+        _check_int("stop_capacity", self.stop_capacity, 0, None)
         if not (isinstance(self.physics_timestep, (int, float)) and self.physics_timestep > 0):
             raise ValueError(f"EnvConfig.physics_timestep must be > 0, "
                              f"got {self.physics_timestep!r}")

@@ -228,34 +228,40 @@ class GesThorEnv:
         return self.target_visible(m, d, state.episode, state.xy,
                                    physics.heading_angle(state.heading))
 
-    def _advance(self, state: EnvState, action):
-        """The state after ``action`` (before any auto-reset), reward and episode flags."""
-        action = jnp.asarray(action, jnp.int32)
+    def _move(self, state: EnvState, action):
+        """The agent's move under ``action``: xy, heading, displacement, collided."""
         ep = state.episode
-        m = self.scene_model(ep.scene)
         if self.cfg.physics == "planar":
-            moved = planar.move(planar.select(self.footprints, ep.scene),
-                                planar.human_disks(self.human_shape, ep.human_xy, ep.human_yaw),
-                                state.xy, state.heading, action, self.cfg.physics_substeps)
-            data = self._posed(m, state._replace(xy=moved.xy, heading=moved.heading))
-        else:
-            moved = physics.act(m, self.layout, self._data(state), state.heading, action,
-                                self.cfg.physics_substeps)
-            data = moved.data
-        yaw = physics.heading_angle(moved.heading)
+            return planar.move(planar.select(self.footprints, ep.scene),
+                               planar.human_disks(self.human_shape, ep.human_xy, ep.human_yaw),
+                               state.xy, state.heading, action, self.cfg.physics_substeps)
+        return physics.act(self.scene_model(ep.scene), self.layout, self._data(state),
+                           state.heading, action, self.cfg.physics_substeps)
+
+    @staticmethod
+    def _moved(state: EnvState, moved) -> EnvState:
+        """``state`` with the agent at the end of its move."""
+        return state._replace(xy=moved.xy, heading=moved.heading)
+
+    def _advance(self, state: EnvState, action, moved, succeeded):
+        """The state after ``action`` (before any auto-reset), reward and episode flags, given
+        the agent's move (``_move``) and whether a Stop succeeds where it ends (the success
+        test of ``_moved``; any value where the action is not Stop)."""
+        action = jnp.asarray(action, jnp.int32)
         stopped = action == physics.STOP
-        succeeded = stopped & self.target_visible(m, data, ep, moved.xy, yaw)
+        succeeded = stopped & succeeded
         reward = (SUCCESS_REWARD * succeeded - STEP_PENALTY
                   - COLLISION_PENALTY * moved.collided
                   - FAILED_STOP_PENALTY * (stopped & ~succeeded)).astype(jnp.float32)
         t = state.t + 1
         terminated = succeeded
         truncated = (t >= self.cfg.max_steps) & ~terminated
+        ep = state.episode
         geodesic_now = episodes.geodesic_at(self.tables, ep.scene, ep.instance, moved.xy)
         stats = metrics.update(state.stats, moved.displacement, moved.collided, stopped,
                                succeeded, geodesic_now)
-        after = state._replace(xy=moved.xy, heading=moved.heading, t=t,
-                               collision=moved.collided.astype(jnp.float32), stats=stats)
+        after = self._moved(state, moved)._replace(
+            t=t, collision=moved.collided.astype(jnp.float32), stats=stats)
         return after, reward, terminated, truncated, succeeded
 
     def _continue_or_reset(self, key, after: EnvState, done):
@@ -264,7 +270,10 @@ class GesThorEnv:
 
     def step(self, key, state: EnvState, action):
         """One env step with auto-reset: (obs, state, reward, terminated, truncated, info)."""
-        after, reward, terminated, truncated, succeeded = self._advance(state, action)
+        moved = self._move(state, action)
+        succeeded = self.would_succeed(self._moved(state, moved))
+        after, reward, terminated, truncated, succeeded = self._advance(state, action, moved,
+                                                                        succeeded)
         done = terminated | truncated
         out = self._continue_or_reset(key, after, done)
         info = {"final_obs": self.observe(after), "episode": metrics.summary(after.stats),
@@ -279,12 +288,23 @@ class GesThorEnv:
         method = self.method_of(method)
         return jax.vmap(lambda k: self.reset(k, method))(jax.random.split(key, self.cfg.num_envs))
 
+    def batch_advance(self, state: EnvState, action):
+        """``_advance`` over a batch (no auto-reset), the success test run only for the
+        stopping envs, at most ``stop_capacity`` at a time."""
+        n = self.cfg.num_envs
+        moved = jax.vmap(self._move)(state, action)
+        stopped = jnp.asarray(action) == physics.STOP
+        succeeded = map_selected(jax.vmap(self.would_succeed), stopped,
+                                 self.cfg.stop_capacity or max(1, (3 * n) // 10),
+                                 jnp.zeros((n,), bool), jax.vmap(self._moved)(state, moved))
+        return jax.vmap(self._advance)(state, action, moved, succeeded)
+
     def batch_step(self, key, state: EnvState, action):
-        """``step`` over a batch; the finished envs' final images are rendered in groups of at
-        most ``final_obs_capacity`` envs, as many groups as the finished envs fill."""
+        """``step`` over a batch (``batch_advance``); the finished envs' final images are
+        rendered in groups of at most ``final_obs_capacity`` envs, as many groups as they fill."""
         n = self.cfg.num_envs
         keys = jax.random.split(key, n)
-        after, reward, terminated, truncated, succeeded = jax.vmap(self._advance)(state, action)
+        after, reward, terminated, truncated, succeeded = self.batch_advance(state, action)
         done = terminated | truncated
         out = jax.vmap(self._continue_or_reset)(keys, after, done)
         obs = jax.vmap(self.observe)(out)
