@@ -37,6 +37,7 @@ import numpy as np  # noqa: E402
 from mujoco import mjx  # noqa: E402
 
 from gesjax.sim import EnvConfig, GesThorEnv, camera, physics  # noqa: E402
+from gesjax.sim.culling import default_fraction  # noqa: E402
 from gesjax.sim.config import PHYSICS  # noqa: E402
 from gesjax.sim.raycast import mjx_reference_cast  # noqa: E402
 from gesjax.sim.render import MAX_DEPTH  # noqa: E402
@@ -204,8 +205,8 @@ def write(results, out_dir):
         json.dump(results, f, indent=2)
     # A physics column only where something other than the default mjx was measured.
     named = results["physics"] != ["mjx"]
-    col, rule = (" physics |", " --- |") if named else ("", "")
-    cell = (lambda r: f" {r['physics']} |") if named else (lambda r: "")
+    col, rule = (" physics | cull |", " --- | ---: |") if named else ("", "")
+    cell = (lambda r: f" {r['physics']} | {r.get('cull_fraction', 0)} |") if named else (lambda r: "")
     lines = [f"# GesThorEnv throughput on {results['device']}", "",
              f"jax {results['jax']}, mujoco {results['mujoco']}, scenes {results['scenes']}, "
              f"{results['steps']} steps per timed call, random actions, method "
@@ -237,6 +238,13 @@ def write(results, out_dir):
                          f"{r['physics_ratio']:.2f}x |" if "planar_physics_steps_per_s" in r
                          else " n/a | n/a | n/a |")
             lines.append(line)
+    if results.get("cull_ratio"):
+        lines += ["", "Strip culling against the full cast (same run; images unchanged):", "",
+                  "| physics | num_envs | resolution | cull | full steps/s | culled steps/s | culled / full |",
+                  "| --- | ---: | ---: | ---: | ---: | ---: | ---: |"]
+        lines += [f"| {r['physics']} | {r['num_envs']} | {r['resolution']} | {r['cull_fraction']} | "
+                  f"{r['full_steps_per_s']:,.0f} | {r['culled_steps_per_s']:,.0f} | {r['ratio']:.2f}x |"
+                  for r in results["cull_ratio"]]
     if results["peers"]:
         lines += ["", "Peers in the same run (same scenes, same physics):", "",
                   "| peer | num_envs | resolution | steps/s | gesjax steps/s | gesjax / peer |",
@@ -264,6 +272,9 @@ def main(argv=None):
     p.add_argument("--physics", nargs="+", choices=PHYSICS, default=[EnvConfig.physics],
                    help="agent physics to measure (EnvConfig.physics); with mjx and planar both, "
                         "each configuration runs under each and the planar/mjx ratio is reported")
+    p.add_argument("--cull-fractions", type=float, nargs="+", default=[default_fraction()],
+                   help="EnvConfig.cull_fraction values to measure; with 0 and another, each "
+                        "configuration runs under both and the culled/full ratio is reported")
     p.add_argument("--final-obs-capacity", type=int, default=EnvConfig.final_obs_capacity,
                    help="finished envs whose final images one step renders (0: num_envs//8)")
     p.add_argument("--peer-envs", type=int, default=1024, help="num_envs of the mjx.ray peer")
@@ -277,6 +288,7 @@ def main(argv=None):
     p.add_argument("--out-dir", default=os.path.join(os.path.dirname(__file__), "results"))
     a = p.parse_args(argv)
     a.physics = list(dict.fromkeys(a.physics))
+    a.cull_fractions = list(dict.fromkeys(a.cull_fractions))
     if a.quick:
         a.num_envs, a.resolutions, a.steps, a.repeats = [256], [32], 5, 1
         a.peer_envs, a.peer_resolutions, a.cpu_seconds = 64, [32], 1.0
@@ -284,7 +296,8 @@ def main(argv=None):
     scenes = load_scenes(a.split, a.room_type)
     base = EnvConfig(room_type=a.room_type, split=a.split, method=a.method,
                      physics_substeps=a.physics_substeps, solver_iterations=a.solver_iterations,
-                     final_obs_capacity=a.final_obs_capacity, physics=a.physics[0])
+                     final_obs_capacity=a.final_obs_capacity, physics=a.physics[0],
+                     cull_fraction=a.cull_fractions[0])
     results = {"device": device_name(), "platform": platform.platform(), "jax": jax.__version__,
                "mujoco": mujoco.__version__, "scenes": f"{a.split}/{a.room_type} "
                f"({len(scenes.names)} scenes, {scenes.mj_model.ngeom} geoms)",
@@ -294,24 +307,38 @@ def main(argv=None):
                "gesjax": [], "peers": []}
     if len(a.physics) > 1:
         results["physics_ratio"] = []
+    results["cull_ratio"] = []
     ours = {}
     for res in a.resolutions:
         for n in a.num_envs:
             row = {}
             for phys in a.physics:
-                cfg = EnvConfig(**{**base.__dict__, "num_envs": n, "resolution": res,
-                                   "physics": phys})
-                r = {"physics": phys, **measure_jax(GesThorEnv, cfg, a.steps, a.repeats, scenes)}
-                if a.breakdown:
-                    r.update(breakdown(cfg, a.steps, scenes))
-                if phys == base.physics:
-                    ours[(n, res)] = r["steps_per_s"]
-                row[phys] = r
-                results["gesjax"].append(r)
-                print(json.dumps(r), flush=True)
-                write(results, a.out_dir)
-            if len(row) > 1:
-                mj, pl = row["mjx"], row["planar"]
+                for frac in a.cull_fractions:
+                    cfg = EnvConfig(**{**base.__dict__, "num_envs": n, "resolution": res,
+                                       "physics": phys, "cull_fraction": frac})
+                    r = {"physics": phys, "cull_fraction": frac,
+                         **measure_jax(GesThorEnv, cfg, a.steps, a.repeats, scenes)}
+                    if a.breakdown:
+                        r.update(breakdown(cfg, a.steps, scenes))
+                    if phys == base.physics and frac == base.cull_fraction:
+                        ours[(n, res)] = r["steps_per_s"]
+                    row[phys, frac] = r
+                    results["gesjax"].append(r)
+                    print(json.dumps(r), flush=True)
+                    write(results, a.out_dir)
+                if 0 in a.cull_fractions and len(a.cull_fractions) > 1:
+                    culled = [f for f in a.cull_fractions if f][0]
+                    full, cut = row[phys, 0], row[phys, culled]
+                    results["cull_ratio"].append(
+                        {"num_envs": n, "resolution": res, "physics": phys, "cull_fraction": culled,
+                         "full_steps_per_s": full["steps_per_s"],
+                         "culled_steps_per_s": cut["steps_per_s"],
+                         "ratio": cut["steps_per_s"] / full["steps_per_s"]})
+                    print(json.dumps(results["cull_ratio"][-1]), flush=True)
+                    write(results, a.out_dir)
+            if len(a.physics) > 1:
+                frac = a.cull_fractions[0]
+                mj, pl = row["mjx", frac], row["planar", frac]
                 ratio = {"num_envs": n, "resolution": res, "mjx_steps_per_s": mj["steps_per_s"],
                          "planar_steps_per_s": pl["steps_per_s"],
                          "ratio": pl["steps_per_s"] / mj["steps_per_s"]}

@@ -317,4 +317,13 @@ def test_single_env_step_vmapped_equals_batch_step(env, fns, random_run):
         key = jax.random.split(jax.random.PRNGKey(8), 200)[k]
         single = jax.device_get(vstep(jax.random.split(key, N), state, action))
         batch = jax.device_get(fns["step"](key, state, action))
-        jax.tree.map(lambda a, b: np.testing.assert_allclose(a, b, atol=1e-5), single, batch)
+        jax.tree_util.tree_map_with_path(
+            lambda path, a, b: np.testing.assert_allclose(a, b, atol=_tolerance(path)),
+            single, batch)
+
+
+def _tolerance(path) -> float:
+    """Batched images are cast with strip culling: equal up to the caster's packed-key
+    precision of t (shading and depth), everything else to float rounding."""
+    names = {getattr(p, "key", None) for p in path}
+    return 1e-3 if "rgb" in names else 1e-4 if "depth" in names else 1e-5

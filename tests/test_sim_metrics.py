@@ -95,6 +95,7 @@ def test_human_spots_keep_open_space():
     (dict(persona_split="x"), "persona split"),
     (dict(physics_timestep=-1.0), "physics_timestep"),
     (dict(stop_capacity=-1), "stop_capacity"),
+    (dict(cull_fraction=1.5), "cull_fraction"),
 ])
 def test_bad_configs_are_refused_clearly(kwargs, match):
     with pytest.raises(ValueError, match=match):

@@ -59,8 +59,14 @@ class EnvConfig:
     fast_math: bool = True
     """Ray caster with hardware reciprocal square roots (errors ~1e-6 m)."""
     final_obs_capacity: int = 0
-    """batch_step renders info["final_obs"] images for at most this many finished envs at
-    once (all of them when more finish together); 0: num_envs // 8, at least 1."""
+    """batch_step samples fresh episodes and renders info["final_obs"] images for at most this
+    many finished envs at once (all of them, in more groups, when more finish together);
+    0: num_envs // 32, at least 1 (episodes of 30 to 100 steps end 1-3% of envs a step)."""
+    cull_fraction: float | None = None
+    """Batched images are cast in strips of 8 columns, each against at most this fraction of
+    its scene's geoms of each type that can show in it (``gesjax.sim.culling``; strips with
+    more are cast again in full, so images are unchanged); 0: every pixel against every geom.
+    None: the fastest measured on the backend (``culling.default_fraction``)."""
     stop_capacity: int = 0
     """batch_step runs the success test for at most this many stopping envs at once (all of
     them when more stop together); 0: 30% of num_envs, at least 1 (random actions stop 25%)."""
@@ -96,6 +102,10 @@ class EnvConfig:
         _check_int("solver_iterations", self.solver_iterations, 1, None)
         _check_int("final_obs_capacity", self.final_obs_capacity, 0, None)
         _check_int("stop_capacity", self.stop_capacity, 0, None)
+        if self.cull_fraction is not None and not (
+                isinstance(self.cull_fraction, (int, float)) and 0 <= self.cull_fraction <= 1):
+            raise ValueError(f"EnvConfig.cull_fraction must be in [0, 1], "
+                             f"got {self.cull_fraction!r}")
         if not (isinstance(self.physics_timestep, (int, float)) and self.physics_timestep > 0):
             raise ValueError(f"EnvConfig.physics_timestep must be > 0, "
                              f"got {self.physics_timestep!r}")

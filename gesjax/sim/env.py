@@ -22,13 +22,14 @@ from gesjax.gestures import NUM_FRAMES, NUM_MUSCLES, intervention, load_personas
 from gesjax.scenes import load_scenes
 from gesjax.scenes.catalog import SUCCESS_DISTANCE
 from gesjax.selected import map_selected
-from gesjax.sim import episodes, human, methods, metrics, physics, planar
+from gesjax.sim import culling, episodes, human, methods, metrics, physics, planar
 from gesjax.sim.camera import camera_frame
+from gesjax.sim.culling import StripCuller
 from gesjax.sim.config import METHODS, EnvConfig
 from gesjax.sim.episodes import Episode
 from gesjax.sim.raycast import Caster, SceneGeometry
 from gesjax.sim.recorded import load_recorded, recorded_pointing, recorded_rejective
-from gesjax.sim.render import render
+from gesjax.sim.render import render, shade_hits
 
 STEP_PENALTY = 0.001
 COLLISION_PENALTY = 0.005
@@ -81,6 +82,8 @@ class GesThorEnv:
                              scene_geom_quat=scenes.geom_fields["geom_quat"],
                              fast_math=cfg.fast_math)
         self.plan = {k: jnp.asarray(v) for k, v in self.caster.plan(self._active_geoms()).items()}
+        fraction = culling.default_fraction() if cfg.cull_fraction is None else cfg.cull_fraction
+        self.culler = StripCuller(self.caster, self.plan, fraction) if fraction else None
         self.method_id = cfg.method_id
         kinds = methods.kinds_shown(cfg.batch_method_ids)
         self.recorded = (None if cfg.gesture_bank is None else
@@ -123,16 +126,38 @@ class GesThorEnv:
             "collision": jnp.asarray(state.collision, jnp.float32),
         }
 
-    def _images(self, state: EnvState) -> dict:
+    def _view(self, state: EnvState):
+        """The geometry the camera sees in ``state`` and its scene's row of the cast plan."""
         scene = state.episode.scene
         m = self.scene_model(scene)
         d = self._posed(m, state)
         geom = SceneGeometry(xpos=d.geom_xpos, xmat=d.geom_xmat.reshape(-1, 9),
                              size=m.geom_size, rgba=m.geom_rgba)
-        plan = {k: v[scene] for k, v in self.plan.items()}
+        return geom, {k: v[scene] for k, v in self.plan.items()}
+
+    def _images(self, state: EnvState) -> dict:
+        geom, plan = self._view(state)
         return render(self.caster, geom, state.xy[0], state.xy[1],
                       physics.heading_angle(state.heading), self.cfg.resolution, plan,
                       segmentation=self.cfg.segmentation)
+
+    def batch_images(self, state: EnvState) -> dict:
+        """The images of a batch of states, as ``jax.vmap(observe)`` gives them, cast with
+        strip culling (``gesjax.sim.culling``) unless the cull fraction is 0."""
+        if self.culler is None:
+            return jax.vmap(self._images)(state)
+        geom, plan = jax.vmap(self._view)(state)
+        x, y = state.xy[:, 0], state.xy[:, 1]
+        yaw = physics.heading_angle(state.heading)
+        res = self.cfg.resolution
+        keys = self.culler.batch_keys(geom, x, y, yaw, res, plan)
+        hits = jax.vmap(self.caster.finish, in_axes=(0, 0, 0, 0, 0, None))(keys, geom, x, y,
+                                                                            yaw, res)
+        return jax.vmap(lambda g, h: shade_hits(g, h, self.cfg.segmentation))(geom, hits)
+
+    def batch_observe(self, state: EnvState) -> dict:
+        """``observe`` over a batch of states (``batch_images`` for the images)."""
+        return {**self.batch_images(state), **jax.vmap(self._compact_obs)(state)}
 
     def observe(self, state: EnvState) -> dict:
         """The observation of a state (docs/interfaces.md), gesture as its spec."""
@@ -264,9 +289,12 @@ class GesThorEnv:
             t=t, collision=moved.collided.astype(jnp.float32), stats=stats)
         return after, reward, terminated, truncated, succeeded
 
+    def _fresh(self, key, after: EnvState) -> EnvState:
+        """The start of the next episode an env plays after ``after`` (same method)."""
+        return self.start_state(self.sample_episode(key), after.method)
+
     def _continue_or_reset(self, key, after: EnvState, done):
-        fresh = self.start_state(self.sample_episode(key), after.method)
-        return jax.tree.map(lambda a, b: jnp.where(done, a, b), fresh, after)
+        return jax.tree.map(lambda a, b: jnp.where(done, a, b), self._fresh(key, after), after)
 
     def step(self, key, state: EnvState, action):
         """One env step with auto-reset: (obs, state, reward, terminated, truncated, info)."""
@@ -286,7 +314,9 @@ class GesThorEnv:
         """(obs, state) of ``cfg.num_envs`` fresh episodes (leading axis num_envs), all under
         ``method`` (default the config's)."""
         method = self.method_of(method)
-        return jax.vmap(lambda k: self.reset(k, method))(jax.random.split(key, self.cfg.num_envs))
+        keys = jax.random.split(key, self.cfg.num_envs)
+        state = jax.vmap(lambda k: self.start_state(self.sample_episode(k), method))(keys)
+        return self.batch_observe(state), state
 
     def batch_advance(self, state: EnvState, action):
         """``_advance`` over a batch (no auto-reset), the success test run only for the
@@ -300,16 +330,17 @@ class GesThorEnv:
         return jax.vmap(self._advance)(state, action, moved, succeeded)
 
     def batch_step(self, key, state: EnvState, action):
-        """``step`` over a batch (``batch_advance``); the finished envs' final images are
-        rendered in groups of at most ``final_obs_capacity`` envs, as many groups as they fill."""
+        """``step`` over a batch (``batch_advance``). Only the envs whose episode ended sample a
+        fresh one and render their final images, in groups of at most ``final_obs_capacity``
+        envs, as many groups as they fill."""
         n = self.cfg.num_envs
         keys = jax.random.split(key, n)
         after, reward, terminated, truncated, succeeded = self.batch_advance(state, action)
         done = terminated | truncated
-        out = jax.vmap(self._continue_or_reset)(keys, after, done)
-        obs = jax.vmap(self.observe)(out)
+        capacity = self.cfg.final_obs_capacity or max(1, n // 32)
+        out = map_selected(jax.vmap(self._fresh), done, capacity, after, keys, after)
+        obs = self.batch_observe(out)
         final_obs = {**obs, **jax.vmap(self._compact_obs)(after)}
-        capacity = self.cfg.final_obs_capacity or max(1, n // 8)
         images = {k: obs[k] for k in IMAGE_KEYS if k in obs}
         final_images = map_selected(jax.vmap(self._images), done, capacity, images, after)
         final_obs.update(final_images)

@@ -42,6 +42,11 @@ _MISS_KEY = np.int32(np.iinfo(np.int32).max)
 GPU_UNROLL = 16   # H100, gesjax kitchen, 64x64, 4096 envs: 0.93M images/s vs 0.78M for 0
 
 
+def count_key(group: str) -> str:
+    """The ``Caster.plan`` key of a group's per-scene count of its own geoms."""
+    return group + "_count"
+
+
 class SceneGeometry(NamedTuple):
     """One scene's geoms at one instant (G = ngeom of the template model).
 
@@ -312,6 +317,7 @@ class Caster:
         plan = {}
         for name, members in self.groups.items():
             rows = [members[active[s, members]] for s in range(active.shape[0])]
+            plan[count_key(name)] = np.array([len(r) for r in rows], np.int32)
             width = max(len(r) for r in rows)
             if width == 0:
                 plan[name] = np.zeros((active.shape[0], 0), np.int32)
@@ -331,12 +337,15 @@ class Caster:
         bits = jax.lax.bitcast_convert_type(t, jnp.int32)
         return jnp.where(jnp.isfinite(t), (bits & ~mask) | ids, _MISS_KEY)
 
-    def _group_consts(self, name, idx, geom, frame, u, v) -> dict:
-        """Per-geom constants of one group (idx int32[K]), each with leading axis K."""
+    def _group_consts(self, name, idx, geom, frame, u, v, valid=None) -> dict:
+        """Per-geom constants of one group (idx int32[K]), each with leading axis K; slots
+        where ``valid`` (bool[K]) is False never hit."""
         n = idx.shape[0]
         pos, size = geom.xpos[idx], geom.size[idx]
         rot = geom.xmat[idx].reshape(n, 3, 3)
         visible = self._visible(geom, idx)
+        if valid is not None:
+            visible = visible & valid
         rel = frame.origin[None, :] - pos                                  # [K, 3]
         if name == "yaw_box":
             cos, sin = rot[:, 0, 0], rot[:, 1, 0]
@@ -394,11 +403,12 @@ class Caster:
             t = capsule_t(sz[0], sz[1], o, d, ops)
         return jnp.where(e(c["visible"]), t, jnp.inf)
 
-    def _group_keys(self, name, idx, geom, frame, u, v):
-        """Nearest-hit keys [R, R] of one group (idx int32[K]): one fused min-reduction over
-        the group (``unroll`` 0), or a running minimum over ``unroll`` geoms at a time."""
-        c = self._group_consts(name, idx, geom, frame, u, v)
-        res, k = u.shape[0], idx.shape[0]
+    def _group_keys(self, name, idx, geom, frame, u, v, valid=None):
+        """Nearest-hit keys [rows, columns] of one group (idx int32[K]) for the rays of column
+        offsets u and row offsets v: one fused min-reduction over the group (``unroll`` 0), or
+        a running minimum over ``unroll`` geoms at a time."""
+        c = self._group_consts(name, idx, geom, frame, u, v, valid)
+        k = idx.shape[0]
         if self.unroll == 0:
             keys = self._pack(self._group_t(name, c, u, v), c["id"][:, None, None])
             return jnp.min(keys, axis=0)
@@ -406,7 +416,7 @@ class Caster:
         def step(key, cg):
             return jnp.minimum(key, self._pack(self._group_t(name, cg, u, v), cg["id"]))
 
-        key = jnp.full((res, res), _MISS_KEY, jnp.int32)
+        key = jnp.full((v.shape[0], u.shape[0]), _MISS_KEY, jnp.int32)
         if k <= self.unroll:
             for g in range(k):
                 key = step(key, jax.tree.map(lambda a: a[g], c))
@@ -426,25 +436,38 @@ class Caster:
     def cast(self, geom: SceneGeometry, x, y, yaw, resolution: int, plan=None) -> RayHits:
         """Casts the camera at (x, y, 1.5) with heading ``yaw`` into the scene (one image;
         vmap for a batch). ``plan``: one scene's row of ``Caster.plan`` (or None: all geoms)."""
-        key = self.nearest_keys(geom, x, y, yaw, resolution, plan)
-        frame = camera.camera_frame(x, y, yaw)
-        return self._finish(key, geom, frame, *camera.pixel_offsets(resolution))
+        return self.finish(self.nearest_keys(geom, x, y, yaw, resolution, plan), geom, x, y, yaw,
+                           resolution)
 
     def nearest_keys(self, geom: SceneGeometry, x, y, yaw, resolution: int, plan=None):
         """The min-reduction alone: packed (t, geom id) keys int32[R, R] (int32 max on a miss)."""
         resolution = camera.check_resolution(resolution)
+        self._check_geometry(geom)
+        lists = {name: (self.groups[name] if plan is None else plan[name], None)
+                 for name in GROUPS}
+        return self.keys_for(geom, camera.camera_frame(x, y, yaw),
+                             *camera.pixel_offsets(resolution), lists)
+
+    def _check_geometry(self, geom: SceneGeometry):
         if geom.xpos.shape != (self.ngeom, 3):
             raise ValueError(f"geometry for {geom.xpos.shape[0]} geoms, caster has {self.ngeom}")
-        frame = camera.camera_frame(x, y, yaw)
-        u, v = camera.pixel_offsets(resolution)
-        key = jnp.full((resolution, resolution), _MISS_KEY, jnp.int32)
+
+    def keys_for(self, geom: SceneGeometry, frame, u, v, lists: dict):
+        """Keys int32[len(v), len(u)] of the rays with column offsets u and row offsets v
+        against the geoms of ``lists`` ({group: (int32[K] geom ids, bool[K] valid or None)})."""
+        key = jnp.full((v.shape[0], u.shape[0]), _MISS_KEY, jnp.int32)
         for name in GROUPS:
-            idx = self.groups[name] if plan is None else plan[name]
+            idx, valid = lists[name]
             if idx.shape[0] == 0:
                 continue
-            idx = jnp.asarray(idx, jnp.int32)
-            key = jnp.minimum(key, self._group_keys(name, idx, geom, frame, u, v))
+            key = jnp.minimum(key, self._group_keys(name, jnp.asarray(idx, jnp.int32), geom,
+                                                    frame, u, v, valid))
         return key
+
+    def finish(self, key, geom: SceneGeometry, x, y, yaw, resolution: int) -> RayHits:
+        """The hits of an image's keys (``nearest_keys``) from the camera at (x, y, yaw)."""
+        return self._finish(key, geom, camera.camera_frame(x, y, yaw),
+                            *camera.pixel_offsets(resolution))
 
     def _finish(self, key, geom, frame, u, v):
         """Decodes the winning geom per pixel; recomputes its t (unless ``exact_t`` is off)

@@ -8,7 +8,7 @@ Depth is planar depth clipped to 0-10 m and mapped linearly to [0, 1]; a miss re
 import jax.numpy as jnp
 import numpy as np
 
-from gesjax.sim.raycast import Caster, SceneGeometry
+from gesjax.sim.raycast import Caster, RayHits, SceneGeometry
 
 MAX_DEPTH = 10.0
 LIGHT_DIRECTION = np.array([0.36, 0.52, 0.77]) / np.linalg.norm([0.36, 0.52, 0.77])
@@ -31,7 +31,11 @@ def render(caster: Caster, geom: SceneGeometry, x, y, yaw, resolution: int, plan
     """One agent view: ``rgb`` float32[R, R, 3] in [0, 1], ``depth`` float32[R, R, 1] in
     [0, 1], and with ``segmentation`` also ``segmentation`` int32[R, R] (geom id, -1 on a
     miss). Pose and plan as in ``Caster.cast``; vmap for a batch."""
-    hits = caster.cast(geom, x, y, yaw, resolution, plan)
+    return shade_hits(geom, caster.cast(geom, x, y, yaw, resolution, plan), segmentation)
+
+
+def shade_hits(geom: SceneGeometry, hits: RayHits, segmentation: bool = False) -> dict:
+    """The images of one view's ray hits (``render``'s output)."""
     hit = hits.geom >= 0
     colour = geom.rgba[jnp.maximum(hits.geom, 0), :3] * shade(hits.normal, hits.t)[..., None]
     rgb = jnp.where(hit[..., None], jnp.clip(colour, 0.0, 1.0), jnp.asarray(BACKGROUND_RGB))
