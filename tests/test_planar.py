@@ -13,10 +13,10 @@ import pytest
 
 from gesjax.scenes.mjcf import AGENT_CONAFFINITY, AGENT_CONTYPE, HUMAN_CONAFFINITY, HUMAN_GEOMS
 from gesjax.sim import EnvConfig, GesThorEnv, human, physics, planar
+from tiny_room import WALL_X, room_xml
 
 SUBSTEPS = EnvConfig().physics_substeps
 MAX_ACTIONS = 10
-WALL_X = 2.0                      # inner face of the east wall
 FIELDS = ("geom_pos", "geom_quat", "geom_size", "geom_rbound")
 FAR = (50.0, 50.0)                # a human standing out of the way
 
@@ -32,39 +32,15 @@ def _human_xml():
 
 
 def tiny_xml(extra=""):
-    return f"""
-<mujoco model="tiny_planar_room">
-  <option timestep="0.05"/>
-  <default><geom condim="1" contype="0" conaffinity="1"/></default>
-  <worldbody>
-    <geom name="floor" type="box" pos="0 0 -0.05" size="3 3 0.05" conaffinity="0"/>
-    <geom name="wall_e" type="box" pos="{WALL_X + 0.05} 0 1.3" size="0.05 2.5 1.3"/>
-    <geom name="wall_w" type="box" pos="-{WALL_X + 0.05} 0 1.3" size="0.05 2.5 1.3"/>
-    <geom name="wall_n" type="box" pos="0 2.55 1.3" size="2.1 0.05 1.3"/>
-    <geom name="wall_s" type="box" pos="0 -2.55 1.3" size="2.1 0.05 1.3"/>
-    <geom name="crate" type="box" pos="-1.0 -1.2 0.3" size="0.3 0.2 0.3" euler="0 0 30"/>
+    return room_xml("tiny_planar_room",
+                    head='<option timestep="0.05"/>\n  <default><geom condim="1" contype="0" '
+                         'conaffinity="1"/></default>',
+                    furniture=f"""<geom name="crate" type="box" pos="-1.0 -1.2 0.3" size="0.3 0.2 0.3" euler="0 0 30"/>
     <geom name="mat" type="box" pos="1.0 -1.5 0.02" size="0.16 0.16 0.02"/>
     <geom name="shelf" type="box" pos="1.0 1.5 1.95" size="0.3 0.3 0.05"/>
     <geom name="parked" type="box" pos="0 0 -50" size="0.01 0.01 0.01"/>
-    {extra}
-    <body name="agent">
-      <joint name="agent_x" type="slide" axis="1 0 0"/>
-      <joint name="agent_y" type="slide" axis="0 1 0"/>
-      <joint name="agent_yaw" type="hinge" axis="0 0 1"/>
-      <geom name="agent_geom" type="capsule" fromto="0 0 0.2 0 0 1.6" size="0.2" mass="40"
-            contype="{AGENT_CONTYPE}" conaffinity="{AGENT_CONAFFINITY}"/>
-    </body>
-    <body name="human" mocap="true" pos="0 0 0">
-      {_human_xml()}
-    </body>
-  </worldbody>
-  <actuator>
-    <velocity name="agent_vx" joint="agent_x" kv="400"/>
-    <velocity name="agent_vy" joint="agent_y" kv="400"/>
-    <velocity name="agent_wz" joint="agent_yaw" kv="40"/>
-  </actuator>
-</mujoco>
-"""
+    {extra}""", human=_human_xml(), agent_contype=AGENT_CONTYPE,
+                    agent_conaffinity=AGENT_CONAFFINITY)
 
 
 def one_scene_fields(mj):

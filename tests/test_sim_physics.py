@@ -9,45 +9,24 @@ import pytest
 from mujoco import mjx
 
 from gesjax.sim import EnvConfig, physics
+from tiny_room import WALL_X, room_xml
 
-WALL_X = 2.0          # inner face of the east wall
-ROOM_XML = f"""
-<mujoco model="tiny_room">
-  <option timestep="0.05" integrator="implicitfast"/>
+ROOM_XML = room_xml(
+    "tiny_room",
+    head="""<option timestep="0.05" integrator="implicitfast"/>
   <custom>
     <numeric name="max_geom_pairs" data="4"/>
     <numeric name="max_contact_points" data="4"/>
   </custom>
   <asset><material name="matte"/></asset>
-  <default><geom material="matte" condim="1" contype="0" conaffinity="1"/></default>
-  <worldbody>
-    <geom name="floor" type="box" pos="0 0 -0.05" size="3 3 0.05" conaffinity="0"/>
-    <geom name="wall_e" type="box" pos="{WALL_X + 0.05} 0 1.3" size="0.05 2.5 1.3"/>
-    <geom name="wall_w" type="box" pos="-{WALL_X + 0.05} 0 1.3" size="0.05 2.5 1.3"/>
-    <geom name="wall_n" type="box" pos="0 2.55 1.3" size="2.1 0.05 1.3"/>
-    <geom name="wall_s" type="box" pos="0 -2.55 1.3" size="2.1 0.05 1.3"/>
-    <geom name="crate" type="box" pos="-1.2 -1.2 0.3" size="0.3 0.3 0.3"/>
-    <body name="agent">
-      <joint name="agent_x" type="slide" axis="1 0 0"/>
-      <joint name="agent_y" type="slide" axis="0 1 0"/>
-      <joint name="agent_yaw" type="hinge" axis="0 0 1"/>
-      <geom name="agent_geom" type="capsule" fromto="0 0 0.2 0 0 1.6" size="0.2" mass="40"
-            contype="3" conaffinity="0"/>
-    </body>
-    <body name="human" mocap="true" pos="-1 1 0">
-      <geom name="human_torso" type="capsule" fromto="0 0 1.02 0 0 1.36" size="0.16" conaffinity="2"/>
+  <default><geom material="matte" condim="1" contype="0" conaffinity="1"/></default>""",
+    furniture='<geom name="crate" type="box" pos="-1.2 -1.2 0.3" size="0.3 0.3 0.3"/>',
+    human="""<geom name="human_torso" type="capsule" fromto="0 0 1.02 0 0 1.36" size="0.16" conaffinity="2"/>
       <geom name="human_head" type="sphere" pos="0 0 1.585" size="0.105" conaffinity="2"/>
       <geom name="human_leg_l" type="capsule" fromto="0 0.1 0.82 0 0.1 0.1" size="0.075" conaffinity="2"/>
-      <geom name="human_leg_r" type="capsule" fromto="0 -0.1 0.82 0 -0.1 0.1" size="0.075" conaffinity="2"/>
-    </body>
-  </worldbody>
-  <actuator>
-    <velocity name="agent_vx" joint="agent_x" kv="400"/>
-    <velocity name="agent_vy" joint="agent_y" kv="400"/>
-    <velocity name="agent_wz" joint="agent_yaw" kv="40"/>
-  </actuator>
-</mujoco>
-"""
+      <geom name="human_leg_r" type="capsule" fromto="0 -0.1 0.82 0 -0.1 0.1" size="0.075" conaffinity="2"/>""",
+    human_pos="-1 1 0")
+
 SUBSTEPS = EnvConfig().physics_substeps
 MAX_ACTIONS = 10
 
