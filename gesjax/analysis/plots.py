@@ -5,15 +5,13 @@ Each function returns a ``matplotlib.figure.Figure``; nothing is shown or saved 
 
 from __future__ import annotations
 
-from types import SimpleNamespace
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from gesjax.report import STOP_LIMITS
 from gesjax.scenes import CATEGORIES, CELL_SIZE
-from gesjax.scenes.loader import world_boxes
-from gesjax.scenes.mjcf import PARK_Z
+from gesjax.scenes.show import furniture
 from gesjax.sim.physics import ACTION_NAMES
 
 if TYPE_CHECKING:
@@ -30,13 +28,8 @@ def _plt():
 def draw_room(ax, scenes, scene: int) -> None:
     """Top-down map of one scene of a SceneBatch on ``ax``: navigable cells and furniture
     (the boxes of ``gesjax.scenes.show``, from the scene's own geom fields)."""
-    m = scenes.mj_model
     f = {k: np.asarray(v[scene]) for k, v in scenes.geom_fields.items()}
-    lo, hi = world_boxes(SimpleNamespace(geom_quat=f["geom_quat"], geom_size=f["geom_size"],
-                                         geom_pos=f["geom_pos"], geom_type=m.geom_type))
-    names = [m.geom(g).name for g in range(m.ngeom)]
-    live = ((np.asarray(m.geom_bodyid) == 0) & (f["geom_pos"][:, 2] > PARK_Z + 1)
-            & ~np.isin(names, ["floor", "ceiling"]))
+    geoms, lo, hi = furniture(scenes.mj_model, f)
     nav = np.asarray(scenes.navigable[scene])
     ox, oy = np.asarray(scenes.grid_origin[scene])
     gh, gw = nav.shape
@@ -44,14 +37,14 @@ def draw_room(ax, scenes, scene: int) -> None:
               extent=(ox - CELL_SIZE / 2, ox + (gw - 0.5) * CELL_SIZE,
                       oy - CELL_SIZE / 2, oy + (gh - 0.5) * CELL_SIZE), zorder=0)
     from matplotlib.patches import Rectangle
-    for g in sorted(np.flatnonzero(live), key=lambda g: hi[g, 2]):
+    for g in geoms:
         if hi[g, 2] < 0.05:
             continue  # rugs
         ax.add_patch(Rectangle((lo[g, 0], lo[g, 1]), hi[g, 0] - lo[g, 0], hi[g, 1] - lo[g, 1],
                                facecolor=(*f["geom_rgba"][g, :3], 0.8), edgecolor=(0.2, 0.2, 0.2),
                                lw=0.4, zorder=1))
-    ax.set_xlim(lo[live, 0].min() - 0.1, hi[live, 0].max() + 0.1)
-    ax.set_ylim(lo[live, 1].min() - 0.1, hi[live, 1].max() + 0.1)
+    ax.set_xlim(lo[geoms, 0].min() - 0.1, hi[geoms, 0].max() + 0.1)
+    ax.set_ylim(lo[geoms, 1].min() - 0.1, hi[geoms, 1].max() + 0.1)
     ax.set_aspect("equal")
     ax.set_xticks([])
     ax.set_yticks([])

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -10,6 +11,19 @@ from .. import SCENES_DIR
 from .catalog import CATEGORIES, CELL_SIZE, ROOM_TYPES
 from .loader import load_scenes, world_boxes
 from .mjcf import PARK_Z
+
+
+def furniture(m, fields=None):
+    """The world geoms of a scene that stand in the room (not parked, floor or ceiling),
+    lowest top first, and every geom's world box (lo, hi [G, 3]). ``m``: the scene's MjModel,
+    or the template's with ``fields`` (the scene's ``geom_pos``/``geom_quat``/``geom_size``)."""
+    f = {k: np.asarray(fields[k]) if fields is not None else getattr(m, k)
+         for k in ("geom_pos", "geom_quat", "geom_size")}
+    lo, hi = world_boxes(SimpleNamespace(geom_type=m.geom_type, **f))
+    names = [m.geom(g).name for g in range(m.ngeom)]
+    live = ((np.asarray(m.geom_bodyid) == 0) & (f["geom_pos"][:, 2] > PARK_Z + 1)
+            & ~np.isin(names, ["floor", "ceiling"]))
+    return sorted(np.flatnonzero(live), key=lambda g: hi[g, 2]), lo, hi
 
 
 def draw_scene(name: str, out: Path | str, scenes_dir: Path | str = SCENES_DIR) -> Path:
@@ -21,15 +35,14 @@ def draw_scene(name: str, out: Path | str, scenes_dir: Path | str = SCENES_DIR) 
 
     b = load_scenes(names=[name], scenes_dir=scenes_dir)
     m = b.mj_model
-    lo, hi = world_boxes(m)
+    geoms, lo, hi = furniture(m)
     navigable, start = b.navigable[0], b.start_mask[0]
     success = b.success_mask[0][b.target_valid[0]].any(axis=0)
     origin = b.grid_origin[0]
     gh, gw = navigable.shape
 
-    live = (m.geom_bodyid == 0) & (m.geom_pos[:, 2] > PARK_Z + 1)
-    extent_x = (lo[live, 0].min(), hi[live, 0].max())
-    extent_y = (lo[live, 1].min(), hi[live, 1].max())
+    extent_x = (lo[geoms, 0].min(), hi[geoms, 0].max())
+    extent_y = (lo[geoms, 1].min(), hi[geoms, 1].max())
     w, d = extent_x[1] - extent_x[0], extent_y[1] - extent_y[0]
     fig, ax = plt.subplots(figsize=(2.0 + 1.3 * w, 0.8 + 1.3 * d), dpi=110)
     ax.set_facecolor((0.25, 0.25, 0.25))
@@ -44,11 +57,8 @@ def draw_scene(name: str, out: Path | str, scenes_dir: Path | str = SCENES_DIR) 
             ax.add_patch(Rectangle((x - CELL_SIZE / 2, y - CELL_SIZE / 2), CELL_SIZE, CELL_SIZE,
                                    facecolor=(*colour, 0.9), edgecolor=(0.6, 0.6, 0.6), lw=0.3, zorder=1))
 
-    floor_id = [g for g in range(m.ngeom) if m.geom(g).name == "floor"][0]
-    ceiling_id = [g for g in range(m.ngeom) if m.geom(g).name == "ceiling"][0]
-    geoms = [g for g in np.flatnonzero(live) if g not in (floor_id, ceiling_id)]
     target_geoms = set(np.flatnonzero(b.geom_instance[0] >= 0))
-    for g in sorted(geoms, key=lambda g: hi[g, 2]):
+    for g in geoms:
         rgba = m.geom_rgba[g].copy()
         solid = m.geom_conaffinity[g] > 0
         alpha = 0.95 if solid else 0.85
