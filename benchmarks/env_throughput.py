@@ -40,7 +40,7 @@ from gesjax.sim import EnvConfig, GesThorEnv, camera, physics  # noqa: E402
 from gesjax.sim.culling import default_fraction  # noqa: E402
 from gesjax.sim.config import PHYSICS  # noqa: E402
 from gesjax.sim.raycast import mjx_reference_cast  # noqa: E402
-from gesjax.sim.render import MAX_DEPTH  # noqa: E402
+from gesjax.sim.render import MAX_DEPTH, render  # noqa: E402
 
 DEFAULT_ENVS = (256, 1024, 4096, 16384)
 DEFAULT_RES = (32, 64, 128, 224)
@@ -85,12 +85,14 @@ def rollout_fn(env, steps):
 
 
 def breakdown(cfg, steps, scenes):
-    """Steps/s of the physics+reward half (``batch_advance``) and of the observation half
-    (``observe``: kinematics + RGB-D render) alone, same batch."""
+    """Steps/s of parts of a step alone, same batch: the physics+reward half
+    (``batch_advance``), the observation (``observe``: kinematics + RGB-D render), the render
+    alone (geometry posed once), and fresh episodes sampled for every env."""
     env = GesThorEnv(cfg, scenes=scenes)
     _, state = jax.jit(env.batch_reset)(jax.random.PRNGKey(0))
     n = cfg.num_envs
     observe = jax.vmap(env.observe)
+    geom, plan = jax.jit(jax.vmap(env._view))(state)
 
     def phys(state, key):
         def body(s, k):
@@ -99,14 +101,32 @@ def breakdown(cfg, steps, scenes):
             return after._replace(t=jnp.zeros_like(after.t)), None
         return jax.lax.scan(body, state, jax.random.split(key, steps))[0]
 
+    def headings(k):
+        return jax.random.randint(k, (n,), 0, physics.NUM_HEADINGS)
+
     def look(state, key):
         def body(total, k):
-            s = state._replace(heading=jax.random.randint(k, (n,), 0, physics.NUM_HEADINGS))
-            return total + observe(s)["depth"].mean(), None
+            return total + observe(state._replace(heading=headings(k)))["depth"].mean(), None
+        return jax.lax.scan(body, jnp.zeros(()), jax.random.split(key, steps))[0]
+
+    def draw(state, key):
+        one = lambda g, p, xy, yaw: render(env.caster, g, xy[0], xy[1], yaw,  # noqa: E731
+                                           cfg.resolution, p)
+
+        def body(total, k):
+            yaw = physics.heading_angle(headings(k))
+            return total + jax.vmap(one)(geom, plan, state.xy, yaw)["depth"].mean(), None
+        return jax.lax.scan(body, jnp.zeros(()), jax.random.split(key, steps))[0]
+
+    def sample(state, key):
+        def body(total, k):
+            fresh = jax.vmap(env._fresh)(jax.random.split(k, n), state)
+            return total + fresh.xy.mean(), None
         return jax.lax.scan(body, jnp.zeros(()), jax.random.split(key, steps))[0]
 
     out = {}
-    for name, fn in (("physics_steps_per_s", phys), ("observe_steps_per_s", look)):
+    for name, fn in (("physics_steps_per_s", phys), ("observe_steps_per_s", look),
+                     ("render_steps_per_s", draw), ("episode_sampling_steps_per_s", sample)):
         f = jax.jit(fn)
         jax.block_until_ready(f(state, jax.random.PRNGKey(1)))
         t0 = time.perf_counter()
@@ -129,7 +149,7 @@ def measure_jax(env_cls, cfg, steps, repeats, scenes):
     reset = jax.jit(env.batch_reset)
     _, state = reset(jax.random.PRNGKey(0))
     jax.block_until_ready(state)
-    run = rollout_fn(env, steps)
+    run = rollout_fn(env, steps).lower(state, jax.random.PRNGKey(1)).compile()
     state, total = run(state, jax.random.PRNGKey(1))
     jax.block_until_ready(total)
     compile_s = time.perf_counter() - t0
@@ -142,7 +162,20 @@ def measure_jax(env_cls, cfg, steps, repeats, scenes):
     return {"num_envs": cfg.num_envs, "resolution": cfg.resolution,
             "steps_per_s": cfg.num_envs * steps / best, "compile_s": compile_s,
             "step_ms": 1e3 * best / steps, "peak_gpu_gb": peak_memory_gb(),
+            "program_gb": program_memory_gb(run),
             "finite": bool(np.isfinite(float(total)))}
+
+
+def program_memory_gb(compiled):
+    """GB the compiled rollout needs (arguments, outputs and temporaries, by XLA's own
+    accounting): unlike the device's peak, which never comes down, one number per program."""
+    try:
+        m = compiled.memory_analysis()
+        used = (m.argument_size_in_bytes + m.output_size_in_bytes - m.alias_size_in_bytes
+                + m.temp_size_in_bytes)
+        return round(used / 2**30, 3)
+    except Exception:  # noqa: BLE001 - not every backend reports it
+        return None
 
 
 def measure_cpu_mujoco(env, resolution, seconds):
@@ -212,18 +245,22 @@ def write(results, out_dir):
              f"{results['steps']} steps per timed call, random actions, method "
              f"{results['method']}, physics substeps {results['physics_substeps']}+1"
              + (f", physics {', '.join(results['physics'])}." if named else "."), "",
-             f"|{col} num_envs | resolution | env steps/s | compile s | ms/step | peak GPU GB |",
-             f"|{rule} ---: | ---: | ---: | ---: | ---: | ---: |"]
+             f"|{col} num_envs | resolution | env steps/s | compile s | ms/step | program GB "
+             "| peak GPU GB so far |",
+             f"|{rule} ---: | ---: | ---: | ---: | ---: | ---: | ---: |"]
     for r in results["gesjax"]:
         lines.append(f"|{cell(r)} {r['num_envs']} | {r['resolution']} | {r['steps_per_s']:,.0f} | "
-                     f"{r['compile_s']:.1f} | {r['step_ms']:.2f} | {r['peak_gpu_gb']} |")
+                     f"{r['compile_s']:.1f} | {r['step_ms']:.2f} | {r.get('program_gb', 'n/a')} "
+                     f"| {r['peak_gpu_gb']} |")
     parts = [r for r in results["gesjax"] if "physics_steps_per_s" in r]
     if parts:
-        lines += ["", "Halves of a step alone (steps/s):", "",
-                  f"|{col} num_envs | resolution | physics + reward | observation (render) |",
-                  f"|{rule} ---: | ---: | ---: | ---: |"]
+        lines += ["", "Parts of a step alone (steps/s; observation and render without culling):", "",
+                  f"|{col} num_envs | resolution | physics + reward | observation (kinematics + "
+                  "render) | render alone | fresh episodes for every env |",
+                  f"|{rule} ---: | ---: | ---: | ---: | ---: | ---: |"]
         lines += [f"|{cell(r)} {r['num_envs']} | {r['resolution']} | {r['physics_steps_per_s']:,.0f} | "
-                  f"{r['observe_steps_per_s']:,.0f} |" for r in parts]
+                  f"{r['observe_steps_per_s']:,.0f} | {r.get('render_steps_per_s', 0):,.0f} | "
+                  f"{r.get('episode_sampling_steps_per_s', 0):,.0f} |" for r in parts]
     if results.get("physics_ratio"):
         halves = any("planar_physics_steps_per_s" in r for r in results["physics_ratio"])
         lines += ["", "Planar against MJX physics (same run, same scenes and batch):", "",

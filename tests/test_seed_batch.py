@@ -18,7 +18,7 @@ from gesjax.ppo.checkpoint import read_config as read_checkpoint_config
 from gesjax.ppo.seeds import SeedBatch, check_seeds
 from gesjax.ppo.trainer import NonFiniteLossError
 from gesjax.runs import MetricsLog
-from gesjax.sim import METHODS
+from gesjax.sim import METHODS, culling
 
 TINY = ["--room-type", "kitchen", "--method", "referencing", "--total-steps", "128",
         "--num-envs", "4", "--num-steps", "16", "--num-minibatches", "2",
@@ -202,10 +202,13 @@ def _lowered_batch(methods, env_methods=""):
     return batch._chunk.lower(batch.init()).as_text()
 
 
-def test_batches_naming_one_env_methods_set_compile_to_one_program():
+def test_batches_naming_one_env_methods_set_compile_to_one_program(monkeypatch):
     """--env-methods widens what the env carries: two batches of different methods are then one
     program (what lets a compilation cache carried between device commands skip the compile);
-    without it they are two, and a set that lacks a trained method is refused by name."""
+    without it they are two, and a set that lacks a trained method is refused by name.
+    Images are cast without strip culling, as on a GPU (where the cache is carried): with it,
+    a second lowering in the same process numbers a few helper functions differently."""
+    monkeypatch.setattr(culling, "default_fraction", lambda: 0.0)
     every = ",".join(METHODS)
     first = _lowered_batch(["baseline", "referencing"], every)
     assert first == _lowered_batch(["intervention", "referencing+intervention"], every)

@@ -10,7 +10,8 @@ Ges-THOR policy (`PolicyConfig`, `make_policy`, `init_policy`, `initial_hidden`,
 
 from gesjax.nn.init import orthogonal, zeros
 from gesjax.nn.layers import (adaptive_avg_pool2d, conv1d, conv1d_init, conv2d, conv2d_init, dense,
-                              dense_init, embed, embedding_init, gru_cell, gru_init, layer_norm,
+                              dense_init, embed, embedding_init, gru_cell, gru_init, gru_inputs,
+                              gru_update, layer_norm,
                               layer_norm_init)
 from gesjax.nn.mlp_policy import make_mlp_policy
 from gesjax.nn.policy import (OBS_KEYS, PolicyConfig, apply_sequence, apply_step, init_policy,

@@ -97,7 +97,17 @@ def gru_cell(params: dict, h: jax.Array, x: jax.Array, dtype=jnp.float32) -> jax
     r = sigmoid(x Wir + h Whr), z = sigmoid(x Wiz + h Whz), n = tanh(x Win + r * (h Whn)),
     h' = (1 - z) * n + z * h. The carry stays float32.
     """
-    gx = matmul(x, params["w_in"], dtype) + params["b_in"]
+    return gru_update(params, h, gru_inputs(params, x, dtype), dtype)
+
+
+def gru_inputs(params: dict, x: jax.Array, dtype=jnp.float32) -> jax.Array:
+    """The input half of a GRU step, x [..., F] -> [..., 3H]: it does not depend on the hidden
+    state, so a sequence computes it for every step at once (one large matmul)."""
+    return matmul(x, params["w_in"], dtype) + params["b_in"]
+
+
+def gru_update(params: dict, h: jax.Array, gx: jax.Array, dtype=jnp.float32) -> jax.Array:
+    """The recurrent half of a GRU step, given the step's ``gru_inputs``."""
     gh = matmul(h, params["w_h"], dtype) + params["b_h"]
     xr, xz, xn = jnp.split(gx, 3, axis=-1)
     hr, hz, hn = jnp.split(gh, 3, axis=-1)

@@ -13,7 +13,7 @@ from typing import Any, Callable
 import jax
 import jax.numpy as jnp
 
-from gesjax.nn.layers import dense, dense_init, gru_cell, gru_init
+from gesjax.nn.layers import dense, dense_init, gru_cell, gru_init, gru_inputs, gru_update
 
 Encoder = Callable[[Any, Any], jax.Array]  # (encoder_params, obs with leading [N]) -> float32[N, F]
 
@@ -76,18 +76,20 @@ class RecurrentPolicy:
 
     def apply_sequence(self, params: dict, h: jax.Array, obs: Any, resets: jax.Array):
         """A whole rollout: obs leaves [T, B, ...], resets bool[T, B], h the hidden state before
-        step 0. The encoder runs once over all T*B observations, then the GRU scans over T.
+        step 0. The encoder and the GRU's input matmul run once over all T*B observations; the
+        scan over T carries only the recurrent half.
         Returns (h after the last step, logits [T, B, A], values [T, B])."""
         t, b = resets.shape
         flat = jax.tree.map(lambda x: x.reshape((t * b,) + x.shape[2:]), obs)
-        features = self.encode(params["encoder"], flat).reshape(t, b, -1)
+        features = self.encode(params["encoder"], flat)
+        gx = gru_inputs(params["gru"], features, self.dtype).reshape(t, b, -1)
 
         def step(carry, inputs):
-            feat, reset = inputs
+            gx_t, reset = inputs
             carry = jnp.where(reset[:, None], 0.0, carry)
-            carry = gru_cell(params["gru"], carry, feat, self.dtype)
+            carry = gru_update(params["gru"], carry, gx_t, self.dtype)
             return carry, carry
 
-        h_last, outputs = jax.lax.scan(step, h, (features, resets))
+        h_last, outputs = jax.lax.scan(step, h, (gx, resets))
         logits, values = self.heads(params, outputs)
         return h_last, logits, values
