@@ -131,7 +131,7 @@ class StripCuller:
         """Image keys int32[N, R, R] of a batch (leading axis N on every argument but
         ``resolution``), equal to ``Caster.nearest_keys`` per image."""
         resolution = camera.check_resolution(resolution)
-        self.caster._check_geometry(jax.tree.map(lambda a: a[0], geom))
+        self.caster.check_geometry(jax.tree.map(lambda a: a[0], geom))
         keys, overflow = jax.vmap(self.culled_strip_keys, in_axes=(0, 0, 0, 0, None, 0))(
             geom, x, y, yaw, resolution, plan)
         n, strips = overflow.shape

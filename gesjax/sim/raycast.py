@@ -442,13 +442,14 @@ class Caster:
     def nearest_keys(self, geom: SceneGeometry, x, y, yaw, resolution: int, plan=None):
         """The min-reduction alone: packed (t, geom id) keys int32[R, R] (int32 max on a miss)."""
         resolution = camera.check_resolution(resolution)
-        self._check_geometry(geom)
+        self.check_geometry(geom)
         lists = {name: (self.groups[name] if plan is None else plan[name], None)
                  for name in GROUPS}
         return self.keys_for(geom, camera.camera_frame(x, y, yaw),
                              *camera.pixel_offsets(resolution), lists)
 
-    def _check_geometry(self, geom: SceneGeometry):
+    def check_geometry(self, geom: SceneGeometry):
+        """Raises unless ``geom`` holds one pose per geom of the template model."""
         if geom.xpos.shape != (self.ngeom, 3):
             raise ValueError(f"geometry for {geom.xpos.shape[0]} geoms, caster has {self.ngeom}")
 
