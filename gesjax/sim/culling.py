@@ -21,9 +21,9 @@ from gesjax.sim import camera
 from gesjax.sim.raycast import BOX, CAPSULE, GROUPS, SPHERE, Caster, SceneGeometry, count_key
 
 STRIP_WIDTH = 8
-#: Batched 64x64 images per second, cull fraction 0.5 against none: 2-core CPU 1.9x (1,032 vs
-#: 550); H200 (whole env step, planar) 1.03x at 4096 envs and 1.00x at 16384, with 20 s more
-#: compile. So culling is on by default on a CPU only.
+#: Whole env steps/s at 64x64, cull fraction 0.5 against none (benchmarks/results): 2-core CPU
+#: 1.69x at 256 envs and 1.72x at 1024; H200 1.03x at 4096 envs and 1.00x at 16384, with 20 s
+#: more compile. So culling is on by default on a CPU only.
 CPU_CULL_FRACTION = 0.5
 CULL_MARGIN = 1e-3   # metres added to every bounding radius (rounding of the pyramid test)
 
