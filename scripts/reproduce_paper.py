@@ -34,10 +34,9 @@ from gesjax.experiment import LEGACY_PHYSICS, TrainConfig
 from gesjax.report import (STOP_LIMITS, room_label, aggregate_seeds, mean_pm,
                            paper_comparison_table, to_markdown)
 from gesjax.runs import MetricsLog, method_slug, read_config
-from gesjax.sim.config import PHYSICS
+from gesjax.sim.config import METHODS, PHYSICS
 
 ROOMS = ("kitchen", "living_room", "bedroom", "bathroom")
-METHODS = ("baseline", "referencing", "intervention", "referencing+intervention")
 SPLITS = ("train", "val", "test")
 
 
@@ -149,6 +148,11 @@ def export_first_seed(runs: Path, room: str, done: list[tuple[str, int]], seed: 
             print(f"exported {run_name(room, method, s)} to {path} ({file_size_mb(path):.1f} MiB)")
 
 
+def method_order(method: str) -> tuple[int, str]:
+    """Sort key: the paper's methods in METHODS order, any other name after them."""
+    return (METHODS.index(method), "") if method in METHODS else (len(METHODS), method)
+
+
 def aggregate(results_dir: Path, physics: str) -> None:
     """table1.md and table2.md from every results.json under results_dir run under ``physics``."""
     by_method: dict[str, dict[str, list]] = {}
@@ -166,6 +170,8 @@ def aggregate(results_dir: Path, physics: str) -> None:
     if not by_method:
         print(f"no results under --physics {physics} in {results_dir} yet")
         return
+    # Rows in the paper's order of methods, whatever order the runs finished in.
+    by_method = {m: by_method[m] for m in sorted(by_method, key=method_order)}
     seeds = {len(v) for splits in by_method.values() for v in splits.values()}
     note = f"Agent physics: {physics}. Seeds per cell: {', '.join(map(str, sorted(seeds)))} (one seed shows no ± spread)."
     lines = ["# Table 1 layout: SR / SPL at 1 stop (mean ± std over seeds, %)", "", note, ""]

@@ -81,6 +81,19 @@ def test_pca_and_paired_difference():
     assert d["mean"] == pytest.approx(50.0) and d["ci95"][0] > 30 and d["episodes"] == 40
 
 
+def test_unit_activity_counts_dead_and_live_units():
+    """Units that never rise above zero for any gesture are dead; the per-gesture count is the
+    mean number of positive outputs."""
+    from gesjax.analysis.embedding import unit_activity
+
+    f = np.zeros((4, 6), np.float32)
+    f[:, 0] = [0.0, 1.0, 2.0, 0.0]     # alive for two of the four gestures
+    f[:, 1] = [3.0, 3.0, 3.0, 3.0]     # above zero but constant: carries nothing
+    f[2, 2] = 0.5                      # alive for one gesture
+    r = unit_activity(f)
+    assert r == {"active_units": 2, "active_per_gesture": (2 + 4 + 1) / 4, "gesture_dim": 6}
+
+
 def test_turn_response_counts_rotations_with_and_without_the_rejective_gesture():
     t = Trajectories(episodes=None, metrics={}, steps={
         "gesture_kind": np.array([[2, 2, 0, 0, 2, 0], [0, 0, 0, 0, 0, 0]]),

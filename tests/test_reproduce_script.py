@@ -104,7 +104,7 @@ def test_tables_never_mix_physics(tmp_path, capsys):
     other physics is refused by name."""
     import shutil
     script = _script()
-    legacy = REPO_ROOT / "results" / "kitchen__baseline__1"
+    legacy = REPO_ROOT / "results" / "mjx" / "kitchen__baseline__1"
     shutil.copytree(legacy, tmp_path / "kitchen__baseline__1")
     assert "physics" not in json.loads((legacy / "results.json").read_text())
     assert script.evaluated(tmp_path, "kitchen", "baseline", 1, "mjx")
@@ -122,3 +122,23 @@ def test_tables_never_mix_physics(tmp_path, capsys):
     import pytest
     with pytest.raises(SystemExit, match="started under --physics mjx, not planar"):
         script.train_members(tmp_path / "runs", "kitchen", [("baseline", 1)], args, deadline=0)
+
+
+def test_tables_list_methods_in_the_papers_order(tmp_path):
+    """Rows follow baseline, referencing, intervention, referencing+intervention, whatever
+    order the result directories sort in (alphabetically intervention comes first)."""
+    import shutil
+    script = _script()
+    for method in ("referencing-intervention", "intervention", "referencing", "baseline"):
+        name = f"kitchen__{method}__1"
+        shutil.copytree(REPO_ROOT / "results" / name, tmp_path / name)
+    script.aggregate(tmp_path, "planar")
+    table1 = (tmp_path / "table1.md").read_text()
+    headings = [line[3:] for line in table1.splitlines() if line.startswith("## ")]
+    assert headings == list(script.METHODS)
+    table2 = (tmp_path / "table2.md").read_text().split("## within 2")[0]
+    rows = [line.split(" | ")[0].lstrip("| ") for line in table2.splitlines() if "| Kitchen |" in line]
+    assert rows == list(script.METHODS)
+    results = json.loads((tmp_path / "kitchen__intervention__1" / "results.json").read_text())
+    sr1 = results["splits"]["test"]["summary"]["kitchen"]["1"]["SR"]
+    assert f"| intervention | Kitchen | {sr1:.1f}" in table2

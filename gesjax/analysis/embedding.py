@@ -93,6 +93,16 @@ def centred_per_group(x, group) -> np.ndarray:
     return out
 
 
+def unit_activity(features) -> dict:
+    """How much of the encoder's ReLU layer is alive for these gestures: ``active_units`` whose
+    output varies at all across them, and ``active_per_gesture``, the mean number of units above
+    zero for one gesture. Adam on a wide input with a large shared component (every gesture's
+    mean pose) can push most units below zero for every gesture, where they stop learning."""
+    f = np.asarray(features)
+    return {"active_units": int((f.std(axis=0) > 1e-6).sum()),
+            "active_per_gesture": float((f > 0).sum(axis=1).mean()), "gesture_dim": int(f.shape[1])}
+
+
 def embedding_pca(cfg, params, gestures, bearing_deg, persona) -> dict:
     """PCA of the encoder's output for ``gestures``: coordinates, explained variance, R^2 of the
     bearing from the two components, with and without each persona's mean removed."""
@@ -102,4 +112,4 @@ def embedding_pca(cfg, params, gestures, bearing_deg, persona) -> dict:
     return {"coords": coords, "bearing_deg": np.asarray(bearing_deg), "persona": np.asarray(persona),
             "explained_variance": var, "bearing_r2": bearing_r2(coords, bearing_deg),
             "bearing_r2_within_persona": bearing_r2(within, bearing_deg),
-            "active_units": int((features.std(axis=0) > 1e-6).sum()), "gesture_dim": int(features.shape[1])}
+            **unit_activity(features)}

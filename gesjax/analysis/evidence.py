@@ -120,11 +120,12 @@ def probe_markdown(result: dict) -> str:
 
 def embedding_markdown(result: dict) -> str:
     rows = [["agent", "PC1 var %", "PC2 var %", "R² of bearing from PC1-2", "R², persona means removed",
-             "active units"]]
+             "active units", "active per gesture"]]
     for label, r in result.items():
         ev = r["explained_variance"]
         rows.append([label, f"{100 * ev[0]:.1f}", f"{100 * ev[1]:.1f}", f"{r['bearing_r2']:.3f}",
-                     f"{r['bearing_r2_within_persona']:.3f}", f"{r['active_units']}/{r['gesture_dim']}"])
+                     f"{r['bearing_r2_within_persona']:.3f}", f"{r['active_units']}/{r['gesture_dim']}",
+                     f"{r['active_per_gesture']:.1f}" if "active_per_gesture" in r else "–"])
     return ("## Gesture embedding\n\n" + embedding.__doc__.strip() + "\n\n"
             + to_markdown(rows))
 
