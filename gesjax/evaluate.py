@@ -144,6 +144,8 @@ def write_tables(out: Path, summaries: dict, splits, limits, cfg, ckpt, args) ->
     (out / "table2.csv").write_text(to_csv(t2))
     write_json_atomic(out / "results.json", {"checkpoint": str(ckpt), "method": cfg.method,
                                              "room_type": cfg.room_type, "physics": cfg.physics,
+                                             "gesture_encoder": cfg.gesture_encoder,
+                                             "centre_gestures": cfg.centre_gestures,
                                              "seed": args.seed,
                                              "train_seed": cfg.seed,
                                              "episodes_per_scene": args.episodes_per_scene,

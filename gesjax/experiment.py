@@ -61,6 +61,10 @@ class TrainConfig:
         "help": "PPO updates inside one jitted call; the host logs between chunks"})
     gru_size: int | None = field(default=None, metadata={"help": "GRU width (GPU 512 as the paper, CPU 128)"})
     gesture_encoder: str = field(default="flatten", metadata={"help": f"one of {GESTURE_ENCODERS}"})
+    centre_gestures: bool = field(default=False, metadata={
+        "help": "subtract the mean shown gesture from every shown gesture before the gesture "
+                "encoder, and learn the response to a gesture being shown as its own vector "
+                "(the paper's encoder takes the raw gesture)"})
     gesture_bank: str | None = field(default=None, metadata={
         "help": "a recorded gesture bank (.npz, e.g. imported Ges-THOR recordings) shown instead "
                 "of synthesized gestures"})
@@ -194,7 +198,7 @@ def env_config(cfg: TrainConfig, split: str = "train", num_envs: int | None = No
 
 def policy_config(cfg: TrainConfig) -> PolicyConfig:
     return PolicyConfig(gru_size=cfg.gru_size, gesture_encoder=cfg.gesture_encoder,
-                        compute_dtype=cfg.compute_dtype)
+                        centre_gestures=cfg.centre_gestures, compute_dtype=cfg.compute_dtype)
 
 
 def ppo_config(cfg: TrainConfig) -> PPOConfig:
@@ -236,12 +240,14 @@ LEGACY_PHYSICS = "mjx"
 def run_config_record(cfg: TrainConfig) -> dict:
     """What a checkpoint must agree with on load (shapes and the task, not bookkeeping). The
     physics is named only when it is not LEGACY_PHYSICS, so records written before the flag
-    existed still match their runs."""
+    existed still match their runs; so is ``centre_gestures``, only when on."""
     keep = ("room_type", "method", "num_envs", "num_steps", "resolution", "gru_size",
             "gesture_encoder", "compute_dtype", "gesture_bank")
     record = {k: getattr(cfg, k) for k in keep}
     if cfg.physics != LEGACY_PHYSICS:
         record["physics"] = cfg.physics
+    if cfg.centre_gestures:  # named only when on: records written before the flag still match
+        record["centre_gestures"] = True
     return record
 
 
@@ -270,7 +276,9 @@ def build_trainer(cfg: TrainConfig, mesh=None, batch_methods=None):
     (a resumed piece, the next seed, a test) would miss the persistent compilation cache."""
     jax.clear_caches()
     env = GesThorEnv(env_config(cfg, batch_methods=batch_methods))
-    policy = make_policy(policy_config(cfg))
+    # The same mean for every seed and method of a batch: a property of the gestures shown.
+    mean = env.mean_shown_gesture(jax.random.PRNGKey(0)) if cfg.centre_gestures else None
+    policy = make_policy(policy_config(cfg), gesture_mean=mean)
     trainer = make_trainer(env_fns(env), policy, ppo_config(cfg), mesh=mesh,
                            run_config=run_config_record(cfg))
     return env, policy, trainer

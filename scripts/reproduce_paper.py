@@ -16,13 +16,15 @@ the device right away (train / val / test episode sets), so the small ``results.
 come back even when checkpoints are too big to. Then ``--results-dir/table1.md`` (SR/SPL at
 1 stop for train, val and test, mean ± std over seeds) and ``table2.md`` (test at 1, 2, 3 and
 unlimited stops, beside the paper's published numbers) are rebuilt from every result there
-under the chosen ``--physics`` (a table never mixes physics; results of another physics are
-left in place and retrained, never counted).
+under the chosen setup: ``--physics`` and the gesture input the flags after ``--`` choose
+(``--gesture-encoder``, ``--centre-gestures``). A table never mixes setups; results of another
+setup are left in place and retrained, never counted.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import sys
@@ -58,15 +60,31 @@ def run_finished(run_dir: Path) -> bool:
     return logged_step(run_dir) >= target
 
 
-def run_physics(record: dict) -> str:
-    """The physics of a run's config.json or results.json (LEGACY_PHYSICS before the flag)."""
-    return record.get("physics", LEGACY_PHYSICS)
+#: What must agree, beside the task, for results to share a table: the agent's physics and how
+#: the gesture enters the policy. A record written before a key existed ran its value here.
+SETUP_DEFAULTS = {"physics": LEGACY_PHYSICS, "gesture_encoder": "flatten", "centre_gestures": False}
 
 
-def evaluated(results: Path, room: str, method: str, seed: int, physics: str) -> bool:
-    """True when the run has a results.json under ``physics``."""
+def run_setup(record: dict) -> dict:
+    """The setup of a run's config.json or results.json."""
+    return {k: record.get(k, default) for k, default in SETUP_DEFAULTS.items()}
+
+
+def requested_setup(physics: str, train_args: list[str]) -> dict:
+    """The setup the runs of this call get: ``--physics`` and the gesjax.train flags."""
+    return run_setup(dataclasses.asdict(train.parse_args(list(train_args) + ["--physics", physics])))
+
+
+def setup_flags(setup: dict) -> str:
+    """The gesjax.train flags of a setup, e.g. ``--physics planar --gesture-encoder flatten``."""
+    return (f"--physics {setup['physics']} --gesture-encoder {setup['gesture_encoder']}"
+            + (" --centre-gestures" if setup["centre_gestures"] else ""))
+
+
+def evaluated(results: Path, room: str, method: str, seed: int, setup: dict) -> bool:
+    """True when the run has a results.json of ``setup``."""
     path = results / run_name(room, method, seed) / "results.json"
-    return path.is_file() and run_physics(json.loads(path.read_text())) == physics
+    return path.is_file() and run_setup(json.loads(path.read_text())) == setup
 
 
 def logged_step(run_dir: Path) -> int:
@@ -115,10 +133,10 @@ def train_members(runs: Path, room: str, members: list[tuple[str, int]], args,
     dirs = {ms: runs / run_name(room, *ms) for ms in members}
     started = lambda ms: (dirs[ms] / "config.json").is_file()
     for ms in filter(started, members):
-        physics = run_physics(read_config(dirs[ms]))
-        if physics != args.physics:
-            raise SystemExit(f"{dirs[ms]} was started under --physics {physics}, not "
-                             f"{args.physics}: move it away or pass --physics {physics}")
+        stored = run_setup(read_config(dirs[ms]))
+        if stored != args.setup:
+            raise SystemExit(f"{dirs[ms]} was started with {setup_flags(stored)}, not "
+                             f"{setup_flags(args.setup)}: move it away or pass its flags")
     finished = lambda: [ms for ms in members if started(ms) and run_finished(dirs[ms])]
     while time.time() < deadline:
         pending = [ms for ms in members if ms not in finished()]
@@ -153,27 +171,29 @@ def method_order(method: str) -> tuple[int, str]:
     return (METHODS.index(method), "") if method in METHODS else (len(METHODS), method)
 
 
-def aggregate(results_dir: Path, physics: str) -> None:
-    """table1.md and table2.md from every results.json under results_dir run under ``physics``."""
+def aggregate(results_dir: Path, setup: dict) -> None:
+    """table1.md and table2.md from every results.json under results_dir of ``setup``."""
     by_method: dict[str, dict[str, list]] = {}
     other: dict[str, int] = {}
     for path in sorted(results_dir.glob("*/results.json")):
         r = json.loads(path.read_text())
-        if run_physics(r) != physics:
-            other[run_physics(r)] = other.get(run_physics(r), 0) + 1
+        if run_setup(r) != setup:
+            other[setup_flags(run_setup(r))] = other.get(setup_flags(run_setup(r)), 0) + 1
             continue
         for split, rec in r["splits"].items():
             by_method.setdefault(r["method"], {}).setdefault(split, []).append(rec["summary"])
     if other:
-        print(f"left out of the tables: " + ", ".join(f"{n} result(s) under --physics {p}"
-                                                     for p, n in sorted(other.items())))
+        print(f"left out of the tables: " + ", ".join(f"{n} result(s) of {flags}"
+                                                     for flags, n in sorted(other.items())))
     if not by_method:
-        print(f"no results under --physics {physics} in {results_dir} yet")
+        print(f"no results of {setup_flags(setup)} in {results_dir} yet")
         return
     # Rows in the paper's order of methods, whatever order the runs finished in.
     by_method = {m: by_method[m] for m in sorted(by_method, key=method_order)}
     seeds = {len(v) for splits in by_method.values() for v in splits.values()}
-    note = f"Agent physics: {physics}. Seeds per cell: {', '.join(map(str, sorted(seeds)))} (one seed shows no ± spread)."
+    note = (f"Agent physics: {setup['physics']}. Gesture encoder: {setup['gesture_encoder']}, "
+            f"{'centred' if setup['centre_gestures'] else 'raw'} gestures. Seeds per cell:" 
+            f" {', '.join(map(str, sorted(seeds)))} (one seed shows no ± spread).")
     lines = ["# Table 1 layout: SR / SPL at 1 stop (mean ± std over seeds, %)", "", note, ""]
     for method, splits in by_method.items():
         lines += [f"## {method}", "", "| Room | " + " | ".join(f"{s} SR | {s} SPL" for s in SPLITS
@@ -212,7 +232,7 @@ def main(argv=None) -> int:
     p.add_argument("--total-steps", type=int, default=10_000_000)
     p.add_argument("--physics", choices=PHYSICS, default=TrainConfig.physics,
                    help="agent physics of every run (gesjax.train --physics); the tables hold "
-                        "only results under it")
+                        "only results under it and the gesture input of the flags after '--'")
     p.add_argument("--episodes-per-scene", type=int, default=250)
     p.add_argument("--eval-batch-size", type=int, default=256,
                    help="evaluation episodes run side by side (larger is faster on a GPU)")
@@ -230,6 +250,7 @@ def main(argv=None) -> int:
                    help="after '--': more flags for python -m gesjax.train (e.g. --num-envs 2048)")
     args = p.parse_args(argv)
     args.train_args = [a for a in args.train_args if a != "--"]
+    args.setup = requested_setup(args.physics, args.train_args)
     if args.seed_batch < 0 or args.method_batch < 0:
         p.error(f"--seed-batch and --method-batch must be >= 0, got {args.seed_batch}, {args.method_batch}")
     if len(set(args.seeds)) < len(args.seeds):
@@ -242,12 +263,12 @@ def main(argv=None) -> int:
             for method_group in batches(list(args.methods), args.method_batch):
                 for seed_group in batches(list(args.seeds), args.seed_batch):
                     todo = [(m, s) for m in method_group for s in seed_group
-                            if not evaluated(results, room, m, s, args.physics)]
+                            if not evaluated(results, room, m, s, args.setup)]
                     if not todo:
                         continue
                     if time.time() >= deadline:
                         print(f"budget spent; next: {run_name(room, *todo[0])}")
-                        aggregate(results, args.physics)
+                        aggregate(results, args.setup)
                         return 0
                     done = train_members(runs, room, todo, args, deadline)
                     if done:  # every finished run by one compiled evaluator
@@ -258,7 +279,7 @@ def main(argv=None) -> int:
                                        "--out-root", str(results)])
                         if args.export_dir:
                             export_first_seed(runs, room, done, min(args.seeds), Path(args.export_dir))
-    aggregate(results, args.physics)
+    aggregate(results, args.setup)
     return 0
 
 

@@ -107,20 +107,21 @@ def test_tables_never_mix_physics(tmp_path, capsys):
     legacy = REPO_ROOT / "results" / "mjx" / "kitchen__baseline__1"
     shutil.copytree(legacy, tmp_path / "kitchen__baseline__1")
     assert "physics" not in json.loads((legacy / "results.json").read_text())
-    assert script.evaluated(tmp_path, "kitchen", "baseline", 1, "mjx")
-    assert not script.evaluated(tmp_path, "kitchen", "baseline", 1, "planar")
-    script.aggregate(tmp_path, "planar")
-    assert "1 result(s) under --physics mjx" in capsys.readouterr().out
+    mjx, planar = (script.requested_setup(physics, []) for physics in ("mjx", "planar"))
+    assert script.evaluated(tmp_path, "kitchen", "baseline", 1, mjx)
+    assert not script.evaluated(tmp_path, "kitchen", "baseline", 1, planar)
+    script.aggregate(tmp_path, planar)
+    assert "1 result(s) of --physics mjx --gesture-encoder flatten" in capsys.readouterr().out
     assert not (tmp_path / "table1.md").exists()
-    script.aggregate(tmp_path, "mjx")
+    script.aggregate(tmp_path, mjx)
     table2 = (tmp_path / "table2.md").read_text()
     assert "Agent physics: mjx" in table2 and "| baseline | Kitchen | 30.3" in table2
     run = tmp_path / "runs" / "kitchen__baseline__1"
     run.mkdir(parents=True)
     (run / "config.json").write_text(json.dumps({"method": "baseline", "num_envs": 4}))
-    args = SimpleNamespace(physics="planar")
+    args = SimpleNamespace(setup=planar)
     import pytest
-    with pytest.raises(SystemExit, match="started under --physics mjx, not planar"):
+    with pytest.raises(SystemExit, match="started with --physics mjx .*, not --physics planar"):
         script.train_members(tmp_path / "runs", "kitchen", [("baseline", 1)], args, deadline=0)
 
 
@@ -132,7 +133,7 @@ def test_tables_list_methods_in_the_papers_order(tmp_path):
     for method in ("referencing-intervention", "intervention", "referencing", "baseline"):
         name = f"kitchen__{method}__1"
         shutil.copytree(REPO_ROOT / "results" / name, tmp_path / name)
-    script.aggregate(tmp_path, "planar")
+    script.aggregate(tmp_path, script.requested_setup("planar", []))
     table1 = (tmp_path / "table1.md").read_text()
     headings = [line[3:] for line in table1.splitlines() if line.startswith("## ")]
     assert headings == list(script.METHODS)
@@ -142,3 +143,24 @@ def test_tables_list_methods_in_the_papers_order(tmp_path):
     results = json.loads((tmp_path / "kitchen__intervention__1" / "results.json").read_text())
     sr1 = results["splits"]["test"]["summary"]["kitchen"]["1"]["SR"]
     assert f"| intervention | Kitchen | {sr1:.1f}" in table2
+
+
+def test_centred_or_temporal_gesture_runs_are_a_setup_of_their_own(tmp_path, capsys):
+    """A result of raw flatten gestures is not done for a --centre-gestures call (it is
+    retrained) and never shares its table; the flags after '--' choose the setup."""
+    import shutil
+    script = _script()
+    shutil.copytree(REPO_ROOT / "results" / "kitchen__baseline__1", tmp_path / "kitchen__baseline__1")
+    raw = script.requested_setup("planar", ["--eval-every", "0"])
+    centred = script.requested_setup("planar", ["--centre-gestures"])
+    temporal = script.requested_setup("planar", ["--gesture-encoder", "temporal"])
+    assert raw == {"physics": "planar", "gesture_encoder": "flatten", "centre_gestures": False}
+    assert centred["centre_gestures"] and temporal["gesture_encoder"] == "temporal"
+    assert script.evaluated(tmp_path, "kitchen", "baseline", 1, raw)
+    assert not script.evaluated(tmp_path, "kitchen", "baseline", 1, centred)
+    assert not script.evaluated(tmp_path, "kitchen", "baseline", 1, temporal)
+    script.aggregate(tmp_path, centred)
+    assert "1 result(s) of --physics planar --gesture-encoder flatten" in capsys.readouterr().out
+    assert not (tmp_path / "table1.md").exists()
+    script.aggregate(tmp_path, raw)
+    assert "Gesture encoder: flatten, raw gestures" in (tmp_path / "table1.md").read_text()

@@ -38,6 +38,11 @@ class PolicyConfig:
     target_dim: int = 32
     gesture_encoder: str = "flatten"               # "flatten" (Linear 9500->gesture_dim) or "temporal"
     gesture_dim: int = 512
+    # True: the encoder subtracts a fixed mean gesture (params["encoder"]["gesture"]["mean"],
+    # never trained) from every shown gesture and learns the response to "a gesture is shown"
+    # as its own vector ("shown"), so Adam's steps on the input weights no longer all push
+    # along the pose that every gesture shares (see _gesture).
+    centre_gestures: bool = False
     temporal_channels: tuple[int, ...] = (64, 64)  # conv1d layers over time (kernel 5, stride 2)
     temporal_kernel: int = 5
     pose_dim: int = 32
@@ -86,13 +91,21 @@ def _cnn(params: dict, cfg: PolicyConfig, x: jax.Array, name: str, channels: int
     return jax.nn.relu(dense(params["out"], x.reshape(x.shape[0], -1), dt))
 
 
-def _init_gesture(key, cfg: PolicyConfig) -> dict:
+def _init_gesture(key, cfg: PolicyConfig, gesture_mean=None) -> dict:
     if cfg.gesture_encoder == "flatten":
-        return {"out": dense_init(key, cfg.gesture_frames * cfg.gesture_channels, cfg.gesture_dim)}
-    keys = jax.random.split(key, len(cfg.temporal_channels) + 1)
-    chans = (cfg.gesture_channels,) + tuple(cfg.temporal_channels)
-    convs = [conv1d_init(k, i, o, cfg.temporal_kernel) for k, i, o in zip(keys, chans[:-1], chans[1:])]
-    return {"convs": convs, "out": dense_init(keys[-1], 2 * chans[-1], cfg.gesture_dim)}
+        params = {"out": dense_init(key, cfg.gesture_frames * cfg.gesture_channels, cfg.gesture_dim)}
+    else:
+        keys = jax.random.split(key, len(cfg.temporal_channels) + 1)
+        chans = (cfg.gesture_channels,) + tuple(cfg.temporal_channels)
+        convs = [conv1d_init(k, i, o, cfg.temporal_kernel) for k, i, o in zip(keys, chans[:-1], chans[1:])]
+        params = {"convs": convs, "out": dense_init(keys[-1], 2 * chans[-1], cfg.gesture_dim)}
+    if cfg.centre_gestures:
+        shape = (cfg.gesture_frames, cfg.gesture_channels)
+        mean = jnp.zeros(shape, jnp.float32) if gesture_mean is None else jnp.asarray(gesture_mean, jnp.float32)
+        if mean.shape != shape:
+            raise ValueError(f"gesture_mean must be {list(shape)}, got {list(mean.shape)}")
+        params.update(mean=mean, shown=jnp.zeros((cfg.gesture_dim,), jnp.float32))
+    return params
 
 
 def _gesture(params: dict, cfg: PolicyConfig, g: jax.Array) -> jax.Array:
@@ -101,21 +114,31 @@ def _gesture(params: dict, cfg: PolicyConfig, g: jax.Array) -> jax.Array:
         raise ValueError(f"policy input 'gesture' must be [N, {expected[0]}, {expected[1]}], got {g.shape}")
     dt = compute_dtype(cfg.compute_dtype)
     g = g.astype(jnp.float32)
+    shown = None
+    if cfg.centre_gestures:
+        # An absent gesture is all zeros and stays so; a shown one loses the shared mean, whose
+        # effect is the learned vector "shown" instead of a direction of the input weights.
+        shown = jnp.any(g != 0, axis=(1, 2)).astype(jnp.float32)[:, None]
+        g = g - shown[:, :, None] * jax.lax.stop_gradient(params["mean"])
     if cfg.gesture_encoder == "flatten":
-        return jax.nn.relu(dense(params["out"], g.reshape(g.shape[0], -1), dt))
-    for layer in params["convs"]:
-        g = jax.nn.relu(conv1d(layer, g, 2, "SAME", dt))
-    pooled = jnp.concatenate([jnp.mean(g, axis=1), jnp.max(g, axis=1)], axis=-1)
-    return jax.nn.relu(dense(params["out"], pooled, dt))
+        z = dense(params["out"], g.reshape(g.shape[0], -1), dt)
+    else:
+        for layer in params["convs"]:
+            g = jax.nn.relu(conv1d(layer, g, 2, "SAME", dt))
+        pooled = jnp.concatenate([jnp.mean(g, axis=1), jnp.max(g, axis=1)], axis=-1)
+        z = dense(params["out"], pooled, dt)
+    if shown is not None:
+        z = z + shown * params["shown"].astype(z.dtype)
+    return jax.nn.relu(z)
 
 
-def _init_encoder(key, cfg: PolicyConfig) -> dict:
+def _init_encoder(key, cfg: PolicyConfig, gesture_mean=None) -> dict:
     k_rgb, k_depth, k_target, k_gesture, k_pose1, k_pose2 = jax.random.split(key, 6)
     return {
         "rgb": _init_cnn(k_rgb, cfg, 3),
         "depth": _init_cnn(k_depth, cfg, 1),
         "target": embedding_init(k_target, cfg.num_categories, cfg.target_dim),
-        "gesture": _init_gesture(k_gesture, cfg),
+        "gesture": _init_gesture(k_gesture, cfg, gesture_mean),
         "pose": [dense_init(k_pose1, 4, cfg.pose_dim), dense_init(k_pose2, cfg.pose_dim, cfg.pose_dim)],
     }
 
@@ -141,10 +164,12 @@ def _encode(params: dict, cfg: PolicyConfig, obs: dict) -> jax.Array:
     ], axis=-1)
 
 
-def make_policy(cfg: PolicyConfig) -> RecurrentPolicy:
-    """The Ges-THOR recurrent actor-critic for `cfg`."""
+def make_policy(cfg: PolicyConfig, gesture_mean=None) -> RecurrentPolicy:
+    """The Ges-THOR recurrent actor-critic for `cfg`. ``gesture_mean`` float32[100, 95]: the
+    mean shown gesture that ``cfg.centre_gestures`` subtracts (its init value; None: zeros,
+    as when loading a checkpoint, which holds the mean it trained with)."""
     return RecurrentPolicy(
-        init_encoder=lambda key: _init_encoder(key, cfg),
+        init_encoder=lambda key: _init_encoder(key, cfg, gesture_mean),
         encode=lambda params, obs: _encode(params, cfg, obs),
         feature_dim=cfg.feature_dim,
         gru_size=cfg.gru_size,

@@ -184,6 +184,29 @@ class GesThorEnv:
             shown = jnp.where(spec["kind"] == kind, made[kind], shown)
         return (shown * spec["visible"]).astype(jnp.float32)
 
+    def mean_shown_gesture(self, key, count: int = 256) -> jnp.ndarray:
+        """float32[100, 95]: the mean gesture over ``count`` freshly sampled episodes (persona,
+        target, gesture randomness) for each kind of gesture this env shows, every kind
+        weighted alike; zeros when it shows none (baseline). What a policy with
+        ``PolicyConfig.centre_gestures`` subtracts from shown gestures."""
+        kinds = methods.kinds_shown(self.cfg.batch_method_ids)
+        if not kinds:
+            return jnp.zeros((NUM_FRAMES, NUM_MUSCLES), jnp.float32)
+        if count < 1:
+            raise ValueError(f"mean_shown_gesture: count must be >= 1, got {count}")
+
+        def shown(ep, kind):
+            spec = methods.gesture_spec(methods.BASELINE, ep, self._target_pos(ep), ep.start_xy,
+                                        physics.heading_angle(ep.start_heading))
+            return self.gesture({**spec, "kind": jnp.int32(kind), "visible": jnp.float32(1.0)})
+
+        @jax.jit
+        def mean(keys):
+            eps = jax.vmap(self.sample_episode)(keys)
+            return sum(jax.vmap(lambda ep: shown(ep, kind))(eps).mean(axis=0) for kind in kinds) / len(kinds)
+
+        return mean(jax.random.split(key, count))
+
     def expand_obs(self, obs: dict) -> dict:
         """The obs with ``gesture`` float32[..., 100, 95] filled in (any leading batch axes)."""
         spec = obs["gesture_spec"]
