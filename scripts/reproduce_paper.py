@@ -178,7 +178,8 @@ def aggregate(results_dir: Path, setup: dict) -> None:
     for path in sorted(results_dir.glob("*/results.json")):
         r = json.loads(path.read_text())
         if run_setup(r) != setup:
-            other[setup_flags(run_setup(r))] = other.get(setup_flags(run_setup(r)), 0) + 1
+            flags = setup_flags(run_setup(r))
+            other[flags] = other.get(flags, 0) + 1
             continue
         for split, rec in r["splits"].items():
             by_method.setdefault(r["method"], {}).setdefault(split, []).append(rec["summary"])

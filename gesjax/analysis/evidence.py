@@ -125,7 +125,7 @@ def embedding_markdown(result: dict) -> str:
         ev = r["explained_variance"]
         rows.append([label, f"{100 * ev[0]:.1f}", f"{100 * ev[1]:.1f}", f"{r['bearing_r2']:.3f}",
                      f"{r['bearing_r2_within_persona']:.3f}", f"{r['active_units']}/{r['gesture_dim']}",
-                     f"{r['active_per_gesture']:.1f}" if "active_per_gesture" in r else "–"])
+                     f"{r['active_per_gesture']:.1f}"])
     return ("## Gesture embedding\n\n" + embedding.__doc__.strip() + "\n\n"
             + to_markdown(rows))
 

@@ -189,11 +189,11 @@ class GesThorEnv:
         target, gesture randomness) for each kind of gesture this env shows, every kind
         weighted alike; zeros when it shows none (baseline). What a policy with
         ``PolicyConfig.centre_gestures`` subtracts from shown gestures."""
+        if count < 1:
+            raise ValueError(f"mean_shown_gesture: count must be >= 1, got {count}")
         kinds = methods.kinds_shown(self.cfg.batch_method_ids)
         if not kinds:
             return jnp.zeros((NUM_FRAMES, NUM_MUSCLES), jnp.float32)
-        if count < 1:
-            raise ValueError(f"mean_shown_gesture: count must be >= 1, got {count}")
 
         def shown(ep, kind):
             spec = methods.gesture_spec(methods.BASELINE, ep, self._target_pos(ep), ep.start_xy,
