@@ -61,10 +61,11 @@ class TrainConfig:
         "help": "PPO updates inside one jitted call; the host logs between chunks"})
     gru_size: int | None = field(default=None, metadata={"help": "GRU width (GPU 512 as the paper, CPU 128)"})
     gesture_encoder: str = field(default="flatten", metadata={"help": f"one of {GESTURE_ENCODERS}"})
-    centre_gestures: bool = field(default=False, metadata={
+    centre_gestures: bool = field(default=True, metadata={
         "help": "subtract the mean shown gesture from every shown gesture before the gesture "
-                "encoder, and learn the response to a gesture being shown as its own vector "
-                "(the paper's encoder takes the raw gesture)"})
+                "encoder, and learn the response to a gesture being shown as its own vector; "
+                "--no-centre-gestures feeds the raw gesture, as the paper did (most flatten "
+                "units then die in training: docs/interfaces.md, 'Centred gestures')"})
     gesture_bank: str | None = field(default=None, metadata={
         "help": "a recorded gesture bank (.npz, e.g. imported Ges-THOR recordings) shown instead "
                 "of synthesized gestures"})
@@ -252,10 +253,11 @@ def run_config_record(cfg: TrainConfig) -> dict:
 
 
 def config_from_dict(stored: dict) -> TrainConfig:
-    """A TrainConfig from a run's config.json (unknown keys are ignored; a config without
-    ``physics`` predates the flag and ran LEGACY_PHYSICS)."""
+    """A TrainConfig from a run's config.json (unknown keys are ignored). A config without
+    ``physics`` predates the flag and ran LEGACY_PHYSICS; one without ``centre_gestures``
+    ran raw gestures (the default before it was centring)."""
     known = {f.name for f in dataclasses.fields(TrainConfig)}
-    return TrainConfig(**{"physics": LEGACY_PHYSICS,
+    return TrainConfig(**{"physics": LEGACY_PHYSICS, "centre_gestures": False,
                           **{k: v for k, v in stored.items() if k in known}})
 
 

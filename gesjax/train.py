@@ -39,8 +39,9 @@ def parse_args(argv=None) -> TrainConfig:
                                      formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     for f in dataclasses.fields(TrainConfig):
         flag = "--" + f.name.replace("_", "-")
-        if f.type in ("bool", bool):
-            parser.add_argument(flag, action="store_true", help=f.metadata["help"])
+        if f.type in ("bool", bool):  # --flag / --no-flag
+            parser.add_argument(flag, action=argparse.BooleanOptionalAction, default=f.default,
+                                help=f.metadata["help"])
             continue
         kind = {"int | None": int, "int": int, "float": float}.get(str(f.type), str)
         parser.add_argument(flag, type=kind, default=f.default, help=f.metadata["help"])

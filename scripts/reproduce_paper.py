@@ -17,8 +17,8 @@ come back even when checkpoints are too big to. Then ``--results-dir/table1.md``
 1 stop for train, val and test, mean ± std over seeds) and ``table2.md`` (test at 1, 2, 3 and
 unlimited stops, beside the paper's published numbers) are rebuilt from every result there
 under the chosen setup: ``--physics`` and the gesture input the flags after ``--`` choose
-(``--gesture-encoder``, ``--centre-gestures``). A table never mixes setups; results of another
-setup are left in place and retrained, never counted.
+(``--gesture-encoder``, ``--no-centre-gestures``: by default gestures are centred). A table
+never mixes setups; results of another setup are left in place and retrained, never counted.
 """
 
 from __future__ import annotations
@@ -70,6 +70,16 @@ def run_setup(record: dict) -> dict:
     return {k: record.get(k, default) for k, default in SETUP_DEFAULTS.items()}
 
 
+def same_setup(method: str, record: dict, setup: dict) -> bool:
+    """True when a run of ``method`` recorded in ``record`` belongs in ``setup``'s tables.
+    Centring is ignored for the baseline: it never shows a gesture, and an absent (all-zero)
+    gesture passes a centring encoder exactly as a raw one (PolicyConfig.centre_gestures),
+    so its runs are the same computation either way."""
+    ignored = {"centre_gestures"} if method == "baseline" else set()
+    stored = run_setup(record)
+    return all(stored[k] == v for k, v in setup.items() if k not in ignored)
+
+
 def requested_setup(physics: str, train_args: list[str]) -> dict:
     """The setup the runs of this call get: ``--physics`` and the gesjax.train flags."""
     return run_setup(dataclasses.asdict(train.parse_args(list(train_args) + ["--physics", physics])))
@@ -78,13 +88,13 @@ def requested_setup(physics: str, train_args: list[str]) -> dict:
 def setup_flags(setup: dict) -> str:
     """The gesjax.train flags of a setup, e.g. ``--physics planar --gesture-encoder flatten``."""
     return (f"--physics {setup['physics']} --gesture-encoder {setup['gesture_encoder']}"
-            + (" --centre-gestures" if setup["centre_gestures"] else ""))
+            + (" --centre-gestures" if setup["centre_gestures"] else " --no-centre-gestures"))
 
 
 def evaluated(results: Path, room: str, method: str, seed: int, setup: dict) -> bool:
     """True when the run has a results.json of ``setup``."""
     path = results / run_name(room, method, seed) / "results.json"
-    return path.is_file() and run_setup(json.loads(path.read_text())) == setup
+    return path.is_file() and same_setup(method, json.loads(path.read_text()), setup)
 
 
 def logged_step(run_dir: Path) -> int:
@@ -133,9 +143,9 @@ def train_members(runs: Path, room: str, members: list[tuple[str, int]], args,
     dirs = {ms: runs / run_name(room, *ms) for ms in members}
     started = lambda ms: (dirs[ms] / "config.json").is_file()
     for ms in filter(started, members):
-        stored = run_setup(read_config(dirs[ms]))
-        if stored != args.setup:
-            raise SystemExit(f"{dirs[ms]} was started with {setup_flags(stored)}, not "
+        stored = read_config(dirs[ms])
+        if not same_setup(ms[0], stored, args.setup):
+            raise SystemExit(f"{dirs[ms]} was started with {setup_flags(run_setup(stored))}, not "
                              f"{setup_flags(args.setup)}: move it away or pass its flags")
     finished = lambda: [ms for ms in members if started(ms) and run_finished(dirs[ms])]
     while time.time() < deadline:
@@ -177,7 +187,7 @@ def aggregate(results_dir: Path, setup: dict) -> None:
     other: dict[str, int] = {}
     for path in sorted(results_dir.glob("*/results.json")):
         r = json.loads(path.read_text())
-        if run_setup(r) != setup:
+        if not same_setup(r["method"], r, setup):
             flags = setup_flags(run_setup(r))
             other[flags] = other.get(flags, 0) + 1
             continue

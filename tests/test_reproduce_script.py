@@ -146,21 +146,28 @@ def test_tables_list_methods_in_the_papers_order(tmp_path):
 
 
 def test_centred_or_temporal_gesture_runs_are_a_setup_of_their_own(tmp_path, capsys):
-    """A result of raw flatten gestures is not done for a --centre-gestures call (it is
-    retrained) and never shares its table; the flags after '--' choose the setup."""
+    """A result of raw flatten gestures is not done for a centred call (the default; it is
+    retrained) and never shares its table; the flags after '--' choose the setup. The one
+    exception is the baseline under centring, which shows no gesture and so computes the same."""
     import shutil
     script = _script()
-    shutil.copytree(REPO_ROOT / "results" / "kitchen__baseline__1", tmp_path / "kitchen__baseline__1")
-    raw = script.requested_setup("planar", ["--eval-every", "0"])
-    centred = script.requested_setup("planar", ["--centre-gestures"])
+    for method in ("baseline", "referencing"):
+        name = f"kitchen__{method}__1"
+        shutil.copytree(REPO_ROOT / "results" / "raw" / name, tmp_path / name)
+    raw = script.requested_setup("planar", ["--no-centre-gestures"])
+    centred = script.requested_setup("planar", ["--eval-every", "0"])  # centring is the default
     temporal = script.requested_setup("planar", ["--gesture-encoder", "temporal"])
     assert raw == {"physics": "planar", "gesture_encoder": "flatten", "centre_gestures": False}
     assert centred["centre_gestures"] and temporal["gesture_encoder"] == "temporal"
-    assert script.evaluated(tmp_path, "kitchen", "baseline", 1, raw)
-    assert not script.evaluated(tmp_path, "kitchen", "baseline", 1, centred)
+    assert script.evaluated(tmp_path, "kitchen", "referencing", 1, raw)
+    assert not script.evaluated(tmp_path, "kitchen", "referencing", 1, centred)
+    assert not script.evaluated(tmp_path, "kitchen", "referencing", 1, temporal)
+    assert script.evaluated(tmp_path, "kitchen", "baseline", 1, centred)
     assert not script.evaluated(tmp_path, "kitchen", "baseline", 1, temporal)
     script.aggregate(tmp_path, centred)
-    assert "1 result(s) of --physics planar --gesture-encoder flatten" in capsys.readouterr().out
-    assert not (tmp_path / "table1.md").exists()
+    assert "1 result(s) of --physics planar --gesture-encoder flatten --no-centre-gestures" in capsys.readouterr().out
+    table1 = (tmp_path / "table1.md").read_text()
+    assert "## baseline" in table1 and "## referencing" not in table1
     script.aggregate(tmp_path, raw)
-    assert "Gesture encoder: flatten, raw gestures" in (tmp_path / "table1.md").read_text()
+    table1 = (tmp_path / "table1.md").read_text()
+    assert "Gesture encoder: flatten, raw gestures" in table1 and "## referencing" in table1

@@ -143,25 +143,38 @@ def _init_encoder(key, cfg: PolicyConfig, gesture_mean=None) -> dict:
     }
 
 
+#: The encoder's input branches, in the order their features are concatenated (the collision
+#: flag follows them, as is); each is also the key of its parameters in params["encoder"].
+BRANCHES = ("rgb", "depth", "target", "gesture", "pose")
+
+
+def encode_branch(params: dict, cfg: PolicyConfig, obs: dict, name: str) -> jax.Array:
+    """float32[N, d]: one input branch's features, ``params`` the encoder's parameters."""
+    if name == "rgb":
+        return _cnn(params["rgb"], cfg, obs["rgb"], "rgb", 3)
+    if name == "depth":
+        return _cnn(params["depth"], cfg, obs["depth"], "depth", 1)
+    if name == "target":
+        return embed(params["target"], obs["target"])
+    if name == "gesture":
+        return _gesture(params["gesture"], cfg, obs["gesture"])
+    if name == "pose":
+        pose = jnp.asarray(obs["human_pose"], jnp.float32)
+        if pose.ndim != 2 or pose.shape[1] != 4:
+            raise ValueError(f"policy input 'human_pose' must be [N, 4], got {pose.shape}")
+        for layer in params["pose"]:
+            pose = jax.nn.relu(dense(layer, pose, compute_dtype(cfg.compute_dtype)))
+        return pose
+    raise ValueError(f"unknown encoder branch {name!r}; expected one of {BRANCHES}")
+
+
 def _encode(params: dict, cfg: PolicyConfig, obs: dict) -> jax.Array:
     missing = [k for k in OBS_KEYS if k not in obs]
     if missing:
         raise KeyError(f"policy observation lacks {missing} (has {sorted(obs)}); did expand_obs run?")
-    dt = compute_dtype(cfg.compute_dtype)
-    pose = jnp.asarray(obs["human_pose"], jnp.float32)
-    if pose.ndim != 2 or pose.shape[1] != 4:
-        raise ValueError(f"policy input 'human_pose' must be [N, 4], got {pose.shape}")
-    for layer in params["pose"]:
-        pose = jax.nn.relu(dense(layer, pose, dt))
     collision = jnp.asarray(obs["collision"], jnp.float32).reshape(-1, 1)
-    return jnp.concatenate([
-        _cnn(params["rgb"], cfg, obs["rgb"], "rgb", 3),
-        _cnn(params["depth"], cfg, obs["depth"], "depth", 1),
-        embed(params["target"], obs["target"]),
-        _gesture(params["gesture"], cfg, obs["gesture"]),
-        pose,
-        collision,
-    ], axis=-1)
+    return jnp.concatenate([encode_branch(params, cfg, obs, name) for name in BRANCHES] + [collision],
+                           axis=-1)
 
 
 def make_policy(cfg: PolicyConfig, gesture_mean=None) -> RecurrentPolicy:

@@ -1,0 +1,168 @@
+"""Where a PPO minibatch's time goes: forward + backward of each part of the policy alone.
+
+The learning phase is most of a training update on the GPU (``train_throughput.py
+--breakdown``), and it scales with the samples, so this times its parts on one minibatch of
+real Ges-THOR observations ([T, B] = 128 x 256 by default, the minibatch of 1024 envs):
+
+- ``expand``: the stored observation turned into network inputs (uint8/uint16 images back to
+  floats, gestures synthesised from their specs), forward only, as the learner runs it;
+- one row per encoder branch (``rgb``, ``depth``, ``target``, ``gesture``, ``pose``): the
+  gradient of its features' sum with respect to its parameters, on expanded inputs;
+- ``gru``: the gradient through the GRU (input matmul once, then the scan over T) and heads,
+  on features of the right width;
+- ``policy``: the whole ``apply_sequence`` gradient including ``expand``, as the learner
+  computes it (the loss itself is a few elementwise ops on top).
+
+Each row: compile time apart, then the best of ``--repeats`` timed calls, and its share of
+``policy``. Writes ``benchmarks/results/learn_breakdown.{json,md}``.
+
+    python benchmarks/learn_breakdown.py --num-steps 128 --batch 256 --compute-dtype float32 bfloat16
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import time
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+
+from gesjax.experiment import env_fns
+from gesjax.nn.layers import gru_inputs, gru_update
+from gesjax.nn.policy import BRANCHES, PolicyConfig, encode_branch, make_policy
+from gesjax.sim import EnvConfig, GesThorEnv
+
+RESULTS = Path(__file__).resolve().parent / "results"
+
+
+def device_name() -> str:
+    d = jax.devices()[0]
+    return getattr(d, "device_kind", d.platform)
+
+
+def timed(fn, *args, repeats: int) -> tuple[float, float]:
+    """(compile seconds, best seconds of one call) of jit(fn)(*args)."""
+    t0 = time.perf_counter()
+    compiled = jax.jit(fn).lower(*args).compile()
+    compile_s = time.perf_counter() - t0
+    jax.block_until_ready(compiled(*args))
+    best = float("inf")
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        jax.block_until_ready(compiled(*args))
+        best = min(best, time.perf_counter() - t0)
+    return compile_s, best
+
+
+def minibatch(env_cfg: EnvConfig, num_steps: int, batch: int, key) -> tuple:
+    """(expand_obs, stored obs [T*B, ...], resets bool[T, B]): fresh episodes of ``batch``
+    envs, each repeated over the T steps (the cost does not depend on the values)."""
+    fns = env_fns(GesThorEnv(env_cfg))
+    obs, _ = jax.jit(fns.reset)(key)
+    flat = jax.tree.map(lambda x: jnp.tile(x, (num_steps,) + (1,) * (x.ndim - 1)), obs)
+    resets = jnp.zeros((num_steps, batch), bool).at[0].set(True)
+    return fns.expand_obs, flat, resets
+
+
+def measure(num_steps: int, batch: int, resolution: int, method: str, room_type: str,
+            compute_dtype: str, repeats: int) -> list[dict]:
+    """One row per part (see the module docstring) for one compute dtype."""
+    cfg = PolicyConfig(compute_dtype=compute_dtype)
+    policy = make_policy(cfg)
+    k_params, k_env, k_feat = jax.random.split(jax.random.PRNGKey(0), 3)
+    params = jax.jit(policy.init)(k_params)
+    env_cfg = EnvConfig(room_type=room_type, method=method, resolution=resolution, num_envs=batch)
+    expand, stored, resets = minibatch(env_cfg, num_steps, batch, k_env)
+    inputs = jax.jit(expand)(stored)
+    unflat = lambda x: x.reshape((num_steps, batch) + x.shape[1:])  # noqa: E731
+
+    def branch_grad(name):
+        loss = lambda p, obs: jnp.sum(encode_branch({**params["encoder"], name: p}, cfg, obs, name))  # noqa: E731
+        return jax.grad(loss), (params["encoder"][name], inputs)
+
+    def gru_grad(p, features):
+        def loss(p):
+            gx = gru_inputs(p["gru"], features, policy.dtype).reshape(num_steps, batch, -1)
+
+            def step(h, inputs):
+                gx_t, reset = inputs
+                h = gru_update(p["gru"], jnp.where(reset[:, None], 0.0, h), gx_t, policy.dtype)
+                return h, h
+
+            _, out = jax.lax.scan(step, policy.initial_hidden(batch), (gx, resets))
+            logits, values = policy.heads(p, out)
+            return jnp.sum(logits) + jnp.sum(values)
+
+        return jax.grad(loss)(p)
+
+    def policy_grad(p, stored):
+        def loss(p):
+            obs = jax.tree.map(unflat, expand(stored))
+            _, logits, values = policy.apply_sequence(p, policy.initial_hidden(batch), obs, resets)
+            return jnp.sum(logits) + jnp.sum(values)
+
+        return jax.grad(loss)(p)
+
+    features = jax.random.normal(k_feat, (num_steps * batch, cfg.feature_dim), jnp.float32)
+    parts = {"expand": (expand, (stored,))}
+    parts.update({name: branch_grad(name) for name in BRANCHES})
+    parts["gru"] = (gru_grad, (params, features))
+    parts["policy"] = (policy_grad, (params, stored))
+    rows = []
+    for name, (fn, args) in parts.items():
+        compile_s, best = timed(fn, *args, repeats=repeats)
+        rows.append({"part": name, "compute_dtype": compute_dtype, "num_steps": num_steps,
+                     "batch": batch, "resolution": resolution, "method": method,
+                     "compile_s": compile_s, "seconds": best,
+                     "samples_per_s": num_steps * batch / best})
+        print(json.dumps(rows[-1]), flush=True)
+    total = rows[-1]["seconds"]
+    for row in rows:
+        row["share_of_policy"] = row["seconds"] / total
+    return rows
+
+
+def to_markdown(rows: list[dict], device: str) -> str:
+    lines = ["# Learning-phase breakdown: forward + backward per part, one minibatch",
+             "", f"Device: **{device}** (jax {jax.__version__}). Best of the timed calls; compile apart.",
+             f"Minibatch: {rows[0]['num_steps']} steps x {rows[0]['batch']} envs, "
+             f"{rows[0]['resolution']}x{rows[0]['resolution']} RGB-D, {rows[0]['method']} gestures.", "",
+             "| part | dtype | ms per minibatch | samples/s | share of the policy's gradient | compile (s) |",
+             "|---|---|---:|---:|---:|---:|"]
+    for r in rows:
+        lines.append(f"| {r['part']} | {r['compute_dtype']} | {r['seconds'] * 1e3:.1f} | "
+                     f"{r['samples_per_s']:,.0f} | {r['share_of_policy']:.0%} | {r['compile_s']:.1f} |")
+    lines += ["", "`expand` is forward only; every other row is a gradient. `policy` includes `expand`."]
+    return "\n".join(lines) + "\n"
+
+
+def main(argv=None) -> None:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--num-steps", type=int, default=128)
+    p.add_argument("--batch", type=int, default=256, help="envs in the minibatch (num_envs / minibatches)")
+    p.add_argument("--resolution", type=int, default=64)
+    p.add_argument("--method", default="referencing")
+    p.add_argument("--room-type", default="kitchen")
+    p.add_argument("--compute-dtype", nargs="+", default=["float32"])
+    p.add_argument("--repeats", type=int, default=5)
+    p.add_argument("--out", type=Path, default=RESULTS / "learn_breakdown")
+    args = p.parse_args(argv)
+    for name, value in (("--num-steps", args.num_steps), ("--batch", args.batch), ("--repeats", args.repeats)):
+        if value < 1:
+            p.error(f"{name} must be >= 1, got {value}")
+    rows = [r for dtype in args.compute_dtype
+            for r in measure(args.num_steps, args.batch, args.resolution, args.method,
+                             args.room_type, dtype, args.repeats)]
+    device = device_name()
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.with_suffix(".json").write_text(json.dumps(
+        {"device": device, "jax": jax.__version__, "host": platform.node(), "rows": rows}, indent=1))
+    args.out.with_suffix(".md").write_text(to_markdown(rows, device))
+    print(to_markdown(rows, device))
+
+
+if __name__ == "__main__":
+    main()
