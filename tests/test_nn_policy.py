@@ -115,3 +115,23 @@ def test_bad_inputs_name_the_problem(params):
         run(dict(obs, gesture=jnp.zeros((2, 95, 100))))
     with pytest.raises(ValueError, match="gesture_encoder"):
         PolicyConfig(gesture_encoder="lstm")
+
+
+def test_features_are_the_branches_in_order_then_collision(params):
+    """The encoder's features are each branch's features (encode_branch, as the learning-phase
+    benchmark times them) concatenated in BRANCHES order, with the collision flag last; a
+    change of one input moves only its own branch's slice."""
+    enc = params["flatten"]["encoder"]
+    obs = _obs(jax.random.PRNGKey(2), (3,), 16)
+    parts = [policy_mod.encode_branch(enc, SMALL, obs, name) for name in policy_mod.BRANCHES]
+    widths = [p.shape[1] for p in parts]
+    assert widths == [SMALL.image_dim, SMALL.image_dim, SMALL.target_dim, SMALL.gesture_dim, SMALL.pose_dim]
+    features = policy_mod._encode(enc, SMALL, obs)
+    assert features.shape == (3, SMALL.feature_dim)
+    np.testing.assert_array_equal(features, jnp.concatenate(parts + [obs["collision"][:, None]], axis=-1))
+    moved = policy_mod._encode(enc, SMALL, dict(obs, human_pose=obs["human_pose"] + 1.0))
+    changed = np.flatnonzero(np.any(np.asarray(moved != features), axis=0))
+    start = sum(widths[:4])
+    assert changed.size and changed.min() >= start and changed.max() < start + SMALL.pose_dim
+    with pytest.raises(ValueError, match="unknown encoder branch 'lidar'"):
+        policy_mod.encode_branch(enc, SMALL, obs, "lidar")
