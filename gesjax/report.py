@@ -158,18 +158,18 @@ def mean_pm(cell, metric: str) -> str:
 
 def paper_comparison_table(by_method: Mapping[str, dict], limit: str = "1") -> list[list[str]]:
     """Rows: method × room (+ average) with our test SR/SPL (mean ± std over seeds) at
-    ``limit`` stops beside the paper's published test SR@1 (and Table 2's average SR/SPL,
-    which is over all four room types: beside an average of fewer rooms it would mislead,
-    so that row then names its rooms and shows no paper numbers)."""
-    header = ["Method", "Room", f"SR@{limit}", f"SPL@{limit}", "paper SR@1", "paper SPL@1", "seeds"]
-    rows = [header]
+    ``limit`` stops. At 1 stop they stand beside the paper's published test SR@1 (and Table
+    2's average SR/SPL, which is over all four room types: beside an average of fewer rooms it
+    would mislead, so that row then names its rooms and shows no paper numbers). The paper
+    numbers quoted here are at 1 stop only, so other limits get no paper columns."""
+    with_paper = limit == "1"
+    rows = [["Method", "Room", f"SR@{limit}", f"SPL@{limit}"]
+            + (["paper SR@1", "paper SPL@1"] if with_paper else []) + ["seeds"]]
     for method, agg in by_method.items():
         paper = PAPER_TEST_SR1.get(method, {})
-        for room in [r for r in agg if r != "average"] + ["average"]:
-            if room not in agg:
-                continue
+        rooms = [r for r in agg if r != "average"]
+        for room in rooms + (["average"] if "average" in agg else []):
             cell = agg[room][limit]
-            rooms = [r for r in agg if r != "average"]
             label = room_label(room)
             if room == "average" and len(rooms) < len(ROOM_LABELS):
                 p_sr = p_spl = None
@@ -179,7 +179,7 @@ def paper_comparison_table(by_method: Mapping[str, dict], limit: str = "1") -> l
                 p_sr, p_spl = ref.get("SR"), ref.get("SPL")
             else:
                 p_sr, p_spl = paper.get(room), None
-            rows.append([method, label, mean_pm(cell, "SR"), mean_pm(cell, "SPL"),
-                         "–" if p_sr is None else f"{p_sr:.1f}",
-                         "–" if p_spl is None else f"{p_spl:.1f}", str(cell["seeds"])])
+            published = ["–" if v is None else f"{v:.1f}" for v in (p_sr, p_spl)] if with_paper else []
+            rows.append([method, label, mean_pm(cell, "SR"), mean_pm(cell, "SPL")] + published
+                        + [str(cell["seeds"])])
     return rows

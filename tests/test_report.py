@@ -68,7 +68,7 @@ def test_bad_input_is_named():
 
 
 def test_seed_aggregation_and_paper_comparison():
-    from gesjax.report import aggregate_seeds, paper_comparison_table
+    from gesjax.report import aggregate_seeds, mean_pm, paper_comparison_table
 
     room, success, spl = _episodes()
     a = summarize(room, success, spl, ROOMS)
@@ -92,5 +92,10 @@ def test_seed_aggregation_and_paper_comparison():
     assert next(r for r in rows if r[1] == "Kitchen")[2] == "25.0"
     average = next(r for r in rows if r[1].startswith("Average"))
     assert average[1] == "Average (Kitchen only)" and average[4:] == ["–", "–", "1"]
+    # Beyond 1 stop the paper quoted here has no numbers: no paper columns beside SR@inf.
+    rows = paper_comparison_table({"referencing": agg}, "inf")
+    assert rows[0] == ["Method", "Room", "SR@inf", "SPL@inf", "seeds"] and {len(r) for r in rows} == {5}
+    assert next(r for r in rows if r[1] == "Kitchen")[2:] == [mean_pm(agg["kitchen"]["inf"], "SR"),
+                                                             mean_pm(agg["kitchen"]["inf"], "SPL"), "2"]
     with pytest.raises(ValueError, match="no runs"):
         aggregate_seeds([])
