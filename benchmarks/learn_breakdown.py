@@ -79,8 +79,8 @@ def measure(num_steps: int, batch: int, resolution: int, method: str, room_type:
     inputs = jax.jit(expand)(stored)
     unflat = lambda x: x.reshape((num_steps, batch) + x.shape[1:])  # noqa: E731
 
-    def branch_grad(name):
-        loss = lambda p, obs: jnp.sum(encode_branch({**params["encoder"], name: p}, cfg, obs, name))  # noqa: E731
+    def branch_grad(name):  # encode_branch reads only params[name]
+        loss = lambda p, obs: jnp.sum(encode_branch({name: p}, cfg, obs, name))  # noqa: E731
         return jax.grad(loss), (params["encoder"][name], inputs)
 
     def gru_grad(p, features):

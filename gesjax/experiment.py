@@ -237,6 +237,10 @@ def device_mesh(cfg: TrainConfig):
 #: records do not name one).
 LEGACY_PHYSICS = "mjx"
 
+#: What a run whose config.json or results.json lacks one of these keys ran: each flag's
+#: value before the flag existed (or, for ``centre_gestures``, before its default changed).
+LEGACY_VALUES = {"physics": LEGACY_PHYSICS, "gesture_encoder": "flatten", "centre_gestures": False}
+
 
 def run_config_record(cfg: TrainConfig) -> dict:
     """What a checkpoint must agree with on load (shapes and the task, not bookkeeping). The
@@ -253,12 +257,11 @@ def run_config_record(cfg: TrainConfig) -> dict:
 
 
 def config_from_dict(stored: dict) -> TrainConfig:
-    """A TrainConfig from a run's config.json (unknown keys are ignored). A config without
-    ``physics`` predates the flag and ran LEGACY_PHYSICS; one without ``centre_gestures``
-    ran raw gestures (the default before it was centring)."""
+    """A TrainConfig from a run's config.json (unknown keys are ignored). A key it lacks from
+    LEGACY_VALUES takes its legacy value: no ``physics`` ran MJX, no ``centre_gestures`` ran
+    raw gestures."""
     known = {f.name for f in dataclasses.fields(TrainConfig)}
-    return TrainConfig(**{"physics": LEGACY_PHYSICS, "centre_gestures": False,
-                          **{k: v for k, v in stored.items() if k in known}})
+    return TrainConfig(**{**LEGACY_VALUES, **{k: v for k, v in stored.items() if k in known}})
 
 
 def enable_compilation_cache() -> None:

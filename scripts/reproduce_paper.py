@@ -32,7 +32,7 @@ import time
 from pathlib import Path
 
 from gesjax import evaluate, train
-from gesjax.experiment import LEGACY_PHYSICS, TrainConfig
+from gesjax.experiment import LEGACY_VALUES, TrainConfig
 from gesjax.report import (STOP_LIMITS, room_label, aggregate_seeds, mean_pm,
                            paper_comparison_table, to_markdown)
 from gesjax.runs import MetricsLog, method_slug, read_config
@@ -60,14 +60,11 @@ def run_finished(run_dir: Path) -> bool:
     return logged_step(run_dir) >= target
 
 
-#: What must agree, beside the task, for results to share a table: the agent's physics and how
-#: the gesture enters the policy. A record written before a key existed ran its value here.
-SETUP_DEFAULTS = {"physics": LEGACY_PHYSICS, "gesture_encoder": "flatten", "centre_gestures": False}
-
-
 def run_setup(record: dict) -> dict:
-    """The setup of a run's config.json or results.json."""
-    return {k: record.get(k, default) for k, default in SETUP_DEFAULTS.items()}
+    """The setup of a run's config.json or results.json: what must agree, beside the task, for
+    results to share a table (the agent's physics and how the gesture enters the policy; the
+    keys of LEGACY_VALUES). A record without a key ran its legacy value."""
+    return {k: record.get(k, legacy) for k, legacy in LEGACY_VALUES.items()}
 
 
 def same_setup(method: str, record: dict, setup: dict) -> bool:
