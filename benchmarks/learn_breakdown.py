@@ -17,6 +17,7 @@ Each row: compile time apart, then the best of ``--repeats`` timed calls, and it
 ``policy``. Writes ``benchmarks/results/learn_breakdown.{json,md}``.
 
     python benchmarks/learn_breakdown.py --num-steps 128 --batch 256 --compute-dtype float32 bfloat16
+    python benchmarks/learn_breakdown.py --parts rgb depth policy --cnn-impl direct space_to_depth
 """
 
 from __future__ import annotations
@@ -32,7 +33,7 @@ import jax.numpy as jnp
 
 from gesjax.experiment import env_fns
 from gesjax.nn.layers import gru_inputs, gru_update
-from gesjax.nn.policy import BRANCHES, PolicyConfig, encode_branch, make_policy
+from gesjax.nn.policy import BRANCHES, CNN_IMPLS, PolicyConfig, encode_branch, make_policy
 from gesjax.sim import EnvConfig, GesThorEnv
 
 RESULTS = Path(__file__).resolve().parent / "results"
@@ -68,9 +69,10 @@ def minibatch(env_cfg: EnvConfig, num_steps: int, batch: int, key) -> tuple:
 
 
 def measure(num_steps: int, batch: int, resolution: int, method: str, room_type: str,
-            compute_dtype: str, repeats: int) -> list[dict]:
-    """One row per part (see the module docstring) for one compute dtype."""
-    cfg = PolicyConfig(compute_dtype=compute_dtype)
+            compute_dtype: str, repeats: int, cnn_impl: str = "direct", parts=None) -> list[dict]:
+    """One row per part (see the module docstring; ``parts``: only those) for one compute
+    dtype and CNN implementation."""
+    cfg = PolicyConfig(compute_dtype=compute_dtype, cnn_impl=cnn_impl)
     policy = make_policy(cfg)
     k_params, k_env, k_feat = jax.random.split(jax.random.PRNGKey(0), 3)
     params = jax.jit(policy.init)(k_params)
@@ -107,19 +109,20 @@ def measure(num_steps: int, batch: int, resolution: int, method: str, room_type:
         return jax.grad(loss)(p)
 
     features = jax.random.normal(k_feat, (num_steps * batch, cfg.feature_dim), jnp.float32)
-    parts = {"expand": (expand, (stored,))}
-    parts.update({name: branch_grad(name) for name in BRANCHES})
-    parts["gru"] = (gru_grad, (params, features))
-    parts["policy"] = (policy_grad, (params, stored))
+    jobs = {"expand": lambda: (expand, (stored,))}
+    jobs.update({name: (lambda name=name: branch_grad(name)) for name in BRANCHES})
+    jobs["gru"] = lambda: (gru_grad, (params, features))
+    jobs["policy"] = lambda: (policy_grad, (params, stored))
     rows = []
-    for name, (fn, args) in parts.items():
+    for name in [n for n in jobs if parts is None or n in parts]:
+        fn, args = jobs[name]()
         compile_s, best = timed(fn, *args, repeats=repeats)
-        rows.append({"part": name, "compute_dtype": compute_dtype, "num_steps": num_steps,
+        rows.append({"part": name, "compute_dtype": compute_dtype, "cnn_impl": cnn_impl, "num_steps": num_steps,
                      "batch": batch, "resolution": resolution, "method": method,
                      "compile_s": compile_s, "seconds": best,
                      "samples_per_s": num_steps * batch / best})
         print(json.dumps(rows[-1]), flush=True)
-    total = rows[-1]["seconds"]
+    total = rows[-1]["seconds"] if rows[-1]["part"] == "policy" else float("nan")
     for row in rows:
         row["share_of_policy"] = row["seconds"] / total
     return rows
@@ -130,12 +133,19 @@ def to_markdown(rows: list[dict], device: str) -> str:
              "", f"Device: **{device}** (jax {jax.__version__}). Best of the timed calls; compile apart.",
              f"Minibatch: {rows[0]['num_steps']} steps x {rows[0]['batch']} envs, "
              f"{rows[0]['resolution']}x{rows[0]['resolution']} RGB-D, {rows[0]['method']} gestures.", "",
-             "| part | dtype | ms per minibatch | samples/s | share of the policy's gradient | compile (s) |",
-             "|---|---|---:|---:|---:|---:|"]
+             "| part | dtype | CNN | ms per minibatch | samples/s | share of the policy's gradient "
+             "| vs direct | compile (s) |",
+             "|---|---|---|---:|---:|---:|---:|---:|"]
+    direct = {(r["part"], r["compute_dtype"]): r["seconds"] for r in rows if r.get("cnn_impl", "direct") == "direct"}
     for r in rows:
-        lines.append(f"| {r['part']} | {r['compute_dtype']} | {r['seconds'] * 1e3:.1f} | "
-                     f"{r['samples_per_s']:,.0f} | {r['share_of_policy']:.0%} | {r['compile_s']:.1f} |")
-    lines += ["", "`expand` is forward only; every other row is a gradient. `policy` includes `expand`."]
+        base = direct.get((r["part"], r["compute_dtype"]))
+        speedup = f"{base / r['seconds']:.2f}x" if base else "-"
+        lines.append(f"| {r['part']} | {r['compute_dtype']} | {r.get('cnn_impl', 'direct')} | "
+                     f"{r['seconds'] * 1e3:.1f} | {r['samples_per_s']:,.0f} | {r['share_of_policy']:.0%} | "
+                     f"{speedup} | {r['compile_s']:.1f} |")
+    lines += ["", "`expand` is forward only; every other row is a gradient. `policy` includes `expand`.",
+              "`vs direct`: the direct CNN's time over this row's, same part and dtype, same run "
+              "(`space_to_depth` computes the same function; see `gesjax.nn.layers.conv2d_space_to_depth`)."]
     return "\n".join(lines) + "\n"
 
 
@@ -147,20 +157,26 @@ def main(argv=None) -> None:
     p.add_argument("--method", default="referencing")
     p.add_argument("--room-type", default="kitchen")
     p.add_argument("--compute-dtype", nargs="+", default=["float32"])
+    p.add_argument("--cnn-impl", nargs="+", default=["direct"], choices=CNN_IMPLS,
+                   help="CNN implementation(s) to compare (one set of rows each)")
+    p.add_argument("--parts", nargs="+", choices=("expand",) + BRANCHES + ("gru", "policy"),
+                   help="time only these parts (default: all)")
     p.add_argument("--repeats", type=int, default=5)
     p.add_argument("--out", type=Path, default=RESULTS / "learn_breakdown")
     args = p.parse_args(argv)
     for name, value in (("--num-steps", args.num_steps), ("--batch", args.batch), ("--repeats", args.repeats)):
         if value < 1:
             p.error(f"{name} must be >= 1, got {value}")
-    rows = [r for dtype in args.compute_dtype
-            for r in measure(args.num_steps, args.batch, args.resolution, args.method,
-                             args.room_type, dtype, args.repeats)]
-    device = device_name()
+    device, rows = device_name(), []
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.with_suffix(".json").write_text(json.dumps(
-        {"device": device, "jax": jax.__version__, "host": platform.node(), "rows": rows}, indent=1))
-    args.out.with_suffix(".md").write_text(to_markdown(rows, device))
+    for dtype in args.compute_dtype:
+        for impl in args.cnn_impl:
+            rows += measure(args.num_steps, args.batch, args.resolution, args.method,
+                            args.room_type, dtype, args.repeats, impl, args.parts)
+            # After every set of rows: a cut-off run keeps what it measured.
+            args.out.with_suffix(".json").write_text(json.dumps(
+                {"device": device, "jax": jax.__version__, "host": platform.node(), "rows": rows}, indent=1))
+            args.out.with_suffix(".md").write_text(to_markdown(rows, device))
     print(to_markdown(rows, device))
 
 

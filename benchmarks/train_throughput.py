@@ -23,7 +23,7 @@ import jax
 import numpy as np
 
 from gesjax.experiment import env_fns
-from gesjax.nn.policy import PolicyConfig, make_policy
+from gesjax.nn.policy import CNN_IMPLS, PolicyConfig, make_policy
 from gesjax.ppo import PPOConfig, make_trainer
 from gesjax.ppo.seeds import SeedBatch
 from gesjax.sim import METHODS, EnvConfig, GesThorEnv
@@ -56,10 +56,10 @@ def rollout_seconds(trainer, ts, repeats: int = 3) -> float:
 
 
 def build(num_envs, resolution, num_steps, updates_per_chunk, method, room_type, gru_size,
-          compute_dtype, num_minibatches, batch_methods=None):
+          compute_dtype, num_minibatches, batch_methods=None, cnn_impl="direct"):
     env = GesThorEnv(EnvConfig(room_type=room_type, method=method, resolution=resolution,
                                num_envs=num_envs, batch_methods=batch_methods))
-    policy = make_policy(PolicyConfig(gru_size=gru_size, compute_dtype=compute_dtype))
+    policy = make_policy(PolicyConfig(gru_size=gru_size, compute_dtype=compute_dtype, cnn_impl=cnn_impl))
     cfg = PPOConfig(num_envs=num_envs, num_steps=num_steps, num_updates_per_chunk=updates_per_chunk,
                     num_minibatches=num_minibatches, total_steps=10_000_000)
     return cfg, make_trainer(env_fns(env), policy, cfg)
@@ -67,12 +67,13 @@ def build(num_envs, resolution, num_steps, updates_per_chunk, method, room_type,
 
 def measure(num_envs: int, resolution: int, num_steps: int, chunks: int, updates_per_chunk: int,
             method: str, room_type: str, gru_size: int, compute_dtype: str,
-            num_minibatches: int = 4, breakdown: bool = False, batch_methods=None) -> dict:
+            num_minibatches: int = 4, breakdown: bool = False, batch_methods=None,
+            cnn_impl: str = "direct") -> dict:
     """One row; with ``batch_methods`` the runs of those methods train as one batch
     (``SeedBatch``, one program) and ``sps_*`` count all of their env steps together."""
     cfg, trainer = build(num_envs, resolution, num_steps, updates_per_chunk,
                          batch_methods[0] if batch_methods else method, room_type, gru_size,
-                         compute_dtype, num_minibatches, batch_methods)
+                         compute_dtype, num_minibatches, batch_methods, cnn_impl)
     engine = trainer if not batch_methods else SeedBatch(
         trainer, [0] * len(batch_methods), env_args=[{"method": METHODS.index(m)} for m in batch_methods],
         labels=list(batch_methods))
@@ -98,7 +99,7 @@ def measure(num_envs: int, resolution: int, num_steps: int, chunks: int, updates
             "num_minibatches": num_minibatches,
             "updates_per_chunk": updates_per_chunk, "method": ",".join(batch_methods) if batch_methods else method,
             "runs": runs, "room_type": room_type,
-            "gru_size": gru_size, "compute_dtype": compute_dtype, "init_s": init_s,
+            "gru_size": gru_size, "compute_dtype": compute_dtype, "cnn_impl": cnn_impl, "init_s": init_s,
             "compile_s": compile_s, "sps_median": float(np.median(sps)), "sps_all": sps,
             "seconds_per_10M_steps": 1e7 / float(np.median(sps)),
             "peak_memory_gb": peak_memory_gb()}
@@ -116,6 +117,8 @@ def main(argv=None) -> None:
     p.add_argument("--gru-size", type=int, default=512)
     p.add_argument("--compute-dtype", nargs="+", default=["float32"],
                    help="policy compute dtype(s): float32 and/or bfloat16 (one row each)")
+    p.add_argument("--cnn-impl", nargs="+", default=["direct"], choices=CNN_IMPLS,
+                   help="CNN implementation(s): direct and/or space_to_depth (one row each)")
     p.add_argument("--num-minibatches", type=int, default=4)
     p.add_argument("--breakdown", action="store_true",
                    help="also time the rollout alone (the rest of an update is learning)")
@@ -130,13 +133,14 @@ def main(argv=None) -> None:
     rows = []
     for n in args.num_envs:
         for dtype in args.compute_dtype:
-            for methods in [None] + ([batch] if batch else []):
-                row = measure(n, args.resolution, args.num_steps, args.chunks, args.updates_per_chunk,
-                              args.method, args.room_type, args.gru_size, dtype,
-                              args.num_minibatches, args.breakdown, methods)
-                print(json.dumps(row), flush=True)
-                rows.append(row)
-                write(Path(args.out), rows, args)  # after every row: a cut-off run keeps what it measured
+            for impl in args.cnn_impl:
+                for methods in [None] + ([batch] if batch else []):
+                    row = measure(n, args.resolution, args.num_steps, args.chunks, args.updates_per_chunk,
+                                  args.method, args.room_type, args.gru_size, dtype,
+                                  args.num_minibatches, args.breakdown, methods, impl)
+                    print(json.dumps(row), flush=True)
+                    rows.append(row)
+                    write(Path(args.out), rows, args)  # after every row: a cut-off run keeps what it measured
 
 
 def write(out: Path, rows: list, args) -> None:
@@ -146,15 +150,16 @@ def write(out: Path, rows: list, args) -> None:
     out.with_suffix(".json").write_text(json.dumps(result, indent=2) + "\n")
     lines = [f"# Training throughput (recurrent PPO, {args.method}, {args.resolution}x{args.resolution} RGB-D)",
              "", f"Device: **{result['device']}** (jax {jax.__version__}). Steady state excludes compile.", "",
-             "| num_envs | runs | dtype | minibatches | env steps/s | 10M steps in | rollout alone steps/s "
+             "| num_envs | runs | dtype | CNN | minibatches | env steps/s | 10M steps in | rollout alone steps/s "
              "| learn s/update | compile (s) | peak GPU memory (GB) |",
-             "|---:|---|---|---:|---:|---:|---:|---:|---:|---:|"]
+             "|---:|---|---|---|---:|---:|---:|---:|---:|---:|---:|"]
     for r in rows:
         mem = "–" if r["peak_memory_gb"] is None else f"{r['peak_memory_gb']:.1f}"
         roll = f"{r['rollout_sps']:,.0f}" if "rollout_sps" in r else "–"
         learn = f"{r['learn_s']:.2f}" if "learn_s" in r else "–"
         runs = "1" if r.get("runs", 1) == 1 else f"{r['runs']} ({r['method']})"
-        lines.append(f"| {r['num_envs']} | {runs} | {r['compute_dtype']} | {r['num_minibatches']} "
+        lines.append(f"| {r['num_envs']} | {runs} | {r['compute_dtype']} | {r.get('cnn_impl', 'direct')} "
+                     f"| {r['num_minibatches']} "
                      f"| {r['sps_median']:,.0f} | {r['seconds_per_10M_steps']:.0f} s | {roll} | {learn} "
                      f"| {r['compile_s']:.1f} | {mem} |")
     out.with_suffix(".md").write_text("\n".join(lines) + "\n")

@@ -41,6 +41,43 @@ def conv2d(params: dict, x: jax.Array, stride: int = 1, padding: str = "SAME", d
     return y + params["b"]
 
 
+def space_to_depth(x: jax.Array, block: int) -> jax.Array:
+    """[B, H, W, C] -> [B, H/block, W/block, block*block*C]: each block x block patch becomes
+    one pixel's channels, ordered (row in block, column in block, channel)."""
+    b, h, w, c = x.shape
+    if h % block or w % block:
+        raise ValueError(f"space_to_depth: {h}x{w} is not a multiple of the block {block}")
+    x = x.reshape(b, h // block, block, w // block, block, c).transpose(0, 1, 3, 2, 4, 5)
+    return x.reshape(b, h // block, w // block, block * block * c)
+
+
+def conv2d_space_to_depth(params: dict, x: jax.Array, stride: int, dtype=jnp.float32) -> jax.Array:
+    """The same result as ``conv2d(params, x, stride, "SAME", dtype)`` for a kernel whose size
+    is a multiple of ``stride``, computed as a stride-1 convolution over space-to-depth blocks.
+
+    A k x k kernel at stride s over C channels reads whole s x s blocks, so after padding as
+    SAME does and regrouping each block into s*s*C channels it is a (k/s) x (k/s) stride-1
+    kernel over the blocks, with the weights regrouped the same way (no weight is changed).
+    Few input channels (3 for RGB, 1 for depth) use the GPU's convolution units badly; s*s*C
+    channels (48 and 16 for the first 8x8/4 layer) use them far better.
+    """
+    k, _, c, out = params["w"].shape
+    if x.ndim != 4:
+        raise ValueError(f"conv2d expects x of shape [B, H, W, C], got {x.shape}")
+    if k % stride:
+        raise ValueError(f"space-to-depth convolution needs the kernel ({k}) to be a multiple of "
+                         f"the stride ({stride})")
+    pads = []
+    for size in x.shape[1:3]:
+        total = max((-(-size // stride) - 1) * stride + k - size, 0)  # SAME's padding
+        pads.append((total // 2, total - total // 2))
+    x = jnp.pad(x, ((0, 0), pads[0], pads[1], (0, 0)))
+    kb = k // stride
+    w = params["w"].reshape(kb, stride, kb, stride, c, out).transpose(0, 2, 1, 3, 4, 5)
+    w = w.reshape(kb, kb, stride * stride * c, out)
+    return conv2d({"w": w, "b": params["b"]}, space_to_depth(x, stride), 1, "VALID", dtype)
+
+
 def conv1d_init(key: jax.Array, in_ch: int, out_ch: int, kernel: int, scale: float = RELU_GAIN) -> dict:
     """Kernel [k, in, out] (orthogonal over k*in x out), zero bias."""
     return {"w": orthogonal(key, (kernel, in_ch, out_ch), scale), "b": zeros((out_ch,))}

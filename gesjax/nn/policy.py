@@ -14,12 +14,13 @@ import jax
 import jax.numpy as jnp
 
 from gesjax.nn.layers import (adaptive_avg_pool2d, conv1d, conv1d_init, conv2d, conv2d_init,
-                              dense, dense_init, embed, embedding_init)
+                              conv2d_space_to_depth, dense, dense_init, embed, embedding_init)
 from gesjax.nn.precision import compute_dtype
 from gesjax.nn.recurrent import RecurrentPolicy
 
 OBS_KEYS = ("rgb", "depth", "target", "gesture", "human_pose", "collision")
 GESTURE_ENCODERS = ("flatten", "temporal")
+CNN_IMPLS = ("direct", "space_to_depth")
 
 
 @dataclass(frozen=True)
@@ -34,6 +35,10 @@ class PolicyConfig:
     cnn_kernels: tuple[int, ...] = (8, 4, 3)
     cnn_strides: tuple[int, ...] = (4, 2, 1)
     cnn_pool: int = 4                              # adaptive average pool to cnn_pool x cnn_pool
+    # How a strided conv layer whose kernel is a multiple of its stride is computed: "direct"
+    # (one strided convolution) or "space_to_depth" (the same weights over s x s blocks at
+    # stride 1, see layers.conv2d_space_to_depth); the same function either way.
+    cnn_impl: str = "direct"
     image_dim: int = 256                           # each of the RGB and depth features
     target_dim: int = 32
     gesture_encoder: str = "flatten"               # "flatten" (Linear 9500->gesture_dim) or "temporal"
@@ -57,6 +62,8 @@ class PolicyConfig:
         if not (len(self.cnn_channels) == len(self.cnn_kernels) == len(self.cnn_strides)) or not self.cnn_channels:
             raise ValueError("PolicyConfig: cnn_channels, cnn_kernels and cnn_strides must be non-empty "
                              f"and of equal length, got {self.cnn_channels}, {self.cnn_kernels}, {self.cnn_strides}")
+        if self.cnn_impl not in CNN_IMPLS:
+            raise ValueError(f"PolicyConfig.cnn_impl must be one of {CNN_IMPLS}, got {self.cnn_impl!r}")
         compute_dtype(self.compute_dtype)
 
     @property
@@ -85,8 +92,11 @@ def _cnn(params: dict, cfg: PolicyConfig, x: jax.Array, name: str, channels: int
                          f"{cfg.min_resolution}x{cfg.min_resolution}")
     dt = compute_dtype(cfg.compute_dtype)
     x = x.astype(jnp.float32)
-    for layer, stride in zip(params["convs"], cfg.cnn_strides):
-        x = jax.nn.relu(conv2d(layer, x, stride, "SAME", dt))
+    for layer, stride, kernel in zip(params["convs"], cfg.cnn_strides, cfg.cnn_kernels):
+        if cfg.cnn_impl == "space_to_depth" and stride > 1 and kernel % stride == 0:
+            x = jax.nn.relu(conv2d_space_to_depth(layer, x, stride, dt))
+        else:
+            x = jax.nn.relu(conv2d(layer, x, stride, "SAME", dt))
     x = adaptive_avg_pool2d(x, (cfg.cnn_pool, cfg.cnn_pool))
     return jax.nn.relu(dense(params["out"], x.reshape(x.shape[0], -1), dt))
 
