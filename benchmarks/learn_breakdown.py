@@ -157,8 +157,9 @@ def main(argv=None) -> None:
     p.add_argument("--method", default="referencing")
     p.add_argument("--room-type", default="kitchen")
     p.add_argument("--compute-dtype", nargs="+", default=["float32"])
-    p.add_argument("--cnn-impl", nargs="+", default=["direct"], choices=CNN_IMPLS,
-                   help="CNN implementation(s) to compare (one set of rows each)")
+    p.add_argument("--cnn-impl", nargs="+", default=["auto"], choices=CNN_IMPLS,
+                   help="CNN implementation(s) to compare: auto (as training runs), direct and/or "
+                        "space_to_depth (one set of rows each, named by the implementation it ran)")
     p.add_argument("--parts", nargs="+", choices=("expand",) + BRANCHES + ("gru", "policy"),
                    help="time only these parts (default: all)")
     p.add_argument("--repeats", type=int, default=5)
@@ -167,10 +168,11 @@ def main(argv=None) -> None:
     for name, value in (("--num-steps", args.num_steps), ("--batch", args.batch), ("--repeats", args.repeats)):
         if value < 1:
             p.error(f"{name} must be >= 1, got {value}")
+    impls = list(dict.fromkeys(PolicyConfig(cnn_impl=i).resolved_cnn_impl() for i in args.cnn_impl))
     device, rows = device_name(), []
     args.out.parent.mkdir(parents=True, exist_ok=True)
     for dtype in args.compute_dtype:
-        for impl in args.cnn_impl:
+        for impl in impls:
             rows += measure(args.num_steps, args.batch, args.resolution, args.method,
                             args.room_type, dtype, args.repeats, impl, args.parts)
             # After every set of rows: a cut-off run keeps what it measured.

@@ -117,8 +117,9 @@ def main(argv=None) -> None:
     p.add_argument("--gru-size", type=int, default=512)
     p.add_argument("--compute-dtype", nargs="+", default=["float32"],
                    help="policy compute dtype(s): float32 and/or bfloat16 (one row each)")
-    p.add_argument("--cnn-impl", nargs="+", default=["direct"], choices=CNN_IMPLS,
-                   help="CNN implementation(s): direct and/or space_to_depth (one row each)")
+    p.add_argument("--cnn-impl", nargs="+", default=["auto"], choices=CNN_IMPLS,
+                   help="CNN implementation(s): auto (as training runs), direct and/or space_to_depth "
+                        "(one row each, named by the implementation it ran)")
     p.add_argument("--num-minibatches", type=int, default=4)
     p.add_argument("--breakdown", action="store_true",
                    help="also time the rollout alone (the rest of an update is learning)")
@@ -130,10 +131,11 @@ def main(argv=None) -> None:
     unknown = [m for m in batch if m not in METHODS]
     if unknown or len(batch) == 1:
         p.error(f"--batch-methods: expected two or more of {', '.join(METHODS)}, got {args.batch_methods!r}")
+    impls = list(dict.fromkeys(PolicyConfig(cnn_impl=i).resolved_cnn_impl() for i in args.cnn_impl))
     rows = []
     for n in args.num_envs:
         for dtype in args.compute_dtype:
-            for impl in args.cnn_impl:
+            for impl in impls:
                 for methods in [None] + ([batch] if batch else []):
                     row = measure(n, args.resolution, args.num_steps, args.chunks, args.updates_per_chunk,
                                   args.method, args.room_type, args.gru_size, dtype,

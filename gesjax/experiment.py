@@ -17,7 +17,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from gesjax.nn.policy import GESTURE_ENCODERS, PolicyConfig, make_policy
+from gesjax.nn.policy import CNN_IMPLS, GESTURE_ENCODERS, PolicyConfig, make_policy
 from gesjax.ppo import PPOConfig, make_trainer
 from gesjax.ppo.env import EnvFns, quantize_obs
 from gesjax.ppo.seeds import check_seeds
@@ -73,6 +73,9 @@ class TrainConfig:
         "help": f"agent motion, one of {PHYSICS}: planar move-and-slide of the agent disk "
                 "(default: exact contacts, cheap), or MuJoCo MJX contact physics (the reference)"})
     compute_dtype: str = field(default="float32", metadata={"help": "float32 or bfloat16"})
+    cnn_impl: str = field(default="auto", metadata={
+        "help": f"how the CNNs' strided layers compute, one of {CNN_IMPLS}: the same function "
+                "each way; auto = space_to_depth on a GPU (faster there), direct elsewhere"})
     run_dir: str | None = field(default=None, metadata={
         "help": "where to write the run (default runs/{room}__{method}__{seed}__{time}); with "
                 "--seeds a path with {seed} in it, or a base dir holding seed{N}/ per seed"})
@@ -117,6 +120,8 @@ def validate(cfg: TrainConfig) -> None:
         raise SystemExit(f"--physics: unknown physics {cfg.physics!r}; expected one of {', '.join(PHYSICS)}")
     if cfg.gesture_encoder not in GESTURE_ENCODERS:
         raise SystemExit(f"--gesture-encoder: expected one of {GESTURE_ENCODERS}, got {cfg.gesture_encoder!r}")
+    if cfg.cnn_impl not in CNN_IMPLS:
+        raise SystemExit(f"--cnn-impl: expected one of {CNN_IMPLS}, got {cfg.cnn_impl!r}")
     for name in ("total_steps", "num_envs", "num_steps", "num_epochs", "num_minibatches",
                  "updates_per_chunk", "checkpoint_every", "gru_size"):
         if getattr(cfg, name) < 1:
@@ -199,7 +204,8 @@ def env_config(cfg: TrainConfig, split: str = "train", num_envs: int | None = No
 
 def policy_config(cfg: TrainConfig) -> PolicyConfig:
     return PolicyConfig(gru_size=cfg.gru_size, gesture_encoder=cfg.gesture_encoder,
-                        centre_gestures=cfg.centre_gestures, compute_dtype=cfg.compute_dtype)
+                        centre_gestures=cfg.centre_gestures, compute_dtype=cfg.compute_dtype,
+                        cnn_impl=cfg.cnn_impl)
 
 
 def ppo_config(cfg: TrainConfig) -> PPOConfig:

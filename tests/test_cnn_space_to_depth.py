@@ -58,7 +58,8 @@ def test_policy_computes_the_same_with_either_cnn_impl():
     """One set of parameters, both implementations: equal features, logits and gradients (the
     layer with kernel 3 at stride 1 stays direct in both)."""
     direct = PolicyConfig(cnn_channels=(4, 8, 8), cnn_kernels=(8, 4, 3), cnn_strides=(4, 2, 1), cnn_pool=2,
-                          image_dim=16, target_dim=8, gesture_dim=16, pose_dim=8, gru_size=16)
+                          image_dim=16, target_dim=8, gesture_dim=16, pose_dim=8, gru_size=16,
+                          cnn_impl="direct")
     blocks = dataclasses.replace(direct, cnn_impl="space_to_depth")
     params = init_policy(jax.random.PRNGKey(0), direct)
     ks = jax.random.split(jax.random.PRNGKey(1), 2)
@@ -76,3 +77,11 @@ def test_policy_computes_the_same_with_either_cnn_impl():
         np.testing.assert_allclose(a, b, rtol=1e-4, atol=1e-4)
     with pytest.raises(ValueError, match="cnn_impl must be one of"):
         PolicyConfig(cnn_impl="winograd")
+
+
+def test_auto_picks_space_to_depth_only_on_a_gpu(monkeypatch):
+    assert PolicyConfig().cnn_impl == "auto"
+    assert PolicyConfig(cnn_impl="direct").resolved_cnn_impl() == "direct"
+    for backend, impl in (("gpu", "space_to_depth"), ("cpu", "direct")):
+        monkeypatch.setattr(jax, "default_backend", lambda backend=backend: backend)
+        assert PolicyConfig().resolved_cnn_impl() == impl

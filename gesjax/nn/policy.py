@@ -20,7 +20,7 @@ from gesjax.nn.recurrent import RecurrentPolicy
 
 OBS_KEYS = ("rgb", "depth", "target", "gesture", "human_pose", "collision")
 GESTURE_ENCODERS = ("flatten", "temporal")
-CNN_IMPLS = ("direct", "space_to_depth")
+CNN_IMPLS = ("auto", "direct", "space_to_depth")
 
 
 @dataclass(frozen=True)
@@ -36,9 +36,10 @@ class PolicyConfig:
     cnn_strides: tuple[int, ...] = (4, 2, 1)
     cnn_pool: int = 4                              # adaptive average pool to cnn_pool x cnn_pool
     # How a strided conv layer whose kernel is a multiple of its stride is computed: "direct"
-    # (one strided convolution) or "space_to_depth" (the same weights over s x s blocks at
-    # stride 1, see layers.conv2d_space_to_depth); the same function either way.
-    cnn_impl: str = "direct"
+    # (one strided convolution), "space_to_depth" (the same weights over s x s blocks at
+    # stride 1, see layers.conv2d_space_to_depth) or "auto" (the faster on the backend, see
+    # resolved_cnn_impl); the same function every way.
+    cnn_impl: str = "auto"
     image_dim: int = 256                           # each of the RGB and depth features
     target_dim: int = 32
     gesture_encoder: str = "flatten"               # "flatten" (Linear 9500->gesture_dim) or "temporal"
@@ -66,6 +67,15 @@ class PolicyConfig:
             raise ValueError(f"PolicyConfig.cnn_impl must be one of {CNN_IMPLS}, got {self.cnn_impl!r}")
         compute_dtype(self.compute_dtype)
 
+    def resolved_cnn_impl(self) -> str:
+        """``cnn_impl``, with "auto" resolved for the default JAX backend: space-to-depth on a
+        GPU (1.21x the training env steps/s of direct on an H200, learning 1.32x faster:
+        benchmarks/results/h200/train_throughput_cnn_impl.md), direct elsewhere (on the CPU
+        space-to-depth was 0.86x in learn_breakdown)."""
+        if self.cnn_impl != "auto":
+            return self.cnn_impl
+        return "space_to_depth" if jax.default_backend() == "gpu" else "direct"
+
     @property
     def min_resolution(self) -> int:
         """The smallest image side the CNN accepts (its total stride times the pool grid)."""
@@ -92,8 +102,9 @@ def _cnn(params: dict, cfg: PolicyConfig, x: jax.Array, name: str, channels: int
                          f"{cfg.min_resolution}x{cfg.min_resolution}")
     dt = compute_dtype(cfg.compute_dtype)
     x = x.astype(jnp.float32)
+    blocks = cfg.resolved_cnn_impl() == "space_to_depth"
     for layer, stride, kernel in zip(params["convs"], cfg.cnn_strides, cfg.cnn_kernels):
-        if cfg.cnn_impl == "space_to_depth" and stride > 1 and kernel % stride == 0:
+        if blocks and stride > 1 and kernel % stride == 0:
             x = jax.nn.relu(conv2d_space_to_depth(layer, x, stride, dt))
         else:
             x = jax.nn.relu(conv2d(layer, x, stride, "SAME", dt))
