@@ -71,7 +71,7 @@ class PolicyConfig:
         """``cnn_impl``, with "auto" resolved for the default JAX backend: space-to-depth on a
         GPU (1.21x the training env steps/s of direct on an H200, learning 1.32x faster:
         benchmarks/results/h200/train_throughput_cnn_impl.md), direct elsewhere (on the CPU
-        space-to-depth was 0.86x in learn_breakdown)."""
+        space-to-depth was 0.80x: benchmarks/results/cpu/learn_breakdown_cnn_impl.md)."""
         if self.cnn_impl != "auto":
             return self.cnn_impl
         return "space_to_depth" if jax.default_backend() == "gpu" else "direct"
