@@ -149,9 +149,11 @@ def test_int8_export_is_within_half_a_step_per_column_and_acts_like_the_float_po
     n_float32 = sum(np.asarray(x).size for x in jax.tree.leaves(f16)) * 4
     assert path.stat().st_size < n_float32 / 4 + 4096
     run = load_run(tmp_path / "int8", split="test")
-    obs, _ = jax.vmap(run.env.reset)(jax.random.split(jax.random.PRNGKey(3), 4))
-    obs, h = run.env.expand_obs(obs), policy.initial_hidden(4)
-    (la, va), (lb, vb) = (policy.apply_step(p, h, obs, jnp.ones(4, bool))[1:] for p in (f16, i8))
+    # Jitted (one compile each, not one per op); both precisions run the one compiled step.
+    obs, _ = jax.jit(jax.vmap(run.env.reset))(jax.random.split(jax.random.PRNGKey(3), 4))
+    obs, h = jax.jit(run.env.expand_obs)(obs), policy.initial_hidden(4)
+    step = jax.jit(policy.apply_step)
+    (la, va), (lb, vb) = (step(p, h, obs, jnp.ones(4, bool))[1:] for p in (f16, i8))
     np.testing.assert_allclose(np.asarray(lb), np.asarray(la), atol=0.05)
     np.testing.assert_allclose(np.asarray(vb), np.asarray(va), atol=0.05)
     with pytest.raises(ValueError, match="export precision must be one of float16, int8"):
@@ -288,7 +290,7 @@ def test_trajectories_record_the_episode_the_evaluator_scored(evidence):
     moved = np.linalg.norm(np.diff(steps["xy"], axis=1), axis=-1)[active[:, 1:]]
     assert moved.max() <= 0.25 + 1e-3                          # at most one MoveAhead per step
     rgb, depth = render_frames(run.env, traj, 0)
-    obs, _ = run.env.reset_to(traj.episode(0))
+    obs, _ = jax.jit(run.env.reset_to)(traj.episode(0))  # jitted: one compile, not one per op
     assert rgb.shape == (length[0], 32, 32, 3) and depth.shape == (length[0], 32, 32, 1)
     np.testing.assert_allclose(rgb[0], np.asarray(obs["rgb"]), atol=1e-3)
     np.testing.assert_allclose(depth[0], np.asarray(obs["depth"]), atol=1e-3)

@@ -231,18 +231,20 @@ def test_gesture_shown_exactly_when_the_bearing_test_says(env, random_run):
 
 
 def test_gestures_regenerate_deterministically(env, random_run):
+    # Jitted (one compile each, not one per op); the two calls run the one compiled program.
+    gesture = jax.jit(env.gesture)
     spec = jax.tree.map(lambda x: x[0], random_run[0][1]["gesture_spec"])
-    g1, g2 = env.gesture(spec), env.gesture(spec)
+    g1, g2 = gesture(spec), gesture(spec)
     assert g1.shape == (NUM_FRAMES, NUM_MUSCLES) and g1.dtype == jnp.float32
     np.testing.assert_array_equal(g1, g2)
     assert float(jnp.abs(g1).max()) > 0
-    expanded = env.expand_obs(random_run[0][1])
+    expanded = jax.jit(env.expand_obs)(random_run[0][1])
     assert expanded["gesture"].shape == (N, NUM_FRAMES, NUM_MUSCLES)
     ep = jax.tree.map(lambda x: x[0], random_run[0][0].episode)
-    none = methods.gesture_spec(methods.BASELINE, ep, env.tables.target_pos[0, 0],
-                                jnp.zeros(2), 0.0)
+    none = jax.jit(lambda ep, target: methods.gesture_spec(methods.BASELINE, ep, target, jnp.zeros(2), 0.0))(
+        ep, env.tables.target_pos[0, 0])
     assert int(none["kind"]) == 0 and float(none["visible"]) == 0
-    assert float(jnp.abs(env.gesture(none)).max()) == 0.0
+    assert float(jnp.abs(gesture(none)).max()) == 0.0
 
 
 def test_same_key_same_trajectory(env, fns):
@@ -281,12 +283,12 @@ def test_stop_beside_another_instance_of_the_category_fails(env, fns):
     assert ok[1].any() and not ok[0].any()
     heading = int(np.nonzero(ok[1])[0][0])
     state = state._replace(heading=jnp.full(N, heading, jnp.int32))
-    stop = jnp.full(N, physics.STOP)
+    stop = jnp.full(N, physics.STOP, jnp.int32)  # not weakly typed: the step compiled for int32 actions
     obs, nstate, reward, term, trunc, info = fns["step"](jax.random.PRNGKey(0), state, stop)
     assert not term[0] and float(reward[0]) == pytest.approx(-0.011)       # wrong instance
     assert term[1] and float(reward[1]) == pytest.approx(0.999)            # the right one
     # The failed-stop penalty fires on that step only.
-    turn = jnp.full(N, physics.ROTATE_LEFT)
+    turn = jnp.full(N, physics.ROTATE_LEFT, jnp.int32)
     obs, nstate, reward, *_ = fns["step"](jax.random.PRNGKey(1), nstate, turn)
     assert float(reward[0]) == pytest.approx(-0.001)
 

@@ -22,7 +22,7 @@ VARYING = ("path_length", "steps", "collisions", "stops", "final_geodesic")
 @pytest.fixture(scope="module")
 def setup():
     policy = make_policy(policy_config(CFG))
-    params = policy.init(jax.random.PRNGKey(7))
+    params = jax.jit(policy.init)(jax.random.PRNGKey(7))
     both = SplitsEvaluator(CFG, policy, ("val", "test"), episodes_per_scene=2, batch_size=3)
     return policy, params, both, both.episode_metrics(params)
 

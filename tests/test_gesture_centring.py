@@ -103,8 +103,8 @@ def test_the_env_mean_gesture_is_the_shared_pose_of_the_gestures_it_shows():
     other = np.asarray(env.mean_shown_gesture(jax.random.PRNGKey(1), count=128))
     assert mean.shape == (100, 95) and np.array_equal(mean, again)
     assert np.abs(mean - other).mean() < 0.2 * np.abs(mean).mean()      # a property, not a draw
-    obs, _ = env.batch_reset(jax.random.PRNGKey(2))
-    g = np.asarray(env.expand_obs(obs)["gesture"])                      # every env points
+    obs, _ = jax.jit(env.batch_reset)(jax.random.PRNGKey(2))           # jitted: one compile, not
+    g = np.asarray(jax.jit(env.expand_obs)(obs)["gesture"])             # one per op; every env points
     assert np.abs(g.mean(axis=0)).sum() > 0.8 * np.abs(g).sum(axis=(1, 2)).mean()   # mostly shared
     assert np.abs((g - mean).mean(axis=0)).sum() < 0.2 * np.abs(g.mean(axis=0)).sum()
     baseline = GesThorEnv(EnvConfig(room_type="kitchen", method="baseline", resolution=32, num_envs=4))
@@ -120,7 +120,7 @@ def test_a_centred_run_trains_with_the_env_mean_and_names_it_in_its_record(tmp_p
                               total_steps=8, resolution=32, gru_size=8, centre_gestures=True,
                               run_dir=str(tmp_path / "run")))
     env, policy, trainer = build_trainer(cfg)
-    params = policy.init(jax.random.PRNGKey(0))
+    params = jax.jit(policy.init)(jax.random.PRNGKey(0))
     np.testing.assert_array_equal(np.asarray(params["encoder"]["gesture"]["mean"]),
                                   np.asarray(env.mean_shown_gesture(jax.random.PRNGKey(0))))
     assert run_config_record(cfg)["centre_gestures"] is True
