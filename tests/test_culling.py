@@ -22,12 +22,17 @@ def states(env):
     """Random poses over all room types; half of them 0.8 m in front of the human, facing it
     (its ten capsules crowd a few strips, which then overflow the budget)."""
     _, state = jax.jit(env.batch_reset)(jax.random.PRNGKey(3))
-    heading = jax.random.randint(jax.random.PRNGKey(4), (N,), 0, physics.NUM_HEADINGS)
-    yaw = physics.heading_angle(heading)
-    facing = jnp.stack([jnp.cos(yaw), jnp.sin(yaw)], -1)
-    near_human = state.episode.human_xy - 0.8 * facing
-    close = (jnp.arange(N) % 2 == 0)[:, None]
-    return state._replace(heading=heading, xy=jnp.where(close, near_human, state.xy))
+
+    @jax.jit  # one compile, not one per op
+    def place(state):
+        heading = jax.random.randint(jax.random.PRNGKey(4), (N,), 0, physics.NUM_HEADINGS)
+        yaw = physics.heading_angle(heading)
+        facing = jnp.stack([jnp.cos(yaw), jnp.sin(yaw)], -1)
+        near_human = state.episode.human_xy - 0.8 * facing
+        close = (jnp.arange(N) % 2 == 0)[:, None]
+        return state._replace(heading=heading, xy=jnp.where(close, near_human, state.xy))
+
+    return place(state)
 
 
 def test_sphere_on_any_ray_of_a_strip_is_kept_and_one_behind_is_culled():
@@ -52,18 +57,26 @@ def test_sphere_on_any_ray_of_a_strip_is_kept_and_one_behind_is_culled():
     assert not np.asarray(out).any()
 
 
+@pytest.fixture(scope="module")
+def full_cast(env, states):
+    """(geom, x, y, yaw, plan) of the states' views and their unculled keys (the reference
+    of both budgets, cast once)."""
+    geom, plan = jax.jit(jax.vmap(env._view))(states)
+    yaw = physics.heading_angle(states.heading)
+    x, y = states.xy[:, 0], states.xy[:, 1]
+    full = jax.jit(jax.vmap(lambda g, x, y, yaw, p: env.caster.nearest_keys(g, x, y, yaw, RES, p)))(
+        geom, x, y, yaw, plan)
+    return (geom, x, y, yaw, plan), full
+
+
 @pytest.mark.parametrize("fraction", [0.5, 0.05])
-def test_culled_batch_images_equal_the_full_cast(env, states, fraction):
+def test_culled_batch_images_equal_the_full_cast(env, full_cast, fraction):
     """At the default budget and at one so small that most strips are cast again (several
     recast groups), every image equals the unculled cast: the same geom per pixel, depth and
     colour within the caster's packed-key precision of t."""
     culler = culling.StripCuller(env.caster, env.plan, fraction)
-    geom, plan = jax.vmap(env._view)(states)
-    yaw = physics.heading_angle(states.heading)
-    x, y = states.xy[:, 0], states.xy[:, 1]
+    (geom, x, y, yaw, plan), full = full_cast
     keys = jax.jit(lambda *a: culler.batch_keys(*a[:4], RES, a[4]))(geom, x, y, yaw, plan)
-    full = jax.jit(jax.vmap(lambda g, x, y, yaw, p: env.caster.nearest_keys(g, x, y, yaw, RES, p)))(
-        geom, x, y, yaw, plan)
     mask = np.int32((1 << env.caster.id_bits) - 1)
     np.testing.assert_array_equal(np.asarray(keys) & mask, np.asarray(full) & mask)
     t = lambda k: np.asarray(jax.lax.bitcast_convert_type(k & ~mask, jnp.float32))  # noqa: E731

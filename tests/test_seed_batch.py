@@ -192,14 +192,16 @@ def test_group_resume_refuses_mixed_runs(runs, tmp_path):
         train.main(["--resume", f"{root / 'single1'},{other}"])
 
 
-def _lowered_batch(methods, env_methods=""):
-    """The text of the compiled-chunk program of a batch of ``methods`` (seed 1 each)."""
+def _lowered_batch(methods, env_methods="", abstract=False):
+    """The text of the compiled-chunk program of a batch of ``methods`` (seed 1 each), lowered
+    for a fresh stacked state or (``abstract``) for its shapes alone (``jax.eval_shape``: no
+    init to compile and run; the same text)."""
     import dataclasses
     from gesjax.experiment import resolve_defaults
     cfg = resolve_defaults(train.parse_args(TINY + (["--env-methods", env_methods] if env_methods else [])))
     runs = [train.Run(dataclasses.replace(cfg, method=m), Path(f"unused-{m}")) for m in methods]
     _, _, batch = train.batch_engine(runs)
-    return batch._chunk.lower(batch.init()).as_text()
+    return batch._chunk.lower(jax.eval_shape(batch.init) if abstract else batch.init()).as_text()
 
 
 def test_batches_naming_one_env_methods_set_compile_to_one_program(monkeypatch):
@@ -210,8 +212,10 @@ def test_batches_naming_one_env_methods_set_compile_to_one_program(monkeypatch):
     a second lowering in the same process numbers a few helper functions differently."""
     monkeypatch.setattr(culling, "default_fraction", lambda: 0.0)
     every = ",".join(METHODS)
+    # The first lowered for a real state, the others for its shapes: an abstract lowering that
+    # differed from a real one would fail the equality, so the inequality cannot pass by it.
     first = _lowered_batch(["baseline", "referencing"], every)
-    assert first == _lowered_batch(["intervention", "referencing+intervention"], every)
-    assert first != _lowered_batch(["baseline", "referencing"])
+    assert first == _lowered_batch(["intervention", "referencing+intervention"], every, abstract=True)
+    assert first != _lowered_batch(["baseline", "referencing"], abstract=True)
     with pytest.raises(SystemExit, match="--env-methods baseline: lacks referencing"):
         train.main(TINY + ["--methods", "baseline,referencing", "--env-methods", "baseline"])
