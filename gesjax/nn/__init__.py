@@ -1,8 +1,8 @@
 """Pure-JAX neural-network layers and policies (plain dict parameters, no flax).
 
 Layers (`layers`): dense, conv2d (NHWC; strided ones also as space-to-depth), conv1d,
-embedding, layer norm, GRU cell, adaptive average pooling; orthogonal init via QR (`init`); bfloat16 compute with float32
-parameters and accumulation (`precision`). Policies: `RecurrentPolicy` (encoder + GRU +
+embedding, layer norm, GRU cell, adaptive average pooling; orthogonal init via QR (`init`);
+bfloat16 compute with float32 parameters and accumulation (`precision`). Policies: `RecurrentPolicy` (encoder + GRU +
 actor/critic, sequence apply with resets), `make_mlp_policy` for vector observations, and the
 Ges-THOR policy (`PolicyConfig`, `make_policy`, `init_policy`, `initial_hidden`,
 `apply_sequence`, `apply_step`).
