@@ -27,22 +27,25 @@ TINY = ["--room-type", "kitchen", "--method", "referencing", "--total-steps", "1
 TIMING = ("charts/SPS", "time/compile_s")
 
 
-MEMBERS = [("baseline", 1), ("baseline", 2), ("referencing", 1), ("referencing", 2)]
+# Seeds 3 and 4: referencing seed 3 alone is analysis_runs' tiny run (TINY + --seed 3), trained
+# once per session for the analysis, evaluation and end-to-end tests too.
+MEMBERS = [("baseline", 3), ("baseline", 4), ("referencing", 3), ("referencing", 4)]
 
 
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
-    """CLI: a batch of baseline and referencing × seeds 1, 2 stopped after one chunk and
-    resumed by its base dir; referencing seed 1 trained alone; baseline seed 2's dir of the
-    stopped batch resumed alone. In process: the same batch uninterrupted (a SeedBatch,
-    reused by the NaN test)."""
+    """CLI: a batch of baseline and referencing × seeds 3, 4 stopped after one chunk and
+    resumed by its base dir; referencing seed 3 trained alone (a copy of analysis_runs' run of
+    these flags); baseline seed 4's dir of the stopped batch resumed alone. In process: the
+    same batch uninterrupted (a SeedBatch, reused by the NaN test)."""
+    from analysis_runs import trained_referencing
     root = tmp_path_factory.mktemp("seeds")
-    assert train.main(TINY + ["--methods", "baseline,referencing", "--seeds", "1,2",
+    assert train.main(TINY + ["--methods", "baseline,referencing", "--seeds", "3,4",
                               "--run-dir", str(root / "split"), "--max-chunks", "1"]) == 0
-    shutil.copytree(root / "split" / "baseline-seed2", root / "single2")
+    shutil.copytree(root / "split" / "baseline-seed4", root / "single4")
     assert train.main(["--resume", str(root / "split")]) == 0
-    assert train.main(TINY + ["--seed", "1", "--run-dir", str(root / "single1")]) == 0
-    assert train.main(["--resume", str(root / "single2")]) == 0
+    shutil.copytree(trained_referencing(), root / "single3")  # TINY + --seed 3, trained alone
+    assert train.main(["--resume", str(root / "single4")]) == 0
     dirs = [root / "split" / f"{m}-seed{s}" for m, s in MEMBERS]
     runs = [train.Run(config_from_dict(json.loads((d / "config.json").read_text())), d) for d in dirs]
     _, _, batch = train.batch_engine(runs)
@@ -80,10 +83,10 @@ def _in_process(history, i):
 
 
 def test_batched_runs_match_separate_runs(runs):
-    """Referencing seed 1 against its own single run; baseline seed 2 against its batch
+    """Referencing seed 3 against its own single run; baseline seed 4 against its batch
     checkpoint resumed alone (a plain baseline env, which synthesizes no gesture)."""
     root = runs[0]
-    for member, single in (("referencing-seed1", "single1"), ("baseline-seed2", "single2")):
+    for member, single in (("referencing-seed3", "single3"), ("baseline-seed4", "single4")):
         _assert_rows(_rows(root / "split" / member), _rows(root / single))
         got, want = _arrays(root / "split" / member), _arrays(root / single)
         assert got.keys() == want.keys()
@@ -92,7 +95,7 @@ def test_batched_runs_match_separate_runs(runs):
     # The runs really differ: seeds, and methods with one seed (a batch that ran one member
     # several times, or showed every member the same gestures, would fail here).
     loss = {d: _rows(root / "split" / d)[0]["losses/loss"] for d in
-            ("baseline-seed1", "baseline-seed2", "referencing-seed1", "referencing-seed2")}
+            ("baseline-seed3", "baseline-seed4", "referencing-seed3", "referencing-seed4")}
     assert len(set(loss.values())) == 4, loss
 
 
@@ -133,7 +136,7 @@ def test_a_nan_seed_stops_the_batch_and_keeps_the_checkpoints(runs, tmp_path):
     assert ts.update.tolist() == [2, 2, 2, 2]
     leaves = jax.tree.leaves(ts.params)
     bad = jax.tree.unflatten(jax.tree.structure(ts.params), [leaves[0].at[1].set(jnp.nan)] + leaves[1:])
-    with pytest.raises(NonFiniteLossError, match=r"non-finite baseline seed 2 .*last good checkpoints kept at"):
+    with pytest.raises(NonFiniteLossError, match=r"non-finite baseline seed 4 .*last good checkpoints kept at"):
         batch.train(ts._replace(params=bad), num_chunks=1, checkpoint_paths=paths)
     assert [open(p, "rb").read() for p in paths] == before
 
@@ -165,7 +168,7 @@ def test_seed_batch_rejects_bad_seeds_and_a_mesh(runs):
         check_seeds([1, 1.5])
     with pytest.raises(ValueError, match="at least one seed"):
         check_seeds([])
-    cfg = config_from_dict(json.loads((root / "single1" / "config.json").read_text()))
+    cfg = config_from_dict(json.loads((root / "single3" / "config.json").read_text()))
     mesh = jax.sharding.Mesh(np.array(jax.devices()[:1]), ("envs",))
     _, _, trainer = build_trainer(cfg, mesh=mesh)
     with pytest.raises(ValueError, match="cannot batch seeds of a Trainer with a mesh"):
@@ -182,14 +185,14 @@ def test_group_resume_refuses_mixed_runs(runs, tmp_path):
     with pytest.raises(SystemExit, match="--seeds/--methods start new runs"):
         train.main(["--resume", str(root / "split"), "--seeds", "1,2"])
     with pytest.raises(SystemExit, match="repeat a method and seed"):
-        train.main(["--resume", f"{root / 'split' / 'referencing-seed1'},{root / 'single1'}"])
+        train.main(["--resume", f"{root / 'split' / 'referencing-seed3'},{root / 'single3'}"])
     other = tmp_path / "other"
-    shutil.copytree(root / "single2", other)
+    shutil.copytree(root / "single4", other)
     config = json.loads((other / "config.json").read_text())
     config["lr"] = 1e-3
     (other / "config.json").write_text(json.dumps(config))
     with pytest.raises(SystemExit, match="differ in lr"):
-        train.main(["--resume", f"{root / 'single1'},{other}"])
+        train.main(["--resume", f"{root / 'single3'},{other}"])
 
 
 def _lowered_batch(methods, env_methods="", abstract=False):

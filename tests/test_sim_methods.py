@@ -34,14 +34,15 @@ def test_gesture_matches_the_synthesizer_of_its_kind(shared, method, kinds):
     key = jnp.asarray([7, 11], jnp.uint32)
     expected = {methods.POINTING: reference(key, p, jnp.asarray([2.0, -1.0, 0.9])),
                 methods.REJECTIVE: intervention(key, p, jnp.int32(4))}
+    gesture = jax.jit(env.gesture)  # one compiled program for every spec (not one per op)
     for kind in kinds:
-        got = jax.jit(env.gesture)(_spec(kind))
+        got = gesture(_spec(kind))
         np.testing.assert_array_equal(got, expected[kind])
         assert float(jnp.abs(got).max()) > 0.1
-    none = env.gesture(_spec(methods.NO_GESTURE))
+    none = gesture(_spec(methods.NO_GESTURE))
     assert none.shape == (100, 95) and float(jnp.abs(none).max()) == 0.0
     if not kinds:  # baseline shows zeros whatever the spec says
-        assert float(jnp.abs(env.gesture(_spec(methods.POINTING))).max()) == 0.0
+        assert float(jnp.abs(gesture(_spec(methods.POINTING))).max()) == 0.0
 
 
 def test_a_recorded_bank_stands_in_for_synthesis(shared):

@@ -19,13 +19,28 @@ TIMING = ("charts/SPS", "time/compile_s")
 
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
+    """(root for outputs, the uninterrupted run, the run stopped after one chunk and resumed,
+    its metrics at the stop). The uninterrupted run is analysis_runs' (the same flags, trained
+    once per session and shared with the analysis, evaluation and notebook tests)."""
+    from analysis_runs import trained_referencing
     root = tmp_path_factory.mktemp("train")
-    straight, split = root / "straight", root / "split"
-    assert train.main(TINY + ["--run-dir", str(straight)]) == 0
+    straight, split = trained_referencing(), root / "split"
     assert train.main(TINY + ["--run-dir", str(split), "--max-chunks", "1"]) == 0
     first_part = MetricsLog(split).rows()
     assert train.main(["--resume", str(split)]) == 0
     return root, straight, split, first_part
+
+
+EVAL_ARGS = ["--split", "val", "--episodes-per-scene", "1", "--batch-size", "5"]
+
+
+@pytest.fixture(scope="module")
+def evaluated(runs):
+    """The straight run evaluated on val (the tables of the full checkpoint, made once for the
+    repeatability check and the exports' comparison)."""
+    root, straight, _, _ = runs
+    assert evaluate.main(["--run-dir", str(straight), "--out", str(root / "e1")] + EVAL_ARGS) == 0
+    return root / "e1"
 
 
 def _without_timing(rows):
@@ -53,17 +68,14 @@ def test_stop_and_resume_matches_the_uninterrupted_run(runs):
     assert _without_timing(resumed) == _without_timing(MetricsLog(straight).rows())
 
 
-def test_evaluation_is_repeatable_and_checks_the_config(runs):
+def test_evaluation_is_repeatable_and_checks_the_config(runs, evaluated):
     root, straight, _, _ = runs
-    args = ["--run-dir", str(straight), "--split", "val", "--episodes-per-scene", "1",
-            "--batch-size", "5"]
-    assert evaluate.main(args + ["--out", str(root / "e1")]) == 0
-    assert evaluate.main(args + ["--out", str(root / "e2")]) == 0
+    assert evaluate.main(["--run-dir", str(straight), "--out", str(root / "e2")] + EVAL_ARGS) == 0
     for name in ("table1.md", "table2.md", "table2.csv", "results.json"):
-        assert (root / "e1" / name).read_text() == (root / "e2" / name).read_text()
-    results = json.loads((root / "e1" / "results.json").read_text())
+        assert (evaluated / name).read_text() == (root / "e2" / name).read_text()
+    results = json.loads((evaluated / "results.json").read_text())
     assert results["splits"]["val"]["episodes"] == 5  # kitchen val: scenes 21-25, one each
-    assert "| Kitchen |" in (root / "e1" / "table2.md").read_text()
+    assert "| Kitchen |" in (evaluated / "table2.md").read_text()
 
     other = root / "other"
     shutil.copytree(straight, other)
@@ -74,14 +86,13 @@ def test_evaluation_is_repeatable_and_checks_the_config(runs):
         evaluate.main(["--run-dir", str(other), "--split", "val", "--episodes-per-scene", "1"])
 
 
-def test_evaluate_takes_a_compact_export_of_either_precision(runs):
+def test_evaluate_takes_a_compact_export_of_either_precision(runs, evaluated):
     """An export (float16 or int8) evaluates like its run: the same tables' layout, the
     export named as the checkpoint, and the same val outcomes as the full checkpoint here."""
     from gesjax.analysis.export import export_run
     root, straight, _, _ = runs
-    args = ["--split", "val", "--episodes-per-scene", "1", "--batch-size", "5"]
-    assert evaluate.main(["--run-dir", str(straight), "--out", str(root / "full")] + args) == 0
-    full = json.loads((root / "full" / "results.json").read_text())["splits"]["val"]["summary"]
+    args = EVAL_ARGS
+    full = json.loads((evaluated / "results.json").read_text())["splits"]["val"]["summary"]
     for precision in ("float16", "int8"):
         export = root / f"export_{precision}"
         export_run(straight, export, precision)
