@@ -300,8 +300,14 @@ def test_planar_agrees_with_mjx_on_real_scenes(agreement):
     assert not (blind[0] >= 0.98 and blind[1] >= 0.96 and blind[2] < 0.01), blind
 
 
-def test_planar_env_steps_a_batch_deterministically(env):
-    reset, step = jax.jit(env.batch_reset), jax.jit(env.batch_step)
+@pytest.fixture(scope="module")
+def batch_fns(env):
+    """The planar env's jitted batch_reset and batch_step (traced once for the module)."""
+    return jax.jit(env.batch_reset), jax.jit(env.batch_step)
+
+
+def test_planar_env_steps_a_batch_deterministically(batch_fns):
+    reset, step = batch_fns
     actions = jax.random.randint(jax.random.PRNGKey(9), (8, 4), 0, physics.NUM_ACTIONS)
 
     def rollout():
@@ -329,7 +335,7 @@ def test_unknown_physics_is_rejected():
     assert dataclasses.replace(EnvConfig(), physics="mjx").physics == "mjx"
 
 
-def test_an_mjx_env_steps_like_the_planar_env(env):
+def test_an_mjx_env_steps_like_the_planar_env(env, batch_fns):
     """The env's MJX branch moves as ``physics.act`` does; from the same starts its agents
     end where the planar env's do, except where MJX sinks into an obstacle (MuJoCo's own
     collider on the CPU measures the overlap)."""
@@ -337,9 +343,9 @@ def test_an_mjx_env_steps_like_the_planar_env(env):
                          personas=env.personas)
     action = jnp.array([physics.MOVE_AHEAD, physics.MOVE_AHEAD, physics.ROTATE_LEFT, physics.STOP])
     out = []
-    for e in (env, mjx_env):
-        _, state = jax.jit(e.batch_reset)(jax.random.PRNGKey(3))
-        _, after, reward, *_ = jax.jit(e.batch_step)(jax.random.PRNGKey(0), state, action)
+    for reset, step in (batch_fns, (jax.jit(mjx_env.batch_reset), jax.jit(mjx_env.batch_step))):
+        _, state = reset(jax.random.PRNGKey(3))
+        _, after, reward, *_ = step(jax.random.PRNGKey(0), state, action)
         out.append(jax.device_get((state, after.xy, reward)))
     (state, xy, reward), (state_m, xy_m, reward_m) = out
     np.testing.assert_array_equal(state.xy, state_m.xy)
