@@ -5,8 +5,9 @@
 
 Writes, under ``--out`` (default ``RUN_DIR/eval``): ``table1.{md,csv}`` (SR/SPL at 1 stop for
 each split, the layout of the paper's Table 1), ``table2.{md,csv}`` (test — or the last split
-given — within the first 1, 2, 3 and unlimited stops, the paper's Table 2) and
-``results.json`` (every number, per split and room type). The episodes are the saved
+given — within the first 1, 2, 3 and unlimited stops, the paper's Table 2),
+``results.json`` (every number, per split, room type and scene) and ``episodes.npz`` (each
+episode's outcome, ``gesjax.episode_records``: runs pair up episode by episode). The episodes are the saved
 evaluation sets and the policy samples from a fixed key, so repeated runs agree exactly.
 """
 
@@ -17,7 +18,8 @@ import sys
 from pathlib import Path
 
 from gesjax.analysis.loading import EXPORT_NAME, RunLoadError, checkpoint_of, read_params
-from gesjax.evaluation import SplitsEvaluator
+from gesjax import episode_records
+from gesjax.evaluation import SplitsEvaluator, summarize_metrics
 from gesjax.experiment import (CHECKPOINT_NAME, config_from_dict, enable_compilation_cache,
                                policy_config, run_config_record)
 from gesjax.nn.policy import make_policy
@@ -124,13 +126,18 @@ def main(argv=None) -> int:
     for (run_dir, ckpt), cfg, params in zip(sources, configs, all_params):
         out = (Path(args.out) if args.out else
                Path(args.out_root) / run_dir.name if args.out_root else run_dir / "eval")
-        write_tables(out, evaluate(params, cfg.method), splits, limits, cfg, ckpt, args)
+        metrics = evaluate.episode_metrics(params, cfg.method)
+        records = episode_records.from_metrics(metrics, evaluate.env.scenes.names)
+        summaries = {split: summarize_metrics(m, evaluate.room_of_scene) for split, m in metrics.items()}
+        write_tables(out, summaries, records, splits, limits, cfg, ckpt, args)
     return 0
 
 
-def write_tables(out: Path, summaries: dict, splits, limits, cfg, ckpt, args) -> None:
-    """table1/table2 (md, csv) and results.json of one run's per-split summaries."""
-    results = {split: {"summary": summaries[split], "episodes": summaries[split]["average"]["1"]["episodes"]}
+def write_tables(out: Path, summaries: dict, records: dict, splits, limits, cfg, ckpt, args) -> None:
+    """table1/table2 (md, csv), results.json and episodes.npz of one run's per-split
+    summaries and per-episode records."""
+    results = {split: {"summary": summaries[split], "episodes": summaries[split]["average"]["1"]["episodes"],
+                       "per_scene": episode_records.per_scene(records, split)}
                for split in splits}
     for split in splits:
         print(f"{ckpt} {split}: " + "  ".join(f"SR@{lim} {summaries[split]['average'][lim]['SR']:.1f}%"
@@ -150,6 +157,7 @@ def write_tables(out: Path, summaries: dict, splits, limits, cfg, ckpt, args) ->
                                              "train_seed": cfg.seed,
                                              "episodes_per_scene": args.episodes_per_scene,
                                              "splits": results})
+    episode_records.write(out / episode_records.FILE_NAME, records)
     print(to_markdown(t2), end="")
     print(f"tables written to {out}")
 

@@ -183,3 +183,25 @@ def paper_comparison_table(by_method: Mapping[str, dict], limit: str = "1") -> l
             rows.append([method, label, mean_pm(cell, "SR"), mean_pm(cell, "SPL")] + published
                         + [str(cell["seeds"])])
     return rows
+
+
+def per_scene_table(by_method: Mapping[str, Sequence[dict]], limit: str = "1") -> list[list[str]]:
+    """Rows: scenes; columns: SR@limit (mean ± std over seeds) of each method, from each
+    seed's ``{scene: {limit: {"SR", ...}}}`` (``gesjax.episode_records.per_scene``). Scenes
+    in the order they first appear; a method without a scene shows "–"."""
+    scenes: list[str] = []
+    for summaries in by_method.values():
+        for s in summaries:
+            scenes += [name for name in s if name not in scenes]
+    rows = [["Scene"] + [f"{m} SR@{limit}" for m in by_method] + ["episodes"]]
+    for scene in scenes:
+        row, episodes = [scene], set()
+        for summaries in by_method.values():
+            have = [s for s in summaries if scene in s]
+            if have:
+                row.append(mean_pm(aggregate_seeds([{scene: s[scene]} for s in have])[scene][limit], "SR"))
+                episodes |= {s[scene][limit]["episodes"] for s in have}
+            else:
+                row.append("–")
+        rows.append(row + ["/".join(map(str, sorted(episodes)))])
+    return rows

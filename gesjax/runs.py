@@ -23,6 +23,8 @@ import time
 from pathlib import Path
 from typing import Any, Mapping
 
+import numpy as np
+
 
 def method_slug(method: str) -> str:
     """A method as it appears in file names: '+' becomes '-'."""
@@ -49,16 +51,31 @@ def _jsonable(value: Any) -> Any:
     return value
 
 
-def write_json_atomic(path: Path, obj: Any) -> None:
-    """Write JSON to ``path`` through a temporary file and ``os.replace``."""
+def _write_atomic(path: Path, write) -> None:
+    """Call ``write(file)`` on a temporary file beside ``path``, then ``os.replace`` it there:
+    a reader never sees half a file, and a failed write leaves the old one."""
     path = Path(path)
     tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    with open(tmp, "w") as f:
-        json.dump(_jsonable(obj), f, indent=2, sort_keys=True)
-        f.write("\n")
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
+    try:
+        with open(tmp, "wb") as f:
+            write(f)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+
+
+def write_json_atomic(path: Path, obj: Any) -> None:
+    """Write JSON to ``path`` atomically (``_write_atomic``)."""
+    text = json.dumps(_jsonable(obj), indent=2, sort_keys=True) + "\n"
+    _write_atomic(path, lambda f: f.write(text.encode()))
+
+
+def write_npz_atomic(path: Path, arrays: Mapping[str, np.ndarray]) -> None:
+    """Write a compressed npz of ``arrays`` to ``path`` atomically (``_write_atomic``)."""
+    _write_atomic(path, lambda f: np.savez_compressed(f, **arrays))
 
 
 def read_config(run_dir: Path) -> dict:

@@ -16,7 +16,9 @@ the device right away (train / val / test episode sets), so the small ``results.
 come back even when checkpoints are too big to. Then ``--results-dir/table1.md`` (SR/SPL at
 1 stop for train, val and test, mean ± std over seeds) and ``table2.md`` (test at 1, 2, 3 and
 unlimited stops, beside the paper's published numbers) are rebuilt from every result there
-under the chosen setup: ``--physics`` and the gesture input the flags after ``--`` choose
+under the chosen setup, with ``per_scene.md`` (val and test SR@1 of each scene) and
+``paired.md`` (each method minus the baseline on the same episodes, with a 95% interval)
+from the runs' per-scene numbers and ``episodes.npz`` records: ``--physics`` and the gesture input the flags after ``--`` choose
 (``--gesture-encoder``, ``--no-centre-gestures``: by default gestures are centred). A table
 never mixes setups; results of another setup are left in place and retrained, never counted.
 """
@@ -31,10 +33,10 @@ import sys
 import time
 from pathlib import Path
 
-from gesjax import evaluate, train
+from gesjax import episode_records, evaluate, train
 from gesjax.experiment import LEGACY_VALUES, TrainConfig
 from gesjax.report import (STOP_LIMITS, room_label, aggregate_seeds, mean_pm,
-                           paper_comparison_table, to_markdown)
+                           paper_comparison_table, per_scene_table, to_markdown)
 from gesjax.runs import MetricsLog, method_slug, read_config
 from gesjax.sim.config import METHODS, PHYSICS
 
@@ -179,15 +181,18 @@ def method_order(method: str) -> tuple[int, str]:
 
 
 def aggregate(results_dir: Path, setup: dict) -> None:
-    """table1.md and table2.md from every results.json under results_dir of ``setup``."""
+    """table1.md and table2.md from every results.json under results_dir of ``setup``, and
+    per_scene.md and paired.md from those that hold per-scene numbers and episode records."""
     by_method: dict[str, dict[str, list]] = {}
     other: dict[str, int] = {}
+    kept = []
     for path in sorted(results_dir.glob("*/results.json")):
         r = json.loads(path.read_text())
         if not same_setup(r["method"], r, setup):
             flags = setup_flags(run_setup(r))
             other[flags] = other.get(flags, 0) + 1
             continue
+        kept.append((path.parent, r))
         for split, rec in r["splits"].items():
             by_method.setdefault(r["method"], {}).setdefault(split, []).append(rec["summary"])
     if other:
@@ -223,6 +228,48 @@ def aggregate(results_dir: Path, setup: dict) -> None:
     for lim in STOP_LIMITS:
         out += [f"## within {lim} stop(s)", "", to_markdown(paper_comparison_table(tests, lim))]
     (results_dir / "table2.md").write_text("\n".join(out))
+    scene_reports(results_dir, kept, note)
+
+
+def scene_reports(results_dir: Path, kept: list[tuple[Path, dict]], note: str) -> None:
+    """per_scene.md (val and test SR@1 of every scene, mean ± std over seeds, per method)
+    and paired.md (each method's paired difference from the baseline on the same episodes,
+    over the seeds both have) from the results that hold them (evaluated since session 10)."""
+    scene_rows, paired_rows = [], []
+    rooms = dict.fromkeys(r["room_type"] for _, r in kept)
+    for room in rooms:
+        runs = sorted(((r["method"], r["train_seed"], d, r) for d, r in kept if r["room_type"] == room),
+                      key=lambda x: (method_order(x[0]), x[1]))
+        for split in ("val", "test"):
+            by_method = {}
+            for method, _, _, r in runs:
+                scenes = r["splits"].get(split, {}).get("per_scene")
+                if scenes:
+                    by_method.setdefault(method, []).append(scenes)
+            if by_method:
+                scene_rows += [f"## {room_label(room)}, {split}", "", to_markdown(per_scene_table(by_method))]
+            records = {(m, seed): d / episode_records.FILE_NAME for m, seed, d, r in runs
+                       if split in r["splits"] and (d / episode_records.FILE_NAME).is_file()}
+            base = {seed: path for (m, seed), path in records.items() if m == "baseline"}
+            for method in dict.fromkeys(m for m, _ in records if m != "baseline"):
+                seeds = sorted(seed for m, seed in records if m == method and seed in base)
+                if not seeds:
+                    continue
+                diff = episode_records.paired([episode_records.read(records[method, s]) for s in seeds],
+                                              [episode_records.read(base[s]) for s in seeds], split)
+                paired_rows.append([room_label(room), split, method, ",".join(map(str, seeds))]
+                                   + [f"{diff[k]['mean']:+.1f} ({diff[k]['ci95'][0]:+.1f}, {diff[k]['ci95'][1]:+.1f})"
+                                      for k in ("SR@1", "SPL@1", "SR@inf")])
+    if scene_rows:
+        (results_dir / "per_scene.md").write_text("\n".join(
+            ["# SR@1 per scene (mean ± std over seeds, %) on the fixed val and test episodes", "", note, ""]
+            + scene_rows))
+    if paired_rows:
+        header = ["Room", "split", "method", "seeds", "SR@1", "SPL@1", "SR@inf"]
+        (results_dir / "paired.md").write_text("\n".join(
+            ["# Each method minus the baseline on the same episodes (percentage points, bootstrap 95% CI)",
+             "", note, "", "Each episode's outcome is its mean over the seeds both methods have; the "
+             "interval resamples episodes.", "", to_markdown([header] + paired_rows)]))
     print(f"wrote {results_dir / 'table1.md'} and {results_dir / 'table2.md'}")
 
 

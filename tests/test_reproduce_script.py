@@ -63,6 +63,12 @@ def test_reproduce_paper_tiny(tmp_path, monkeypatch):
     table1 = (tmp_path / "results" / "table1.md").read_text()
     assert "Seeds per cell: 1" in table1 and "±" not in table1.split("\n", 3)[3]  # one seed: no spread
     assert "Agent physics: planar" in table1 and results["physics"] == "planar"
+    # Per scene and per episode: every val and test scene, and referencing beside the baseline.
+    per_scene = (tmp_path / "results" / "per_scene.md").read_text()
+    assert "## Kitchen, test" in per_scene and "| Scene | baseline SR@1 | referencing SR@1 | episodes |" in per_scene
+    assert all(f"| kitchen_{i} |" in per_scene for i in range(21, 31))
+    paired = (tmp_path / "results" / "paired.md").read_text()
+    assert "| Kitchen | val | referencing | 1 |" in paired and "| Kitchen | test | referencing | 1 |" in paired
 
 
 def test_batches_and_commands(tmp_path):

@@ -5,6 +5,7 @@ and a checkpoint refused by a run of another configuration."""
 import json
 import shutil
 
+import numpy as np
 import pytest
 
 from gesjax import evaluate, train
@@ -76,6 +77,18 @@ def test_evaluation_is_repeatable_and_checks_the_config(runs, evaluated):
     results = json.loads((evaluated / "results.json").read_text())
     assert results["splits"]["val"]["episodes"] == 5  # kitchen val: scenes 21-25, one each
     assert "| Kitchen |" in (evaluated / "table2.md").read_text()
+    # Each episode's outcome is recorded, the same both times, and adds up to the tables.
+    from gesjax import episode_records
+    records = episode_records.read(evaluated / "episodes.npz")
+    again = episode_records.read(root / "e2" / "episodes.npz")
+    assert all(np.array_equal(records[k], again[k]) for k in episode_records.KEYS)
+    assert records["scene"].tolist() == [f"kitchen_{i}" for i in range(21, 26)]
+    kitchen, scenes = results["splits"]["val"]["summary"]["kitchen"], results["splits"]["val"]["per_scene"]
+    for k, limit in enumerate(("1", "2", "3", "inf")):
+        assert 100 * records["success"][:, k].mean() == pytest.approx(kitchen[limit]["SR"])
+        assert np.mean([scenes[s][limit]["SR"] for s in scenes]) == pytest.approx(kitchen[limit]["SR"])
+        assert 100 * records["spl"][:, k].astype(float).mean() == pytest.approx(kitchen[limit]["SPL"], abs=0.05)
+    assert (records["steps"] >= 1).all() and (records["steps"] <= 100).all()
 
     other = root / "other"
     shutil.copytree(straight, other)
