@@ -7,8 +7,9 @@ Writes, under ``--out`` (default ``RUN_DIR/eval``): ``table1.{md,csv}`` (SR/SPL 
 each split, the layout of the paper's Table 1), ``table2.{md,csv}`` (test — or the last split
 given — within the first 1, 2, 3 and unlimited stops, the paper's Table 2),
 ``results.json`` (every number, per split, room type and scene) and ``episodes.npz`` (each
-episode's outcome, ``gesjax.episode_records``: runs pair up episode by episode). The episodes are the saved
-evaluation sets and the policy samples from a fixed key, so repeated runs agree exactly.
+episode's outcome, ``gesjax.episode_records``: runs pair up episode by episode). The
+episodes are the saved evaluation sets and the policy samples from a fixed key, so repeated
+runs agree exactly.
 """
 
 from __future__ import annotations

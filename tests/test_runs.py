@@ -4,7 +4,10 @@ import json
 
 import pytest
 
-from gesjax.runs import MetricsLog, format_duration, read_config, run_name, write_json_atomic
+import numpy as np
+
+from gesjax.runs import (MetricsLog, format_duration, read_config, run_name, write_json_atomic,
+                        write_npz_atomic)
 
 
 def test_run_name_is_cleanrl_style():
@@ -23,6 +26,21 @@ def test_config_roundtrip_and_errors(tmp_path):
     (tmp_path / "config.json").write_text("{broken")
     with pytest.raises(ValueError, match="not valid JSON"):
         read_config(tmp_path)
+
+
+def test_a_failed_write_leaves_the_old_file_and_no_temporary(tmp_path):
+    path = tmp_path / "episodes.npz"
+    write_npz_atomic(path, {"success": np.array([1, 0, 1], np.uint8)})
+    with pytest.raises(TypeError):
+        write_json_atomic(tmp_path / "config.json", {"bad": object()})
+    class FailsMidWrite:  # the second array fails after the first is in the temporary file
+        def __array__(self, *args, **kwargs):
+            raise RuntimeError("disk full")
+    with pytest.raises(RuntimeError, match="disk full"):
+        write_npz_atomic(path, {"success": np.array([1, 0], np.uint8), "bad": FailsMidWrite()})
+    with np.load(path) as z:
+        assert z.files == ["success"] and z["success"].tolist() == [1, 0, 1]
+    assert not (tmp_path / "config.json").exists() and not list(tmp_path.glob(".*tmp*"))
 
 
 def test_metrics_log_truncates_rows_past_a_checkpoint(tmp_path):
