@@ -18,9 +18,10 @@ come back even when checkpoints are too big to. Then ``--results-dir/table1.md``
 unlimited stops, beside the paper's published numbers) are rebuilt from every result there
 under the chosen setup, with ``per_scene.md`` (val and test SR@1 of each scene) and
 ``paired.md`` (each method minus the baseline on the same episodes, with a 95% interval)
-from the runs' per-scene numbers and ``episodes.npz`` records: ``--physics`` and the gesture input the flags after ``--`` choose
-(``--gesture-encoder``, ``--no-centre-gestures``: by default gestures are centred). A table
-never mixes setups; results of another setup are left in place and retrained, never counted.
+from the runs' per-scene numbers and ``episodes.npz`` records. ``--physics`` and the flags
+after ``--`` choose the setup (``--gesture-encoder``, ``--no-centre-gestures``: by default
+gestures are centred). A table never mixes setups; results of another setup are left in
+place and retrained, never counted.
 """
 
 from __future__ import annotations
@@ -228,6 +229,7 @@ def aggregate(results_dir: Path, setup: dict) -> None:
     for lim in STOP_LIMITS:
         out += [f"## within {lim} stop(s)", "", to_markdown(paper_comparison_table(tests, lim))]
     (results_dir / "table2.md").write_text("\n".join(out))
+    print(f"wrote {results_dir / 'table1.md'} and {results_dir / 'table2.md'}")
     scene_reports(results_dir, kept, note)
 
 
@@ -236,30 +238,19 @@ def scene_reports(results_dir: Path, kept: list[tuple[Path, dict]], note: str) -
     and paired.md (each method's paired difference from the baseline on the same episodes,
     over the seeds both have) from the results that hold them (evaluated since session 10)."""
     scene_rows, paired_rows = [], []
-    rooms = dict.fromkeys(r["room_type"] for _, r in kept)
-    for room in rooms:
+    for room in dict.fromkeys(r["room_type"] for _, r in kept):
         runs = sorted(((r["method"], r["train_seed"], d, r) for d, r in kept if r["room_type"] == room),
                       key=lambda x: (method_order(x[0]), x[1]))
         for split in ("val", "test"):
             by_method = {}
             for method, _, _, r in runs:
-                scenes = r["splits"].get(split, {}).get("per_scene")
-                if scenes:
-                    by_method.setdefault(method, []).append(scenes)
+                if r["splits"].get(split, {}).get("per_scene"):
+                    by_method.setdefault(method, []).append(r["splits"][split]["per_scene"])
             if by_method:
                 scene_rows += [f"## {room_label(room)}, {split}", "", to_markdown(per_scene_table(by_method))]
-            records = {(m, seed): d / episode_records.FILE_NAME for m, seed, d, r in runs
+            records = {(m, seed): episode_records.read(d / episode_records.FILE_NAME) for m, seed, d, r in runs
                        if split in r["splits"] and (d / episode_records.FILE_NAME).is_file()}
-            base = {seed: path for (m, seed), path in records.items() if m == "baseline"}
-            for method in dict.fromkeys(m for m, _ in records if m != "baseline"):
-                seeds = sorted(seed for m, seed in records if m == method and seed in base)
-                if not seeds:
-                    continue
-                diff = episode_records.paired([episode_records.read(records[method, s]) for s in seeds],
-                                              [episode_records.read(base[s]) for s in seeds], split)
-                paired_rows.append([room_label(room), split, method, ",".join(map(str, seeds))]
-                                   + [f"{diff[k]['mean']:+.1f} ({diff[k]['ci95'][0]:+.1f}, {diff[k]['ci95'][1]:+.1f})"
-                                      for k in ("SR@1", "SPL@1", "SR@inf")])
+            paired_rows += baseline_differences(room, split, records)
     if scene_rows:
         (results_dir / "per_scene.md").write_text("\n".join(
             ["# SR@1 per scene (mean ± std over seeds, %) on the fixed val and test episodes", "", note, ""]
@@ -270,7 +261,28 @@ def scene_reports(results_dir: Path, kept: list[tuple[Path, dict]], note: str) -
             ["# Each method minus the baseline on the same episodes (percentage points, bootstrap 95% CI)",
              "", note, "", "Each episode's outcome is its mean over the seeds both methods have; the "
              "interval resamples episodes.", "", to_markdown([header] + paired_rows)]))
-    print(f"wrote {results_dir / 'table1.md'} and {results_dir / 'table2.md'}")
+        print(f"wrote {results_dir / 'per_scene.md'} and {results_dir / 'paired.md'}")
+
+
+def baseline_differences(room: str, split: str, records: dict[tuple[str, int], dict]) -> list[list[str]]:
+    """paired.md rows of one room and split: each method minus the baseline over the seeds
+    both have (``records``: {(method, seed): episode records}). A pair evaluated on other
+    episodes (another --episodes-per-scene) is left out, with a line saying so."""
+    base = {seed: rec for (m, seed), rec in records.items() if m == "baseline"}
+    rows = []
+    for method in dict.fromkeys(m for m, _ in records if m != "baseline"):
+        seeds = sorted(seed for m, seed in records if m == method and seed in base)
+        if not seeds:
+            continue
+        try:
+            diff = episode_records.paired([records[method, s] for s in seeds], [base[s] for s in seeds], split)
+        except ValueError as e:
+            print(f"paired.md: {room} {split} {method} left out: {e}")
+            continue
+        rows.append([room_label(room), split, method, ",".join(map(str, seeds))]
+                    + [f"{diff[k]['mean']:+.1f} ({diff[k]['ci95'][0]:+.1f}, {diff[k]['ci95'][1]:+.1f})"
+                       for k in ("SR@1", "SPL@1", "SR@inf")])
+    return rows
 
 
 def main(argv=None) -> int:
