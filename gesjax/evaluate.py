@@ -20,7 +20,7 @@ from pathlib import Path
 
 from gesjax.analysis.loading import EXPORT_NAME, RunLoadError, checkpoint_of, read_params
 from gesjax import episode_records
-from gesjax.evaluation import SplitsEvaluator, summarize_metrics
+from gesjax.evaluation import SplitsEvaluator
 from gesjax.experiment import (CHECKPOINT_NAME, config_from_dict, enable_compilation_cache,
                                policy_config, run_config_record)
 from gesjax.nn.policy import make_policy
@@ -129,7 +129,7 @@ def main(argv=None) -> int:
                Path(args.out_root) / run_dir.name if args.out_root else run_dir / "eval")
         metrics = evaluate.episode_metrics(params, cfg.method)
         records = episode_records.from_metrics(metrics, evaluate.env.scenes.names)
-        summaries = {split: summarize_metrics(m, evaluate.room_of_scene) for split, m in metrics.items()}
+        summaries = evaluate.summaries(metrics)
         write_tables(out, summaries, records, splits, limits, cfg, ckpt, args)
     return 0
 

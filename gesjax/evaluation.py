@@ -204,9 +204,12 @@ class SplitsEvaluator:
         metrics = self.run(params, method)
         return {split: {k: v[self.label == split] for k, v in metrics.items()} for split in self.splits}
 
+    def summaries(self, metrics_by_split: dict[str, dict[str, np.ndarray]]) -> dict:
+        """{split: summary} of ``episode_metrics``' output."""
+        return {split: summarize_metrics(m, self.room_of_scene) for split, m in metrics_by_split.items()}
+
     def __call__(self, params, method=None) -> dict:
-        return {split: summarize_metrics(m, self.room_of_scene)
-                for split, m in self.episode_metrics(params, method).items()}
+        return self.summaries(self.episode_metrics(params, method))
 
 
 def summarize_metrics(metrics: dict[str, np.ndarray], room_of_scene) -> dict:
