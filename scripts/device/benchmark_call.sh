@@ -1,0 +1,23 @@
+#!/usr/bin/env bash
+# One device command of benchmark measurements left open by the issues: the env at 224x224
+# (the paper's resolution) under planar physics, and end-to-end training in float32 against
+# bfloat16 with the space-to-depth CNNs. Results (JSON + markdown naming the GPU) and a stamped
+# log go to $OUT. Needs .whl/site.tgz (make_site_bundle.sh). Example:
+#   LIMIT=400 bash scripts/device/benchmark_call.sh
+# Afterwards, here: copy $OUT/results/* into benchmarks/results/<gpu>/.
+set -u -o pipefail
+T0=$(date +%s)
+: "${OUT:=device_out}" "${LIMIT:=400}" "${ENV_ARGS:=--num-envs 4096 8192 --resolutions 224 --physics planar --no-peers --steps 10 --repeats 2}" \
+  "${TRAIN_ARGS:=--num-envs 2048 --compute-dtype float32 bfloat16 --cnn-impl space_to_depth --chunks 2}"
+mkdir -p "$OUT/results"
+mkdir -p /tmp/site && tar xzf .whl/site.tgz -C /tmp/site && export PYTHONPATH=$PWD:/tmp/site || exit 1
+export PYTHONUNBUFFERED=1
+nvidia-smi --query-gpu=name,memory.total --format=csv,noheader
+stamp() { while IFS= read -r line; do echo "[$(( $(date +%s) - T0 ))s] $line"; done; }
+left() { echo $((LIMIT - 20 - $(date +%s) + T0)); }
+# shellcheck disable=SC2086  # the *_ARGS are word lists
+timeout "$(( $(left) / 2 ))" python3 -u benchmarks/env_throughput.py $ENV_ARGS --out-dir "$OUT/results" 2>&1 | stamp | tee "$OUT/log.txt"
+# shellcheck disable=SC2086
+timeout "$(left)" python3 -u benchmarks/train_throughput.py $TRAIN_ARGS --out "$OUT/results/train_throughput" 2>&1 | stamp | tee -a "$OUT/log.txt"
+ls -la "$OUT/results"
+echo "total $(( $(date +%s) - T0 )) s"
