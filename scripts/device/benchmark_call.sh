@@ -10,10 +10,8 @@ T0=$(date +%s)
 : "${OUT:=device_out}" "${LIMIT:=400}" "${ENV_ARGS:=--num-envs 4096 8192 --resolutions 224 --physics planar --no-peers --steps 10 --repeats 2}" \
   "${TRAIN_ARGS:=--num-envs 2048 --compute-dtype float32 bfloat16 --cnn-impl space_to_depth --chunks 2}"
 mkdir -p "$OUT/results"
-mkdir -p /tmp/site && tar xzf .whl/site.tgz -C /tmp/site && export PYTHONPATH=$PWD:/tmp/site || exit 1
-export PYTHONUNBUFFERED=1
+source "$(dirname "$0")/common.sh"
 nvidia-smi --query-gpu=name,memory.total --format=csv,noheader
-stamp() { while IFS= read -r line; do echo "[$(( $(date +%s) - T0 ))s] $line"; done; }
 left() { echo $((LIMIT - 20 - $(date +%s) + T0)); }
 # shellcheck disable=SC2086  # the *_ARGS are word lists
 timeout "$(( $(left) / 2 ))" python3 -u benchmarks/env_throughput.py $ENV_ARGS --out-dir "$OUT/results" 2>&1 | stamp | tee "$OUT/log.txt"

@@ -14,8 +14,8 @@ set -u -o pipefail
 T0=$(date +%s)
 : "${OUT:=device_out}" "${LIMIT:=585}" "${ROOM:=kitchen}" "${METHODS:?}" "${SEEDS:?}"
 mkdir -p "$OUT"
-mkdir -p /tmp/site && tar xzf .whl/site.tgz -C /tmp/site && export PYTHONPATH=$PWD:/tmp/site || exit 1
-export GESJAX_CACHE_DIR=$PWD/.jaxcache PYTHONUNBUFFERED=1
+source "$(dirname "$0")/common.sh"
+export GESJAX_CACHE_DIR=$PWD/.jaxcache
 mkdir -p "$GESJAX_CACHE_DIR"
 nvidia-smi --query-gpu=name,memory.total --format=csv,noheader
 cached_before=$(ls "$GESJAX_CACHE_DIR" | wc -l)
@@ -24,7 +24,7 @@ echo "budget for training and evaluation: $budget s"
 # shellcheck disable=SC2086  # METHODS and SEEDS are word lists
 timeout "$budget" python3 -u scripts/reproduce_paper.py --rooms "$ROOM" --methods $METHODS --seeds $SEEDS \
   --method-batch 0 --seed-batch 0 --runs-dir runs_dev --results-dir res_dev ${EXTRA:-} 2>&1 \
-  | while IFS= read -r line; do echo "[$(( $(date +%s) - T0 ))s] $line"; done | tee "$OUT/log.txt"
+  | stamp | tee "$OUT/log.txt"
 echo "training and evaluation ended at $(( $(date +%s) - T0 )) s"
 rm -rf meta
 for run in runs_dev/*/; do
