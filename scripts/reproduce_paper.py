@@ -241,6 +241,8 @@ def scene_reports(results_dir: Path, kept: list[tuple[Path, dict]], note: str) -
     for room in dict.fromkeys(r["room_type"] for _, r in kept):
         runs = sorted(((r["method"], r["train_seed"], d, r) for d, r in kept if r["room_type"] == room),
                       key=lambda x: (method_order(x[0]), x[1]))
+        stored = {(m, seed): episode_records.read(d / episode_records.FILE_NAME) for m, seed, d, _ in runs
+                  if (d / episode_records.FILE_NAME).is_file()}
         for split in ("val", "test"):
             by_method = {}
             for method, _, _, r in runs:
@@ -248,8 +250,8 @@ def scene_reports(results_dir: Path, kept: list[tuple[Path, dict]], note: str) -
                     by_method.setdefault(method, []).append(r["splits"][split]["per_scene"])
             if by_method:
                 scene_rows += [f"## {room_label(room)}, {split}", "", to_markdown(per_scene_table(by_method))]
-            records = {(m, seed): episode_records.read(d / episode_records.FILE_NAME) for m, seed, d, r in runs
-                       if split in r["splits"] and (d / episode_records.FILE_NAME).is_file()}
+            records = {(m, seed): stored[m, seed] for m, seed, _, r in runs
+                       if split in r["splits"] and (m, seed) in stored}
             paired_rows += baseline_differences(room, split, records)
     if scene_rows:
         (results_dir / "per_scene.md").write_text("\n".join(
