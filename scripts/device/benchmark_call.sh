@@ -4,6 +4,7 @@
 # bfloat16 with the space-to-depth CNNs. Results (JSON + markdown naming the GPU) and a stamped
 # log go to $OUT. Needs .whl/site.tgz (make_site_bundle.sh). Example:
 #   LIMIT=400 bash scripts/device/benchmark_call.sh
+# ENV_ARGS=skip or TRAIN_ARGS=skip leaves that benchmark out (the other gets the whole limit).
 # Afterwards, here: copy $OUT/results/* into benchmarks/results/<gpu>/.
 set -u -o pipefail
 T0=$(date +%s)
@@ -13,9 +14,10 @@ mkdir -p "$OUT/results"
 source "$(dirname "$0")/common.sh"
 nvidia-smi --query-gpu=name,memory.total --format=csv,noheader
 left() { echo $((LIMIT - 20 - $(date +%s) + T0)); }
+share=2; [ "$TRAIN_ARGS" = skip ] && share=1
 # shellcheck disable=SC2086  # the *_ARGS are word lists
-timeout "$(( $(left) / 2 ))" python3 -u benchmarks/env_throughput.py $ENV_ARGS --out-dir "$OUT/results" 2>&1 | stamp | tee "$OUT/log.txt"
+[ "$ENV_ARGS" = skip ] || timeout "$(( $(left) / share ))" python3 -u benchmarks/env_throughput.py $ENV_ARGS --out-dir "$OUT/results" 2>&1 | stamp | tee -a "$OUT/log.txt"
 # shellcheck disable=SC2086
-timeout "$(left)" python3 -u benchmarks/train_throughput.py $TRAIN_ARGS --out "$OUT/results/train_throughput" 2>&1 | stamp | tee -a "$OUT/log.txt"
+[ "$TRAIN_ARGS" = skip ] || timeout "$(left)" python3 -u benchmarks/train_throughput.py $TRAIN_ARGS --out "$OUT/results/train_throughput" 2>&1 | stamp | tee -a "$OUT/log.txt"
 ls -la "$OUT/results"
 echo "total $(( $(date +%s) - T0 )) s"
