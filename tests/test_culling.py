@@ -104,3 +104,22 @@ def test_budgets_follow_the_fraction(env):
         assert budget == (0 if width == 0 else max(1, -(-width // 2)))
     with pytest.raises(ValueError, match="cull fraction"):
         culling.StripCuller(env.caster, env.plan, 0.0)
+
+
+def test_candidate_counts_say_which_strips_overflow(env, full_cast):
+    """A strip is recast exactly when one of its groups has more candidates than the
+    group's budget, so the counts tell what a cull fraction costs before it runs."""
+    culler = culling.StripCuller(env.caster, env.plan, 0.2)
+    (geom, x, y, yaw, plan), _ = full_cast
+    counts = jax.jit(jax.vmap(culler.candidate_counts, in_axes=(0, 0, 0, 0, None, 0)),
+                     static_argnums=4)(geom, x, y, yaw, RES, plan)
+    _, overflow = jax.jit(jax.vmap(culler.culled_strip_keys, in_axes=(0, 0, 0, 0, None, 0)),
+                          static_argnums=4)(geom, x, y, yaw, RES, plan)
+    over = np.zeros(overflow.shape, bool)
+    for group, count in counts.items():
+        assert count.shape == overflow.shape
+        assert np.all(np.asarray(count) <= plan[group].shape[-1])
+        over |= np.asarray(count) > culler.budget[group]
+    np.testing.assert_array_equal(over, np.asarray(overflow))
+    assert 0 < over.mean() < 1
+    assert np.asarray(counts["yaw_box"]).max() > 0

@@ -85,18 +85,25 @@ class StripCuller:
         self.budget = {g: max(1, math.ceil(fraction * plan[g].shape[-1])) if plan[g].shape[-1]
                        else 0 for g in GROUPS}
 
+    @staticmethod
+    def _candidates(geom: SceneGeometry, frame, radius, plan, group, u_strip, v):
+        """(geom ids int32[W], bool[W]): a group's plan row and which of its own geoms meet
+        one strip's view pyramid."""
+        idx = jnp.asarray(plan[group])
+        own = jnp.arange(idx.shape[0]) < plan[count_key(group)]
+        return idx, own & in_pyramid(geom.xpos[idx] - frame.origin, radius[idx], frame,
+                                     u_strip[0], u_strip[-1], v[-1], v[0])
+
     def _strip_lists(self, geom: SceneGeometry, frame, radius, plan, u_strip, v):
         """{group: (geom ids, valid)} of one strip's candidates, and whether any group had
         more than its budget."""
         lists, overflow = {}, jnp.zeros((), bool)
         for g in GROUPS:
-            idx, budget = jnp.asarray(plan[g]), self.budget[g]
+            budget = self.budget[g]
             if budget == 0:
-                lists[g] = (idx, None)
+                lists[g] = (jnp.asarray(plan[g]), None)
                 continue
-            own = jnp.arange(idx.shape[0]) < plan[count_key(g)]
-            hit = own & in_pyramid(geom.xpos[idx] - frame.origin, radius[idx], frame,
-                                   u_strip[0], u_strip[-1], v[-1], v[0])
+            idx, hit = self._candidates(geom, frame, radius, plan, g, u_strip, v)
             count = jnp.sum(hit.astype(jnp.int32))
             pick = jnp.nonzero(hit, size=budget, fill_value=0)[0]
             lists[g] = (idx[pick], jnp.arange(budget) < count)
@@ -105,6 +112,21 @@ class StripCuller:
 
     def _radius(self, geom: SceneGeometry):
         return bounding_radius(self.caster.geom_type, geom.size) + CULL_MARGIN
+
+    def candidate_counts(self, geom: SceneGeometry, x, y, yaw, resolution: int, plan) -> dict:
+        """{group: int32[S]}: how many of one image's geoms of each group meet each strip's
+        view pyramid (what a cull fraction's budget must hold for the strip not to be recast);
+        groups with an empty plan are left out."""
+        frame = camera.camera_frame(x, y, yaw)
+        _, v = camera.pixel_offsets(resolution)
+        radius = self._radius(geom)
+        groups = [g for g in GROUPS if plan[g].shape[-1]]
+
+        def strip(u_strip):
+            return {g: jnp.sum(self._candidates(geom, frame, radius, plan, g, u_strip, v)[1]
+                               .astype(jnp.int32)) for g in groups}
+
+        return jax.vmap(strip)(jnp.asarray(strip_offsets(resolution)))
 
     def culled_strip_keys(self, geom: SceneGeometry, x, y, yaw, resolution: int, plan):
         """One image's strip keys int32[S, R, STRIP_WIDTH], each strip against its culled
