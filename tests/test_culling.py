@@ -57,40 +57,6 @@ def test_sphere_on_any_ray_of_a_strip_is_kept_and_one_behind_is_culled():
     assert not np.asarray(out).any()
 
 
-def _yaw_xmat(yaw):
-    c, s = np.cos(yaw), np.sin(yaw)
-    return np.stack([c, -s, 0 * c, s, c, 0 * c, 0 * c, 0 * c, 1 + 0 * c], -1)
-
-
-def test_box_on_any_ray_of_a_strip_is_kept_and_a_thin_wall_beside_it_is_culled():
-    """A box that one ray of the strip reaches is kept, whatever its rotation; a tall thin
-    wall whose bounding sphere reaches into the strip, though the wall does not, is culled."""
-    rng = np.random.default_rng(1)
-    frame = camera.camera_frame(0.5, 1.0, -1.2)
-    u = culling.strip_offsets(64)[5]
-    _, v = camera.pixel_offsets(64)
-    us, vs, ts = rng.choice(u, 500), rng.choice(v, 500), rng.uniform(0.05, 9.0, 500)
-    dirs = (frame.forward[None] + us[:, None] * frame.right[None] + vs[:, None] * frame.up[None])
-    size = rng.uniform(0.01, 1.0, (500, 3))
-    xmat = _yaw_xmat(rng.uniform(-np.pi, np.pi, 500))
-    corner = rng.choice([-0.99, 0.99], (500, 3)) * size        # a point inside the box, local
-    centres = ts[:, None] * dirs - np.einsum("kij,kj->ki", xmat.reshape(-1, 3, 3), corner)
-    keep = culling.box_in_pyramid(jnp.asarray(centres, jnp.float32), jnp.asarray(xmat, jnp.float32),
-                                  jnp.asarray(size, jnp.float32), frame, u[0], u[-1], v[-1], v[0])
-    assert np.asarray(keep).all()
-    # A wall 0.05 m thick and 2.5 m tall, its face along the strip's left edge, 0.2 m outside it.
-    edge = np.asarray(frame.forward + u[0] * frame.right)
-    normal = np.asarray(frame.right - u[0] * frame.forward) / np.sqrt(1 + u[0] ** 2)
-    centre = 4.0 * edge - (0.2 + 0.025) * normal + np.array([0.0, 0.0, -0.25])
-    yaw = np.arctan2(edge[1], edge[0])
-    wall = [jnp.asarray(a[None], jnp.float32) for a in (centre, _yaw_xmat(np.array(yaw)),
-                                                        np.array([0.5, 0.025, 1.25]))]
-    bounds = (u[0], u[-1], v[-1], v[0])
-    assert not bool(culling.box_in_pyramid(*wall, frame, *bounds)[0])
-    radius = culling.bounding_radius(culling.BOX, wall[2])
-    assert bool(culling.in_pyramid(wall[0], radius, frame, *bounds)[0])
-
-
 @pytest.fixture(scope="module")
 def full_cast(env, states):
     """(geom, x, y, yaw, plan) of the states' views and their unculled keys (the reference

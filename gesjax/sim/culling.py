@@ -18,8 +18,7 @@ import numpy as np
 
 from gesjax.selected import map_selected
 from gesjax.sim import camera
-from gesjax.sim.raycast import (BOX, CAPSULE, GROUP_TYPE, GROUPS, SPHERE, Caster, SceneGeometry,
-                               count_key)
+from gesjax.sim.raycast import BOX, CAPSULE, GROUPS, SPHERE, Caster, SceneGeometry, count_key
 
 STRIP_WIDTH = 8
 #: Whole env steps/s at 64x64, cull fraction 0.5 against none (benchmarks/results): 2-core CPU
@@ -72,25 +71,6 @@ def in_pyramid(rel, radius, frame, u_lo, u_hi, v_lo, v_hi):
     return inside(u_lo, u_hi, b) & inside(v_lo, v_hi, w)
 
 
-def box_in_pyramid(rel, xmat, size, frame, u_lo, u_hi, v_lo, v_hi, margin=CULL_MARGIN):
-    """bool[K]: boxes (centres ``rel`` [K, 3] relative to the camera, rotations ``xmat``
-    [K, 9] row-major, half-extents ``size`` [K, 3]) not wholly outside one of the four side
-    planes of the pyramid that ``in_pyramid`` tests. Each plane's test is exact for a box (its
-    farthest corner along the plane's normal), so a tall, thin wall is kept only by the strips
-    its footprint reaches, where its bounding sphere would reach several more."""
-    axes = xmat.reshape(-1, 3, 3)                 # column j: the box's local axis j in the world
-    a, b, w = (jnp.sum(rel * axis, axis=-1) for axis in (frame.forward, frame.right, frame.up))
-    pf, pr, pu = (jnp.sum(axes * axis[None, :, None], axis=1) for axis in
-                  (frame.forward, frame.right, frame.up))
-
-    def keep(centre, along, offset):   # the farthest corner along the plane's inward normal
-        reach = jnp.sum(size * jnp.abs(along), axis=-1)
-        return centre + reach >= -margin * jnp.sqrt(1.0 + offset * offset)
-
-    return (keep(b - u_lo * a, pr - u_lo * pf, u_lo) & keep(u_hi * a - b, u_hi * pf - pr, u_hi)
-            & keep(v_hi * a - w, v_hi * pf - pu, v_hi) & keep(w - v_lo * a, pu - v_lo * pf, v_lo))
-
-
 class StripCuller:
     """Culls and casts with one ``Caster`` and its per-scene ``plan``. ``fraction``: each
     group's budget per strip, as a fraction of the plan's width for that group (at least 1).
@@ -111,10 +91,8 @@ class StripCuller:
         one strip's view pyramid."""
         idx = jnp.asarray(plan[group])
         own = jnp.arange(idx.shape[0]) < plan[count_key(group)]
-        rel, bounds = geom.xpos[idx] - frame.origin, (u_strip[0], u_strip[-1], v[-1], v[0])
-        if GROUP_TYPE[group] == BOX:
-            return idx, own & box_in_pyramid(rel, geom.xmat[idx], geom.size[idx], frame, *bounds)
-        return idx, own & in_pyramid(rel, radius[idx], frame, *bounds)
+        return idx, own & in_pyramid(geom.xpos[idx] - frame.origin, radius[idx], frame,
+                                     u_strip[0], u_strip[-1], v[-1], v[0])
 
     def _strip_lists(self, geom: SceneGeometry, frame, radius, plan, u_strip, v):
         """{group: (geom ids, valid)} of one strip's candidates, and whether any group had

@@ -35,7 +35,7 @@ CAPSULE = int(mujoco.mjtGeom.mjGEOM_CAPSULE)
 ELLIPSOID = int(mujoco.mjtGeom.mjGEOM_ELLIPSOID)
 SUPPORTED_TYPES = {BOX: "box", SPHERE: "sphere", CAPSULE: "capsule", ELLIPSOID: "ellipsoid"}
 GROUPS = ("yaw_box", "box", "sphere", "capsule", "ellipsoid")
-GROUP_TYPE = {"yaw_box": BOX, "box": BOX, "sphere": SPHERE, "capsule": CAPSULE,
+_GROUP_TYPE = {"yaw_box": BOX, "box": BOX, "sphere": SPHERE, "capsule": CAPSULE,
                "ellipsoid": ELLIPSOID}
 _MINVAL = mujoco.mjMINVAL
 _MISS_KEY = np.int32(np.iinfo(np.int32).max)
