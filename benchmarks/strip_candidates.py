@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 from pathlib import Path
 
@@ -43,20 +42,20 @@ def strip_counts(env, episodes: int, seed: int) -> dict:
     return {g: np.asarray(c) for g, c in counts.items()}
 
 
-def summarise(counts: dict, widths: dict, fractions=FRACTIONS) -> dict:
-    """Per group: width, mean/p99/max count and overflow share per fraction; and per fraction
-    the share of strips recast (any group over its budget)."""
-    groups, recast = {}, {}
-    for f in fractions:
+def summarise(counts: dict, widths: dict, budgets: dict) -> dict:
+    """Per group: width, mean/p99/max count and overflow share per cull fraction; and per
+    fraction the share of strips recast (any group over its budget). ``budgets``: {fraction:
+    StripCuller.budget}."""
+    recast = {}
+    for f, budget in budgets.items():
         over = np.zeros(next(iter(counts.values())).shape, bool)
         for g, c in counts.items():
-            over |= c > max(1, math.ceil(f * widths[g]))
+            over |= c > budget[g]
         recast[str(f)] = float(over.mean())
-    for g, c in counts.items():
-        w = widths[g]
-        groups[g] = {"width": w, "mean": float(c.mean()), "p99": float(np.percentile(c, 99)),
-                     "max": int(c.max()),
-                     "overflow": {str(f): float(np.mean(c > max(1, math.ceil(f * w)))) for f in fractions}}
+    groups = {g: {"width": widths[g], "mean": float(c.mean()), "p99": float(np.percentile(c, 99)),
+                  "max": int(c.max()),
+                  "overflow": {str(f): float(np.mean(c > b[g])) for f, b in budgets.items()}}
+              for g, c in counts.items()}
     return {"groups": groups, "recast_share": recast}
 
 
@@ -89,15 +88,18 @@ def main(argv=None) -> dict:
     a = p.parse_args(argv)
 
     from gesjax.sim import EnvConfig, GesThorEnv
-    from gesjax.sim.culling import STRIP_WIDTH
+    from gesjax.sim.culling import STRIP_WIDTH, StripCuller
+    from gesjax.sim.raycast import GROUPS
 
     results = {"fractions": list(FRACTIONS), "episodes": a.episodes, "strip_width": STRIP_WIDTH,
                "by_resolution": {}}
     for res in a.resolutions:
         env = GesThorEnv(EnvConfig(room_type=a.room_type, split=a.split, resolution=res, num_envs=1))
         results["scenes"] = f"{a.split}/{a.room_type}, {len(env.scenes.names)} scenes"
-        widths = {g: int(v.shape[-1]) for g, v in env.plan.items() if not g.endswith("_count")}
-        results["by_resolution"][str(res)] = summarise(strip_counts(env, a.episodes, a.seed), widths)
+        widths = {g: int(env.plan[g].shape[-1]) for g in GROUPS}
+        budgets = {f: StripCuller(env.caster, env.plan, f).budget for f in FRACTIONS}
+        results["by_resolution"][str(res)] = summarise(strip_counts(env, a.episodes, a.seed),
+                                                       widths, budgets)
         print(json.dumps({str(res): results["by_resolution"][str(res)]["recast_share"]}), flush=True)
     out = Path(a.out)
     out.parent.mkdir(parents=True, exist_ok=True)
