@@ -14,6 +14,7 @@ program of ``gesjax.train --methods``): its env steps/s are all the runs' togeth
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import platform
 import time
@@ -23,7 +24,7 @@ import jax
 import numpy as np
 
 from gesjax.experiment import env_fns
-from gesjax.nn.policy import CNN_IMPLS, PolicyConfig, make_policy
+from gesjax.nn.policy import CNN_IMPLS, IMAGE_ENCODERS, PolicyConfig, make_policy
 from gesjax.ppo import PPOConfig, make_trainer
 from gesjax.ppo.seeds import SeedBatch
 from gesjax.sim import METHODS, EnvConfig, GesThorEnv
@@ -56,10 +57,11 @@ def rollout_seconds(trainer, ts, repeats: int = 3) -> float:
 
 
 def build(num_envs, resolution, num_steps, updates_per_chunk, method, room_type, gru_size,
-          compute_dtype, num_minibatches, batch_methods=None, cnn_impl="direct"):
+          compute_dtype, num_minibatches, batch_methods=None, cnn_impl="direct", image_encoder="separate"):
     env = GesThorEnv(EnvConfig(room_type=room_type, method=method, resolution=resolution,
                                num_envs=num_envs, batch_methods=batch_methods))
-    policy = make_policy(PolicyConfig(gru_size=gru_size, compute_dtype=compute_dtype, cnn_impl=cnn_impl))
+    policy = make_policy(PolicyConfig(gru_size=gru_size, compute_dtype=compute_dtype, cnn_impl=cnn_impl,
+                                      image_encoder=image_encoder))
     cfg = PPOConfig(num_envs=num_envs, num_steps=num_steps, num_updates_per_chunk=updates_per_chunk,
                     num_minibatches=num_minibatches, total_steps=10_000_000)
     return cfg, make_trainer(env_fns(env), policy, cfg)
@@ -68,12 +70,12 @@ def build(num_envs, resolution, num_steps, updates_per_chunk, method, room_type,
 def measure(num_envs: int, resolution: int, num_steps: int, chunks: int, updates_per_chunk: int,
             method: str, room_type: str, gru_size: int, compute_dtype: str,
             num_minibatches: int = 4, breakdown: bool = False, batch_methods=None,
-            cnn_impl: str = "direct") -> dict:
+            cnn_impl: str = "direct", image_encoder: str = "separate") -> dict:
     """One row; with ``batch_methods`` the runs of those methods train as one batch
     (``SeedBatch``, one program) and ``sps_*`` count all of their env steps together."""
     cfg, trainer = build(num_envs, resolution, num_steps, updates_per_chunk,
                          batch_methods[0] if batch_methods else method, room_type, gru_size,
-                         compute_dtype, num_minibatches, batch_methods, cnn_impl)
+                         compute_dtype, num_minibatches, batch_methods, cnn_impl, image_encoder)
     engine = trainer if not batch_methods else SeedBatch(
         trainer, [0] * len(batch_methods), env_args=[{"method": METHODS.index(m)} for m in batch_methods],
         labels=list(batch_methods))
@@ -99,7 +101,8 @@ def measure(num_envs: int, resolution: int, num_steps: int, chunks: int, updates
             "num_minibatches": num_minibatches,
             "updates_per_chunk": updates_per_chunk, "method": ",".join(batch_methods) if batch_methods else method,
             "runs": runs, "room_type": room_type,
-            "gru_size": gru_size, "compute_dtype": compute_dtype, "cnn_impl": cnn_impl, "init_s": init_s,
+            "gru_size": gru_size, "compute_dtype": compute_dtype, "cnn_impl": cnn_impl,
+            "image_encoder": image_encoder, "init_s": init_s,
             "compile_s": compile_s, "sps_median": float(np.median(sps)), "sps_all": sps,
             "seconds_per_10M_steps": 1e7 / float(np.median(sps)),
             "peak_memory_gb": peak_memory_gb()}
@@ -120,6 +123,9 @@ def main(argv=None) -> None:
     p.add_argument("--cnn-impl", nargs="+", default=["auto"], choices=CNN_IMPLS,
                    help="CNN implementation(s): auto (as training runs), direct and/or space_to_depth "
                         "(one row each, named by the implementation it ran)")
+    p.add_argument("--image-encoder", nargs="+", default=["separate"], choices=IMAGE_ENCODERS,
+                   help="image encoder(s): separate RGB and depth CNNs (the original's) and/or one "
+                        "RGB-D CNN (one row each)")
     p.add_argument("--num-minibatches", type=int, default=4)
     p.add_argument("--breakdown", action="store_true",
                    help="also time the rollout alone (the rest of an update is learning)")
@@ -135,14 +141,13 @@ def main(argv=None) -> None:
     rows = []
     for n in args.num_envs:
         for dtype in args.compute_dtype:
-            for impl in impls:
-                for methods in [None] + ([batch] if batch else []):
-                    row = measure(n, args.resolution, args.num_steps, args.chunks, args.updates_per_chunk,
-                                  args.method, args.room_type, args.gru_size, dtype,
-                                  args.num_minibatches, args.breakdown, methods, impl)
-                    print(json.dumps(row), flush=True)
-                    rows.append(row)
-                    write(Path(args.out), rows, args)  # after every row: a cut-off run keeps what it measured
+            for impl, images, methods in itertools.product(impls, args.image_encoder, [None] + ([batch] if batch else [])):
+                row = measure(n, args.resolution, args.num_steps, args.chunks, args.updates_per_chunk,
+                              args.method, args.room_type, args.gru_size, dtype,
+                              args.num_minibatches, args.breakdown, methods, impl, images)
+                print(json.dumps(row), flush=True)
+                rows.append(row)
+                write(Path(args.out), rows, args)  # after every row: a cut-off run keeps what it measured
 
 
 def write(out: Path, rows: list, args) -> None:
@@ -152,15 +157,16 @@ def write(out: Path, rows: list, args) -> None:
     out.with_suffix(".json").write_text(json.dumps(result, indent=2) + "\n")
     lines = [f"# Training throughput (recurrent PPO, {args.method}, {args.resolution}x{args.resolution} RGB-D)",
              "", f"Device: **{result['device']}** (jax {jax.__version__}). Steady state excludes compile.", "",
-             "| num_envs | runs | dtype | CNN | minibatches | env steps/s | 10M steps in | rollout alone steps/s "
+             "| num_envs | runs | dtype | CNN | images | minibatches | env steps/s | 10M steps in | rollout alone steps/s "
              "| learn s/update | compile (s) | peak GPU memory (GB) |",
-             "|---:|---|---|---|---:|---:|---:|---:|---:|---:|---:|"]
+             "|---:|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|"]
     for r in rows:
         mem = "–" if r["peak_memory_gb"] is None else f"{r['peak_memory_gb']:.1f}"
         roll = f"{r['rollout_sps']:,.0f}" if "rollout_sps" in r else "–"
         learn = f"{r['learn_s']:.2f}" if "learn_s" in r else "–"
         runs = "1" if r.get("runs", 1) == 1 else f"{r['runs']} ({r['method']})"
         lines.append(f"| {r['num_envs']} | {runs} | {r['compute_dtype']} | {r.get('cnn_impl', 'direct')} "
+                     f"| {r.get('image_encoder', 'separate')} "
                      f"| {r['num_minibatches']} "
                      f"| {r['sps_median']:,.0f} | {r['seconds_per_10M_steps']:.0f} s | {roll} | {learn} "
                      f"| {r['compile_s']:.1f} | {mem} |")

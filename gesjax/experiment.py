@@ -17,7 +17,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from gesjax.nn.policy import CNN_IMPLS, GESTURE_ENCODERS, PolicyConfig, make_policy
+from gesjax.nn.policy import CNN_IMPLS, GESTURE_ENCODERS, IMAGE_ENCODERS, PolicyConfig, make_policy
 from gesjax.ppo import PPOConfig, make_trainer
 from gesjax.ppo.env import EnvFns, quantize_obs
 from gesjax.ppo.seeds import check_seeds
@@ -73,6 +73,9 @@ class TrainConfig:
         "help": f"agent motion, one of {PHYSICS}: planar move-and-slide of the agent disk "
                 "(default: exact contacts, cheap), or MuJoCo MJX contact physics (the reference)"})
     compute_dtype: str = field(default="float32", metadata={"help": "float32 or bfloat16"})
+    image_encoder: str = field(default="separate", metadata={
+        "help": f"one of {IMAGE_ENCODERS}: separate RGB and depth CNNs (the original's structure), "
+                "or one CNN over the 4 stacked RGB-D channels (about half the convolution work)"})
     cnn_impl: str = field(default="auto", metadata={
         "help": f"how the CNNs' strided layers compute, one of {CNN_IMPLS}: the same function "
                 "each way; auto = space_to_depth on a GPU (faster there), direct elsewhere"})
@@ -120,6 +123,8 @@ def validate(cfg: TrainConfig) -> None:
         raise SystemExit(f"--physics: unknown physics {cfg.physics!r}; expected one of {', '.join(PHYSICS)}")
     if cfg.gesture_encoder not in GESTURE_ENCODERS:
         raise SystemExit(f"--gesture-encoder: expected one of {GESTURE_ENCODERS}, got {cfg.gesture_encoder!r}")
+    if cfg.image_encoder not in IMAGE_ENCODERS:
+        raise SystemExit(f"--image-encoder: expected one of {IMAGE_ENCODERS}, got {cfg.image_encoder!r}")
     if cfg.cnn_impl not in CNN_IMPLS:
         raise SystemExit(f"--cnn-impl: expected one of {CNN_IMPLS}, got {cfg.cnn_impl!r}")
     for name in ("total_steps", "num_envs", "num_steps", "num_epochs", "num_minibatches",
@@ -205,7 +210,7 @@ def env_config(cfg: TrainConfig, split: str = "train", num_envs: int | None = No
 def policy_config(cfg: TrainConfig) -> PolicyConfig:
     return PolicyConfig(gru_size=cfg.gru_size, gesture_encoder=cfg.gesture_encoder,
                         centre_gestures=cfg.centre_gestures, compute_dtype=cfg.compute_dtype,
-                        cnn_impl=cfg.cnn_impl)
+                        cnn_impl=cfg.cnn_impl, image_encoder=cfg.image_encoder)
 
 
 def ppo_config(cfg: TrainConfig) -> PPOConfig:
@@ -245,7 +250,8 @@ LEGACY_PHYSICS = "mjx"
 
 #: What a run whose config.json or results.json lacks one of these keys ran: each flag's
 #: value before the flag existed (or, for ``centre_gestures``, before its default changed).
-LEGACY_VALUES = {"physics": LEGACY_PHYSICS, "gesture_encoder": "flatten", "centre_gestures": False}
+LEGACY_VALUES = {"physics": LEGACY_PHYSICS, "gesture_encoder": "flatten", "centre_gestures": False,
+                 "image_encoder": "separate"}
 
 
 def run_config_record(cfg: TrainConfig) -> dict:
@@ -259,6 +265,8 @@ def run_config_record(cfg: TrainConfig) -> dict:
         record["physics"] = cfg.physics
     if cfg.centre_gestures:  # named only when on: records written before the flag still match
         record["centre_gestures"] = True
+    if cfg.image_encoder != LEGACY_VALUES["image_encoder"]:  # likewise
+        record["image_encoder"] = cfg.image_encoder
     return record
 
 

@@ -88,7 +88,8 @@ def requested_setup(physics: str, train_args: list[str]) -> dict:
 def setup_flags(setup: dict) -> str:
     """The gesjax.train flags of a setup, e.g. ``--physics planar --gesture-encoder flatten``."""
     return (f"--physics {setup['physics']} --gesture-encoder {setup['gesture_encoder']}"
-            + (" --centre-gestures" if setup["centre_gestures"] else " --no-centre-gestures"))
+            + (" --centre-gestures" if setup["centre_gestures"] else " --no-centre-gestures")
+            + f" --image-encoder {setup['image_encoder']}")
 
 
 def evaluated(results: Path, room: str, method: str, seed: int, setup: dict) -> bool:
@@ -206,7 +207,8 @@ def aggregate(results_dir: Path, setup: dict) -> None:
     by_method = {m: by_method[m] for m in sorted(by_method, key=method_order)}
     seeds = {len(v) for splits in by_method.values() for v in splits.values()}
     note = (f"Agent physics: {setup['physics']}. Gesture encoder: {setup['gesture_encoder']}, "
-            f"{'centred' if setup['centre_gestures'] else 'raw'} gestures. Seeds per cell:" 
+            f"{'centred' if setup['centre_gestures'] else 'raw'} gestures. Images: "
+            f"{'one RGB-D CNN' if setup['image_encoder'] == 'rgbd' else 'RGB and depth CNNs'}. Seeds per cell:" 
             f" {', '.join(map(str, sorted(seeds)))} (one seed shows no ± spread).")
     lines = ["# Table 1 layout: SR / SPL at 1 stop (mean ± std over seeds, %)", "", note, ""]
     for method, splits in by_method.items():

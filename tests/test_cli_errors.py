@@ -17,6 +17,7 @@ from gesjax import evaluate, train
     (["--gesture-encoder", "lstm"], "--gesture-encoder"),
     (["--physics", "bogus"], "--physics: unknown physics 'bogus'"),
     (["--cnn-impl", "winograd"], "--cnn-impl: expected one of"),
+    (["--image-encoder", "resnet18"], "--image-encoder: expected one of"),
     (["--gesture-bank", "no/such/bank.npz"], "--gesture-bank: no such file"),
 ])
 def test_train_rejects_bad_flags(argv, message, tmp_path):

@@ -135,3 +135,36 @@ def test_features_are_the_branches_in_order_then_collision(params):
     assert changed.size and changed.min() >= start and changed.max() < start + SMALL.pose_dim
     with pytest.raises(ValueError, match="unknown encoder branch 'lidar'"):
         policy_mod.encode_branch(enc, SMALL, obs, "lidar")
+
+
+def test_rgbd_encoder_is_one_cnn_over_stacked_channels_with_the_same_feature_width():
+    """image_encoder="rgbd": one CNN over the 4 stacked channels in place of the RGB and depth
+    CNNs; the features keep their width (so the GRU is unchanged), the image slice reacts to
+    both RGB and depth, and past the input layer it has one set of conv weights instead of two."""
+    cfg = dataclasses.replace(SMALL, image_encoder="rgbd")
+    params = init_policy(jax.random.PRNGKey(0), cfg)
+    enc = params["encoder"]
+    assert "rgb" not in enc and "depth" not in enc
+    assert enc["rgbd"]["convs"][0]["w"].shape[-2:] == (4, SMALL.cnn_channels[0])
+    assert enc["rgbd"]["out"]["w"].shape[1] == 2 * SMALL.image_dim
+    obs = _obs(jax.random.PRNGKey(2), (3,), 16)
+    features = policy_mod._encode(enc, cfg, obs)
+    assert features.shape == (3, SMALL.feature_dim) == (3, cfg.feature_dim)
+    image = slice(0, 2 * SMALL.image_dim)
+    for key in ("rgb", "depth"):
+        moved = policy_mod._encode(enc, cfg, dict(obs, **{key: 1.0 - obs[key]}))
+        changed = np.flatnonzero(np.any(np.asarray(moved != features), axis=0))
+        assert changed.size and changed.max() < image.stop, key
+    direct = policy_mod._cnn(enc["rgbd"], cfg, jnp.concatenate([obs["rgb"], obs["depth"]], -1), "x", 4)
+    np.testing.assert_array_equal(features[:, image], direct)
+    separate = init_policy(jax.random.PRNGKey(0), SMALL)["encoder"]
+    for later in range(1, len(SMALL.cnn_channels)):  # past the input layer: half the conv weights
+        assert 2 * enc["rgbd"]["convs"][later]["w"].size == (separate["rgb"]["convs"][later]["w"].size
+                                                              + separate["depth"]["convs"][later]["w"].size)
+    h, logits, value = jax.jit(lambda p, h, o, r: policy_mod.apply_step(p, cfg, h, o, r))(
+        params, initial_hidden(3, cfg), obs, jnp.ones(3, bool))
+    assert logits.shape == (3, 4) and np.all(np.isfinite(np.asarray(logits)))
+    with pytest.raises(ValueError, match="'depth' must be \\[N, H, W, 1\\]"):
+        policy_mod._encode(enc, cfg, dict(obs, depth=obs["rgb"]))
+    with pytest.raises(ValueError, match="image_encoder"):
+        PolicyConfig(image_encoder="resnet")

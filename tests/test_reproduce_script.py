@@ -163,8 +163,11 @@ def test_centred_or_temporal_gesture_runs_are_a_setup_of_their_own(tmp_path, cap
     raw = script.requested_setup("planar", ["--no-centre-gestures"])
     centred = script.requested_setup("planar", ["--eval-every", "0"])  # centring is the default
     temporal = script.requested_setup("planar", ["--gesture-encoder", "temporal"])
-    assert raw == {"physics": "planar", "gesture_encoder": "flatten", "centre_gestures": False}
+    rgbd = script.requested_setup("planar", ["--image-encoder", "rgbd"])
+    assert raw == {"physics": "planar", "gesture_encoder": "flatten", "centre_gestures": False,
+                   "image_encoder": "separate"}
     assert centred["centre_gestures"] and temporal["gesture_encoder"] == "temporal"
+    assert rgbd["image_encoder"] == "rgbd" and not script.evaluated(tmp_path, "kitchen", "baseline", 1, rgbd)
     assert script.evaluated(tmp_path, "kitchen", "referencing", 1, raw)
     assert not script.evaluated(tmp_path, "kitchen", "referencing", 1, centred)
     assert not script.evaluated(tmp_path, "kitchen", "referencing", 1, temporal)

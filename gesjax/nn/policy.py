@@ -1,6 +1,9 @@
 """The Ges-THOR policy: RGB and depth CNNs, target embedding, gesture encoder, human-pose MLP,
 collision input, concatenation, GRU, actor (4 logits) and critic.
 
+``PolicyConfig.image_encoder="rgbd"`` swaps the two image CNNs for one CNN over the four stacked
+RGB-D channels (a faster learner, not the original's structure; the GRU input keeps its width).
+
 Every method (baseline, referencing, intervention) uses this one architecture; an input the
 method does not have is fed as zeros by the env. Observations are a dict with keys
 rgb float[N, H, W, 3], depth float[N, H, W, 1], target int[N], gesture float[N, 100, 95],
@@ -21,6 +24,7 @@ from gesjax.nn.recurrent import RecurrentPolicy
 OBS_KEYS = ("rgb", "depth", "target", "gesture", "human_pose", "collision")
 GESTURE_ENCODERS = ("flatten", "temporal")
 CNN_IMPLS = ("auto", "direct", "space_to_depth")
+IMAGE_ENCODERS = ("separate", "rgbd")
 
 
 @dataclass(frozen=True)
@@ -41,6 +45,9 @@ class PolicyConfig:
     # resolved_cnn_impl); the same function every way.
     cnn_impl: str = "auto"
     image_dim: int = 256                           # each of the RGB and depth features
+    # "separate": an RGB CNN and a depth CNN (the original's structure); "rgbd": one CNN over the
+    # 4 stacked channels, whose output is 2 * image_dim wide, so the rest of the net is unchanged.
+    image_encoder: str = "separate"
     target_dim: int = 32
     gesture_encoder: str = "flatten"               # "flatten" (Linear 9500->gesture_dim) or "temporal"
     gesture_dim: int = 512
@@ -63,6 +70,9 @@ class PolicyConfig:
         if not (len(self.cnn_channels) == len(self.cnn_kernels) == len(self.cnn_strides)) or not self.cnn_channels:
             raise ValueError("PolicyConfig: cnn_channels, cnn_kernels and cnn_strides must be non-empty "
                              f"and of equal length, got {self.cnn_channels}, {self.cnn_kernels}, {self.cnn_strides}")
+        if self.image_encoder not in IMAGE_ENCODERS:
+            raise ValueError(f"PolicyConfig.image_encoder must be one of {IMAGE_ENCODERS}, "
+                             f"got {self.image_encoder!r}")
         if self.cnn_impl not in CNN_IMPLS:
             raise ValueError(f"PolicyConfig.cnn_impl must be one of {CNN_IMPLS}, got {self.cnn_impl!r}")
         compute_dtype(self.compute_dtype)
@@ -86,12 +96,12 @@ class PolicyConfig:
         return 2 * self.image_dim + self.target_dim + self.gesture_dim + self.pose_dim + 1
 
 
-def _init_cnn(key, cfg: PolicyConfig, in_ch: int) -> dict:
+def _init_cnn(key, cfg: PolicyConfig, in_ch: int, out_dim: int) -> dict:
     keys = jax.random.split(key, len(cfg.cnn_channels) + 1)
     chans = (in_ch,) + tuple(cfg.cnn_channels)
     convs = [conv2d_init(k, i, o, kern) for k, i, o, kern in zip(keys, chans[:-1], chans[1:], cfg.cnn_kernels)]
     flat = chans[-1] * cfg.cnn_pool * cfg.cnn_pool
-    return {"convs": convs, "out": dense_init(keys[-1], flat, cfg.image_dim)}
+    return {"convs": convs, "out": dense_init(keys[-1], flat, out_dim)}
 
 
 def _cnn(params: dict, cfg: PolicyConfig, x: jax.Array, name: str, channels: int) -> jax.Array:
@@ -155,9 +165,12 @@ def _gesture(params: dict, cfg: PolicyConfig, g: jax.Array) -> jax.Array:
 
 def _init_encoder(key, cfg: PolicyConfig, gesture_mean=None) -> dict:
     k_rgb, k_depth, k_target, k_gesture, k_pose1, k_pose2 = jax.random.split(key, 6)
+    if cfg.image_encoder == "rgbd":
+        images = {"rgbd": _init_cnn(k_rgb, cfg, 4, 2 * cfg.image_dim)}
+    else:
+        images = {"rgb": _init_cnn(k_rgb, cfg, 3, cfg.image_dim), "depth": _init_cnn(k_depth, cfg, 1, cfg.image_dim)}
     return {
-        "rgb": _init_cnn(k_rgb, cfg, 3),
-        "depth": _init_cnn(k_depth, cfg, 1),
+        **images,
         "target": embedding_init(k_target, cfg.num_categories, cfg.target_dim),
         "gesture": _init_gesture(k_gesture, cfg, gesture_mean),
         "pose": [dense_init(k_pose1, 4, cfg.pose_dim), dense_init(k_pose2, cfg.pose_dim, cfg.pose_dim)],
@@ -167,6 +180,13 @@ def _init_encoder(key, cfg: PolicyConfig, gesture_mean=None) -> dict:
 #: The encoder's input branches, in the order their features are concatenated (the collision
 #: flag follows them, as is); each is also the key of its parameters in params["encoder"].
 BRANCHES = ("rgb", "depth", "target", "gesture", "pose")
+#: The branches with image_encoder="rgbd": one CNN in place of the RGB and depth ones.
+RGBD_BRANCHES = ("rgbd", "target", "gesture", "pose")
+
+
+def branches(cfg: PolicyConfig) -> tuple[str, ...]:
+    """The encoder branches of `cfg`, in their concatenation order."""
+    return RGBD_BRANCHES if cfg.image_encoder == "rgbd" else BRANCHES
 
 
 def encode_branch(params: dict, cfg: PolicyConfig, obs: dict, name: str) -> jax.Array:
@@ -175,6 +195,13 @@ def encode_branch(params: dict, cfg: PolicyConfig, obs: dict, name: str) -> jax.
         return _cnn(params["rgb"], cfg, obs["rgb"], "rgb", 3)
     if name == "depth":
         return _cnn(params["depth"], cfg, obs["depth"], "depth", 1)
+    if name == "rgbd":
+        for key, channels in (("rgb", 3), ("depth", 1)):
+            if obs[key].ndim != 4 or obs[key].shape[-1] != channels:
+                raise ValueError(f"policy input {key!r} must be [N, H, W, {channels}] (channels-last), "
+                                 f"got {obs[key].shape}")
+        stacked = jnp.concatenate([obs["rgb"].astype(jnp.float32), obs["depth"].astype(jnp.float32)], axis=-1)
+        return _cnn(params["rgbd"], cfg, stacked, "rgb+depth", 4)
     if name == "target":
         return embed(params["target"], obs["target"])
     if name == "gesture":
@@ -186,7 +213,7 @@ def encode_branch(params: dict, cfg: PolicyConfig, obs: dict, name: str) -> jax.
         for layer in params["pose"]:
             pose = jax.nn.relu(dense(layer, pose, compute_dtype(cfg.compute_dtype)))
         return pose
-    raise ValueError(f"unknown encoder branch {name!r}; expected one of {BRANCHES}")
+    raise ValueError(f"unknown encoder branch {name!r}; expected one of {BRANCHES + RGBD_BRANCHES[:1]}")
 
 
 def _encode(params: dict, cfg: PolicyConfig, obs: dict) -> jax.Array:
@@ -194,7 +221,7 @@ def _encode(params: dict, cfg: PolicyConfig, obs: dict) -> jax.Array:
     if missing:
         raise KeyError(f"policy observation lacks {missing} (has {sorted(obs)}); did expand_obs run?")
     collision = jnp.asarray(obs["collision"], jnp.float32).reshape(-1, 1)
-    return jnp.concatenate([encode_branch(params, cfg, obs, name) for name in BRANCHES] + [collision],
+    return jnp.concatenate([encode_branch(params, cfg, obs, name) for name in branches(cfg)] + [collision],
                            axis=-1)
 
 
