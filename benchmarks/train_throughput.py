@@ -170,7 +170,22 @@ def write(out: Path, rows: list, args) -> None:
                      f"| {r['num_minibatches']} "
                      f"| {r['sps_median']:,.0f} | {r['seconds_per_10M_steps']:.0f} s | {roll} | {learn} "
                      f"| {r['compile_s']:.1f} | {mem} |")
+    lines += image_encoder_ratios(rows)
     out.with_suffix(".md").write_text("\n".join(lines) + "\n")
+
+
+def image_encoder_ratios(rows: list) -> list[str]:
+    """Markdown lines: env steps/s of one RGB-D CNN over separate RGB and depth CNNs, for each
+    setting measured both ways in this run."""
+    def setting(r):
+        return r["num_envs"], r["compute_dtype"], r.get("cnn_impl", "direct"), r["method"]
+
+    separate = {setting(r): r["sps_median"] for r in rows if r.get("image_encoder", "separate") == "separate"}
+    lines = [f"- rgbd / separate at {n} envs ({dtype}, {impl}, {method}): "
+             f"**{r['sps_median'] / separate[(n, dtype, impl, method)]:.2f}x** env steps/s"
+             for r in rows if r.get("image_encoder") == "rgbd"
+             for n, dtype, impl, method in [setting(r)] if (n, dtype, impl, method) in separate]
+    return [""] + lines if lines else []
 
 
 if __name__ == "__main__":
