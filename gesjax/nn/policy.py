@@ -104,9 +104,13 @@ def _init_cnn(key, cfg: PolicyConfig, in_ch: int, out_dim: int) -> dict:
     return {"convs": convs, "out": dense_init(keys[-1], flat, out_dim)}
 
 
-def _cnn(params: dict, cfg: PolicyConfig, x: jax.Array, name: str, channels: int) -> jax.Array:
+def _check_image(x: jax.Array, name: str, channels: int) -> None:
     if x.ndim != 4 or x.shape[-1] != channels:
         raise ValueError(f"policy input {name!r} must be [N, H, W, {channels}] (channels-last), got {x.shape}")
+
+
+def _cnn(params: dict, cfg: PolicyConfig, x: jax.Array, name: str, channels: int) -> jax.Array:
+    _check_image(x, name, channels)
     if min(x.shape[1:3]) < cfg.min_resolution:
         raise ValueError(f"policy input {name!r} is {x.shape[1]}x{x.shape[2]}; this CNN needs at least "
                          f"{cfg.min_resolution}x{cfg.min_resolution}")
@@ -196,10 +200,8 @@ def encode_branch(params: dict, cfg: PolicyConfig, obs: dict, name: str) -> jax.
     if name == "depth":
         return _cnn(params["depth"], cfg, obs["depth"], "depth", 1)
     if name == "rgbd":
-        for key, channels in (("rgb", 3), ("depth", 1)):
-            if obs[key].ndim != 4 or obs[key].shape[-1] != channels:
-                raise ValueError(f"policy input {key!r} must be [N, H, W, {channels}] (channels-last), "
-                                 f"got {obs[key].shape}")
+        _check_image(obs["rgb"], "rgb", 3)
+        _check_image(obs["depth"], "depth", 1)
         stacked = jnp.concatenate([obs["rgb"].astype(jnp.float32), obs["depth"].astype(jnp.float32)], axis=-1)
         return _cnn(params["rgbd"], cfg, stacked, "rgb+depth", 4)
     if name == "target":
