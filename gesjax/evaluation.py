@@ -21,6 +21,7 @@ from gesjax.gestures.personas import split_indices
 from gesjax.scenes import ROOM_TYPES
 from gesjax.scenes.loader import read_manifest, select_scenes
 from gesjax.sim import GesThorEnv
+from gesjax.sim.metrics import summary as episode_summary
 from gesjax.sim.eval_sets import load_eval_set, path_for
 
 
@@ -81,9 +82,8 @@ def make_episode_runner(env, policy, max_steps: int, transform_obs=None, trace=N
         step_keys = jnp.swapaxes(jax.vmap(lambda k: jax.random.split(k, max_steps))(keys), 0, 1)
         hidden = policy.initial_hidden(batch)
         reset = jnp.ones((batch,), bool)
-        template = jax.eval_shape(lambda: batch_step(keys, state,
-                                                   jnp.zeros((batch,), jnp.int32))[5]["episode"])
-        record = jax.tree.map(lambda s: jnp.zeros(s.shape, s.dtype), template)
+        # info["episode"] is the summary of the episode's stats: its zeros, without tracing a step.
+        record = jax.tree.map(jnp.zeros_like, jax.vmap(episode_summary)(state.stats))
         finished = jnp.zeros((batch,), bool)
 
         def step(carry, k):

@@ -50,8 +50,7 @@ def collect(policy, env, gamma: float, num_steps: int, params, runner: Runner, k
     summed over the episodes that ended in this rollout.
     """
 
-    def step(carry, step_key):
-        runner, sums = carry
+    def step(runner, step_key):
         k_act, k_env = jax.random.split(step_key)
         hidden, logits, value = forward_step(policy, env, params, runner.hidden, runner.obs, runner.reset)
         action = jax.random.categorical(k_act, logits).astype(jnp.int32)
@@ -69,22 +68,21 @@ def collect(policy, env, gamma: float, num_steps: int, params, runner: Runner, k
         ep_return = runner.ep_return + reward
         ep_length = runner.ep_length + 1
         d = done.astype(jnp.float32)
-        sums = dict(sums)
-        sums["count"] = sums["count"] + d.sum()
-        sums["return"] = sums["return"] + (ep_return * d).sum()
-        sums["length"] = sums["length"] + (ep_length * d).sum()
+        sums = {"count": d.sum(), "return": (ep_return * d).sum(), "length": (ep_length * d).sum()}
         for name, val in (info.get("episode") or {}).items():
-            sums["episode/" + name] = sums["episode/" + name] + (jnp.asarray(val, jnp.float32) * d).sum()
+            sums["episode/" + name] = (jnp.asarray(val, jnp.float32) * d).sum()
 
         transition = (runner.obs, runner.reset, action, logp, value, boot_reward, done)
         runner = Runner(env_state, obs, hidden, done, jnp.where(done, 0.0, ep_return),
                         jnp.where(done, 0, ep_length))
-        return (runner, sums), transition
+        return runner, (transition, sums)
 
-    sums0 = init_episode_sums(env, runner)
+    # The sums are scan outputs, one per step, added up after: a carry would need their names
+    # before the scan, i.e. one more trace of env.step.
     keys = jax.random.split(key, num_steps)
-    (runner_out, sums), (obs, resets, actions, logp, values, rewards, dones) = jax.lax.scan(
-        step, (runner, sums0), keys)
+    runner_out, ((obs, resets, actions, logp, values, rewards, dones), step_sums) = jax.lax.scan(
+        step, runner, keys)
+    sums = jax.tree.map(lambda x: x.sum(axis=0), step_sums)
     _, _, last_value = forward_step(policy, env, params, runner_out.hidden, runner_out.obs, runner_out.reset)
     buffer = Rollout(obs, resets, actions, logp, values, rewards, dones, runner.hidden, last_value)
     return runner_out, buffer, sums
@@ -99,11 +97,3 @@ def truncated_values(policy, env, params, hidden, final_obs, truncated, capacity
     no_reset = jnp.zeros((cap,), bool)
     value = lambda h, o: forward_step(policy, env, params, h, o, no_reset)[2]  # noqa: E731
     return map_selected(value, truncated, cap, jnp.zeros((n,), jnp.float32), hidden, final_obs)
-
-
-def init_episode_sums(env, runner: Runner) -> dict:
-    """Zero sums with one entry per info["episode"] metric the env reports."""
-    action = jnp.zeros(runner.reset.shape, jnp.int32)
-    info = jax.eval_shape(lambda: env.step(jax.random.PRNGKey(0), runner.env_state, action)[5])
-    names = ["count", "return", "length"] + ["episode/" + n for n in sorted(info.get("episode") or {})]
-    return {n: jnp.zeros((), jnp.float32) for n in names}

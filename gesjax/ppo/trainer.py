@@ -15,7 +15,7 @@ from gesjax.ppo.config import PPOConfig
 from gesjax.ppo.env import EnvFns
 from gesjax.ppo.gae import gae
 from gesjax.ppo.losses import ppo_loss
-from gesjax.ppo.rollout import Rollout, Runner, collect, init_episode_sums
+from gesjax.ppo.rollout import Rollout, Runner, collect
 
 
 class TrainState(NamedTuple):
@@ -140,14 +140,12 @@ class Trainer:
         return TrainState(params, opt, key, runner, ts.update + 1), metrics, sums
 
     def _run_chunk(self, ts: TrainState):
-        def body(carry, _):
-            ts, sums = carry
-            ts, metrics, new_sums = self._update(ts)
-            sums = jax.tree.map(jnp.add, sums, new_sums)
-            return (ts, sums), metrics
+        def body(ts, _):
+            ts, metrics, sums = self._update(ts)
+            return ts, (metrics, sums)
 
-        zero_sums = init_episode_sums(self.env, ts.runner)
-        (ts, sums), metrics = jax.lax.scan(body, (ts, zero_sums), None, length=self.cfg.num_updates_per_chunk)
+        ts, (metrics, sums) = jax.lax.scan(body, ts, None, length=self.cfg.num_updates_per_chunk)
+        sums = jax.tree.map(lambda x: x.sum(axis=0), sums)
         out = {LOSS_NAMES[k]: v.mean() for k, v in metrics.items()}
         count = sums["count"]
         mean = lambda s: jnp.where(count > 0, s / jnp.maximum(count, 1.0), jnp.nan)
