@@ -11,7 +11,7 @@ ahead of the agent facing it; the target instance, the persona and the gesture's
 vary. With ``MAX_STEPS`` steps a wrong first choice cannot be corrected, so without the
 gesture the first Stop succeeds at most half of the time. One compiled trainer trains both
 agents: its env holds both methods (``EnvConfig.batch_methods``) and each agent's envs start
-under its own; each agent is then evaluated in the env of its own method alone.
+under its own; each agent is then evaluated under its own method.
 """
 
 import time
@@ -144,14 +144,15 @@ def test_the_baseline_agent_sees_zero_gestures_in_the_same_episodes(setup):
     assert all(jax.tree.leaves(jax.tree.map(same, *episodes)))
 
 
-def evaluate_sr1(scenes, policy, params, method: str, seed: int) -> float:
-    """SR at the first Stop on fresh episodes in the env of ``method`` itself."""
-    env = make_env(scenes, method, 1)
+def sr1_evaluator(scenes, policy, seed: int):
+    """``evaluate(params, method) -> SR at the first Stop`` on fresh episodes, each agent under
+    its own method (one compiled evaluator: its env holds both methods)."""
+    env = make_env(scenes, "referencing", 1, batch_methods=AGENTS)
     keys = jax.random.split(jax.random.PRNGKey(10_000 + seed), EVAL_EPISODES)
     episodes = jax.vmap(env.sample_episode)(keys)
     assert 0.3 < float(episodes.instance.mean()) < 0.7
-    metrics = EpisodeEvaluator(env, policy, episodes, seed=seed, batch_size=EVAL_EPISODES)(params)
-    return float(metrics["success_1"].mean())
+    evaluator = EpisodeEvaluator(env, policy, episodes, seed=seed, batch_size=EVAL_EPISODES)
+    return lambda params, method: float(evaluator(params, method)["success_1"].mean())
 
 
 @pytest.mark.slow
@@ -159,11 +160,12 @@ def test_referencing_beats_baseline_by_20_points_in_the_twin_room(scenes, setup)
     _, policy, trainer, starts = setup
     t0 = time.perf_counter()
     compile_s = trainer.compile(starts["referencing"])
+    evaluate_sr1 = sr1_evaluator(scenes, policy, seed=0)
     result = {}
     for method, ts in starts.items():
         t = time.perf_counter()
         ts, history = trainer.train(ts)
-        sr = evaluate_sr1(scenes, policy, ts.params, method, seed=0)
+        sr = evaluate_sr1(ts.params, method)
         result[method] = sr
         print(f"{method}: {time.perf_counter() - t:.0f}s, training SR@1 per chunk",
               [round(h["charts/success_1"], 2) for h in history], f"eval SR@1 {sr:.3f}")
