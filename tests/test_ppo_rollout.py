@@ -120,3 +120,29 @@ def test_gathered_truncation_values_equal_the_full_forward(setup, capacity):
     assert ((np.asarray(buf.dones) & (kinds == 0)).sum(axis=1) == 3).any()  # 3 truncate at once
     np.testing.assert_allclose(buf.rewards, buf_ref.rewards, rtol=1e-6, atol=1e-6)
     np.testing.assert_array_equal(buf.actions, buf_ref.actions)
+
+
+def test_chunk_episode_statistics_count_every_episode_that_ended():
+    """Two updates of 11 steps per chunk, episodes of exactly 3 steps earning 1 per step: each
+    env ends 7 episodes in each chunk (steps 3, 6, ..., 21, then 24, ..., 42), all of return 3
+    and length 3, and the env's own info["episode"] metrics are averaged over those episodes
+    (``kind``: the fraction of the ended episodes that terminated, a count over 42)."""
+    num_envs, chunks = 6, 2
+
+    def step(key, state, action):
+        obs, new_state, reward, terminated, truncated, info = _step(key, state, action)
+        info["episode"] = {"ended_at": state[0].astype(jnp.float32) + 1, "kind": state[1]}
+        return obs, new_state, reward, terminated, truncated, info
+
+    cfg = PPOConfig(num_envs=num_envs, num_steps=11, total_steps=num_envs * 11 * 2 * chunks,
+                    num_updates_per_chunk=2, num_minibatches=2, gamma=GAMMA)
+    policy = make_mlp_policy(2, 3, hidden=(8,), gru_size=8, head_hidden=0)
+    trainer = make_trainer(vmap_env(_reset, step, num_envs), policy, cfg, donate=False)
+    ts = trainer.init(jax.random.PRNGKey(0))
+    for _ in range(chunks):
+        ts, m = trainer.run_chunk(ts)
+        assert m["charts/episodes"] == 7 * num_envs
+        assert (m["charts/episodic_return"], m["charts/episodic_length"], m["charts/ended_at"]) == (3.0, 3.0, 3.0)
+        # Some of the 42 ended episodes terminated and some were truncated: a mean over them.
+        terminated = m["charts/kind"] * 7 * num_envs
+        assert 0 < terminated < 7 * num_envs and abs(terminated - round(terminated)) < 1e-4, m["charts/kind"]
