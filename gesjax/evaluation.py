@@ -21,8 +21,8 @@ from gesjax.gestures.personas import split_indices
 from gesjax.scenes import ROOM_TYPES
 from gesjax.scenes.loader import read_manifest, select_scenes
 from gesjax.sim import GesThorEnv
-from gesjax.sim.metrics import summary as episode_summary
 from gesjax.sim.eval_sets import load_eval_set, path_for
+from gesjax.sim.metrics import summary as episode_summary
 
 
 def first_per_scene(episodes, k: int):
