@@ -6,8 +6,9 @@ real Ges-THOR observations ([T, B] = 128 x 256 by default, the minibatch of 1024
 
 - ``expand``: the stored observation turned into network inputs (uint8/uint16 images back to
   floats, gestures synthesised from their specs), forward only, as the learner runs it;
-- one row per encoder branch (``rgb``, ``depth``, ``target``, ``gesture``, ``pose``): the
-  gradient of its features' sum with respect to its parameters, on expanded inputs;
+- one row per encoder branch (``rgb``, ``depth``, ``target``, ``gesture``, ``pose``; with
+  ``--image-encoder rgbd`` one ``rgbd`` CNN in place of the first two): the gradient of its
+  features' sum with respect to its parameters, on expanded inputs;
 - ``gru``: the gradient through the GRU (input matmul once, then the scan over T) and heads,
   on features of the right width;
 - ``policy``: the whole ``apply_sequence`` gradient including ``expand``, as the learner
@@ -18,6 +19,7 @@ Each row: compile time apart, then the best of ``--repeats`` timed calls, and it
 
     python benchmarks/learn_breakdown.py --num-steps 128 --batch 256 --compute-dtype float32 bfloat16
     python benchmarks/learn_breakdown.py --parts rgb depth policy --cnn-impl direct space_to_depth
+    python benchmarks/learn_breakdown.py --parts rgb depth rgbd policy --image-encoder separate rgbd
 """
 
 from __future__ import annotations
@@ -33,7 +35,8 @@ import jax.numpy as jnp
 
 from gesjax.experiment import env_fns
 from gesjax.nn.layers import gru_inputs, gru_update
-from gesjax.nn.policy import BRANCHES, CNN_IMPLS, PolicyConfig, encode_branch, make_policy
+from gesjax.nn.policy import (BRANCHES, CNN_IMPLS, IMAGE_ENCODERS, RGBD_BRANCHES, PolicyConfig, branches,
+                              encode_branch, make_policy)
 from gesjax.sim import EnvConfig, GesThorEnv
 
 RESULTS = Path(__file__).resolve().parent / "results"
@@ -69,10 +72,11 @@ def minibatch(env_cfg: EnvConfig, num_steps: int, batch: int, key) -> tuple:
 
 
 def measure(num_steps: int, batch: int, resolution: int, method: str, room_type: str,
-            compute_dtype: str, repeats: int, cnn_impl: str = "direct", parts=None) -> list[dict]:
+            compute_dtype: str, repeats: int, cnn_impl: str = "direct", parts=None,
+            image_encoder: str = "separate") -> list[dict]:
     """One row per part (see the module docstring; ``parts``: only those) for one compute
-    dtype and CNN implementation."""
-    cfg = PolicyConfig(compute_dtype=compute_dtype, cnn_impl=cnn_impl)
+    dtype, CNN implementation and image encoder."""
+    cfg = PolicyConfig(compute_dtype=compute_dtype, cnn_impl=cnn_impl, image_encoder=image_encoder)
     policy = make_policy(cfg)
     k_params, k_env, k_feat = jax.random.split(jax.random.PRNGKey(0), 3)
     params = jax.jit(policy.init)(k_params)
@@ -110,14 +114,15 @@ def measure(num_steps: int, batch: int, resolution: int, method: str, room_type:
 
     features = jax.random.normal(k_feat, (num_steps * batch, cfg.feature_dim), jnp.float32)
     jobs = {"expand": lambda: (expand, (stored,))}
-    jobs.update({name: (lambda name=name: branch_grad(name)) for name in BRANCHES})
+    jobs.update({name: (lambda name=name: branch_grad(name)) for name in branches(cfg)})
     jobs["gru"] = lambda: (gru_grad, (params, features))
     jobs["policy"] = lambda: (policy_grad, (params, stored))
     rows = []
     for name in [n for n in jobs if parts is None or n in parts]:
         fn, args = jobs[name]()
         compile_s, best = timed(fn, *args, repeats=repeats)
-        rows.append({"part": name, "compute_dtype": compute_dtype, "cnn_impl": cnn_impl, "num_steps": num_steps,
+        rows.append({"part": name, "compute_dtype": compute_dtype, "cnn_impl": cnn_impl,
+                     "image_encoder": image_encoder, "num_steps": num_steps,
                      "batch": batch, "resolution": resolution, "method": method,
                      "compile_s": compile_s, "seconds": best,
                      "samples_per_s": num_steps * batch / best})
@@ -133,18 +138,21 @@ def to_markdown(rows: list[dict], device: str) -> str:
              "", f"Device: **{device}** (jax {jax.__version__}). Best of the timed calls; compile apart.",
              f"Minibatch: {rows[0]['num_steps']} steps x {rows[0]['batch']} envs, "
              f"{rows[0]['resolution']}x{rows[0]['resolution']} RGB-D, {rows[0]['method']} gestures.", "",
-             "| part | dtype | CNN | ms per minibatch | samples/s | share of the policy's gradient "
-             "| vs direct | compile (s) |",
-             "|---|---|---|---:|---:|---:|---:|---:|"]
-    direct = {(r["part"], r["compute_dtype"]): r["seconds"] for r in rows if r.get("cnn_impl", "direct") == "direct"}
+             "| part | dtype | CNN | image encoder | ms per minibatch | samples/s | share of the policy's "
+             "gradient | vs direct | compile (s) |",
+             "|---|---|---|---|---:|---:|---:|---:|---:|"]
+    key = lambda r: (r["part"], r["compute_dtype"], r.get("image_encoder", "separate"))  # noqa: E731
+    direct = {key(r): r["seconds"] for r in rows if r.get("cnn_impl", "direct") == "direct"}
     for r in rows:
-        base = direct.get((r["part"], r["compute_dtype"]))
+        base = direct.get(key(r))
         speedup = f"{base / r['seconds']:.2f}x" if base else "-"
         lines.append(f"| {r['part']} | {r['compute_dtype']} | {r.get('cnn_impl', 'direct')} | "
+                     f"{r.get('image_encoder', 'separate')} | "
                      f"{r['seconds'] * 1e3:.1f} | {r['samples_per_s']:,.0f} | {r['share_of_policy']:.0%} | "
                      f"{speedup} | {r['compile_s']:.1f} |")
     lines += ["", "`expand` is forward only; every other row is a gradient. `policy` includes `expand`.",
-              "`vs direct`: the direct CNN's time over this row's, same part and dtype, same run "
+              "Shares are of the policy gradient with the same image encoder.",
+              "`vs direct`: the direct CNN's time over this row's, same part, dtype and encoder, same run "
               "(`space_to_depth` computes the same function; see `gesjax.nn.layers.conv2d_space_to_depth`)."]
     return "\n".join(lines) + "\n"
 
@@ -160,7 +168,9 @@ def main(argv=None) -> None:
     p.add_argument("--cnn-impl", nargs="+", default=["auto"], choices=CNN_IMPLS,
                    help="CNN implementation(s) to compare: auto (as training runs), direct and/or "
                         "space_to_depth (one set of rows each, named by the implementation it ran)")
-    p.add_argument("--parts", nargs="+", choices=("expand",) + BRANCHES + ("gru", "policy"),
+    p.add_argument("--image-encoder", nargs="+", default=["separate"], choices=IMAGE_ENCODERS,
+                   help="separate RGB and depth CNNs (the original's structure) and/or one rgbd CNN")
+    p.add_argument("--parts", nargs="+", choices=("expand",) + BRANCHES + RGBD_BRANCHES[:1] + ("gru", "policy"),
                    help="time only these parts (default: all)")
     p.add_argument("--repeats", type=int, default=5)
     p.add_argument("--out", type=Path, default=RESULTS / "learn_breakdown")
@@ -173,8 +183,9 @@ def main(argv=None) -> None:
     args.out.parent.mkdir(parents=True, exist_ok=True)
     for dtype in args.compute_dtype:
         for impl in impls:
-            rows += measure(args.num_steps, args.batch, args.resolution, args.method,
-                            args.room_type, dtype, args.repeats, impl, args.parts)
+            for encoder in args.image_encoder:
+                rows += measure(args.num_steps, args.batch, args.resolution, args.method,
+                                args.room_type, dtype, args.repeats, impl, args.parts, encoder)
             # After every set of rows: a cut-off run keeps what it measured.
             args.out.with_suffix(".json").write_text(json.dumps(
                 {"device": device, "jax": jax.__version__, "host": platform.node(), "rows": rows}, indent=1))
