@@ -9,6 +9,7 @@ the structure that wrote it.
 from __future__ import annotations
 
 import dataclasses
+import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -18,11 +19,13 @@ import jax.numpy as jnp
 import numpy as np
 
 from gesjax.nn.policy import CNN_IMPLS, GESTURE_ENCODERS, IMAGE_ENCODERS, PolicyConfig, make_policy
+from gesjax.nn.precision import COMPUTE_DTYPES
 from gesjax.ppo import PPOConfig, make_trainer
 from gesjax.ppo.env import EnvFns, quantize_obs
 from gesjax.ppo.seeds import check_seeds
-from gesjax.scenes import ROOM_TYPES
+from gesjax.scenes import ROOM_TYPES, SPLITS
 from gesjax.sim import METHODS, EnvConfig, GesThorEnv
+from gesjax.sim.camera import MAX_RESOLUTION, MIN_RESOLUTION
 from gesjax.sim.config import PHYSICS
 
 CHECKPOINT_NAME = "checkpoints/latest.npz"
@@ -127,14 +130,22 @@ def validate(cfg: TrainConfig) -> None:
         raise SystemExit(f"--image-encoder: expected one of {IMAGE_ENCODERS}, got {cfg.image_encoder!r}")
     if cfg.cnn_impl not in CNN_IMPLS:
         raise SystemExit(f"--cnn-impl: expected one of {CNN_IMPLS}, got {cfg.cnn_impl!r}")
+    if cfg.compute_dtype not in COMPUTE_DTYPES:
+        raise SystemExit(f"--compute-dtype: expected one of {tuple(COMPUTE_DTYPES)}, got {cfg.compute_dtype!r}")
+    if cfg.eval_split not in SPLITS:  # checked now, not after the whole run has trained
+        raise SystemExit(f"--eval-split: expected one of {SPLITS}, got {cfg.eval_split!r}")
+    if not MIN_RESOLUTION <= cfg.resolution <= MAX_RESOLUTION:
+        raise SystemExit(f"--resolution must lie in [{MIN_RESOLUTION}, {MAX_RESOLUTION}], got {cfg.resolution}")
     for name in ("total_steps", "num_envs", "num_steps", "num_epochs", "num_minibatches",
                  "updates_per_chunk", "checkpoint_every", "gru_size"):
         if getattr(cfg, name) < 1:
             raise SystemExit(f"--{name.replace('_', '-')} must be >= 1, got {getattr(cfg, name)}")
     if cfg.gesture_bank is not None and not Path(cfg.gesture_bank).is_file():
         raise SystemExit(f"--gesture-bank: no such file {cfg.gesture_bank}")
-    if cfg.lr <= 0:
-        raise SystemExit(f"--lr must be > 0, got {cfg.lr}")
+    if not (math.isfinite(cfg.lr) and cfg.lr > 0):
+        raise SystemExit(f"--lr must be a finite number > 0, got {cfg.lr}")
+    if cfg.num_devices < 0:
+        raise SystemExit(f"--num-devices must be >= 0 (0: all local devices), got {cfg.num_devices}")
     if cfg.num_envs % cfg.num_minibatches:
         raise SystemExit(f"--num-envs ({cfg.num_envs}) must be divisible by --num-minibatches "
                          f"({cfg.num_minibatches})")
