@@ -116,6 +116,8 @@ def main(argv=None) -> int:
         raise SystemExit(f"--max-stops: expected some of {','.join(STOP_LIMITS)}, got {args.max_stops!r}")
     if args.episodes_per_scene < 1:
         raise SystemExit("--episodes-per-scene must be >= 1")
+    if args.batch_size < 1:
+        raise SystemExit(f"--batch-size must be >= 1 (episodes run side by side), got {args.batch_size}")
     sources = resolve_source(args)
     enable_compilation_cache()
     if args.out and len(sources) > 1:

@@ -63,3 +63,5 @@ def test_evaluate_errors(tmp_path):
         evaluate.main(["--run-dir", str(tmp_path), "--split", ","])
     with pytest.raises(SystemExit, match="no such file"):
         evaluate.main(["--checkpoint", str(tmp_path / "x.npz")])
+    with pytest.raises(SystemExit, match="--batch-size must be >= 1"):
+        evaluate.main(["--run-dir", str(tmp_path), "--batch-size", "0"])
