@@ -35,7 +35,7 @@ import time
 from pathlib import Path
 
 from gesjax import episode_records, evaluate, train
-from gesjax.experiment import LEGACY_VALUES, TrainConfig
+from gesjax.experiment import CHECKPOINT_NAME, LEGACY_VALUES, TrainConfig
 from gesjax.report import (STOP_LIMITS, room_label, aggregate_seeds, mean_pm,
                            paper_comparison_table, per_scene_table, to_markdown)
 from gesjax.runs import MetricsLog, method_slug, read_config
@@ -135,6 +135,15 @@ def resume_command(dirs: list[Path], args) -> list[str]:
     return ["--resume", ",".join(map(str, dirs))] + chunks
 
 
+def set_aside_if_unresumable(run_dir: Path) -> None:
+    """A run dir that was started but stopped before its first checkpoint cannot be resumed:
+    rename it (nothing is deleted) so that its run starts afresh."""
+    if (run_dir / "config.json").is_file() and not (run_dir / CHECKPOINT_NAME).is_file():
+        aside = run_dir.with_name(f"{run_dir.name}.no-checkpoint-{time.strftime('%Y%m%d-%H%M%S')}")
+        run_dir.rename(aside)
+        print(f"{run_dir} stopped before its first checkpoint: moved to {aside}, starting it afresh")
+
+
 def train_members(runs: Path, room: str, members: list[tuple[str, int]], args,
                   deadline: float) -> list[tuple[str, int]]:
     """Train (or continue) the (method, seed) runs side by side until they finish or the
@@ -142,6 +151,8 @@ def train_members(runs: Path, room: str, members: list[tuple[str, int]], args,
     method with the same pending seeds in one call); started runs continue together when
     they stopped at the same step."""
     dirs = {ms: runs / run_name(room, *ms) for ms in members}
+    for run_dir in dirs.values():
+        set_aside_if_unresumable(run_dir)
     started = lambda ms: (dirs[ms] / "config.json").is_file()
     for ms in filter(started, members):
         stored = read_config(dirs[ms])
@@ -291,8 +302,8 @@ def baseline_differences(room: str, split: str, records: dict[tuple[str, int], d
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--rooms", nargs="+", default=list(ROOMS))
-    p.add_argument("--methods", nargs="+", default=list(METHODS))
+    p.add_argument("--rooms", nargs="+", choices=ROOMS, default=list(ROOMS))
+    p.add_argument("--methods", nargs="+", choices=METHODS, default=list(METHODS))
     p.add_argument("--seeds", nargs="+", type=int, default=[1, 2, 3])
     p.add_argument("--seed-batch", type=int, default=0,
                    help="train this many seeds of one room and method together in one jit "
@@ -324,6 +335,11 @@ def main(argv=None) -> int:
     args.setup = requested_setup(args.physics, args.train_args)
     if args.seed_batch < 0 or args.method_batch < 0:
         p.error(f"--seed-batch and --method-batch must be >= 0, got {args.seed_batch}, {args.method_batch}")
+    for name in ("total_steps", "episodes_per_scene", "eval_batch_size"):
+        if getattr(args, name) < 1:
+            p.error(f"--{name.replace('_', '-')} must be >= 1, got {getattr(args, name)}")
+    if args.chunks_per_call < 0:
+        p.error(f"--chunks-per-call must be >= 0 (0: each run in one call), got {args.chunks_per_call}")
     if len(set(args.seeds)) < len(args.seeds):
         p.error(f"--seeds must be distinct, got {args.seeds}")
     runs, results = Path(args.runs_dir), Path(args.results_dir)

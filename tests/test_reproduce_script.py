@@ -7,6 +7,8 @@ import importlib.util
 import json
 from types import SimpleNamespace
 
+import pytest
+
 from gesjax import REPO_ROOT
 
 TINY_TRAIN = ["--", "--num-envs", "4", "--num-steps", "16", "--num-minibatches", "2",
@@ -180,3 +182,35 @@ def test_centred_or_temporal_gesture_runs_are_a_setup_of_their_own(tmp_path, cap
     script.aggregate(tmp_path, raw)
     table1 = (tmp_path / "table1.md").read_text()
     assert "Gesture encoder: flatten, raw gestures" in table1 and "## referencing" in table1
+
+
+def test_a_run_stopped_before_its_first_checkpoint_starts_afresh(tmp_path, monkeypatch):
+    """A command cut off during compile leaves config.json and no checkpoint: the next command
+    must not fail on '--resume ... no checkpoint' forever, nor delete what is there."""
+    script = _script()
+    calls = []
+    monkeypatch.setattr(script.train, "main", calls.append)
+    stale = tmp_path / "kitchen__baseline__1"
+    (stale / "checkpoints").mkdir(parents=True)
+    (stale / "config.json").write_text(json.dumps({"method": "baseline", "seed": 1}))
+    args = SimpleNamespace(chunks_per_call=0, total_steps=128, train_args=[], physics="planar",
+                           setup=script.requested_setup("planar", []))
+    script.train_members(tmp_path, "kitchen", [("baseline", 1)], args, deadline=float("inf"))
+    assert len(calls) == 1 and "--resume" not in calls[0]
+    assert calls[0][calls[0].index("--run-dir") + 1] == str(stale)
+    aside = [d for d in tmp_path.iterdir() if d.name.startswith("kitchen__baseline__1.no-checkpoint-")]
+    assert not stale.exists() and len(aside) == 1
+    assert json.loads((aside[0] / "config.json").read_text()) == {"method": "baseline", "seed": 1}
+
+
+def test_bad_flags_fail_before_any_training(tmp_path, capsys):
+    script = _script()
+    for argv, message in ((["--rooms", "attic"], "invalid choice: 'attic'"),
+                          (["--methods", "pointing"], "invalid choice: 'pointing'"),
+                          (["--episodes-per-scene", "0"], "--episodes-per-scene must be >= 1"),
+                          (["--eval-batch-size", "0"], "--eval-batch-size must be >= 1"),
+                          (["--chunks-per-call", "-1"], "--chunks-per-call must be >= 0")):
+        with pytest.raises(SystemExit):
+            script.main(argv + ["--runs-dir", str(tmp_path / "runs"), "--results-dir", str(tmp_path / "res")])
+        assert message in capsys.readouterr().err
+    assert not (tmp_path / "runs").exists()
