@@ -67,6 +67,17 @@ def progress_line(m: dict, total_steps: int, elapsed: float) -> str:
             f"ent {f('losses/entropy')}  kl {f('losses/approx_kl', '{:.4f}')}")
 
 
+def refuse_existing_run(run_dir: Path) -> None:
+    """A clear error when a new run would start in a dir that already holds one."""
+    if not (run_dir / "config.json").exists():
+        return
+    if not (run_dir / CHECKPOINT_NAME).is_file():
+        raise SystemExit(f"{run_dir} holds a run that stopped before its first checkpoint, so it "
+                         "cannot be resumed; move it away or choose another --run-dir")
+    raise SystemExit(f"{run_dir} already holds a run; use --resume {run_dir} to continue it "
+                     "or choose another --run-dir")
+
+
 def prepare_run_dir(cfg: TrainConfig) -> tuple[TrainConfig, Path, bool]:
     """(config, run dir, resuming?): a resumed run takes its config from its config.json."""
     if cfg.resume:
@@ -79,9 +90,7 @@ def prepare_run_dir(cfg: TrainConfig) -> tuple[TrainConfig, Path, bool]:
                                   max_chunks=cfg.max_chunks)
         return cfg, run_dir, True
     run_dir = Path(cfg.run_dir or Path("runs") / run_name(cfg.room_type, cfg.method, cfg.seed))
-    if (run_dir / "config.json").exists():
-        raise SystemExit(f"{run_dir} already holds a run; use --resume {run_dir} to continue it "
-                         "or choose another --run-dir")
+    refuse_existing_run(run_dir)
     (run_dir / "checkpoints").mkdir(parents=True, exist_ok=True)
     cfg = dataclasses.replace(cfg, run_dir=str(run_dir))
     write_json_atomic(run_dir / "config.json", dataclasses.asdict(cfg))
@@ -188,8 +197,7 @@ def prepare_seed_runs(cfg: TrainConfig) -> tuple[list[Run], bool]:
     members = batch_members(cfg)
     dirs = batch_run_dirs(cfg, members)
     for d in dirs:
-        if (d / "config.json").exists():
-            raise SystemExit(f"{d} already holds a run; use --resume to continue it or choose another --run-dir")
+        refuse_existing_run(d)
     runs = [Run(*prepare_run_dir(dataclasses.replace(cfg, method=m, seed=s, seeds="", methods="",
                                                      run_dir=str(d)))[:2])
             for (m, s), d in zip(members, dirs)]

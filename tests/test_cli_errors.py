@@ -47,9 +47,14 @@ def test_resume_needs_a_run_with_a_checkpoint(tmp_path):
 
 def test_train_refuses_to_overwrite_a_run(tmp_path):
     (tmp_path / "config.json").write_text("{}")
-    with pytest.raises(SystemExit, match="already holds a run"):
+    with pytest.raises(SystemExit, match="stopped before its first checkpoint"):
+        train.main(["--run-dir", str(tmp_path), "--total-steps", "64"])
+    (tmp_path / "checkpoints").mkdir()
+    (tmp_path / "checkpoints" / "latest.npz").write_bytes(b"kept")
+    with pytest.raises(SystemExit, match="already holds a run; use --resume"):
         train.main(["--run-dir", str(tmp_path), "--total-steps", "64"])
     assert (tmp_path / "config.json").read_text() == "{}"
+    assert (tmp_path / "checkpoints" / "latest.npz").read_bytes() == b"kept"
 
 
 def test_evaluate_errors(tmp_path):
