@@ -125,12 +125,13 @@ def test_tables_never_mix_physics(tmp_path, capsys):
     table2 = (tmp_path / "table2.md").read_text()
     assert "Agent physics: mjx" in table2 and "| baseline | Kitchen | 30.3" in table2
     run = tmp_path / "runs" / "kitchen__baseline__1"
-    run.mkdir(parents=True)
+    (run / "checkpoints").mkdir(parents=True)
+    (run / "checkpoints" / "latest.npz").write_bytes(b"a resumable run")
     (run / "config.json").write_text(json.dumps({"method": "baseline", "num_envs": 4}))
     args = SimpleNamespace(setup=planar)
-    import pytest
     with pytest.raises(SystemExit, match="started with --physics mjx .*, not --physics planar"):
         script.train_members(tmp_path / "runs", "kitchen", [("baseline", 1)], args, deadline=0)
+    assert (run / "checkpoints" / "latest.npz").read_bytes() == b"a resumable run"
 
 
 def test_tables_list_methods_in_the_papers_order(tmp_path):
