@@ -165,6 +165,23 @@ def test_show_renders_png(tmp_path):
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and out.stat().st_size > 20_000
 
 
+def test_cli_names_bad_input_instead_of_a_traceback(tmp_path, capsys):
+    rows = GOOD_ROWS[:49]
+    _write_episode(tmp_path, rows)
+    assert cli(["import-gesthor", str(tmp_path), "--out", str(tmp_path / "bank.npz")]) == 2
+    assert "ep.csv: 49 data rows, expected 100" in capsys.readouterr().err
+    assert not (tmp_path / "bank.npz").exists()
+    out = str(tmp_path / "g.png")
+    # JAX clamps an index out of range, so without a check these would draw the last one.
+    for argv, message in ((["bank", "--index", "1"], "--index 1: out of range"),
+                          (["reference", "--persona", "16"], "--persona 16: out of range, the train split has 16"),
+                          (["intervention", "--gesture", "10"], "--gesture 10: out of range"),
+                          (["intervention", "--gesture", "-1"], "--gesture -1: out of range")):
+        with pytest.raises(SystemExit, match=message):
+            cli(["show"] + argv + ["--out", out])
+    assert not Path(out).exists()
+
+
 def test_trailing_semicolons_are_tolerated_but_extra_values_are_not(tmp_path):
     csv_path, _ = _write_episode(tmp_path, GOOD_ROWS)
     lines = csv_path.read_text().splitlines()

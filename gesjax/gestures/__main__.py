@@ -16,6 +16,12 @@ def _import(args):
     print(f"{args.out}: {len(bank.clips)} clip(s) from {args.directory}")
 
 
+def _check_index(flag: str, value: int, count: int, what: str) -> None:
+    """JAX clamps an index out of range instead of failing, so the CLI checks it."""
+    if not 0 <= value < count:
+        raise SystemExit(f"{flag} {value}: out of range, {what} (0..{count - 1})")
+
+
 def _show(args):
     import jax
     from gesjax.gestures import gesthor_io, personas, render
@@ -23,11 +29,15 @@ def _show(args):
     from gesjax.gestures.referencing import reference
     if args.kind == "bank":
         bank = gesthor_io.load_bank(args.bank)
+        _check_index("--index", args.index, len(bank.clips), f"{args.bank} holds {len(bank.clips)} clip(s)")
         g, target = bank.clips[args.index], bank.target_in_human[args.index]
         title = f"{args.bank} clip {args.index} ({bank.source[args.index]}), target {np.round(target, 2)}"
         target = None if np.isnan(target).any() else target
     else:
-        p = personas.persona_at(personas.load_personas(args.split), args.persona)
+        split = personas.load_personas(args.split)
+        count = len(split.accuracy_deg)
+        _check_index("--persona", args.persona, count, f"the {args.split} split has {count} personas")
+        p = personas.persona_at(split, args.persona)
         key = jax.random.key(args.seed)
         if args.kind == "reference":
             target = np.array(args.target, np.float32)
@@ -36,6 +46,8 @@ def _show(args):
                      f"({', '.join(f'{v:.2f}' for v in target)}) m")
         else:
             target = None
+            _check_index("--gesture", args.gesture, len(INTERVENTION_NAMES),
+                         f"intervention gestures are {', '.join(INTERVENTION_NAMES)}")
             g = intervention(key, p, args.gesture)
             name = INTERVENTION_NAMES[args.gesture]
             title = f"intervention {args.gesture} ({name}): {args.split} persona {args.persona}"
@@ -68,7 +80,8 @@ def main(argv=None) -> int:
     p = sub.add_parser("show", help="render a gesture as a stick-figure strip + muscle curves PNG")
     p.add_argument("kind", choices=("reference", "intervention", "bank"))
     p.add_argument("--out", type=Path, required=True)
-    p.add_argument("--split", default="train")
+    p.add_argument("--split", default="train", choices=("train", "val", "test", "all"),
+                   help="persona split")
     p.add_argument("--persona", type=int, default=0)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--target", type=float, nargs=3, default=(3.0, 1.5, 1.0),
@@ -84,7 +97,12 @@ def main(argv=None) -> int:
     p.add_argument("--out", type=Path, default=GESTURES_DIR / "intervention_bank.npz")
     p.set_defaults(run=_build_bank)
     args = parser.parse_args(argv)
-    args.run(args)
+    from gesjax.gestures.gesthor_io import GestureFormatError
+    try:
+        args.run(args)
+    except GestureFormatError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
     return 0
 
 
