@@ -199,6 +199,8 @@ def test_export_rejects_nan_out_of_range_and_wrong_shapes(tmp_path):
         cli.main(["export", "--run-dir", str(tmp_path / "nowhere"), "--out", str(tmp_path / "x")])
     with pytest.raises(SystemExit, match="--probe-steps: every k must be >= 1"):
         cli.main(["probe", "--run-dir", str(src), "--probe-steps", "0,3", "--out", str(tmp_path / "x")])
+    with pytest.raises(SystemExit, match="--batch-size must be >= 1"):
+        cli.main(["shuffle", "--run-dir", str(src), "--batch-size", "0", "--out", str(tmp_path / "x")])
     with pytest.raises(RunLoadError, match="neither"):
         (tmp_path / "empty").mkdir()
         (tmp_path / "empty" / "config.json").write_text(json.dumps(config))

@@ -83,6 +83,8 @@ def gather(args, sections) -> dict:
     ks = probe_steps(args.probe_steps)
     if args.episodes_per_scene < 1:
         raise SystemExit("--episodes-per-scene must be >= 1")
+    if args.batch_size < 1:
+        raise SystemExit(f"--batch-size must be >= 1 (episodes run side by side), got {args.batch_size}")
     run = load_run(args.run_dir, args.split, persona_split="all")
     base = load_run(args.baseline_run_dir, args.split, persona_split="all") if args.baseline_run_dir else None
     if base is not None:
