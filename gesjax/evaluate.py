@@ -38,7 +38,9 @@ def parse_args(argv=None) -> argparse.Namespace:
                      "with different seeds or methods, evaluated by one compile")
     src.add_argument("--checkpoint", help="a checkpoint file inside a run directory's checkpoints/")
     p.add_argument("--split", default="test", help="comma-separated splits among train,val,test")
-    p.add_argument("--episodes-per-scene", type=int, default=250)
+    p.add_argument("--episodes-per-scene", type=int, default=250,
+                   help="the first N episodes of each scene's fixed set (val and test hold 250 per "
+                        "scene, the train sample 25)")
     p.add_argument("--max-stops", default="1,2,3,inf",
                    help="stop limits to report (the tables always hold 1,2,3,inf)")
     p.add_argument("--seed", type=int, default=0, help="seed of the policy's action sampling")
@@ -143,8 +145,8 @@ def write_tables(out: Path, summaries: dict, records: dict, splits, limits, cfg,
                        "per_scene": episode_records.per_scene(records, split)}
                for split in splits}
     for split in splits:
-        print(f"{ckpt} {split}: " + "  ".join(f"SR@{lim} {summaries[split]['average'][lim]['SR']:.1f}%"
-                                              for lim in limits), flush=True)
+        print(f"{ckpt} {split} ({results[split]['episodes']:,d} episodes): "
+              + "  ".join(f"SR@{lim} {summaries[split]['average'][lim]['SR']:.1f}%" for lim in limits), flush=True)
     out.mkdir(parents=True, exist_ok=True)
     t1, t2 = table1(summaries), table2(summaries[splits[-1]])
     title = f"{cfg.method} on {cfg.room_type} ({ckpt})"
