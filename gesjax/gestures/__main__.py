@@ -71,6 +71,7 @@ def _build_bank(args):
 
 def main(argv=None) -> int:
     from gesjax import GESTURES_DIR
+    from gesjax.gestures.personas import SPLIT_SIZES
     parser = argparse.ArgumentParser(prog="python -m gesjax.gestures", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("import-gesthor", help="motion CSV + episode JSON files -> a bank npz")
@@ -80,8 +81,7 @@ def main(argv=None) -> int:
     p = sub.add_parser("show", help="render a gesture as a stick-figure strip + muscle curves PNG")
     p.add_argument("kind", choices=("reference", "intervention", "bank"))
     p.add_argument("--out", type=Path, required=True)
-    p.add_argument("--split", default="train", choices=("train", "val", "test", "all"),
-                   help="persona split")
+    p.add_argument("--split", default="train", choices=(*SPLIT_SIZES, "all"), help="persona split")
     p.add_argument("--persona", type=int, default=0)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--target", type=float, nargs=3, default=(3.0, 1.5, 1.0),
