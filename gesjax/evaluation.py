@@ -126,7 +126,9 @@ class EpisodeEvaluator:
         self.keys = np.asarray(episode_keys(seed, episodes) if keys is None else keys)
         if self.keys.shape[0] != n:
             raise ValueError(f"keys has {self.keys.shape[0]} rows for {n} episodes")
-        self.batch_size = max(1, min(batch_size, int(np.shape(episodes.scene)[0])))  # no idle padding
+        if batch_size < 1 or n < 1:
+            raise ValueError(f"an evaluation needs batch_size >= 1 and episodes, got {batch_size} and {n}")
+        self.batch_size = min(batch_size, n)  # no idle padding
         self.traced = trace is not None
         self.env = env
         self.run = make_episode_runner(env, policy, env.cfg.max_steps, transform_obs, trace)

@@ -43,6 +43,12 @@ def test_a_split_alone_at_another_batch_size_matches_it_evaluated_with_others(se
         np.testing.assert_allclose(alone[name], metrics["test"][name], rtol=1e-6, err_msg=name)
 
 
+def test_an_evaluator_refuses_a_batch_of_zero(setup):
+    policy, *_ = setup
+    with pytest.raises(ValueError, match="batch_size >= 1 and episodes, got 0 and 5"):
+        SplitsEvaluator(CFG, policy, ("test",), episodes_per_scene=1, batch_size=0)
+
+
 def test_evaluate_cli_takes_several_runs_of_one_config(tmp_path):
     import shutil
 
