@@ -132,7 +132,7 @@ def validate(cfg: TrainConfig) -> None:
         raise SystemExit(f"--cnn-impl: expected one of {CNN_IMPLS}, got {cfg.cnn_impl!r}")
     if cfg.compute_dtype not in COMPUTE_DTYPES:
         raise SystemExit(f"--compute-dtype: expected one of {tuple(COMPUTE_DTYPES)}, got {cfg.compute_dtype!r}")
-    if cfg.eval_split not in SPLITS:  # checked now, not after the whole run has trained
+    if cfg.eval_split not in SPLITS:  # else it fails after the compile, leaving an empty run dir
         raise SystemExit(f"--eval-split: expected one of {SPLITS}, got {cfg.eval_split!r}")
     if not MIN_RESOLUTION <= cfg.resolution <= MAX_RESOLUTION:
         raise SystemExit(f"--resolution must lie in [{MIN_RESOLUTION}, {MAX_RESOLUTION}], got {cfg.resolution}")
