@@ -31,6 +31,12 @@ from gesjax.sim.config import PHYSICS
 CHECKPOINT_NAME = "checkpoints/latest.npz"
 
 
+def stopped_before_first_checkpoint(run_dir: Path) -> bool:
+    """True for a run dir that was started (config.json) but holds no checkpoint: it cannot be
+    resumed (a run stopped during compile or before its first checkpoint)."""
+    return (run_dir / "config.json").is_file() and not (run_dir / CHECKPOINT_NAME).is_file()
+
+
 @dataclass
 class TrainConfig:
     """Every flag of ``python -m gesjax.train`` (``None``: a default chosen for the machine)."""

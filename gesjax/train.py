@@ -26,7 +26,8 @@ import jax
 from gesjax.evaluation import split_evaluator
 from gesjax.experiment import (CHECKPOINT_NAME, TrainConfig, build_trainer, check_one_device,
                                config_from_dict, device_mesh, enable_compilation_cache, parse_methods,
-                               parse_seeds, resolve_defaults, run_config_record, validate)
+                               parse_seeds, resolve_defaults, run_config_record, stopped_before_first_checkpoint,
+                               validate)
 from gesjax.ppo.seeds import SeedBatch
 from gesjax.ppo.trainer import NonFiniteLossError
 from gesjax.report import table2, to_markdown
@@ -71,7 +72,7 @@ def refuse_existing_run(run_dir: Path) -> None:
     """A clear error when a new run would start in a dir that already holds one."""
     if not (run_dir / "config.json").exists():
         return
-    if not (run_dir / CHECKPOINT_NAME).is_file():
+    if stopped_before_first_checkpoint(run_dir):
         raise SystemExit(f"{run_dir} holds a run that stopped before its first checkpoint, so it "
                          "cannot be resumed; move it away or choose another --run-dir")
     raise SystemExit(f"{run_dir} already holds a run; use --resume {run_dir} to continue it "

@@ -35,7 +35,7 @@ import time
 from pathlib import Path
 
 from gesjax import episode_records, evaluate, train
-from gesjax.experiment import CHECKPOINT_NAME, LEGACY_VALUES, TrainConfig
+from gesjax.experiment import LEGACY_VALUES, TrainConfig, stopped_before_first_checkpoint
 from gesjax.report import (STOP_LIMITS, room_label, aggregate_seeds, mean_pm,
                            paper_comparison_table, per_scene_table, to_markdown)
 from gesjax.runs import MetricsLog, method_slug, read_config
@@ -138,7 +138,7 @@ def resume_command(dirs: list[Path], args) -> list[str]:
 def set_aside_if_unresumable(run_dir: Path) -> None:
     """A run dir that was started but stopped before its first checkpoint cannot be resumed:
     rename it (nothing is deleted) so that its run starts afresh."""
-    if (run_dir / "config.json").is_file() and not (run_dir / CHECKPOINT_NAME).is_file():
+    if stopped_before_first_checkpoint(run_dir):
         aside = run_dir.with_name(f"{run_dir.name}.no-checkpoint-{time.strftime('%Y%m%d-%H%M%S')}")
         run_dir.rename(aside)
         print(f"{run_dir} stopped before its first checkpoint: moved to {aside}, starting it afresh")
