@@ -123,23 +123,16 @@ def resolve_defaults(cfg: TrainConfig) -> TrainConfig:
 
 def validate(cfg: TrainConfig) -> None:
     """Clear errors for flag values the components would reject later, or obscurely."""
-    if cfg.room_type != "all" and cfg.room_type not in ROOM_TYPES:
-        raise SystemExit(f"--room-type: unknown room type {cfg.room_type!r}; expected one of "
-                         f"{', '.join(ROOM_TYPES)} or all")
-    if cfg.method not in METHODS:
-        raise SystemExit(f"--method: unknown method {cfg.method!r}; expected one of {', '.join(METHODS)}")
-    if cfg.physics not in PHYSICS:
-        raise SystemExit(f"--physics: unknown physics {cfg.physics!r}; expected one of {', '.join(PHYSICS)}")
-    if cfg.gesture_encoder not in GESTURE_ENCODERS:
-        raise SystemExit(f"--gesture-encoder: expected one of {GESTURE_ENCODERS}, got {cfg.gesture_encoder!r}")
-    if cfg.image_encoder not in IMAGE_ENCODERS:
-        raise SystemExit(f"--image-encoder: expected one of {IMAGE_ENCODERS}, got {cfg.image_encoder!r}")
-    if cfg.cnn_impl not in CNN_IMPLS:
-        raise SystemExit(f"--cnn-impl: expected one of {CNN_IMPLS}, got {cfg.cnn_impl!r}")
-    if cfg.compute_dtype not in COMPUTE_DTYPES:
-        raise SystemExit(f"--compute-dtype: expected one of {tuple(COMPUTE_DTYPES)}, got {cfg.compute_dtype!r}")
-    if cfg.eval_split not in SPLITS:  # else it fails after the compile, leaving an empty run dir
-        raise SystemExit(f"--eval-split: expected one of {SPLITS}, got {cfg.eval_split!r}")
+    choices = (("room_type", (*ROOM_TYPES, "all")), ("method", METHODS), ("physics", PHYSICS),
+               ("gesture_encoder", GESTURE_ENCODERS), ("image_encoder", IMAGE_ENCODERS),
+               ("cnn_impl", CNN_IMPLS), ("compute_dtype", tuple(COMPUTE_DTYPES)),
+               # an unknown split would fail only after the compile, leaving an empty run dir
+               ("eval_split", SPLITS))
+    for name, allowed in choices:
+        value = getattr(cfg, name)
+        if value not in allowed:
+            raise SystemExit(f"--{name.replace('_', '-')}: unknown value {value!r}; "
+                             f"expected one of {', '.join(allowed)}")
     if not MIN_RESOLUTION <= cfg.resolution <= MAX_RESOLUTION:
         raise SystemExit(f"--resolution must lie in [{MIN_RESOLUTION}, {MAX_RESOLUTION}], got {cfg.resolution}")
     for name in ("total_steps", "num_envs", "num_steps", "num_epochs", "num_minibatches",

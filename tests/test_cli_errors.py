@@ -9,20 +9,20 @@ from gesjax import evaluate, train
 
 
 @pytest.mark.parametrize("argv, message", [
-    (["--method", "pointing"], "--method: unknown method 'pointing'"),
-    (["--room-type", "garage"], "--room-type: unknown room type 'garage'"),
+    (["--method", "pointing"], "--method: unknown value 'pointing'"),
+    (["--room-type", "garage"], "--room-type: unknown value 'garage'"),
     (["--num-envs", "0"], "--num-envs must be >= 1"),
     (["--num-envs", "6", "--num-minibatches", "4"], "must be divisible by --num-minibatches"),
     (["--lr", "-1"], "--lr must be a finite number > 0"),
     (["--lr", "nan"], "--lr must be a finite number > 0, got nan"),
     (["--resolution", "16"], r"--resolution must lie in \[32, 224\], got 16"),
-    (["--compute-dtype", "float16"], "--compute-dtype: expected one of"),
-    (["--eval-split", "holdout"], "--eval-split: expected one of"),
+    (["--compute-dtype", "float16"], "--compute-dtype: unknown value 'float16'; expected one of"),
+    (["--eval-split", "holdout"], "--eval-split: unknown value 'holdout'; expected one of"),
     (["--num-devices", "-2"], "--num-devices must be >= 0"),
-    (["--gesture-encoder", "lstm"], "--gesture-encoder"),
-    (["--physics", "bogus"], "--physics: unknown physics 'bogus'"),
-    (["--cnn-impl", "winograd"], "--cnn-impl: expected one of"),
-    (["--image-encoder", "resnet18"], "--image-encoder: expected one of"),
+    (["--gesture-encoder", "lstm"], "--gesture-encoder: unknown value 'lstm'; expected one of flatten"),
+    (["--physics", "bogus"], "--physics: unknown value 'bogus'"),
+    (["--cnn-impl", "winograd"], "--cnn-impl: unknown value 'winograd'; expected one of"),
+    (["--image-encoder", "resnet18"], "--image-encoder: unknown value 'resnet18'; expected one of"),
     (["--gesture-bank", "no/such/bank.npz"], "--gesture-bank: no such file"),
 ])
 def test_train_rejects_bad_flags(argv, message, tmp_path):
