@@ -131,22 +131,59 @@ def to_csv(rows: list[list[str]]) -> str:
     return buf.getvalue()
 
 
-def aggregate_seeds(summaries: Sequence[dict]) -> dict:
+def average_label(rooms: Sequence[str]) -> str:
+    """The label of an average over ``rooms``: "Average" over all four room types, else one
+    that names its rooms (the paper's averages are over all four)."""
+    if len(rooms) == len(ROOM_LABELS):
+        return "Average"
+    return f"Average ({', '.join(room_label(r) for r in rooms)} only)"
+
+
+def room_order(room: str) -> int:
+    """Sort key: the paper's room types in its order, any other name (a scene) after them."""
+    return list(ROOM_LABELS).index(room) if room in ROOM_LABELS else len(ROOM_LABELS)
+
+
+def aggregate_seeds(summaries: Sequence[dict], seeds: Sequence[int] | None = None) -> dict:
     """Mean and standard deviation over seeds: ``{room: {limit: {"SR": (mean, std),
-    "SPL": (mean, std), "seeds": n}}}`` for the rooms and limits every summary has."""
+    "SPL": (mean, std), "seeds": n}}}``, rooms in the paper's order.
+
+    ``summaries`` (``summarize`` outputs) may cover different rooms, as one run per room type
+    and seed does; ``seeds`` gives each one's training seed (default: each is a seed of its
+    own). A room is aggregated over the seeds that evaluated it. ``"average"`` is the paper's
+    mean over rooms, taken per seed over the seeds that evaluated every room, then mean ± std
+    over those seeds; it is absent when no seed evaluated every room."""
     if not summaries:
         raise ValueError("no runs to aggregate")
-    rooms = [r for r in summaries[0] if all(r in s for s in summaries)]
-    out: dict = {}
-    for room in rooms:
-        out[room] = {}
-        for lim in STOP_LIMITS:
-            cell = {"seeds": len(summaries)}
-            for metric in ("SR", "SPL"):
-                values = np.array([s[room][lim][metric] for s in summaries], np.float64)
-                cell[metric] = (float(values.mean()), float(values.std(ddof=1)) if len(values) > 1 else 0.0)
-            out[room][lim] = cell
+    seeds = list(range(len(summaries))) if seeds is None else list(seeds)
+    if len(seeds) != len(summaries):
+        raise ValueError(f"{len(seeds)} seeds for {len(summaries)} summaries")
+    by_seed: dict = {}
+    for seed, summary in zip(seeds, summaries):
+        rooms = by_seed.setdefault(seed, {})
+        for room, cells in summary.items():
+            if room == "average":
+                continue
+            if room in rooms:
+                raise ValueError(f"two results for room {room!r} of seed {seed}")
+            rooms[room] = cells
+    rooms = sorted(dict.fromkeys(r for s in by_seed.values() for r in s), key=room_order)
+    out = {room: {lim: _seed_cell([s[room][lim] for s in by_seed.values() if room in s])
+                  for lim in STOP_LIMITS} for room in rooms}
+    complete = [s for s in by_seed.values() if all(r in s for r in rooms)]
+    if complete:
+        out["average"] = {lim: _seed_cell([{m: np.mean([s[r][lim][m] for r in rooms]) for m in ("SR", "SPL")}
+                                           for s in complete]) for lim in STOP_LIMITS}
     return out
+
+
+def _seed_cell(values: Sequence[dict]) -> dict:
+    """{"SR": (mean, std), "SPL": (mean, std), "seeds": n} of one value per seed (std 0 for one)."""
+    cell = {"seeds": len(values)}
+    for metric in ("SR", "SPL"):
+        v = np.array([x[metric] for x in values], np.float64)
+        cell[metric] = (float(v.mean()), float(v.std(ddof=1)) if len(v) > 1 else 0.0)
+    return cell
 
 
 def mean_pm(cell, metric: str) -> str:
@@ -173,7 +210,7 @@ def paper_comparison_table(by_method: Mapping[str, dict], limit: str = "1") -> l
             label = room_label(room)
             if room == "average" and len(rooms) < len(ROOM_LABELS):
                 p_sr = p_spl = None
-                label = f"Average ({', '.join(room_label(r) for r in rooms)} only)"
+                label = average_label(rooms)
             elif room == "average":
                 ref = PAPER_TEST_AVERAGE.get(method, {})
                 p_sr, p_spl = ref.get("SR"), ref.get("SPL")

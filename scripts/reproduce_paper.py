@@ -36,7 +36,7 @@ from pathlib import Path
 
 from gesjax import episode_records, evaluate, train
 from gesjax.experiment import LEGACY_VALUES, TrainConfig, stopped_before_first_checkpoint
-from gesjax.report import (STOP_LIMITS, room_label, aggregate_seeds, mean_pm,
+from gesjax.report import (STOP_LIMITS, aggregate_seeds, average_label, mean_pm, room_label, room_order,
                            paper_comparison_table, per_scene_table, to_markdown)
 from gesjax.runs import MetricsLog, method_slug, read_config
 from gesjax.sim.config import METHODS, PHYSICS
@@ -207,7 +207,7 @@ def aggregate(results_dir: Path, setup: dict) -> None:
             continue
         kept.append((path.parent, r))
         for split, rec in r["splits"].items():
-            by_method.setdefault(r["method"], {}).setdefault(split, []).append(rec["summary"])
+            by_method.setdefault(r["method"], {}).setdefault(split, []).append((r["train_seed"], rec["summary"]))
     if other:
         print(f"left out of the tables: " + ", ".join(f"{n} result(s) of {flags}"
                                                      for flags, n in sorted(other.items())))
@@ -216,28 +216,31 @@ def aggregate(results_dir: Path, setup: dict) -> None:
         return
     # Rows in the paper's order of methods, whatever order the runs finished in.
     by_method = {m: by_method[m] for m in sorted(by_method, key=method_order)}
-    seeds = {len(v) for splits in by_method.values() for v in splits.values()}
+    aggs = {m: {split: aggregate_seeds([summary for _, summary in runs], [seed for seed, _ in runs])
+                for split, runs in splits.items()} for m, splits in by_method.items()}
+    seeds = {cell["1"]["seeds"] for splits in aggs.values() for agg in splits.values() for cell in agg.values()}
     note = (f"Agent physics: {setup['physics']}. Gesture encoder: {setup['gesture_encoder']}, "
             f"{'centred' if setup['centre_gestures'] else 'raw'} gestures. Images: "
-            f"{'one RGB-D CNN' if setup['image_encoder'] == 'rgbd' else 'RGB and depth CNNs'}. Seeds per cell:" 
-            f" {', '.join(map(str, sorted(seeds)))} (one seed shows no ± spread).")
+            f"{'one RGB-D CNN' if setup['image_encoder'] == 'rgbd' else 'RGB and depth CNNs'}. Seeds per cell:"
+            f" {', '.join(map(str, sorted(seeds)))} (one seed shows no ± spread). An average over rooms "
+            f"is taken over the seeds trained in every room it names.")
     lines = ["# Table 1 layout: SR / SPL at 1 stop (mean ± std over seeds, %)", "", note, ""]
-    for method, splits in by_method.items():
-        lines += [f"## {method}", "", "| Room | " + " | ".join(f"{s} SR | {s} SPL" for s in SPLITS
-                                                            if s in splits) + " |"]
-        present = [s for s in SPLITS if s in splits]
-        lines.append("|---|" + "---|" * (2 * len(present)))
-        aggs = {s: aggregate_seeds(splits[s]) for s in present}
-        rooms = [r for r in aggs[present[0]] if r != "average"] + ["average"]
-        for room in rooms:
+    for method, by_split in aggs.items():
+        present = [s for s in SPLITS if s in by_split]
+        lines += [f"## {method}", "", "| Room | " + " | ".join(f"{s} SR | {s} SPL" for s in present) + " |",
+                  "|---|" + "---|" * (2 * len(present))]
+        rooms = sorted(dict.fromkeys(r for s in present for r in by_split[s] if r != "average"), key=room_order)
+        averaged = any("average" in by_split[s] for s in present)
+        for room in rooms + ["average"] * averaged:
             cells = []
             for s in present:
-                c = aggs[s].get(room, {}).get("1")
+                c = by_split[s].get(room, {}).get("1")
                 cells += [mean_pm(c, "SR"), mean_pm(c, "SPL")] if c else ["–", "–"]
-            lines.append(f"| {room_label(room)} | " + " | ".join(cells) + " |")
+            label = average_label(rooms) if room == "average" else room_label(room)
+            lines.append(f"| {label} | " + " | ".join(cells) + " |")
         lines.append("")
     (results_dir / "table1.md").write_text("\n".join(lines))
-    tests = {m: aggregate_seeds(s["test"]) for m, s in by_method.items() if "test" in s}
+    tests = {m: by_split["test"] for m, by_split in aggs.items() if "test" in by_split}
     out = ["# Table 2 layout: test SR / SPL (mean ± std over seeds, %) beside the paper", "", note, ""]
     for lim in STOP_LIMITS:
         out += [f"## within {lim} stop(s)", "", to_markdown(paper_comparison_table(tests, lim))]

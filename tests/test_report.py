@@ -99,3 +99,28 @@ def test_seed_aggregation_and_paper_comparison():
                                                              mean_pm(agg["kitchen"]["inf"], "SPL"), "2"]
     with pytest.raises(ValueError, match="no runs"):
         aggregate_seeds([])
+
+
+def test_runs_of_different_rooms_aggregate_per_room_and_average_per_seed():
+    """One run per room type and seed (as the reproduction trains them): each room is averaged
+    over its own seeds, and the average over rooms only over the seeds trained in every room."""
+    from gesjax.report import aggregate_seeds
+
+    def one_room(room, sr):
+        success = np.zeros((4, len(STOP_LIMITS)), bool)
+        success[: int(sr * 4)] = True
+        return summarize(np.full(4, ROOMS.index(room)), success, success * 0.5, ROOMS)
+
+    runs = [(1, one_room("kitchen", 0.25)), (2, one_room("kitchen", 0.75)), (1, one_room("living_room", 0.5))]
+    agg = aggregate_seeds([s for _, s in runs], [seed for seed, _ in runs])
+    assert list(agg) == ["kitchen", "living_room", "average"]
+    assert agg["kitchen"]["1"]["SR"] == pytest.approx((50.0, np.std([25.0, 75.0], ddof=1)))
+    assert agg["kitchen"]["1"]["seeds"] == 2
+    assert agg["living_room"]["1"]["SR"] == (50.0, 0.0) and agg["living_room"]["1"]["seeds"] == 1
+    # Seed 1 alone has both rooms: (25 + 50) / 2, not a mean of the three runs as seeds.
+    assert agg["average"]["1"]["SR"] == (37.5, 0.0) and agg["average"]["1"]["seeds"] == 1
+    assert agg["average"]["1"]["SPL"] == (18.75, 0.0)
+    # No seed trained in both rooms: no average; the same room twice for one seed is refused.
+    assert "average" not in aggregate_seeds([runs[1][1], runs[2][1]], [2, 1])
+    with pytest.raises(ValueError, match="two results for room 'kitchen' of seed 1"):
+        aggregate_seeds([runs[0][1], runs[1][1]], [1, 1])

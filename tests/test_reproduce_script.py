@@ -7,6 +7,7 @@ import importlib.util
 import json
 from types import SimpleNamespace
 
+import numpy as np
 import pytest
 
 from gesjax import REPO_ROOT
@@ -152,6 +153,38 @@ def test_tables_list_methods_in_the_papers_order(tmp_path):
     results = json.loads((tmp_path / "kitchen__intervention__1" / "results.json").read_text())
     sr1 = results["splits"]["test"]["summary"]["kitchen"]["1"]["SR"]
     assert f"| intervention | Kitchen | {sr1:.1f}" in table2
+
+
+def test_tables_of_several_rooms_keep_each_room_and_average_common_seeds(tmp_path):
+    """Kitchen's three committed baseline seeds beside one living-room seed: each room is its
+    own row over its own seeds, and the average over rooms is over seed 1 alone, the one
+    trained in both (not the four runs averaged as if they were seeds of one room)."""
+    import shutil
+    script = _script()
+    for seed in (1, 2, 3):
+        shutil.copytree(REPO_ROOT / "results" / f"kitchen__baseline__{seed}", tmp_path / f"kitchen__baseline__{seed}")
+    record = json.loads((tmp_path / "kitchen__baseline__1" / "results.json").read_text())
+    record["room_type"] = "living_room"
+    for split in record["splits"].values():
+        split.pop("per_scene", None)
+        summary = split["summary"]
+        summary["living_room"] = {lim: {**c, "SR": c["SR"] / 2, "SPL": c["SPL"] / 2}
+                                  for lim, c in summary.pop("kitchen").items()}
+    (tmp_path / "living_room__baseline__1").mkdir()
+    (tmp_path / "living_room__baseline__1" / "results.json").write_text(json.dumps(record))
+    script.aggregate(tmp_path, script.requested_setup("planar", []))
+    kitchen = [json.loads((tmp_path / f"kitchen__baseline__{s}" / "results.json").read_text())
+               ["splits"]["test"]["summary"]["kitchen"]["1"] for s in (1, 2, 3)]
+    living = record["splits"]["test"]["summary"]["living_room"]["1"]
+    rows = {line.split(" | ")[1]: line.split(" | ")[2:] for line in
+            (tmp_path / "table2.md").read_text().split("## within 2")[0].splitlines() if line.startswith("| baseline |")}
+    sr = [k["SR"] for k in kitchen]
+    assert rows["Kitchen"][0] == f"{np.mean(sr):.1f} ± {np.std(sr, ddof=1):.1f}" and rows["Kitchen"][-1] == "3 |"
+    assert rows["Living room"][0] == f"{living['SR']:.1f}" and rows["Living room"][2] == "3.5"  # the paper's
+    average = rows["Average (Kitchen, Living room only)"]
+    assert average[0] == f"{(kitchen[0]['SR'] + living['SR']) / 2:.1f}" and average[-1] == "1 |"
+    table1 = (tmp_path / "table1.md").read_text()
+    assert "| Living room |" in table1 and "| Average (Kitchen, Living room only) |" in table1
 
 
 def test_centred_or_temporal_gesture_runs_are_a_setup_of_their_own(tmp_path, capsys):
