@@ -254,7 +254,7 @@ def scene_reports(results_dir: Path, kept: list[tuple[Path, dict]], note: str) -
     and paired.md (each method's paired difference from the baseline on the same episodes,
     over the seeds both have) from the results that hold them (evaluated since session 10)."""
     scene_rows, paired_rows = [], []
-    for room in dict.fromkeys(r["room_type"] for _, r in kept):
+    for room in sorted(dict.fromkeys(r["room_type"] for _, r in kept), key=room_order):
         runs = sorted(((r["method"], r["train_seed"], d, r) for d, r in kept if r["room_type"] == room),
                       key=lambda x: (method_order(x[0]), x[1]))
         stored = {(m, seed): episode_records.read(d / episode_records.FILE_NAME) for m, seed, d, _ in runs
