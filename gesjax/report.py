@@ -207,15 +207,14 @@ def paper_comparison_table(by_method: Mapping[str, dict], limit: str = "1") -> l
         rooms = [r for r in agg if r != "average"]
         for room in rooms + (["average"] if "average" in agg else []):
             cell = agg[room][limit]
-            label = room_label(room)
-            if room == "average" and len(rooms) < len(ROOM_LABELS):
-                p_sr = p_spl = None
-                label = average_label(rooms)
-            elif room == "average":
+            label = average_label(rooms) if room == "average" else room_label(room)
+            if room != "average":
+                p_sr, p_spl = paper.get(room), None
+            elif label == "Average":  # all four rooms, as the paper's average
                 ref = PAPER_TEST_AVERAGE.get(method, {})
                 p_sr, p_spl = ref.get("SR"), ref.get("SPL")
             else:
-                p_sr, p_spl = paper.get(room), None
+                p_sr = p_spl = None
             published = ["–" if v is None else f"{v:.1f}" for v in (p_sr, p_spl)] if with_paper else []
             rows.append([method, label, mean_pm(cell, "SR"), mean_pm(cell, "SPL")] + published
                         + [str(cell["seeds"])])
