@@ -20,7 +20,7 @@ from pathlib import Path
 
 from gesjax.analysis.loading import EXPORT_NAME, RunLoadError, checkpoint_of, read_params
 from gesjax import episode_records
-from gesjax.evaluation import SplitsEvaluator
+from gesjax.evaluation import SplitsEvaluator, check_episode_flags
 from gesjax.experiment import (CHECKPOINT_NAME, config_from_dict, enable_compilation_cache,
                                policy_config, run_config_record)
 from gesjax.nn.policy import make_policy
@@ -116,10 +116,7 @@ def main(argv=None) -> int:
     limits = [s.strip() for s in args.max_stops.split(",")]
     if any(lim not in STOP_LIMITS for lim in limits):
         raise SystemExit(f"--max-stops: expected some of {','.join(STOP_LIMITS)}, got {args.max_stops!r}")
-    if args.episodes_per_scene < 1:
-        raise SystemExit("--episodes-per-scene must be >= 1")
-    if args.batch_size < 1:
-        raise SystemExit(f"--batch-size must be >= 1 (episodes run side by side), got {args.batch_size}")
+    check_episode_flags(args.episodes_per_scene, args.batch_size)
     sources = resolve_source(args)
     enable_compilation_cache()
     if args.out and len(sources) > 1:

@@ -110,6 +110,15 @@ def make_episode_runner(env, policy, max_steps: int, transform_obs=None, trace=N
     return jax.jit(run)
 
 
+def check_episode_flags(episodes_per_scene: int, batch_size: int) -> None:
+    """One-line command-line errors for an evaluation's --episodes-per-scene and --batch-size
+    (``gesjax.evaluate`` and ``gesjax.analysis``), before anything is loaded or compiled."""
+    if episodes_per_scene < 1:
+        raise SystemExit("--episodes-per-scene must be >= 1")
+    if batch_size < 1:
+        raise SystemExit(f"--batch-size must be >= 1 (episodes run side by side), got {batch_size}")
+
+
 class EpisodeEvaluator:
     """Evaluates parameters on fixed ``episodes``; compiles once, however often it is called.
 

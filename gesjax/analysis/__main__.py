@@ -22,6 +22,7 @@ from gesjax.analysis.evidence import (MARKDOWN, check_same_task, embedding_evide
                                       probe_evidence, run_conditions, shuffle_evidence)
 from gesjax.analysis.export import export_run, file_size_mb
 from gesjax.analysis.loading import eval_episodes, load_run
+from gesjax.evaluation import check_episode_flags
 from gesjax.runs import write_json_atomic
 from gesjax.scenes import SPLITS
 
@@ -81,10 +82,7 @@ def probe_steps(text: str) -> tuple[int, ...]:
 def gather(args, sections) -> dict:
     """The requested sections' results (sharing one recorded run of each agent)."""
     ks = probe_steps(args.probe_steps)
-    if args.episodes_per_scene < 1:
-        raise SystemExit("--episodes-per-scene must be >= 1")
-    if args.batch_size < 1:
-        raise SystemExit(f"--batch-size must be >= 1 (episodes run side by side), got {args.batch_size}")
+    check_episode_flags(args.episodes_per_scene, args.batch_size)
     run = load_run(args.run_dir, args.split, persona_split="all")
     base = load_run(args.baseline_run_dir, args.split, persona_split="all") if args.baseline_run_dir else None
     if base is not None:
