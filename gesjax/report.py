@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import csv
 import io
-from typing import Mapping, Sequence
+from typing import Iterable, Mapping, Sequence
 
 import numpy as np
 
@@ -139,9 +139,10 @@ def average_label(rooms: Sequence[str]) -> str:
     return f"Average ({', '.join(room_label(r) for r in rooms)} only)"
 
 
-def room_order(room: str) -> int:
-    """Sort key: the paper's room types in its order, any other name (a scene) after them."""
-    return list(ROOM_LABELS).index(room) if room in ROOM_LABELS else len(ROOM_LABELS)
+def in_room_order(rooms: Iterable[str]) -> list[str]:
+    """``rooms`` without repeats, the paper's room types in its order, any other name after."""
+    order = list(ROOM_LABELS)
+    return sorted(dict.fromkeys(rooms), key=lambda r: order.index(r) if r in order else len(order))
 
 
 def aggregate_seeds(summaries: Sequence[dict], seeds: Sequence[int] | None = None) -> dict:
@@ -167,7 +168,7 @@ def aggregate_seeds(summaries: Sequence[dict], seeds: Sequence[int] | None = Non
             if room in rooms:
                 raise ValueError(f"two results for room {room!r} of seed {seed}")
             rooms[room] = cells
-    rooms = sorted(dict.fromkeys(r for s in by_seed.values() for r in s), key=room_order)
+    rooms = in_room_order(r for s in by_seed.values() for r in s)
     out = {room: {lim: _seed_cell([s[room][lim] for s in by_seed.values() if room in s])
                   for lim in STOP_LIMITS} for room in rooms}
     complete = [s for s in by_seed.values() if all(r in s for r in rooms)]

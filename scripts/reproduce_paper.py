@@ -36,7 +36,7 @@ from pathlib import Path
 
 from gesjax import episode_records, evaluate, train
 from gesjax.experiment import LEGACY_VALUES, TrainConfig, stopped_before_first_checkpoint
-from gesjax.report import (STOP_LIMITS, aggregate_seeds, average_label, mean_pm, room_label, room_order,
+from gesjax.report import (STOP_LIMITS, aggregate_seeds, average_label, mean_pm, room_label, in_room_order,
                            paper_comparison_table, per_scene_table, to_markdown)
 from gesjax.runs import MetricsLog, method_slug, read_config
 from gesjax.sim.config import METHODS, PHYSICS
@@ -229,7 +229,7 @@ def aggregate(results_dir: Path, setup: dict) -> None:
         present = [s for s in SPLITS if s in by_split]
         lines += [f"## {method}", "", "| Room | " + " | ".join(f"{s} SR | {s} SPL" for s in present) + " |",
                   "|---|" + "---|" * (2 * len(present))]
-        rooms = sorted(dict.fromkeys(r for s in present for r in by_split[s] if r != "average"), key=room_order)
+        rooms = in_room_order(r for s in present for r in by_split[s] if r != "average")
         averaged = any("average" in by_split[s] for s in present)
         for room in rooms + ["average"] * averaged:
             cells = []
@@ -254,7 +254,7 @@ def scene_reports(results_dir: Path, kept: list[tuple[Path, dict]], note: str) -
     and paired.md (each method's paired difference from the baseline on the same episodes,
     over the seeds both have) from the results that hold them (evaluated since session 10)."""
     scene_rows, paired_rows = [], []
-    for room in sorted(dict.fromkeys(r["room_type"] for _, r in kept), key=room_order):
+    for room in in_room_order(r["room_type"] for _, r in kept):
         runs = sorted(((r["method"], r["train_seed"], d, r) for d, r in kept if r["room_type"] == room),
                       key=lambda x: (method_order(x[0]), x[1]))
         stored = {(m, seed): episode_records.read(d / episode_records.FILE_NAME) for m, seed, d, _ in runs
