@@ -157,6 +157,12 @@ def test_load_bank_rejects_missing_and_malformed_fields(tmp_path, sample_bank):
     np.savez(tmp_path / "c.npz", **fields)
     with pytest.raises(GestureFormatError, match="field 'human_pos' has shape"):
         load_bank(tmp_path / "c.npz")
+    (tmp_path / "d.npz").write_text("not an archive")
+    with pytest.raises(GestureFormatError, match="d.npz: not a gesture bank npz"):
+        load_bank(tmp_path / "d.npz")
+    np.save(tmp_path / "e.npy", sample_bank.clips)
+    with pytest.raises(GestureFormatError, match="e.npy: a single .npy array"):
+        load_bank(tmp_path / "e.npy")
 
 
 def test_show_renders_png(tmp_path):
@@ -176,7 +182,9 @@ def test_cli_names_bad_input_instead_of_a_traceback(tmp_path, capsys):
     for argv, message in ((["bank", "--index", "1"], "--index 1: out of range"),
                           (["reference", "--persona", "16"], "--persona 16: out of range, the train split has 16"),
                           (["intervention", "--gesture", "10"], "--gesture 10: out of range"),
-                          (["intervention", "--gesture", "-1"], "--gesture -1: out of range")):
+                          (["intervention", "--gesture", "-1"], "--gesture -1: out of range"),
+                          # A NaN target gives a gesture of NaN muscles, drawn as blank curves.
+                          (["reference", "--target", "nan", "0", "1"], "--target nan 0.0 1.0: must be finite")):
         with pytest.raises(SystemExit, match=message):
             cli(["show"] + argv + ["--out", out])
     assert not Path(out).exists()

@@ -41,6 +41,8 @@ def _show(args):
         key = jax.random.key(args.seed)
         if args.kind == "reference":
             target = np.array(args.target, np.float32)
+            if not np.isfinite(target).all():
+                raise SystemExit(f"--target {' '.join(map(str, args.target))}: must be finite (metres)")
             g = reference(key, p, target)
             title = (f"reference: {args.split} persona {args.persona}, target "
                      f"({', '.join(f'{v:.2f}' for v in target)}) m")

@@ -202,7 +202,13 @@ def load_bank(path) -> GestureBank:
     path = Path(path)
     if not path.exists():
         raise GestureFormatError(f"{path}: no such gesture bank")
-    with np.load(path, allow_pickle=False) as data:
+    try:
+        data = np.load(path, allow_pickle=False)
+    except (OSError, ValueError) as e:
+        raise GestureFormatError(f"{path}: not a gesture bank npz ({e})") from None
+    if not isinstance(data, np.lib.npyio.NpzFile):
+        raise GestureFormatError(f"{path}: a single .npy array, not a gesture bank npz")
+    with data:
         missing = [f for f in BANK_FIELDS if f not in data.files]
         if missing:
             raise GestureFormatError(f"{path}: missing field(s) {missing}")
