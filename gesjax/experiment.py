@@ -25,8 +25,10 @@ from gesjax.ppo.env import EnvFns, quantize_obs
 from gesjax.ppo.seeds import check_seeds
 from gesjax.scenes import ROOM_TYPES, SPLITS
 from gesjax.sim import METHODS, EnvConfig, GesThorEnv
+from gesjax.sim import methods as sim_methods
 from gesjax.sim.camera import MAX_RESOLUTION, MIN_RESOLUTION
 from gesjax.sim.config import PHYSICS
+from gesjax.sim.recorded import load_recorded
 
 CHECKPOINT_NAME = "checkpoints/latest.npz"
 
@@ -139,8 +141,6 @@ def validate(cfg: TrainConfig) -> None:
                  "updates_per_chunk", "checkpoint_every", "gru_size"):
         if getattr(cfg, name) < 1:
             raise SystemExit(f"--{name.replace('_', '-')} must be >= 1, got {getattr(cfg, name)}")
-    if cfg.gesture_bank is not None and not Path(cfg.gesture_bank).is_file():
-        raise SystemExit(f"--gesture-bank: no such file {cfg.gesture_bank}")
     if not (math.isfinite(cfg.lr) and cfg.lr > 0):
         raise SystemExit(f"--lr must be a finite number > 0, got {cfg.lr}")
     if cfg.num_devices < 0:
@@ -152,8 +152,22 @@ def validate(cfg: TrainConfig) -> None:
         raise SystemExit("--eval-every, --eval-episodes-per-scene and --max-chunks must be >= 0")
     if cfg.seeds:
         parse_seeds(cfg.seeds)
-    carried_methods(cfg, parse_methods(cfg.methods) if cfg.methods else None)
+    check_gesture_bank(cfg, carried_methods(cfg, parse_methods(cfg.methods) if cfg.methods else None))
     check_one_device(cfg)
+
+
+def check_gesture_bank(cfg: TrainConfig, methods: tuple[str, ...]) -> None:
+    """--gesture-bank loads as the env will load it, with the kinds of clip ``methods`` show,
+    or a clear error before any run dir is written (the env would fail after it)."""
+    if cfg.gesture_bank is None:
+        return
+    if not Path(cfg.gesture_bank).is_file():
+        raise SystemExit(f"--gesture-bank: no such file {cfg.gesture_bank}")
+    kinds = sim_methods.kinds_shown([METHODS.index(m) for m in methods])
+    try:
+        load_recorded(cfg.gesture_bank, sim_methods.POINTING in kinds, sim_methods.REJECTIVE in kinds)
+    except ValueError as e:  # GestureFormatError included
+        raise SystemExit(f"--gesture-bank: {e}") from None
 
 
 def check_one_device(cfg: TrainConfig) -> None:

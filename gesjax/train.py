@@ -83,7 +83,10 @@ def prepare_run_dir(cfg: TrainConfig) -> tuple[TrainConfig, Path, bool]:
     """(config, run dir, resuming?): a resumed run takes its config from its config.json."""
     if cfg.resume:
         run_dir = Path(cfg.resume)
-        stored = read_config(run_dir)
+        try:
+            stored = read_config(run_dir)
+        except (FileNotFoundError, ValueError) as e:
+            raise SystemExit(f"--resume: {e}") from None
         if not (run_dir / CHECKPOINT_NAME).is_file():
             raise SystemExit(f"--resume {run_dir}: no checkpoint at {run_dir / CHECKPOINT_NAME}")
         # The stored config, but this invocation's --max-chunks (a session's share of the run).
@@ -92,7 +95,10 @@ def prepare_run_dir(cfg: TrainConfig) -> tuple[TrainConfig, Path, bool]:
         return cfg, run_dir, True
     run_dir = Path(cfg.run_dir or Path("runs") / run_name(cfg.room_type, cfg.method, cfg.seed))
     refuse_existing_run(run_dir)
-    (run_dir / "checkpoints").mkdir(parents=True, exist_ok=True)
+    try:
+        (run_dir / "checkpoints").mkdir(parents=True, exist_ok=True)
+    except OSError as e:  # a file in the way, or no permission
+        raise SystemExit(f"--run-dir {run_dir}: cannot create it ({e.strerror}: {e.filename})") from None
     cfg = dataclasses.replace(cfg, run_dir=str(run_dir))
     write_json_atomic(run_dir / "config.json", dataclasses.asdict(cfg))
     return cfg, run_dir, False

@@ -2,10 +2,13 @@
 before anything is built or written."""
 
 import json
+from pathlib import Path
 
 import pytest
 
-from gesjax import evaluate, train
+from gesjax import GESTURES_DIR, evaluate, train
+
+README = Path(__file__).resolve().parents[1] / "README.md"
 
 
 @pytest.mark.parametrize("argv, message", [
@@ -24,6 +27,12 @@ from gesjax import evaluate, train
     (["--cnn-impl", "winograd"], "--cnn-impl: unknown value 'winograd'; expected one of"),
     (["--image-encoder", "resnet18"], "--image-encoder: unknown value 'resnet18'; expected one of"),
     (["--gesture-bank", "no/such/bank.npz"], "--gesture-bank: no such file"),
+    (["--gesture-bank", str(README)], "--gesture-bank: .*README.md: not a gesture bank npz"),
+    # The bank of rejective clips holds no pointing clip for referencing to show.
+    (["--gesture-bank", str(GESTURES_DIR / "intervention_bank.npz"), "--method", "referencing"],
+     "--gesture-bank: .*intervention_bank.npz: the method shows pointing gestures but the bank has no"),
+    (["--gesture-bank", str(GESTURES_DIR / "gesthor_sample.npz"), "--method", "intervention"],
+     r"--gesture-bank: .*gesthor_sample.npz: the method shows rejective gestures but the bank has no clip"),
 ])
 def test_train_rejects_bad_flags(argv, message, tmp_path):
     with pytest.raises(SystemExit, match=message):
@@ -38,11 +47,18 @@ def test_train_rejects_unknown_flag(capsys):
 
 
 def test_resume_needs_a_run_with_a_checkpoint(tmp_path):
-    with pytest.raises(FileNotFoundError, match="not a gesjax run directory"):
+    with pytest.raises(SystemExit, match="--resume: .* is not a gesjax run directory"):
         train.main(["--resume", str(tmp_path)])
     (tmp_path / "config.json").write_text(json.dumps({"method": "baseline"}))
     with pytest.raises(SystemExit, match="no checkpoint"):
         train.main(["--resume", str(tmp_path)])
+
+
+def test_train_names_a_run_dir_it_cannot_create(tmp_path):
+    (tmp_path / "a_file").write_text("kept")
+    with pytest.raises(SystemExit, match="--run-dir .*a_file: cannot create it"):
+        train.main(["--run-dir", str(tmp_path / "a_file"), "--total-steps", "64"])
+    assert (tmp_path / "a_file").read_text() == "kept"
 
 
 def test_train_refuses_to_overwrite_a_run(tmp_path):
