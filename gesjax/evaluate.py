@@ -123,16 +123,29 @@ def main(argv=None) -> int:
         raise SystemExit("--out takes one run; with several --run-dir each run writes RUN_DIR/eval "
                          "(or use --out-root)")
     configs, policy, all_params = load_runs(sources)
+    outs = output_dirs(args, [run_dir for run_dir, _ in sources])
     evaluate = SplitsEvaluator(configs[0], policy, splits, args.episodes_per_scene, seed=args.seed,
                                 batch_size=args.batch_size, methods=[c.method for c in configs])
-    for (run_dir, ckpt), cfg, params in zip(sources, configs, all_params):
-        out = (Path(args.out) if args.out else
-               Path(args.out_root) / run_dir.name if args.out_root else run_dir / "eval")
+    for (run_dir, ckpt), cfg, params, out in zip(sources, configs, all_params, outs):
         metrics = evaluate.episode_metrics(params, cfg.method)
         records = episode_records.from_metrics(metrics, evaluate.env.scenes.names)
         summaries = evaluate.summaries(metrics)
         write_tables(out, summaries, records, splits, limits, cfg, ckpt, args)
     return 0
+
+
+def output_dirs(args, run_dirs: list[Path]) -> list[Path]:
+    """Each run's output directory, created now: a path that cannot be one fails before the
+    evaluation rather than after it."""
+    outs = [Path(args.out) if args.out else
+            Path(args.out_root) / run_dir.name if args.out_root else run_dir / "eval"
+            for run_dir in run_dirs]
+    for out in outs:
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+        except OSError as e:  # a file in the way, or no permission
+            raise SystemExit(f"cannot write the tables to {out} ({e.strerror}: {e.filename})") from None
+    return outs
 
 
 def write_tables(out: Path, summaries: dict, records: dict, splits, limits, cfg, ckpt, args) -> None:

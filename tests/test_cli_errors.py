@@ -9,6 +9,7 @@ import pytest
 from gesjax import GESTURES_DIR, evaluate, train
 
 README = Path(__file__).resolve().parents[1] / "README.md"
+COMMITTED_RUN = README.parent / "checkpoints" / "kitchen" / "baseline"
 
 
 @pytest.mark.parametrize("argv, message", [
@@ -86,3 +87,8 @@ def test_evaluate_errors(tmp_path):
         evaluate.main(["--checkpoint", str(tmp_path / "x.npz")])
     with pytest.raises(SystemExit, match="--batch-size must be >= 1"):
         evaluate.main(["--run-dir", str(tmp_path), "--batch-size", "0"])
+    # An output path that cannot be a directory fails before the evaluation, not after it.
+    (tmp_path / "a_file").write_text("kept")
+    with pytest.raises(SystemExit, match="cannot write the tables to .*a_file/eval"):
+        evaluate.main(["--run-dir", str(COMMITTED_RUN), "--out", str(tmp_path / "a_file" / "eval")])
+    assert (tmp_path / "a_file").read_text() == "kept"
