@@ -26,7 +26,7 @@ from gesjax.experiment import (CHECKPOINT_NAME, config_from_dict, enable_compila
 from gesjax.nn.policy import make_policy
 from gesjax.ppo.checkpoint import CheckpointError
 from gesjax.report import STOP_LIMITS, table1, table2, to_csv, to_markdown
-from gesjax.runs import read_config, write_json_atomic
+from gesjax.runs import make_output_dir, read_config, write_json_atomic
 from gesjax.scenes import SPLITS
 
 
@@ -140,12 +140,8 @@ def output_dirs(args, run_dirs: list[Path]) -> list[Path]:
     outs = [Path(args.out) if args.out else
             Path(args.out_root) / run_dir.name if args.out_root else run_dir / "eval"
             for run_dir in run_dirs]
-    for out in outs:
-        try:
-            out.mkdir(parents=True, exist_ok=True)
-        except OSError as e:  # a file in the way, or no permission
-            raise SystemExit(f"cannot write the tables to {out} ({e.strerror}: {e.filename})") from None
-    return outs
+    return [make_output_dir(out, "--out" if args.out else "--out-root" if args.out_root else "--run-dir")
+            for out in outs]
 
 
 def write_tables(out: Path, summaries: dict, records: dict, splits, limits, cfg, ckpt, args) -> None:

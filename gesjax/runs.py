@@ -78,6 +78,17 @@ def write_npz_atomic(path: Path, arrays: Mapping[str, np.ndarray]) -> None:
     _write_atomic(path, lambda f: np.savez_compressed(f, **arrays))
 
 
+def make_output_dir(path: Path | str, flag: str) -> Path:
+    """Creates ``path`` (and its parents) now, so that a path that cannot be a directory (a
+    file in the way, no permission) fails naming ``flag`` before any work rather than after."""
+    path = Path(path)
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise SystemExit(f"{flag} {path}: cannot create it ({e.strerror}: {e.filename})") from None
+    return path
+
+
 def read_config(run_dir: Path) -> dict:
     """The run's ``config.json`` as a dict, or a clear error."""
     path = Path(run_dir) / "config.json"

@@ -32,7 +32,8 @@ from gesjax.ppo.seeds import SeedBatch
 from gesjax.ppo.trainer import NonFiniteLossError
 from gesjax.report import table2, to_markdown
 from gesjax.sim import METHODS
-from gesjax.runs import MetricsLog, format_duration, method_slug, read_config, run_name, write_json_atomic
+from gesjax.runs import (MetricsLog, format_duration, make_output_dir, method_slug, read_config, run_name,
+                         write_json_atomic)
 
 
 def parse_args(argv=None) -> TrainConfig:
@@ -95,10 +96,7 @@ def prepare_run_dir(cfg: TrainConfig) -> tuple[TrainConfig, Path, bool]:
         return cfg, run_dir, True
     run_dir = Path(cfg.run_dir or Path("runs") / run_name(cfg.room_type, cfg.method, cfg.seed))
     refuse_existing_run(run_dir)
-    try:
-        (run_dir / "checkpoints").mkdir(parents=True, exist_ok=True)
-    except OSError as e:  # a file in the way, or no permission
-        raise SystemExit(f"--run-dir {run_dir}: cannot create it ({e.strerror}: {e.filename})") from None
+    (make_output_dir(run_dir, "--run-dir") / "checkpoints").mkdir(exist_ok=True)
     cfg = dataclasses.replace(cfg, run_dir=str(run_dir))
     write_json_atomic(run_dir / "config.json", dataclasses.asdict(cfg))
     return cfg, run_dir, False

@@ -201,6 +201,18 @@ def test_export_rejects_nan_out_of_range_and_wrong_shapes(tmp_path):
         cli.main(["probe", "--run-dir", str(src), "--probe-steps", "0,3", "--out", str(tmp_path / "x")])
     with pytest.raises(SystemExit, match="--batch-size must be >= 1"):
         cli.main(["shuffle", "--run-dir", str(src), "--batch-size", "0", "--out", str(tmp_path / "x")])
+    with pytest.raises(SystemExit, match="--probe-steps 1,101: k beyond the episodes' 100 steps"):
+        cli.main(["probe", "--run-dir", str(src), "--probe-steps", "1,101", "--out", str(tmp_path / "x")])
+    with pytest.raises(SystemExit, match="--baseline-run-dir .*: a referencing agent; the comparison needs a baseline"):
+        cli.main(["probe", "--run-dir", str(src), "--baseline-run-dir", str(src), "--out", str(tmp_path / "x")])
+    # Exporting a run onto itself would replace the parameters it reads.
+    before = (src / EXPORT_NAME).read_bytes()
+    with pytest.raises(SystemExit, match="--out .*: the --run-dir it reads"):
+        cli.main(["export", "--run-dir", str(src), "--out", str(src), "--precision", "int8"])
+    assert (src / EXPORT_NAME).read_bytes() == before
+    (tmp_path / "a_file").write_text("kept")
+    with pytest.raises(SystemExit, match="--out .*a_file/x: cannot create it"):
+        cli.main(["probe", "--run-dir", str(src), "--out", str(tmp_path / "a_file" / "x")])
     with pytest.raises(RunLoadError, match="neither"):
         (tmp_path / "empty").mkdir()
         (tmp_path / "empty" / "config.json").write_text(json.dumps(config))

@@ -89,6 +89,6 @@ def test_evaluate_errors(tmp_path):
         evaluate.main(["--run-dir", str(tmp_path), "--batch-size", "0"])
     # An output path that cannot be a directory fails before the evaluation, not after it.
     (tmp_path / "a_file").write_text("kept")
-    with pytest.raises(SystemExit, match="cannot write the tables to .*a_file/eval"):
+    with pytest.raises(SystemExit, match="--out .*a_file/eval: cannot create it"):
         evaluate.main(["--run-dir", str(COMMITTED_RUN), "--out", str(tmp_path / "a_file" / "eval")])
     assert (tmp_path / "a_file").read_text() == "kept"

@@ -23,7 +23,7 @@ from gesjax.analysis.evidence import (MARKDOWN, check_same_task, embedding_evide
 from gesjax.analysis.export import export_run, file_size_mb
 from gesjax.analysis.loading import eval_episodes, load_run
 from gesjax.evaluation import check_episode_flags
-from gesjax.runs import write_json_atomic
+from gesjax.runs import make_output_dir, write_json_atomic
 from gesjax.scenes import SPLITS
 
 SECTIONS = ("shuffle", "probe", "personas", "embedding")
@@ -86,7 +86,13 @@ def gather(args, sections) -> dict:
     run = load_run(args.run_dir, args.split, persona_split="all")
     base = load_run(args.baseline_run_dir, args.split, persona_split="all") if args.baseline_run_dir else None
     if base is not None:
+        if base.cfg.method != "baseline":
+            raise SystemExit(f"--baseline-run-dir {args.baseline_run_dir}: a {base.cfg.method} agent; "
+                             "the comparison needs a baseline agent (it would be reported as one)")
         check_same_task(run, base)
+    if max(ks) > run.env.cfg.max_steps:
+        raise SystemExit(f"--probe-steps {args.probe_steps}: k beyond the episodes' "
+                         f"{run.env.cfg.max_steps} steps")
     label = run.cfg.method
     episodes = eval_episodes(run.env, args.episodes_per_scene)
     print(f"{label} agent ({run.checkpoint}) on {int(np.shape(episodes.scene)[0])} {args.split} episodes"
@@ -120,7 +126,6 @@ def gather(args, sections) -> dict:
 
 
 def write_sections(results: dict, out: Path) -> list[Path]:
-    out.mkdir(parents=True, exist_ok=True)
     written = []
     for name, data in results.items():
         write_json_atomic(out / f"{name}.json", jsonable(data))
@@ -138,16 +143,18 @@ def header(meta: dict) -> str:
 
 def main(argv=None) -> int:
     args = parse_args(argv)
+    if Path(args.out).resolve() == Path(args.run_dir).resolve():
+        raise SystemExit(f"--out {args.out}: the --run-dir it reads; write to another directory")
+    out = make_output_dir(args.out, "--out")
     try:
         if args.command == "export":
-            path = export_run(args.run_dir, args.out, args.precision)
+            path = export_run(args.run_dir, out, args.precision)
             print(f"exported {args.run_dir} -> {path} ({file_size_mb(path):.1f} MB)")
             return 0
         sections = SECTIONS if args.command == "evidence" else (args.command,)
         results = gather(args, sections)
     except (FileNotFoundError, ValueError) as e:  # RunLoadError, CheckpointError: bad input, named
         raise SystemExit(f"error: {e}") from None
-    out = Path(args.out)
     written = write_sections(results, out)
     meta = next(iter(results.values()))["meta"]
     if args.command == "evidence":
