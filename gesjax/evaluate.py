@@ -137,11 +137,11 @@ def main(argv=None) -> int:
 def output_dirs(args, run_dirs: list[Path]) -> list[Path]:
     """Each run's output directory, created now: a path that cannot be one fails before the
     evaluation rather than after it."""
-    outs = [Path(args.out) if args.out else
-            Path(args.out_root) / run_dir.name if args.out_root else run_dir / "eval"
-            for run_dir in run_dirs]
-    return [make_output_dir(out, "--out" if args.out else "--out-root" if args.out_root else "--run-dir")
-            for out in outs]
+    if args.out:
+        return [make_output_dir(args.out, "--out")]  # --out takes one run
+    if args.out_root:
+        return [make_output_dir(Path(args.out_root) / d.name, "--out-root") for d in run_dirs]
+    return [make_output_dir(d / "eval", "--run-dir") for d in run_dirs]
 
 
 def write_tables(out: Path, summaries: dict, records: dict, splits, limits, cfg, ckpt, args) -> None:
