@@ -57,7 +57,11 @@ def resolve_source(args) -> list[tuple[Path, Path]]:
         ckpt = Path(args.checkpoint)
         if not ckpt.is_file():
             raise SystemExit(f"--checkpoint {ckpt}: no such file")
-        return [(ckpt.parent.parent, ckpt)]
+        run_dir = ckpt.parent.parent
+        if ckpt.parent.name != "checkpoints" or not (run_dir / "config.json").is_file():
+            raise SystemExit(f"--checkpoint {ckpt}: not inside a run directory's checkpoints/ "
+                             f"(no {run_dir / 'config.json'} beside it)")
+        return [(run_dir, ckpt)]
     sources = []
     for text in [t.strip() for t in args.run_dir.split(",") if t.strip()]:
         run_dir = Path(text)

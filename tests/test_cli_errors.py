@@ -85,6 +85,12 @@ def test_evaluate_errors(tmp_path):
         evaluate.main(["--run-dir", str(tmp_path), "--split", ","])
     with pytest.raises(SystemExit, match="no such file"):
         evaluate.main(["--checkpoint", str(tmp_path / "x.npz")])
+    with pytest.raises(SystemExit, match=r"--checkpoint .*README.md: not inside a run directory's checkpoints/"):
+        evaluate.main(["--checkpoint", str(README)])
+    (tmp_path / "checkpoints").mkdir()
+    (tmp_path / "checkpoints" / "latest.npz").write_bytes(b"kept")
+    with pytest.raises(SystemExit, match=r"not inside a run directory's checkpoints/ \(no .*config.json"):
+        evaluate.main(["--checkpoint", str(tmp_path / "checkpoints" / "latest.npz")])
     with pytest.raises(SystemExit, match="--batch-size must be >= 1"):
         evaluate.main(["--run-dir", str(tmp_path), "--batch-size", "0"])
     # An output path that cannot be a directory fails before the evaluation, not after it.
