@@ -338,22 +338,26 @@ def test_unknown_physics_is_rejected():
 def test_an_mjx_env_steps_like_the_planar_env(env, batch_fns):
     """The env's MJX branch moves as ``physics.act`` does; from the same starts its agents
     end where the planar env's do, except where MJX sinks into an obstacle (MuJoCo's own
-    collider on the CPU measures the overlap)."""
+    collider on the CPU measures the overlap). The MJX env is stepped through
+    ``batch_advance``, the step's move, success test and reward without the auto-reset and
+    the images (the physics does not touch them; compiling them again took a minute)."""
     mjx_env = GesThorEnv(dataclasses.replace(env.cfg, physics="mjx"), scenes=env.scenes,
                          personas=env.personas)
     action = jnp.array([physics.MOVE_AHEAD, physics.MOVE_AHEAD, physics.ROTATE_LEFT, physics.STOP])
-    out = []
-    for reset, step in (batch_fns, (jax.jit(mjx_env.batch_reset), jax.jit(mjx_env.batch_step))):
-        _, state = reset(jax.random.PRNGKey(3))
-        _, after, reward, *_ = step(jax.random.PRNGKey(0), state, action)
-        out.append(jax.device_get((state, after.xy, reward)))
-    (state, xy, reward), (state_m, xy_m, reward_m) = out
-    np.testing.assert_array_equal(state.xy, state_m.xy)
+    reset, step = batch_fns
+    _, state = reset(jax.random.PRNGKey(3))
+    _, after, reward, *_ = step(jax.random.PRNGKey(0), state, action)
 
     def act(s, a):
         return physics.act(mjx_env.scene_model(s.episode.scene), mjx_env.layout, mjx_env._data(s),
                            s.heading, a, mjx_env.cfg.physics_substeps).xy
-    np.testing.assert_allclose(xy_m, jax.jit(jax.vmap(act))(state_m, action), atol=1e-6)
+
+    def advance_and_act(s, a):  # one compile for both
+        after, reward, *_ = mjx_env.batch_advance(s, a)
+        return after.xy, reward, jax.vmap(act)(s, a)
+    xy_m, reward_m, xy_act = jax.jit(advance_and_act)(state, action)
+    state, xy, reward = jax.device_get((state, after.xy, reward))
+    np.testing.assert_allclose(xy_m, xy_act, atol=1e-6)
     assert np.linalg.norm(xy - state.xy, axis=1)[:2].max() > 0.1          # the MoveAheads moved
     apart = np.linalg.norm(xy_m - xy, axis=1) > 0.02
     ep = state.episode
