@@ -1,4 +1,5 @@
-"""Shared pytest setup: CPU by default; tests marked ``gpu`` run only where JAX sees a GPU;
+"""Shared pytest setup: CPU by default (one XLA thread per xdist worker when the workers
+fill the cores); tests marked ``gpu`` run only where JAX sees a GPU;
 one fresh persistent compilation cache per test session, so tests that build the same
 trainer or evaluator compile it once; one session directory for what tests/analysis_runs.py
 makes once for every worker (this module runs in pytest-xdist's controller before it starts
@@ -10,6 +11,14 @@ import shutil
 import tempfile
 
 os.environ.setdefault("XLA_PYTHON_CLIENT_PREALLOCATE", "false")
+# pytest-xdist workers that fill the cores (the CI: -n 2 on 2 cores) run XLA's CPU kernels on
+# one thread each: two workers each spreading their ops over both cores made the suite ~14%
+# slower (2026-12-18: 4 heavy files 295 s -> 255 s, the mean of two runs each).
+_EIGEN_FLAG = "--xla_cpu_multi_thread_eigen"
+_CORES = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+if (int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1")) >= _CORES
+        and _EIGEN_FLAG not in os.environ.get("XLA_FLAGS", "")):
+    os.environ["XLA_FLAGS"] = f"{os.environ.get('XLA_FLAGS', '')} {_EIGEN_FLAG}=false".strip()
 os.environ.setdefault("GESJAX_CACHE_DIR", tempfile.mkdtemp(prefix="gesjax-test-jax-cache-"))
 if not os.environ.get("GESJAX_TEST_SHARED_DIR"):
     os.environ["GESJAX_TEST_SHARED_DIR"] = tempfile.mkdtemp(prefix="gesjax-test-shared-")
