@@ -21,7 +21,7 @@ from pathlib import Path
 from gesjax.analysis.loading import EXPORT_NAME, RunLoadError, checkpoint_of, read_params
 from gesjax import episode_records
 from gesjax.evaluation import SplitsEvaluator, check_episode_flags
-from gesjax.experiment import (CHECKPOINT_NAME, config_from_dict, enable_compilation_cache,
+from gesjax.experiment import (CHECKPOINT_DIR, CHECKPOINT_NAME, config_from_dict, enable_compilation_cache,
                                policy_config, run_config_record)
 from gesjax.nn.policy import make_policy
 from gesjax.ppo.checkpoint import CheckpointError
@@ -58,7 +58,7 @@ def resolve_source(args) -> list[tuple[Path, Path]]:
         if not ckpt.is_file():
             raise SystemExit(f"--checkpoint {ckpt}: no such file")
         run_dir = ckpt.parent.parent
-        if ckpt.parent.name != "checkpoints" or not (run_dir / "config.json").is_file():
+        if ckpt.parent.name != CHECKPOINT_DIR or not (run_dir / "config.json").is_file():
             raise SystemExit(f"--checkpoint {ckpt}: not inside a run directory's checkpoints/ "
                              f"(no {run_dir / 'config.json'} beside it)")
         return [(run_dir, ckpt)]

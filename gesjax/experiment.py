@@ -30,7 +30,9 @@ from gesjax.sim.camera import MAX_RESOLUTION, MIN_RESOLUTION
 from gesjax.sim.config import PHYSICS
 from gesjax.sim.recorded import load_recorded
 
-CHECKPOINT_NAME = "checkpoints/latest.npz"
+#: Where a run dir keeps its checkpoints (and an export its parameters).
+CHECKPOINT_DIR = "checkpoints"
+CHECKPOINT_NAME = f"{CHECKPOINT_DIR}/latest.npz"
 
 
 def stopped_before_first_checkpoint(run_dir: Path) -> bool:

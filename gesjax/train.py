@@ -24,7 +24,7 @@ from pathlib import Path
 import jax
 
 from gesjax.evaluation import split_evaluator
-from gesjax.experiment import (CHECKPOINT_NAME, TrainConfig, build_trainer, check_one_device,
+from gesjax.experiment import (CHECKPOINT_DIR, CHECKPOINT_NAME, TrainConfig, build_trainer, check_one_device,
                                config_from_dict, device_mesh, enable_compilation_cache, parse_methods,
                                parse_seeds, resolve_defaults, run_config_record, stopped_before_first_checkpoint,
                                validate)
@@ -96,7 +96,7 @@ def prepare_run_dir(cfg: TrainConfig) -> tuple[TrainConfig, Path, bool]:
         return cfg, run_dir, True
     run_dir = Path(cfg.run_dir or Path("runs") / run_name(cfg.room_type, cfg.method, cfg.seed))
     refuse_existing_run(run_dir)
-    (make_output_dir(run_dir, "--run-dir") / "checkpoints").mkdir(exist_ok=True)
+    (make_output_dir(run_dir, "--run-dir") / CHECKPOINT_DIR).mkdir(exist_ok=True)
     cfg = dataclasses.replace(cfg, run_dir=str(run_dir))
     write_json_atomic(run_dir / "config.json", dataclasses.asdict(cfg))
     return cfg, run_dir, False

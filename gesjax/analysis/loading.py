@@ -17,8 +17,8 @@ from typing import Any
 import jax
 
 from gesjax.evaluation import first_per_scene
-from gesjax.experiment import (CHECKPOINT_NAME, TrainConfig, config_from_dict, env_config, policy_config,
-                               run_config_record)
+from gesjax.experiment import (CHECKPOINT_DIR, CHECKPOINT_NAME, TrainConfig, config_from_dict, env_config,
+                               policy_config, run_config_record)
 from gesjax.nn.policy import make_policy
 from gesjax.nn.recurrent import RecurrentPolicy
 from gesjax.ppo.checkpoint import CheckpointError, config_diff, load_checkpoint
@@ -28,7 +28,7 @@ from gesjax.runs import read_config
 from gesjax.sim import GesThorEnv
 from gesjax.sim.eval_sets import load_eval_set, path_for
 
-EXPORT_NAME = "checkpoints/params.npz"
+EXPORT_NAME = f"{CHECKPOINT_DIR}/params.npz"
 
 
 class RunLoadError(ValueError):
