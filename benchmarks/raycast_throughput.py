@@ -25,6 +25,7 @@ import jax.numpy as jnp  # noqa: E402
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
+from gesjax.scenes.mjcf import agent_body_lines  # noqa: E402
 from gesjax.sim import raycast, render  # noqa: E402
 
 PARKED_Z = -50.0
@@ -83,12 +84,7 @@ def synthetic_room_xml(seed=0, parked=80) -> str:
   <worldbody>
     {chr(10).join(geoms)}
     <body name="human" mocap="true" pos="1.5 -1.0 0">{''.join(human)}</body>
-    <body name="agent">
-      <joint name="agent_x" type="slide" axis="1 0 0"/>
-      <joint name="agent_y" type="slide" axis="0 1 0"/>
-      <joint name="agent_yaw" type="hinge" axis="0 0 1"/>
-      <geom name="agent_geom" type="capsule" size="0.2" fromto="0 0 0.2 0 0 1.6" material="agent_mat"/>
-    </body>
+{chr(10).join(agent_body_lines('material="agent_mat"'))}
   </worldbody>
 </mujoco>"""
 

@@ -6,6 +6,7 @@ import mujoco
 import numpy as np
 import pytest
 
+from gesjax.scenes.mjcf import agent_body_lines
 from gesjax.sim import camera, raycast
 
 RES = 32
@@ -45,12 +46,7 @@ def scene_xml(seed: int) -> str:
   <asset><material name="agent_mat" rgba="1 1 1 1"/></asset>
   <worldbody>
     {chr(10).join(geoms)}
-    <body name="agent">
-      <joint name="agent_x" type="slide" axis="1 0 0"/>
-      <joint name="agent_y" type="slide" axis="0 1 0"/>
-      <joint name="agent_yaw" type="hinge" axis="0 0 1"/>
-      <geom name="agent_geom" type="capsule" size="0.2" fromto="0 0 0.2 0 0 1.6" material="agent_mat"/>
-    </body>
+{chr(10).join(agent_body_lines('material="agent_mat"'))}
   </worldbody>
 </mujoco>"""
 

@@ -159,6 +159,20 @@ def _yaw_quat(yaw: float):
     return (np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2))
 
 
+def agent_body_lines(geom_attrs: str) -> list[str]:
+    """The agent's MJCF body: a 0.2 m capsule on x, y slide joints and a yaw hinge (the names
+    gesjax.sim.physics looks up), its geom given `geom_attrs`; for worldbody, 4-space indent."""
+    return [
+        '    <body name="agent" pos="0 0 0">',
+        '      <joint name="agent_x" type="slide" axis="1 0 0"/>',
+        '      <joint name="agent_y" type="slide" axis="0 1 0"/>',
+        '      <joint name="agent_yaw" type="hinge" axis="0 0 1"/>',
+        f'      <geom name="agent_geom" type="capsule" fromto="0 0 0.2 0 0 1.6" size="0.2" '
+        f'{geom_attrs}/>',
+        "    </body>",
+    ]
+
+
 def room_mjcf(room: Room) -> tuple[str, dict[int, list[str]]]:
     """MJCF text of a room and, per object index, the slot names of its geoms.
 
@@ -205,15 +219,9 @@ def room_mjcf(room: Room) -> tuple[str, dict[int, list[str]]]:
         for name in names:
             part, comment = slots.get(name, (None, ""))
             lines.append(_geom_line(name, shape, solid, part, comment, group))
+    lines += agent_body_lines(f'contype="{AGENT_CONTYPE}" conaffinity="{AGENT_CONAFFINITY}" '
+                              f'condim="1" mass="{fmt(AGENT_MASS)}" rgba="{_v(AGENT_RGBA)}"')
     lines += [
-        '    <body name="agent" pos="0 0 0">',
-        '      <joint name="agent_x" type="slide" axis="1 0 0"/>',
-        '      <joint name="agent_y" type="slide" axis="0 1 0"/>',
-        '      <joint name="agent_yaw" type="hinge" axis="0 0 1"/>',
-        f'      <geom name="agent_geom" type="capsule" fromto="0 0 0.2 0 0 1.6" size="0.2" '
-        f'contype="{AGENT_CONTYPE}" conaffinity="{AGENT_CONAFFINITY}" condim="1" '
-        f'mass="{fmt(AGENT_MASS)}" rgba="{_v(AGENT_RGBA)}"/>',
-        "    </body>",
         f'    <body name="human" mocap="true" pos="{_v(HUMAN_POS)}" '
         f'quat="{_v(_yaw_quat(np.pi))}">',
     ]
