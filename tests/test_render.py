@@ -5,22 +5,19 @@ import mujoco
 import numpy as np
 import pytest
 
+from gesjax.scenes.mjcf import agent_body_lines
 from gesjax.sim import raycast, render
 
 RES = 32
-XML = """<mujoco>
+AGENT = "\n".join(agent_body_lines(""))
+XML = f"""<mujoco>
   <worldbody>
     <geom name="floor" type="box" size="20 20 0.05" pos="0 0 -0.05" rgba="0.5 0.5 0.5 1"/>
     <geom name="wall" type="box" size="0.1 20 1.0" pos="3.1 0 1.0" rgba="0.9 0.2 0.2 1"/>
     <geom name="far_wall" type="box" size="0.1 20 3" pos="-12.1 0 3" rgba="0.2 0.2 0.9 1"/>
     <geom name="cube" type="box" size="0.5 0.5 0.5" pos="0 5 1.5" euler="0 0 45" rgba="1 1 1 1"/>
     <geom name="ball" type="sphere" size="0.4" pos="2 -1 1.5" rgba="0.2 0.9 0.2 1"/>
-    <body name="agent">
-      <joint name="agent_x" type="slide" axis="1 0 0"/>
-      <joint name="agent_y" type="slide" axis="0 1 0"/>
-      <joint name="agent_yaw" type="hinge" axis="0 0 1"/>
-      <geom name="agent_geom" type="capsule" size="0.2" fromto="0 0 0.2 0 0 1.6"/>
-    </body>
+{AGENT}
   </worldbody>
 </mujoco>"""
 

@@ -1,6 +1,8 @@
 """A tiny template room in MJCF for the physics tests: a 4 m x 5 m floor inside four walls,
 the agent capsule on its planar joints with velocity actuators, and a mocap human."""
 
+from gesjax.scenes.mjcf import agent_body_lines
+
 WALL_X = 2.0          # inner face of the east wall (the west one is at -WALL_X)
 
 
@@ -8,6 +10,8 @@ def room_xml(name: str, head: str, furniture: str, human: str, human_pos: str = 
              agent_contype: int = 3, agent_conaffinity: int = 0) -> str:
     """The room's MJCF. ``head``: what comes before the world body (options, defaults);
     ``furniture``: world geoms beside the floor and walls; ``human``: the human body's geoms."""
+    agent = "\n".join(agent_body_lines(f'mass="40" contype="{agent_contype}" '
+                                        f'conaffinity="{agent_conaffinity}"'))
     return f"""
 <mujoco model="{name}">
   {head}
@@ -18,13 +22,7 @@ def room_xml(name: str, head: str, furniture: str, human: str, human_pos: str = 
     <geom name="wall_n" type="box" pos="0 2.55 1.3" size="2.1 0.05 1.3"/>
     <geom name="wall_s" type="box" pos="0 -2.55 1.3" size="2.1 0.05 1.3"/>
     {furniture}
-    <body name="agent">
-      <joint name="agent_x" type="slide" axis="1 0 0"/>
-      <joint name="agent_y" type="slide" axis="0 1 0"/>
-      <joint name="agent_yaw" type="hinge" axis="0 0 1"/>
-      <geom name="agent_geom" type="capsule" fromto="0 0 0.2 0 0 1.6" size="0.2" mass="40"
-            contype="{agent_contype}" conaffinity="{agent_conaffinity}"/>
-    </body>
+{agent}
     <body name="human" mocap="true" pos="{human_pos}">
       {human}
     </body>

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .catalog import AGENT_HEIGHT, AGENT_RADIUS
 from .layout import DECIMALS, Part, Room
 
 #: (pool, shape, solid, slots), in geom order.
@@ -160,15 +161,17 @@ def _yaw_quat(yaw: float):
 
 
 def agent_body_lines(geom_attrs: str) -> list[str]:
-    """The agent's MJCF body: a 0.2 m capsule on x, y slide joints and a yaw hinge (the names
-    gesjax.sim.physics looks up), its geom given `geom_attrs`; for worldbody, 4-space indent."""
+    """The agent's MJCF body: a vertical capsule of AGENT_RADIUS from the floor to AGENT_HEIGHT
+    on x, y slide joints and a yaw hinge (the names gesjax.sim.physics looks up), its geom
+    given `geom_attrs`; for worldbody, 4-space indent."""
+    axis = (0.0, 0.0, AGENT_RADIUS, 0.0, 0.0, AGENT_HEIGHT - AGENT_RADIUS)
     return [
         '    <body name="agent" pos="0 0 0">',
         '      <joint name="agent_x" type="slide" axis="1 0 0"/>',
         '      <joint name="agent_y" type="slide" axis="0 1 0"/>',
         '      <joint name="agent_yaw" type="hinge" axis="0 0 1"/>',
-        f'      <geom name="agent_geom" type="capsule" fromto="0 0 0.2 0 0 1.6" size="0.2" '
-        f'{geom_attrs}/>',
+        f'      <geom name="agent_geom" type="capsule" fromto="{_v(axis)}" '
+        f'size="{fmt(AGENT_RADIUS)}" {geom_attrs}/>',
         "    </body>",
     ]
 
