@@ -34,8 +34,8 @@ import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
-from mujoco import mjx  # noqa: E402
 
+from gesjax.mjx_import import mjx  # noqa: E402
 from gesjax.sim import EnvConfig, GesThorEnv, camera, physics  # noqa: E402
 from gesjax.sim.culling import default_fraction  # noqa: E402
 from gesjax.sim.config import PHYSICS  # noqa: E402

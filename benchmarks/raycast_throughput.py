@@ -167,7 +167,7 @@ def main():
              "plan_groups": {k: int(v.shape[0]) for k, v in plan.items()}}
     print(json.dumps(scene))
 
-    from mujoco import mjx
+    from gesjax.mjx_import import mjx
     mjx_model, mjx_data = mjx.put_model(mj_model), mjx.put_data(mj_model, mj_data)
 
     def inputs(res, n):

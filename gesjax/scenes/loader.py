@@ -67,7 +67,7 @@ class SceneBatch:
         """(mjx.Model whose ``geom_fields`` have a leading scene axis, matching in_axes)."""
         import jax
         import jax.numpy as jnp
-        from mujoco import mjx
+        from gesjax.mjx_import import mjx
 
         base = mjx.put_model(self.mj_model)
         stacked = {k: jnp.asarray(v) for k, v in self.geom_fields.items()}

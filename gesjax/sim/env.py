@@ -16,7 +16,7 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 import numpy as np
-from mujoco import mjx
+from gesjax.mjx_import import mjx
 
 from gesjax.gestures import NUM_FRAMES, NUM_MUSCLES, intervention, load_personas, persona_at, reference
 from gesjax.scenes import load_scenes

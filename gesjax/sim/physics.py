@@ -18,7 +18,7 @@ import jax
 import jax.numpy as jnp
 import mujoco
 import numpy as np
-from mujoco import mjx
+from gesjax.mjx_import import mjx
 
 MOVE_AHEAD, ROTATE_LEFT, ROTATE_RIGHT, STOP = 0, 1, 2, 3
 ACTION_NAMES = ("MoveAhead", "RotateLeft", "RotateRight", "Stop")

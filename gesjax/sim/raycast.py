@@ -509,7 +509,7 @@ class Caster:
 def mjx_reference_cast(mjx_model, mjx_data, x, y, yaw, resolution: int, bodyexclude=-1):
     """The generic path: ``mjx.ray`` vmapped over the pixels of the same camera.
     Returns (t float32[R, R], geom int32[R, R]), -1 on a miss."""
-    from mujoco import mjx
+    from gesjax.mjx_import import mjx
 
     origin, dirs = camera.camera_rays(x, y, yaw, resolution)
     flat = dirs.reshape(-1, 3)
