@@ -118,7 +118,7 @@ def test_matches_mj_ray_per_pixel(scenes, cast_fns, variant):
 
 
 def test_matches_mjx_ray_reference(scenes, cast_fns):
-    from mujoco import mjx
+    from gesjax.mjx_import import mjx
 
     scene, pose = scenes[0], POSES[0]
     geom = scene.place_agent(*pose)
@@ -252,7 +252,7 @@ def test_camera_rays_convention():
 def test_gpu_fast_math_matches_mjx_ray_in_a_batch(scenes):
     """On the device (hardware rsqrt, TF32 matmuls by default), 64x64 images still agree
     with mjx.ray (run at full matmul precision)."""
-    from mujoco import mjx
+    from gesjax.mjx_import import mjx
 
     scene, res = scenes[0], 64
     body = int(scene.model.geom_bodyid[scene.agent])

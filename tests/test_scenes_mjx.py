@@ -5,9 +5,9 @@ import jax.numpy as jnp
 import mujoco
 import numpy as np
 import pytest
-from mujoco import mjx
 
 from gesjax import SCENES_DIR
+from gesjax.mjx_import import mjx
 from gesjax.scenes import UNREACHABLE, load_scenes
 from gesjax.scenes import nav
 

@@ -6,8 +6,8 @@ import jax.numpy as jnp
 import mujoco
 import numpy as np
 import pytest
-from mujoco import mjx
 
+from gesjax.mjx_import import mjx
 from gesjax.sim import EnvConfig, physics
 from tiny_room import WALL_X, room_xml
 
