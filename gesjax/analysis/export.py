@@ -67,7 +67,8 @@ def to_storage(params, source: str = "params", precision: str = "float16"):
             raise CheckpointError(f"{source}: array {name} contains NaN or Inf")
         if precision == "int8" and is_quantized(value.shape):
             return quantize_int8(value)
-        stored = value.astype(STORAGE_DTYPE)
+        with np.errstate(over="ignore"):  # an overflow is the error raised next, not a warning
+            stored = value.astype(STORAGE_DTYPE)
         if not np.all(np.isfinite(stored)):
             raise CheckpointError(f"{source}: array {name} exceeds the float16 range "
                                   f"(max |value| {np.abs(value).max():.3g})")
