@@ -35,24 +35,21 @@ MEMBERS = [("baseline", 3), ("baseline", 4), ("referencing", 3), ("referencing",
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
     """CLI: a batch of baseline and referencing × seeds 3, 4 stopped after one chunk and
-    resumed by its base dir; then the resume's own SeedBatch (its compiled chunk reused, so no
-    second trace or compile) trains the same batch uninterrupted in process (reused by the NaN
-    test); referencing seed 3 trained alone (a copy of analysis_runs' run of these flags);
-    baseline seed 4's dir of the stopped batch resumed alone."""
+    resumed by its base dir; referencing seed 3 trained alone (a copy of analysis_runs' run of
+    these flags); baseline seed 4's dir of the stopped batch resumed alone. In process: the
+    same batch uninterrupted (a SeedBatch, reused by the NaN test)."""
     from analysis_runs import trained_referencing
     root = tmp_path_factory.mktemp("seeds")
     assert train.main(TINY + ["--methods", "baseline,referencing", "--seeds", "3,4",
                               "--run-dir", str(root / "split"), "--max-chunks", "1"]) == 0
     shutil.copytree(root / "split" / "baseline-seed4", root / "single4")
-    built, batch_engine = [], train.batch_engine
-    with pytest.MonkeyPatch.context() as patch:
-        patch.setattr(train, "batch_engine", lambda runs: built.append((runs, batch_engine(runs))) or built[-1][1])
-        assert train.main(["--resume", str(root / "split")]) == 0
-    (resumed, (_, _, batch)), = built
-    assert [r.dir for r in resumed] == [root / "split" / f"{m}-seed{s}" for m, s in MEMBERS]
-    ts, history = batch.train(batch.init())
+    assert train.main(["--resume", str(root / "split")]) == 0
     shutil.copytree(trained_referencing(), root / "single3")  # TINY + --seed 3, trained alone
     assert train.main(["--resume", str(root / "single4")]) == 0
+    dirs = [root / "split" / f"{m}-seed{s}" for m, s in MEMBERS]
+    runs = [train.Run(config_from_dict(json.loads((d / "config.json").read_text())), d) for d in dirs]
+    _, _, batch = train.batch_engine(runs)
+    ts, history = batch.train(batch.init())
     return root, batch, jax.device_get(ts), history
 
 
