@@ -16,9 +16,9 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 import numpy as np
-from gesjax.mjx_import import mjx
 
 from gesjax.gestures import NUM_FRAMES, NUM_MUSCLES, intervention, load_personas, persona_at, reference
+from gesjax.mjx_import import mjx
 from gesjax.scenes import load_scenes
 from gesjax.scenes.catalog import SUCCESS_DISTANCE
 from gesjax.selected import map_selected

@@ -18,6 +18,7 @@ import jax
 import jax.numpy as jnp
 import mujoco
 import numpy as np
+
 from gesjax.mjx_import import mjx
 
 MOVE_AHEAD, ROTATE_LEFT, ROTATE_RIGHT, STOP = 0, 1, 2, 3
