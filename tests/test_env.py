@@ -10,7 +10,9 @@ import pytest
 
 from gesjax.gestures import NUM_FRAMES, NUM_MUSCLES
 from gesjax.scenes import CELL_SIZE, ROOM_TYPES
-from gesjax.sim import EnvConfig, GesThorEnv, eval_sets, methods, physics
+from gesjax.mjx_import import mjx
+from gesjax.sim import EnvConfig, GesThorEnv, eval_sets, human, methods, physics
+from gesjax.sim.posing import GeomPoser
 
 N = 8
 RES = 32
@@ -329,3 +331,41 @@ def _tolerance(path) -> float:
     precision of t (shading and depth), everything else to float rounding."""
     names = {getattr(p, "key", None) for p in path}
     return 1e-3 if "rgb" in names else 1e-4 if "depth" in names else 1e-5
+
+
+def test_geom_poser_matches_mjx_kinematics(env, random_run):
+    """The env's geom poses (``GeomPoser``: a table per scene, the agent and the human moved)
+    equal ``mjx.kinematics`` of the same state, over the random run's states in scenes of
+    all four room types, at arbitrary (not only 15°) agent and human headings."""
+    states = jax.tree.map(lambda *x: np.concatenate(x), *[random_run[k][0] for k in range(0, 200, 8)])
+    count = len(states.xy)
+    agent_yaw = jax.random.uniform(jax.random.PRNGKey(3), (count,), minval=-np.pi, maxval=np.pi)
+    human_xy = jax.random.uniform(jax.random.PRNGKey(4), (count, 2), minval=-1.0, maxval=8.0)
+    human_yaw = jax.random.uniform(jax.random.PRNGKey(5), (count,), minval=-np.pi, maxval=np.pi)
+    scene = states.episode.scene
+
+    def reference(s, xy, yaw, hxy, hyaw):
+        m = env.scene_model(s)
+        qpos = env.data0.qpos.at[jnp.array(env.layout.qpos)].set(jnp.concatenate([xy, yaw[None]]))
+        d = human.place(env.data0.replace(qpos=qpos), env.mocap, hxy, hyaw)
+        d = mjx.kinematics(m, d)
+        return d.geom_xpos, d.geom_xmat.reshape(-1, 9)
+
+    args = (scene, states.xy, agent_yaw, human_xy, human_yaw)
+    want_pos, want_mat = jax.jit(jax.vmap(reference))(*args)
+    got_pos, got_mat = jax.jit(jax.vmap(env.poser.pose))(*args)
+    assert len(set(env.scenes.room_type[np.asarray(scene)].tolist())) == len(ROOM_TYPES)
+    moving = np.concatenate([env.poser.agent_geoms, env.poser.human_geoms])
+    assert len(env.poser.agent_geoms) == 1 and len(env.poser.human_geoms) >= 10
+    assert np.abs(np.asarray(want_pos)[:, moving] - np.asarray(env.poser.xpos)[scene][:, moving]).max() > 0.5
+    np.testing.assert_allclose(got_pos, want_pos, atol=2e-5)
+    np.testing.assert_allclose(got_mat, want_mat, atol=2e-6)
+
+
+def test_geom_poser_refuses_a_model_with_other_motion(env):
+    """A model whose agent turns about another axis than z cannot be posed by planar motions."""
+    bent = env.mj_model.__copy__()
+    hinge = int(np.nonzero(bent.jnt_qposadr == env.layout.qpos[2])[0][0])
+    bent.jnt_axis[hinge] = (1.0, 0.0, 0.0)
+    with pytest.raises(ValueError, match="hinge z"):
+        GeomPoser(bent, env.scenes.geom_fields, env.layout, env.mocap)

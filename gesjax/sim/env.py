@@ -27,6 +27,7 @@ from gesjax.sim.camera import camera_frame
 from gesjax.sim.culling import StripCuller
 from gesjax.sim.config import METHODS, EnvConfig
 from gesjax.sim.episodes import Episode
+from gesjax.sim.posing import GeomPoser
 from gesjax.sim.raycast import Caster, SceneGeometry
 from gesjax.sim.recorded import load_recorded, recorded_pointing, recorded_rejective
 from gesjax.sim.render import render, shade_hits
@@ -75,6 +76,7 @@ class GesThorEnv:
         self.mocap = human.mocap_index(tuned)
         self.tables = episodes.scene_tables(scenes)
         self.data0 = mjx.make_data(tuned)
+        self.poser = GeomPoser(tuned, scenes.geom_fields, self.layout, self.mocap)
         if cfg.physics == "planar":
             self.footprints = planar.scene_footprints(tuned, scenes.geom_fields)
             self.human_shape = planar.human_shape(tuned)
@@ -106,9 +108,12 @@ class GesThorEnv:
         d = physics.set_pose(self.layout, self.data0, state.xy, state.heading)
         return human.place(d, self.mocap, state.episode.human_xy, state.episode.human_yaw)
 
-    def _posed(self, m, state: EnvState):
-        """MJX data with every geom posed for ``state`` (agent and human placed)."""
-        return mjx.kinematics(m, self._data(state))
+    def _geom_poses(self, state: EnvState):
+        """(geom_xpos [G, 3], geom_xmat [G, 9]) of every geom in ``state`` (agent and human
+        placed), as ``mjx.kinematics`` gives them (``GeomPoser``)."""
+        ep = state.episode
+        return self.poser.pose(ep.scene, state.xy, physics.heading_angle(state.heading),
+                               ep.human_xy, ep.human_yaw)
 
     def _target_pos(self, episode: Episode):
         return self.tables.target_pos[episode.scene, episode.instance]
@@ -130,9 +135,8 @@ class GesThorEnv:
         """The geometry the camera sees in ``state`` and its scene's row of the cast plan."""
         scene = state.episode.scene
         m = self.scene_model(scene)
-        d = self._posed(m, state)
-        geom = SceneGeometry(xpos=d.geom_xpos, xmat=d.geom_xmat.reshape(-1, 9),
-                             size=m.geom_size, rgba=m.geom_rgba)
+        xpos, xmat = self._geom_poses(state)
+        geom = SceneGeometry(xpos=xpos, xmat=xmat, size=m.geom_size, rgba=m.geom_rgba)
         return geom, {k: v[scene] for k, v in self.plan.items()}
 
     def _images(self, state: EnvState) -> dict:
@@ -272,7 +276,8 @@ class GesThorEnv:
     def would_succeed(self, state: EnvState):
         """True if a Stop now would succeed (the success test at the current pose)."""
         m = self.scene_model(state.episode.scene)
-        d = self._posed(m, state)
+        xpos, xmat = self._geom_poses(state)
+        d = self.data0.replace(geom_xpos=xpos, geom_xmat=xmat.reshape(-1, 3, 3))
         return self.target_visible(m, d, state.episode, state.xy,
                                    physics.heading_angle(state.heading))
 

@@ -281,7 +281,7 @@ def move(footprints: Footprints, disks: Disks, xy, heading, action, substeps: in
     Like the MJX path: ``substeps`` steps of 0.25 m / substeps along the new heading (zero
     unless MoveAhead), each against the contacts at its start, then one settling step that
     pushes out what the last increment ran into. Returns a ``physics.MoveResult`` whose
-    ``data`` is None (take ``mjx.kinematics`` where geom poses are needed)."""
+    ``data`` is None (geom poses come from ``gesjax.sim.posing``)."""
     action = jnp.asarray(action, jnp.int32)
     heading = physics.turn(heading, action)
     yaw = physics.heading_angle(heading)
