@@ -14,6 +14,9 @@ the same run and on the same scenes (with the first ``--physics``):
 
 - ``mjx_ray``: the same env with its images rendered the generic way (``mjx.ray`` vmapped
   over pixels, flat colours), for ``--peer-envs`` envs;
+- ``mjx_kinematics_posing``: the same env with its geom poses from ``mjx.kinematics`` of the
+  whole model (the generic path that ``gesjax.sim.posing.GeomPoser`` replaces), for
+  ``--peer-envs`` envs;
 - ``cpu_mujoco``: the classic loop, one env at a time on the CPU: plain MuJoCo ``mj_step``
   (the same substeps and settings) + ``mj_multiRay`` for the R×R camera rays.
 
@@ -60,6 +63,15 @@ class MjxRayEnv(GesThorEnv):
         rgb = jnp.where(hit[..., None], m.geom_rgba[jnp.maximum(gid, 0), :3], 0.0)
         depth = jnp.where(hit, jnp.clip(t, 0.0, MAX_DEPTH) / MAX_DEPTH, 1.0)
         return {"rgb": rgb.astype(jnp.float32), "depth": depth[..., None].astype(jnp.float32)}
+
+
+class KinematicsPosedEnv(GesThorEnv):
+    """GesThorEnv whose geom poses come from ``mjx.kinematics`` of the whole model each time
+    (the generic path that ``GeomPoser`` replaces); everything else is the same."""
+
+    def _geom_poses(self, state):
+        d = mjx.kinematics(self.scene_model(state.episode.scene), self._data(state))
+        return d.geom_xpos, d.geom_xmat.reshape(-1, 9)
 
 
 def rollout_fn(env, steps):
@@ -287,7 +299,7 @@ def write(results, out_dir):
                   "| peer | num_envs | resolution | steps/s | gesjax steps/s | gesjax / peer |",
                   "| --- | ---: | ---: | ---: | ---: | ---: |"]
         for p in results["peers"]:
-            ratio = f"{p['ratio']:.1f}x" if p.get("ratio") else "n/a"
+            ratio = f"{p['ratio']:.2f}x" if p.get("ratio") else "n/a"
             ours = f"{p['gesjax_steps_per_s']:,.0f}" if p.get("gesjax_steps_per_s") else "n/a"
             lines.append(f"| {p['peer']} | {p.get('num_envs', 1)} | {p['resolution']} | "
                          f"{p['steps_per_s']:,.0f} | {ours} | {ratio} |")
@@ -387,15 +399,17 @@ def main(argv=None):
                 print(json.dumps(ratio), flush=True)
                 write(results, a.out_dir)
     if not a.no_peers:
-        for res in a.peer_resolutions:
-            cfg = EnvConfig(**{**base.__dict__, "num_envs": a.peer_envs, "resolution": res})
-            r = measure_jax(MjxRayEnv, cfg, a.steps, a.repeats, scenes)
-            mine = ours.get((a.peer_envs, res)) or measure_jax(
-                GesThorEnv, cfg, a.steps, a.repeats, scenes)["steps_per_s"]
-            results["peers"].append({"peer": "mjx_ray", **r, "gesjax_steps_per_s": mine,
-                                     "ratio": mine / r["steps_per_s"]})
-            print(json.dumps(results["peers"][-1]), flush=True)
-            write(results, a.out_dir)
+        for name, peer_cls in (("mjx_ray", MjxRayEnv), ("mjx_kinematics_posing", KinematicsPosedEnv)):
+            for res in a.peer_resolutions:
+                cfg = EnvConfig(**{**base.__dict__, "num_envs": a.peer_envs, "resolution": res})
+                r = measure_jax(peer_cls, cfg, a.steps, a.repeats, scenes)
+                mine = ours.get((a.peer_envs, res)) or measure_jax(
+                    GesThorEnv, cfg, a.steps, a.repeats, scenes)["steps_per_s"]
+                ours[(a.peer_envs, res)] = mine
+                results["peers"].append({"peer": name, **r, "gesjax_steps_per_s": mine,
+                                         "ratio": mine / r["steps_per_s"]})
+                print(json.dumps(results["peers"][-1]), flush=True)
+                write(results, a.out_dir)
         for res in a.peer_resolutions:
             env = GesThorEnv(EnvConfig(**{**base.__dict__, "resolution": res}), scenes=scenes)
             r = measure_cpu_mujoco(env, res, a.cpu_seconds)
