@@ -47,6 +47,7 @@ from gesjax.sim.render import MAX_DEPTH, render  # noqa: E402
 
 DEFAULT_ENVS = (256, 1024, 4096, 16384)
 DEFAULT_RES = (32, 64, 128, 224)
+PEERS = ("mjx_ray", "mjx_kinematics_posing", "cpu_mujoco")
 
 
 class MjxRayEnv(GesThorEnv):
@@ -330,7 +331,9 @@ def main(argv=None):
     p.add_argument("--peer-resolutions", type=int, nargs="*", default=[32, 64],
                    help="resolutions for the peers (mjx.ray gets slow at large ones)")
     p.add_argument("--cpu-seconds", type=float, default=5.0)
-    p.add_argument("--no-peers", action="store_true")
+    p.add_argument("--peers", nargs="*", choices=PEERS, default=list(PEERS),
+                   help="peers to measure beside gesjax (none: --peers with no names)")
+    p.add_argument("--no-peers", action="store_true", help="the same as --peers with no names")
     p.add_argument("--breakdown", action="store_true",
                    help="also time physics alone and observation alone per configuration")
     p.add_argument("--quick", action="store_true", help="256 envs, 32 px, 5 steps")
@@ -398,8 +401,9 @@ def main(argv=None):
                 results["physics_ratio"].append(ratio)
                 print(json.dumps(ratio), flush=True)
                 write(results, a.out_dir)
-    if not a.no_peers:
-        for name, peer_cls in (("mjx_ray", MjxRayEnv), ("mjx_kinematics_posing", KinematicsPosedEnv)):
+    peers = [] if a.no_peers else a.peers
+    for name, peer_cls in (("mjx_ray", MjxRayEnv), ("mjx_kinematics_posing", KinematicsPosedEnv)):
+        if name in peers:
             for res in a.peer_resolutions:
                 cfg = EnvConfig(**{**base.__dict__, "num_envs": a.peer_envs, "resolution": res})
                 r = measure_jax(peer_cls, cfg, a.steps, a.repeats, scenes)
@@ -410,6 +414,7 @@ def main(argv=None):
                                          "ratio": mine / r["steps_per_s"]})
                 print(json.dumps(results["peers"][-1]), flush=True)
                 write(results, a.out_dir)
+    if "cpu_mujoco" in peers:
         for res in a.peer_resolutions:
             env = GesThorEnv(EnvConfig(**{**base.__dict__, "resolution": res}), scenes=scenes)
             r = measure_cpu_mujoco(env, res, a.cpu_seconds)
