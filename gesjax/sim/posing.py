@@ -39,11 +39,11 @@ def _turn_and_shift(xpos, xmat, ids, centre, to, yaw):
 def _check_moving_bodies(mj_model: mujoco.MjModel, layout: AgentLayout, human_body: int):
     """Raises ValueError unless the agent's three joints are the model's only joints (slide x,
     slide y, hinge about z) and every geom hangs off the world, the agent or the human."""
-    j = mujoco.mjtJoint
     joints = [int(np.nonzero(mj_model.jnt_qposadr == a)[0][0]) for a in layout.qpos]
-    expected = ((j.mjJNT_SLIDE, (1, 0, 0)), (j.mjJNT_SLIDE, (0, 1, 0)), (j.mjJNT_HINGE, (0, 0, 1)))
-    found = [(int(mj_model.jnt_type[i]), tuple(np.round(mj_model.jnt_axis[i], 6))) for i in joints]
-    if mj_model.njnt != 3 or found != [(int(t), a) for t, a in expected]:
+    found = [(mujoco.mjtJoint(int(mj_model.jnt_type[i])).name[6:].lower(),
+              tuple(round(float(x), 6) for x in mj_model.jnt_axis[i])) for i in joints]
+    expected = [("slide", (1, 0, 0)), ("slide", (0, 1, 0)), ("hinge", (0, 0, 1))]
+    if mj_model.njnt != 3 or found != expected:
         raise ValueError(f"GeomPoser: the model's joints must be exactly the agent's slide x, "
                          f"slide y and hinge z; it has {mj_model.njnt} joints, the agent's "
                          f"being (type, axis) {found}")
