@@ -37,8 +37,9 @@ def _turn_and_shift(xpos, xmat, ids, centre, to, yaw):
 
 
 def _check_moving_bodies(mj_model: mujoco.MjModel, layout: AgentLayout, human_body: int):
-    """Raises ValueError unless the agent's three joints are the model's only joints (slide x,
-    slide y, hinge about z) and every geom hangs off the world, the agent or the human."""
+    """The agent's joint ids (x, y, yaw). Raises ValueError unless they are the model's only
+    joints (slide x, slide y, hinge about z) and every geom hangs off the world, the agent or
+    the human."""
     joints = [int(np.nonzero(mj_model.jnt_qposadr == a)[0][0]) for a in layout.qpos]
     found = [(mujoco.mjtJoint(int(mj_model.jnt_type[i])).name[6:].lower(),
               tuple(round(float(x), 6) for x in mj_model.jnt_axis[i])) for i in joints]
@@ -51,6 +52,7 @@ def _check_moving_bodies(mj_model: mujoco.MjModel, layout: AgentLayout, human_bo
     if not roots <= {0, layout.body, human_body}:
         raise ValueError(f"GeomPoser: geoms hang off bodies {sorted(roots)}; only the world (0), "
                          f"the agent ({layout.body}) and the human ({human_body}) may carry geoms")
+    return joints
 
 
 class GeomPoser:
@@ -61,7 +63,7 @@ class GeomPoser:
     def __init__(self, mj_model: mujoco.MjModel, scene_geom_fields: dict, layout: AgentLayout,
                  mocap: int):
         human_body = int(np.nonzero(mj_model.body_mocapid == mocap)[0][0])
-        _check_moving_bodies(mj_model, layout, human_body)
+        hinge = _check_moving_bodies(mj_model, layout, human_body)[2]
         root = mj_model.body_rootid[mj_model.geom_bodyid]
         self.agent_geoms = np.nonzero(root == layout.body)[0]
         self.human_geoms = np.nonzero(root == human_body)[0]
@@ -77,7 +79,6 @@ class GeomPoser:
             m.geom_pos[:], m.geom_quat[:] = pos[s], quat[s]
             mujoco.mj_kinematics(m, d)
             xpos[s], xmat[s] = d.geom_xpos, d.geom_xmat
-        hinge = int(np.nonzero(m.jnt_qposadr == layout.qpos[2])[0][0])
         self.agent_pivot = jnp.asarray(d.xanchor[hinge], jnp.float32)  # the same in every scene
         self.xpos = jnp.asarray(xpos, jnp.float32)    # [S, G, 3] at the reference state
         self.xmat = jnp.asarray(xmat, jnp.float32)    # [S, G, 9]
