@@ -5,7 +5,8 @@ The learning phase is most of a training update on the GPU (``train_throughput.p
 real Ges-THOR observations ([T, B] = 128 x 256 by default, the minibatch of 1024 envs):
 
 - ``expand``: the stored observation turned into network inputs (uint8/uint16 images back to
-  floats, gestures synthesised from their specs), forward only, as the learner runs it;
+  floats, gestures synthesised from their specs at each episode start, one every
+  ``EPISODE_STEPS`` steps, and shown at every step), forward only, as the learner runs it;
 - one row per encoder branch (``rgb``, ``depth``, ``target``, ``gesture``, ``pose``; with
   ``--image-encoder rgbd`` one ``rgbd`` CNN in place of the first two): the gradient of its
   features' sum with respect to its parameters, on expanded inputs;
@@ -34,6 +35,7 @@ import jax
 import jax.numpy as jnp
 
 from gesjax.experiment import env_fns
+from gesjax.ppo.rollout import expand_sequence
 from gesjax.nn.layers import gru_inputs, gru_update
 from gesjax.nn.policy import (BRANCHES, CNN_IMPLS, IMAGE_ENCODERS, RGBD_BRANCHES, PolicyConfig, branches,
                               encode_branch, make_policy)
@@ -61,14 +63,25 @@ def timed(fn, *args, repeats: int) -> tuple[float, float]:
     return compile_s, best
 
 
+#: Steps between episode starts in the timed minibatch: where the learner synthesizes gestures.
+EPISODE_STEPS = 50
+
+
 def minibatch(env_cfg: EnvConfig, num_steps: int, batch: int, key) -> tuple:
-    """(expand_obs, stored obs [T*B, ...], resets bool[T, B]): fresh episodes of ``batch``
-    envs, each repeated over the T steps (the cost does not depend on the values)."""
+    """(expand, stored obs [T*B, ...], resets bool[T, B]): fresh episodes of ``batch`` envs,
+    each repeated over the T steps, a new episode (the same values) every EPISODE_STEPS steps.
+    ``expand(stored) -> obs [T, B, ...]`` is the learner's ``expand_sequence``, which makes the
+    gestures only at the episode starts (the rest of the cost does not depend on the values)."""
     fns = env_fns(GesThorEnv(env_cfg))
     obs, _ = jax.jit(fns.reset)(key)
     flat = jax.tree.map(lambda x: jnp.tile(x, (num_steps,) + (1,) * (x.ndim - 1)), obs)
-    resets = jnp.zeros((num_steps, batch), bool).at[0].set(True)
-    return fns.expand_obs, flat, resets
+    resets = jnp.broadcast_to((jnp.arange(num_steps) % EPISODE_STEPS == 0)[:, None], (num_steps, batch))
+
+    def expand(stored):
+        unflat = jax.tree.map(lambda x: x.reshape((num_steps, batch) + x.shape[1:]), stored)
+        return expand_sequence(fns, unflat, resets)
+
+    return expand, flat, resets
 
 
 def measure(num_steps: int, batch: int, resolution: int, method: str, room_type: str,
@@ -82,8 +95,7 @@ def measure(num_steps: int, batch: int, resolution: int, method: str, room_type:
     params = jax.jit(policy.init)(k_params)
     env_cfg = EnvConfig(room_type=room_type, method=method, resolution=resolution, num_envs=batch)
     expand, stored, resets = minibatch(env_cfg, num_steps, batch, k_env)
-    inputs = jax.jit(expand)(stored)
-    unflat = lambda x: x.reshape((num_steps, batch) + x.shape[1:])  # noqa: E731
+    inputs = jax.tree.map(lambda x: x.reshape((num_steps * batch,) + x.shape[2:]), jax.jit(expand)(stored))
 
     def branch_grad(name):  # encode_branch reads only params[name]
         loss = lambda p, obs: jnp.sum(encode_branch({name: p}, cfg, obs, name))  # noqa: E731
@@ -106,7 +118,7 @@ def measure(num_steps: int, batch: int, resolution: int, method: str, room_type:
 
     def policy_grad(p, stored):
         def loss(p):
-            obs = jax.tree.map(unflat, expand(stored))
+            obs = expand(stored)
             _, logits, values = policy.apply_sequence(p, policy.initial_hidden(batch), obs, resets)
             return jnp.sum(logits) + jnp.sum(values)
 

@@ -72,7 +72,6 @@ def make_episode_runner(env, policy, max_steps: int, transform_obs=None, trace=N
     (the compact observation the policy saw), ``state`` (before the action), ``hidden``
     (after it), ``logits``, ``action``, ``reward``, ``info`` and ``active`` (the step belongs
     to the first episode); run then returns ``(metrics, finished, traces [T, B, ...])``."""
-    expand = env.expand_obs
     batch_step = jax.vmap(env.step)
 
     def run(params, episodes, keys, method):
@@ -85,11 +84,14 @@ def make_episode_runner(env, policy, max_steps: int, transform_obs=None, trace=N
         # info["episode"] is the summary of the episode's stats: its zeros, without tracing a step.
         record = jax.tree.map(jnp.zeros_like, jax.vmap(episode_summary)(state.stats))
         finished = jnp.zeros((batch,), bool)
+        # Each episode's gestures are made once, from its first observation; the steps after an
+        # env's first episode (which count for nothing) show that episode's too.
+        inputs = env.episode_inputs(obs)
 
         def step(carry, k):
             obs, state, hidden, reset, record, finished = carry
             k_act, k_env, k_obs = jnp.swapaxes(jax.vmap(lambda x: jax.random.split(x, 3))(k), 0, 1)
-            net_obs = expand(obs)
+            net_obs = env.expand_with(obs, inputs)
             if transform_obs is not None:
                 net_obs = transform_obs(net_obs, k_obs[0])
             hidden, logits, _ = policy.apply_step(params, hidden, net_obs, reset)

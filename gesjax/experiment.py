@@ -252,9 +252,11 @@ IMAGE_STORAGE = {"rgb": jnp.uint8, "depth": jnp.uint16}
 
 def env_fns(env: GesThorEnv) -> EnvFns:
     """The batched env as the learner is handed it: images stored as integers, the gesture
-    stored as its spec and regenerated inside the network's forward pass."""
-    return quantize_obs(EnvFns(reset=env.batch_reset, step=env.batch_step,
-                               expand_obs=env.expand_obs), IMAGE_STORAGE)
+    stored as its spec; the learner makes each episode's gestures once (its episode inputs)
+    and shows them inside the network's forward pass."""
+    return quantize_obs(EnvFns(reset=env.batch_reset, step=env.batch_step, expand_obs=env.expand_obs,
+                               episode_inputs=env.episode_inputs, expand_with=env.expand_with),
+                        IMAGE_STORAGE)
 
 
 def device_mesh(cfg: TrainConfig):

@@ -249,6 +249,25 @@ def test_gestures_regenerate_deterministically(env, random_run):
     assert float(jnp.abs(gesture(none)).max()) == 0.0
 
 
+def test_episode_inputs_made_at_its_start_show_every_step_s_gesture(env, random_run):
+    """The learner makes each episode's gestures once (``episode_inputs`` at its first
+    observation) and shows them with ``expand_with``: over 200 random steps, with pointing
+    and rejective gestures alternating inside episodes and episodes ending, that is exactly
+    what ``expand_obs`` synthesizes at every step."""
+    inputs_of, expand_with, expand = (jax.jit(f) for f in (env.episode_inputs, env.expand_with, env.expand_obs))
+    inputs = inputs_of(random_run[0][1])
+    assert inputs["gestures"].shape == (N, 2, NUM_FRAMES, NUM_MUSCLES)   # pointing, rejective
+    kinds, ends = set(), 0
+    for k, (_, obs, _, obs_next, _, _, terminated, truncated, _) in enumerate(random_run):
+        np.testing.assert_array_equal(expand_with(obs, inputs)["gesture"], expand(obs)["gesture"], err_msg=f"step {k}")
+        kinds |= set(np.asarray(obs["gesture_spec"]["kind"]).tolist())
+        done = np.asarray(terminated | truncated)
+        ends += int(done.sum())
+        fresh = inputs_of(obs_next)
+        inputs = jax.tree.map(lambda new, old: jnp.where(done[:, None, None, None], new, old), fresh, inputs)
+    assert kinds == {1, 2} and ends > 0
+
+
 def test_same_key_same_trajectory(env, fns):
     def run():
         obs, state = fns["reset"](jax.random.PRNGKey(3))

@@ -16,7 +16,7 @@ from gesjax import train
 from gesjax.experiment import CHECKPOINT_NAME, build_trainer, config_from_dict
 from gesjax.ppo.checkpoint import read_config as read_checkpoint_config
 from gesjax.ppo.seeds import SeedBatch, check_seeds
-from gesjax.ppo.trainer import NonFiniteLossError
+from gesjax.ppo.trainer import NonFiniteLossError, without_episode_inputs
 from gesjax.runs import MetricsLog
 from gesjax.sim import METHODS, culling
 
@@ -120,7 +120,10 @@ def test_resume_of_a_batch_matches_the_uninterrupted_batch(runs):
         _assert_rows(_rows(run), _in_process(history, i), exact=True)
         saved = _arrays(run)
         one = batch.split(ts)[i]
-        for path, leaf in jax.tree_util.tree_flatten_with_path(one)[0]:
+        # The whole state but the episode inputs (the gestures), which a load remakes.
+        stored = jax.tree_util.tree_flatten_with_path(without_episode_inputs(one))[0]
+        assert sorted(saved) == sorted(jax.tree_util.keystr(path) for path, _ in stored)
+        for path, leaf in stored:
             np.testing.assert_array_equal(saved[jax.tree_util.keystr(path)], leaf)
         # Every env of the member runs under its own method.
         assert set(np.asarray(one.runner.env_state.method).tolist()) == {METHODS.index(method)}

@@ -28,8 +28,12 @@ charts/{episodic_return, episodic_length, episodes, learning_rate, SPS, <episode
 params_finite, update, env_steps. `trainer.rollout(ts)` returns one [T, N] buffer (compact
 observations: expand_obs runs inside the network forward only).
 
-For Ges-THOR, `expand_obs = expand_gesture(env.gesture)` turns obs["gesture_spec"] into
-obs["gesture"] (vmapped over the batch), and `quantize_obs(env, {"rgb": jnp.uint8, "depth":
+For Ges-THOR, `expand_obs` turns obs["gesture_spec"] into obs["gesture"] float32[N, 100, 95].
+Since a gesture is fixed through its episode, the env also splits that in two,
+`EnvFns(..., episode_inputs=env.episode_inputs, expand_with=env.expand_with)`: the learner
+then synthesizes each episode's gestures once, at its first step (kept per env in the
+Runner, remade after a checkpoint load), and in the update once per episode start of a
+minibatch, instead of at every step. `quantize_obs(env, {"rgb": jnp.uint8, "depth":
 jnp.uint16})` keeps images as integers in the rollout buffer (float32 RGB at 64x64, 4096 envs
 x 128 steps would be 26 GB; uint8 is 6.4 GB). `run_chunk` donates its input state (pass
 donate=False to make_trainer to keep it usable). With a mesh, num_envs must be divisible by

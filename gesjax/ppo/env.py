@@ -20,11 +20,27 @@ class EnvFns(NamedTuple):
     info["episode"] a dict of f32[N] metrics (success, spl, ...) valid where the episode ended.
     expand_obs(obs) -> obs runs inside the network forward (leaves [M, ...]) and turns
     compact stored fields into network inputs.
+
+    Optionally, an env whose expansion is costly but fixed through an episode splits it in two:
+    episode_inputs(obs) -> pytree with leading axis M (the costly part; the same for every
+    observation of an episode) and expand_with(obs, inputs) -> obs (the rest), such that
+    expand_with(obs, episode_inputs(obs)) == expand_obs(obs). The learner then computes the
+    inputs once per episode (at its first observation) and keeps them per env.
     """
 
     reset: Callable[[jax.Array], tuple[Any, Any]]
     step: Callable[..., tuple]
     expand_obs: Callable[[Any], Any] = identity
+    episode_inputs: Callable[[Any], Any] | None = None
+    expand_with: Callable[[Any, Any], Any] | None = None
+
+    def inputs_of(self, obs):
+        """The episode inputs of a batch of observations: () without the split hooks."""
+        return () if self.episode_inputs is None else self.episode_inputs(obs)
+
+    def expand(self, obs, inputs):
+        """The network observation, from the episode inputs (``inputs_of``) when the env has them."""
+        return self.expand_obs(obs) if self.expand_with is None else self.expand_with(obs, inputs)
 
 
 def vmap_env(reset_one, step_one, num_envs: int, expand_obs=identity) -> EnvFns:
@@ -63,7 +79,8 @@ def quantize_obs(env: EnvFns, fields: dict) -> EnvFns:
     """Store observation fields in [0, 1] as unsigned integers, e.g.
     {"rgb": jnp.uint8, "depth": jnp.uint16}: reset/step (and info["final_obs"]) return
     round(x * max_int) of that dtype, so the rollout buffer holds 1-2 bytes per value instead
-    of 4; the returned expand_obs converts them back to float32 before env.expand_obs runs."""
+    of 4; the returned expand_obs (and episode_inputs / expand_with, when env has them) convert
+    them back to float32 before env's own run."""
     import jax.numpy as jnp
 
     for name, dtype in fields.items():
@@ -83,11 +100,11 @@ def quantize_obs(env: EnvFns, fields: dict) -> EnvFns:
             out[name] = jnp.round(jnp.clip(obs[name], 0.0, 1.0) * top).astype(dtype)
         return out
 
-    def decode(obs):
+    def decode_fields(obs):
         out = dict(obs)
         for name, dtype in fields.items():
             out[name] = obs[name].astype(jnp.float32) / float(jnp.iinfo(dtype).max)
-        return env.expand_obs(out)
+        return out
 
     def reset(key, **env_args):
         obs, state = env.reset(key, **env_args)
@@ -98,4 +115,7 @@ def quantize_obs(env: EnvFns, fields: dict) -> EnvFns:
         info = dict(info, final_obs=encode(info["final_obs"]))
         return encode(obs), state, reward, terminated, truncated, info
 
-    return EnvFns(reset, step, decode)
+    split = env.episode_inputs is not None
+    return EnvFns(reset, step, lambda obs: env.expand_obs(decode_fields(obs)),
+                  (lambda obs: env.episode_inputs(decode_fields(obs))) if split else None,
+                  (lambda obs, inputs: env.expand_with(decode_fields(obs), inputs)) if split else None)

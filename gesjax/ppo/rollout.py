@@ -17,10 +17,13 @@ class Runner(NamedTuple):
     reset: jax.Array        # bool[N]: obs is the first of an episode
     ep_return: jax.Array    # f32[N] running undiscounted return of the current episode
     ep_length: jax.Array    # i32[N]
+    episode_inputs: Any = ()  # the current episodes' inputs (EnvFns.episode_inputs), where not stale
+    inputs_stale: Any = ()    # bool[N]: episode_inputs must be made from obs before it is used
 
 
 class Rollout(NamedTuple):
-    """A [T, N] rollout buffer; obs holds the compact (unexpanded) fields."""
+    """A [T, N] rollout buffer; obs holds the compact (unexpanded) fields, T + 1 of them: the
+    observation before each step and, last, the one after the last step (obs_T)."""
 
     obs: Any
     resets: jax.Array
@@ -33,9 +36,23 @@ class Rollout(NamedTuple):
     last_value: jax.Array   # [N] V(obs_T)
 
 
-def forward_step(policy, env, params, hidden, obs, reset):
-    """Policy step on expanded observations: (hidden', logits, value)."""
-    return policy.apply_step(params, hidden, env.expand_obs(obs), reset)
+def forward_step(policy, env, params, hidden, obs, reset, inputs=()):
+    """Policy step on expanded observations: (hidden', logits, value); ``inputs`` are the
+    observations' episode inputs (``EnvFns.inputs_of``), if the env has them."""
+    return policy.apply_step(params, hidden, env.expand(obs, inputs), reset)
+
+
+def group_size(num_rows: int, capacity: int = 0) -> int:
+    """Rows per group for work done only on selected rows (0: num_rows // 8, at least 1)."""
+    return min(num_rows, capacity or max(1, num_rows // 8))
+
+
+def renew_inputs(env, inputs, renew, obs, capacity: int = 0):
+    """``inputs`` (episode inputs [N, ...]) with the rows where ``renew`` made afresh from
+    ``obs`` (the first observations of new episodes), a group of ``capacity`` rows at a time."""
+    if env.episode_inputs is None:
+        return inputs
+    return map_selected(env.inputs_of, renew, group_size(renew.shape[0], capacity), inputs, obs)
 
 
 def collect(policy, env, gamma: float, num_steps: int, params, runner: Runner, key: jax.Array,
@@ -46,13 +63,19 @@ def collect(policy, env, gamma: float, num_steps: int, params, runner: Runner, k
     gets gamma * V(final_obs), V computed with the pre-reset hidden state, while a terminated
     one gets no bootstrap. V(final_obs) is computed only for the truncated envs, up to
     `final_value_capacity` of them per step (0: num_envs // 8, at least 1), or for every env
-    when more truncate together. episode_sums: {"count", "return", "length", "episode/<name>"...}
-    summed over the episodes that ended in this rollout.
+    when more truncate together; so are the env's episode inputs (``EnvFns.episode_inputs``),
+    for the envs whose inputs are stale (a new episode's first observation), kept in the
+    runner. The scan runs one iteration more than num_steps, whose forward pass gives
+    V(obs_T) and whose env step is discarded: so the network (and the episode inputs) is
+    compiled once, not once more for the last value. episode_sums: {"count", "return",
+    "length", "episode/<name>"...} summed over the episodes that ended in this rollout.
     """
 
-    def step(runner, step_key):
+    def step(runner, xs):
+        step_key, i = xs
         k_act, k_env = jax.random.split(step_key)
-        hidden, logits, value = forward_step(policy, env, params, runner.hidden, runner.obs, runner.reset)
+        inputs = renew_inputs(env, runner.episode_inputs, runner.inputs_stale, runner.obs, final_value_capacity)
+        hidden, logits, value = forward_step(policy, env, params, runner.hidden, runner.obs, runner.reset, inputs)
         action = jax.random.categorical(k_act, logits).astype(jnp.int32)
         logp = jnp.take_along_axis(jax.nn.log_softmax(logits), action[:, None], axis=-1)[:, 0]
         obs, env_state, reward, terminated, truncated, info = env.step(k_env, runner.env_state, action)
@@ -62,7 +85,7 @@ def collect(policy, env, gamma: float, num_steps: int, params, runner: Runner, k
         done = terminated | truncated
 
         v_final = truncated_values(policy, env, params, hidden, info["final_obs"], truncated,
-                                   final_value_capacity)
+                                   final_value_capacity, inputs)
         boot_reward = reward + gamma * jnp.where(truncated, v_final, 0.0)
 
         ep_return = runner.ep_return + reward
@@ -73,27 +96,64 @@ def collect(policy, env, gamma: float, num_steps: int, params, runner: Runner, k
             sums["episode/" + name] = (jnp.asarray(val, jnp.float32) * d).sum()
 
         transition = (runner.obs, runner.reset, action, logp, value, boot_reward, done)
-        runner = Runner(env_state, obs, hidden, done, jnp.where(done, 0.0, ep_return),
-                        jnp.where(done, 0, ep_length))
+        stepped = Runner(env_state, obs, hidden, done, jnp.where(done, 0.0, ep_return),
+                         jnp.where(done, 0, ep_length), inputs, stale_after(env, done))
+        kept = runner._replace(episode_inputs=inputs, inputs_stale=stale_after(env, jnp.zeros_like(done)))
+        runner = jax.lax.cond(i < num_steps, lambda: stepped, lambda: kept)
         return runner, (transition, sums)
 
     # The sums are scan outputs, one per step, added up after: a carry would need their names
-    # before the scan, i.e. one more trace of env.step.
+    # before the scan, i.e. one more trace of env.step. The extra iteration reuses the last key.
     keys = jax.random.split(key, num_steps)
-    runner_out, ((obs, resets, actions, logp, values, rewards, dones), step_sums) = jax.lax.scan(
-        step, runner, keys)
-    sums = jax.tree.map(lambda x: x.sum(axis=0), step_sums)
-    _, _, last_value = forward_step(policy, env, params, runner_out.hidden, runner_out.obs, runner_out.reset)
-    buffer = Rollout(obs, resets, actions, logp, values, rewards, dones, runner.hidden, last_value)
+    keys = jnp.concatenate([keys, keys[-1:]])
+    runner_out, (transitions, step_sums) = jax.lax.scan(step, runner, (keys, jnp.arange(num_steps + 1)))
+    obs, resets, actions, logp, values, rewards, dones = transitions
+    first = lambda x: x[:num_steps]  # noqa: E731
+    sums = jax.tree.map(lambda x: first(x).sum(axis=0), step_sums)
+    buffer = Rollout(obs, first(resets), first(actions), first(logp), first(values), first(rewards),
+                     first(dones), runner.hidden, values[num_steps])
     return runner_out, buffer, sums
 
 
-def truncated_values(policy, env, params, hidden, final_obs, truncated, capacity: int = 0):
+def stale_after(env, done):
+    """The runner's ``inputs_stale`` after a step: the envs that start an episode (() for an
+    env without episode inputs)."""
+    return () if env.episode_inputs is None else done
+
+
+def expand_sequence(env, obs, resets):
+    """The network observations of a [T, B] stretch of a rollout (obs leaves [T, B, ...],
+    resets bool[T, B]). An env with episode inputs makes them only at step 0 and at the
+    episode starts after it, B rows at a time; every step takes its episode's (those of the
+    last start at or before it in its column)."""
+    t, b = resets.shape
+    flat = jax.tree.map(lambda x: x.reshape((t * b,) + x.shape[2:]), obs)
+    if env.episode_inputs is None:
+        expanded = env.expand_obs(flat)
+    else:
+        starts = resets.at[0].set(True)
+        steps = jnp.broadcast_to(jnp.arange(t)[:, None], (t, b))
+        start = jax.lax.cummax(jnp.where(starts, steps, 0), axis=0)          # [T, B]
+        source = (start * b + jnp.arange(b)[None, :]).reshape(-1)
+        table = empty_inputs(env, flat)
+        table = map_selected(env.inputs_of, starts.reshape(-1), b, table, flat)
+        expanded = env.expand_with(flat, jax.tree.map(lambda x: x[source], table))
+    return jax.tree.map(lambda x: x.reshape((t, b) + x.shape[1:]), expanded)
+
+
+def empty_inputs(env, obs):
+    """Zeros shaped as the episode inputs of ``obs`` (leading axis M), without computing them."""
+    shapes = jax.eval_shape(env.inputs_of, obs)
+    return jax.tree.map(lambda s: jnp.zeros(s.shape, s.dtype), shapes)
+
+
+def truncated_values(policy, env, params, hidden, final_obs, truncated, capacity: int = 0, inputs=()):
     """V(final_obs) where ``truncated`` (zeros elsewhere), with the given (pre-reset) hidden
-    state. The network runs on groups of at most ``capacity`` gathered envs (0: num_envs // 8),
-    as many as the truncated envs fill, and not at all when none is truncated."""
+    state and the finished episodes' inputs. The network runs on groups of at most
+    ``capacity`` gathered envs (0: num_envs // 8), as many as the truncated envs fill, and not
+    at all when none is truncated."""
     n = truncated.shape[0]
-    cap = min(n, capacity or max(1, n // 8))
+    cap = group_size(n, capacity)
     no_reset = jnp.zeros((cap,), bool)
-    value = lambda h, o: forward_step(policy, env, params, h, o, no_reset)[2]  # noqa: E731
-    return map_selected(value, truncated, cap, jnp.zeros((n,), jnp.float32), hidden, final_obs)
+    value = lambda h, o, i: forward_step(policy, env, params, h, o, no_reset, i)[2]  # noqa: E731
+    return map_selected(value, truncated, cap, jnp.zeros((n,), jnp.float32), hidden, final_obs, inputs)

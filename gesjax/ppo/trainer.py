@@ -15,7 +15,7 @@ from gesjax.ppo.config import PPOConfig
 from gesjax.ppo.env import EnvFns
 from gesjax.ppo.gae import gae
 from gesjax.ppo.losses import ppo_loss
-from gesjax.ppo.rollout import Rollout, Runner, collect
+from gesjax.ppo.rollout import Rollout, Runner, collect, empty_inputs, expand_sequence, stale_after
 
 
 class TrainState(NamedTuple):
@@ -73,6 +73,7 @@ class Trainer:
                                  f"the batched env must give a leading axis of num_envs = {n}")
         runner = Runner(env_state, obs, self.policy.initial_hidden(n), jnp.ones((n,), bool),
                         jnp.zeros((n,), jnp.float32), jnp.zeros((n,), jnp.int32))
+        runner = with_stale_inputs(self.env, runner)
         return TrainState(params, adam_init(params), k_train, runner, jnp.zeros((), jnp.int32))
 
     def _state_shardings(self):
@@ -96,16 +97,10 @@ class Trainer:
                           {k: jnp.asarray(v) for k, v in env_args.items()})
 
     # ----- one update ------------------------------------------------------------------
-    def _expand_sequence(self, obs):
-        """expand_obs on [T, B, ...] leaves (flattened to [T*B] for the hook)."""
-        t, b = jax.tree.leaves(obs)[0].shape[:2]
-        flat = jax.tree.map(lambda x: x.reshape((t * b,) + x.shape[2:]), obs)
-        return jax.tree.map(lambda x: x.reshape((t, b) + x.shape[1:]), self.env.expand_obs(flat))
-
     def _minibatch_loss(self, params, batch):
         buf, adv, ret = batch
-        _, logits, values = self.policy.apply_sequence(params, buf.hidden0, self._expand_sequence(buf.obs),
-                                                       buf.resets)
+        obs = expand_sequence(self.env, buf.obs, buf.resets)
+        _, logits, values = self.policy.apply_sequence(params, buf.hidden0, obs, buf.resets)
         return ppo_loss(logits, values, buf.actions, buf.logp, buf.values, adv, ret, self.cfg)
 
     def _update(self, ts: TrainState):
@@ -120,7 +115,8 @@ class Trainer:
         def minibatch(carry, env_idx):
             params, opt = carry
             take = lambda x: jnp.take(x, env_idx, axis=1)
-            mb_buf = buf._replace(obs=jax.tree.map(take, buf.obs), resets=take(buf.resets),
+            steps = lambda x: take(x)[:cfg.num_steps]  # obs: without obs_T  # noqa: E731
+            mb_buf = buf._replace(obs=jax.tree.map(steps, buf.obs), resets=take(buf.resets),
                                   actions=take(buf.actions), logp=take(buf.logp), values=take(buf.values),
                                   rewards=take(buf.rewards), dones=take(buf.dones),
                                   hidden0=jnp.take(buf.hidden0, env_idx, axis=0),
@@ -164,6 +160,7 @@ class Trainer:
         key, k_roll = jax.random.split(ts.key)
         runner, buf, _ = collect(self.policy, self.env, self.cfg.gamma, self.cfg.num_steps, ts.params,
                                  ts.runner, k_roll, self.cfg.final_value_capacity)
+        buf = buf._replace(obs=jax.tree.map(lambda x: x[:self.cfg.num_steps], buf.obs))
         return ts._replace(key=key, runner=runner), buf
 
     # ----- host side -------------------------------------------------------------------
@@ -195,7 +192,7 @@ class Trainer:
     def save(self, path: str, ts: TrainState, run_config: dict | None = None) -> None:
         """Atomic checkpoint of the whole TrainState (params, Adam, RNG, envs, step) and config
         (``run_config``: as make_trainer's, for a batch member with its own; default the trainer's)."""
-        save_checkpoint(path, ts, self._record(run_config))
+        save_checkpoint(path, without_episode_inputs(ts), self._record(run_config))
 
     def load(self, path: str, run_config: dict | None = None) -> TrainState:
         """A TrainState read from `path`, validated against this trainer's config (or
@@ -204,7 +201,9 @@ class Trainer:
         if self.mesh is not None:
             template = jax.tree.map(lambda s, sh: jax.ShapeDtypeStruct(s.shape, s.dtype, sharding=sh),
                                     template, self._state_shardings())
-        return load_checkpoint(path, template, self._record(run_config))
+        stored = load_checkpoint(path, without_episode_inputs(template), self._record(run_config))
+        ts = stored._replace(runner=with_stale_inputs(self.env, stored.runner))
+        return ts if self.mesh is None else jax.device_put(ts, self._state_shardings())
 
     def _record(self, run_config: dict | None) -> dict:
         """What a checkpoint stores and must match: the PPO config and the run's record
@@ -235,6 +234,22 @@ class Trainer:
             if checkpoint_path and ((i + 1) % checkpoint_every == 0 or i + 1 == num_chunks):
                 self.save(checkpoint_path, ts)
         return ts, history
+
+
+def without_episode_inputs(ts: TrainState) -> TrainState:
+    """ts without the runner's episode inputs, as checkpoints store it: a loaded runner marks
+    them stale (``with_stale_inputs``), and the next step remakes them from the observations
+    (they depend on the episode only), so a checkpoint is no bigger for them."""
+    return ts._replace(runner=ts.runner._replace(episode_inputs=(), inputs_stale=()))
+
+
+def with_stale_inputs(env: EnvFns, runner: Runner) -> Runner:
+    """``runner`` with zero episode inputs, every env's marked stale (made at its next step)."""
+    if env.episode_inputs is None:
+        return runner._replace(episode_inputs=(), inputs_stale=())
+    n = runner.reset.shape[0]
+    return runner._replace(episode_inputs=empty_inputs(env, runner.obs),
+                           inputs_stale=stale_after(env, jnp.ones((n,), bool)))
 
 
 def make_trainer(env: EnvFns, policy, cfg: PPOConfig, mesh: Mesh | None = None,

@@ -167,26 +167,37 @@ class GesThorEnv:
         """The observation of a state (docs/interfaces.md), gesture as its spec."""
         return {**self._images(state), **self._compact_obs(state)}
 
-    def gesture(self, spec: dict) -> jnp.ndarray:
-        """float32[100, 95]: the gesture a spec stands for (zeros when none is shown); from the
-        recorded bank when ``cfg.gesture_bank`` is set, else synthesized."""
-        kinds = methods.kinds_shown(self.cfg.batch_method_ids)
-        if not kinds:  # baseline: nothing to synthesize
-            return jnp.zeros((NUM_FRAMES, NUM_MUSCLES), jnp.float32)
+    def episode_gestures(self, spec: dict) -> jnp.ndarray:
+        """float32[K, 100, 95]: the episode's gesture of each kind this env can show
+        (``methods.kinds_shown``, K of them; K = 0 for baseline), as if shown. They depend only
+        on the episode (persona, key, target, rejective id), so a learner may make them once
+        per episode; from the recorded bank when ``cfg.gesture_bank`` is set, else synthesized."""
         persona = persona_at(self.personas, spec["persona"])
         key = jnp.asarray(spec["key"], jnp.uint32)
         rec = self.recorded
-        made = {}
-        if methods.POINTING in kinds:
-            made[methods.POINTING] = (reference(key, persona, spec["target"]) if rec is None
-                                      else recorded_pointing(rec, key, spec["target"]))
-        if methods.REJECTIVE in kinds:
-            made[methods.REJECTIVE] = (intervention(key, persona, spec["gesture_id"]) if rec is None
-                                       else recorded_rejective(rec, key, spec["gesture_id"]))
+        made = []
+        for kind in methods.kinds_shown(self.cfg.batch_method_ids):
+            if kind == methods.POINTING:
+                made.append(reference(key, persona, spec["target"]) if rec is None
+                            else recorded_pointing(rec, key, spec["target"]))
+            else:
+                made.append(intervention(key, persona, spec["gesture_id"]) if rec is None
+                            else recorded_rejective(rec, key, spec["gesture_id"]))
+        if not made:
+            return jnp.zeros((0, NUM_FRAMES, NUM_MUSCLES), jnp.float32)
+        return jnp.stack(made).astype(jnp.float32)
+
+    def shown_gesture(self, spec: dict, by_kind: jnp.ndarray) -> jnp.ndarray:
+        """float32[100, 95]: what a spec shows this step, given its episode's
+        ``episode_gestures`` (the one of ``spec["kind"]``, times ``spec["visible"]``)."""
         shown = jnp.zeros((NUM_FRAMES, NUM_MUSCLES), jnp.float32)
-        for kind in kinds:  # a kind this env does not synthesize shows nothing
-            shown = jnp.where(spec["kind"] == kind, made[kind], shown)
+        for i, kind in enumerate(methods.kinds_shown(self.cfg.batch_method_ids)):
+            shown = jnp.where(spec["kind"] == kind, by_kind[i], shown)
         return (shown * spec["visible"]).astype(jnp.float32)
+
+    def gesture(self, spec: dict) -> jnp.ndarray:
+        """float32[100, 95]: the gesture a spec stands for (zeros when none is shown)."""
+        return self.shown_gesture(spec, self.episode_gestures(spec))
 
     def mean_shown_gesture(self, key, count: int = 256) -> jnp.ndarray:
         """float32[100, 95]: the mean gesture over ``count`` freshly sampled episodes (persona,
@@ -211,13 +222,33 @@ class GesThorEnv:
 
         return mean(jax.random.split(key, count))
 
+    def episode_inputs(self, obs: dict) -> dict:
+        """What ``expand_obs`` needs that stays fixed through an episode, for a batch of
+        observations (leading axis M): {"gestures": float32[M, K, 100, 95]}
+        (``episode_gestures``), or {} when this env shows no gesture (baseline)."""
+        if not methods.kinds_shown(self.cfg.batch_method_ids):
+            return {}
+        return {"gestures": jax.vmap(self.episode_gestures)(obs["gesture_spec"])}
+
+    def expand_with(self, obs: dict, inputs: dict) -> dict:
+        """``expand_obs(obs)`` from the ``episode_inputs`` of each observation's episode (leading
+        axis M; ``inputs`` may come from any observation of the same episode)."""
+        spec = obs["gesture_spec"]
+        m = jnp.shape(spec["kind"])[0]
+        if "gestures" in inputs:
+            g = jax.vmap(self.shown_gesture)(spec, inputs["gestures"])
+        else:
+            g = jnp.zeros((m, NUM_FRAMES, NUM_MUSCLES), jnp.float32)
+        return {**obs, "gesture": g}
+
     def expand_obs(self, obs: dict) -> dict:
         """The obs with ``gesture`` float32[..., 100, 95] filled in (any leading batch axes)."""
         spec = obs["gesture_spec"]
         batch = jnp.shape(spec["kind"])
-        flat = jax.tree.map(lambda x: jnp.reshape(x, (-1,) + jnp.shape(x)[len(batch):]), spec)
-        g = jax.vmap(self.gesture)(flat).reshape(batch + (NUM_FRAMES, NUM_MUSCLES))
-        return {**obs, "gesture": g}
+        flat = {"gesture_spec": jax.tree.map(lambda x: jnp.reshape(x, (-1,) + jnp.shape(x)[len(batch):]),
+                                             spec)}
+        g = self.expand_with(flat, self.episode_inputs(flat))["gesture"]
+        return {**obs, "gesture": g.reshape(batch + (NUM_FRAMES, NUM_MUSCLES))}
 
     # -- episodes -----------------------------------------------------------------------------
 
