@@ -25,7 +25,10 @@ class PPOConfig:
     ent_coef: float = 0.01             # entropy bonus weight
     max_grad_norm: float = 0.5         # global-norm gradient clip
     norm_adv: bool = True              # normalise advantages per minibatch
-    final_value_capacity: int = 0      # truncated envs per step whose V(final_obs) runs gathered (0: num_envs // 8)
+    # Envs per gathered group for the per-step work done only on some envs: V(final_obs) of the
+    # truncated ones, and the episode inputs (EnvFns.episode_inputs) of those starting an
+    # episode (0: num_envs // 8).
+    final_value_capacity: int = 0
 
     def __post_init__(self):
         for name in ("num_envs", "num_steps", "total_steps", "num_updates_per_chunk", "num_epochs",
