@@ -246,7 +246,7 @@ def without_episode_inputs(ts: TrainState) -> TrainState:
 def with_stale_inputs(env: EnvFns, runner: Runner) -> Runner:
     """``runner`` with zero episode inputs, every env's marked stale (made at its next step)."""
     if env.episode_inputs is None:
-        return runner._replace(episode_inputs=(), inputs_stale=())
+        return runner
     n = runner.reset.shape[0]
     return runner._replace(episode_inputs=empty_inputs(env, runner.obs),
                            inputs_stale=stale_after(env, jnp.ones((n,), bool)))

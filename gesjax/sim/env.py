@@ -87,10 +87,11 @@ class GesThorEnv:
         fraction = culling.default_fraction() if cfg.cull_fraction is None else cfg.cull_fraction
         self.culler = StripCuller(self.caster, self.plan, fraction) if fraction else None
         self.method_id = cfg.method_id
-        kinds = methods.kinds_shown(cfg.batch_method_ids)
+        #: The gesture kinds any of this env's methods shows (``methods.kinds_shown``), in order.
+        self.kinds_shown = methods.kinds_shown(cfg.batch_method_ids)
         self.recorded = (None if cfg.gesture_bank is None else
-                         load_recorded(cfg.gesture_bank, methods.POINTING in kinds,
-                                       methods.REJECTIVE in kinds))
+                         load_recorded(cfg.gesture_bank, methods.POINTING in self.kinds_shown,
+                                       methods.REJECTIVE in self.kinds_shown))
 
     # -- scene pieces -------------------------------------------------------------------------
 
@@ -169,14 +170,14 @@ class GesThorEnv:
 
     def episode_gestures(self, spec: dict) -> jnp.ndarray:
         """float32[K, 100, 95]: the episode's gesture of each kind this env can show
-        (``methods.kinds_shown``, K of them; K = 0 for baseline), as if shown. They depend only
+        (``kinds_shown``, K of them; K = 0 for baseline), as if shown. They depend only
         on the episode (persona, key, target, rejective id), so a learner may make them once
         per episode; from the recorded bank when ``cfg.gesture_bank`` is set, else synthesized."""
         persona = persona_at(self.personas, spec["persona"])
         key = jnp.asarray(spec["key"], jnp.uint32)
         rec = self.recorded
         made = []
-        for kind in methods.kinds_shown(self.cfg.batch_method_ids):
+        for kind in self.kinds_shown:
             if kind == methods.POINTING:
                 made.append(reference(key, persona, spec["target"]) if rec is None
                             else recorded_pointing(rec, key, spec["target"]))
@@ -191,7 +192,7 @@ class GesThorEnv:
         """float32[100, 95]: what a spec shows this step, given its episode's
         ``episode_gestures`` (the one of ``spec["kind"]``, times ``spec["visible"]``)."""
         shown = jnp.zeros((NUM_FRAMES, NUM_MUSCLES), jnp.float32)
-        for i, kind in enumerate(methods.kinds_shown(self.cfg.batch_method_ids)):
+        for i, kind in enumerate(self.kinds_shown):
             shown = jnp.where(spec["kind"] == kind, by_kind[i], shown)
         return (shown * spec["visible"]).astype(jnp.float32)
 
@@ -206,7 +207,7 @@ class GesThorEnv:
         ``PolicyConfig.centre_gestures`` subtracts from shown gestures."""
         if count < 1:
             raise ValueError(f"mean_shown_gesture: count must be >= 1, got {count}")
-        kinds = methods.kinds_shown(self.cfg.batch_method_ids)
+        kinds = self.kinds_shown
         if not kinds:
             return jnp.zeros((NUM_FRAMES, NUM_MUSCLES), jnp.float32)
 
@@ -226,7 +227,7 @@ class GesThorEnv:
         """What ``expand_obs`` needs that stays fixed through an episode, for a batch of
         observations (leading axis M): {"gestures": float32[M, K, 100, 95]}
         (``episode_gestures``), or {} when this env shows no gesture (baseline)."""
-        if not methods.kinds_shown(self.cfg.batch_method_ids):
+        if not self.kinds_shown:
             return {}
         return {"gestures": jax.vmap(self.episode_gestures)(obs["gesture_spec"])}
 
