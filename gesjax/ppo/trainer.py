@@ -15,7 +15,7 @@ from gesjax.ppo.config import PPOConfig
 from gesjax.ppo.env import EnvFns
 from gesjax.ppo.gae import gae
 from gesjax.ppo.losses import ppo_loss
-from gesjax.ppo.rollout import Rollout, Runner, collect, empty_inputs, expand_sequence, stale_after
+from gesjax.ppo.rollout import Rollout, Runner, collect, empty_inputs, expand_sequence
 
 
 class TrainState(NamedTuple):
@@ -249,7 +249,7 @@ def with_stale_inputs(env: EnvFns, runner: Runner) -> Runner:
         return runner
     n = runner.reset.shape[0]
     return runner._replace(episode_inputs=empty_inputs(env, runner.obs),
-                           inputs_stale=stale_after(env, jnp.ones((n,), bool)))
+                           inputs_stale=jnp.ones((n,), bool))
 
 
 def make_trainer(env: EnvFns, policy, cfg: PPOConfig, mesh: Mesh | None = None,
