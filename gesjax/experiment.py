@@ -253,9 +253,11 @@ IMAGE_STORAGE = {"rgb": jnp.uint8, "depth": jnp.uint16}
 def env_fns(env: GesThorEnv) -> EnvFns:
     """The batched env as the learner is handed it: images stored as integers, the gesture
     stored as its spec; the learner makes each episode's gestures once (its episode inputs)
-    and shows them inside the network's forward pass."""
+    and shows them inside the network's forward pass, or (``input_choice``) encodes them once
+    and shows their encodings."""
     return quantize_obs(EnvFns(reset=env.batch_reset, step=env.batch_step, expand_obs=env.expand_obs,
-                               episode_inputs=env.episode_inputs, expand_with=env.expand_with),
+                               episode_inputs=env.episode_inputs, expand_with=env.expand_with,
+                               input_choice=env.input_choice),
                         IMAGE_STORAGE)
 
 

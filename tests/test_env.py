@@ -254,18 +254,25 @@ def test_episode_inputs_made_at_its_start_show_every_step_s_gesture(env, random_
     observation) and shows them with ``expand_with``: over 200 random steps, with pointing
     and rejective gestures alternating inside episodes and episodes ending, that is exactly
     what ``expand_obs`` synthesizes at every step."""
-    inputs_of, expand_with, expand = (jax.jit(f) for f in (env.episode_inputs, env.expand_with, env.expand_obs))
+    inputs_of, expand_with, expand, choice_of = (jax.jit(f) for f in (
+        env.episode_inputs, env.expand_with, env.expand_obs, env.input_choice))
     inputs = inputs_of(random_run[0][1])
-    assert inputs["gestures"].shape == (N, 2, NUM_FRAMES, NUM_MUSCLES)   # pointing, rejective
-    kinds, ends = set(), 0
+    assert inputs["gesture"].shape == (N, 2, NUM_FRAMES, NUM_MUSCLES)   # pointing, rejective
+    kinds, ends, choices = set(), 0, set()
     for k, (_, obs, _, obs_next, _, _, terminated, truncated, _) in enumerate(random_run):
-        np.testing.assert_array_equal(expand_with(obs, inputs)["gesture"], expand(obs)["gesture"], err_msg=f"step {k}")
+        shown = expand_with(obs, inputs)["gesture"]
+        np.testing.assert_array_equal(shown, expand(obs)["gesture"], err_msg=f"step {k}")
+        # input_choice names the row shown (the learner may show its encoding instead).
+        choice = np.asarray(choice_of(obs))
+        picked = np.asarray(inputs["gesture"])[np.arange(N), np.maximum(choice, 0)]
+        np.testing.assert_array_equal(shown, np.where(choice[:, None, None] >= 0, picked, 0.0), err_msg=f"step {k}")
+        choices |= set(choice.tolist())
         kinds |= set(np.asarray(obs["gesture_spec"]["kind"]).tolist())
         done = np.asarray(terminated | truncated)
         ends += int(done.sum())
         fresh = inputs_of(obs_next)
         inputs = jax.tree.map(lambda new, old: jnp.where(done[:, None, None, None], new, old), fresh, inputs)
-    assert kinds == {1, 2} and ends > 0
+    assert kinds == {1, 2} and choices == {0, 1} and ends > 0   # this method always shows one
 
 
 def test_same_key_same_trajectory(env, fns):

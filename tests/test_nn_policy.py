@@ -137,6 +137,26 @@ def test_features_are_the_branches_in_order_then_collision(params):
         policy_mod.encode_branch(enc, SMALL, obs, "lidar")
 
 
+@pytest.mark.parametrize("encoder", ["flatten", "temporal"])
+def test_a_gesture_encoded_apart_stands_in_for_the_gesture(encoder, params):
+    """obs["encoded"]["gesture"] = policy.encode_input(gesture rows) gives the features of the
+    gesture itself (how the learner encodes each episode's gesture once), zeros included."""
+    cfg = dataclasses.replace(SMALL, gesture_encoder=encoder, centre_gestures=True)
+    policy = make_policy(cfg, gesture_mean=jnp.full((100, 95), 0.1))
+    enc = policy.init(jax.random.PRNGKey(4))["encoder"]
+    enc["gesture"]["shown"] = jnp.linspace(-1.0, 1.0, cfg.gesture_dim)   # as if trained
+    obs = _obs(jax.random.PRNGKey(3), (3,), 16)
+    obs["gesture"] = obs["gesture"].at[1].set(0.0)                        # none shown
+    want = policy.encode(enc, obs)
+    rest = {k: v for k, v in obs.items() if k != "gesture"}
+    got = policy.encode(enc, dict(rest, encoded={"gesture": policy.encode_input(enc, "gesture", obs["gesture"])}))
+    np.testing.assert_allclose(got, want, rtol=1e-6, atol=1e-6)
+    zero = policy.encode_input(enc, "gesture", jnp.zeros((1, 100, 95)))
+    np.testing.assert_allclose(zero[0], policy.encode_input(enc, "gesture", obs["gesture"])[1], rtol=1e-6)
+    with pytest.raises(ValueError, match="'human_pose' cannot be encoded apart"):
+        policy.encode_input(enc, "human_pose", obs["human_pose"])
+
+
 def test_rgbd_encoder_is_one_cnn_over_stacked_channels_with_the_same_feature_width():
     """image_encoder="rgbd": one CNN over the 4 stacked channels in place of the RGB and depth
     CNNs; the features keep their width (so the GRU is unchanged), the image slice reacts to

@@ -218,13 +218,27 @@ def encode_branch(params: dict, cfg: PolicyConfig, obs: dict, name: str) -> jax.
     raise ValueError(f"unknown encoder branch {name!r}; expected one of {BRANCHES + RGBD_BRANCHES[:1]}")
 
 
+#: The observation entries whose branch reads that entry alone (so ``encode_input`` can take it).
+PRE_ENCODABLE = ("target", "gesture")
+
+
+def encode_input(params: dict, cfg: PolicyConfig, name: str, x: jax.Array) -> jax.Array:
+    """float32[M, d]: observation entry ``name`` (rows [M, ...]) through its own branch, as
+    ``_encode`` would; what it accepts in place of the entry as obs["encoded"][name]."""
+    if name not in PRE_ENCODABLE:
+        raise ValueError(f"policy input {name!r} cannot be encoded apart; expected one of {PRE_ENCODABLE}")
+    return encode_branch(params, cfg, {name: x}, name)
+
+
 def _encode(params: dict, cfg: PolicyConfig, obs: dict) -> jax.Array:
-    missing = [k for k in OBS_KEYS if k not in obs]
+    encoded = obs.get("encoded", {})
+    missing = [k for k in OBS_KEYS if k not in obs and k not in encoded]
     if missing:
         raise KeyError(f"policy observation lacks {missing} (has {sorted(obs)}); did expand_obs run?")
     collision = jnp.asarray(obs["collision"], jnp.float32).reshape(-1, 1)
-    return jnp.concatenate([encode_branch(params, cfg, obs, name) for name in branches(cfg)] + [collision],
-                           axis=-1)
+    features = [encoded[name] if name in encoded else encode_branch(params, cfg, obs, name)
+                for name in branches(cfg)]
+    return jnp.concatenate(features + [collision], axis=-1)
 
 
 def make_policy(cfg: PolicyConfig, gesture_mean=None) -> RecurrentPolicy:
@@ -239,6 +253,7 @@ def make_policy(cfg: PolicyConfig, gesture_mean=None) -> RecurrentPolicy:
         num_actions=cfg.num_actions,
         dtype=compute_dtype(cfg.compute_dtype),
         head_hidden=cfg.head_hidden,
+        encode_input=lambda params, name, x: encode_input(params, cfg, name, x),
     )
 
 

@@ -23,7 +23,11 @@ class RecurrentPolicy:
     """A GRU actor-critic; `encode` maps a batch of observations to features.
 
     init_encoder(key) -> encoder params; feature_dim is encode's output width; head_hidden > 0
-    puts a ReLU layer of that width in each of the actor and critic heads.
+    puts a ReLU layer of that width in each of the actor and critic heads. Optionally,
+    encode_input(encoder params, name, x [M, ...]) -> float32[M, d] encodes one observation
+    entry row by row, and encode then takes obs["encoded"][name] (rows so encoded) in place
+    of obs[name]: a learner may so encode an input once for many steps (e.g. an episode's
+    gesture).
     """
 
     init_encoder: Callable[[jax.Array], Any]
@@ -33,6 +37,7 @@ class RecurrentPolicy:
     num_actions: int
     dtype: Any = jnp.float32
     head_hidden: int = 0
+    encode_input: Callable[[Any, str, jax.Array], jax.Array] | None = None
 
     def init(self, key: jax.Array) -> dict:
         """Fresh parameters: orthogonal init, actor head scaled 0.01, critic head 1.0."""

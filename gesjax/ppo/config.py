@@ -29,6 +29,9 @@ class PPOConfig:
     # truncated ones, and the episode inputs (EnvFns.episode_inputs) of those starting an
     # episode (0: num_envs // 8).
     final_value_capacity: int = 0
+    # The update encodes each episode's inputs once (rollout.encoded_sequence) where the env and
+    # policy allow it; False encodes the input each step shows, at every step (the same function).
+    encode_per_episode: bool = True
 
     def __post_init__(self):
         for name in ("num_envs", "num_steps", "total_steps", "num_updates_per_chunk", "num_epochs",

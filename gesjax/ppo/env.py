@@ -26,6 +26,14 @@ class EnvFns(NamedTuple):
     observation of an episode) and expand_with(obs, inputs) -> obs (the rest), such that
     expand_with(obs, episode_inputs(obs)) == expand_obs(obs). The learner then computes the
     inputs once per episode (at its first observation) and keeps them per env.
+
+    Further optionally, input_choice(obs) -> int32[M] says that each step shows one of K
+    alternatives of its episode's inputs, whole or not at all: every leaf of the inputs is a
+    dict entry inputs[name] [M, K, ...], and expand_with(obs, inputs)[name] is
+    inputs[name][m, choice[m]], or zeros where choice[m] < 0; whatever else expand_with returns
+    must not depend on the inputs. A policy that encodes such an input row by row
+    (``encode_input``) can then encode each episode's K alternatives once, and every step take
+    its encoding (``gesjax.ppo.rollout.encoded_sequence``).
     """
 
     reset: Callable[[jax.Array], tuple[Any, Any]]
@@ -33,6 +41,7 @@ class EnvFns(NamedTuple):
     expand_obs: Callable[[Any], Any] = identity
     episode_inputs: Callable[[Any], Any] | None = None
     expand_with: Callable[[Any, Any], Any] | None = None
+    input_choice: Callable[[Any], Any] | None = None
 
     def inputs_of(self, obs):
         """The episode inputs of a batch of observations: () without the split hooks."""
@@ -79,7 +88,7 @@ def quantize_obs(env: EnvFns, fields: dict) -> EnvFns:
     """Store observation fields in [0, 1] as unsigned integers, e.g.
     {"rgb": jnp.uint8, "depth": jnp.uint16}: reset/step (and info["final_obs"]) return
     round(x * max_int) of that dtype, so the rollout buffer holds 1-2 bytes per value instead
-    of 4; the returned expand_obs (and episode_inputs / expand_with, when env has them) convert
+    of 4; the returned expand_obs (and episode_inputs / expand_with / input_choice, when env has them) convert
     them back to float32 before env's own run."""
     import jax.numpy as jnp
 
@@ -118,4 +127,5 @@ def quantize_obs(env: EnvFns, fields: dict) -> EnvFns:
     split = env.episode_inputs is not None
     return EnvFns(reset, step, lambda obs: env.expand_obs(decode_fields(obs)),
                   (lambda obs: env.episode_inputs(decode_fields(obs))) if split else None,
-                  (lambda obs, inputs: env.expand_with(decode_fields(obs), inputs)) if split else None)
+                  (lambda obs, inputs: env.expand_with(decode_fields(obs), inputs)) if split else None,
+                  None if env.input_choice is None else (lambda obs: env.input_choice(decode_fields(obs))))

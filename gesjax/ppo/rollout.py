@@ -5,7 +5,7 @@ from typing import Any, NamedTuple
 import jax
 import jax.numpy as jnp
 
-from gesjax.selected import map_selected
+from gesjax.selected import map_selected, map_selected_differentiable
 
 
 class Runner(NamedTuple):
@@ -121,24 +121,79 @@ def stale_after(env, done):
     return () if env.episode_inputs is None else done
 
 
+def _episode_sources(resets):
+    """(starts bool[T*B], source int32[T*B]) of a [T, B] stretch, flattened step-major:
+    where an episode's inputs are made (step 0 and every episode start after it) and, for
+    each step, the flat index of its episode's start (the last at or before it in its column)."""
+    t, b = resets.shape
+    starts = resets.at[0].set(True)
+    steps = jnp.broadcast_to(jnp.arange(t)[:, None], (t, b))
+    start = jax.lax.cummax(jnp.where(starts, steps, 0), axis=0)
+    return starts.reshape(-1), (start * b + jnp.arange(b)[None, :]).reshape(-1)
+
+
+def _flatten(obs, t, b):
+    return jax.tree.map(lambda x: x.reshape((t * b,) + x.shape[2:]), obs)
+
+
+def _unflatten(obs, t, b):
+    return jax.tree.map(lambda x: x.reshape((t, b) + x.shape[1:]), obs)
+
+
 def expand_sequence(env, obs, resets):
     """The network observations of a [T, B] stretch of a rollout (obs leaves [T, B, ...],
     resets bool[T, B]). An env with episode inputs makes them only at step 0 and at the
     episode starts after it, B rows at a time; every step takes its episode's (those of the
     last start at or before it in its column)."""
     t, b = resets.shape
-    flat = jax.tree.map(lambda x: x.reshape((t * b,) + x.shape[2:]), obs)
+    flat = _flatten(obs, t, b)
     if env.episode_inputs is None:
         expanded = env.expand_obs(flat)
     else:
-        starts = resets.at[0].set(True)
-        steps = jnp.broadcast_to(jnp.arange(t)[:, None], (t, b))
-        start = jax.lax.cummax(jnp.where(starts, steps, 0), axis=0)          # [T, B]
-        source = (start * b + jnp.arange(b)[None, :]).reshape(-1)
-        table = empty_inputs(env, flat)
-        table = map_selected(env.inputs_of, starts.reshape(-1), b, table, flat)
+        starts, source = _episode_sources(resets)
+        table = map_selected(env.inputs_of, starts, b, empty_inputs(env, flat), flat)
         expanded = env.expand_with(flat, jax.tree.map(lambda x: x[source], table))
-    return jax.tree.map(lambda x: x.reshape((t, b) + x.shape[1:]), expanded)
+    return _unflatten(expanded, t, b)
+
+
+def encodes_per_episode(policy, env) -> bool:
+    """Whether ``encoded_sequence`` applies: the env names the input each step shows
+    (``EnvFns.input_choice``) and the policy encodes inputs apart (``encode_input``)."""
+    return env.input_choice is not None and getattr(policy, "encode_input", None) is not None
+
+
+def encoded_sequence(policy, env, params, obs, resets):
+    """``expand_sequence``'s network observations, but with each episode input encoded once:
+    at step 0 and each episode start after it (B rows at a time, differentiably, see
+    ``map_selected_differentiable``), each episode's inputs are made and every alternative
+    encoded (``policy.encode_input``); each step then takes its episode's encoding of the
+    alternative it shows (``env.input_choice``; the encoding of zeros where it shows none) as
+    obs["encoded"][name], in place of the input itself. Needs ``encodes_per_episode``."""
+    t, b = resets.shape
+    flat = _flatten(obs, t, b)
+    starts, source = _episode_sources(resets)
+    enc = params["encoder"]
+
+    def encode_episodes(p, rows):
+        return {name: _encode_rows(policy, p, name, x) for name, x in env.inputs_of(rows).items()}
+
+    table = map_selected_differentiable(encode_episodes, starts, b, enc, flat)
+    choice = env.input_choice(flat)
+    inputs = empty_inputs(env, flat)   # only so expand_with can run; what it makes of them is dropped
+    expanded = env.expand_with(flat, inputs)
+    encoded = {}
+    for name, rows in table.items():
+        absent = policy.encode_input(enc, name, jnp.zeros((1,) + inputs[name].shape[2:], inputs[name].dtype))
+        picked = rows[source, jnp.maximum(choice, 0)]
+        encoded[name] = jnp.where((choice >= 0)[:, None], picked, absent)
+    net_obs = {k: v for k, v in expanded.items() if k not in table}
+    return _unflatten({**net_obs, "encoded": {**net_obs.get("encoded", {}), **encoded}}, t, b)
+
+
+def _encode_rows(policy, params, name, x):
+    """float32[M, K, d]: ``policy.encode_input`` of each of the K alternatives x[M, K, ...]."""
+    m, k = x.shape[:2]
+    return policy.encode_input(params, name, x.reshape((m * k,) + x.shape[2:])).reshape(m, k, -1)
 
 
 def empty_inputs(env, obs):

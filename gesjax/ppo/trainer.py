@@ -15,7 +15,8 @@ from gesjax.ppo.config import PPOConfig
 from gesjax.ppo.env import EnvFns
 from gesjax.ppo.gae import gae
 from gesjax.ppo.losses import ppo_loss
-from gesjax.ppo.rollout import Rollout, Runner, collect, empty_inputs, expand_sequence
+from gesjax.ppo.rollout import (Rollout, Runner, collect, empty_inputs, encodes_per_episode, encoded_sequence,
+                               expand_sequence)
 
 
 class TrainState(NamedTuple):
@@ -99,7 +100,10 @@ class Trainer:
     # ----- one update ------------------------------------------------------------------
     def _minibatch_loss(self, params, batch):
         buf, adv, ret = batch
-        obs = expand_sequence(self.env, buf.obs, buf.resets)
+        if self.cfg.encode_per_episode and encodes_per_episode(self.policy, self.env):
+            obs = encoded_sequence(self.policy, self.env, params, buf.obs, buf.resets)
+        else:
+            obs = expand_sequence(self.env, buf.obs, buf.resets)
         _, logits, values = self.policy.apply_sequence(params, buf.hidden0, obs, buf.resets)
         return ppo_loss(logits, values, buf.actions, buf.logp, buf.values, adv, ret, self.cfg)
 

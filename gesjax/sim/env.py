@@ -188,13 +188,22 @@ class GesThorEnv:
             return jnp.zeros((0, NUM_FRAMES, NUM_MUSCLES), jnp.float32)
         return jnp.stack(made).astype(jnp.float32)
 
+    def shown_choice(self, spec: dict) -> jnp.ndarray:
+        """int32: which of the episode's ``episode_gestures`` a spec shows this step (its index
+        in ``kinds_shown``), or -1 when it shows none."""
+        choice = jnp.int32(-1)
+        for i, kind in enumerate(self.kinds_shown):
+            choice = jnp.where(spec["kind"] == kind, jnp.int32(i), choice)
+        return jnp.where(spec["visible"] > 0, choice, jnp.int32(-1))
+
     def shown_gesture(self, spec: dict, by_kind: jnp.ndarray) -> jnp.ndarray:
         """float32[100, 95]: what a spec shows this step, given its episode's
-        ``episode_gestures`` (the one of ``spec["kind"]``, times ``spec["visible"]``)."""
-        shown = jnp.zeros((NUM_FRAMES, NUM_MUSCLES), jnp.float32)
-        for i, kind in enumerate(self.kinds_shown):
-            shown = jnp.where(spec["kind"] == kind, by_kind[i], shown)
-        return (shown * spec["visible"]).astype(jnp.float32)
+        ``episode_gestures``: the one of ``shown_choice``, or zeros."""
+        choice = self.shown_choice(spec)
+        if not self.kinds_shown:
+            return jnp.zeros((NUM_FRAMES, NUM_MUSCLES), jnp.float32)
+        picked = by_kind[jnp.maximum(choice, 0)]
+        return jnp.where(choice >= 0, picked, 0.0).astype(jnp.float32)
 
     def gesture(self, spec: dict) -> jnp.ndarray:
         """float32[100, 95]: the gesture a spec stands for (zeros when none is shown)."""
@@ -225,19 +234,24 @@ class GesThorEnv:
 
     def episode_inputs(self, obs: dict) -> dict:
         """What ``expand_obs`` needs that stays fixed through an episode, for a batch of
-        observations (leading axis M): {"gestures": float32[M, K, 100, 95]}
+        observations (leading axis M): {"gesture": float32[M, K, 100, 95]}
         (``episode_gestures``), or {} when this env shows no gesture (baseline)."""
         if not self.kinds_shown:
             return {}
-        return {"gestures": jax.vmap(self.episode_gestures)(obs["gesture_spec"])}
+        return {"gesture": jax.vmap(self.episode_gestures)(obs["gesture_spec"])}
+
+    def input_choice(self, obs: dict) -> jnp.ndarray:
+        """int32[M]: the ``shown_choice`` of each observation, which of its ``episode_inputs``
+        rows ``expand_with`` shows (-1: none, zeros); the learner's ``EnvFns.input_choice``."""
+        return jax.vmap(self.shown_choice)(obs["gesture_spec"])
 
     def expand_with(self, obs: dict, inputs: dict) -> dict:
         """``expand_obs(obs)`` from the ``episode_inputs`` of each observation's episode (leading
         axis M; ``inputs`` may come from any observation of the same episode)."""
         spec = obs["gesture_spec"]
         m = jnp.shape(spec["kind"])[0]
-        if "gestures" in inputs:
-            g = jax.vmap(self.shown_gesture)(spec, inputs["gestures"])
+        if "gesture" in inputs:
+            g = jax.vmap(self.shown_gesture)(spec, inputs["gesture"])
         else:
             g = jnp.zeros((m, NUM_FRAMES, NUM_MUSCLES), jnp.float32)
         return {**obs, "gesture": g}
