@@ -12,8 +12,11 @@ real Ges-THOR observations ([T, B] = 128 x 256 by default, the minibatch of 1024
   features' sum with respect to its parameters, on expanded inputs;
 - ``gru``: the gradient through the GRU (input matmul once, then the scan over T) and heads,
   on features of the right width;
-- ``policy``: the whole ``apply_sequence`` gradient including ``expand``, as the learner
-  computes it (the loss itself is a few elementwise ops on top).
+- ``policy``: the whole ``apply_sequence`` gradient as the learner computes it: the gesture
+  of each episode made and encoded once (``encoded_sequence``), the rest expanded as in
+  ``expand`` (the loss itself is a few elementwise ops on top);
+- ``policy_per_step``: the same gradient with the gesture each step shows encoded at every
+  step (``expand``, then ``apply_sequence``: ``PPOConfig(encode_per_episode=False)``).
 
 Each row: compile time apart, then the best of ``--repeats`` timed calls, and its share of
 ``policy``. Writes ``benchmarks/results/learn_breakdown.{json,md}``.
@@ -21,6 +24,7 @@ Each row: compile time apart, then the best of ``--repeats`` timed calls, and it
     python benchmarks/learn_breakdown.py --num-steps 128 --batch 256 --compute-dtype float32 bfloat16
     python benchmarks/learn_breakdown.py --parts rgb depth policy --cnn-impl direct space_to_depth
     python benchmarks/learn_breakdown.py --parts rgb depth rgbd policy --image-encoder separate rgbd
+    python benchmarks/learn_breakdown.py --parts gesture policy policy_per_step
 """
 
 from __future__ import annotations
@@ -35,7 +39,7 @@ import jax
 import jax.numpy as jnp
 
 from gesjax.experiment import env_fns
-from gesjax.ppo.rollout import expand_sequence
+from gesjax.ppo.rollout import encoded_sequence, expand_sequence
 from gesjax.nn.layers import gru_inputs, gru_update
 from gesjax.nn.policy import (BRANCHES, CNN_IMPLS, IMAGE_ENCODERS, RGBD_BRANCHES, PolicyConfig, branches,
                               encode_branch, make_policy)
@@ -67,21 +71,27 @@ def timed(fn, *args, repeats: int) -> tuple[float, float]:
 EPISODE_STEPS = 50
 
 
-def minibatch(env_cfg: EnvConfig, num_steps: int, batch: int, key) -> tuple:
-    """(expand, stored obs [T*B, ...], resets bool[T, B]): fresh episodes of ``batch`` envs,
-    each repeated over the T steps, a new episode (the same values) every EPISODE_STEPS steps.
-    ``expand(stored) -> obs [T, B, ...]`` is the learner's ``expand_sequence``, which makes the
-    gestures only at the episode starts (the rest of the cost does not depend on the values)."""
+def minibatch(env_cfg: EnvConfig, num_steps: int, batch: int, key, policy) -> tuple:
+    """(expand, encoded, stored obs [T*B, ...], resets bool[T, B]): fresh episodes of ``batch``
+    envs, each repeated over the T steps, a new episode (the same values) every EPISODE_STEPS
+    steps. ``expand(stored) -> obs [T, B, ...]`` is the learner's ``expand_sequence``, which makes
+    the gestures only at the episode starts (the rest of the cost does not depend on the
+    values); ``encoded(params, stored)`` its ``encoded_sequence``, which also encodes them there."""
     fns = env_fns(GesThorEnv(env_cfg))
     obs, _ = jax.jit(fns.reset)(key)
     flat = jax.tree.map(lambda x: jnp.tile(x, (num_steps,) + (1,) * (x.ndim - 1)), obs)
     resets = jnp.broadcast_to((jnp.arange(num_steps) % EPISODE_STEPS == 0)[:, None], (num_steps, batch))
 
-    def expand(stored):
-        unflat = jax.tree.map(lambda x: x.reshape((num_steps, batch) + x.shape[1:]), stored)
-        return expand_sequence(fns, unflat, resets)
+    def unflat(stored):
+        return jax.tree.map(lambda x: x.reshape((num_steps, batch) + x.shape[1:]), stored)
 
-    return expand, flat, resets
+    def expand(stored):
+        return expand_sequence(fns, unflat(stored), resets)
+
+    def encoded(params, stored):
+        return encoded_sequence(policy, fns, params, unflat(stored), resets)
+
+    return expand, encoded, flat, resets
 
 
 def measure(num_steps: int, batch: int, resolution: int, method: str, room_type: str,
@@ -94,7 +104,7 @@ def measure(num_steps: int, batch: int, resolution: int, method: str, room_type:
     k_params, k_env, k_feat = jax.random.split(jax.random.PRNGKey(0), 3)
     params = jax.jit(policy.init)(k_params)
     env_cfg = EnvConfig(room_type=room_type, method=method, resolution=resolution, num_envs=batch)
-    expand, stored, resets = minibatch(env_cfg, num_steps, batch, k_env)
+    expand, encoded, stored, resets = minibatch(env_cfg, num_steps, batch, k_env, policy)
     inputs = jax.tree.map(lambda x: x.reshape((num_steps * batch,) + x.shape[2:]), jax.jit(expand)(stored))
 
     def branch_grad(name):  # encode_branch reads only params[name]
@@ -116,9 +126,9 @@ def measure(num_steps: int, batch: int, resolution: int, method: str, room_type:
 
         return jax.grad(loss)(p)
 
-    def policy_grad(p, stored):
+    def policy_grad(p, stored, per_step=False):
         def loss(p):
-            obs = expand(stored)
+            obs = expand(stored) if per_step else encoded(p, stored)
             _, logits, values = policy.apply_sequence(p, policy.initial_hidden(batch), obs, resets)
             return jnp.sum(logits) + jnp.sum(values)
 
@@ -129,6 +139,7 @@ def measure(num_steps: int, batch: int, resolution: int, method: str, room_type:
     jobs.update({name: (lambda name=name: branch_grad(name)) for name in branches(cfg)})
     jobs["gru"] = lambda: (gru_grad, (params, features))
     jobs["policy"] = lambda: (policy_grad, (params, stored))
+    jobs["policy_per_step"] = lambda: (lambda p, s: policy_grad(p, s, per_step=True), (params, stored))
     rows = []
     for name in [n for n in jobs if parts is None or n in parts]:
         fn, args = jobs[name]()
@@ -139,7 +150,7 @@ def measure(num_steps: int, batch: int, resolution: int, method: str, room_type:
                      "compile_s": compile_s, "seconds": best,
                      "samples_per_s": num_steps * batch / best})
         print(json.dumps(rows[-1]), flush=True)
-    total = rows[-1]["seconds"] if rows[-1]["part"] == "policy" else float("nan")
+    total = next((r["seconds"] for r in rows if r["part"] == "policy"), float("nan"))
     for row in rows:
         row["share_of_policy"] = row["seconds"] / total
     return rows
@@ -162,7 +173,8 @@ def to_markdown(rows: list[dict], device: str) -> str:
                      f"{r.get('image_encoder', 'separate')} | "
                      f"{r['seconds'] * 1e3:.1f} | {r['samples_per_s']:,.0f} | {r['share_of_policy']:.0%} | "
                      f"{speedup} | {r['compile_s']:.1f} |")
-    lines += ["", "`expand` is forward only; every other row is a gradient. `policy` includes `expand`.",
+    lines += ["", "`expand` is forward only; every other row is a gradient. `policy` includes `expand`, "
+              "encoding each episode's gesture once; `policy_per_step` encodes the shown one every step.",
               "Shares are of the policy gradient with the same image encoder.",
               "`vs direct`: the direct CNN's time over this row's, same part, dtype and encoder, same run "
               "(`space_to_depth` computes the same function; see `gesjax.nn.layers.conv2d_space_to_depth`)."]
@@ -182,7 +194,8 @@ def main(argv=None) -> None:
                         "space_to_depth (one set of rows each, named by the implementation it ran)")
     p.add_argument("--image-encoder", nargs="+", default=["separate"], choices=IMAGE_ENCODERS,
                    help="separate RGB and depth CNNs (the original's structure) and/or one rgbd CNN")
-    p.add_argument("--parts", nargs="+", choices=("expand",) + BRANCHES + RGBD_BRANCHES[:1] + ("gru", "policy"),
+    p.add_argument("--parts", nargs="+",
+                   choices=("expand",) + BRANCHES + RGBD_BRANCHES[:1] + ("gru", "policy", "policy_per_step"),
                    help="time only these parts (default: all)")
     p.add_argument("--repeats", type=int, default=5)
     p.add_argument("--out", type=Path, default=RESULTS / "learn_breakdown")

@@ -9,6 +9,10 @@ and the device's peak memory. Writes ``benchmarks/results/train_throughput.{json
 
 ``--batch-methods`` adds a row per num_envs for those methods trained as one batch (the
 program of ``gesjax.train --methods``): its env steps/s are all the runs' together.
+``--gesture-encoding episode step`` trains with the update encoding each episode's gesture
+once (the default) and, side by side, encoding the shown gesture at every step.
+
+    python benchmarks/train_throughput.py --num-envs 2048 --gesture-encoding episode step
 """
 
 from __future__ import annotations
@@ -57,25 +61,27 @@ def rollout_seconds(trainer, ts, repeats: int = 3) -> float:
 
 
 def build(num_envs, resolution, num_steps, updates_per_chunk, method, room_type, gru_size,
-          compute_dtype, num_minibatches, batch_methods=None, cnn_impl="direct", image_encoder="separate"):
+          compute_dtype, num_minibatches, batch_methods=None, cnn_impl="direct", image_encoder="separate",
+          gesture_encoding="episode"):
     env = GesThorEnv(EnvConfig(room_type=room_type, method=method, resolution=resolution,
                                num_envs=num_envs, batch_methods=batch_methods))
     policy = make_policy(PolicyConfig(gru_size=gru_size, compute_dtype=compute_dtype, cnn_impl=cnn_impl,
                                       image_encoder=image_encoder))
     cfg = PPOConfig(num_envs=num_envs, num_steps=num_steps, num_updates_per_chunk=updates_per_chunk,
-                    num_minibatches=num_minibatches, total_steps=10_000_000)
+                    num_minibatches=num_minibatches, total_steps=10_000_000,
+                    encode_per_episode=gesture_encoding == "episode")
     return cfg, make_trainer(env_fns(env), policy, cfg)
 
 
 def measure(num_envs: int, resolution: int, num_steps: int, chunks: int, updates_per_chunk: int,
             method: str, room_type: str, gru_size: int, compute_dtype: str,
             num_minibatches: int = 4, breakdown: bool = False, batch_methods=None,
-            cnn_impl: str = "direct", image_encoder: str = "separate") -> dict:
+            cnn_impl: str = "direct", image_encoder: str = "separate", gesture_encoding: str = "episode") -> dict:
     """One row; with ``batch_methods`` the runs of those methods train as one batch
     (``SeedBatch``, one program) and ``sps_*`` count all of their env steps together."""
     cfg, trainer = build(num_envs, resolution, num_steps, updates_per_chunk,
                          batch_methods[0] if batch_methods else method, room_type, gru_size,
-                         compute_dtype, num_minibatches, batch_methods, cnn_impl, image_encoder)
+                         compute_dtype, num_minibatches, batch_methods, cnn_impl, image_encoder, gesture_encoding)
     engine = trainer if not batch_methods else SeedBatch(
         trainer, [0] * len(batch_methods), env_args=[{"method": METHODS.index(m)} for m in batch_methods],
         labels=list(batch_methods))
@@ -102,7 +108,7 @@ def measure(num_envs: int, resolution: int, num_steps: int, chunks: int, updates
             "updates_per_chunk": updates_per_chunk, "method": ",".join(batch_methods) if batch_methods else method,
             "runs": runs, "room_type": room_type,
             "gru_size": gru_size, "compute_dtype": compute_dtype, "cnn_impl": cnn_impl,
-            "image_encoder": image_encoder, "init_s": init_s,
+            "image_encoder": image_encoder, "gesture_encoding": gesture_encoding, "init_s": init_s,
             "compile_s": compile_s, "sps_median": float(np.median(sps)), "sps_all": sps,
             "seconds_per_10M_steps": 1e7 / float(np.median(sps)),
             "peak_memory_gb": peak_memory_gb()}
@@ -127,6 +133,8 @@ def main(argv=None) -> None:
                    help="image encoder(s): separate RGB and depth CNNs (the original's) and/or one "
                         "RGB-D CNN (one row each)")
     p.add_argument("--num-minibatches", type=int, default=4)
+    p.add_argument("--gesture-encoding", nargs="+", default=["episode"], choices=GESTURE_ENCODINGS,
+                   help="the update encodes each episode's gesture once, or the shown one every step (one row each)")
     p.add_argument("--breakdown", action="store_true",
                    help="also time the rollout alone (the rest of an update is learning)")
     p.add_argument("--batch-methods", default="",
@@ -141,10 +149,11 @@ def main(argv=None) -> None:
     rows = []
     for n in args.num_envs:
         for dtype in args.compute_dtype:
-            for impl, images, methods in itertools.product(impls, args.image_encoder, [None] + ([batch] if batch else [])):
+            for impl, images, encoding, methods in itertools.product(
+                    impls, args.image_encoder, args.gesture_encoding, [None] + ([batch] if batch else [])):
                 row = measure(n, args.resolution, args.num_steps, args.chunks, args.updates_per_chunk,
                               args.method, args.room_type, args.gru_size, dtype,
-                              args.num_minibatches, args.breakdown, methods, impl, images)
+                              args.num_minibatches, args.breakdown, methods, impl, images, encoding)
                 print(json.dumps(row), flush=True)
                 rows.append(row)
                 write(Path(args.out), rows, args)  # after every row: a cut-off run keeps what it measured
@@ -157,34 +166,40 @@ def write(out: Path, rows: list, args) -> None:
     out.with_suffix(".json").write_text(json.dumps(result, indent=2) + "\n")
     lines = [f"# Training throughput (recurrent PPO, {args.method}, {args.resolution}x{args.resolution} RGB-D)",
              "", f"Device: **{result['device']}** (jax {jax.__version__}). Steady state excludes compile.", "",
-             "| num_envs | runs | dtype | CNN | images | minibatches | env steps/s | 10M steps in | rollout alone steps/s "
-             "| learn s/update | compile (s) | peak GPU memory (GB) |",
-             "|---:|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|"]
+             "| num_envs | runs | dtype | CNN | images | gesture encoded per | minibatches | env steps/s | 10M steps in "
+             "| rollout alone steps/s | learn s/update | compile (s) | peak GPU memory (GB) |",
+             "|---:|---|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|"]
     for r in rows:
         mem = "–" if r["peak_memory_gb"] is None else f"{r['peak_memory_gb']:.1f}"
         roll = f"{r['rollout_sps']:,.0f}" if "rollout_sps" in r else "–"
         learn = f"{r['learn_s']:.2f}" if "learn_s" in r else "–"
         runs = "1" if r.get("runs", 1) == 1 else f"{r['runs']} ({r['method']})"
         lines.append(f"| {r['num_envs']} | {runs} | {r['compute_dtype']} | {r.get('cnn_impl', 'direct')} "
-                     f"| {r.get('image_encoder', 'separate')} "
+                     f"| {r.get('image_encoder', 'separate')} | {r.get('gesture_encoding', 'step')} "
                      f"| {r['num_minibatches']} "
                      f"| {r['sps_median']:,.0f} | {r['seconds_per_10M_steps']:.0f} s | {roll} | {learn} "
                      f"| {r['compile_s']:.1f} | {mem} |")
-    lines += image_encoder_ratios(rows)
+    lines += option_ratios(rows, "image_encoder", "rgbd", "separate") + option_ratios(rows, "gesture_encoding", "episode", "step")
     out.with_suffix(".md").write_text("\n".join(lines) + "\n")
 
 
-def image_encoder_ratios(rows: list) -> list[str]:
-    """Markdown lines: env steps/s of one RGB-D CNN over separate RGB and depth CNNs, for each
-    setting measured both ways in this run."""
-    def setting(r):
-        return r["num_envs"], r["compute_dtype"], r.get("cnn_impl", "direct"), r["method"]
+#: Row options, and their value in rows written before the option existed.
+OPTIONS = {"num_envs": None, "compute_dtype": None, "cnn_impl": "direct", "image_encoder": "separate",
+           "gesture_encoding": "step", "method": None}
+GESTURE_ENCODINGS = ("episode", "step")
 
-    separate = {setting(r): r["sps_median"] for r in rows if r.get("image_encoder", "separate") == "separate"}
-    lines = [f"- rgbd / separate at {n} envs ({dtype}, {impl}, {method}): "
-             f"**{r['sps_median'] / separate[(n, dtype, impl, method)]:.2f}x** env steps/s"
-             for r in rows if r.get("image_encoder") == "rgbd"
-             for n, dtype, impl, method in [setting(r)] if (n, dtype, impl, method) in separate]
+
+def option_ratios(rows: list, option: str, value: str, base: str) -> list[str]:
+    """Markdown lines: env steps/s with ``option`` = ``value`` over ``option`` = ``base``, for
+    each setting of the other options measured both ways in this run."""
+    def setting(r):
+        return tuple((k, r.get(k, d)) for k, d in OPTIONS.items() if k != option)
+
+    based = {setting(r): r["sps_median"] for r in rows if r.get(option, OPTIONS[option]) == base}
+    lines = [f"- {option} {value} / {base} at {', '.join(str(v) for _, v in key)}: "
+             f"**{r['sps_median'] / based[key]:.2f}x** env steps/s"
+             for r in rows if r.get(option, OPTIONS[option]) == value
+             for key in [setting(r)] if key in based]
     return [""] + lines if lines else []
 
 
