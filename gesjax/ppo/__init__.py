@@ -33,7 +33,11 @@ Since a gesture is fixed through its episode, the env also splits that in two,
 `EnvFns(..., episode_inputs=env.episode_inputs, expand_with=env.expand_with)`: the learner
 then synthesizes each episode's gestures once, at its first step (kept per env in the
 Runner, remade after a checkpoint load), and in the update once per episode start of a
-minibatch, instead of at every step. `quantize_obs(env, {"rgb": jnp.uint8, "depth":
+minibatch, instead of at every step. With `input_choice=env.input_choice` too (which of
+them a step shows, -1 for none) and a policy with `encode_input`, the update also encodes
+them once per episode start and gives each step its episode's encoding
+(`rollout.encoded_sequence`; `PPOConfig.encode_per_episode=False` encodes every step's).
+`quantize_obs(env, {"rgb": jnp.uint8, "depth":
 jnp.uint16})` keeps images as integers in the rollout buffer (float32 RGB at 64x64, 4096 envs
 x 128 steps would be 26 GB; uint8 is 6.4 GB). `run_chunk` donates its input state (pass
 donate=False to make_trainer to keep it usable). With a mesh, num_envs must be divisible by
