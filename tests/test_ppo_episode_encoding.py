@@ -32,12 +32,12 @@ def show(obs, inputs):
     return {"time": obs[:, :1] / 5.0, "code": jnp.where(choice[:, None] >= 0, picked, 0.0)}
 
 
-def env_fns(choice: bool = True) -> EnvFns:
+def env_fns(choice: bool = True, num_envs: int = NUM_ENVS) -> EnvFns:
     def reset(key):
-        return jax.vmap(_reset_one)(jax.random.split(key, NUM_ENVS))
+        return jax.vmap(_reset_one)(jax.random.split(key, num_envs))
 
     def step(key, state, action):
-        return jax.vmap(_step_one)(jax.random.split(key, NUM_ENVS), state, action)
+        return jax.vmap(_step_one)(jax.random.split(key, num_envs), state, action)
 
     return EnvFns(reset, step, lambda obs: show(obs, episode_codes(obs)), episode_codes, show,
                   choice_of if choice else None)

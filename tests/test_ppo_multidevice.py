@@ -1,4 +1,6 @@
-"""Data parallel over 4 (forced host) CPU devices gives the same training as one device."""
+"""Data parallel over 4 (forced host) CPU devices gives the same training as one device: on
+CartPole, and on an env whose episode inputs the update encodes once per episode (the gathers,
+while loops and custom gradient of ``encoded_sequence`` over sharded envs)."""
 
 import json
 import os
@@ -6,21 +8,27 @@ import subprocess
 import sys
 import textwrap
 
+import pytest
+
 SCRIPT = textwrap.dedent("""
     import json, sys
     sys.path.insert(0, {tests!r})
     import jax, numpy as np
-    from cartpole import make_env
-    from gesjax.nn import make_mlp_policy
     from gesjax.ppo import PPOConfig, data_mesh, make_trainer
 
     assert jax.device_count() == 4, jax.devices()
     cfg = PPOConfig(num_envs=8, num_steps=32, total_steps=8 * 32 * 8, num_updates_per_chunk=2, num_minibatches=2,
                     lr=1e-3, clip_eps=0.2)
-    policy = make_mlp_policy(4, 2, hidden=(16,), gru_size=16, head_hidden=16)
+    if {case!r} == "cartpole":
+        from cartpole import make_env
+        from gesjax.nn import make_mlp_policy
+        env, policy = make_env(cfg.num_envs), make_mlp_policy(4, 2, hidden=(16,), gru_size=16, head_hidden=16)
+    else:
+        import test_ppo_episode_encoding as case
+        env, policy = case.env_fns(num_envs=cfg.num_envs), case.policy()
     out = {{}}
     for name, mesh in (("single", None), ("sharded", data_mesh())):
-        trainer = make_trainer(make_env(cfg.num_envs), policy, cfg, mesh=mesh)
+        trainer = make_trainer(env, policy, cfg, mesh=mesh)
         ts = trainer.init(jax.random.PRNGKey(0))
         if mesh is not None:
             shards = ts.runner.hidden.addressable_shards
@@ -35,16 +43,17 @@ SCRIPT = textwrap.dedent("""
 """)
 
 
-def test_four_devices_match_one_device():
+@pytest.mark.parametrize("case,hidden", [("cartpole", 16), ("episode_encoding", 8)])
+def test_four_devices_match_one_device(case, hidden):
     tests_dir = os.path.dirname(os.path.abspath(__file__))
     env = dict(os.environ, XLA_FLAGS="--xla_force_host_platform_device_count=4", JAX_PLATFORMS="cpu")
     env["PYTHONPATH"] = os.pathsep.join([os.path.dirname(tests_dir), env.get("PYTHONPATH", "")])
-    proc = subprocess.run([sys.executable, "-c", SCRIPT.format(tests=tests_dir)], env=env, capture_output=True,
-                          text=True, timeout=600)
+    proc = subprocess.run([sys.executable, "-c", SCRIPT.format(tests=tests_dir, case=case)], env=env,
+                          capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr[-3000:]
     line = next(l for l in proc.stdout.splitlines() if l.startswith("RESULT"))
     out = json.loads(line[len("RESULT"):])
-    assert out["hidden_shards"] == [[2, 16]] * 4  # envs split over the 4 devices
+    assert out["hidden_shards"] == [[2, hidden]] * 4  # envs split over the 4 devices
     assert out["params_devices"] == 4 and out["hidden_devices_after"] == 4
     single, sharded = out["single"], out["sharded"]
     assert len(single["metrics"]) == len(sharded["metrics"]) == 2

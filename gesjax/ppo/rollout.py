@@ -173,14 +173,16 @@ def encoded_sequence(policy, env, params, obs, resets):
     flat = _flatten(obs, t, b)
     starts, source = _episode_sources(resets)
     enc = params["encoder"]
+    # The inputs are made outside the differentiated map (no gradient flows into them), so its
+    # backward pass recomputes only the encodings, from this table.
+    inputs = map_selected(env.inputs_of, starts, b, empty_inputs(env, flat), flat)
 
     def encode_episodes(p, rows):
-        return {name: _encode_rows(policy, p, name, x) for name, x in env.inputs_of(rows).items()}
+        return {name: _encode_rows(policy, p, name, x) for name, x in rows.items()}
 
-    table = map_selected_differentiable(encode_episodes, starts, b, enc, flat)
+    table = map_selected_differentiable(encode_episodes, starts, b, enc, inputs)
     choice = env.input_choice(flat)
-    inputs = empty_inputs(env, flat)   # only so expand_with can run; what it makes of them is dropped
-    expanded = env.expand_with(flat, inputs)
+    expanded = env.expand_with(flat, inputs)   # its entries of the inputs are replaced below
     encoded = {}
     for name, rows in table.items():
         absent = policy.encode_input(enc, name, jnp.zeros((1,) + inputs[name].shape[2:], inputs[name].dtype))
