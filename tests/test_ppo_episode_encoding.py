@@ -10,7 +10,7 @@ from gesjax.nn.layers import dense, dense_init
 from gesjax.nn.recurrent import RecurrentPolicy
 from gesjax.ppo import EnvFns, PPOConfig, make_trainer
 from gesjax.ppo.rollout import encoded_sequence, encodes_per_episode, expand_sequence
-from test_ppo_episode_inputs import NUM_ENVS, NUM_STEPS, _reset_one, _step_one
+from test_ppo_episode_inputs import NUM_ENVS, NUM_STEPS, _reset_one, _step_one, assert_same_training
 
 CODE, WIDTH = 3, 5
 
@@ -118,17 +118,7 @@ def test_a_start_at_every_step_still_encodes_each_step_s_episode(rollout):
 
 
 def test_training_with_per_episode_encoding_matches_encoding_every_step():
-    """Two chunks of updates end with the same parameters either way."""
-    results = []
-    for per_episode in (True, False):
-        trainer = make(per_episode)
-        ts = trainer.init(jax.random.PRNGKey(5))
-        for _ in range(2):
-            ts, metrics = trainer.run_chunk(ts)
-        results.append((ts.params, metrics))
-    (p_e, m_e), (p_s, m_s) = results
-    jax.tree.map(lambda a, b: np.testing.assert_allclose(a, b, rtol=2e-5, atol=1e-6), p_e, p_s)
-    assert m_e["losses/loss"] == pytest.approx(m_s["losses/loss"], rel=1e-4, abs=1e-6)
+    assert_same_training(make(True), make(False))
 
 
 def test_it_applies_only_with_both_hooks():

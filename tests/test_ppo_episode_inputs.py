@@ -106,18 +106,22 @@ def test_expand_sequence_gives_each_step_its_episode_s_inputs(rollouts):
     np.testing.assert_array_equal(got, jax.vmap(show)(obs, jax.vmap(episode_code)(obs)))
 
 
-def test_training_with_episode_inputs_matches_expanding_every_step():
-    """Two chunks of updates (rollout, minibatch epochs) end with the same parameters."""
+def assert_same_training(one, other):
+    """Two chunks of updates (rollout, minibatch epochs) of two trainers from the same key end
+    with the same parameters and loss."""
     results = []
-    for split in (True, False):
-        trainer = make(split)
+    for trainer in (one, other):
         ts = trainer.init(jax.random.PRNGKey(5))
         for _ in range(2):
             ts, metrics = trainer.run_chunk(ts)
         results.append((ts.params, metrics))
-    (p_s, m_s), (p_w, m_w) = results
-    jax.tree.map(lambda a, b: np.testing.assert_allclose(a, b, rtol=2e-5, atol=1e-6), p_s, p_w)
-    assert m_s["losses/loss"] == pytest.approx(m_w["losses/loss"], rel=1e-4, abs=1e-6)
+    (p_a, m_a), (p_b, m_b) = results
+    jax.tree.map(lambda a, b: np.testing.assert_allclose(a, b, rtol=2e-5, atol=1e-6), p_a, p_b)
+    assert m_a["losses/loss"] == pytest.approx(m_b["losses/loss"], rel=1e-4, abs=1e-6)
+
+
+def test_training_with_episode_inputs_matches_expanding_every_step():
+    assert_same_training(make(True), make(False))
 
 
 def test_checkpoint_leaves_the_inputs_out_and_load_remakes_them(tmp_path):
