@@ -6,7 +6,8 @@ critic on final observations only for truncated envs. ``map_selected`` does both
 selected, one in the common case, more when many rows are selected at once. A while loop (not
 ``lax.cond``/``switch``) keeps this cheap under ``jax.vmap`` (e.g. over seeds), where a
 batched predicate would run every branch: the loop runs only as many trips as the fullest
-batch member needs.
+batch member needs. ``map_selected_differentiable`` is the same with a gradient for the
+function's parameters (the update encodes episode inputs at episode starts only with it).
 """
 
 import functools

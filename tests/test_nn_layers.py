@@ -1,4 +1,6 @@
-"""Layers against plain numpy references."""
+"""Layers against plain numpy references (and the convolutions' gradients against JAX's)."""
+
+import re
 
 import jax
 import jax.numpy as jnp
@@ -6,6 +8,7 @@ import numpy as np
 import pytest
 
 from gesjax import nn
+from gesjax.nn import layers
 
 
 def _np_conv2d_same(x, w, b, stride):
@@ -68,6 +71,55 @@ def test_conv1d_matches_direct_loop_and_rejects_wrong_rank():
     np.testing.assert_allclose(nn.conv1d(p, x, 2), ref, rtol=1e-4, atol=1e-5)
     with pytest.raises(ValueError, match=r"\[B, T, C\]"):
         nn.conv1d(p, x[0], 2)
+
+
+def _lax_conv(x, w, stride, padding):
+    """The convolution as JAX itself differentiates it."""
+    d = x.ndim - 2
+    return jax.lax.conv_general_dilated(x, w, (stride,) * d, padding, dimension_numbers=layers.CHANNELS_LAST[d],
+                                        preferred_element_type=jnp.float32)
+
+
+@pytest.mark.parametrize("shape,kernel,stride,padding", [
+    ((3, 32, 32, 3), 8, 4, "SAME"),      # the CNN's first layer
+    ((2, 13, 11, 5), 4, 2, "SAME"),      # sizes not multiples of the stride
+    ((2, 15, 15, 2), 8, 4, "VALID"),     # the last rows cropped from the kernel's gradient
+    ((2, 4, 4, 16), 3, 1, "SAME"),
+    ((3, 100, 95), 5, 2, "SAME"),        # the temporal gesture encoder's first layer
+    ((2, 9, 4), 4, 3, "VALID"),
+])
+def test_conv_gradients_in_channels_last_form_equal_jax_s(shape, kernel, stride, padding):
+    """On the CPU conv2d/conv1d compute their gradients as channels-last convolutions (fast
+    inside the update's scans): the same output and the same gradients for x and the kernel."""
+    x = jax.random.normal(jax.random.PRNGKey(0), shape)
+    w = jax.random.normal(jax.random.PRNGKey(1), (kernel,) * (len(shape) - 2) + (shape[-1], 6))
+    ours = lambda x, w: layers._conv_channels_last(x, w, stride, padding, jnp.float32)  # noqa: E731
+    y = ours(x, w)
+    np.testing.assert_allclose(y, _lax_conv(x, w, stride, padding), rtol=1e-5, atol=1e-4)
+    cotangent = jax.random.normal(jax.random.PRNGKey(2), y.shape)
+    got = jax.grad(lambda x, w: jnp.sum(ours(x, w) * cotangent), (0, 1))(x, w)
+    want = jax.grad(lambda x, w: jnp.sum(_lax_conv(x, w, stride, padding) * cotangent), (0, 1))(x, w)
+    for g, r, name in zip(got, want, ("x", "kernel")):
+        assert g.shape == r.shape and g.dtype == r.dtype
+        np.testing.assert_allclose(g, r, rtol=1e-4, atol=1e-3, err_msg=name)
+
+
+def test_conv_gradients_inside_a_scan_are_channels_last_convolutions():
+    """The optimized CPU program of a kernel gradient inside lax.scan holds only channels-last
+    convolutions (the form XLA's CPU backend runs fast in a loop), where JAX's own has others."""
+    x = jnp.ones((4, 16, 16, 8))
+    p = nn.conv2d_init(jax.random.PRNGKey(0), 8, 8, 3)
+
+    def labels(conv):
+        def loop(w):
+            step = lambda w, _: (w - 1e-3 * jax.grad(lambda w: jnp.sum(conv(w) ** 2))(w), None)  # noqa: E731
+            return jax.lax.scan(step, w, None, length=2)[0]
+        text = jax.jit(loop).lower(p["w"]).compile().as_text()
+        return set(re.findall(r"dim_labels=(\S+?)[,\s]", text))
+
+    ours = labels(lambda w: nn.conv2d({"w": w, "b": p["b"]}, x))
+    assert ours == {"b01f_01io->b01f"}, ours
+    assert labels(lambda w: _lax_conv(x, w, 1, "SAME")) - ours   # the form this avoids
 
 
 def test_embedding_rows_and_absent_ids_give_zeros():

@@ -5,6 +5,7 @@ layer norm over the last axis; GRU cell h[B, H], x[B, in]. Every apply takes `dt
 compute dtype of its matmuls (see `precision`); outputs are float32.
 """
 
+import functools
 import math
 
 import jax
@@ -31,14 +32,81 @@ def conv2d_init(key: jax.Array, in_ch: int, out_ch: int, kernel: int, scale: flo
     return {"w": orthogonal(key, (kernel, kernel, in_ch, out_ch), scale), "b": zeros((out_ch,))}
 
 
+#: Channels-last dimension numbers by the number of spatial axes.
+CHANNELS_LAST = {1: ("NWC", "WIO", "NWC"), 2: ("NHWC", "HWIO", "NHWC")}
+
+
+def _conv(x, w, strides, pads, lhs_dilation=None, rhs_dilation=None):
+    return jax.lax.conv_general_dilated(x, w, strides, pads, lhs_dilation, rhs_dilation,
+                                        dimension_numbers=CHANNELS_LAST[x.ndim - 2],
+                                        preferred_element_type=jnp.float32)
+
+
+@functools.partial(jax.custom_vjp, nondiff_argnums=(2, 3))
+def conv_channels_last_grads(x: jax.Array, w: jax.Array, strides: tuple, pads: tuple) -> jax.Array:
+    """The channels-last convolution ``conv_general_dilated(x, w, strides, pads)`` (x [B, *S, C],
+    w [*K, C, O], explicit pads, float32 out), whose gradients are computed as channels-last
+    convolutions too: the kernel's with the batch as features and the channels as batch, the
+    input's over the dilated output with the flipped kernel (``_conv_grads``).
+
+    XLA's CPU backend runs the gradient convolutions JAX derives (which read the operands in
+    other dimension orders) many times slower inside a loop, e.g. the update's scans: a 3x3
+    kernel's gradient over 128 32x32x16 images took 6.6 s in a ``lax.scan`` against 0.08 s
+    outside it, and 0.05 s either way in this form (2026-12-21, this project's CPU;
+    jax-ml/jax#12868). The same function and gradients; ``conv2d`` and ``conv1d`` use it on
+    the CPU."""
+    return _conv(x, w, strides, pads)
+
+
+def _conv_fwd(x, w, strides, pads):
+    return conv_channels_last_grads(x, w, strides, pads), (x, w)
+
+
+def _conv_grads(strides, pads, residuals, dy):
+    x, w = residuals
+    d = x.ndim - 2
+    dy = dy.astype(x.dtype)
+    sizes, kernel, out = x.shape[1:-1], w.shape[:d], dy.shape[1:-1]
+    # dw[k, c, o] = sum_{b, p} x[b, p*s + k - lo, c] dy[b, p, o]: a convolution of x (channels as
+    # batch, batch as features) with dy (batch as input features) dilated by the stride.
+    lhs = jnp.moveaxis(x, (0, d + 1), (d + 1, 0))
+    w_pads = []
+    for axis, (size, k, o, s, (lo, _)) in enumerate(zip(sizes, kernel, out, strides, pads)):
+        hi = k - size - lo + (o - 1) * s          # what makes the output k wide; < 0 crops x
+        if hi < 0:
+            lhs = jax.lax.slice_in_dim(lhs, 0, size + hi, axis=1 + axis)
+        w_pads.append((lo, max(hi, 0)))
+    dw = _conv(lhs, jnp.moveaxis(dy, 0, d), (1,) * d, w_pads, rhs_dilation=strides)
+    dw = jnp.moveaxis(dw, 0, d)                   # [c, *K, o] -> [*K, c, o]
+    # dx: dy dilated by the stride, padded to give x's size, with the flipped kernel (in <-> out).
+    flipped = jnp.swapaxes(jnp.flip(w, axis=tuple(range(d))), d, d + 1)
+    x_pads = [(k - 1 - lo, size - (o - 1) * s + lo - 1)
+              for size, k, o, s, (lo, _) in zip(sizes, kernel, out, strides, pads)]
+    dx = _conv(dy, flipped, (1,) * d, x_pads, lhs_dilation=strides)
+    return dx.astype(x.dtype), dw.astype(w.dtype)
+
+
+conv_channels_last_grads.defvjp(_conv_fwd, _conv_grads)
+
+
+def _conv_channels_last(x: jax.Array, w: jax.Array, stride: int, padding, dtype) -> jax.Array:
+    """x [B, *S, C] (*) w [*K, C, O] in ``dtype``, float32 out; on the CPU with channels-last
+    gradients (``conv_channels_last_grads``)."""
+    d = x.ndim - 2
+    x, w = x.astype(dtype), w.astype(dtype)
+    strides = (stride,) * d
+    if jax.default_backend() != "cpu":
+        return _conv(x, w, strides, padding)
+    pads = padding if not isinstance(padding, str) else jax.lax.padtype_to_pads(x.shape[1:-1], w.shape[:d],
+                                                                                strides, padding)
+    return conv_channels_last_grads(x, w, strides, tuple(tuple(int(v) for v in p) for p in pads))
+
+
 def conv2d(params: dict, x: jax.Array, stride: int = 1, padding: str = "SAME", dtype=jnp.float32) -> jax.Array:
     """2-D cross-correlation of NHWC `x` with an HWIO kernel, plus bias."""
     if x.ndim != 4:
         raise ValueError(f"conv2d expects x of shape [B, H, W, C], got {x.shape}")
-    y = jax.lax.conv_general_dilated(
-        x.astype(dtype), params["w"].astype(dtype), window_strides=(stride, stride), padding=padding,
-        dimension_numbers=("NHWC", "HWIO", "NHWC"), preferred_element_type=jnp.float32)
-    return y + params["b"]
+    return _conv_channels_last(x, params["w"], stride, padding, dtype) + params["b"]
 
 
 def space_to_depth(x: jax.Array, block: int) -> jax.Array:
@@ -87,10 +155,7 @@ def conv1d(params: dict, x: jax.Array, stride: int = 1, padding: str = "SAME", d
     """1-D cross-correlation over time of `x` [B, T, C] with a kernel [k, in, out], plus bias."""
     if x.ndim != 3:
         raise ValueError(f"conv1d expects x of shape [B, T, C], got {x.shape}")
-    y = jax.lax.conv_general_dilated(
-        x.astype(dtype), params["w"].astype(dtype), window_strides=(stride,), padding=padding,
-        dimension_numbers=("NWC", "WIO", "NWC"), preferred_element_type=jnp.float32)
-    return y + params["b"]
+    return _conv_channels_last(x, params["w"], stride, padding, dtype) + params["b"]
 
 
 def embedding_init(key: jax.Array, num: int, dim: int) -> dict:
