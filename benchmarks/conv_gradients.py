@@ -14,7 +14,6 @@ the two forms in the same run. Writes ``results/<device>/conv_gradients.{json,md
 import argparse
 import json
 import platform
-import time
 from pathlib import Path
 
 import jax
@@ -22,6 +21,7 @@ import jax.numpy as jnp
 
 from gesjax.nn.layers import conv_channels_last_grads
 from gesjax.nn.policy import PolicyConfig
+from learn_breakdown import timed
 from train_program_size import results_dir
 from train_throughput import device_name
 
@@ -66,19 +66,6 @@ def gradient(form, strides, pads, in_scan: bool):
     return scanned
 
 
-def timed(fn, args, repeats: int) -> tuple[float, float]:
-    t0 = time.perf_counter()
-    compiled = jax.jit(fn).lower(*args).compile()
-    compile_s = time.perf_counter() - t0
-    jax.block_until_ready(compiled(*args))
-    best = float("inf")
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        jax.block_until_ready(compiled(*args))
-        best = min(best, time.perf_counter() - t0)
-    return compile_s, best
-
-
 def measure(batch: int, resolution: int, repeats: int) -> list[dict]:
     rows = []
     key = jax.random.PRNGKey(0)
@@ -88,7 +75,7 @@ def measure(batch: int, resolution: int, repeats: int) -> list[dict]:
         for place in ("top level", "in a scan"):
             times = {}
             for form in FORMS:
-                compile_s, best = timed(gradient(form, (stride, stride), pads, place == "in a scan"), (x, w), repeats)
+                compile_s, best = timed(gradient(form, (stride, stride), pads, place == "in a scan"), x, w, repeats=repeats)
                 per_gradient = best / (SCAN_LENGTH if place == "in a scan" else 1)
                 times[form] = per_gradient
                 rows.append({"layer": name, "place": place, "form": form, "batch": batch,
