@@ -199,9 +199,9 @@ class GesThorEnv:
     def shown_gesture(self, spec: dict, by_kind: jnp.ndarray) -> jnp.ndarray:
         """float32[100, 95]: what a spec shows this step, given its episode's
         ``episode_gestures``: the one of ``shown_choice``, or zeros."""
-        choice = self.shown_choice(spec)
         if not self.kinds_shown:
             return jnp.zeros((NUM_FRAMES, NUM_MUSCLES), jnp.float32)
+        choice = self.shown_choice(spec)
         picked = by_kind[jnp.maximum(choice, 0)]
         return jnp.where(choice >= 0, picked, 0.0).astype(jnp.float32)
 
