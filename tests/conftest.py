@@ -21,9 +21,9 @@ if (int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1")) >= _CORES
         and _EIGEN_FLAG not in os.environ.get("XLA_FLAGS", "")):
     os.environ["XLA_FLAGS"] = f"{os.environ.get('XLA_FLAGS', '')} {_EIGEN_FLAG}=false".strip()
 # On a CPU-only machine the suite is compile-bound, and most compile time is LLVM optimising
-# programs that then run a few tiny steps: XLA's backend optimisation level 0 halved the CI
-# suite (2026-12-21, this 2-core machine: 1191 s -> 653 s), while the tests that train for real
-# ran at most 15% slower. Semantics are unchanged; only float32 rounding may differ in the last
+# programs that then run a few tiny steps: XLA's backend optimisation level 0 cut the CI suite
+# by 30 to 45% (2026-12-21, a 2-core machine: 1191 s -> 653 s, and 840 s in a fresh-clone CI
+# run), while the few tests that run long programs ran up to 1.3x slower. Semantics are unchanged; only float32 rounding may differ in the last
 # bits between two programs (tolerances allow for it). A GPU session keeps XLA's defaults.
 _OPT_FLAG = "--xla_backend_optimization_level"
 _GPU_PLUGIN = importlib.util.find_spec("jax_plugins") or importlib.util.find_spec("jax_cuda12_plugin")
