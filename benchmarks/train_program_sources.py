@@ -1,0 +1,98 @@
+"""Where the training chunk program's ops come from: the equations of its jaxpr (sub-programs of
+scans, while loops, conds and custom gradients included, each counted once, as the compiler
+sees them) grouped by the gesjax source file, or file and function, that emitted them.
+
+The chunk program is what every training run compiles (and the CPU tests compile again and
+again), so its size is its compile time. This tells which module a cut would pay off in.
+
+    python benchmarks/train_program_sources.py --method referencing --by function --top 25
+"""
+
+import argparse
+import collections
+from pathlib import Path
+
+import jax
+from jax.extend import core as jex_core
+
+import gesjax
+from train_throughput import build
+
+PACKAGE = Path(gesjax.__file__).resolve().parent  # where this process imports gesjax from
+
+
+def _sub_jaxprs(eqn):
+    """The jaxprs inside an equation's parameters (scan/while/cond bodies, pjit, custom rules)."""
+    for value in eqn.params.values():
+        for item in value if isinstance(value, (tuple, list)) else (value,):
+            if isinstance(item, jex_core.ClosedJaxpr):
+                yield item.jaxpr
+            elif isinstance(item, jex_core.Jaxpr):
+                yield item
+
+
+def _origin(eqn, by: str) -> str:
+    """The innermost gesjax frame of an equation's traceback: 'sim/env.py' or
+    'sim/env.py:step' (by function); '(jax)' when no gesjax frame made it."""
+    tb = eqn.source_info.traceback
+    for frame in (tb.frames if tb is not None else ()):
+        path = Path(frame.file_name)
+        if PACKAGE in path.parents:
+            name = str(path.relative_to(PACKAGE))
+            return f"{name}:{frame.function_name}" if by == "function" else name
+    return "(jax)"
+
+
+def count_sources(jaxpr, by: str = "file") -> collections.Counter:
+    """Equations of ``jaxpr`` and every sub-jaxpr (each distinct one once) by origin; the
+    equations that only hold sub-programs (pjit, scan, ...) are counted too."""
+    counts, seen, todo = collections.Counter(), set(), [jaxpr]
+    while todo:
+        current = todo.pop()
+        if id(current) in seen:
+            continue
+        seen.add(id(current))
+        for eqn in current.eqns:
+            counts[_origin(eqn, by)] += 1
+            todo.extend(_sub_jaxprs(eqn))
+    return counts
+
+
+def chunk_jaxpr(args):
+    _, trainer = build(args.num_envs, args.resolution, args.num_steps, 1, args.method, args.room_type,
+                       args.gru_size, "float32", args.num_minibatches)
+    state = jax.eval_shape(trainer._init, jax.random.PRNGKey(0))
+    return jax.make_jaxpr(trainer._chunk)(state).jaxpr
+
+
+def markdown(counts: collections.Counter, args) -> str:
+    total = sum(counts.values())
+    lines = [f"# Chunk program equations by source ({args.method}, {args.num_envs} envs, "
+             f"{args.resolution}x{args.resolution}, GRU {args.gru_size}, by {args.by})", "",
+             f"{total:,} equations in all.", "", "| source | equations | share |", "|---|---:|---:|"]
+    for name, n in counts.most_common(args.top):
+        lines.append(f"| `{name}` | {n:,} | {n / total:.1%} |")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv=None) -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--method", default="referencing")
+    p.add_argument("--room-type", default="kitchen")
+    p.add_argument("--num-envs", type=int, default=8)
+    p.add_argument("--resolution", type=int, default=32)
+    p.add_argument("--num-steps", type=int, default=16)
+    p.add_argument("--gru-size", type=int, default=32)
+    p.add_argument("--num-minibatches", type=int, default=2)
+    p.add_argument("--by", choices=("file", "function"), default="file")
+    p.add_argument("--top", type=int, default=30)
+    p.add_argument("--out", type=Path, default=None, help="also write this markdown file")
+    args = p.parse_args(argv)
+    text = markdown(count_sources(chunk_jaxpr(args), args.by), args)
+    print(text)
+    if args.out is not None:
+        args.out.write_text(text)
+
+
+if __name__ == "__main__":
+    main()
