@@ -80,8 +80,10 @@ class PolicyConfig:
     def resolved_cnn_impl(self) -> str:
         """``cnn_impl``, with "auto" resolved for the default JAX backend: space-to-depth on a
         GPU (1.21x the training env steps/s of direct on an H200, learning 1.32x faster:
-        benchmarks/results/h200/train_throughput_cnn_impl.md), direct elsewhere (on the CPU
-        space-to-depth was 0.80x: benchmarks/results/cpu/learn_breakdown_cnn_impl.md)."""
+        benchmarks/results/h200/train_throughput_cnn_impl.md), direct elsewhere: on the CPU,
+        with the channels-last gradients, space-to-depth trained the default CPU run 1.08x and
+        1.19x faster in two runs but compiled 9-14% longer, which a run of minutes does not
+        earn back (benchmarks/results/cpu/train_throughput_cnn_impl{,_reversed}.md)."""
         if self.cnn_impl != "auto":
             return self.cnn_impl
         return "space_to_depth" if jax.default_backend() == "gpu" else "direct"
