@@ -40,9 +40,26 @@ def compiled(lowered):
     return out, time.process_time() - start
 
 
-def measure(args) -> dict:
+def add_program_args(p: argparse.ArgumentParser) -> None:
+    """The settings of the measured training program (a tiny one by default)."""
+    p.add_argument("--method", default="referencing")
+    p.add_argument("--room-type", default="kitchen")
+    p.add_argument("--num-envs", type=int, default=8)
+    p.add_argument("--resolution", type=int, default=32)
+    p.add_argument("--num-steps", type=int, default=16)
+    p.add_argument("--gru-size", type=int, default=32)
+    p.add_argument("--num-minibatches", type=int, default=2)
+
+
+def program_trainer(args):
+    """The trainer of ``add_program_args``' settings (one update a chunk, float32)."""
     _, trainer = build(args.num_envs, args.resolution, args.num_steps, 1, args.method, args.room_type,
                        args.gru_size, "float32", args.num_minibatches)
+    return trainer
+
+
+def measure(args) -> dict:
+    trainer = program_trainer(args)
     key = jax.random.PRNGKey(0)
     init_lowered = trainer._init.lower(key)
     init, init_cpu = compiled(init_lowered)
@@ -66,13 +83,7 @@ def git_commit() -> str:
 
 def main(argv=None) -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--method", default="referencing")
-    p.add_argument("--room-type", default="kitchen")
-    p.add_argument("--num-envs", type=int, default=8)
-    p.add_argument("--resolution", type=int, default=32)
-    p.add_argument("--num-steps", type=int, default=16)
-    p.add_argument("--gru-size", type=int, default=32)
-    p.add_argument("--num-minibatches", type=int, default=2)
+    add_program_args(p)
     p.add_argument("--compare", type=Path, default=None,
                    help="an earlier run's JSON (same settings): its row goes first, with ratios")
     p.add_argument("--out", type=Path, default=None, help="output stem (default results/<device>/...)")

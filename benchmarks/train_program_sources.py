@@ -16,7 +16,7 @@ import jax
 from jax.extend import core as jex_core
 
 import gesjax
-from train_throughput import build
+from train_program_size import add_program_args, program_trainer
 
 PACKAGE = Path(gesjax.__file__).resolve().parent  # where this process imports gesjax from
 
@@ -59,8 +59,7 @@ def count_sources(jaxpr, by: str = "file") -> collections.Counter:
 
 
 def chunk_jaxpr(args):
-    _, trainer = build(args.num_envs, args.resolution, args.num_steps, 1, args.method, args.room_type,
-                       args.gru_size, "float32", args.num_minibatches)
+    trainer = program_trainer(args)
     state = jax.eval_shape(trainer._init, jax.random.PRNGKey(0))
     return jax.make_jaxpr(trainer._chunk)(state).jaxpr
 
@@ -77,13 +76,7 @@ def markdown(counts: collections.Counter, args) -> str:
 
 def main(argv=None) -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--method", default="referencing")
-    p.add_argument("--room-type", default="kitchen")
-    p.add_argument("--num-envs", type=int, default=8)
-    p.add_argument("--resolution", type=int, default=32)
-    p.add_argument("--num-steps", type=int, default=16)
-    p.add_argument("--gru-size", type=int, default=32)
-    p.add_argument("--num-minibatches", type=int, default=2)
+    add_program_args(p)
     p.add_argument("--by", choices=("file", "function"), default="file")
     p.add_argument("--top", type=int, default=30)
     p.add_argument("--out", type=Path, default=None, help="also write this markdown file")
