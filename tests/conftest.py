@@ -1,12 +1,11 @@
 """Shared pytest setup: CPU by default (one XLA thread per xdist worker when the workers
-fill the cores, and XLA's quickest compiles where there is no GPU); tests marked ``gpu`` run
-only where JAX sees a GPU; one fresh persistent compilation cache per test session, so tests
-that build the same trainer or evaluator compile it once; one session directory for what
-tests/analysis_runs.py makes once for every worker (this module runs in pytest-xdist's
-controller before it starts the workers, which inherit these variables)."""
+fill the cores); tests marked ``gpu`` run only where JAX sees a GPU;
+one fresh persistent compilation cache per test session, so tests that build the same
+trainer or evaluator compile it once; one session directory for what tests/analysis_runs.py
+makes once for every worker (this module runs in pytest-xdist's controller before it starts
+the workers, which inherit both variables)."""
 
 import atexit
-import importlib.util
 import os
 import shutil
 import tempfile
@@ -20,16 +19,6 @@ _CORES = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else o
 if (int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1")) >= _CORES
         and _EIGEN_FLAG not in os.environ.get("XLA_FLAGS", "")):
     os.environ["XLA_FLAGS"] = f"{os.environ.get('XLA_FLAGS', '')} {_EIGEN_FLAG}=false".strip()
-# On a CPU-only machine the suite is compile-bound, and most compile time is LLVM optimising
-# programs that then run a few tiny steps: XLA's backend optimisation level 0 cut the CI suite
-# by 30 to 45% (2026-12-21, a 2-core machine: 1191 s -> 653 s, and 840 s in a fresh-clone CI
-# run), while the few tests that run long programs ran up to 1.3x slower. Semantics are unchanged; only float32 rounding may differ in the last
-# bits between two programs (tolerances allow for it). A GPU session keeps XLA's defaults.
-_OPT_FLAG = "--xla_backend_optimization_level"
-_GPU_PLUGIN = importlib.util.find_spec("jax_plugins") or importlib.util.find_spec("jax_cuda12_plugin")
-if ((os.environ.get("JAX_PLATFORMS") == "cpu" or not _GPU_PLUGIN)
-        and _OPT_FLAG not in os.environ.get("XLA_FLAGS", "")):
-    os.environ["XLA_FLAGS"] = f"{os.environ.get('XLA_FLAGS', '')} {_OPT_FLAG}=0".strip()
 os.environ.setdefault("GESJAX_CACHE_DIR", tempfile.mkdtemp(prefix="gesjax-test-jax-cache-"))
 if not os.environ.get("GESJAX_TEST_SHARED_DIR"):
     os.environ["GESJAX_TEST_SHARED_DIR"] = tempfile.mkdtemp(prefix="gesjax-test-shared-")

@@ -280,8 +280,7 @@ def test_unrolled_running_minimum_matches_the_reduction(scenes, cast_fns):
         geom = scene.place_agent(*pose)
         a, b = cast(geom, *pose), cast_fns[True](geom, *pose)
         np.testing.assert_array_equal(np.asarray(a.geom), np.asarray(b.geom))
-        # Distances of metres: the two programs may round the same arithmetic a few ulps apart.
-        np.testing.assert_allclose(np.asarray(a.t), np.asarray(b.t), rtol=1e-5, atol=1e-6)
+        np.testing.assert_allclose(np.asarray(a.t), np.asarray(b.t), atol=1e-6)
     with pytest.raises(ValueError, match="unroll must be"):
         raycast.Caster(scene.model, unroll=-1)
 
