@@ -1,9 +1,10 @@
-"""Where the training chunk program's ops come from: the equations of its jaxpr (sub-programs of
-scans, while loops, conds and custom gradients included, each counted once, as the compiler
-sees them) grouped by the gesjax source file, or file and function, that emitted them.
+"""Where the training chunk program's ops come from: the equations of its jaxpr (the bodies of
+scans, while loops, conds and custom gradients included) grouped by the gesjax source file, or
+file and function, that emitted them. Each distinct sub-jaxpr counts once: a jitted function
+traced twice with the same shapes counts once here, though XLA inlines it at both calls.
 
 The chunk program is what every training run compiles (and the CPU tests compile again and
-again), so its size is its compile time. This tells which module a cut would pay off in.
+again), and its size drives its compile time. This tells which module a cut would pay off in.
 
     python benchmarks/train_program_sources.py --method referencing --by function --top 25
 """
