@@ -59,7 +59,7 @@ def conv_channels_last_grads(x: jax.Array, w: jax.Array, strides: tuple, pads: t
 
 
 def _conv_fwd(x, w, strides, pads):
-    return conv_channels_last_grads(x, w, strides, pads), (x, w)
+    return _conv(x, w, strides, pads), (x, w)
 
 
 def _conv_grads(strides, pads, residuals, dy):
