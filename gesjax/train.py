@@ -120,6 +120,9 @@ class OneSeed:
     def split(self, ts):
         return [ts]
 
+    def done_updates(self, ts) -> int:
+        return int(ts.update)
+
     def train(self, ts, num_chunks, checkpoint_paths, checkpoint_every, log):
         return self.trainer.train(ts, num_chunks=num_chunks, checkpoint_path=checkpoint_paths[0],
                                   checkpoint_every=checkpoint_every, log=lambda m: log([m]))
@@ -289,7 +292,7 @@ def main(argv=None) -> int:
             if not batched:
                 raise
             raise SystemExit(f"--resume: {e}") from None
-        done_steps = int(engine.split(ts)[0].update) * trainer.cfg.steps_per_update
+        done_steps = engine.done_updates(ts) * trainer.cfg.steps_per_update
         for r in runs:
             r.log.truncate_after(done_steps)
             print(f"{prefix(r)}resumed from {r.checkpoint} at step {done_steps:,d}")
@@ -317,7 +320,7 @@ def main(argv=None) -> int:
         evaluators = [functools.partial(evaluate_split, method=r.cfg.method) for r in runs]
     else:
         evaluators = None
-    remaining = trainer.cfg.num_chunks - int(engine.split(ts)[0].update) // trainer.cfg.num_updates_per_chunk
+    remaining = trainer.cfg.num_chunks - engine.done_updates(ts) // trainer.cfg.num_updates_per_chunk
     finishes = not cfg.max_chunks or cfg.max_chunks >= remaining
     if not finishes:
         remaining = cfg.max_chunks
@@ -340,7 +343,7 @@ def main(argv=None) -> int:
 
     if not finishes:
         print(f"stopped after --max-chunks {cfg.max_chunks} at step "
-              f"{int(engine.split(ts)[0].update) * trainer.cfg.steps_per_update:,d}; continue with: "
+              f"{engine.done_updates(ts) * trainer.cfg.steps_per_update:,d}; continue with: "
               f"python -m gesjax.train --resume {resume_hint(cfg, runs)}")
         return 0
     if evaluators is not None:

@@ -39,14 +39,27 @@ def check_seeds(seeds: Sequence[int]) -> list[int]:
 
 
 def split_states(stacked: TrainState) -> list[TrainState]:
-    """The K single-seed TrainStates of a stacked one (leading axis K on every leaf)."""
-    k = int(stacked.update.shape[0])
-    return [jax.tree.map(lambda x, i=i: x[i], stacked) for i in range(k)]
+    """The K single-seed TrainStates of a stacked one (leading axis K on every leaf), as host
+    (numpy) arrays: eager indexing on the device compiles one op per leaf shape (4 s for a
+    tiny 2-member batch on a CPU)."""
+    host = jax.device_get(stacked)
+    return [jax.tree.map(lambda x, i=i: x[i], host) for i in range(int(host.update.shape[0]))]
 
 
 def stack_states(states: Sequence[TrainState]) -> TrainState:
-    """One TrainState with a leading seed axis from single-seed TrainStates of equal shapes."""
-    return jax.tree.map(lambda *xs: jnp.stack(xs), *states)
+    """One TrainState with a leading seed axis from single-seed TrainStates of equal shapes.
+    Concrete states are stacked on the host and put on the device (an eager stack compiles one
+    op per leaf shape, a jitted stack a program of its own: 4.4 s and 2 s for a tiny 2-member
+    batch on a CPU); traced ones (``jax.eval_shape`` of ``SeedBatch.init``) by ``jnp.stack``."""
+    if any(isinstance(x, jax.core.Tracer) for x in jax.tree.leaves(list(states))):
+        return jax.tree.map(lambda *xs: jnp.stack(xs), *states)
+    host = jax.device_get(list(states))
+    return jax.device_put(jax.tree.map(lambda *xs: np.stack(xs), *host))
+
+
+def done_updates(stacked: TrainState) -> int:
+    """The PPO updates done by the furthest member of a stacked TrainState."""
+    return int(np.max(jax.device_get(stacked.update)))
 
 
 class SeedBatch:
@@ -127,10 +140,13 @@ class SeedBatch:
     def split(self, stacked: TrainState) -> list[TrainState]:
         return split_states(stacked)
 
+    def done_updates(self, stacked: TrainState) -> int:
+        return done_updates(stacked)
+
     def save(self, paths: Sequence[str], stacked: TrainState) -> None:
         """One ordinary single-seed checkpoint per seed (each written atomically)."""
         self._check_paths(paths)
-        for path, ts, rc in zip(paths, split_states(jax.device_get(stacked)), self.run_configs):
+        for path, ts, rc in zip(paths, split_states(stacked), self.run_configs):
             self.trainer.save(path, ts, rc)
 
     def load(self, paths: Sequence[str]) -> TrainState:
@@ -158,7 +174,7 @@ class SeedBatch:
         NaN/Inf; that chunk is saved for no seed, so the last good checkpoints stay on disk.
         Returns (stacked, list of per-chunk lists of K metrics dicts)."""
         cfg = self.trainer.cfg
-        done = int(np.max(jax.device_get(stacked.update)))
+        done = done_updates(stacked)
         remaining = math.ceil(max(0, cfg.num_updates - done) / cfg.num_updates_per_chunk)
         num_chunks = remaining if num_chunks is None else num_chunks
         history = []
