@@ -322,9 +322,10 @@ def main(argv=None):
     p.add_argument("--physics", nargs="+", choices=PHYSICS, default=[EnvConfig.physics],
                    help="agent physics to measure (EnvConfig.physics); with mjx and planar both, "
                         "each configuration runs under each and the planar/mjx ratio is reported")
-    p.add_argument("--cull-fractions", type=float, nargs="+", default=[default_fraction()],
-                   help="EnvConfig.cull_fraction values to measure; with 0 and another, each "
-                        "configuration runs under both and the culled/full ratio is reported")
+    p.add_argument("--cull-fractions", type=float, nargs="+", default=None,
+                   help="EnvConfig.cull_fraction values to measure (default: the backend's default "
+                        "at each resolution); with 0 and another, each configuration runs under "
+                        "both and the culled/full ratio is reported")
     p.add_argument("--final-obs-capacity", type=int, default=EnvConfig.final_obs_capacity,
                    help="finished envs whose final images one step renders (0: num_envs//8)")
     p.add_argument("--peer-envs", type=int, default=1024, help="num_envs of the mjx.ray peer")
@@ -340,7 +341,8 @@ def main(argv=None):
     p.add_argument("--out-dir", default=os.path.join(os.path.dirname(__file__), "results"))
     a = p.parse_args(argv)
     a.physics = list(dict.fromkeys(a.physics))
-    a.cull_fractions = list(dict.fromkeys(a.cull_fractions))
+    if a.cull_fractions is not None:
+        a.cull_fractions = list(dict.fromkeys(a.cull_fractions))
     if a.quick:
         a.num_envs, a.resolutions, a.steps, a.repeats = [256], [32], 5, 1
         a.peer_envs, a.peer_resolutions, a.cpu_seconds = 64, [32], 1.0
@@ -348,8 +350,7 @@ def main(argv=None):
     scenes = load_scenes(a.split, a.room_type)
     base = EnvConfig(room_type=a.room_type, split=a.split, method=a.method,
                      physics_substeps=a.physics_substeps, solver_iterations=a.solver_iterations,
-                     final_obs_capacity=a.final_obs_capacity, physics=a.physics[0],
-                     cull_fraction=a.cull_fractions[0])
+                     final_obs_capacity=a.final_obs_capacity, physics=a.physics[0])
     results = {"device": device_name(), "platform": platform.platform(), "jax": jax.__version__,
                "mujoco": mujoco.__version__, "scenes": f"{a.split}/{a.room_type} "
                f"({len(scenes.names)} scenes, {scenes.mj_model.ngeom} geoms)",
@@ -361,25 +362,29 @@ def main(argv=None):
         results["physics_ratio"] = []
     results["cull_ratio"] = []
     ours = {}
+    def fractions_at(res):  # the first is the configuration that counts as ours
+        return a.cull_fractions or [default_fraction(res)]
+
     for res in a.resolutions:
+        fractions = fractions_at(res)
         for n in a.num_envs:
             row = {}
             for phys in a.physics:
-                for frac in a.cull_fractions:
+                for frac in fractions:
                     cfg = EnvConfig(**{**base.__dict__, "num_envs": n, "resolution": res,
                                        "physics": phys, "cull_fraction": frac})
                     r = {"physics": phys, "cull_fraction": frac,
                          **measure_jax(GesThorEnv, cfg, a.steps, a.repeats, scenes)}
                     if a.breakdown:
                         r.update(breakdown(cfg, a.steps, scenes))
-                    if phys == base.physics and frac == base.cull_fraction:
+                    if phys == base.physics and frac == fractions[0]:
                         ours[(n, res)] = r["steps_per_s"]
                     row[phys, frac] = r
                     results["gesjax"].append(r)
                     print(json.dumps(r), flush=True)
                     write(results, a.out_dir)
-                if 0 in a.cull_fractions and len(a.cull_fractions) > 1:
-                    culled = [f for f in a.cull_fractions if f][0]
+                if 0 in fractions and len(fractions) > 1:
+                    culled = [f for f in fractions if f][0]
                     full, cut = row[phys, 0], row[phys, culled]
                     results["cull_ratio"].append(
                         {"num_envs": n, "resolution": res, "physics": phys, "cull_fraction": culled,
@@ -389,7 +394,7 @@ def main(argv=None):
                     print(json.dumps(results["cull_ratio"][-1]), flush=True)
                     write(results, a.out_dir)
             if len(a.physics) > 1:
-                frac = a.cull_fractions[0]
+                frac = fractions[0]
                 mj, pl = row["mjx", frac], row["planar", frac]
                 ratio = {"num_envs": n, "resolution": res, "mjx_steps_per_s": mj["steps_per_s"],
                          "planar_steps_per_s": pl["steps_per_s"],
@@ -405,7 +410,8 @@ def main(argv=None):
     for name, peer_cls in (("mjx_ray", MjxRayEnv), ("mjx_kinematics_posing", KinematicsPosedEnv)):
         if name in peers:
             for res in a.peer_resolutions:
-                cfg = EnvConfig(**{**base.__dict__, "num_envs": a.peer_envs, "resolution": res})
+                cfg = EnvConfig(**{**base.__dict__, "num_envs": a.peer_envs, "resolution": res,
+                                   "cull_fraction": fractions_at(res)[0]})
                 r = measure_jax(peer_cls, cfg, a.steps, a.repeats, scenes)
                 mine = ours.get((a.peer_envs, res)) or measure_jax(
                     GesThorEnv, cfg, a.steps, a.repeats, scenes)["steps_per_s"]

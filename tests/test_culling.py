@@ -123,3 +123,15 @@ def test_candidate_counts_say_which_strips_overflow(env, full_cast):
     np.testing.assert_array_equal(over, np.asarray(overflow))
     assert 0 < over.mean() < 1
     assert np.asarray(counts["yaw_box"]).max() > 0
+
+
+def test_default_fraction_culls_on_a_cpu_and_on_an_accelerator_only_at_224(monkeypatch):
+    """EnvConfig.cull_fraction None: a CPU culls at every resolution; an accelerator only at
+    224x224 (1.24x there on an H100, 1.00-1.03x at 64x64), and an env built there gets no culler."""
+    assert [culling.default_fraction(r) for r in (32, 64, 224)] == [culling.CPU_CULL_FRACTION] * 3
+    monkeypatch.setattr(jax, "default_backend", lambda: "gpu")
+    assert [culling.default_fraction(r) for r in (32, 64, 128, 223)] == [0.0] * 4
+    assert culling.default_fraction(224) == culling.ACCELERATOR_CULL_FRACTION == 0.35
+    assert GesThorEnv(EnvConfig(room_type="kitchen", resolution=64, num_envs=2)).culler is None
+    at_224 = GesThorEnv(EnvConfig(room_type="kitchen", resolution=224, num_envs=2))
+    assert at_224.culler.budget == culling.StripCuller(at_224.caster, at_224.plan, 0.35).budget

@@ -216,7 +216,7 @@ def test_batches_naming_one_env_methods_set_compile_to_one_program(monkeypatch):
     without it they are two, and a set that lacks a trained method is refused by name.
     Images are cast without strip culling, as on a GPU (where the cache is carried): with it,
     a second lowering in the same process numbers a few helper functions differently."""
-    monkeypatch.setattr(culling, "default_fraction", lambda: 0.0)
+    monkeypatch.setattr(culling, "default_fraction", lambda resolution: 0.0)
     every = ",".join(METHODS)
     # The first lowered for a real state, the others for its shapes: an abstract lowering that
     # differed from a real one would fail the equality, so the inequality cannot pass by it.

@@ -66,7 +66,7 @@ class EnvConfig:
     """Batched images are cast in strips of 8 columns, each against at most this fraction of
     its scene's geoms of each type that can show in it (``gesjax.sim.culling``; strips with
     more are cast again in full, so images are unchanged); 0: every pixel against every geom.
-    None: the fastest measured on the backend (``culling.default_fraction``)."""
+    None: the fastest measured on the backend at this resolution (``culling.default_fraction``)."""
     stop_capacity: int = 0
     """batch_step runs the success test for at most this many stopping envs at once (all of
     them when more stop together); 0: 30% of num_envs, at least 1 (random actions stop 25%)."""

@@ -84,7 +84,7 @@ class GesThorEnv:
                              scene_geom_quat=scenes.geom_fields["geom_quat"],
                              fast_math=cfg.fast_math)
         self.plan = {k: jnp.asarray(v) for k, v in self.caster.plan(self._active_geoms()).items()}
-        fraction = culling.default_fraction() if cfg.cull_fraction is None else cfg.cull_fraction
+        fraction = culling.default_fraction(cfg.resolution) if cfg.cull_fraction is None else cfg.cull_fraction
         self.culler = StripCuller(self.caster, self.plan, fraction) if fraction else None
         self.method_id = cfg.method_id
         #: The gesture kinds any of this env's methods shows (``methods.kinds_shown``), in order.
