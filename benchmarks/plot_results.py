@@ -26,6 +26,8 @@ def main() -> Path:
     dev = _load("env_throughput_h100_dev.json")
     render = _load("raycast_throughput.json")
     trainer = _load("h100/train_throughput.json")
+    culled = [r for r in _load("h100/env_throughput_224_cull.json")["gesjax"] if r["cull_fraction"]]
+    latest_training = _load("h100/train_throughput_gesture_encoding.json")["rows"]
     fig, ax = plt.subplots(figsize=(7.5, 4.8))
     for res, colour in ((64, "tab:blue"), (224, "tab:orange")):
         # one line per physics: rows from before the flag existed ran MJX
@@ -44,12 +46,18 @@ def main() -> Path:
                     label=f"renderer alone, {res}x{res}")
     ax.plot([r["num_envs"] for r in trainer["rows"]], [r["sps_median"] for r in trainer["rows"]],
             "D", color="tab:green", label="PPO training, 64x64 (end to end)")
+    ax.plot([r["num_envs"] for r in culled], [r["steps_per_s"] for r in culled], "*", ms=11,
+            color="tab:orange", label="gesjax env, 224x224, planar, strip culling (session 29)")
+    ax.plot([r["num_envs"] for r in latest_training], [r["sps_median"] for r in latest_training], "D",
+            mfc="none", color="tab:green", label="PPO training, 64x64 (session 29)")
     for p in dev["peers"]:
         marker = "v" if p["peer"] == "mjx_ray" else "x"
         ax.plot([p.get("num_envs", 1)], [p["steps_per_s"]], marker, color="black",
                 label=f"peer: {p['peer']}, {p['resolution']}x{p['resolution']}")
     ax.axhline(1e6, color="grey", lw=0.8, ls=":")
     ax.text(300, 1.1e6, "goal 1M (64x64)", color="grey", fontsize=8)
+    ax.axhline(1e5, color="grey", lw=0.8, ls=":")
+    ax.text(300, 1.1e5, "goal 100k (224x224)", color="grey", fontsize=8)
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlabel("num_envs")
