@@ -362,6 +362,7 @@ def main(argv=None):
         results["physics_ratio"] = []
     results["cull_ratio"] = []
     ours = {}
+
     def fractions_at(res):  # the first is the configuration that counts as ours
         return a.cull_fractions or [default_fraction(res)]
 

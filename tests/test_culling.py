@@ -127,7 +127,8 @@ def test_candidate_counts_say_which_strips_overflow(env, full_cast):
 
 def test_default_fraction_culls_on_a_cpu_and_on_an_accelerator_only_at_224(monkeypatch):
     """EnvConfig.cull_fraction None: a CPU culls at every resolution; an accelerator only at
-    224x224 (1.24x there on an H100, 1.00-1.03x at 64x64), and an env built there gets no culler."""
+    224x224 (1.24x there on an H100, 1.00-1.03x at 64x64): an env built on one at 64x64 gets
+    no culler, and one at 224x224 the budgets of fraction 0.35."""
     assert [culling.default_fraction(r) for r in (32, 64, 224)] == [culling.CPU_CULL_FRACTION] * 3
     monkeypatch.setattr(jax, "default_backend", lambda: "gpu")
     assert [culling.default_fraction(r) for r in (32, 64, 128, 223)] == [0.0] * 4
