@@ -18,7 +18,8 @@ come back even when checkpoints are too big to. Then ``--results-dir/table1.md``
 unlimited stops, beside the paper's published numbers) are rebuilt from every result there
 under the chosen setup, with ``per_scene.md`` (val and test SR@1 of each scene) and
 ``paired.md`` (each method minus the baseline on the same episodes, with a 95% interval)
-from the runs' per-scene numbers and ``episodes.npz`` records. ``--physics`` and the flags
+from the runs' per-scene numbers and ``episodes.npz`` records, and ``factors.md`` (the same
+test gains split by facts of the episodes, ``gesjax.analysis.episode_factors``). ``--physics`` and the flags
 after ``--`` choose the setup (``--gesture-encoder``, ``--no-centre-gestures``: by default
 gestures are centred). A table never mixes setups; results of another setup are left in
 place and retrained, never counted.
@@ -35,6 +36,7 @@ import time
 from pathlib import Path
 
 from gesjax import episode_records, evaluate, train
+from gesjax.analysis import episode_factors
 from gesjax.experiment import LEGACY_VALUES, TrainConfig, stopped_before_first_checkpoint
 from gesjax.report import (STOP_LIMITS, aggregate_seeds, average_label, mean_pm, room_label, in_room_order,
                            paper_comparison_table, per_scene_table, to_markdown)
@@ -253,7 +255,7 @@ def scene_reports(results_dir: Path, kept: list[tuple[Path, dict]], note: str) -
     """per_scene.md (val and test SR@1 of every scene, mean ± std over seeds, per method)
     and paired.md (each method's paired difference from the baseline on the same episodes,
     over the seeds both have) from the results that hold them (evaluated since session 10)."""
-    scene_rows, paired_rows = [], []
+    scene_rows, paired_rows, factor_rows = [], [], []
     for room in in_room_order(r["room_type"] for _, r in kept):
         runs = sorted(((r["method"], r["train_seed"], d, r) for d, r in kept if r["room_type"] == room),
                       key=lambda x: (method_order(x[0]), x[1]))
@@ -269,6 +271,7 @@ def scene_reports(results_dir: Path, kept: list[tuple[Path, dict]], note: str) -
             records = {(m, seed): stored[m, seed] for m, seed, _, r in runs
                        if split in r["splits"] and (m, seed) in stored}
             paired_rows += baseline_differences(room, split, records)
+        factor_rows += factor_gains(room, "test", [(m, seed, r) for m, seed, _, r in runs], stored)
     if scene_rows:
         (results_dir / "per_scene.md").write_text("\n".join(
             ["# SR@1 per scene (mean ± std over seeds, %) on the fixed val and test episodes", "", note, ""]
@@ -280,6 +283,37 @@ def scene_reports(results_dir: Path, kept: list[tuple[Path, dict]], note: str) -
              "", note, "", "Each episode's outcome is its mean over the seeds both methods have; the "
              "interval resamples episodes.", "", to_markdown([header] + paired_rows)]))
         print(f"wrote {results_dir / 'per_scene.md'} and {results_dir / 'paired.md'}")
+    if factor_rows:
+        explained = "; ".join(f"`{name}`: {text}" for name, text in episode_factors.FACTORS.items())
+        (results_dir / "factors.md").write_text("\n".join(
+            ["# Where the gestures help: SR@1 gain over the baseline on the same episodes, by episode "
+             "(percentage points, bootstrap 95% CI)", "", note, "",
+             f"Episodes split by {explained} (`gesjax/analysis/episode_factors.py`). Each episode's "
+             "outcome is its mean over the seeds both methods have; the interval resamples episodes.", ""]
+            + factor_rows))
+        print(f"wrote {results_dir / 'factors.md'}")
+
+
+def factor_gains(room: str, split: str, runs: list[tuple[str, int, dict]],
+                 stored: dict[tuple[str, int], dict]) -> list[str]:
+    """factors.md's table of one room: the runs with episode records of ``split``, evaluated
+    on as many episodes per scene as the first baseline (others left out, with a line)."""
+    per_scene = {(m, seed): r["episodes_per_scene"] for m, seed, r in runs
+                 if (m, seed) in stored and split in r["splits"]}
+    base = [k for k in per_scene if k[0] == "baseline"]
+    if not base or len(per_scene) < 2:
+        return []
+    k = per_scene[base[0]]
+    left_out = sorted(ms for ms, n in per_scene.items() if n != k)
+    if left_out:
+        print(f"factors.md: {room} {split} leaves out {left_out}: evaluated on other episodes per scene than {k}")
+    records = {ms: stored[ms] for ms, n in per_scene.items() if n == k}
+    try:
+        rows = episode_factors.stratified_gains(records, episode_factors.episode_factors(split, room, k), split)
+    except ValueError as e:
+        print(f"factors.md: {room} {split} left out: {e}")
+        return []
+    return episode_factors.gains_markdown(room_label(room), split, rows)
 
 
 def baseline_differences(room: str, split: str, records: dict[tuple[str, int], dict]) -> list[list[str]]:

@@ -72,6 +72,10 @@ def test_reproduce_paper_tiny(tmp_path, monkeypatch):
     assert all(f"| kitchen_{i} |" in per_scene for i in range(21, 31))
     paired = (tmp_path / "results" / "paired.md").read_text()
     assert "| Kitchen | val | referencing | 1 |" in paired and "| Kitchen | test | referencing | 1 |" in paired
+    # By episode facts (one saved test episode per scene: five), referencing beside the baseline.
+    factors = (tmp_path / "results" / "factors.md").read_text()
+    assert "## Kitchen, test" in factors and "| all | 5 | 100% |" in factors
+    assert "referencing − baseline" in factors and "| starts_away: yes |" in factors
 
 
 def test_batches_and_commands(tmp_path):

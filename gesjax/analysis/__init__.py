@@ -10,6 +10,9 @@ Modules, one job each:
 - ``probe``: linear probes of the GRU state for the target's bearing (numpy);
 - ``embedding``: PCA of the gesture encoder's output over pointed bearings (numpy SVD);
 - ``evidence``: the pieces above as JSON-able results and markdown;
+- ``episode_factors``: SR@1 gains over the baseline split by facts of the saved episodes (a
+  same-category distractor in the scene; starting turned away from the target), from the runs'
+  episode records (``results/factors.md``);
 - ``plots``: matplotlib figures (trajectories over the map, gesture response, frames,
   SR/SPL against stops, embedding, probe).
 
