@@ -298,18 +298,20 @@ def factor_gains(room: str, split: str, runs: list[tuple[str, int, dict]],
                  stored: dict[tuple[str, int], dict]) -> list[str]:
     """factors.md's table of one room: the runs with episode records of ``split``, evaluated
     on as many episodes per scene as the first baseline (others left out, with a line)."""
-    per_scene = {(m, seed): r["episodes_per_scene"] for m, seed, r in runs
-                 if (m, seed) in stored and split in r["splits"]}
-    base = [k for k in per_scene if k[0] == "baseline"]
-    if not base or len(per_scene) < 2:
+    counts = {(m, seed): r["episodes_per_scene"] for m, seed, r in runs
+              if (m, seed) in stored and split in r["splits"]}
+    base = [k for k in counts if k[0] == "baseline"]
+    if not base or len(counts) < 2:
         return []
-    k = per_scene[base[0]]
-    left_out = sorted(ms for ms, n in per_scene.items() if n != k)
+    count = counts[base[0]]
+    left_out = sorted(ms for ms, n in counts.items() if n != count)
     if left_out:
-        print(f"factors.md: {room} {split} leaves out {left_out}: evaluated on other episodes per scene than {k}")
-    records = {ms: stored[ms] for ms, n in per_scene.items() if n == k}
+        print(f"factors.md: {room} {split} leaves out {left_out}: evaluated on other episodes per "
+              f"scene than {count}")
+    records = {ms: stored[ms] for ms, n in counts.items() if n == count}
     try:
-        rows = episode_factors.stratified_gains(records, episode_factors.episode_factors(split, room, k), split)
+        rows = episode_factors.stratified_gains(
+            records, episode_factors.episode_factors(split, room, count), split)
     except ValueError as e:
         print(f"factors.md: {room} {split} left out: {e}")
         return []
