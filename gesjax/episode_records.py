@@ -77,6 +77,13 @@ def of_split(records: Mapping[str, np.ndarray], split: str) -> dict[str, np.ndar
     return {k: v[rows] for k, v in records.items()}
 
 
+def concatenate(parts: Sequence[Mapping[str, np.ndarray]]) -> dict[str, np.ndarray]:
+    """One record set of several, rows in the order given (e.g. one room's after another)."""
+    if not parts:
+        raise ValueError("no records to concatenate")
+    return {k: np.concatenate([p[k] for p in parts]) for k in KEYS}
+
+
 def per_scene(records: Mapping[str, np.ndarray], split: str) -> dict:
     """``{scene: {limit: {"SR", "SPL", "episodes"}}}`` of one split (percentages), scenes in
     the order they first appear."""

@@ -256,6 +256,7 @@ def scene_reports(results_dir: Path, kept: list[tuple[Path, dict]], note: str) -
     and paired.md (each method's paired difference from the baseline on the same episodes,
     over the seeds both have) from the results that hold them (evaluated since session 10)."""
     scene_rows, paired_rows, factor_rows = [], [], []
+    test_records: dict[str, dict[tuple[str, int], dict]] = {}
     for room in in_room_order(r["room_type"] for _, r in kept):
         runs = sorted(((r["method"], r["train_seed"], d, r) for d, r in kept if r["room_type"] == room),
                       key=lambda x: (method_order(x[0]), x[1]))
@@ -271,6 +272,8 @@ def scene_reports(results_dir: Path, kept: list[tuple[Path, dict]], note: str) -
             records = {(m, seed): stored[m, seed] for m, seed, _, r in runs
                        if split in r["splits"] and (m, seed) in stored}
             paired_rows += baseline_differences(room, split, records)
+            if split == "test" and records:
+                test_records[room] = records
         factor_rows += factor_gains(room, "test", [(m, seed, r) for m, seed, _, r in runs], stored)
     if scene_rows:
         (results_dir / "per_scene.md").write_text("\n".join(
@@ -278,10 +281,17 @@ def scene_reports(results_dir: Path, kept: list[tuple[Path, dict]], note: str) -
             + scene_rows))
     if paired_rows:
         header = ["Room", "split", "method", "seeds", "SR@1", "SPL@1", "SR@inf"]
+        ordering = ordering_differences("test", test_records)
+        over_rooms = ["## The paper's ordering over rooms, on the same test episodes", "",
+                      "Each room's test episodes pooled (equal counts, so the mean is the average "
+                      "over rooms), over the seeds both methods have in every room.", "",
+                      to_markdown([["Rooms", "split", "difference", "seeds", "SR@1", "SPL@1", "SR@inf"]]
+                                  + ordering), ""] if ordering else []
         (results_dir / "paired.md").write_text("\n".join(
             ["# Each method minus the baseline on the same episodes (percentage points, bootstrap 95% CI)",
              "", note, "", "Each episode's outcome is its mean over the seeds both methods have; the "
-             "interval resamples episodes.", "", to_markdown([header] + paired_rows)]))
+             "interval resamples episodes.", ""] + over_rooms
+            + ["## Each room, each method minus the baseline", "", to_markdown([header] + paired_rows)]))
         print(f"wrote {results_dir / 'per_scene.md'} and {results_dir / 'paired.md'}")
     if factor_rows:
         explained = "; ".join(f"`{name}`: {text}" for name, text in episode_factors.FACTORS.items())
@@ -316,6 +326,44 @@ def factor_gains(room: str, split: str, runs: list[tuple[str, int, dict]],
         print(f"factors.md: {room} {split} left out: {e}")
         return []
     return episode_factors.gains_markdown(room_label(room), split, rows)
+
+
+# The paper's claims as pairs of methods, each compared on the same episodes over the rooms.
+ORDERING_PAIRS = (("referencing", "baseline"), ("intervention", "baseline"),
+                  ("intervention", "referencing"), ("referencing+intervention", "intervention"))
+
+
+def ordering_differences(split: str, by_room: dict[str, dict[tuple[str, int], dict]]) -> list[list[str]]:
+    """paired.md's rows over rooms: for each pair of ORDERING_PAIRS, the first method minus the
+    second on the same episodes of every room that has both, over the seeds both have in all of
+    them (``by_room``: {room: {(method, seed): episode records}}). The rooms' episodes are pooled,
+    so with equal episode counts per room (the fixed sets: 250 a scene, 5 scenes a room) the mean
+    is the average over rooms that the tables show; other counts are left out, with a line."""
+    rows = []
+    for first, second in ORDERING_PAIRS:
+        rooms = [room for room, recs in by_room.items()
+                 if {first, second} <= {m for m, _ in recs}]
+        if len(rooms) < 2:
+            continue
+        seeds = sorted(set.intersection(*({s for m, s in by_room[room] if m == first}
+                                          & {s for m, s in by_room[room] if m == second} for room in rooms)))
+        counts = {room: len(episode_records.of_split(by_room[room][first, seeds[0]], split)["scene"])
+                  for room in rooms} if seeds else {}
+        if not seeds or len(set(counts.values())) != 1:
+            print(f"paired.md: {first} − {second} over rooms left out: "
+                  + (f"unequal {split} episode counts {counts}" if seeds else "no seed in every room"))
+            continue
+        pooled = lambda method: [episode_records.concatenate(
+            [episode_records.of_split(by_room[room][method, s], split) for room in rooms]) for s in seeds]
+        try:
+            diff = episode_records.paired(pooled(first), pooled(second), split)
+        except ValueError as e:
+            print(f"paired.md: {first} − {second} over rooms left out: {e}")
+            continue
+        rows.append([average_label(rooms), split, f"{first} − {second}", ",".join(map(str, seeds))]
+                    + [f"{diff[k]['mean']:+.1f} ({diff[k]['ci95'][0]:+.1f}, {diff[k]['ci95'][1]:+.1f})"
+                       for k in ("SR@1", "SPL@1", "SR@inf")])
+    return rows
 
 
 def baseline_differences(room: str, split: str, records: dict[tuple[str, int], dict]) -> list[list[str]]:

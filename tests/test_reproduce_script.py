@@ -252,3 +252,46 @@ def test_bad_flags_fail_before_any_training(tmp_path, capsys):
             script.main(argv + ["--runs-dir", str(tmp_path / "runs"), "--results-dir", str(tmp_path / "res")])
         assert message in capsys.readouterr().err
     assert not (tmp_path / "runs").exists()
+
+
+def _records(room: str, success_1: np.ndarray) -> dict:
+    """Episode records of one run: ``success_1`` per test episode (SPL half of it), five scenes."""
+    n = len(success_1)
+    success = np.repeat(np.asarray(success_1, np.uint8)[:, None], 4, axis=1)
+    return {"split": np.full(n, "test"), "scene": np.array([f"{room}_{i % 5}" for i in range(n)]),
+            "success": success, "spl": (success / 2).astype(np.float16),
+            **{k: np.zeros(n, np.float32) for k in ("shortest_path", "path_length", "final_geodesic")},
+            **{k: np.zeros(n, np.int16) for k in ("collisions", "stops", "steps")}}
+
+
+def test_ordering_over_rooms_pairs_the_same_episodes_of_every_room(capsys):
+    """paired.md's over-rooms rows: each pair's difference is its mean over the rooms that have
+    both methods and the seeds every one of them has; unequal episode counts are refused."""
+    script = _script()
+    rng = np.random.default_rng(0)
+    draw = lambda p: (rng.random(40) < p).astype(np.uint8)
+    by_room = {
+        "kitchen": {("baseline", 1): _records("kitchen", draw(0.2)), ("baseline", 2): _records("kitchen", draw(0.2)),
+                    ("referencing", 1): _records("kitchen", draw(0.6)), ("referencing", 2): _records("kitchen", draw(0.6)),
+                    ("intervention", 1): _records("kitchen", draw(0.5))},
+        "bedroom": {("baseline", 1): _records("bedroom", draw(0.3)), ("baseline", 2): _records("bedroom", draw(0.3)),
+                    ("referencing", 1): _records("bedroom", draw(0.4)), ("referencing", 2): _records("bedroom", draw(0.4)),
+                    ("intervention", 1): _records("bedroom", draw(0.7)), ("intervention", 3): _records("bedroom", draw(0.7))},
+    }
+    rows = {row[2]: row for row in script.ordering_differences("test", by_room)}
+    sr = lambda method, seeds: np.mean([np.concatenate([by_room[r][method, s]["success"][:, 0] for r in
+                                                        ("kitchen", "bedroom")]) for s in seeds], axis=0)
+    gain = 100 * (sr("referencing", (1, 2)) - sr("baseline", (1, 2))).mean()
+    assert rows["referencing − baseline"][:4] == ["Average (Kitchen, Bedroom only)", "test", "referencing − baseline", "1,2"]
+    assert rows["referencing − baseline"][4].startswith(f"{gain:+.1f} (")
+    # intervention has only seed 1 in both rooms: the pair uses seed 1 alone, and SPL is half of SR here.
+    diff = 100 * (sr("intervention", (1,)) - sr("referencing", (1,))).mean()
+    row = rows["intervention − referencing"]
+    assert row[3] == "1" and row[4].startswith(f"{diff:+.1f} (") and row[5].startswith(f"{diff / 2:+.1f} (")
+    assert "referencing+intervention − intervention" not in rows
+    lo, hi = (float(x) for x in row[4].split("(")[1].rstrip(")").split(", "))
+    assert lo < diff < hi
+    # A room evaluated on other episode counts cannot be pooled as the room average.
+    by_room["bedroom"] = {k: _records("bedroom", draw(0.5)[:30]) for k in by_room["bedroom"]}
+    assert not any(r[2] == "referencing − baseline" for r in script.ordering_differences("test", by_room))
+    assert "unequal test episode counts" in capsys.readouterr().out
