@@ -1,7 +1,7 @@
-"""Plot the committed GPU results: env steps/s against num_envs per resolution, with the
-renderer alone, training, and the peers as reference points.
+"""Plot the committed GPU results, one figure per card type: env steps/s against num_envs per
+resolution, with the renderer alone, training, and the peers as reference points.
 
-    python benchmarks/plot_results.py          # writes benchmarks/results/h100/throughput.png
+    python benchmarks/plot_results.py   # writes benchmarks/results/{h100,h200}/throughput.png
 """
 
 from __future__ import annotations
@@ -21,7 +21,8 @@ def _load(name: str) -> dict:
     return json.loads((RESULTS / name).read_text())
 
 
-def main() -> Path:
+def plot_h100() -> Path:
+    """The H100's sweep over batch sizes and resolutions (sessions 1 to 29)."""
     env = _load("h100/env_throughput.json")
     dev = _load("env_throughput_h100_dev.json")
     render = _load("raycast_throughput.json")
@@ -58,17 +59,50 @@ def main() -> Path:
     ax.text(300, 1.1e6, "goal 1M (64x64)", color="grey", fontsize=8)
     ax.axhline(1e5, color="grey", lw=0.8, ls=":")
     ax.text(300, 1.1e5, "goal 100k (224x224)", color="grey", fontsize=8)
+    return _finish(fig, ax, f"gesjax throughput on {env['device']}", RESULTS / "h100" / "throughput.png")
+
+
+def plot_h200() -> Path:
+    """The H200's env at 64x64 (session 6 and session 32) and end-to-end training with two CNNs
+    or one RGB-D CNN (session 32)."""
+    fig, ax = plt.subplots(figsize=(7.5, 4.8))
+    sessions = (("h200/env_throughput_cull.json", "o--", "session 6"),
+                ("h200/env_throughput_posing.json", "o-", "session 32"))
+    for name, style, label in sessions:
+        rows = sorted((r for r in _load(name)["gesjax"] if r["resolution"] == 64 and not r["cull_fraction"]),
+                      key=lambda r: r["num_envs"])
+        ax.plot([r["num_envs"] for r in rows], [r["steps_per_s"] for r in rows], style, color="tab:blue",
+                label=f"gesjax env, 64x64 RGB-D, planar physics ({label})")
+    training = (_load("h200/train_throughput_image_encoder_2048.json")["rows"]
+                + _load("h200/train_throughput_rgbd_4096.json")["rows"]
+                + _load("h200/train_throughput_separate_4096.json")["rows"])
+    for encoder, style, label in (("separate", "D-", "RGB and depth CNNs (default)"),
+                                  ("rgbd", "D--", "one RGB-D CNN")):
+        rows = sorted((r for r in training if r["image_encoder"] == encoder), key=lambda r: r["num_envs"])
+        ax.plot([r["num_envs"] for r in rows], [r["sps_median"] for r in rows], style, color="tab:green",
+                mfc="none" if encoder == "rgbd" else None, label=f"PPO training, 64x64, {label} (session 32)")
+    ax.axhline(1e6, color="grey", lw=0.8, ls=":")
+    ax.text(2100, 1.03e6, "goal 1M (env, 64x64)", color="grey", fontsize=8)
+    ax.axhline(2e5, color="grey", lw=0.8, ls=":")
+    ax.text(2100, 2.05e5, "goal 200k (training)", color="grey", fontsize=8)
+    return _finish(fig, ax, "gesjax throughput on NVIDIA H200", RESULTS / "h200" / "throughput.png")
+
+
+def _finish(fig, ax, title: str, out: Path) -> Path:
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlabel("num_envs")
     ax.set_ylabel("steps (or images) per second")
-    ax.set_title(f"gesjax throughput on {env['device']}")
+    ax.set_title(title)
     ax.legend(fontsize=7, loc="lower right")
     ax.grid(True, which="both", alpha=0.3)
-    out = RESULTS / "h100" / "throughput.png"
     fig.tight_layout()
     fig.savefig(out, dpi=120)
     return out
+
+
+def main() -> list[Path]:
+    return [plot_h100(), plot_h200()]
 
 
 if __name__ == "__main__":
