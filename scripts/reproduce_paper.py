@@ -17,7 +17,8 @@ come back even when checkpoints are too big to. Then ``--results-dir/table1.md``
 1 stop for train, val and test, mean ± std over seeds) and ``table2.md`` (test at 1, 2, 3 and
 unlimited stops, beside the paper's published numbers) are rebuilt from every result there
 under the chosen setup, with ``per_scene.md`` (val and test SR@1 of each scene) and
-``paired.md`` (each method minus the baseline on the same episodes, with a 95% interval)
+``paired.md`` (each method minus the baseline on the same episodes, with a 95% interval, and
+the paper's ordering as pairs of methods over the rooms)
 from the runs' per-scene numbers and ``episodes.npz`` records, and ``factors.md`` (the same
 test gains split by facts of the episodes, ``gesjax.analysis.episode_factors``). ``--physics`` and the flags
 after ``--`` choose the setup (``--gesture-encoder``, ``--no-centre-gestures``: by default
@@ -328,6 +329,12 @@ def factor_gains(room: str, split: str, runs: list[tuple[str, int, dict]],
     return episode_factors.gains_markdown(room_label(room), split, rows)
 
 
+def difference_cells(diff: dict) -> list[str]:
+    """The SR@1, SPL@1 and SR@inf cells of a paired difference: mean (95% CI)."""
+    return [f"{diff[k]['mean']:+.1f} ({diff[k]['ci95'][0]:+.1f}, {diff[k]['ci95'][1]:+.1f})"
+            for k in ("SR@1", "SPL@1", "SR@inf")]
+
+
 # The paper's claims as pairs of methods, each compared on the same episodes over the rooms.
 ORDERING_PAIRS = (("referencing", "baseline"), ("intervention", "baseline"),
                   ("intervention", "referencing"), ("referencing+intervention", "intervention"))
@@ -361,8 +368,7 @@ def ordering_differences(split: str, by_room: dict[str, dict[tuple[str, int], di
             print(f"paired.md: {first} − {second} over rooms left out: {e}")
             continue
         rows.append([average_label(rooms), split, f"{first} − {second}", ",".join(map(str, seeds))]
-                    + [f"{diff[k]['mean']:+.1f} ({diff[k]['ci95'][0]:+.1f}, {diff[k]['ci95'][1]:+.1f})"
-                       for k in ("SR@1", "SPL@1", "SR@inf")])
+                    + difference_cells(diff))
     return rows
 
 
@@ -382,8 +388,7 @@ def baseline_differences(room: str, split: str, records: dict[tuple[str, int], d
             print(f"paired.md: {room} {split} {method} left out: {e}")
             continue
         rows.append([room_label(room), split, method, ",".join(map(str, seeds))]
-                    + [f"{diff[k]['mean']:+.1f} ({diff[k]['ci95'][0]:+.1f}, {diff[k]['ci95'][1]:+.1f})"
-                       for k in ("SR@1", "SPL@1", "SR@inf")])
+                    + difference_cells(diff))
     return rows
 
 
