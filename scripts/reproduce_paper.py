@@ -354,11 +354,13 @@ def ordering_differences(split: str, by_room: dict[str, dict[tuple[str, int], di
             continue
         seeds = sorted(set.intersection(*({s for m, s in by_room[room] if m == first}
                                           & {s for m, s in by_room[room] if m == second} for room in rooms)))
+        if not seeds:
+            print(f"paired.md: {first} − {second} over rooms left out: no seed in every room")
+            continue
         counts = {room: len(episode_records.of_split(by_room[room][first, seeds[0]], split)["scene"])
-                  for room in rooms} if seeds else {}
-        if not seeds or len(set(counts.values())) != 1:
-            print(f"paired.md: {first} − {second} over rooms left out: "
-                  + (f"unequal {split} episode counts {counts}" if seeds else "no seed in every room"))
+                  for room in rooms}
+        if len(set(counts.values())) != 1:
+            print(f"paired.md: {first} − {second} over rooms left out: unequal {split} episode counts {counts}")
             continue
         pooled = lambda method: [episode_records.concatenate(
             [episode_records.of_split(by_room[room][method, s], split) for room in rooms]) for s in seeds]

@@ -295,3 +295,7 @@ def test_ordering_over_rooms_pairs_the_same_episodes_of_every_room(capsys):
     by_room["bedroom"] = {k: _records("bedroom", draw(0.5)[:30]) for k in by_room["bedroom"]}
     assert not any(r[2] == "referencing − baseline" for r in script.ordering_differences("test", by_room))
     assert "unequal test episode counts" in capsys.readouterr().out
+    # No seed of intervention in both rooms: its pairs are left out, by name.
+    del by_room["bedroom"][("intervention", 1)]
+    assert not any("intervention" in r[2] for r in script.ordering_differences("test", by_room))
+    assert "intervention − referencing over rooms left out: no seed in every room" in capsys.readouterr().out
