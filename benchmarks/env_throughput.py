@@ -41,9 +41,9 @@ import numpy as np  # noqa: E402
 from gesjax.mjx_import import mjx  # noqa: E402
 from gesjax.sim import EnvConfig, GesThorEnv, camera, physics  # noqa: E402
 from gesjax.sim.culling import default_fraction  # noqa: E402
-from gesjax.sim.config import PHYSICS  # noqa: E402
+from gesjax.sim.config import PHYSICS, RAY_KERNELS  # noqa: E402
 from gesjax.sim.raycast import mjx_reference_cast  # noqa: E402
-from gesjax.sim.render import MAX_DEPTH, render  # noqa: E402
+from gesjax.sim.render import MAX_DEPTH  # noqa: E402
 
 DEFAULT_ENVS = (256, 1024, 4096, 16384)
 DEFAULT_RES = (32, 64, 128, 224)
@@ -52,6 +52,10 @@ PEERS = ("mjx_ray", "mjx_kinematics_posing", "cpu_mujoco")
 
 class MjxRayEnv(GesThorEnv):
     """GesThorEnv whose images come from ``mjx.ray`` vmapped over pixels (flat colours)."""
+
+    def __init__(self, cfg, scenes=None, personas=None):
+        super().__init__(cfg, scenes, personas)
+        self.batch_caster = None      # every batch through _images below
 
     def _images(self, state):
         scene = state.episode.scene
@@ -99,12 +103,13 @@ def rollout_fn(env, steps):
 
 def breakdown(cfg, steps, scenes):
     """Steps/s of parts of a step alone, same batch: the physics+reward half
-    (``batch_advance``), the observation (``observe``: kinematics + RGB-D render), the render
-    alone (geometry posed once), and fresh episodes sampled for every env."""
+    (``batch_advance``), the observation (``batch_observe``: kinematics + RGB-D render), the
+    render alone (geometry posed once; both cast as the env casts), and fresh episodes sampled
+    for every env."""
     env = GesThorEnv(cfg, scenes=scenes)
     _, state = jax.jit(env.batch_reset)(jax.random.PRNGKey(0))
     n = cfg.num_envs
-    observe = jax.vmap(env.observe)
+    observe = env.batch_observe
     geom, plan = jax.jit(jax.vmap(env._view))(state)
 
     def phys(state, key):
@@ -123,12 +128,10 @@ def breakdown(cfg, steps, scenes):
         return jax.lax.scan(body, jnp.zeros(()), jax.random.split(key, steps))[0]
 
     def draw(state, key):
-        one = lambda g, p, xy, yaw: render(env.caster, g, xy[0], xy[1], yaw,  # noqa: E731
-                                           cfg.resolution, p)
-
         def body(total, k):
             yaw = physics.heading_angle(headings(k))
-            return total + jax.vmap(one)(geom, plan, state.xy, yaw)["depth"].mean(), None
+            images = env.images_of_views(geom, plan, state.xy[:, 0], state.xy[:, 1], yaw)
+            return total + images["depth"].mean(), None
         return jax.lax.scan(body, jnp.zeros(()), jax.random.split(key, steps))[0]
 
     def sample(state, key):
@@ -251,8 +254,9 @@ def write(results, out_dir):
         json.dump(results, f, indent=2)
     # A physics column only where something other than the default mjx was measured.
     named = results["physics"] != ["mjx"]
-    col, rule = (" physics | cull |", " --- | ---: |") if named else ("", "")
-    cell = (lambda r: f" {r['physics']} | {r.get('cull_fraction', 0)} |") if named else (lambda r: "")
+    col, rule = (" physics | cull | ray kernel |", " --- | ---: | --- |") if named else ("", "")
+    cell = ((lambda r: f" {r['physics']} | {r.get('cull_fraction', 0)} | "
+                       f"{r.get('ray_kernel') or 'default'} |") if named else (lambda r: ""))
     lines = [f"# GesThorEnv throughput on {results['device']}", "",
              f"jax {results['jax']}, mujoco {results['mujoco']}, scenes {results['scenes']}, "
              f"{results['steps']} steps per timed call, random actions, method "
@@ -267,7 +271,7 @@ def write(results, out_dir):
                      f"| {r['peak_gpu_gb']} |")
     parts = [r for r in results["gesjax"] if "physics_steps_per_s" in r]
     if parts:
-        lines += ["", "Parts of a step alone (steps/s; observation and render without culling):", "",
+        lines += ["", "Parts of a step alone (steps/s; observation and render cast as the env casts):", "",
                   f"|{col} num_envs | resolution | physics + reward | observation (kinematics + "
                   "render) | render alone | fresh episodes for every env |",
                   f"|{rule} ---: | ---: | ---: | ---: | ---: | ---: |"]
@@ -295,6 +299,13 @@ def write(results, out_dir):
         lines += [f"| {r['physics']} | {r['num_envs']} | {r['resolution']} | {r['cull_fraction']} | "
                   f"{r['full_steps_per_s']:,.0f} | {r['culled_steps_per_s']:,.0f} | {r['ratio']:.2f}x |"
                   for r in results["cull_ratio"]]
+    if results.get("kernel_ratio"):
+        lines += ["", "The Pallas ray kernel against the XLA caster (same run; images the same):", "",
+                  "| physics | num_envs | resolution | xla cull | xla steps/s | pallas steps/s "
+                  "| pallas / xla |", "| --- | ---: | ---: | ---: | ---: | ---: | ---: |"]
+        lines += [f"| {r['physics']} | {r['num_envs']} | {r['resolution']} | {r['cull_fraction']} | "
+                  f"{r['xla_steps_per_s']:,.0f} | {r['pallas_steps_per_s']:,.0f} | {r['ratio']:.2f}x |"
+                  for r in results["kernel_ratio"]]
     if results["peers"]:
         lines += ["", "Peers in the same run (same scenes, same physics):", "",
                   "| peer | num_envs | resolution | steps/s | gesjax steps/s | gesjax / peer |",
@@ -326,6 +337,10 @@ def main(argv=None):
                    help="EnvConfig.cull_fraction values to measure (default: the backend's default "
                         "at each resolution); with 0 and another, each configuration runs under "
                         "both and the culled/full ratio is reported")
+    p.add_argument("--ray-kernels", nargs="+", choices=RAY_KERNELS, default=None,
+                   help="EnvConfig.ray_kernel values to measure (default: the backend's default); "
+                        "with xla and pallas both, each configuration runs under each (pallas "
+                        "unculled) and the pallas/xla ratio is reported")
     p.add_argument("--final-obs-capacity", type=int, default=EnvConfig.final_obs_capacity,
                    help="finished envs whose final images one step renders (0: num_envs//8)")
     p.add_argument("--peer-envs", type=int, default=1024, help="num_envs of the mjx.ray peer")
@@ -361,32 +376,44 @@ def main(argv=None):
     if len(a.physics) > 1:
         results["physics_ratio"] = []
     results["cull_ratio"] = []
+    results["kernel_ratio"] = []
     ours = {}
 
     def fractions_at(res):  # the first is the configuration that counts as ours
         return a.cull_fractions or [default_fraction(res)]
 
+    def variants_at(res):
+        """(cull fraction, ray kernel) pairs to measure; the first counts as ours. The Pallas
+        kernel does not cull, so it runs once, unculled."""
+        out = []
+        for kernel in a.ray_kernels or [None]:
+            out += [(0.0, kernel)] if kernel == "pallas" else [(f, kernel) for f in fractions_at(res)]
+        return out
+
     for res in a.resolutions:
         fractions = fractions_at(res)
+        variants = variants_at(res)
         for n in a.num_envs:
             row = {}
             for phys in a.physics:
-                for frac in fractions:
+                for frac, kernel in variants:
                     cfg = EnvConfig(**{**base.__dict__, "num_envs": n, "resolution": res,
-                                       "physics": phys, "cull_fraction": frac})
-                    r = {"physics": phys, "cull_fraction": frac,
+                                       "physics": phys, "cull_fraction": frac,
+                                       "ray_kernel": kernel})
+                    r = {"physics": phys, "cull_fraction": frac, "ray_kernel": kernel,
                          **measure_jax(GesThorEnv, cfg, a.steps, a.repeats, scenes)}
                     if a.breakdown:
                         r.update(breakdown(cfg, a.steps, scenes))
-                    if phys == base.physics and frac == fractions[0]:
+                    if phys == base.physics and (frac, kernel) == variants[0]:
                         ours[(n, res)] = r["steps_per_s"]
-                    row[phys, frac] = r
+                    row[phys, frac, kernel] = r
                     results["gesjax"].append(r)
                     print(json.dumps(r), flush=True)
                     write(results, a.out_dir)
-                if 0 in fractions and len(fractions) > 1:
+                xla_kernel = [k for f, k in variants if k != "pallas"]
+                if 0 in fractions and len(fractions) > 1 and xla_kernel:
                     culled = [f for f in fractions if f][0]
-                    full, cut = row[phys, 0], row[phys, culled]
+                    full, cut = row[phys, 0, xla_kernel[0]], row[phys, culled, xla_kernel[0]]
                     results["cull_ratio"].append(
                         {"num_envs": n, "resolution": res, "physics": phys, "cull_fraction": culled,
                          "full_steps_per_s": full["steps_per_s"],
@@ -394,9 +421,18 @@ def main(argv=None):
                          "ratio": cut["steps_per_s"] / full["steps_per_s"]})
                     print(json.dumps(results["cull_ratio"][-1]), flush=True)
                     write(results, a.out_dir)
+                if (0.0, "pallas") in variants and xla_kernel:
+                    xla = row[phys, fractions[0], xla_kernel[0]]
+                    pallas = row[phys, 0.0, "pallas"]
+                    results["kernel_ratio"].append(
+                        {"num_envs": n, "resolution": res, "physics": phys,
+                         "cull_fraction": fractions[0], "xla_steps_per_s": xla["steps_per_s"],
+                         "pallas_steps_per_s": pallas["steps_per_s"],
+                         "ratio": pallas["steps_per_s"] / xla["steps_per_s"]})
+                    print(json.dumps(results["kernel_ratio"][-1]), flush=True)
+                    write(results, a.out_dir)
             if len(a.physics) > 1:
-                frac = fractions[0]
-                mj, pl = row["mjx", frac], row["planar", frac]
+                mj, pl = row[("mjx",) + variants[0]], row[("planar",) + variants[0]]
                 ratio = {"num_envs": n, "resolution": res, "mjx_steps_per_s": mj["steps_per_s"],
                          "planar_steps_per_s": pl["steps_per_s"],
                          "ratio": pl["steps_per_s"] / mj["steps_per_s"]}
@@ -412,7 +448,8 @@ def main(argv=None):
         if name in peers:
             for res in a.peer_resolutions:
                 cfg = EnvConfig(**{**base.__dict__, "num_envs": a.peer_envs, "resolution": res,
-                                   "cull_fraction": fractions_at(res)[0]})
+                                   "cull_fraction": variants_at(res)[0][0],
+                                   "ray_kernel": variants_at(res)[0][1]})
                 r = measure_jax(peer_cls, cfg, a.steps, a.repeats, scenes)
                 mine = ours.get((a.peer_envs, res)) or measure_jax(
                     GesThorEnv, cfg, a.steps, a.repeats, scenes)["steps_per_s"]

@@ -32,7 +32,8 @@ def strip_counts(env, episodes: int, seed: int) -> dict:
     from gesjax.sim import physics
     from gesjax.sim.culling import StripCuller
 
-    culler = env.culler or StripCuller(env.caster, env.plan, 1.0)
+    culler = (env.batch_caster if isinstance(env.batch_caster, StripCuller)
+              else StripCuller(env.caster, env.plan, 1.0))
     _, states = jax.jit(jax.vmap(env.reset))(jax.random.split(jax.random.PRNGKey(seed), episodes))
     geom, plan = jax.jit(jax.vmap(env._view))(states)
     yaw = physics.heading_angle(states.heading)

@@ -133,6 +133,6 @@ def test_default_fraction_culls_on_a_cpu_and_on_an_accelerator_only_at_224(monke
     monkeypatch.setattr(jax, "default_backend", lambda: "gpu")
     assert [culling.default_fraction(r) for r in (32, 64, 128, 223)] == [0.0] * 4
     assert culling.default_fraction(224) == culling.ACCELERATOR_CULL_FRACTION == 0.35
-    assert GesThorEnv(EnvConfig(room_type="kitchen", resolution=64, num_envs=2)).culler is None
+    assert GesThorEnv(EnvConfig(room_type="kitchen", resolution=64, num_envs=2)).batch_caster is None
     at_224 = GesThorEnv(EnvConfig(room_type="kitchen", resolution=224, num_envs=2))
-    assert at_224.culler.budget == culling.StripCuller(at_224.caster, at_224.plan, 0.35).budget
+    assert at_224.batch_caster.budget == culling.StripCuller(at_224.caster, at_224.plan, 0.35).budget

@@ -13,6 +13,8 @@ METHODS = ("baseline", "referencing", "intervention", "referencing+intervention"
 PERSONA_SPLITS = ("train", "val", "test", "all")
 #: Agent motion: MuJoCo MJX contact physics (the reference) or planar move-and-slide.
 PHYSICS = ("mjx", "planar")
+#: How batched images find their nearest hits (``EnvConfig.ray_kernel``).
+RAY_KERNELS = ("xla", "pallas")
 
 
 @dataclass(frozen=True)
@@ -67,6 +69,12 @@ class EnvConfig:
     its scene's geoms of each type that can show in it (``gesjax.sim.culling``; strips with
     more are cast again in full, so images are unchanged); 0: every pixel against every geom.
     None: the fastest measured on the backend at this resolution (``culling.default_fraction``)."""
+    ray_kernel: str | None = None
+    """How batched images find each pixel's nearest geom: "xla" (``Caster.nearest_keys``
+    vmapped over the batch, strip-culled per ``cull_fraction``) or "pallas" (one kernel a batch,
+    each tile of an image held on the chip while it loops over the image's geoms:
+    ``gesjax.sim.ray_kernel``; interpreted, so slow, off a GPU; no culling). None: the fastest
+    measured on the backend (``ray_kernel.default_kernel``). Images are the same either way."""
     stop_capacity: int = 0
     """batch_step runs the success test for at most this many stopping envs at once (all of
     them when more stop together); 0: 30% of num_envs, at least 1 (random actions stop 25%)."""
@@ -106,6 +114,12 @@ class EnvConfig:
                 isinstance(self.cull_fraction, (int, float)) and 0 <= self.cull_fraction <= 1):
             raise ValueError(f"EnvConfig.cull_fraction must be in [0, 1], "
                              f"got {self.cull_fraction!r}")
+        if self.ray_kernel is not None and self.ray_kernel not in RAY_KERNELS:
+            raise ValueError(f"EnvConfig.ray_kernel: unknown ray kernel {self.ray_kernel!r}; "
+                             f"expected one of {RAY_KERNELS} or None")
+        if self.ray_kernel == "pallas" and self.cull_fraction:
+            raise ValueError(f"EnvConfig.cull_fraction {self.cull_fraction!r} needs ray_kernel "
+                             "'xla' (the pallas kernel casts every pixel against every geom)")
         if not (isinstance(self.physics_timestep, (int, float)) and self.physics_timestep > 0):
             raise ValueError(f"EnvConfig.physics_timestep must be > 0, "
                              f"got {self.physics_timestep!r}")

@@ -22,7 +22,7 @@ from gesjax.mjx_import import mjx
 from gesjax.scenes import load_scenes
 from gesjax.scenes.catalog import SUCCESS_DISTANCE
 from gesjax.selected import map_selected
-from gesjax.sim import culling, episodes, human, methods, metrics, physics, planar
+from gesjax.sim import culling, episodes, human, methods, metrics, physics, planar, ray_kernel
 from gesjax.sim.camera import camera_frame
 from gesjax.sim.culling import StripCuller
 from gesjax.sim.config import METHODS, EnvConfig
@@ -84,8 +84,15 @@ class GesThorEnv:
                              scene_geom_quat=scenes.geom_fields["geom_quat"],
                              fast_math=cfg.fast_math)
         self.plan = {k: jnp.asarray(v) for k, v in self.caster.plan(self._active_geoms()).items()}
-        fraction = culling.default_fraction(cfg.resolution) if cfg.cull_fraction is None else cfg.cull_fraction
-        self.culler = StripCuller(self.caster, self.plan, fraction) if fraction else None
+        #: Casts batches of images (``batch_keys``): the Pallas kernel, the strip culler, or
+        #: None for the caster vmapped over the batch.
+        self.batch_caster = None
+        if (cfg.ray_kernel or ray_kernel.default_kernel()) == "pallas":
+            self.batch_caster = ray_kernel.BatchKernel(self.caster)
+        else:
+            fraction = (culling.default_fraction(cfg.resolution) if cfg.cull_fraction is None
+                        else cfg.cull_fraction)
+            self.batch_caster = StripCuller(self.caster, self.plan, fraction) if fraction else None
         self.method_id = cfg.method_id
         #: The gesture kinds any of this env's methods shows (``methods.kinds_shown``), in order.
         self.kinds_shown = methods.kinds_shown(cfg.batch_method_ids)
@@ -147,18 +154,33 @@ class GesThorEnv:
                       segmentation=self.cfg.segmentation)
 
     def batch_images(self, state: EnvState) -> dict:
-        """The images of a batch of states, as ``jax.vmap(observe)`` gives them, cast with
-        strip culling (``gesjax.sim.culling``) unless the cull fraction is 0."""
-        if self.culler is None:
+        """The images of a batch of states, as ``jax.vmap(observe)`` gives them
+        (``images_of_views``)."""
+        if self.batch_caster is None:
             return jax.vmap(self._images)(state)
         geom, plan = jax.vmap(self._view)(state)
-        x, y = state.xy[:, 0], state.xy[:, 1]
-        yaw = physics.heading_angle(state.heading)
-        res = self.cfg.resolution
-        keys = self.culler.batch_keys(geom, x, y, yaw, res, plan)
+        return self.images_of_views(geom, plan, state.xy[:, 0], state.xy[:, 1],
+                                    physics.heading_angle(state.heading))
+
+    def images_of_views(self, geom: SceneGeometry, plan: dict, x, y, yaw) -> dict:
+        """The images of a batch of views (``_view``'s geometry and plan rows, leading axis N)
+        from cameras at (x, y, yaw), cast by ``batch_caster`` (the Pallas kernel or strip
+        culling) when there is one, else by the caster vmapped."""
+        res, seg = self.cfg.resolution, self.cfg.segmentation
+        if self.batch_caster is None:
+            one = lambda g, p, a, b, c: render(self.caster, g, a, b, c, res, p, seg)  # noqa: E731
+            return jax.vmap(one)(geom, plan, x, y, yaw)
+        keys = self.batch_caster.batch_keys(geom, x, y, yaw, res, plan)
         hits = jax.vmap(self.caster.finish, in_axes=(0, 0, 0, 0, 0, None))(keys, geom, x, y,
                                                                             yaw, res)
-        return jax.vmap(lambda g, h: shade_hits(g, h, self.cfg.segmentation))(geom, hits)
+        return jax.vmap(lambda g, h: shade_hits(g, h, seg))(geom, hits)
+
+    def _final_images(self, state: EnvState) -> dict:
+        """The images of a group of finished envs: by the Pallas kernel when it casts, else
+        the caster vmapped (culling would pay little on a group of num_envs // 32)."""
+        if isinstance(self.batch_caster, ray_kernel.BatchKernel):
+            return self.batch_images(state)
+        return jax.vmap(self._images)(state)
 
     def batch_observe(self, state: EnvState) -> dict:
         """``observe`` over a batch of states (``batch_images`` for the images)."""
@@ -416,7 +438,7 @@ class GesThorEnv:
         obs = self.batch_observe(out)
         final_obs = {**obs, **jax.vmap(self._compact_obs)(after)}
         images = {k: obs[k] for k in IMAGE_KEYS if k in obs}
-        final_images = map_selected(jax.vmap(self._images), done, capacity, images, after)
+        final_images = map_selected(self._final_images, done, capacity, images, after)
         final_obs.update(final_images)
         info = {"final_obs": final_obs, "episode": jax.vmap(metrics.summary)(after.stats),
                 "success": succeeded}

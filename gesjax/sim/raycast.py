@@ -38,7 +38,7 @@ GROUPS = ("yaw_box", "box", "sphere", "capsule", "ellipsoid")
 _GROUP_TYPE = {"yaw_box": BOX, "box": BOX, "sphere": SPHERE, "capsule": CAPSULE,
                "ellipsoid": ELLIPSOID}
 _MINVAL = mujoco.mjMINVAL
-_MISS_KEY = np.int32(np.iinfo(np.int32).max)
+MISS_KEY = np.int32(np.iinfo(np.int32).max)
 GPU_UNROLL = 16   # H100, gesjax kitchen, 64x64, 4096 envs: 0.93M images/s vs 0.78M for 0
 
 
@@ -139,6 +139,12 @@ def _interval_t(t_near, t_far):
     far side, as mj_ray)."""
     t = jnp.where(t_near >= 0, t_near, t_far)
     return jnp.where((t_near <= t_far) & (t_far >= 0), t, jnp.inf)
+
+
+def yaw_box_t(col_near, col_far, row_near, row_far):
+    """Hit t of a yaw box from its per-column xy slab interval and per-row z interval
+    (broadcast against each other to the pixels), +inf on a miss."""
+    return _interval_t(jnp.maximum(col_near, row_near), jnp.minimum(col_far, row_far))
 
 
 def box_t(size, o, d, ops=ExactMath):
@@ -331,13 +337,7 @@ class Caster:
         alpha_ok = geom.rgba[idx, 3] != 0
         return jnp.asarray(self.has_material)[idx] | alpha_ok
 
-    def _pack(self, t, ids):
-        """Packs hits into int32 keys whose integer order is the order of t."""
-        mask = np.int32((1 << self.id_bits) - 1)
-        bits = jax.lax.bitcast_convert_type(t, jnp.int32)
-        return jnp.where(jnp.isfinite(t), (bits & ~mask) | ids, _MISS_KEY)
-
-    def _group_consts(self, name, idx, geom, frame, u, v, valid=None) -> dict:
+    def group_consts(self, name, idx, geom, frame, u, v, valid=None) -> dict:
         """Per-geom constants of one group (idx int32[K]), each with leading axis K; slots
         where ``valid`` (bool[K]) is False never hit."""
         n = idx.shape[0]
@@ -382,41 +382,51 @@ class Caster:
         """Hit t of the geoms in ``c`` (any leading axes) for every pixel, +inf on a miss."""
         uu, vv = u[None, :], v[:, None]                                     # [1, R], [R, 1]
         if name == "yaw_box":
-            return _interval_t(
-                jnp.maximum(c["col_near"][..., None, :], c["row_near"][..., :, None]),
-                jnp.minimum(c["col_far"][..., None, :], c["row_far"][..., :, None]))
+            return yaw_box_t(c["col_near"][..., None, :], c["col_far"][..., None, :],
+                             c["row_near"][..., :, None], c["row_far"][..., :, None])
         e = lambda x: x[..., None, None]                                    # noqa: E731
         b = c["basis"]
         d = tuple(e(b[..., 0, k]) + uu * e(b[..., 1, k]) + vv * e(b[..., 2, k]) for k in range(3))
         o = tuple(e(c["o"][..., k]) for k in range(3))
         sz = tuple(e(c["size"][..., k]) for k in range(3))
+        return jnp.where(e(c["visible"]), self.surface_t(name, o, d, sz), jnp.inf)
+
+    def surface_t(self, name, o, d, size):
+        """Hit t (+inf on a miss) of local rays ``o + t d`` (3-tuples of broadcasting arrays)
+        against a geom of group ``name`` (not ``yaw_box``) of local size ``size``; ellipsoid
+        rays come already scaled to the unit sphere (as ``group_consts`` gives them)."""
         ops = self.ops
         if name == "box":
-            t = box_t(sz, o, d, ops)
-        elif name == "sphere":
-            t = sphere_t(sz[0], o, d, ops)
-        elif name == "ellipsoid":
-            t = sphere_t(1.0, o, d, ops)
-        elif self.fast_math:
-            t = capsule_entry_t(sz[0], sz[1], o, d, ops)
-        else:
-            t = capsule_t(sz[0], sz[1], o, d, ops)
-        return jnp.where(e(c["visible"]), t, jnp.inf)
+            return box_t(size, o, d, ops)
+        if name == "sphere":
+            return sphere_t(size[0], o, d, ops)
+        if name == "ellipsoid":
+            return sphere_t(1.0, o, d, ops)
+        if self.fast_math:
+            return capsule_entry_t(size[0], size[1], o, d, ops)
+        return capsule_t(size[0], size[1], o, d, ops)
+
+    def pack(self, t, ids):
+        """Packs hits into int32 keys whose integer order is the order of t (``MISS_KEY``
+        where t is not finite)."""
+        mask = np.int32((1 << self.id_bits) - 1)
+        bits = jax.lax.bitcast_convert_type(t, jnp.int32)
+        return jnp.where(jnp.isfinite(t), (bits & ~mask) | ids, MISS_KEY)
 
     def _group_keys(self, name, idx, geom, frame, u, v, valid=None):
         """Nearest-hit keys [rows, columns] of one group (idx int32[K]) for the rays of column
         offsets u and row offsets v: one fused min-reduction over the group (``unroll`` 0), or
         a running minimum over ``unroll`` geoms at a time."""
-        c = self._group_consts(name, idx, geom, frame, u, v, valid)
+        c = self.group_consts(name, idx, geom, frame, u, v, valid)
         k = idx.shape[0]
         if self.unroll == 0:
-            keys = self._pack(self._group_t(name, c, u, v), c["id"][:, None, None])
+            keys = self.pack(self._group_t(name, c, u, v), c["id"][:, None, None])
             return jnp.min(keys, axis=0)
 
         def step(key, cg):
-            return jnp.minimum(key, self._pack(self._group_t(name, cg, u, v), cg["id"]))
+            return jnp.minimum(key, self.pack(self._group_t(name, cg, u, v), cg["id"]))
 
-        key = jnp.full((v.shape[0], u.shape[0]), _MISS_KEY, jnp.int32)
+        key = jnp.full((v.shape[0], u.shape[0]), MISS_KEY, jnp.int32)
         if k <= self.unroll:
             for g in range(k):
                 key = step(key, jax.tree.map(lambda a: a[g], c))
@@ -456,7 +466,7 @@ class Caster:
     def keys_for(self, geom: SceneGeometry, frame, u, v, lists: dict):
         """Keys int32[len(v), len(u)] of the rays with column offsets u and row offsets v
         against the geoms of ``lists`` ({group: (int32[K] geom ids, bool[K] valid or None)})."""
-        key = jnp.full((v.shape[0], u.shape[0]), _MISS_KEY, jnp.int32)
+        key = jnp.full((v.shape[0], u.shape[0]), MISS_KEY, jnp.int32)
         for name in GROUPS:
             idx, valid = lists[name]
             if idx.shape[0] == 0:
@@ -474,7 +484,7 @@ class Caster:
         """Decodes the winning geom per pixel; recomputes its t (unless ``exact_t`` is off)
         and its normal, from one gathered row per pixel of a per-geom table."""
         mask = np.int32((1 << self.id_bits) - 1)
-        hit = key != _MISS_KEY
+        hit = key != MISS_KEY
         gid = jnp.where(hit, key & mask, -1)
         t = jax.lax.bitcast_convert_type(key & ~mask, jnp.float32)
         rot = geom.xmat.reshape(-1, 3, 3)

@@ -1,0 +1,175 @@
+"""The fused caster's min-reduction for a whole batch of images as one Pallas kernel.
+
+``Caster.nearest_keys`` vmapped over a batch leaves the loop over geoms to XLA, which keeps the
+running minimum image in memory: each step over ``unroll`` geoms reads and writes every pixel's
+key again. Here one kernel program holds a T x T tile of one image's keys on the chip and loops
+over that image's geoms, each group only up to its scene's own count (``Caster.plan``), so the
+tile is written once. The per-geom constants are the caster's own (``Caster.group_consts``),
+computed by XLA before the kernel, and the per-geom tests are the caster's (``yaw_box_t``,
+``Caster.surface_t``, ``Caster.pack``): the keys are ``Caster.nearest_keys``'s up to float rounding (the two
+compilers may contract multiply-adds differently, which moves a t by one step of the packed key).
+
+On a GPU the kernel compiles through Triton; on other backends it runs in Pallas's interpreter
+(slow, for tests only).
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jax.experimental import pallas as pl
+
+from gesjax.sim import camera
+from gesjax.sim.raycast import MISS_KEY, GROUPS, Caster, SceneGeometry, count_key, yaw_box_t
+
+DEFAULT_TILE = 32
+DEFAULT_WARPS = 4
+#: Per-geom row of the non-yaw groups: local origin (3), local forward/right/up (9), size (3),
+#: visible (1).
+_ROW = 16
+
+
+def default_kernel() -> str:
+    """``EnvConfig.ray_kernel`` None: "xla" on every backend until the kernel is measured
+    faster on one (``benchmarks/env_throughput.py --ray-kernels xla pallas``)."""
+    return "xla"
+
+
+def _pow2(n: int) -> int:
+    return 1 << max(0, int(n - 1).bit_length())
+
+
+def _pad_axis(a, axis: int, size: int):
+    """``a`` padded along ``axis`` to ``size`` by repeating its last entry (a repeated geom
+    or pixel offset never changes a minimum; padded pixels are cropped)."""
+    pad = size - a.shape[axis]
+    if pad == 0:
+        return a
+    last = jax.lax.slice_in_dim(a, a.shape[axis] - 1, a.shape[axis], axis=axis)
+    return jnp.concatenate([a, jnp.repeat(last, pad, axis=axis)], axis=axis)
+
+
+def _padded_offsets(resolution: int, tile: int):
+    u, v = camera.pixel_offsets(resolution)
+    size = -(-resolution // tile) * tile
+    pad = lambda a: np.concatenate([a, np.repeat(a[-1:], size - len(a))])  # noqa: E731
+    return pad(u), pad(v), size
+
+
+def _general_rows(c: dict):
+    """float32[K, 16] rows of a non-yaw group's constants (``_ROW`` layout)."""
+    k = c["o"].shape[0]
+    return jnp.concatenate([c["o"], c["basis"].reshape(k, 9), c["size"],
+                            c["visible"].astype(jnp.float32)[:, None]], axis=1)
+
+
+class BatchKernel:
+    """Nearest-hit keys of a batch of images with one kernel (``batch_keys``). ``tile``: the side of
+    the pixel tile a program holds (a power of two); ``num_warps``: Triton warps a program;
+    ``interpret``: run in Pallas's interpreter (None: off on a GPU, on elsewhere)."""
+
+    def __init__(self, caster: Caster, tile: int = DEFAULT_TILE, num_warps: int = DEFAULT_WARPS,
+                 interpret: bool | None = None):
+        if tile < 1 or tile & (tile - 1):
+            raise ValueError(f"tile must be a power of two, got {tile!r}")
+        self.caster = caster
+        self.tile = tile
+        self.num_warps = num_warps
+        self.interpret = jax.default_backend() != "gpu" if interpret is None else interpret
+
+    def _inputs(self, geom, frame, u, v, plan):
+        """Per env (vmapped by ``keys``): {group: arrays for the kernel} of the groups with
+        geoms, and int32[8] per-group counts."""
+        caster = self.caster
+        counts, groups = [], {}
+        for name in GROUPS:
+            idx = caster.groups[name] if plan is None else plan[name]
+            k = idx.shape[0]
+            counts.append(jnp.asarray(k if plan is None else plan[count_key(name)], jnp.int32))
+            if k == 0:
+                continue
+            c = caster.group_consts(name, jnp.asarray(idx, jnp.int32), geom, frame, u, v)
+            width = _pow2(k)
+            ids = _pad_axis(c["id"], 0, width)
+            if name == "yaw_box":
+                cols = jnp.stack([c["col_near"], c["col_far"]])             # [2, K, R]
+                rows = jnp.stack([c["row_near"], c["row_far"]])
+                groups[name] = (_pad_axis(cols, 1, width), _pad_axis(rows, 1, width), ids)
+            else:
+                groups[name] = (_pad_axis(_general_rows(c), 0, width), ids)
+        counts = jnp.stack(counts + [jnp.zeros((), jnp.int32)] * (8 - len(counts)))
+        return groups, counts
+
+    def batch_keys(self, geom: SceneGeometry, x, y, yaw, resolution: int, plan=None):
+        """int32[N, R, R] keys, equal to ``Caster.nearest_keys`` per image; every argument but
+        ``resolution`` has a leading batch axis N (``plan``: per-env rows of ``Caster.plan``,
+        or None for all geoms)."""
+        resolution = camera.check_resolution(resolution)
+        self.caster.check_geometry(jax.tree.map(lambda a: a[0], geom))
+        t = self.tile
+        u, v, size = _padded_offsets(resolution, t)
+        frames = jax.vmap(camera.camera_frame)(x, y, yaw)
+        groups, counts = jax.vmap(self._inputs, in_axes=(0, 0, None, None, 0 if plan else None))(
+            geom, frames, u, v, plan)
+        n = x.shape[0]
+        names = [g for g in GROUPS if g in groups]
+        args, specs = [jnp.asarray(u), jnp.asarray(v), counts], [
+            pl.BlockSpec((t,), lambda b, i, j: (j,)),
+            pl.BlockSpec((t,), lambda b, i, j: (i,)),
+            pl.BlockSpec((1, 8), lambda b, i, j: (b, 0))]
+        for name in names:
+            arrays = groups[name]
+            width = arrays[-1].shape[1]
+            if name == "yaw_box":
+                args += list(arrays)
+                specs += [pl.BlockSpec((1, 2, width, t), lambda b, i, j: (b, 0, 0, j)),
+                          pl.BlockSpec((1, 2, width, t), lambda b, i, j: (b, 0, 0, i)),
+                          pl.BlockSpec((1, width), lambda b, i, j: (b, 0))]
+            else:
+                args += list(arrays)
+                specs += [pl.BlockSpec((1, width, _ROW), lambda b, i, j: (b, 0, 0)),
+                          pl.BlockSpec((1, width), lambda b, i, j: (b, 0))]
+        params = None
+        if not self.interpret:
+            from jax.experimental.pallas import triton as pl_triton
+            params = pl_triton.CompilerParams(num_warps=self.num_warps, num_stages=1)
+        out = pl.pallas_call(
+            self._kernel(names), out_shape=jax.ShapeDtypeStruct((n, size, size), jnp.int32),
+            grid=(n, size // t, size // t), in_specs=specs,
+            out_specs=pl.BlockSpec((1, t, t), lambda b, i, j: (b, i, j)),
+            interpret=self.interpret, compiler_params=params, name="gesjax_nearest_keys")(*args)
+        return out[:, :resolution, :resolution]
+
+    def _kernel(self, names):
+        caster = self.caster
+
+        def kernel(u_ref, v_ref, count_ref, *refs):
+            out_ref = refs[-1]
+            uu, vv = u_ref[...][None, :], v_ref[...][:, None]
+            key = jnp.full((self.tile, self.tile), MISS_KEY, jnp.int32)
+            pos = 0
+            for name in names:
+                count = count_ref[0, GROUPS.index(name)]
+                if name == "yaw_box":
+                    cols, rows, ids = refs[pos:pos + 3]
+                    pos += 3
+
+                    def body(k, key, cols=cols, rows=rows, ids=ids):
+                        t = yaw_box_t(cols[0, 0, k, :][None, :], cols[0, 1, k, :][None, :],
+                                      rows[0, 0, k, :][:, None], rows[0, 1, k, :][:, None])
+                        return jnp.minimum(key, caster.pack(t, ids[0, k]))
+                else:
+                    consts, ids = refs[pos:pos + 2]
+                    pos += 2
+
+                    def body(k, key, consts=consts, ids=ids, name=name):
+                        r = [consts[0, k, j] for j in range(_ROW)]
+                        d = tuple(r[3 + i] + uu * r[6 + i] + vv * r[9 + i] for i in range(3))
+                        t = caster.surface_t(name, tuple(r[0:3]), d, tuple(r[12:15]))
+                        t = jnp.where(r[15] > 0, t, jnp.inf)
+                        return jnp.minimum(key, caster.pack(t, ids[0, k]))
+                key = jax.lax.fori_loop(0, count, body, key)
+            out_ref[0] = key
+
+        return kernel
