@@ -51,12 +51,12 @@ def timed(fn, args, repeats):
 
 def agreement(caster, keys, reference) -> dict:
     """Share of pixels with the same nearest geom, and the largest |t| difference there."""
-    mask = np.int32((1 << caster.id_bits) - 1)
-    same = (keys & mask) == (reference & mask)
-    t = lambda k: (k & ~mask).view(np.float32)  # noqa: E731
-    hit = same & (reference != np.iinfo(np.int32).max)
+    hit, gid, t = map(np.asarray, caster.decode(reference))
+    _, got_gid, got_t = map(np.asarray, caster.decode(keys))
+    same = got_gid == gid
+    both = same & hit
     return {"same_geom_share": float(same.mean()),
-            "max_t_diff": float(np.abs(t(keys) - t(reference))[hit].max()) if hit.any() else 0.0}
+            "max_t_diff": float(np.abs(got_t - t)[both].max()) if both.any() else 0.0}
 
 
 def main(argv=None):

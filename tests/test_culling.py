@@ -77,11 +77,10 @@ def test_culled_batch_images_equal_the_full_cast(env, full_cast, fraction):
     culler = culling.StripCuller(env.caster, env.plan, fraction)
     (geom, x, y, yaw, plan), full = full_cast
     keys = jax.jit(lambda *a: culler.batch_keys(*a[:4], RES, a[4]))(geom, x, y, yaw, plan)
-    mask = np.int32((1 << env.caster.id_bits) - 1)
-    np.testing.assert_array_equal(np.asarray(keys) & mask, np.asarray(full) & mask)
-    t = lambda k: np.asarray(jax.lax.bitcast_convert_type(k & ~mask, jnp.float32))  # noqa: E731
-    hit = np.asarray(full) != np.iinfo(np.int32).max
-    np.testing.assert_allclose(t(keys)[hit], t(full)[hit], rtol=2.0 ** -14)
+    hit, gid, t = map(np.asarray, env.caster.decode(full))
+    _, got_gid, got_t = map(np.asarray, env.caster.decode(keys))
+    np.testing.assert_array_equal(got_gid, gid)
+    np.testing.assert_allclose(got_t[hit], t[hit], rtol=2.0 ** -14)
     _, overflow = jax.jit(jax.vmap(culler.culled_strip_keys, in_axes=(0, 0, 0, 0, None, 0)),
                           static_argnums=4)(geom, x, y, yaw, RES, plan)
     share = float(np.mean(overflow))

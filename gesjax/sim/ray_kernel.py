@@ -6,8 +6,9 @@ key again. Here one kernel program holds a T x T tile of one image's keys on the
 over that image's geoms, each group only up to its scene's own count (``Caster.plan``), so the
 tile is written once. The per-geom constants are the caster's own (``Caster.group_consts``),
 computed by XLA before the kernel, and the per-geom tests are the caster's (``yaw_box_t``,
-``Caster.surface_t``, ``Caster.pack``): the keys are ``Caster.nearest_keys``'s up to float rounding (the two
-compilers may contract multiply-adds differently, which moves a t by one step of the packed key).
+``Caster.surface_t``, ``Caster.pack``): the keys are ``Caster.nearest_keys``'s up to float
+rounding (two compilers may contract multiply-adds differently, which can move a t by a step
+of the packed key).
 
 On a GPU the kernel compiles through Triton; on other backends it runs in Pallas's interpreter
 (slow, for tests only).

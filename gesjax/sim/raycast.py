@@ -480,13 +480,18 @@ class Caster:
         return self._finish(key, geom, camera.camera_frame(x, y, yaw),
                             *camera.pixel_offsets(resolution))
 
-    def _finish(self, key, geom, frame, u, v):
-        """Decodes the winning geom per pixel; recomputes its t (unless ``exact_t`` is off)
-        and its normal, from one gathered row per pixel of a per-geom table."""
+    def decode(self, key):
+        """(hit bool, geom id int32 (-1 on a miss), t float32 at the key's precision) of
+        packed keys (``nearest_keys``); numpy or jax arrays."""
         mask = np.int32((1 << self.id_bits) - 1)
         hit = key != MISS_KEY
         gid = jnp.where(hit, key & mask, -1)
-        t = jax.lax.bitcast_convert_type(key & ~mask, jnp.float32)
+        return hit, gid, jax.lax.bitcast_convert_type(key & ~mask, jnp.float32)
+
+    def _finish(self, key, geom, frame, u, v):
+        """Decodes the winning geom per pixel; recomputes its t (unless ``exact_t`` is off)
+        and its normal, from one gathered row per pixel of a per-geom table."""
+        hit, gid, t = self.decode(key)
         rot = geom.xmat.reshape(-1, 3, 3)
         basis = _axes_to_local(rot, jnp.stack([frame.forward, frame.right, frame.up]))
         table = jnp.concatenate([

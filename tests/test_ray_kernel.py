@@ -1,0 +1,88 @@
+"""The Pallas ray kernel (gesjax.sim.ray_kernel, interpreted on the CPU) finds the XLA
+caster's nearest hits, and an env that casts with it observes the same images."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from gesjax.sim import EnvConfig, GesThorEnv, physics
+from gesjax.sim.ray_kernel import BatchKernel
+
+N = 6
+RES = 40          # not a multiple of the tile: padded pixels are cropped
+
+
+@pytest.fixture(scope="module")
+def env():
+    return GesThorEnv(EnvConfig(room_type="all", split="val", resolution=RES, num_envs=N,
+                                segmentation=True, ray_kernel="xla", cull_fraction=0.0))
+
+
+@pytest.fixture(scope="module")
+def states(env):
+    """Fresh episodes over all room types; every other agent 0.8 m in front of the human,
+    facing it (its capsules fill the view)."""
+    _, state = jax.jit(env.batch_reset)(jax.random.PRNGKey(5))
+
+    @jax.jit
+    def place(state):
+        yaw = physics.heading_angle(state.heading)
+        facing = jnp.stack([jnp.cos(yaw), jnp.sin(yaw)], -1)
+        close = (jnp.arange(N) % 2 == 0)[:, None]
+        return state._replace(xy=jnp.where(close, state.episode.human_xy - 0.8 * facing, state.xy))
+
+    return place(state)
+
+
+@pytest.mark.parametrize("tile", [16, 32])
+def test_kernel_keys_match_the_xla_caster(env, states, tile):
+    """Each pixel's nearest geom and its depth at the packed key's precision (relative
+    2^-16 here; the tolerance is 4 steps), for tiles that split the image and that pad it;
+    humans, targets and walls all show."""
+    geom, plan = jax.jit(jax.vmap(env._view))(states)
+    x, y = states.xy[:, 0], states.xy[:, 1]
+    yaw = physics.heading_angle(states.heading)
+    xla = jax.jit(jax.vmap(lambda g, a, b, c, p: env.caster.nearest_keys(g, a, b, c, RES, p)))(
+        geom, x, y, yaw, plan)
+    kernel = BatchKernel(env.caster, tile=tile)
+    keys = jax.jit(lambda *a: kernel.batch_keys(*a[:4], RES, a[4]))(geom, x, y, yaw, plan)
+    assert keys.shape == (N, RES, RES)
+    hit, gid, t = map(np.asarray, env.caster.decode(xla))
+    _, got_gid, got_t = map(np.asarray, env.caster.decode(keys))
+    assert np.mean(got_gid == gid) > 0.999
+    same = hit & (got_gid == gid)
+    np.testing.assert_allclose(got_t[same], t[same], rtol=2.0 ** -14)
+    shown = set(np.unique(gid[hit]).tolist())
+    assert set(env.caster.groups["capsule"].tolist()) & shown      # the human
+    assert len(shown) > 20 and 0.5 < hit.mean() <= 1.0
+
+
+def test_env_with_the_kernel_steps_and_observes_the_same_images(env, states):
+    """batch_step through the kernel, on the last step of every episode: the final images
+    (the finished envs' group) and the fresh episodes' images are those that the XLA caster
+    renders for the same states."""
+    pallas_env = GesThorEnv(EnvConfig(room_type="all", split="val", resolution=RES, num_envs=N,
+                                      segmentation=True, ray_kernel="pallas"),
+                            scenes=env.scenes, personas=env.personas)
+    assert isinstance(pallas_env.batch_caster, BatchKernel)
+    last = states._replace(t=jnp.full((N,), env.cfg.max_steps - 1, jnp.int32))
+    action = jnp.array([physics.STOP, 0, 1, 2, physics.STOP, 0])
+    obs, out, _, terminated, truncated, info = jax.jit(pallas_env.batch_step)(
+        jax.random.PRNGKey(1), last, action)
+    assert np.all(np.asarray(terminated | truncated))
+    after = jax.jit(env.batch_advance)(last, action)[0]
+    observe = jax.jit(jax.vmap(env.observe))
+    for images, state in ((obs, out), (info["final_obs"], after)):
+        expected = observe(state)
+        assert np.mean(np.asarray(images["segmentation"] == expected["segmentation"])) > 0.999
+        np.testing.assert_allclose(images["depth"], expected["depth"], atol=1e-3)
+
+
+def test_bad_kernel_settings_are_named():
+    with pytest.raises(ValueError, match="ray_kernel"):
+        EnvConfig(ray_kernel="cuda")
+    with pytest.raises(ValueError, match="cull_fraction"):
+        EnvConfig(ray_kernel="pallas", cull_fraction=0.5)
+    with pytest.raises(ValueError, match="power of two"):
+        BatchKernel(None, tile=24)
