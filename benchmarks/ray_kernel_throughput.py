@@ -13,6 +13,7 @@ Writes ``ray_kernel_throughput.json`` and ``.md`` (naming the device) to ``--out
 """
 
 import argparse
+import itertools
 import json
 import os
 import platform
@@ -65,6 +66,8 @@ def main(argv=None):
     p.add_argument("--resolutions", type=int, nargs="+", default=[64])
     p.add_argument("--tiles", type=int, nargs="+", default=[16, 32, 64])
     p.add_argument("--warps", type=int, nargs="+", default=[4])
+    p.add_argument("--cull-tiles", type=int, nargs="+", choices=[0, 1], default=[0, 1],
+                   help="BatchKernel.cull_tiles values (0 off, 1 on)")
     p.add_argument("--room-type", default="all")
     p.add_argument("--repeats", type=int, default=5)
     p.add_argument("--quick", action="store_true", help="8 envs, 32 px, tile 16 and 32 (CPU)")
@@ -90,25 +93,24 @@ def main(argv=None):
                     "ms": 1e3 * sec, "images_per_s": n / sec}
             results["rows"].append(base)
             print(json.dumps(base), flush=True)
-            for tile in a.tiles:
-                for warps in a.warps:
-                    kernel = BatchKernel(env.caster, tile=tile, num_warps=warps)
+            for tile, warps, cull in itertools.product(a.tiles, a.warps, a.cull_tiles):
+                kernel = BatchKernel(env.caster, tile=tile, num_warps=warps, cull_tiles=bool(cull))
 
-                    def pallas(geom, plan, x, y, yaw, kernel=kernel, res=res):
-                        return kernel.batch_keys(geom, x, y, yaw, res, plan)
-                    try:
-                        compile_s, sec, keys = timed(pallas, args, a.repeats)
-                    except Exception as exc:  # noqa: BLE001 - a tile the compiler refuses: log, go on
-                        print(f"failed tile={tile} warps={warps}: {type(exc).__name__}: "
-                              f"{str(exc)[:300]}", flush=True)
-                        continue
-                    row = {"resolution": res, "num_envs": n, "kernel": "pallas", "tile": tile,
-                           "warps": warps, "compile_s": compile_s, "ms": 1e3 * sec,
-                           "images_per_s": n / sec, "ratio": base["ms"] / (1e3 * sec),
-                           **agreement(env.caster, keys, reference)}
-                    results["rows"].append(row)
-                    print(json.dumps(row), flush=True)
-                    write(results, a.out_dir)
+                def pallas(geom, plan, x, y, yaw, kernel=kernel, res=res):
+                    return kernel.batch_keys(geom, x, y, yaw, res, plan)
+                try:
+                    compile_s, sec, keys = timed(pallas, args, a.repeats)
+                except Exception as exc:  # noqa: BLE001 - a tile the compiler refuses: log, go on
+                    print(f"failed tile={tile} warps={warps} cull={cull}: "
+                          f"{type(exc).__name__}: {str(exc)[:300]}", flush=True)
+                    continue
+                row = {"resolution": res, "num_envs": n, "kernel": "pallas", "tile": tile,
+                       "warps": warps, "cull_tiles": bool(cull), "compile_s": compile_s,
+                       "ms": 1e3 * sec, "images_per_s": n / sec, "ratio": base["ms"] / (1e3 * sec),
+                       **agreement(env.caster, keys, reference)}
+                results["rows"].append(row)
+                print(json.dumps(row), flush=True)
+                write(results, a.out_dir)
     write(results, a.out_dir)
     return results
 
@@ -120,14 +122,14 @@ def write(results, out_dir):
     lines = [f"# Pallas ray kernel against the XLA caster on {results['device']}", "",
              f"jax {results['jax']}; nearest-hit keys of a reset `GesThorEnv` batch "
              f"(room type {results['room_type']}), best of the timed calls; compile apart.", "",
-             "| resolution | num_envs | kernel | tile | warps | images/s | ms | compile s "
-             "| pallas / xla | same geom | max t diff |",
-             "| ---: | ---: | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"]
+             "| resolution | num_envs | kernel | tile | warps | cull tiles | images/s | ms "
+             "| compile s | pallas / xla | same geom | max t diff |",
+             "| ---: | ---: | --- | ---: | ---: | --- | ---: | ---: | ---: | ---: | ---: | ---: |"]
     for r in results["rows"]:
         extra = (f"{r['ratio']:.2f}x | {100 * r['same_geom_share']:.3f}% | {r['max_t_diff']:.2e}"
                  if r["kernel"] == "pallas" else " | | ")
         lines.append(f"| {r['resolution']} | {r['num_envs']} | {r['kernel']} | {r.get('tile', '')} "
-                     f"| {r.get('warps', '')} | {r['images_per_s']:,.0f} | {r['ms']:.2f} "
+                     f"| {r.get('warps', '')} | {r.get('cull_tiles', '')} | {r['images_per_s']:,.0f} | {r['ms']:.2f} "
                      f"| {r['compile_s']:.1f} | {extra} |")
     with open(os.path.join(out_dir, "ray_kernel_throughput.md"), "w") as f:
         f.write("\n".join(lines) + "\n")

@@ -69,7 +69,12 @@ def in_pyramid(rel, radius, frame, u_lo, u_hi, v_lo, v_hi):
     [v_lo, v_hi] (t >= 0), tested against its four side planes."""
     # Multiply-adds, not matmuls: a GPU runs float32 matmuls in TF32 by default.
     a, b, w = (jnp.sum(rel * axis, axis=-1) for axis in (frame.forward, frame.right, frame.up))
+    return sphere_meets_pyramid(a, b, w, radius, u_lo, u_hi, v_lo, v_hi)
 
+
+def sphere_meets_pyramid(a, b, w, radius, u_lo, u_hi, v_lo, v_hi):
+    """``in_pyramid`` for a sphere centre given by its camera-frame coordinates: ``a`` along
+    forward, ``b`` along right, ``w`` along up (any broadcasting shapes)."""
     def inside(offset_lo, offset_hi, x):   # signed distances to the planes of one axis
         lo = (x - offset_lo * a) * jax.lax.rsqrt(1.0 + offset_lo * offset_lo)
         hi = (offset_hi * a - x) * jax.lax.rsqrt(1.0 + offset_hi * offset_hi)

@@ -22,6 +22,7 @@ import numpy as np
 from jax.experimental import pallas as pl
 
 from gesjax.sim import camera
+from gesjax.sim.culling import CULL_MARGIN, sphere_meets_pyramid
 from gesjax.sim.raycast import MISS_KEY, GROUPS, Caster, SceneGeometry, count_key, yaw_box_t
 
 DEFAULT_TILE = 32
@@ -68,15 +69,19 @@ def _general_rows(c: dict):
 class BatchKernel:
     """Nearest-hit keys of a batch of images with one kernel (``batch_keys``). ``tile``: the side of
     the pixel tile a program holds (a power of two); ``num_warps``: Triton warps a program;
+    ``cull_tiles``: a program skips the geoms that no ray of its tile can hit (a uniform
+    branch per geom: yaw boxes by the hulls of the tile's column and row intervals, other
+    geoms but ellipsoids by their bounding sphere against the tile's pyramid of rays);
     ``interpret``: run in Pallas's interpreter (None: off on a GPU, on elsewhere)."""
 
     def __init__(self, caster: Caster, tile: int = DEFAULT_TILE, num_warps: int = DEFAULT_WARPS,
-                 interpret: bool | None = None):
+                 cull_tiles: bool = False, interpret: bool | None = None):
         if tile < 1 or tile & (tile - 1):
             raise ValueError(f"tile must be a power of two, got {tile!r}")
         self.caster = caster
         self.tile = tile
         self.num_warps = num_warps
+        self.cull_tiles = bool(cull_tiles)
         self.interpret = jax.default_backend() != "gpu" if interpret is None else interpret
 
     def _inputs(self, geom, frame, u, v, plan):
@@ -147,30 +152,70 @@ class BatchKernel:
 
         def kernel(u_ref, v_ref, count_ref, *refs):
             out_ref = refs[-1]
-            uu, vv = u_ref[...][None, :], v_ref[...][:, None]
+            u, v = u_ref[...], v_ref[...]
+            uu, vv = u[None, :], v[:, None]
+            span = (jnp.min(u), jnp.max(u), jnp.min(v), jnp.max(v))    # the tile's rays
             key = jnp.full((self.tile, self.tile), MISS_KEY, jnp.int32)
             pos = 0
             for name in names:
-                count = count_ref[0, GROUPS.index(name)]
                 if name == "yaw_box":
-                    cols, rows, ids = refs[pos:pos + 3]
+                    test, meets = _yaw_box_test(caster, *refs[pos:pos + 3])
                     pos += 3
-
-                    def body(k, key, cols=cols, rows=rows, ids=ids):
-                        t = yaw_box_t(cols[0, 0, k, :][None, :], cols[0, 1, k, :][None, :],
-                                      rows[0, 0, k, :][:, None], rows[0, 1, k, :][:, None])
-                        return jnp.minimum(key, caster.pack(t, ids[0, k]))
                 else:
-                    consts, ids = refs[pos:pos + 2]
+                    test, meets = _surface_test(caster, name, uu, vv, span, *refs[pos:pos + 2])
                     pos += 2
-
-                    def body(k, key, consts=consts, ids=ids, name=name):
-                        r = [consts[0, k, j] for j in range(_ROW)]
-                        d = tuple(r[3 + i] + uu * r[6 + i] + vv * r[9 + i] for i in range(3))
-                        t = caster.surface_t(name, tuple(r[0:3]), d, tuple(r[12:15]))
-                        t = jnp.where(r[15] > 0, t, jnp.inf)
-                        return jnp.minimum(key, caster.pack(t, ids[0, k]))
-                key = jax.lax.fori_loop(0, count, body, key)
+                body = test
+                if self.cull_tiles and meets is not None:
+                    def body(k, key, test=test, meets=meets):
+                        return jax.lax.cond(meets(k), test, lambda k, key: key, k, key)
+                key = jax.lax.fori_loop(0, count_ref[0, GROUPS.index(name)], body, key)
             out_ref[0] = key
 
         return kernel
+
+
+def _yaw_box_test(caster, cols, rows, ids):
+    """(test(k, key) -> key with yaw box k's hits, meets(k): whether any ray of the tile can
+    hit it): one tile's column and row intervals meet only if their hulls do."""
+    def intervals(k):
+        return cols[0, 0, k, :], cols[0, 1, k, :], rows[0, 0, k, :], rows[0, 1, k, :]
+
+    def test(k, key):
+        col_near, col_far, row_near, row_far = intervals(k)
+        t = yaw_box_t(col_near[None, :], col_far[None, :], row_near[:, None], row_far[:, None])
+        return jnp.minimum(key, caster.pack(t, ids[0, k]))
+
+    def meets(k):
+        col_near, col_far, row_near, row_far = intervals(k)
+        near = jnp.maximum(jnp.min(col_near), jnp.min(row_near))
+        far = jnp.minimum(jnp.max(col_far), jnp.max(row_far))
+        return (near <= far) & (far >= 0)
+
+    return test, meets
+
+
+def _surface_test(caster, name, uu, vv, span, consts, ids):
+    """(test(k, key) -> key with geom k's hits, meets(k): whether its bounding sphere meets the
+    tile's pyramid of rays, or None for ellipsoids, whose local frame is scaled) of a group
+    other than the yaw boxes (rows in the ``_ROW`` layout)."""
+    def row(k):
+        return [consts[0, k, j] for j in range(_ROW)]
+
+    def test(k, key):
+        r = row(k)
+        d = tuple(r[3 + i] + uu * r[6 + i] + vv * r[9 + i] for i in range(3))
+        t = caster.surface_t(name, tuple(r[0:3]), d, tuple(r[12:15]))
+        t = jnp.where(r[15] > 0, t, jnp.inf)
+        return jnp.minimum(key, caster.pack(t, ids[0, k]))
+
+    def meets(k):
+        r = row(k)
+        o, size = r[0:3], r[12:15]
+        # the geom's centre (its local origin) from the camera, along forward, right and up
+        a, b, w = (-(o[0] * r[3 + 3 * i] + o[1] * r[4 + 3 * i] + o[2] * r[5 + 3 * i])
+                   for i in range(3))
+        radius = {"box": jnp.sqrt(size[0] * size[0] + size[1] * size[1] + size[2] * size[2]),
+                  "sphere": size[0], "capsule": size[0] + size[1]}[name] + CULL_MARGIN
+        return sphere_meets_pyramid(a, b, w, radius, *span)
+
+    return test, (None if name == "ellipsoid" else meets)
