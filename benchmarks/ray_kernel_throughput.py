@@ -68,6 +68,8 @@ def main(argv=None):
     p.add_argument("--warps", type=int, nargs="+", default=[4])
     p.add_argument("--cull-tiles", type=int, nargs="+", choices=[0, 1], default=[0, 1],
                    help="BatchKernel.cull_tiles values (0 off, 1 on)")
+    p.add_argument("--max-pixels", type=int, default=4096 * 224 * 224,
+                   help="skip (num_envs, resolution) pairs with more pixels a batch (memory)")
     p.add_argument("--room-type", default="all")
     p.add_argument("--repeats", type=int, default=5)
     p.add_argument("--quick", action="store_true", help="8 envs, 32 px, tile 16 and 32 (CPU)")
@@ -81,6 +83,9 @@ def main(argv=None):
                "room_type": a.room_type, "rows": []}
     for res in a.resolutions:
         for n in a.num_envs:
+            if n * res * res > a.max_pixels:
+                print(f"skip {n} envs at {res}: over --max-pixels", flush=True)
+                continue
             env = GesThorEnv(EnvConfig(room_type=a.room_type, resolution=res, num_envs=n,
                                        cull_fraction=0.0, ray_kernel="xla"))
             args = views(env)

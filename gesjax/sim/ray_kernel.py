@@ -75,7 +75,7 @@ class BatchKernel:
     ``interpret``: run in Pallas's interpreter (None: off on a GPU, on elsewhere)."""
 
     def __init__(self, caster: Caster, tile: int = DEFAULT_TILE, num_warps: int = DEFAULT_WARPS,
-                 cull_tiles: bool = False, interpret: bool | None = None):
+                 cull_tiles: bool = True, interpret: bool | None = None):
         if tile < 1 or tile & (tile - 1):
             raise ValueError(f"tile must be a power of two, got {tile!r}")
         self.caster = caster
