@@ -87,3 +87,15 @@ def test_bad_kernel_settings_are_named():
         EnvConfig(ray_kernel="pallas", cull_fraction=0.5)
     with pytest.raises(ValueError, match="power of two"):
         BatchKernel(None, tile=24)
+
+
+def test_which_kernel_an_env_config_gets(monkeypatch):
+    """A named kernel is kept; None is "xla" when a cull fraction asks for strip culling,
+    else the backend's default."""
+    from gesjax.sim import ray_kernel
+
+    assert ray_kernel.kernel_of("pallas", None) == "pallas"
+    assert ray_kernel.kernel_of("xla", 0.0) == "xla"
+    monkeypatch.setattr(ray_kernel, "default_kernel", lambda: "pallas")
+    assert ray_kernel.kernel_of(None, 0.35) == "xla"
+    assert ray_kernel.kernel_of(None, None) == ray_kernel.kernel_of(None, 0.0) == "pallas"

@@ -87,7 +87,7 @@ class GesThorEnv:
         #: Casts batches of images (``batch_keys``): the Pallas kernel, the strip culler, or
         #: None for the caster vmapped over the batch.
         self.batch_caster = None
-        if (cfg.ray_kernel or ray_kernel.default_kernel()) == "pallas":
+        if ray_kernel.kernel_of(cfg.ray_kernel, cfg.cull_fraction) == "pallas":
             self.batch_caster = ray_kernel.BatchKernel(self.caster)
         else:
             fraction = (culling.default_fraction(cfg.resolution) if cfg.cull_fraction is None

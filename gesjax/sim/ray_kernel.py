@@ -38,6 +38,14 @@ def default_kernel() -> str:
     return "xla"
 
 
+def kernel_of(ray_kernel: str | None, cull_fraction: float | None) -> str:
+    """The ray kernel an env with these ``EnvConfig`` fields uses: the one named, else "xla"
+    where a cull fraction is asked for (only the XLA caster culls), else ``default_kernel``."""
+    if ray_kernel is not None:
+        return ray_kernel
+    return "xla" if cull_fraction else default_kernel()
+
+
 def _pow2(n: int) -> int:
     return 1 << max(0, int(n - 1).bit_length())
 
