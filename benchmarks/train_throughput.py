@@ -32,6 +32,8 @@ from gesjax.nn.policy import CNN_IMPLS, IMAGE_ENCODERS, PolicyConfig, make_polic
 from gesjax.ppo import PPOConfig, make_trainer
 from gesjax.ppo.seeds import SeedBatch
 from gesjax.sim import METHODS, EnvConfig, GesThorEnv
+from gesjax.sim.config import RAY_KERNELS
+from gesjax.sim.ray_kernel import default_kernel
 
 RESULTS = Path(__file__).resolve().parent / "results"
 
@@ -62,9 +64,9 @@ def rollout_seconds(trainer, ts, repeats: int = 3) -> float:
 
 def build(num_envs, resolution, num_steps, updates_per_chunk, method, room_type, gru_size,
           compute_dtype, num_minibatches, batch_methods=None, cnn_impl="direct", image_encoder="separate",
-          gesture_encoding="episode"):
+          gesture_encoding="episode", ray_kernel="xla"):
     env = GesThorEnv(EnvConfig(room_type=room_type, method=method, resolution=resolution,
-                               num_envs=num_envs, batch_methods=batch_methods))
+                               num_envs=num_envs, batch_methods=batch_methods, ray_kernel=ray_kernel))
     policy = make_policy(PolicyConfig(gru_size=gru_size, compute_dtype=compute_dtype, cnn_impl=cnn_impl,
                                       image_encoder=image_encoder))
     cfg = PPOConfig(num_envs=num_envs, num_steps=num_steps, num_updates_per_chunk=updates_per_chunk,
@@ -76,12 +78,14 @@ def build(num_envs, resolution, num_steps, updates_per_chunk, method, room_type,
 def measure(num_envs: int, resolution: int, num_steps: int, chunks: int, updates_per_chunk: int,
             method: str, room_type: str, gru_size: int, compute_dtype: str,
             num_minibatches: int = 4, breakdown: bool = False, batch_methods=None,
-            cnn_impl: str = "direct", image_encoder: str = "separate", gesture_encoding: str = "episode") -> dict:
+            cnn_impl: str = "direct", image_encoder: str = "separate", gesture_encoding: str = "episode",
+            ray_kernel: str = "xla") -> dict:
     """One row; with ``batch_methods`` the runs of those methods train as one batch
     (``SeedBatch``, one program) and ``sps_*`` count all of their env steps together."""
     cfg, trainer = build(num_envs, resolution, num_steps, updates_per_chunk,
                          batch_methods[0] if batch_methods else method, room_type, gru_size,
-                         compute_dtype, num_minibatches, batch_methods, cnn_impl, image_encoder, gesture_encoding)
+                         compute_dtype, num_minibatches, batch_methods, cnn_impl, image_encoder, gesture_encoding,
+                         ray_kernel)
     engine = trainer if not batch_methods else SeedBatch(
         trainer, [0] * len(batch_methods), env_args=[{"method": METHODS.index(m)} for m in batch_methods],
         labels=list(batch_methods))
@@ -108,7 +112,8 @@ def measure(num_envs: int, resolution: int, num_steps: int, chunks: int, updates
             "updates_per_chunk": updates_per_chunk, "method": ",".join(batch_methods) if batch_methods else method,
             "runs": runs, "room_type": room_type,
             "gru_size": gru_size, "compute_dtype": compute_dtype, "cnn_impl": cnn_impl,
-            "image_encoder": image_encoder, "gesture_encoding": gesture_encoding, "init_s": init_s,
+            "image_encoder": image_encoder, "gesture_encoding": gesture_encoding,
+            "ray_kernel": ray_kernel, "init_s": init_s,
             "compile_s": compile_s, "sps_median": float(np.median(sps)), "sps_all": sps,
             "seconds_per_10M_steps": 1e7 / float(np.median(sps)),
             "peak_memory_gb": peak_memory_gb()}
@@ -132,6 +137,10 @@ def main(argv=None) -> None:
     p.add_argument("--image-encoder", nargs="+", default=["separate"], choices=IMAGE_ENCODERS,
                    help="image encoder(s): separate RGB and depth CNNs (the original's) and/or one "
                         "RGB-D CNN (one row each)")
+    p.add_argument("--ray-kernel", nargs="+", default=[default_kernel()], choices=RAY_KERNELS,
+                   help="EnvConfig.ray_kernel value(s): the XLA caster and/or the Pallas kernel "
+                        "(gesjax/sim/ray_kernel.py; with both, the pallas/xla ratio is reported; "
+                        "default: the backend's)")
     p.add_argument("--num-minibatches", type=int, default=4)
     p.add_argument("--gesture-encoding", nargs="+", default=["episode"], choices=GESTURE_ENCODINGS,
                    help="the update encodes each episode's gesture once, or the shown one every step (one row each)")
@@ -149,11 +158,13 @@ def main(argv=None) -> None:
     rows = []
     for n in args.num_envs:
         for dtype in args.compute_dtype:
-            for impl, images, encoding, methods in itertools.product(
-                    impls, args.image_encoder, args.gesture_encoding, [None] + ([batch] if batch else [])):
+            for impl, images, encoding, kernel, methods in itertools.product(
+                    impls, args.image_encoder, args.gesture_encoding, args.ray_kernel,
+                    [None] + ([batch] if batch else [])):
                 row = measure(n, args.resolution, args.num_steps, args.chunks, args.updates_per_chunk,
                               args.method, args.room_type, args.gru_size, dtype,
-                              args.num_minibatches, args.breakdown, methods, impl, images, encoding)
+                              args.num_minibatches, args.breakdown, methods, impl, images, encoding,
+                              kernel)
                 print(json.dumps(row), flush=True)
                 rows.append(row)
                 write(Path(args.out), rows, args)  # after every row: a cut-off run keeps what it measured
@@ -166,9 +177,10 @@ def write(out: Path, rows: list, args) -> None:
     out.with_suffix(".json").write_text(json.dumps(result, indent=2) + "\n")
     lines = [f"# Training throughput (recurrent PPO, {args.method}, {args.resolution}x{args.resolution} RGB-D)",
              "", f"Device: **{result['device']}** (jax {jax.__version__}). Steady state excludes compile.", "",
-             "| num_envs | runs | dtype | CNN | images | gesture encoded per | minibatches | env steps/s | 10M steps in "
-             "| rollout alone steps/s | learn s/update | compile (s) | peak GPU memory (GB) |",
-             "|---:|---|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|"]
+             "| num_envs | runs | dtype | CNN | images | gesture encoded per | ray kernel | minibatches "
+             "| env steps/s | 10M steps in | rollout alone steps/s | learn s/update | compile (s) "
+             "| peak GPU memory (GB) |",
+             "|---:|---|---|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|"]
     for r in rows:
         mem = "–" if r["peak_memory_gb"] is None else f"{r['peak_memory_gb']:.1f}"
         roll = f"{r['rollout_sps']:,.0f}" if "rollout_sps" in r else "–"
@@ -176,16 +188,18 @@ def write(out: Path, rows: list, args) -> None:
         runs = "1" if r.get("runs", 1) == 1 else f"{r['runs']} ({r['method']})"
         lines.append(f"| {r['num_envs']} | {runs} | {r['compute_dtype']} | {r.get('cnn_impl', 'direct')} "
                      f"| {r.get('image_encoder', 'separate')} | {r.get('gesture_encoding', 'step')} "
-                     f"| {r['num_minibatches']} "
+                     f"| {r.get('ray_kernel', 'xla')} | {r['num_minibatches']} "
                      f"| {r['sps_median']:,.0f} | {r['seconds_per_10M_steps']:.0f} s | {roll} | {learn} "
                      f"| {r['compile_s']:.1f} | {mem} |")
-    lines += option_ratios(rows, "image_encoder", "rgbd", "separate") + option_ratios(rows, "gesture_encoding", "episode", "step")
+    lines += (option_ratios(rows, "image_encoder", "rgbd", "separate")
+              + option_ratios(rows, "gesture_encoding", "episode", "step")
+              + option_ratios(rows, "ray_kernel", "pallas", "xla"))
     out.with_suffix(".md").write_text("\n".join(lines) + "\n")
 
 
 #: Row options, and their value in rows written before the option existed.
 OPTIONS = {"num_envs": None, "compute_dtype": None, "cnn_impl": "direct", "image_encoder": "separate",
-           "gesture_encoding": "step", "method": None}
+           "gesture_encoding": "step", "ray_kernel": "xla", "method": None}
 GESTURE_ENCODINGS = ("episode", "step")
 
 
