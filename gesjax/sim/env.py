@@ -86,7 +86,6 @@ class GesThorEnv:
         self.plan = {k: jnp.asarray(v) for k, v in self.caster.plan(self._active_geoms()).items()}
         #: Casts batches of images (``batch_keys``): the Pallas kernel, the strip culler, or
         #: None for the caster vmapped over the batch.
-        self.batch_caster = None
         if ray_kernel.kernel_of(cfg.ray_kernel, cfg.cull_fraction) == "pallas":
             self.batch_caster = ray_kernel.BatchKernel(self.caster)
         else:
