@@ -93,7 +93,7 @@ class BatchKernel:
         self.interpret = jax.default_backend() != "gpu" if interpret is None else interpret
 
     def _inputs(self, geom, frame, u, v, plan):
-        """Per env (vmapped by ``keys``): {group: arrays for the kernel} of the groups with
+        """Per env (vmapped by ``batch_keys``): {group: arrays for the kernel} of the groups with
         geoms, and int32[8] per-group counts."""
         caster = self.caster
         counts, groups = [], {}
@@ -135,13 +135,12 @@ class BatchKernel:
         for name in names:
             arrays = groups[name]
             width = arrays[-1].shape[1]
+            args += list(arrays)
             if name == "yaw_box":
-                args += list(arrays)
                 specs += [pl.BlockSpec((1, 2, width, t), lambda b, i, j: (b, 0, 0, j)),
                           pl.BlockSpec((1, 2, width, t), lambda b, i, j: (b, 0, 0, i)),
                           pl.BlockSpec((1, width), lambda b, i, j: (b, 0))]
             else:
-                args += list(arrays)
                 specs += [pl.BlockSpec((1, width, _ROW), lambda b, i, j: (b, 0, 0)),
                           pl.BlockSpec((1, width), lambda b, i, j: (b, 0))]
         params = None
