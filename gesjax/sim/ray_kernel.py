@@ -166,15 +166,19 @@ class BatchKernel:
             pos = 0
             for name in names:
                 if name == "yaw_box":
-                    test, meets = _yaw_box_test(caster, *refs[pos:pos + 3])
+                    load, test, meets = _yaw_box_test(caster, *refs[pos:pos + 3])
                     pos += 3
                 else:
-                    test, meets = _surface_test(caster, name, uu, vv, span, *refs[pos:pos + 2])
+                    load, test, meets = _surface_test(caster, name, uu, vv, span,
+                                                      *refs[pos:pos + 2])
                     pos += 2
-                body = test
-                if self.cull_tiles and meets is not None:
-                    def body(k, key, test=test, meets=meets):
-                        return jax.lax.cond(meets(k), test, lambda k, key: key, k, key)
+                cull = self.cull_tiles and meets is not None
+
+                def body(k, key, load=load, test=test, meets=meets, cull=cull):
+                    geom_k = load(k)                 # read once, by the test and the cull
+                    if not cull:
+                        return test(geom_k, key)
+                    return jax.lax.cond(meets(geom_k), test, lambda g, key: key, geom_k, key)
                 key = jax.lax.fori_loop(0, count_ref[0, GROUPS.index(name)], body, key)
             out_ref[0] = key
 
@@ -182,41 +186,42 @@ class BatchKernel:
 
 
 def _yaw_box_test(caster, cols, rows, ids):
-    """(test(k, key) -> key with yaw box k's hits, meets(k): whether any ray of the tile can
-    hit it): one tile's column and row intervals meet only if their hulls do."""
-    def intervals(k):
-        return cols[0, 0, k, :], cols[0, 1, k, :], rows[0, 0, k, :], rows[0, 1, k, :]
+    """(load(k) -> yaw box k's tile intervals and id, test(box, key) -> key with its hits,
+    meets(box): whether any ray of the tile can hit it): one tile's column and row intervals
+    meet only if their hulls do."""
+    def load(k):
+        return cols[0, 0, k, :], cols[0, 1, k, :], rows[0, 0, k, :], rows[0, 1, k, :], ids[0, k]
 
-    def test(k, key):
-        col_near, col_far, row_near, row_far = intervals(k)
+    def test(box, key):
+        col_near, col_far, row_near, row_far, gid = box
         t = yaw_box_t(col_near[None, :], col_far[None, :], row_near[:, None], row_far[:, None])
-        return jnp.minimum(key, caster.pack(t, ids[0, k]))
+        return jnp.minimum(key, caster.pack(t, gid))
 
-    def meets(k):
-        col_near, col_far, row_near, row_far = intervals(k)
+    def meets(box):
+        col_near, col_far, row_near, row_far, _ = box
         near = jnp.maximum(jnp.min(col_near), jnp.min(row_near))
         far = jnp.minimum(jnp.max(col_far), jnp.max(row_far))
         return (near <= far) & (far >= 0)
 
-    return test, meets
+    return load, test, meets
 
 
 def _surface_test(caster, name, uu, vv, span, consts, ids):
-    """(test(k, key) -> key with geom k's hits, meets(k): whether its bounding sphere meets the
-    tile's pyramid of rays, or None for ellipsoids, whose local frame is scaled) of a group
-    other than the yaw boxes (rows in the ``_ROW`` layout)."""
-    def row(k):
-        return [consts[0, k, j] for j in range(_ROW)]
+    """(load(k) -> geom k's ``_ROW`` constants and id, test(geom, key) -> key with its hits,
+    meets(geom): whether its bounding sphere meets the tile's pyramid of rays, or None for
+    ellipsoids, whose local frame is scaled) of a group other than the yaw boxes."""
+    def load(k):
+        return [consts[0, k, j] for j in range(_ROW)], ids[0, k]
 
-    def test(k, key):
-        r = row(k)
+    def test(geom, key):
+        r, gid = geom
         d = tuple(r[3 + i] + uu * r[6 + i] + vv * r[9 + i] for i in range(3))
         t = caster.surface_t(name, tuple(r[0:3]), d, tuple(r[12:15]))
         t = jnp.where(r[15] > 0, t, jnp.inf)
-        return jnp.minimum(key, caster.pack(t, ids[0, k]))
+        return jnp.minimum(key, caster.pack(t, gid))
 
-    def meets(k):
-        r = row(k)
+    def meets(geom):
+        r, _ = geom
         o, size = r[0:3], r[12:15]
         # the geom's centre (its local origin) from the camera, along forward, right and up
         a, b, w = (-(o[0] * r[3 + 3 * i] + o[1] * r[4 + 3 * i] + o[2] * r[5 + 3 * i])
@@ -225,4 +230,4 @@ def _surface_test(caster, name, uu, vv, span, consts, ids):
                   "sphere": size[0], "capsule": size[0] + size[1]}[name] + CULL_MARGIN
         return sphere_meets_pyramid(a, b, w, radius, *span)
 
-    return test, (None if name == "ellipsoid" else meets)
+    return load, test, (None if name == "ellipsoid" else meets)
