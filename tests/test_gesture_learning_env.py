@@ -14,6 +14,7 @@ agents: its env holds both methods (``EnvConfig.batch_methods``) and each agent'
 under its own; each agent is then evaluated under its own method.
 """
 
+import dataclasses
 import time
 
 import jax
@@ -91,15 +92,19 @@ def scenes(tmp_path_factory):
     return load_scenes(None, names=[TWIN_SCENE_NAME], scenes_dir=out)
 
 
-@pytest.fixture(scope="module")
-def setup(scenes):
+def build(scenes, policy_cfg):
     """(fns, policy, trainer, {agent: initial state}): one env of both methods; both agents
     start from the same parameters and episodes, each under its own method."""
     fns = env_fns(make_env(scenes, "referencing", NUM_ENVS, batch_methods=AGENTS))
-    policy = make_policy(POLICY_CFG)
+    policy = make_policy(policy_cfg)
     trainer = make_trainer(fns, policy, PPO_CFG, donate=False)
     starts = {m: trainer.init(jax.random.PRNGKey(0), {"method": METHODS.index(m)}) for m in AGENTS}
     return fns, policy, trainer, starts
+
+
+@pytest.fixture(scope="module")
+def setup(scenes):
+    return build(scenes, POLICY_CFG)
 
 
 def test_twin_room_layout_and_bad_arguments(scenes):
@@ -157,8 +162,8 @@ def sr1_evaluator(scenes, policy, seed: int):
     return lambda params, method: float(evaluator(params, method)["success_1"].mean())
 
 
-@pytest.mark.slow
-def test_referencing_beats_baseline_by_20_points_in_the_twin_room(scenes, setup):
+def trained_sr1(scenes, setup) -> dict:
+    """{agent: eval SR@1} after training each agent of ``setup`` (see ``build``) from its start."""
     _, policy, trainer, starts = setup
     t0 = time.perf_counter()
     compile_s = trainer.compile(starts["referencing"])
@@ -167,11 +172,29 @@ def test_referencing_beats_baseline_by_20_points_in_the_twin_room(scenes, setup)
     for method, ts in starts.items():
         t = time.perf_counter()
         ts, history = trainer.train(ts)
-        sr = evaluate_sr1(ts.params, method)
-        result[method] = sr
+        result[method] = evaluate_sr1(ts.params, method)
         print(f"{method}: {time.perf_counter() - t:.0f}s, training SR@1 per chunk",
-              [round(h["charts/success_1"], 2) for h in history], f"eval SR@1 {sr:.3f}")
+              [round(h["charts/success_1"], 2) for h in history], f"eval SR@1 {result[method]:.3f}")
     print(f"compile {compile_s:.0f}s, total {time.perf_counter() - t0:.0f}s; SR@1 referencing "
           f"{result['referencing']:.3f} baseline {result['baseline']:.3f}")
+    return result
+
+
+def assert_gesture_learned(result):
     assert result["referencing"] >= result["baseline"] + 0.20, result
     assert result["baseline"] <= 0.65, result   # without the gesture: a coin at best
+
+
+@pytest.mark.slow
+def test_referencing_beats_baseline_by_20_points_in_the_twin_room(scenes, setup):
+    assert_gesture_learned(trained_sr1(scenes, setup))
+
+
+@pytest.mark.slow
+def test_one_rgbd_cnn_learns_the_gesture_as_well(scenes):
+    """``image_encoder="rgbd"`` (one CNN over the stacked RGB-D channels: the policy of #5's
+    200k-steps/s training) passes the same check. Seeds 0-3 of this setup, 2026-12-22, this CPU:
+    referencing SR@1 0.945, 0.891, 0.938, 0.883 against baseline 0.438, 0.500, 0.406, 0.500 (two
+    CNNs, seeds 0-2: 0.898, 0.859, 0.859 against 0.469, 0.508, 0.438)."""
+    assert_gesture_learned(trained_sr1(scenes, build(scenes, dataclasses.replace(
+        POLICY_CFG, image_encoder="rgbd"))))
