@@ -193,7 +193,7 @@ def test_referencing_beats_baseline_by_20_points_in_the_twin_room(scenes, setup)
 @pytest.mark.slow
 def test_one_rgbd_cnn_learns_the_gesture_as_well(scenes):
     """``image_encoder="rgbd"`` (one CNN over the stacked RGB-D channels: the policy of #5's
-    200k-steps/s training) passes the same check. Seeds 0-3 of this setup, 2026-12-22, this CPU:
+    200k-steps/s training) passes the same check (seed 0). Seeds 0-3, 2026-12-22, this CPU:
     referencing SR@1 0.945, 0.891, 0.938, 0.883 against baseline 0.438, 0.500, 0.406, 0.500 (two
     CNNs, seeds 0-2: 0.898, 0.859, 0.859 against 0.469, 0.508, 0.438)."""
     assert_gesture_learned(trained_sr1(scenes, build(scenes, dataclasses.replace(
