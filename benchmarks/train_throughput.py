@@ -64,7 +64,7 @@ def rollout_seconds(trainer, ts, repeats: int = 3) -> float:
 
 def build(num_envs, resolution, num_steps, updates_per_chunk, method, room_type, gru_size,
           compute_dtype, num_minibatches, batch_methods=None, cnn_impl="direct", image_encoder="separate",
-          gesture_encoding="episode", ray_kernel="xla"):
+          gesture_encoding="episode", ray_kernel=None):
     env = GesThorEnv(EnvConfig(room_type=room_type, method=method, resolution=resolution,
                                num_envs=num_envs, batch_methods=batch_methods, ray_kernel=ray_kernel))
     policy = make_policy(PolicyConfig(gru_size=gru_size, compute_dtype=compute_dtype, cnn_impl=cnn_impl,
@@ -79,9 +79,11 @@ def measure(num_envs: int, resolution: int, num_steps: int, chunks: int, updates
             method: str, room_type: str, gru_size: int, compute_dtype: str,
             num_minibatches: int = 4, breakdown: bool = False, batch_methods=None,
             cnn_impl: str = "direct", image_encoder: str = "separate", gesture_encoding: str = "episode",
-            ray_kernel: str = "xla") -> dict:
+            ray_kernel: str | None = None) -> dict:
     """One row; with ``batch_methods`` the runs of those methods train as one batch
-    (``SeedBatch``, one program) and ``sps_*`` count all of their env steps together."""
+    (``SeedBatch``, one program) and ``sps_*`` count all of their env steps together.
+    ``ray_kernel`` None: the backend's default, as the CLI and ``EnvConfig`` take it."""
+    ray_kernel = ray_kernel or default_kernel()
     cfg, trainer = build(num_envs, resolution, num_steps, updates_per_chunk,
                          batch_methods[0] if batch_methods else method, room_type, gru_size,
                          compute_dtype, num_minibatches, batch_methods, cnn_impl, image_encoder, gesture_encoding,
