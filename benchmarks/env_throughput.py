@@ -400,8 +400,15 @@ def main(argv=None):
                     cfg = EnvConfig(**{**base.__dict__, "num_envs": n, "resolution": res,
                                        "physics": phys, "cull_fraction": frac,
                                        "ray_kernel": kernel})
-                    r = {"physics": phys, "cull_fraction": frac, "ray_kernel": kernel,
-                         **measure_jax(GesThorEnv, cfg, a.steps, a.repeats, scenes)}
+                    try:
+                        r = {"physics": phys, "cull_fraction": frac, "ray_kernel": kernel,
+                             **measure_jax(GesThorEnv, cfg, a.steps, a.repeats, scenes)}
+                    except Exception as exc:  # noqa: BLE001 - the opt-in kernel may not compile
+                        if kernel != "pallas":
+                            raise
+                        print(f"failed ray_kernel=pallas at {n} envs, {res}x{res}: "
+                              f"{type(exc).__name__}: {str(exc)[:300]}", flush=True)
+                        continue
                     if a.breakdown:
                         r.update(breakdown(cfg, a.steps, scenes))
                     if phys == base.physics and (frac, kernel) == variants[0]:
@@ -421,7 +428,7 @@ def main(argv=None):
                          "ratio": cut["steps_per_s"] / full["steps_per_s"]})
                     print(json.dumps(results["cull_ratio"][-1]), flush=True)
                     write(results, a.out_dir)
-                if (0.0, "pallas") in variants and xla_kernel:
+                if (phys, 0.0, "pallas") in row and xla_kernel:
                     xla = row[phys, fractions[0], xla_kernel[0]]
                     pallas = row[phys, 0.0, "pallas"]
                     results["kernel_ratio"].append(
