@@ -56,6 +56,13 @@ def _layer_case(n=11):
     return params, x, scale, cotangent
 
 
+def assert_gradients_close(got, want, err_msg=""):
+    """float32 gradients summed in another order: an absolute error scaled by the gradient's
+    largest entry (a small entry beside one of ~20 may differ by ~1e-6 on some CPUs)."""
+    scale = max(1.0, float(np.abs(np.asarray(want)).max()))
+    np.testing.assert_allclose(got, want, rtol=1e-5, atol=1e-6 * scale, err_msg=err_msg)
+
+
 @pytest.mark.parametrize("selected,cap", [(0, 3), (1, 3), (5, 3), (6, 3), (11, 3), (5, 1), (11, 11), (7, 50)])
 def test_differentiable_rows_and_gradients_equal_the_masked_whole_batch(selected, cap):
     """Values: fn's rows where selected, zeros elsewhere. Gradients: those of the whole batch
@@ -73,7 +80,7 @@ def test_differentiable_rows_and_gradients_equal_the_masked_whole_batch(selected
     got = jax.jit(jax.grad(lambda p: jnp.sum(grouped(p) * cotangent)))(params)
     want = jax.grad(lambda p: jnp.sum(whole(p) * cotangent))(params)
     for k in want:
-        np.testing.assert_allclose(got[k], want[k], rtol=1e-5, atol=1e-6, err_msg=k)
+        assert_gradients_close(got[k], want[k], err_msg=k)
     if selected == 0:
         assert all(not np.asarray(g).any() for g in got.values())
     else:
@@ -90,4 +97,4 @@ def test_differentiable_under_vmap_gives_each_member_its_own_gradient():
     got = jax.jit(jax.vmap(jax.grad(loss), in_axes=(None, 0)))(params, masks)
     for i, m in enumerate(masks):
         want = jax.grad(lambda p: jnp.sum(jnp.where(m[:, None], layer(p, x, scale)["y"], 0.0) * cotangent))(params)
-        np.testing.assert_allclose(got["w"][i], want["w"], rtol=1e-5, atol=1e-6)
+        assert_gradients_close(got["w"][i], want["w"])
