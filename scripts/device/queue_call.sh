@@ -1,0 +1,73 @@
+#!/usr/bin/env bash
+# One device command for the measurements that benchmarks/README.md ("Still to measure") queues,
+# in order, so that a session that gets a single machine start spends it on every one that fits.
+# A stage runs only if its minimum fits what is left of LIMIT, gets at most its own limit, and
+# comes back as $OUT/<stage>.tgz (its results and stamped log; a reproduction's compilation
+# cache is dropped, so that all stages stay inside the 8 files that may come back).
+# STAGES (default "kernel rgbd") picks and orders them:
+#   kernel       the Pallas ray kernel against the XLA caster's keys at 16384 envs, 64x64
+#                (tiles 32 and 16), then the env through both kernels at 16384 and 4096 envs (#4)
+#   rgbd         the kitchen's baseline and referencing, seed 1, one RGB-D CNN (#5)
+#   rgbd4096     the kitchen's referencing, seed 1, one RGB-D CNN at 4096 envs (#5)
+#   trainkernel  training at 4096 envs with one RGB-D CNN through both ray kernels (#4, #5)
+#   breakdown    where an env step goes at 4096 and 16384 envs, 64x64 (#4)
+# Needs .whl/site.tgz (make_site_bundle.sh). Example, one 10-minute command:
+#   LIMIT=580 STAGES="kernel rgbd" bash scripts/device/queue_call.sh
+# Afterwards, here: unpack each $OUT/<stage>.tgz, then follow benchmark_call.sh's or
+# reproduce_call.sh's own note (the stage's folder is that script's $OUT).
+set -u -o pipefail
+T0=$(date +%s)
+: "${OUT:=device_out}" "${LIMIT:=580}" "${STAGES:=kernel rgbd}"
+here=$(dirname "$0")
+mkdir -p "$OUT"
+left() { echo $((LIMIT - 10 - $(date +%s) + T0)); }
+
+# run_stage NAME MIN_S MAX_S VAR=VALUE... SCRIPT: the script with those variables, OUT=$OUT/NAME
+# and LIMIT=min(MAX_S, what is left); skipped when less than MIN_S is left.
+run_stage() {
+  local name=$1 min_s=$2 max_s=$3; shift 3
+  local limit; limit=$(left)
+  [ "$limit" -gt "$max_s" ] && limit=$max_s
+  if [ "$limit" -lt "$min_s" ]; then
+    echo "[$(( $(date +%s) - T0 ))s] skip $name: $limit s left, it needs $min_s" | tee -a "$OUT/queue.txt"
+    return
+  fi
+  echo "[$(( $(date +%s) - T0 ))s] $name: limit $limit s" | tee -a "$OUT/queue.txt"
+  env OUT="$OUT/$name" LIMIT="$limit" "$@"
+  rm -f "$OUT/$name"/jaxcache.tar.*
+  tar czf "$OUT/$name.tgz" -C "$OUT" "$name" && rm -rf "${OUT:?}/$name"
+  echo "[$(( $(date +%s) - T0 ))s] $name done" | tee -a "$OUT/queue.txt"
+}
+
+for stage in $STAGES; do   # a misspelt stage stops the command before anything runs
+  case $stage in kernel|rgbd|rgbd4096|trainkernel|breakdown) ;;
+    *) echo "unknown stage '$stage' (kernel, rgbd, rgbd4096, trainkernel, breakdown)" >&2; exit 2 ;;
+  esac
+done
+for stage in $STAGES; do
+  case $stage in
+    kernel)
+      run_stage kernel 130 230 TRAIN_ARGS=skip \
+        KERNEL_ARGS="--num-envs 16384 --resolutions 64 --tiles 32 16 --warps 4 --cull-tiles 1 --repeats 3" \
+        ENV_ARGS="--num-envs 16384 4096 --resolutions 64 --physics planar --ray-kernels xla pallas --no-peers --steps 20 --repeats 2" \
+        bash "$here/benchmark_call.sh" ;;
+    rgbd)
+      rm -rf res_dev runs_dev
+      run_stage rgbd 300 420 ROOM=kitchen METHODS="baseline referencing" SEEDS=1 EXPORT=0 \
+        EXTRA="-- --image-encoder rgbd" bash "$here/reproduce_call.sh" ;;
+    rgbd4096)
+      rm -rf res_dev runs_dev
+      run_stage rgbd4096 220 300 ROOM=kitchen METHODS=referencing SEEDS=1 EXPORT=0 \
+        EXTRA="--eval-batch-size 1024 -- --image-encoder rgbd --num-envs 4096" bash "$here/reproduce_call.sh" ;;
+    trainkernel)
+      run_stage trainkernel 300 400 ENV_ARGS=skip \
+        TRAIN_ARGS="--num-envs 4096 --cnn-impl space_to_depth --image-encoder rgbd --ray-kernel xla pallas --chunks 2" \
+        bash "$here/benchmark_call.sh" ;;
+    breakdown)
+      run_stage breakdown 200 330 TRAIN_ARGS=skip \
+        ENV_ARGS="--num-envs 4096 16384 --resolutions 64 --physics planar --cull-fractions 0 --breakdown --no-peers" \
+        bash "$here/benchmark_call.sh" ;;
+  esac
+done
+ls -la "$OUT"
+echo "total $(( $(date +%s) - T0 )) s"
