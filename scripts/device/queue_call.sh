@@ -11,7 +11,8 @@
 #   rgbd4096     the kitchen's referencing, seed 1, one RGB-D CNN at 4096 envs (#5)
 #   trainkernel  training at 4096 envs with one RGB-D CNN through both ray kernels (#4, #5)
 #   breakdown    where an env step goes at 4096 and 16384 envs, 64x64 (#4)
-# Needs .whl/site.tgz (make_site_bundle.sh). Example, one 10-minute command:
+# A reproduction stage cut off by its limit can be sent again on the warm machine: it resumes
+# its runs, or evaluates the finished ones. Needs .whl/site.tgz (make_site_bundle.sh). Example, one 10-minute command:
 #   LIMIT=580 STAGES="kernel rgbd" bash scripts/device/queue_call.sh
 # Afterwards, here: unpack each $OUT/<stage>.tgz, then follow benchmark_call.sh's or
 # reproduce_call.sh's own note (the stage's folder is that script's $OUT).
@@ -39,6 +40,14 @@ run_stage() {
   echo "[$(( $(date +%s) - T0 ))s] $name done" | tee -a "$OUT/queue.txt"
 }
 
+# own_dirs NAME: runs_dev and res_dev as stage NAME left them, so that NAME run again on a warm
+# machine resumes its runs and evaluates finished ones; emptied when anything else wrote them
+# (the reproduction skips a run whose result it finds, and num_envs is not part of a result's setup).
+own_dirs() {
+  [ "$(cat runs_dev/.stage 2>/dev/null)" = "$1" ] || rm -rf runs_dev res_dev
+  mkdir -p runs_dev && echo "$1" > runs_dev/.stage
+}
+
 for stage in $STAGES; do   # a misspelt stage stops the command before anything runs
   case $stage in kernel|rgbd|rgbd4096|trainkernel|breakdown) ;;
     *) echo "unknown stage '$stage' (kernel, rgbd, rgbd4096, trainkernel, breakdown)" >&2; exit 2 ;;
@@ -52,11 +61,11 @@ for stage in $STAGES; do
         ENV_ARGS="--num-envs 16384 4096 --resolutions 64 --physics planar --ray-kernels xla pallas --no-peers --steps 20 --repeats 2" \
         bash "$here/benchmark_call.sh" ;;
     rgbd)
-      rm -rf res_dev runs_dev
+      own_dirs rgbd
       run_stage rgbd 300 420 ROOM=kitchen METHODS="baseline referencing" SEEDS=1 EXPORT=0 \
         EXTRA="-- --image-encoder rgbd" bash "$here/reproduce_call.sh" ;;
     rgbd4096)
-      rm -rf res_dev runs_dev
+      own_dirs rgbd4096
       run_stage rgbd4096 220 300 ROOM=kitchen METHODS=referencing SEEDS=1 EXPORT=0 \
         EXTRA="--eval-batch-size 1024 -- --image-encoder rgbd --num-envs 4096" bash "$here/reproduce_call.sh" ;;
     trainkernel)
