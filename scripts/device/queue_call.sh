@@ -12,7 +12,8 @@
 #   trainkernel  training at 4096 envs with one RGB-D CNN through both ray kernels (#4, #5)
 #   breakdown    where an env step goes at 4096 and 16384 envs, 64x64 (#4)
 # A reproduction stage cut off by its limit can be sent again on the warm machine: it resumes
-# its runs, or evaluates the finished ones. Needs .whl/site.tgz (make_site_bundle.sh). Example, one 10-minute command:
+# its runs, or evaluates the finished ones. Needs .whl/site.tgz (make_site_bundle.sh).
+# Example, one 10-minute command:
 #   LIMIT=580 STAGES="kernel rgbd" bash scripts/device/queue_call.sh
 # Afterwards, here: unpack each $OUT/<stage>.tgz, then follow benchmark_call.sh's or
 # reproduce_call.sh's own note (the stage's folder is that script's $OUT).
@@ -48,10 +49,9 @@ own_dirs() {
   mkdir -p runs_dev && echo "$1" > runs_dev/.stage
 }
 
+known=" kernel rgbd rgbd4096 trainkernel breakdown "
 for stage in $STAGES; do   # a misspelt stage stops the command before anything runs
-  case $stage in kernel|rgbd|rgbd4096|trainkernel|breakdown) ;;
-    *) echo "unknown stage '$stage' (kernel, rgbd, rgbd4096, trainkernel, breakdown)" >&2; exit 2 ;;
-  esac
+  [[ $known == *" $stage "* ]] || { echo "unknown stage '$stage' (one of:$known)" >&2; exit 2; }
 done
 for stage in $STAGES; do
   case $stage in
