@@ -27,7 +27,7 @@ from gesjax.scenes import ROOM_TYPES, SPLITS
 from gesjax.sim import METHODS, EnvConfig, GesThorEnv
 from gesjax.sim import methods as sim_methods
 from gesjax.sim.camera import MAX_RESOLUTION, MIN_RESOLUTION
-from gesjax.sim.config import PHYSICS
+from gesjax.sim.config import PHYSICS, RAY_KERNELS
 from gesjax.sim.recorded import load_recorded
 
 #: Where a run dir keeps its checkpoints (and an export its parameters).
@@ -86,6 +86,10 @@ class TrainConfig:
         "help": f"agent motion, one of {PHYSICS}: planar move-and-slide of the agent disk "
                 "(default: exact contacts, cheap), or MuJoCo MJX contact physics (the reference)"})
     compute_dtype: str = field(default="float32", metadata={"help": "float32 or bfloat16"})
+    ray_kernel: str = field(default="auto", metadata={
+        "help": f"how images find each pixel's nearest geom, one of {('auto', *RAY_KERNELS)}: the "
+                "same images either way; auto = the Pallas kernel on one GPU (about 2x the env "
+                "steps/s), the XLA caster elsewhere and over several devices"})
     image_encoder: str = field(default="separate", metadata={
         "help": f"one of {IMAGE_ENCODERS}: separate RGB and depth CNNs (the original's structure), "
                 "or one CNN over the 4 stacked RGB-D channels (about half the convolution work)"})
@@ -130,6 +134,7 @@ def validate(cfg: TrainConfig) -> None:
     choices = (("room_type", (*ROOM_TYPES, "all")), ("method", METHODS), ("physics", PHYSICS),
                ("gesture_encoder", GESTURE_ENCODERS), ("image_encoder", IMAGE_ENCODERS),
                ("cnn_impl", CNN_IMPLS), ("compute_dtype", tuple(COMPUTE_DTYPES)),
+               ("ray_kernel", ("auto", *RAY_KERNELS)),
                # an unknown split would fail only after the compile, leaving an empty run dir
                ("eval_split", SPLITS))
     for name, allowed in choices:
@@ -230,7 +235,18 @@ def env_config(cfg: TrainConfig, split: str = "train", num_envs: int | None = No
     return EnvConfig(room_type=cfg.room_type, split=split, method=cfg.method,
                      resolution=cfg.resolution, num_envs=num_envs or cfg.num_envs,
                      gesture_bank=cfg.gesture_bank, physics=cfg.physics,
-                     batch_methods=methods if len(methods) > 1 else None)
+                     batch_methods=methods if len(methods) > 1 else None,
+                     ray_kernel=env_ray_kernel(cfg))
+
+
+def env_ray_kernel(cfg: TrainConfig) -> str | None:
+    """``EnvConfig.ray_kernel`` of a run: the kernel --ray-kernel names; auto: the backend's
+    default on one device (None), the XLA caster over several (the Pallas kernel is one
+    custom call, which a program sharded by envs cannot split across devices)."""
+    if cfg.ray_kernel != "auto":
+        return cfg.ray_kernel
+    several = cfg.distributed or (cfg.num_devices or len(jax.devices())) > 1
+    return "xla" if several else None
 
 
 def policy_config(cfg: TrainConfig) -> PolicyConfig:

@@ -27,6 +27,7 @@ COMMITTED_RUN = README.parent / "checkpoints" / "kitchen" / "baseline"
     (["--physics", "bogus"], "--physics: unknown value 'bogus'"),
     (["--cnn-impl", "winograd"], "--cnn-impl: unknown value 'winograd'; expected one of"),
     (["--image-encoder", "resnet18"], "--image-encoder: unknown value 'resnet18'; expected one of"),
+    (["--ray-kernel", "cuda"], "--ray-kernel: unknown value 'cuda'; expected one of auto, xla, pallas"),
     (["--gesture-bank", "no/such/bank.npz"], "--gesture-bank: no such file"),
     (["--gesture-bank", str(README)], "--gesture-bank: .*README.md: not a gesture bank npz"),
     # The bank of rejective clips holds no pointing clip for referencing to show.

@@ -126,12 +126,13 @@ def test_candidate_counts_say_which_strips_overflow(env, full_cast):
 
 def test_default_fraction_culls_on_a_cpu_and_on_an_accelerator_only_at_224(monkeypatch):
     """EnvConfig.cull_fraction None: a CPU culls at every resolution; an accelerator only at
-    224x224 (1.24x there on an H100, 1.00-1.03x at 64x64): an env built on one at 64x64 gets
-    no culler, and one at 224x224 the budgets of fraction 0.35."""
+    224x224 (1.24x there on an H100, 1.00-1.03x at 64x64): an env built on one to cast with the
+    XLA caster at 64x64 gets no culler, and one at 224x224 the budgets of fraction 0.35."""
     assert [culling.default_fraction(r) for r in (32, 64, 224)] == [culling.CPU_CULL_FRACTION] * 3
     monkeypatch.setattr(jax, "default_backend", lambda: "gpu")
     assert [culling.default_fraction(r) for r in (32, 64, 128, 223)] == [0.0] * 4
     assert culling.default_fraction(224) == culling.ACCELERATOR_CULL_FRACTION == 0.35
-    assert GesThorEnv(EnvConfig(room_type="kitchen", resolution=64, num_envs=2)).batch_caster is None
-    at_224 = GesThorEnv(EnvConfig(room_type="kitchen", resolution=224, num_envs=2))
+    xla = dict(room_type="kitchen", num_envs=2, ray_kernel="xla")
+    assert GesThorEnv(EnvConfig(resolution=64, **xla)).batch_caster is None
+    at_224 = GesThorEnv(EnvConfig(resolution=224, **xla))
     assert at_224.batch_caster.budget == culling.StripCuller(at_224.caster, at_224.plan, 0.35).budget

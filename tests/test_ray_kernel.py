@@ -1,6 +1,8 @@
 """The Pallas ray kernel (gesjax.sim.ray_kernel, interpreted on the CPU) finds the XLA
 caster's nearest hits, and an env that casts with it observes the same images."""
 
+import dataclasses
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -59,6 +61,20 @@ def test_kernel_keys_match_the_xla_caster(env, states, tile, cull_tiles):
     assert len(shown) > 20 and 0.5 < hit.mean() <= 1.0
 
 
+def test_kernel_under_vmap_gives_each_batch_its_own_keys(env, states):
+    """Runs batched in one program (``--seeds``, ``--methods``) vmap the env, so the kernel
+    is vmapped over a leading axis of batches: each batch's keys are those it gets alone."""
+    geom, plan = jax.jit(jax.vmap(env._view))(states)
+    yaw = physics.heading_angle(states.heading)
+    args = (geom, states.xy[:, 0], states.xy[:, 1], yaw, plan)
+    kernel = BatchKernel(env.caster)
+    keys = jax.jit(lambda *a: kernel.batch_keys(*a[:4], RES, a[4]))
+    halves = jax.tree.map(lambda a: a.reshape(2, N // 2, *a.shape[1:]), args)
+    together = jax.jit(jax.vmap(lambda *a: kernel.batch_keys(*a[:4], RES, a[4])))(*halves)
+    alone = [keys(*jax.tree.map(lambda a: a[i], halves)) for i in range(2)]
+    np.testing.assert_array_equal(np.asarray(together), np.stack(alone))
+
+
 def test_env_with_the_kernel_steps_and_observes_the_same_images(env, states):
     """batch_step through the kernel, on the last step of every episode: the final images
     (the finished envs' group) and the fresh episodes' images are those that the XLA caster
@@ -99,3 +115,36 @@ def test_which_kernel_an_env_config_gets(monkeypatch):
     monkeypatch.setattr(ray_kernel, "default_kernel", lambda: "pallas")
     assert ray_kernel.kernel_of(None, 0.35) == "xla"
     assert ray_kernel.kernel_of(None, None) == ray_kernel.kernel_of(None, 0.0) == "pallas"
+
+
+def test_a_gpu_env_casts_through_the_kernel_and_a_cpu_env_through_xla(monkeypatch):
+    """The default kernel is the one measured faster on the backend: "xla" on this CPU (the
+    kernel would run interpreted), "pallas" on a GPU at every resolution, 224x224 included
+    (the kernel beat the culled XLA caster there too)."""
+    from gesjax.sim import ray_kernel
+
+    assert ray_kernel.default_kernel() == "xla"
+    on_cpu = GesThorEnv(EnvConfig(room_type="kitchen", resolution=64, num_envs=2))
+    assert not isinstance(on_cpu.batch_caster, BatchKernel)
+    monkeypatch.setattr(jax, "default_backend", lambda: "gpu")
+    assert ray_kernel.default_kernel() == "pallas"
+    for res in (64, 224):
+        env = GesThorEnv(EnvConfig(room_type="kitchen", resolution=res, num_envs=2))
+        assert isinstance(env.batch_caster, BatchKernel)
+
+
+def test_a_run_casts_through_the_kernel_only_on_one_device(monkeypatch):
+    """--ray-kernel auto leaves the env its backend's default on one device and asks for the
+    XLA caster over several devices or hosts (a program sharded by envs cannot split the
+    kernel's custom call); a named kernel is passed on as it is."""
+    from gesjax.experiment import TrainConfig, env_config, resolve_defaults
+
+    run = resolve_defaults(TrainConfig(room_type="kitchen"))
+    assert env_config(run).ray_kernel is None
+    assert env_config(dataclasses.replace(run, num_devices=2)).ray_kernel == "xla"
+    assert env_config(dataclasses.replace(run, distributed=True)).ray_kernel == "xla"
+    monkeypatch.setattr(jax, "devices", lambda: [None] * 4)     # four local devices, all used
+    assert env_config(run).ray_kernel == "xla"
+    for kernel in ("xla", "pallas"):
+        named = dataclasses.replace(run, ray_kernel=kernel, num_devices=2)
+        assert env_config(named).ray_kernel == kernel

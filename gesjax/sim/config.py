@@ -75,7 +75,7 @@ class EnvConfig:
     each tile of an image held on the chip while it loops over the image's geoms:
     ``gesjax.sim.ray_kernel``; interpreted, so slow, off a GPU; no strip culling). None: "xla"
     if ``cull_fraction`` asks for culling, else the fastest measured on the backend
-    (``ray_kernel.default_kernel``). Images are the same either way."""
+    (``ray_kernel.default_kernel``: "pallas" on a GPU). Images are the same either way."""
     stop_capacity: int = 0
     """batch_step runs the success test for at most this many stopping envs at once (all of
     them when more stop together); 0: 30% of num_envs, at least 1 (random actions stop 25%)."""

@@ -32,10 +32,18 @@ DEFAULT_WARPS = 4
 _ROW = 16
 
 
+#: Whole env steps/s through the kernel against the XLA caster (``benchmarks/env_throughput.py
+#: --ray-kernels xla pallas``, H200, session 38): 2.30x at 16384 envs 64x64 (1.94M against
+#: 842k), 2.09x at 4096 (1.41M against 674k), 1.48x at 32x32 and 2.30x at 128x128 (4096 envs);
+#: 227,613 at 224x224 unculled, against 101k for the culled XLA caster on an H100. Off a GPU the
+#: kernel only runs in Pallas's interpreter.
+KERNEL_BACKENDS = ("gpu",)
+
+
 def default_kernel() -> str:
-    """``EnvConfig.ray_kernel`` None: "xla" on every backend until the kernel is measured
-    faster on one (``benchmarks/env_throughput.py --ray-kernels xla pallas``)."""
-    return "xla"
+    """``EnvConfig.ray_kernel`` None: "pallas" on a GPU (faster at every measured batch and
+    resolution), "xla" elsewhere."""
+    return "pallas" if jax.default_backend() in KERNEL_BACKENDS else "xla"
 
 
 def kernel_of(ray_kernel: str | None, cull_fraction: float | None) -> str:
