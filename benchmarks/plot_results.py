@@ -63,16 +63,22 @@ def plot_h100() -> Path:
 
 
 def plot_h200() -> Path:
-    """The H200's env at 64x64 (session 6 and session 32) and end-to-end training with two CNNs
-    or one RGB-D CNN (session 32)."""
+    """The H200's env at 64x64 (sessions 6 and 32 through the XLA caster, session 38 through
+    the Pallas ray kernel) and end-to-end training with two CNNs or one RGB-D CNN (session 32;
+    session 38 through the kernel)."""
     fig, ax = plt.subplots(figsize=(7.5, 4.8))
-    sessions = (("h200/env_throughput_cull.json", "o--", "session 6"),
-                ("h200/env_throughput_posing.json", "o-", "session 32"))
-    for name, style, label in sessions:
-        rows = sorted((r for r in _load(name)["gesjax"] if r["resolution"] == 64 and not r["cull_fraction"]),
-                      key=lambda r: r["num_envs"])
+    sessions = (("h200/env_throughput_cull.json", "o--", None, "session 6"),
+                ("h200/env_throughput_posing.json", "o-", None, "session 32"),
+                ("h200/env_throughput_ray_kernel.json", "^-", "pallas", "Pallas ray kernel, session 38"))
+    for name, style, kernel, label in sessions:
+        rows = sorted((r for r in _load(name)["gesjax"] if r["resolution"] == 64 and not r["cull_fraction"]
+                       and r.get("ray_kernel") == kernel), key=lambda r: r["num_envs"])
         ax.plot([r["num_envs"] for r in rows], [r["steps_per_s"] for r in rows], style, color="tab:blue",
                 label=f"gesjax env, 64x64 RGB-D, planar physics ({label})")
+    through_kernel = [r for r in _load("h200/train_throughput_ray_kernel.json")["rows"]
+                      if r["ray_kernel"] == "pallas"]
+    ax.plot([r["num_envs"] for r in through_kernel], [r["sps_median"] for r in through_kernel], "*",
+            ms=11, color="tab:green", label="PPO training, one RGB-D CNN, Pallas ray kernel (session 38)")
     training = (_load("h200/train_throughput_image_encoder_2048.json")["rows"]
                 + _load("h200/train_throughput_rgbd_4096.json")["rows"]
                 + _load("h200/train_throughput_separate_4096.json")["rows"])

@@ -4,7 +4,17 @@
 # A stage runs only if its minimum fits what is left of LIMIT, gets at most its own limit, and
 # comes back as $OUT/<stage>.tgz (its results and stamped log; a reproduction's compilation
 # cache is dropped, so that all stages stay inside the 8 files that may come back).
-# STAGES (default "kernel rgbd") picks and orders them:
+# STAGES (default "mb4096 rgbd2") picks and orders them. Still open after session 38:
+#   mb4096       the kitchen's referencing, seed 1, one RGB-D CNN at 4096 envs with 16 minibatches
+#                (4x the gradient steps of rgbd4096 for the same data; #5)
+#   rgbd2        the kitchen's baseline and referencing, seed 2, one RGB-D CNN: the two runs
+#                batched in one program through the Pallas kernel, the GPU default (#5)
+#   kernel224    the env at 224x224, 4096 envs: the culled XLA caster against the kernel (#4)
+#   peers        the env at 4096 envs, 64x64, through the default kernel, beside its peers
+#                (vmapped mjx.ray, the classic CPU MuJoCo loop; #4)
+#   trainscale   training through the default kernel at 4096 envs, separate CNNs (the
+#                original's structure) against one RGB-D CNN (#5)
+# Measured in session 38 (benchmarks/README.md), kept to repeat on another card:
 #   kernel       the Pallas ray kernel against the XLA caster's keys at 16384 envs, 64x64
 #                (tiles 32 and 16), then the env through both kernels at 16384 and 4096 envs (#4)
 #   rgbd         the kitchen's baseline and referencing, seed 1, one RGB-D CNN (#5)
@@ -14,12 +24,12 @@
 # A reproduction stage cut off by its limit can be sent again on the warm machine: it resumes
 # its runs, or evaluates the finished ones. Needs .whl/site.tgz (make_site_bundle.sh).
 # Example, one 10-minute command:
-#   LIMIT=580 STAGES="kernel rgbd" bash scripts/device/queue_call.sh
+#   LIMIT=580 STAGES="mb4096 rgbd2" bash scripts/device/queue_call.sh
 # Afterwards, here: unpack each $OUT/<stage>.tgz, then follow benchmark_call.sh's or
 # reproduce_call.sh's own note (the stage's folder is that script's $OUT).
 set -u -o pipefail
 T0=$(date +%s)
-: "${OUT:=device_out}" "${LIMIT:=580}" "${STAGES:=kernel rgbd}"
+: "${OUT:=device_out}" "${LIMIT:=580}" "${STAGES:=mb4096 rgbd2}"
 here=$(dirname "$0")
 mkdir -p "$OUT"
 left() { echo $((LIMIT - 10 - $(date +%s) + T0)); }
@@ -49,12 +59,33 @@ own_dirs() {
   mkdir -p runs_dev && echo "$1" > runs_dev/.stage
 }
 
-known=" kernel rgbd rgbd4096 trainkernel breakdown "
+known=" mb4096 rgbd2 kernel224 peers trainscale kernel rgbd rgbd4096 trainkernel breakdown "
 for stage in $STAGES; do   # a misspelt stage stops the command before anything runs
   [[ $known == *" $stage "* ]] || { echo "unknown stage '$stage' (one of:$known)" >&2; exit 2; }
 done
 for stage in $STAGES; do
   case $stage in
+    mb4096)
+      own_dirs mb4096
+      run_stage mb4096 240 330 ROOM=kitchen METHODS=referencing SEEDS=1 EXPORT=0 \
+        EXTRA="--eval-batch-size 1024 -- --image-encoder rgbd --num-envs 4096 --num-minibatches 16" \
+        bash "$here/reproduce_call.sh" ;;
+    rgbd2)
+      own_dirs rgbd2
+      run_stage rgbd2 300 420 ROOM=kitchen METHODS="baseline referencing" SEEDS=2 EXPORT=0 \
+        EXTRA="-- --image-encoder rgbd" bash "$here/reproduce_call.sh" ;;
+    kernel224)
+      run_stage kernel224 120 200 TRAIN_ARGS=skip \
+        ENV_ARGS="--num-envs 4096 --resolutions 224 --physics planar --ray-kernels xla pallas --cull-fractions 0.35 --no-peers --steps 10 --repeats 2" \
+        bash "$here/benchmark_call.sh" ;;
+    peers)
+      run_stage peers 200 330 TRAIN_ARGS=skip \
+        ENV_ARGS="--num-envs 4096 --resolutions 64 --physics planar --peer-envs 1024 --peer-resolutions 64 --steps 20 --repeats 2" \
+        bash "$here/benchmark_call.sh" ;;
+    trainscale)
+      run_stage trainscale 250 400 ENV_ARGS=skip \
+        TRAIN_ARGS="--num-envs 4096 --cnn-impl space_to_depth --image-encoder separate rgbd --chunks 2" \
+        bash "$here/benchmark_call.sh" ;;
     kernel)
       run_stage kernel 130 230 TRAIN_ARGS=skip \
         KERNEL_ARGS="--num-envs 16384 --resolutions 64 --tiles 32 16 --warps 4 --cull-tiles 1 --repeats 3" \
