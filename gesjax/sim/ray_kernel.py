@@ -35,8 +35,8 @@ _ROW = 16
 #: Whole env steps/s through the kernel against the XLA caster (``benchmarks/env_throughput.py
 #: --ray-kernels xla pallas``, H200, session 38): 2.30x at 16384 envs 64x64 (1.94M against
 #: 842k), 2.09x at 4096 (1.41M against 674k), 1.48x at 32x32 and 2.30x at 128x128 (4096 envs);
-#: 227,613 at 224x224 unculled, against 101k for the culled XLA caster on an H100. Off a GPU the
-#: kernel only runs in Pallas's interpreter.
+#: 227,613 at 224x224 unculled; on an H100 at 224x224, 2.26x the culled XLA caster (223.5k
+#: against 98.7k). Off a GPU the kernel only runs in Pallas's interpreter.
 KERNEL_BACKENDS = ("gpu",)
 
 

@@ -9,12 +9,12 @@
 #                (4x the gradient steps of rgbd4096 for the same data; #5)
 #   rgbd2        the kitchen's baseline and referencing, seed 2, one RGB-D CNN: the two runs
 #                batched in one program through the Pallas kernel, the GPU default (#5)
-#   kernel224    the env at 224x224, 4096 envs: the culled XLA caster against the kernel (#4)
 #   peers        the env at 4096 envs, 64x64, through the default kernel, beside its peers
 #                (vmapped mjx.ray, the classic CPU MuJoCo loop; #4)
 #   trainscale   training through the default kernel at 4096 envs, separate CNNs (the
 #                original's structure) against one RGB-D CNN (#5)
-# Measured in session 38 (benchmarks/README.md), kept to repeat on another card:
+# Measured in session 38 (benchmarks/README.md; kernel224 on an H100), kept to repeat on another card:
+#   kernel224    the env at 224x224, 4096 envs: the culled XLA caster against the kernel (#4)
 #   kernel       the Pallas ray kernel against the XLA caster's keys at 16384 envs, 64x64
 #                (tiles 32 and 16), then the env through both kernels at 16384 and 4096 envs (#4)
 #   rgbd         the kitchen's baseline and referencing, seed 1, one RGB-D CNN (#5)
