@@ -33,8 +33,9 @@ CULL_MARGIN = 1e-3   # metres added to every bounding radius (rounding of the py
 
 
 def default_fraction(resolution: int) -> float:
-    """``EnvConfig.cull_fraction`` None at this image resolution: culling on a CPU; on an
-    accelerator only at the resolutions where it was measured to pay."""
+    """``EnvConfig.cull_fraction`` None at this image resolution, for the XLA caster (the Pallas
+    kernel, a GPU's default, never strip-culls): culling on a CPU; on an accelerator only at
+    the resolutions where it was measured to pay."""
     if jax.default_backend() == "cpu":
         return CPU_CULL_FRACTION
     return ACCELERATOR_CULL_FRACTION if resolution >= ACCELERATOR_CULL_RESOLUTION else 0.0
