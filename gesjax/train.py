@@ -25,13 +25,13 @@ import jax
 
 from gesjax.evaluation import split_evaluator
 from gesjax.experiment import (CHECKPOINT_DIR, CHECKPOINT_NAME, TrainConfig, build_trainer, check_one_device,
-                               config_from_dict, device_mesh, enable_compilation_cache, parse_methods,
+                               config_from_dict, device_mesh, enable_compilation_cache, env_ray_kernel, parse_methods,
                                parse_seeds, resolve_defaults, run_config_record, stopped_before_first_checkpoint,
                                validate)
 from gesjax.ppo.seeds import SeedBatch
 from gesjax.ppo.trainer import NonFiniteLossError
 from gesjax.report import table2, to_markdown
-from gesjax.sim import METHODS
+from gesjax.sim import METHODS, ray_kernel
 from gesjax.runs import (MetricsLog, format_duration, make_output_dir, method_slug, read_config, run_name,
                          write_json_atomic)
 
@@ -255,6 +255,13 @@ def write_final_eval(run: Run, summary: dict) -> None:
           f"({avg['1']['episodes']} episodes) -> {run_dir / 'eval'}")
 
 
+def where(cfg: TrainConfig) -> str:
+    """The head of the first line: backend, devices and the ray kernel that casts the images."""
+    kernel = ray_kernel.kernel_of(env_ray_kernel(cfg), None)
+    return (f"gesjax.train on {jax.default_backend()} ({jax.device_count()} device(s), "
+            f"images by the {kernel} ray kernel)")
+
+
 def main(argv=None) -> int:
     cfg = parse_args(argv)
     enable_compilation_cache()
@@ -268,8 +275,7 @@ def main(argv=None) -> int:
     if batched:
         runs, resuming = prepare_seed_runs(cfg)
         dirs = ", ".join(str(r.dir) for r in runs)
-        print(f"gesjax.train on {jax.default_backend()} ({jax.device_count()} device(s)); "
-              f"{len(runs)} runs batched in one jit; run dirs {dirs}")
+        print(f"{where(runs[0].cfg)}; {len(runs)} runs batched in one jit; run dirs {dirs}")
         print(json.dumps({**dataclasses.asdict(runs[0].cfg), "method": [r.cfg.method for r in runs],
                           "seed": [r.cfg.seed for r in runs],
                           "run_dir": [str(r.dir) for r in runs]}, indent=2))
@@ -277,7 +283,7 @@ def main(argv=None) -> int:
     else:
         cfg_one, run_dir, resuming = prepare_run_dir(cfg)
         runs = [Run(cfg_one, run_dir)]
-        print(f"gesjax.train on {jax.default_backend()} ({jax.device_count()} device(s)); run dir {run_dir}")
+        print(f"{where(cfg_one)}; run dir {run_dir}")
         print(json.dumps(dataclasses.asdict(cfg_one), indent=2))
         _, policy, trainer = build_trainer(cfg_one, mesh=device_mesh(cfg_one))
         engine = OneSeed(trainer, cfg_one.seed)
