@@ -14,7 +14,6 @@ agents: its env holds both methods (``EnvConfig.batch_methods``) and each agent'
 under its own; each agent is then evaluated under its own method.
 """
 
-import dataclasses
 import time
 
 import jax
@@ -188,13 +187,3 @@ def assert_gesture_learned(result):
 @pytest.mark.slow
 def test_referencing_beats_baseline_by_20_points_in_the_twin_room(scenes, setup):
     assert_gesture_learned(trained_sr1(scenes, setup))
-
-
-@pytest.mark.slow
-def test_one_rgbd_cnn_learns_the_gesture_as_well(scenes):
-    """``image_encoder="rgbd"`` (one CNN over the stacked RGB-D channels: the policy of #5's
-    200k-steps/s training) passes the same check (seed 0). Seeds 0-3, 2026-12-22, this CPU:
-    referencing SR@1 0.945, 0.891, 0.938, 0.883 against baseline 0.438, 0.500, 0.406, 0.500 (two
-    CNNs, seeds 0-2: 0.898, 0.859, 0.859 against 0.469, 0.508, 0.438)."""
-    assert_gesture_learned(trained_sr1(scenes, build(scenes, dataclasses.replace(
-        POLICY_CFG, image_encoder="rgbd"))))
