@@ -68,10 +68,10 @@ def test_kernel_under_vmap_gives_each_batch_its_own_keys(env, states):
     yaw = physics.heading_angle(states.heading)
     args = (geom, states.xy[:, 0], states.xy[:, 1], yaw, plan)
     kernel = BatchKernel(env.caster)
-    keys = jax.jit(lambda *a: kernel.batch_keys(*a[:4], RES, a[4]))
+    cast = lambda *a: kernel.batch_keys(*a[:4], RES, a[4])   # noqa: E731
     halves = jax.tree.map(lambda a: a.reshape(2, N // 2, *a.shape[1:]), args)
-    together = jax.jit(jax.vmap(lambda *a: kernel.batch_keys(*a[:4], RES, a[4])))(*halves)
-    alone = [keys(*jax.tree.map(lambda a: a[i], halves)) for i in range(2)]
+    together = jax.jit(jax.vmap(cast))(*halves)
+    alone = [jax.jit(cast)(*jax.tree.map(lambda a: a[i], halves)) for i in range(2)]
     np.testing.assert_array_equal(np.asarray(together), np.stack(alone))
 
 

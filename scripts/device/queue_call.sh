@@ -65,14 +65,16 @@ for stage in $STAGES; do   # a misspelt stage stops the command before anything 
 done
 for stage in $STAGES; do
   case $stage in
-    mb4096)
-      own_dirs mb4096
-      run_stage mb4096 240 330 ROOM=kitchen METHODS=referencing SEEDS=1 EXPORT=0 \
-        EXTRA="--eval-batch-size 1024 -- --image-encoder rgbd --num-envs 4096 --num-minibatches 16" \
+    rgbd4096|mb4096)   # the same run; mb4096 with 4x the minibatches
+      own_dirs "$stage"
+      minibatches=""; [ "$stage" = mb4096 ] && minibatches="--num-minibatches 16"
+      run_stage "$stage" 240 330 ROOM=kitchen METHODS=referencing SEEDS=1 EXPORT=0 \
+        EXTRA="--eval-batch-size 1024 -- --image-encoder rgbd --num-envs 4096 $minibatches" \
         bash "$here/reproduce_call.sh" ;;
-    rgbd2)
-      own_dirs rgbd2
-      run_stage rgbd2 300 420 ROOM=kitchen METHODS="baseline referencing" SEEDS=2 EXPORT=0 \
+    rgbd|rgbd2)        # seed 1, or seed 2
+      own_dirs "$stage"
+      seed=${stage#rgbd}
+      run_stage "$stage" 300 420 ROOM=kitchen METHODS="baseline referencing" SEEDS="${seed:-1}" EXPORT=0 \
         EXTRA="-- --image-encoder rgbd" bash "$here/reproduce_call.sh" ;;
     kernel224)
       run_stage kernel224 120 200 TRAIN_ARGS=skip \
@@ -91,14 +93,6 @@ for stage in $STAGES; do
         KERNEL_ARGS="--num-envs 16384 --resolutions 64 --tiles 32 16 --warps 4 --cull-tiles 1 --repeats 3" \
         ENV_ARGS="--num-envs 16384 4096 --resolutions 64 --physics planar --ray-kernels xla pallas --no-peers --steps 20 --repeats 2" \
         bash "$here/benchmark_call.sh" ;;
-    rgbd)
-      own_dirs rgbd
-      run_stage rgbd 300 420 ROOM=kitchen METHODS="baseline referencing" SEEDS=1 EXPORT=0 \
-        EXTRA="-- --image-encoder rgbd" bash "$here/reproduce_call.sh" ;;
-    rgbd4096)
-      own_dirs rgbd4096
-      run_stage rgbd4096 220 300 ROOM=kitchen METHODS=referencing SEEDS=1 EXPORT=0 \
-        EXTRA="--eval-batch-size 1024 -- --image-encoder rgbd --num-envs 4096" bash "$here/reproduce_call.sh" ;;
     trainkernel)
       run_stage trainkernel 300 400 ENV_ARGS=skip \
         TRAIN_ARGS="--num-envs 4096 --cnn-impl space_to_depth --image-encoder rgbd --ray-kernel xla pallas --chunks 2" \
