@@ -19,6 +19,7 @@ from pathlib import Path
 
 import jax
 
+from gesjax.errors import UserError
 from train_throughput import build, device_name
 
 RESULTS = Path(__file__).resolve().parent / "results"
@@ -95,7 +96,7 @@ def main(argv=None) -> None:
         before = json.loads(args.compare.read_text())["rows"][-1]
         settings = ("method", "num_envs", "resolution", "num_steps", "gru_size")
         if any(before[k] != row[k] for k in settings):
-            raise SystemExit(f"--compare {args.compare}: its settings differ from this run's ({settings})")
+            raise UserError(f"--compare {args.compare}: its settings differ from this run's ({settings})")
         rows = [before, row]
     device = device_name()
     out = args.out or RESULTS / results_dir(device) / f"train_program_size_{args.method}"

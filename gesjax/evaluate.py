@@ -20,6 +20,8 @@ from pathlib import Path
 
 from gesjax.analysis.loading import EXPORT_NAME, RunLoadError, checkpoint_of, read_params
 from gesjax import episode_records
+from gesjax import errors
+from gesjax.errors import UserError
 from gesjax.evaluation import SplitsEvaluator, check_episode_flags
 from gesjax.experiment import (CHECKPOINT_DIR, CHECKPOINT_NAME, config_from_dict, enable_compilation_cache,
                                policy_config, run_config_record)
@@ -31,7 +33,7 @@ from gesjax.scenes import SPLITS
 
 
 def parse_args(argv=None) -> argparse.Namespace:
-    p = argparse.ArgumentParser(prog="python -m gesjax.evaluate", description=__doc__.split("\n\n")[0])
+    p = errors.ArgumentParser(prog="python -m gesjax.evaluate", description=__doc__.split("\n\n")[0])
     src = p.add_mutually_exclusive_group(required=True)
     src.add_argument("--run-dir", help="a run directory of python -m gesjax.train (or an export of "
                      "python -m gesjax.analysis export), or several (comma-separated) of one config "
@@ -56,25 +58,25 @@ def resolve_source(args) -> list[tuple[Path, Path]]:
     if args.checkpoint:
         ckpt = Path(args.checkpoint)
         if not ckpt.is_file():
-            raise SystemExit(f"--checkpoint {ckpt}: no such file")
+            raise UserError(f"--checkpoint {ckpt}: no such file")
         run_dir = ckpt.parent.parent
         if ckpt.parent.name != CHECKPOINT_DIR or not (run_dir / "config.json").is_file():
-            raise SystemExit(f"--checkpoint {ckpt}: not inside a run directory's checkpoints/ "
+            raise UserError(f"--checkpoint {ckpt}: not inside a run directory's checkpoints/ "
                              f"(no {run_dir / 'config.json'} beside it)")
         return [(run_dir, ckpt)]
     sources = []
     for text in [t.strip() for t in args.run_dir.split(",") if t.strip()]:
         run_dir = Path(text)
         if not run_dir.is_dir():
-            raise SystemExit(f"--run-dir {run_dir}: no such directory")
+            raise UserError(f"--run-dir {run_dir}: no such directory")
         try:
             ckpt = checkpoint_of(run_dir)
         except RunLoadError:
-            raise SystemExit(f"--run-dir {run_dir}: no checkpoint at {run_dir / CHECKPOINT_NAME} "
+            raise UserError(f"--run-dir {run_dir}: no checkpoint at {run_dir / CHECKPOINT_NAME} "
                              f"(has the run saved one yet?) and no export at {run_dir / EXPORT_NAME}") from None
         sources.append((run_dir, ckpt))
     if not sources:
-        raise SystemExit("--run-dir: no run directory given")
+        raise UserError("--run-dir: no run directory given")
     return sources
 
 
@@ -86,7 +88,7 @@ def load_runs(sources):
         try:
             configs.append(config_from_dict(read_config(run_dir)))
         except (FileNotFoundError, ValueError) as e:
-            raise SystemExit(f"{ckpt}: {e}")
+            raise UserError(f"{ckpt}: {e}")
     shared = lambda cfg: {k: v for k, v in run_config_record(cfg).items() if k != "method"}
     first = shared(configs[0])
     for (run_dir, _), cfg in zip(sources[1:], configs[1:]):
@@ -94,7 +96,7 @@ def load_runs(sources):
             other = shared(cfg)
             diff = {k: (first.get(k), other.get(k)) for k in set(first) | set(other)
                     if first.get(k) != other.get(k)}
-            raise SystemExit(f"--run-dir {run_dir}: its config differs from {sources[0][0]}'s "
+            raise UserError(f"--run-dir {run_dir}: its config differs from {sources[0][0]}'s "
                              f"{diff}; evaluate runs of one config together (seeds and methods may differ)")
     policy = make_policy(policy_config(configs[0]))
     params = []
@@ -102,7 +104,7 @@ def load_runs(sources):
         try:  # validates the run's own config and every array
             params.append(read_params(ckpt, cfg, policy))
         except CheckpointError as e:
-            raise SystemExit(f"cannot evaluate: {e}")
+            raise UserError(f"cannot evaluate: {e}")
     return configs, policy, params
 
 
@@ -110,7 +112,7 @@ def splits_of(text: str) -> list[str]:
     splits = [s.strip() for s in text.split(",") if s.strip()]
     bad = [s for s in splits if s not in SPLITS]
     if bad or not splits:
-        raise SystemExit(f"--split: unknown split(s) {bad or text!r}; expected some of {', '.join(SPLITS)}")
+        raise UserError(f"--split: unknown split(s) {bad or text!r}; expected some of {', '.join(SPLITS)}")
     return splits
 
 
@@ -119,12 +121,12 @@ def main(argv=None) -> int:
     splits = splits_of(args.split)
     limits = [s.strip() for s in args.max_stops.split(",")]
     if any(lim not in STOP_LIMITS for lim in limits):
-        raise SystemExit(f"--max-stops: expected some of {','.join(STOP_LIMITS)}, got {args.max_stops!r}")
+        raise UserError(f"--max-stops: expected some of {','.join(STOP_LIMITS)}, got {args.max_stops!r}")
     check_episode_flags(args.episodes_per_scene, args.batch_size)
     sources = resolve_source(args)
     enable_compilation_cache()
     if args.out and len(sources) > 1:
-        raise SystemExit("--out takes one run; with several --run-dir each run writes RUN_DIR/eval "
+        raise UserError("--out takes one run; with several --run-dir each run writes RUN_DIR/eval "
                          "(or use --out-root)")
     configs, policy, all_params = load_runs(sources)
     outs = output_dirs(args, [run_dir for run_dir, _ in sources])
@@ -179,4 +181,4 @@ def write_tables(out: Path, summaries: dict, records: dict, splits, limits, cfg,
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(errors.run(main))

@@ -15,6 +15,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from gesjax.errors import UserError
 from gesjax.experiment import TrainConfig, env_config
 from gesjax.report import summarize
 from gesjax.gestures.personas import split_indices
@@ -116,9 +117,9 @@ def check_episode_flags(episodes_per_scene: int, batch_size: int) -> None:
     """One-line command-line errors for an evaluation's --episodes-per-scene and --batch-size
     (``gesjax.evaluate`` and ``gesjax.analysis``), before anything is loaded or compiled."""
     if episodes_per_scene < 1:
-        raise SystemExit("--episodes-per-scene must be >= 1")
+        raise UserError("--episodes-per-scene must be >= 1")
     if batch_size < 1:
-        raise SystemExit(f"--batch-size must be >= 1 (episodes run side by side), got {batch_size}")
+        raise UserError(f"--batch-size must be >= 1 (episodes run side by side), got {batch_size}")
 
 
 class EpisodeEvaluator:

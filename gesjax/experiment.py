@@ -18,6 +18,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from gesjax.errors import UserError
 from gesjax.nn.policy import CNN_IMPLS, GESTURE_ENCODERS, IMAGE_ENCODERS, PolicyConfig, make_policy
 from gesjax.nn.precision import COMPUTE_DTYPES
 from gesjax.ppo import PPOConfig, make_trainer
@@ -140,23 +141,23 @@ def validate(cfg: TrainConfig) -> None:
     for name, allowed in choices:
         value = getattr(cfg, name)
         if value not in allowed:
-            raise SystemExit(f"--{name.replace('_', '-')}: unknown value {value!r}; "
+            raise UserError(f"--{name.replace('_', '-')}: unknown value {value!r}; "
                              f"expected one of {', '.join(allowed)}")
     if not MIN_RESOLUTION <= cfg.resolution <= MAX_RESOLUTION:
-        raise SystemExit(f"--resolution must lie in [{MIN_RESOLUTION}, {MAX_RESOLUTION}], got {cfg.resolution}")
+        raise UserError(f"--resolution must lie in [{MIN_RESOLUTION}, {MAX_RESOLUTION}], got {cfg.resolution}")
     for name in ("total_steps", "num_envs", "num_steps", "num_epochs", "num_minibatches",
                  "updates_per_chunk", "checkpoint_every", "gru_size"):
         if getattr(cfg, name) < 1:
-            raise SystemExit(f"--{name.replace('_', '-')} must be >= 1, got {getattr(cfg, name)}")
+            raise UserError(f"--{name.replace('_', '-')} must be >= 1, got {getattr(cfg, name)}")
     if not (math.isfinite(cfg.lr) and cfg.lr > 0):
-        raise SystemExit(f"--lr must be a finite number > 0, got {cfg.lr}")
+        raise UserError(f"--lr must be a finite number > 0, got {cfg.lr}")
     if cfg.num_devices < 0:
-        raise SystemExit(f"--num-devices must be >= 0 (0: all local devices), got {cfg.num_devices}")
+        raise UserError(f"--num-devices must be >= 0 (0: all local devices), got {cfg.num_devices}")
     if cfg.num_envs % cfg.num_minibatches:
-        raise SystemExit(f"--num-envs ({cfg.num_envs}) must be divisible by --num-minibatches "
+        raise UserError(f"--num-envs ({cfg.num_envs}) must be divisible by --num-minibatches "
                          f"({cfg.num_minibatches})")
     if cfg.eval_every < 0 or cfg.eval_episodes_per_scene < 0 or cfg.max_chunks < 0:
-        raise SystemExit("--eval-every, --eval-episodes-per-scene and --max-chunks must be >= 0")
+        raise UserError("--eval-every, --eval-episodes-per-scene and --max-chunks must be >= 0")
     if cfg.seeds:
         parse_seeds(cfg.seeds)
     check_gesture_bank(cfg, carried_methods(cfg, parse_methods(cfg.methods) if cfg.methods else None))
@@ -169,19 +170,19 @@ def check_gesture_bank(cfg: TrainConfig, methods: tuple[str, ...]) -> None:
     if cfg.gesture_bank is None:
         return
     if not Path(cfg.gesture_bank).is_file():
-        raise SystemExit(f"--gesture-bank: no such file {cfg.gesture_bank}")
+        raise UserError(f"--gesture-bank: no such file {cfg.gesture_bank}")
     kinds = sim_methods.kinds_shown([METHODS.index(m) for m in methods])
     try:
         load_recorded(cfg.gesture_bank, sim_methods.POINTING in kinds, sim_methods.REJECTIVE in kinds)
     except ValueError as e:  # GestureFormatError included
-        raise SystemExit(f"--gesture-bank: {e}") from None
+        raise UserError(f"--gesture-bank: {e}") from None
 
 
 def check_one_device(cfg: TrainConfig) -> None:
     """--seeds / --methods batch every run on one device: no --num-devices > 1, no --distributed."""
     if (cfg.seeds or cfg.methods) and (cfg.num_devices > 1 or cfg.distributed):
         flag = "--seeds" if cfg.seeds else "--methods"
-        raise SystemExit(f"{flag} trains every run on one device: it cannot be combined with "
+        raise UserError(f"{flag} trains every run on one device: it cannot be combined with "
                          "--num-devices > 1 or --distributed; train the runs one at a time instead")
 
 
@@ -190,10 +191,10 @@ def parse_methods(text: str, flag: str = "--methods") -> list[str]:
     names = [p.strip() for p in text.split(",")]
     unknown = [n for n in names if n not in METHODS]
     if unknown:
-        raise SystemExit(f"{flag}: unknown method(s) {unknown}; expected some of {', '.join(METHODS)}")
+        raise UserError(f"{flag}: unknown method(s) {unknown}; expected some of {', '.join(METHODS)}")
     repeated = sorted({n for n in names if names.count(n) > 1})
     if repeated:
-        raise SystemExit(f"{flag}: duplicate method(s) {repeated}")
+        raise UserError(f"{flag}: duplicate method(s) {repeated}")
     return names
 
 
@@ -207,7 +208,7 @@ def carried_methods(cfg: TrainConfig, methods=None) -> tuple[str, ...]:
     wider = parse_methods(cfg.env_methods, flag="--env-methods")
     missing = [m for m in methods if m not in wider]
     if missing:
-        raise SystemExit(f"--env-methods {cfg.env_methods}: lacks {', '.join(missing)}, "
+        raise UserError(f"--env-methods {cfg.env_methods}: lacks {', '.join(missing)}, "
                          "which this env must run")
     return tuple(m for m in METHODS if m in wider)
 
@@ -218,11 +219,11 @@ def parse_seeds(text: str) -> list[int]:
     try:
         seeds = [int(p) for p in parts]
     except ValueError:
-        raise SystemExit(f"--seeds: expected comma-separated integers such as 1,2,3, got {text!r}") from None
+        raise UserError(f"--seeds: expected comma-separated integers such as 1,2,3, got {text!r}") from None
     try:
         return check_seeds(seeds)
     except ValueError as e:
-        raise SystemExit(f"--seeds: {e}") from None
+        raise UserError(f"--seeds: {e}") from None
 
 
 # ----- building the pieces ---------------------------------------------------------------
@@ -282,11 +283,11 @@ def device_mesh(cfg: TrainConfig):
     devices = jax.devices()
     n = cfg.num_devices or len(devices)
     if n > len(devices):
-        raise SystemExit(f"--num-devices {n}: only {len(devices)} devices are visible")
+        raise UserError(f"--num-devices {n}: only {len(devices)} devices are visible")
     if n == 1:
         return None
     if cfg.num_envs % n:
-        raise SystemExit(f"--num-envs ({cfg.num_envs}) must be divisible by the {n} devices")
+        raise UserError(f"--num-envs ({cfg.num_envs}) must be divisible by the {n} devices")
     return jax.sharding.Mesh(np.array(devices[:n]), ("envs",))
 
 

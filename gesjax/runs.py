@@ -25,6 +25,8 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from gesjax.errors import OutputError
+
 
 def method_slug(method: str) -> str:
     """A method as it appears in file names: '+' becomes '-'."""
@@ -85,7 +87,7 @@ def make_output_dir(path: Path | str, flag: str) -> Path:
     try:
         path.mkdir(parents=True, exist_ok=True)
     except OSError as e:
-        raise SystemExit(f"{flag} {path}: cannot create it ({e.strerror}: {e.filename})") from None
+        raise OutputError(f"{flag} {path}: cannot create it ({e.strerror}: {e.filename})") from None
     return path
 
 

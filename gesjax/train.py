@@ -23,6 +23,8 @@ from pathlib import Path
 
 import jax
 
+from gesjax import errors
+from gesjax.errors import ResumeError, UserError
 from gesjax.evaluation import split_evaluator
 from gesjax.experiment import (CHECKPOINT_DIR, CHECKPOINT_NAME, TrainConfig, build_trainer, check_one_device,
                                config_from_dict, device_mesh, enable_compilation_cache, env_ray_kernel, parse_methods,
@@ -37,7 +39,7 @@ from gesjax.runs import (MetricsLog, format_duration, make_output_dir, method_sl
 
 
 def parse_args(argv=None) -> TrainConfig:
-    parser = argparse.ArgumentParser(prog="python -m gesjax.train", description=__doc__.split("\n\n")[0],
+    parser = errors.ArgumentParser(prog="python -m gesjax.train", description=__doc__.split("\n\n")[0],
                                      formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     for f in dataclasses.fields(TrainConfig):
         flag = "--" + f.name.replace("_", "-")
@@ -74,9 +76,9 @@ def refuse_existing_run(run_dir: Path) -> None:
     if not (run_dir / "config.json").exists():
         return
     if stopped_before_first_checkpoint(run_dir):
-        raise SystemExit(f"{run_dir} holds a run that stopped before its first checkpoint, so it "
+        raise UserError(f"{run_dir} holds a run that stopped before its first checkpoint, so it "
                          "cannot be resumed; move it away or choose another --run-dir")
-    raise SystemExit(f"{run_dir} already holds a run; use --resume {run_dir} to continue it "
+    raise UserError(f"{run_dir} already holds a run; use --resume {run_dir} to continue it "
                      "or choose another --run-dir")
 
 
@@ -87,9 +89,9 @@ def prepare_run_dir(cfg: TrainConfig) -> tuple[TrainConfig, Path, bool]:
         try:
             stored = read_config(run_dir)
         except (FileNotFoundError, ValueError) as e:
-            raise SystemExit(f"--resume: {e}") from None
+            raise UserError(f"--resume: {e}") from None
         if not (run_dir / CHECKPOINT_NAME).is_file():
-            raise SystemExit(f"--resume {run_dir}: no checkpoint at {run_dir / CHECKPOINT_NAME}")
+            raise UserError(f"--resume {run_dir}: no checkpoint at {run_dir / CHECKPOINT_NAME}")
         # The stored config, but this invocation's --max-chunks (a session's share of the run).
         cfg = dataclasses.replace(config_from_dict(stored), resume=str(run_dir), run_dir=str(run_dir),
                                   max_chunks=cfg.max_chunks)
@@ -165,7 +167,7 @@ def batch_run_dirs(cfg: TrainConfig, members: list[tuple[str, int]]) -> list[Pat
         missing = [k for k, needed in (("{method}", several), ("{seed}", len({s for _, s in members}) > 1))
                    if needed and k not in cfg.run_dir]
         if missing:
-            raise SystemExit(f"--run-dir {cfg.run_dir}: a batch of several runs needs {' and '.join(missing)} "
+            raise UserError(f"--run-dir {cfg.run_dir}: a batch of several runs needs {' and '.join(missing)} "
                              "in the pattern (or give a base dir)")
         return [Path(cfg.run_dir.replace("{method}", method_slug(m)).replace("{seed}", str(s)))
                 for m, s in members]
@@ -188,17 +190,17 @@ def prepare_seed_runs(cfg: TrainConfig) -> tuple[list[Run], bool]:
     the runs' configs must agree in everything but the method, seed and run dir."""
     if cfg.resume:
         if cfg.seeds or cfg.methods:
-            raise SystemExit("--seeds/--methods start new runs; --resume takes them from the run dirs")
+            raise UserError("--seeds/--methods start new runs; --resume takes them from the run dirs")
         runs = [Run(*prepare_run_dir(dataclasses.replace(cfg, resume=str(d)))[:2])
                 for d in group_resume_dirs(cfg.resume)]
         members = [(r.cfg.method, r.cfg.seed) for r in runs]
         if len(set(members)) < len(members):
-            raise SystemExit(f"--resume {cfg.resume}: the run dirs repeat a method and seed ({members})")
+            raise UserError(f"--resume {cfg.resume}: the run dirs repeat a method and seed ({members})")
         shared = lambda c: {k: v for k, v in dataclasses.asdict(c).items() if k not in PER_RUN}
         for r in runs[1:]:
             diff = sorted(k for k, v in shared(r.cfg).items() if shared(runs[0].cfg)[k] != v)
             if diff:
-                raise SystemExit(f"--resume {cfg.resume}: {r.dir} and {runs[0].dir} differ in {', '.join(diff)}; "
+                raise UserError(f"--resume {cfg.resume}: {r.dir} and {runs[0].dir} differ in {', '.join(diff)}; "
                                  "a batch must share every setting but the method and seed")
         validate(dataclasses.replace(runs[0].cfg, seeds=",".join(sorted({str(s) for _, s in members}))))
         return runs, True
@@ -297,7 +299,7 @@ def main(argv=None) -> int:
         except ValueError as e:
             if not batched:
                 raise
-            raise SystemExit(f"--resume: {e}") from None
+            raise UserError(f"--resume: {e}") from None
         done_steps = engine.done_updates(ts) * trainer.cfg.steps_per_update
         for r in runs:
             r.log.truncate_after(done_steps)
@@ -362,4 +364,4 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(errors.run(main))

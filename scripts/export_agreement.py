@@ -15,11 +15,13 @@ import sys
 import numpy as np
 
 from gesjax.analysis.loading import load_policy
+from gesjax import errors
+from gesjax.errors import UserError
 from gesjax.evaluation import SplitsEvaluator, stop_limit_arrays
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p = errors.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--run-dir", required=True)
     p.add_argument("--other-run-dir", required=True)
     p.add_argument("--split", default="test")
@@ -29,7 +31,7 @@ def main(argv=None) -> int:
     cfg, policy, params, _ = load_policy(args.run_dir)
     other_cfg, _, other, _ = load_policy(args.other_run_dir)
     if other_cfg != cfg:
-        raise SystemExit(f"{args.other_run_dir}: its config differs from {args.run_dir}'s")
+        raise UserError(f"{args.other_run_dir}: its config differs from {args.run_dir}'s")
     evaluate = SplitsEvaluator(cfg, policy, (args.split,), args.episodes_per_scene,
                                batch_size=args.batch_size)
     per = [stop_limit_arrays(evaluate.episode_metrics(p)[args.split]) for p in (params, other)]
@@ -46,4 +48,4 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(errors.run(main))

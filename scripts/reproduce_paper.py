@@ -36,7 +36,8 @@ import sys
 import time
 from pathlib import Path
 
-from gesjax import episode_records, evaluate, train
+from gesjax import episode_records, errors, evaluate, train
+from gesjax.errors import UserError
 from gesjax.analysis import episode_factors
 from gesjax.experiment import LEGACY_VALUES, TrainConfig, stopped_before_first_checkpoint
 from gesjax.report import (STOP_LIMITS, aggregate_seeds, average_label, mean_pm, room_label, in_room_order,
@@ -160,7 +161,7 @@ def train_members(runs: Path, room: str, members: list[tuple[str, int]], args,
     for ms in filter(started, members):
         stored = read_config(dirs[ms])
         if not same_setup(ms[0], stored, args.setup):
-            raise SystemExit(f"{dirs[ms]} was started with {setup_flags(run_setup(stored))}, not "
+            raise UserError(f"{dirs[ms]} was started with {setup_flags(run_setup(stored))}, not "
                              f"{setup_flags(args.setup)}: move it away or pass its flags")
     finished = lambda: [ms for ms in members if started(ms) and run_finished(dirs[ms])]
     while time.time() < deadline:
@@ -395,7 +396,7 @@ def baseline_differences(room: str, split: str, records: dict[tuple[str, int], d
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p = errors.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--rooms", nargs="+", choices=ROOMS, default=list(ROOMS))
     p.add_argument("--methods", nargs="+", choices=METHODS, default=list(METHODS))
     p.add_argument("--seeds", nargs="+", type=int, default=[1, 2, 3])
@@ -465,4 +466,4 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(errors.run(main))

@@ -18,6 +18,7 @@ from gesjax.analysis.loading import EXPORT_NAME, RunLoadError, eval_episodes, lo
 from gesjax.analysis.probe import bearing_labels, probe_accuracy, relative_bearing
 from gesjax.analysis.intervention import answered, away_degrees, showcase_episode, turn_response
 from gesjax.analysis.trajectories import Trajectories, render_frames
+from gesjax.errors import UserError
 from gesjax.experiment import CHECKPOINT_NAME, config_from_dict
 from gesjax.ppo.checkpoint import CheckpointError, save_checkpoint
 from gesjax.sim.methods import gesture_spec
@@ -195,23 +196,23 @@ def test_export_rejects_nan_out_of_range_and_wrong_shapes(tmp_path):
     (full / "config.json").write_text(json.dumps({**config, "physics": "mjx"}))
     with pytest.raises(RunLoadError, match="different config: physics: checkpoint 'planar'"):
         load_run(full)
-    with pytest.raises(SystemExit, match="nowhere: no such directory"):
+    with pytest.raises(UserError, match="nowhere: no such directory"):
         cli.main(["export", "--run-dir", str(tmp_path / "nowhere"), "--out", str(tmp_path / "x")])
-    with pytest.raises(SystemExit, match="--probe-steps: every k must be >= 1"):
+    with pytest.raises(UserError, match="--probe-steps: every k must be >= 1"):
         cli.main(["probe", "--run-dir", str(src), "--probe-steps", "0,3", "--out", str(tmp_path / "x")])
-    with pytest.raises(SystemExit, match="--batch-size must be >= 1"):
+    with pytest.raises(UserError, match="--batch-size must be >= 1"):
         cli.main(["shuffle", "--run-dir", str(src), "--batch-size", "0", "--out", str(tmp_path / "x")])
-    with pytest.raises(SystemExit, match="--probe-steps 1,101: k beyond the episodes' 100 steps"):
+    with pytest.raises(UserError, match="--probe-steps 1,101: k beyond the episodes' 100 steps"):
         cli.main(["probe", "--run-dir", str(src), "--probe-steps", "1,101", "--out", str(tmp_path / "x")])
-    with pytest.raises(SystemExit, match="--baseline-run-dir .*: a referencing agent; the comparison needs a baseline"):
+    with pytest.raises(UserError, match="--baseline-run-dir .*: a referencing agent; the comparison needs a baseline"):
         cli.main(["probe", "--run-dir", str(src), "--baseline-run-dir", str(src), "--out", str(tmp_path / "x")])
     # Exporting a run onto itself would replace the parameters it reads.
     before = (src / EXPORT_NAME).read_bytes()
-    with pytest.raises(SystemExit, match="--out .*: the --run-dir it reads"):
+    with pytest.raises(UserError, match="--out .*: the --run-dir it reads"):
         cli.main(["export", "--run-dir", str(src), "--out", str(src), "--precision", "int8"])
     assert (src / EXPORT_NAME).read_bytes() == before
     (tmp_path / "a_file").write_text("kept")
-    with pytest.raises(SystemExit, match="--out .*a_file/x: cannot create it"):
+    with pytest.raises(UserError, match="--out .*a_file/x: cannot create it"):
         cli.main(["probe", "--run-dir", str(src), "--out", str(tmp_path / "a_file" / "x")])
     with pytest.raises(RunLoadError, match="neither"):
         (tmp_path / "empty").mkdir()

@@ -6,7 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from gesjax import GESTURES_DIR, evaluate, train
+from gesjax import GESTURES_DIR, errors, evaluate, train
+from gesjax.errors import UserError
 
 README = Path(__file__).resolve().parents[1] / "README.md"
 COMMITTED_RUN = README.parent / "checkpoints" / "kitchen" / "baseline"
@@ -37,65 +38,64 @@ COMMITTED_RUN = README.parent / "checkpoints" / "kitchen" / "baseline"
      r"--gesture-bank: .*gesthor_sample.npz: the method shows rejective gestures but the bank has no clip"),
 ])
 def test_train_rejects_bad_flags(argv, message, tmp_path):
-    with pytest.raises(SystemExit, match=message):
+    with pytest.raises(UserError, match=message):
         train.main(argv + ["--run-dir", str(tmp_path / "run")])
     assert not (tmp_path / "run").exists()
 
 
 def test_train_rejects_unknown_flag(capsys):
-    with pytest.raises(SystemExit):
-        train.main(["--totl-steps", "5"])
+    assert errors.run(train.main, ["--totl-steps", "5"]) == 2
     assert "unrecognized arguments: --totl-steps" in capsys.readouterr().err
 
 
 def test_resume_needs_a_run_with_a_checkpoint(tmp_path):
-    with pytest.raises(SystemExit, match="--resume: .* is not a gesjax run directory"):
+    with pytest.raises(UserError, match="--resume: .* is not a gesjax run directory"):
         train.main(["--resume", str(tmp_path)])
     (tmp_path / "config.json").write_text(json.dumps({"method": "baseline"}))
-    with pytest.raises(SystemExit, match="no checkpoint"):
+    with pytest.raises(UserError, match="no checkpoint"):
         train.main(["--resume", str(tmp_path)])
 
 
 def test_train_names_a_run_dir_it_cannot_create(tmp_path):
     (tmp_path / "a_file").write_text("kept")
-    with pytest.raises(SystemExit, match="--run-dir .*a_file: cannot create it"):
+    with pytest.raises(UserError, match="--run-dir .*a_file: cannot create it"):
         train.main(["--run-dir", str(tmp_path / "a_file"), "--total-steps", "64"])
     assert (tmp_path / "a_file").read_text() == "kept"
 
 
 def test_train_refuses_to_overwrite_a_run(tmp_path):
     (tmp_path / "config.json").write_text("{}")
-    with pytest.raises(SystemExit, match="stopped before its first checkpoint"):
+    with pytest.raises(UserError, match="stopped before its first checkpoint"):
         train.main(["--run-dir", str(tmp_path), "--total-steps", "64"])
     (tmp_path / "checkpoints").mkdir()
     (tmp_path / "checkpoints" / "latest.npz").write_bytes(b"kept")
-    with pytest.raises(SystemExit, match="already holds a run; use --resume"):
+    with pytest.raises(UserError, match="already holds a run; use --resume"):
         train.main(["--run-dir", str(tmp_path), "--total-steps", "64"])
     assert (tmp_path / "config.json").read_text() == "{}"
     assert (tmp_path / "checkpoints" / "latest.npz").read_bytes() == b"kept"
 
 
 def test_evaluate_errors(tmp_path):
-    with pytest.raises(SystemExit, match="no checkpoint"):
+    with pytest.raises(UserError, match="no checkpoint"):
         evaluate.main(["--run-dir", str(tmp_path)])
-    with pytest.raises(SystemExit, match="no such directory"):
+    with pytest.raises(UserError, match="no such directory"):
         evaluate.main(["--run-dir", str(tmp_path / "nope")])
-    with pytest.raises(SystemExit, match="unknown split"):
+    with pytest.raises(UserError, match="unknown split"):
         evaluate.main(["--run-dir", str(tmp_path), "--split", "dev"])
-    with pytest.raises(SystemExit, match="unknown split"):
+    with pytest.raises(UserError, match="unknown split"):
         evaluate.main(["--run-dir", str(tmp_path), "--split", ","])
-    with pytest.raises(SystemExit, match="no such file"):
+    with pytest.raises(UserError, match="no such file"):
         evaluate.main(["--checkpoint", str(tmp_path / "x.npz")])
-    with pytest.raises(SystemExit, match=r"--checkpoint .*README.md: not inside a run directory's checkpoints/"):
+    with pytest.raises(UserError, match=r"--checkpoint .*README.md: not inside a run directory's checkpoints/"):
         evaluate.main(["--checkpoint", str(README)])
     (tmp_path / "checkpoints").mkdir()
     (tmp_path / "checkpoints" / "latest.npz").write_bytes(b"kept")
-    with pytest.raises(SystemExit, match=r"not inside a run directory's checkpoints/ \(no .*config.json"):
+    with pytest.raises(UserError, match=r"not inside a run directory's checkpoints/ \(no .*config.json"):
         evaluate.main(["--checkpoint", str(tmp_path / "checkpoints" / "latest.npz")])
-    with pytest.raises(SystemExit, match="--batch-size must be >= 1"):
+    with pytest.raises(UserError, match="--batch-size must be >= 1"):
         evaluate.main(["--run-dir", str(tmp_path), "--batch-size", "0"])
     # An output path that cannot be a directory fails before the evaluation, not after it.
     (tmp_path / "a_file").write_text("kept")
-    with pytest.raises(SystemExit, match="--out .*a_file/eval: cannot create it"):
+    with pytest.raises(UserError, match="--out .*a_file/eval: cannot create it"):
         evaluate.main(["--run-dir", str(COMMITTED_RUN), "--out", str(tmp_path / "a_file" / "eval")])
     assert (tmp_path / "a_file").read_text() == "kept"

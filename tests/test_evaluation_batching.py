@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from gesjax import evaluate
+from gesjax.errors import UserError
 from gesjax.evaluation import SplitsEvaluator
 from gesjax.experiment import TrainConfig, policy_config, resolve_defaults
 from gesjax.nn.policy import make_policy
@@ -65,9 +66,9 @@ def test_evaluate_cli_takes_several_runs_of_one_config(tmp_path):
     results = [json.loads((tmp_path / "eval" / r.name / "results.json").read_text()) for r in runs[:2]]
     assert [r["train_seed"] for r in results] == [3, 4]
     assert results[0]["splits"] == results[1]["splits"] and results[0]["splits"]["val"]["episodes"] == 5
-    with pytest.raises(SystemExit, match=r"config differs .*'gru_size': \(32, 64\)"):
+    with pytest.raises(UserError, match=r"config differs .*'gru_size': \(32, 64\)"):
         evaluate.main(["--run-dir", f"{runs[0]},{runs[2]}", "--out-root", str(tmp_path / "bad")] + args)
     # Methods may differ (each run is evaluated under its own), but each checkpoint must be
     # its run's: a referencing checkpoint under a baseline config is refused by name.
-    with pytest.raises(SystemExit, match="different config: method: checkpoint 'referencing' vs config.json 'baseline'"):
+    with pytest.raises(UserError, match="different config: method: checkpoint 'referencing' vs config.json 'baseline'"):
         evaluate.main(["--run-dir", f"{runs[0]},{runs[3]}", "--out-root", str(tmp_path / "bad")] + args)

@@ -1,6 +1,7 @@
 """Ges-THOR format: the real sample, the importer CLI, bank files, and clear errors on bad input."""
 
 import json
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -10,7 +11,10 @@ from gesjax import GESTURES_DIR, REPO_ROOT
 from gesjax.gestures import GestureFormatError, load_bank
 from gesjax.gestures import gesthor_io as io
 from gesjax.gestures import skeleton as S
-from gesjax.gestures.__main__ import main as cli
+from gesjax.errors import run
+from gesjax.gestures.__main__ import main
+
+cli = partial(run, main)  # as python -m gesjax.gestures runs it
 
 # The raw recording lives in shared/ beside the checkout (CI lays a copy there too).
 SAMPLE_DIR = next((d for d in (REPO_ROOT.parent / "shared" / "data" / "gesthor_sample",
@@ -185,8 +189,8 @@ def test_cli_names_bad_input_instead_of_a_traceback(tmp_path, capsys):
                           (["intervention", "--gesture", "-1"], "--gesture -1: out of range"),
                           # A NaN target gives a gesture of NaN muscles, drawn as blank curves.
                           (["reference", "--target", "nan", "0", "1"], "--target nan 0.0 1.0: must be finite")):
-        with pytest.raises(SystemExit, match=message):
-            cli(["show"] + argv + ["--out", out])
+        assert cli(["show"] + argv + ["--out", out]) == 2
+        assert message in capsys.readouterr().err
     assert not Path(out).exists()
 
 

@@ -10,7 +10,8 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from gesjax import REPO_ROOT
+from gesjax import REPO_ROOT, errors
+from gesjax.errors import UserError
 
 TINY_TRAIN = ["--", "--num-envs", "4", "--num-steps", "16", "--num-minibatches", "2",
               "--updates-per-chunk", "1", "--resolution", "32", "--gru-size", "32"]
@@ -134,7 +135,7 @@ def test_tables_never_mix_physics(tmp_path, capsys):
     (run / "checkpoints" / "latest.npz").write_bytes(b"a resumable run")
     (run / "config.json").write_text(json.dumps({"method": "baseline", "num_envs": 4}))
     args = SimpleNamespace(setup=planar)
-    with pytest.raises(SystemExit, match="started with --physics mjx .*, not --physics planar"):
+    with pytest.raises(UserError, match="started with --physics mjx .*, not --physics planar"):
         script.train_members(tmp_path / "runs", "kitchen", [("baseline", 1)], args, deadline=0)
     assert (run / "checkpoints" / "latest.npz").read_bytes() == b"a resumable run"
 
@@ -248,8 +249,8 @@ def test_bad_flags_fail_before_any_training(tmp_path, capsys):
                           (["--episodes-per-scene", "0"], "--episodes-per-scene must be >= 1"),
                           (["--eval-batch-size", "0"], "--eval-batch-size must be >= 1"),
                           (["--chunks-per-call", "-1"], "--chunks-per-call must be >= 0")):
-        with pytest.raises(SystemExit):
-            script.main(argv + ["--runs-dir", str(tmp_path / "runs"), "--results-dir", str(tmp_path / "res")])
+        argv = argv + ["--runs-dir", str(tmp_path / "runs"), "--results-dir", str(tmp_path / "res")]
+        assert errors.run(script.main, argv) == 2
         assert message in capsys.readouterr().err
     assert not (tmp_path / "runs").exists()
 

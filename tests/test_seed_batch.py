@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from gesjax import train
+from gesjax.errors import UserError
 from gesjax.experiment import CHECKPOINT_NAME, build_trainer, config_from_dict
 from gesjax.ppo.checkpoint import read_config as read_checkpoint_config
 from gesjax.ppo.seeds import SeedBatch, check_seeds
@@ -158,7 +159,7 @@ def test_a_nan_seed_stops_the_batch_and_keeps_the_checkpoints(runs, tmp_path):
 ])
 def test_bad_seed_flags_fail_before_anything_is_written(argv, message, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    with pytest.raises(SystemExit, match=message):
+    with pytest.raises(UserError, match=message):
         train.main(argv + ([] if "--run-dir" in argv else ["--run-dir", str(tmp_path / "run")]))
     assert list(tmp_path.iterdir()) == []
 
@@ -185,16 +186,16 @@ def test_seed_batch_rejects_bad_seeds_and_a_mesh(runs):
 
 def test_group_resume_refuses_mixed_runs(runs, tmp_path):
     root = runs[0]
-    with pytest.raises(SystemExit, match="--seeds/--methods start new runs"):
+    with pytest.raises(UserError, match="--seeds/--methods start new runs"):
         train.main(["--resume", str(root / "split"), "--seeds", "1,2"])
-    with pytest.raises(SystemExit, match="repeat a method and seed"):
+    with pytest.raises(UserError, match="repeat a method and seed"):
         train.main(["--resume", f"{root / 'split' / 'referencing-seed3'},{root / 'single3'}"])
     other = tmp_path / "other"
     shutil.copytree(root / "single4", other)
     config = json.loads((other / "config.json").read_text())
     config["lr"] = 1e-3
     (other / "config.json").write_text(json.dumps(config))
-    with pytest.raises(SystemExit, match="differ in lr"):
+    with pytest.raises(UserError, match="differ in lr"):
         train.main(["--resume", f"{root / 'single3'},{other}"])
 
 
@@ -223,5 +224,5 @@ def test_batches_naming_one_env_methods_set_compile_to_one_program(monkeypatch):
     first = _lowered_batch(["baseline", "referencing"], every)
     assert first == _lowered_batch(["intervention", "referencing+intervention"], every, abstract=True)
     assert first != _lowered_batch(["baseline", "referencing"], abstract=True)
-    with pytest.raises(SystemExit, match="--env-methods baseline: lacks referencing"):
+    with pytest.raises(UserError, match="--env-methods baseline: lacks referencing"):
         train.main(TINY + ["--methods", "baseline,referencing", "--env-methods", "baseline"])

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from gesjax import evaluate, train
+from gesjax.errors import UserError
 from gesjax.runs import MetricsLog
 
 TINY = ["--room-type", "kitchen", "--method", "referencing", "--total-steps", "128",
@@ -95,7 +96,7 @@ def test_evaluation_is_repeatable_and_checks_the_config(runs, evaluated):
     config = json.loads((other / "config.json").read_text())
     config["method"] = "baseline"
     (other / "config.json").write_text(json.dumps(config))
-    with pytest.raises(SystemExit, match="different config"):
+    with pytest.raises(UserError, match="different config"):
         evaluate.main(["--run-dir", str(other), "--split", "val", "--episodes-per-scene", "1"])
 
 
@@ -115,5 +116,5 @@ def test_evaluate_takes_a_compact_export_of_either_precision(runs, evaluated):
         assert results["splits"]["val"]["episodes"] == 5
         assert results["splits"]["val"]["summary"]["kitchen"]["inf"]["SR"] == full["kitchen"]["inf"]["SR"]
     (root / "export_int8" / "checkpoints" / "params.npz").unlink()
-    with pytest.raises(SystemExit, match="no checkpoint at .* and no export at"):
+    with pytest.raises(UserError, match="no checkpoint at .* and no export at"):
         evaluate.main(["--run-dir", str(root / "export_int8")] + args)

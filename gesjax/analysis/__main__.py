@@ -22,6 +22,8 @@ from gesjax.analysis.evidence import (MARKDOWN, check_same_task, embedding_evide
                                       probe_evidence, run_conditions, shuffle_evidence)
 from gesjax.analysis.export import export_run, file_size_mb
 from gesjax.analysis.loading import eval_episodes, load_run
+from gesjax import errors
+from gesjax.errors import UserError
 from gesjax.evaluation import check_episode_flags
 from gesjax.runs import make_output_dir, write_json_atomic
 from gesjax.scenes import SPLITS
@@ -35,7 +37,7 @@ HELP = {"evidence": "every piece below, sharing one recorded run per agent",
 
 
 def parse_args(argv=None) -> argparse.Namespace:
-    p = argparse.ArgumentParser(prog="python -m gesjax.analysis", description=__doc__.split("\n\n")[0])
+    p = errors.ArgumentParser(prog="python -m gesjax.analysis", description=__doc__.split("\n\n")[0])
     sub = p.add_subparsers(dest="command", required=True)
     e = sub.add_parser("export", help="write config.json + checkpoints/params.npz (float16 or int8 policy parameters)")
     e.add_argument("--run-dir", required=True, help="a run directory of python -m gesjax.train (or an export)")
@@ -73,9 +75,9 @@ def probe_steps(text: str) -> tuple[int, ...]:
     try:
         ks = tuple(int(k) for k in text.split(","))
     except ValueError:
-        raise SystemExit(f"--probe-steps: expected comma-separated integers, got {text!r}") from None
+        raise UserError(f"--probe-steps: expected comma-separated integers, got {text!r}") from None
     if not ks or min(ks) < 1:
-        raise SystemExit(f"--probe-steps: every k must be >= 1, got {text!r}")
+        raise UserError(f"--probe-steps: every k must be >= 1, got {text!r}")
     return ks
 
 
@@ -87,11 +89,11 @@ def gather(args, sections) -> dict:
     base = load_run(args.baseline_run_dir, args.split, persona_split="all") if args.baseline_run_dir else None
     if base is not None:
         if base.cfg.method != "baseline":
-            raise SystemExit(f"--baseline-run-dir {args.baseline_run_dir}: a {base.cfg.method} agent; "
+            raise UserError(f"--baseline-run-dir {args.baseline_run_dir}: a {base.cfg.method} agent; "
                              "the comparison needs a baseline agent (it would be reported as one)")
         check_same_task(run, base)
     if max(ks) > run.env.cfg.max_steps:
-        raise SystemExit(f"--probe-steps {args.probe_steps}: k beyond the episodes' "
+        raise UserError(f"--probe-steps {args.probe_steps}: k beyond the episodes' "
                          f"{run.env.cfg.max_steps} steps")
     label = run.cfg.method
     episodes = eval_episodes(run.env, args.episodes_per_scene)
@@ -144,7 +146,7 @@ def header(meta: dict) -> str:
 def main(argv=None) -> int:
     args = parse_args(argv)
     if Path(args.out).resolve() == Path(args.run_dir).resolve():
-        raise SystemExit(f"--out {args.out}: the --run-dir it reads; write to another directory")
+        raise UserError(f"--out {args.out}: the --run-dir it reads; write to another directory")
     out = make_output_dir(args.out, "--out")
     try:
         if args.command == "export":
@@ -154,7 +156,7 @@ def main(argv=None) -> int:
         sections = SECTIONS if args.command == "evidence" else (args.command,)
         results = gather(args, sections)
     except (FileNotFoundError, ValueError) as e:  # RunLoadError, CheckpointError: bad input, named
-        raise SystemExit(f"error: {e}") from None
+        raise UserError(str(e)) from None
     written = write_sections(results, out)
     meta = next(iter(results.values()))["meta"]
     if args.command == "evidence":
@@ -168,4 +170,4 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(errors.run(main))

@@ -16,6 +16,7 @@ from typing import Any
 
 import jax
 
+from gesjax.errors import UserError
 from gesjax.evaluation import first_per_scene
 from gesjax.experiment import (CHECKPOINT_DIR, CHECKPOINT_NAME, TrainConfig, config_from_dict, env_config,
                                policy_config, run_config_record)
@@ -31,7 +32,7 @@ from gesjax.sim.eval_sets import load_eval_set, path_for
 EXPORT_NAME = f"{CHECKPOINT_DIR}/params.npz"
 
 
-class RunLoadError(ValueError):
+class RunLoadError(ValueError, UserError):
     """A run directory or export that cannot be read (the message names the file)."""
 
 

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
 
 import numpy as np
+
+from gesjax import errors
+from gesjax.errors import UserError
 
 
 def _import(args):
@@ -19,7 +21,7 @@ def _import(args):
 def _check_index(flag: str, value: int, count: int, what: str) -> None:
     """JAX clamps an index out of range instead of failing, so the CLI checks it."""
     if not 0 <= value < count:
-        raise SystemExit(f"{flag} {value}: out of range, {what} (0..{count - 1})")
+        raise UserError(f"{flag} {value}: out of range, {what} (0..{count - 1})")
 
 
 def _show(args):
@@ -42,7 +44,7 @@ def _show(args):
         if args.kind == "reference":
             target = np.array(args.target, np.float32)
             if not np.isfinite(target).all():
-                raise SystemExit(f"--target {' '.join(map(str, args.target))}: must be finite (metres)")
+                raise UserError(f"--target {' '.join(map(str, args.target))}: must be finite (metres)")
             g = reference(key, p, target)
             title = (f"reference: {args.split} persona {args.persona}, target "
                      f"({', '.join(f'{v:.2f}' for v in target)}) m")
@@ -74,7 +76,7 @@ def _build_bank(args):
 def main(argv=None) -> int:
     from gesjax import GESTURES_DIR
     from gesjax.gestures.personas import SPLIT_SIZES
-    parser = argparse.ArgumentParser(prog="python -m gesjax.gestures", description=__doc__)
+    parser = errors.ArgumentParser(prog="python -m gesjax.gestures", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("import-gesthor", help="motion CSV + episode JSON files -> a bank npz")
     p.add_argument("directory", type=Path)
@@ -99,14 +101,9 @@ def main(argv=None) -> int:
     p.add_argument("--out", type=Path, default=GESTURES_DIR / "intervention_bank.npz")
     p.set_defaults(run=_build_bank)
     args = parser.parse_args(argv)
-    from gesjax.gestures.gesthor_io import GestureFormatError
-    try:
-        args.run(args)
-    except GestureFormatError as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
+    args.run(args)
     return 0
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(errors.run(main))

@@ -18,6 +18,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from gesjax.errors import UserError
 from gesjax.gestures.muscles import NUM_FRAMES, NUM_MUSCLES
 
 POSITION_SCALE = 10.0     # the recorder divided positions by 10
@@ -28,7 +29,7 @@ BANK_FIELDS = ("clips", "human_pos", "human_heading", "target_pos", "target_in_h
                "gesture_id", "persona", "source")
 
 
-class GestureFormatError(ValueError):
+class GestureFormatError(ValueError, UserError):
     """A recording or bank that does not follow the format; the message names file, row, field."""
 
 

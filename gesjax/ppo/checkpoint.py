@@ -12,11 +12,13 @@ import tempfile
 import jax
 import numpy as np
 
+from gesjax.errors import UserError
+
 CONFIG_KEY = "__config__"
 KEY_IMPL_PREFIX = "__key_impl__"
 
 
-class CheckpointError(ValueError):
+class CheckpointError(ValueError, UserError):
     """A checkpoint file is missing, corrupt, non-finite or does not fit the run."""
 
 
