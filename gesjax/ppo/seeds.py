@@ -121,6 +121,7 @@ class SeedBatch:
         ``Trainer.run_chunk``'s, each a float array [K]; charts/SPS is each seed's own rate."""
         cfg = self.trainer.cfg
         fn = self._compiled or self._chunk
+        before = np.asarray(jax.device_get(stacked.update), np.int64)  # read now: the call donates it
         start = time.perf_counter()
         stacked, metrics = fn(stacked)
         metrics = {k: np.asarray(v, np.float64) for k, v in jax.device_get(metrics).items()}
@@ -128,7 +129,7 @@ class SeedBatch:
         update = np.asarray(jax.device_get(stacked.update), np.int64)
         metrics["update"] = update
         metrics["env_steps"] = update * cfg.steps_per_update
-        metrics["charts/SPS"] = np.full(self.size, cfg.num_updates_per_chunk * cfg.steps_per_update / seconds)
+        metrics["charts/SPS"] = (update - before) * cfg.steps_per_update / seconds
         return stacked, metrics
 
     def per_seed(self, metrics: dict[str, np.ndarray]) -> list[dict]:

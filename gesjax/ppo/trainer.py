@@ -139,14 +139,38 @@ class Trainer:
         metrics = {k: v.mean() for k, v in metrics.items()}
         return TrainState(params, opt, key, runner, ts.update + 1), metrics, sums
 
-    def _run_chunk(self, ts: TrainState):
-        def body(ts, _):
+    @property
+    def guards_updates(self) -> bool:
+        """True when the last chunk holds fewer updates than a chunk: each update of a chunk
+        then runs only while ``ts.update < num_updates`` (a ``lax.cond``), so a run never
+        performs more updates than ``num_updates`` (nor one past its learning rate's decay)."""
+        return self.cfg.num_updates % self.cfg.num_updates_per_chunk != 0
+
+    def _guarded_update(self, ts: TrainState):
+        """``_update`` while updates remain, else ``ts`` unchanged with zero metrics; the
+        metrics gain ``done`` (1 or 0) to average over the updates done."""
+        def update(ts):
             ts, metrics, sums = self._update(ts)
+            return ts, {**metrics, "done": jnp.ones((), jnp.float32)}, sums
+
+        shapes = jax.eval_shape(update, ts)[1:]
+        skip = lambda ts: (ts, *jax.tree.map(lambda s: jnp.zeros(s.shape, s.dtype), shapes))  # noqa: E731
+        return jax.lax.cond(ts.update < self.cfg.num_updates, update, skip, ts)
+
+    def _run_chunk(self, ts: TrainState):
+        step = self._guarded_update if self.guards_updates else self._update
+
+        def body(ts, _):
+            ts, metrics, sums = step(ts)
             return ts, (metrics, sums)
 
         ts, (metrics, sums) = jax.lax.scan(body, ts, None, length=self.cfg.num_updates_per_chunk)
         sums = jax.tree.map(lambda x: x.sum(axis=0), sums)
-        out = {LOSS_NAMES[k]: v.mean() for k, v in metrics.items()}
+        if self.guards_updates:
+            done = metrics.pop("done")
+            out = {LOSS_NAMES[k]: (v * done).sum() / jnp.maximum(done.sum(), 1.0) for k, v in metrics.items()}
+        else:
+            out = {LOSS_NAMES[k]: v.mean() for k, v in metrics.items()}
         count = sums["count"]
         mean = lambda s: jnp.where(count > 0, s / jnp.maximum(count, 1.0), jnp.nan)
         out["charts/episodes"] = count
@@ -175,10 +199,12 @@ class Trainer:
         return time.perf_counter() - start
 
     def run_chunk(self, ts: TrainState) -> tuple[TrainState, dict]:
-        """num_updates_per_chunk PPO updates in one jitted call. Returns (ts', metrics) with
+        """num_updates_per_chunk PPO updates in one jitted call (fewer in a last, shorter
+        chunk: ``guards_updates``). Returns (ts', metrics) with
         float metrics: losses/*, charts/* (means over the episodes that ended in the chunk;
         NaN when none did), charts/SPS, update and env_steps."""
         fn = self._compiled or self._chunk
+        before = int(ts.update)  # read now: the call donates ts
         start = time.perf_counter()
         ts, metrics = fn(ts)
         metrics = {k: float(v) for k, v in jax.device_get(metrics).items()}
@@ -186,7 +212,7 @@ class Trainer:
         update = int(ts.update)
         metrics["update"] = update
         metrics["env_steps"] = update * self.cfg.steps_per_update
-        metrics["charts/SPS"] = self.cfg.num_updates_per_chunk * self.cfg.steps_per_update / seconds
+        metrics["charts/SPS"] = (update - before) * self.cfg.steps_per_update / seconds
         return ts, metrics
 
     def rollout(self, ts: TrainState) -> tuple[TrainState, Rollout]:
