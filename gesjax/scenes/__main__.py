@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from pathlib import Path
@@ -17,24 +18,37 @@ def main(argv=None) -> int:
     b = sub.add_parser("build", help="regenerate the scene MJCF files and manifest.json")
     b.add_argument("--out", type=Path, default=SCENES_DIR, help="output folder")
     b.add_argument("--seed", type=int, default=0, help="generator seed (0: the committed set)")
+    b.add_argument("--force", action="store_true",
+                   help="replace a scene set of another seed in --out")
+    b.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
+                   help="scenes generated at a time (worker processes)")
     b.add_argument("-q", "--quiet", action="store_true")
     s = sub.add_parser("show", help="draw a top-down map of one scene")
     s.add_argument("name", help="scene name, e.g. kitchen_03")
     s.add_argument("--out", type=Path, required=True, help="PNG file to write")
     s.add_argument("--scenes-dir", type=Path, default=SCENES_DIR)
     args = p.parse_args(argv)
-    if args.cmd == "build":
-        from .build import build_all
-        t = time.perf_counter()
-        m = build_all(args.out, args.seed, verbose=not args.quiet)
-        print(f"wrote {len(m['scenes'])} scenes to {args.out} in {time.perf_counter() - t:.1f} s")
-        return 0
+    from .build import BuildError
+    from .generator import GenerationError
     from .loader import SceneError
-    from .show import draw_scene
     try:
+        if args.cmd == "build":
+            from .build import build_all
+            if args.jobs < 1:
+                raise BuildError(f"--jobs must be >= 1, got {args.jobs}")
+            t = time.perf_counter()
+            m = build_all(args.out, args.seed, verbose=not args.quiet, force=args.force,
+                          jobs=args.jobs)
+            print(f"wrote {len(m['scenes'])} scenes to {args.out} in "
+                  f"{time.perf_counter() - t:.1f} s")
+            return 0
+        from .show import draw_scene
         draw_scene(args.name, args.out, args.scenes_dir)
-    except SceneError as e:
+    except (BuildError, GenerationError, SceneError) as e:
         print(f"error: {e}", file=sys.stderr)
+        return 2
+    except OSError as e:
+        print(f"error: {e.filename or args.out}: {e.strerror}", file=sys.stderr)
         return 2
     print(f"wrote {args.out}")
     return 0

@@ -15,10 +15,10 @@ import mujoco
 import numpy as np
 
 from .. import SCENES_DIR
-from . import nav
+from . import nav, navfile, sight, starts
 from .build import MANIFEST
 from .catalog import CATEGORIES, CATEGORY_ID, ROOM_TYPES, SPLITS, UNREACHABLE
-from .mjcf import PARK_Z
+from .sight import world_boxes
 
 #: Model fields that may differ between scenes (stacked with a leading scene axis).
 STACKED_FIELDS = ("geom_pos", "geom_quat", "geom_size", "geom_rgba", "geom_rbound",
@@ -55,6 +55,7 @@ class SceneBatch:
     start_mask: np.ndarray
     success_mask: np.ndarray
     geodesic: np.ndarray
+    start_weight: np.ndarray
 
     def __repr__(self) -> str:
         S, I = self.target_valid.shape
@@ -158,28 +159,6 @@ def check_same_structure(ref: mujoco.MjModel, m: mujoco.MjModel, ref_path, path)
                              "every scene must share one slot structure")
 
 
-def _quat_mats(q):
-    w, x, y, z = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
-    return np.stack([
-        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
-        np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
-        np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1),
-    ], axis=1)
-
-
-def world_boxes(m: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray]:
-    """World AABBs (lo, hi) of all geoms at their model pose (world-body geoms are static)."""
-    R = np.abs(_quat_mats(m.geom_quat))
-    size = m.geom_size
-    half = np.einsum("gij,gj->gi", R, size)
-    t = m.geom_type
-    sph = t == mujoco.mjtGeom.mjGEOM_SPHERE
-    half[sph] = size[sph, :1]
-    cap = t == mujoco.mjtGeom.mjGEOM_CAPSULE
-    half[cap] = R[cap, :, 2] * size[cap, 1:2] + size[cap, 0:1]
-    return m.geom_pos - half, m.geom_pos + half
-
-
 @dataclass
 class _Scene:
     entry: dict
@@ -217,7 +196,8 @@ def _scene_targets(m, entry, path, manifest_path):
 
 
 def load_scene(entry: dict, scenes_dir: Path, ref=None) -> _Scene:
-    """Compile one scene, check it against the reference model, compute its navigation."""
+    """Compile one scene, check it against the reference model, read its navigation sidecar
+    (or compute the navigation where the sidecar is missing or stale)."""
     scenes_dir = Path(scenes_dir)
     path = scenes_dir / entry["file"]
     manifest_path = scenes_dir / MANIFEST
@@ -225,18 +205,12 @@ def load_scene(entry: dict, scenes_dir: Path, ref=None) -> _Scene:
     if ref is not None:
         check_same_structure(ref[0], m, ref[1], path)
     geom_instance, target_geom, target_category = _scene_targets(m, entry, path, manifest_path)
-    lo, hi = world_boxes(m)
-    world = m.geom_bodyid == 0
-    parked = m.geom_pos[:, 2] < PARK_Z + 1.0
-    shell = np.isin(np.arange(m.ngeom), [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, g)
-                                         for g in ("floor", "ceiling")])
-    live = world & ~parked
-    solid = live & ((m.geom_conaffinity | m.geom_contype) > 0)
-    occluder = live & ~shell
     n = len(entry["targets"])
     width, depth = (float(v) for v in entry["size"])
-    res = nav.compute_navigation(width, depth, lo[live], hi[live], solid[live], occluder[live],
-                                 geom_instance[live], n)
+    res = navfile.read_sidecar(navfile.sidecar_path(scenes_dir, entry["name"]), path.read_bytes())
+    if res is None:
+        res = sight.model_navigation(m, geom_instance, n, width, depth)
+    lo, hi = world_boxes(m)
     t_lo = np.array([lo[geom_instance == k].min(0) for k in range(n)]).reshape(-1, 3)
     t_hi = np.array([hi[geom_instance == k].max(0) for k in range(n)]).reshape(-1, 3)
     for k, t in enumerate(entry["targets"]):
@@ -276,6 +250,7 @@ def _stack(scenes: list[_Scene]) -> SceneBatch:
         navigable=np.zeros((S, GH, GW), bool), start_mask=np.zeros((S, GH, GW), bool),
         success_mask=np.zeros((S, I, GH, GW), bool),
         geodesic=np.full((S, I, GH, GW), UNREACHABLE, np.float32),
+        start_weight=np.zeros((S, I, GH, GW), np.float32),
         geom_category=np.full((S, G), -1, np.int32), geom_instance=np.full((S, G), -1, np.int32),
     )
     for i, s in enumerate(scenes):
@@ -291,6 +266,8 @@ def _stack(scenes: list[_Scene]) -> SceneBatch:
         out["start_mask"][i, :gh, :gw] = s.nav.start
         out["success_mask"][i, :n, :gh, :gw] = s.nav.success
         out["geodesic"][i, :n, :gh, :gw] = s.nav.geodesic
+        out["start_weight"][i, :n, :gh, :gw] = starts.start_weights(s.nav.start, s.nav.geodesic,
+                                                                    s.nav.success)
         out["geom_instance"][i] = s.geom_instance
         inst = s.geom_instance >= 0
         out["geom_category"][i, inst] = s.target_category[s.geom_instance[inst]]

@@ -1,5 +1,6 @@
-"""Episodes sampled on device: scene, target instance, start cell and heading, the human,
-the persona and the gesture randomness. One ``Episode`` is everything that fixes an episode,
+"""Episodes sampled on device: scene, target instance, start cell (far from the instance's
+success set: ``gesjax.scenes.starts``) and heading, the human, the persona and the gesture
+randomness. One ``Episode`` is everything that fixes an episode,
 so a saved record replays it exactly."""
 
 from __future__ import annotations
@@ -11,15 +12,12 @@ import jax.numpy as jnp
 import numpy as np
 
 from gesjax.gestures import NUM_INTERVENTIONS
-from gesjax.scenes import CELL_SIZE, UNREACHABLE
+from gesjax.scenes import CELL_SIZE
 from gesjax.sim import human
 from gesjax.sim.physics import NUM_HEADINGS
 
 #: The human stands at least this far (metres) from the agent's start.
 HUMAN_MIN_DISTANCE = 1.0
-#: Starts are drawn among cells at least this geodesic distance from success (falling back
-#: to any cell outside the success set, then to any start cell, where a scene has none).
-MIN_START_GEODESIC = 2.0
 
 
 class Episode(NamedTuple):
@@ -51,6 +49,7 @@ class SceneTables(NamedTuple):
     human_mask: jnp.ndarray        # bool[S, GH, GW]
     success_mask: jnp.ndarray      # bool[S, I, GH, GW]
     geodesic: jnp.ndarray          # float32[S, I, GH, GW]
+    start_weight: jnp.ndarray      # float32[S, I, GH, GW] (gesjax.scenes.starts)
     geom_instance: jnp.ndarray     # int32[S, G]
 
 
@@ -73,6 +72,7 @@ def scene_tables(batch) -> SceneTables:
         human_mask=jnp.asarray(human.human_mask(batch.navigable, batch.start_mask), bool),
         success_mask=jnp.asarray(batch.success_mask, bool),
         geodesic=jnp.asarray(batch.geodesic, f32),
+        start_weight=jnp.asarray(batch.start_weight, f32),
         geom_instance=jnp.asarray(batch.geom_instance, i32))
 
 
@@ -97,13 +97,15 @@ def geodesic_at(tables: SceneTables, scene, instance, xy):
     return tables.geodesic[scene, instance, i, j]
 
 
-def _pick_cell(key, mask):
-    """A uniformly random True cell (i, j) of a non-empty bool[GH, GW] mask (one random
-    integer and a search in the running count, not a draw per cell)."""
-    count = jnp.cumsum(mask.reshape(-1).astype(jnp.int32))
-    rank = jax.random.randint(key, (), 0, jnp.maximum(count[-1], 1))
-    idx = jnp.searchsorted(count, rank, side="right")
-    return jnp.stack([idx // mask.shape[1], idx % mask.shape[1]])
+def _draw_cell(key, weight):
+    """A random cell (i, j) of a bool[GH, GW] mask or float[GH, GW] weights (not all zero),
+    each with probability proportional to its weight (one uniform number and a search in
+    the running total)."""
+    total = jnp.cumsum(weight.reshape(-1).astype(jnp.float32))
+    u = jax.random.uniform(key, (), jnp.float32) * total[-1]
+    idx = jnp.minimum(jnp.searchsorted(total, u, side="right"), total.shape[0] - 1)
+    idx = jnp.where(weight.reshape(-1)[idx] > 0, idx, jnp.argmax(weight.reshape(-1) > 0))
+    return jnp.stack([idx // weight.shape[1], idx % weight.shape[1]])
 
 
 def _prefer(mask, fallback):
@@ -121,18 +123,14 @@ def sample_episode(key, tables: SceneTables, num_personas: int, scene=None) -> E
     valid = tables.target_valid[scene]
     instance = jax.random.categorical(k_inst, jnp.where(valid, 0.0, -jnp.inf)).astype(jnp.int32)
     starts = tables.start_mask[scene]
-    reach = tables.geodesic[scene, instance] < UNREACHABLE
-    geodesic = tables.geodesic[scene, instance]
-    not_done = starts & reach & ~tables.success_mask[scene, instance]
-    far_start = not_done & (geodesic >= MIN_START_GEODESIC)
-    start_cell = _pick_cell(k_start, _prefer(far_start, _prefer(not_done, starts)))
+    start_cell = _draw_cell(k_start, tables.start_weight[scene, instance])
     start_xy = cell_centre(tables, scene, start_cell)
     gh, gw = starts.shape
     ii, jj = jnp.meshgrid(jnp.arange(gh), jnp.arange(gw), indexing="ij")
     centres = tables.grid_origin[scene] + jnp.stack([jj, ii], -1) * CELL_SIZE
     far = jnp.linalg.norm(centres - start_xy, axis=-1) >= HUMAN_MIN_DISTANCE
     spots = tables.human_mask[scene]
-    human_cell = _pick_cell(k_human, _prefer(spots & far, _prefer(starts & far, starts)))
+    human_cell = _draw_cell(k_human, _prefer(spots & far, _prefer(starts & far, starts)))
     human_xy = cell_centre(tables, scene, human_cell)
     target_xy = tables.target_pos[scene, instance, :2]
     return Episode(
