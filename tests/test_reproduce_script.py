@@ -118,7 +118,7 @@ def test_tables_never_mix_physics(tmp_path, capsys):
     other physics is refused by name."""
     import shutil
     script = _script()
-    legacy = REPO_ROOT / "results" / "mjx" / "kitchen__baseline__1"
+    legacy = REPO_ROOT / "results" / "v1" / "mjx" / "kitchen__baseline__1"
     shutil.copytree(legacy, tmp_path / "kitchen__baseline__1")
     assert "physics" not in json.loads((legacy / "results.json").read_text())
     mjx, planar = (script.requested_setup(physics, []) for physics in ("mjx", "planar"))
@@ -147,7 +147,7 @@ def test_tables_list_methods_in_the_papers_order(tmp_path):
     script = _script()
     for method in ("referencing-intervention", "intervention", "referencing", "baseline"):
         name = f"kitchen__{method}__1"
-        shutil.copytree(REPO_ROOT / "results" / name, tmp_path / name)
+        shutil.copytree(REPO_ROOT / "results" / "v1" / name, tmp_path / name)
     script.aggregate(tmp_path, script.requested_setup("planar", []))
     table1 = (tmp_path / "table1.md").read_text()
     headings = [line[3:] for line in table1.splitlines() if line.startswith("## ")]
@@ -167,7 +167,7 @@ def test_tables_of_several_rooms_keep_each_room_and_average_common_seeds(tmp_pat
     import shutil
     script = _script()
     for seed in (1, 2, 3):
-        shutil.copytree(REPO_ROOT / "results" / f"kitchen__baseline__{seed}", tmp_path / f"kitchen__baseline__{seed}")
+        shutil.copytree(REPO_ROOT / "results" / "v1" / f"kitchen__baseline__{seed}", tmp_path / f"kitchen__baseline__{seed}")
     record = json.loads((tmp_path / "kitchen__baseline__1" / "results.json").read_text())
     record["room_type"] = "living_room"
     for split in record["splits"].values():
@@ -200,7 +200,7 @@ def test_centred_or_temporal_gesture_runs_are_a_setup_of_their_own(tmp_path, cap
     script = _script()
     for method in ("baseline", "referencing"):
         name = f"kitchen__{method}__1"
-        shutil.copytree(REPO_ROOT / "results" / "raw" / name, tmp_path / name)
+        shutil.copytree(REPO_ROOT / "results" / "v1" / "raw" / name, tmp_path / name)
     raw = script.requested_setup("planar", ["--no-centre-gestures"])
     centred = script.requested_setup("planar", ["--eval-every", "0"])  # centring is the default
     temporal = script.requested_setup("planar", ["--gesture-encoder", "temporal"])
