@@ -54,9 +54,17 @@ class Part:
         return tuple(c + h for c, h in zip(self.center, self.half))
 
 
+class SceneBuildError(ValueError):
+    """A scene cannot be built from its catalog: it names the scene, the object, the fault."""
+
+
 @dataclass
 class Obj:
-    """A placed object: a target instance (``category >= 0``) or furniture/decor (-1)."""
+    """A placed object: a target instance (``category >= 0``), furniture or clutter (-1).
+
+    ``variant`` names the catalog shape variant of a target or clutter instance ("" for
+    furniture); ``clutter`` marks the non-target objects of ``catalog.CLUTTER``.
+    """
 
     name: str
     category: int
@@ -64,6 +72,8 @@ class Obj:
     main: int = 0                   # index of the part that is the instance's target geom
     parent: int = -1                # index of the object it stands on or hangs from
     note: str = ""                  # free text for the MJCF comment (e.g. "on CounterTop")
+    variant: str = ""
+    clutter: bool = False
 
 
 @dataclass
@@ -83,6 +93,10 @@ class Room:
     @property
     def targets(self) -> list[Obj]:
         return [o for o in self.objects if o.category >= 0]
+
+    @property
+    def clutter(self) -> list[Obj]:
+        return [o for o in self.objects if o.clutter]
 
 
 # Facing directions (the way an object's front points): +y, -y, +x, -x.

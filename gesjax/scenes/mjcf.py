@@ -20,11 +20,11 @@ POOLS = (
     ("floor", "box", False, 1),
     ("ceiling", "box", False, 1),
     ("wall", "box", True, 34),
-    ("solid", "box", True, 22),
-    ("box", "box", False, 18),
-    ("sphere", "sphere", False, 6),
-    ("capsule", "capsule", False, 6),
-    ("ellipsoid", "ellipsoid", False, 6),
+    ("solid", "box", True, 26),
+    ("box", "box", False, 60),
+    ("sphere", "sphere", False, 14),
+    ("capsule", "capsule", False, 30),
+    ("ellipsoid", "ellipsoid", False, 22),
 )
 PARK_Z = -50.0
 PARK_SIZE = 0.01

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .catalog import CATEGORY_ID, FURNITURE, TARGETS
+from .catalog import CATEGORY_ID, CLUTTER, FURNITURE, SURFACE, TARGETS
 from .layout import Frame, Obj, Part
 from .parts import counter_parts, furniture_parts, target_parts
 from .placement import CLEAR, RoomBuilder, footprint
@@ -35,17 +35,19 @@ def _plain(b: RoomBuilder, name, sides=None, dims=None, corner=False, surface=Tr
     return idx, fr, side, u
 
 
-def _dining_set(b: RoomBuilder, n_chairs: int, dims=None):
-    """A dining table with chairs pulled up to it, placed free in the room as one group."""
-    spec = TARGETS["DiningTable"]
-    w, d, h = dims if dims is not None else (round(float(b.rng.uniform(1.1, 1.6)), 2),
-                                            round(float(b.rng.uniform(0.8, 1.0)), 2), spec.dims[2])
-    cw, cd, _ = TARGETS["Chair"].dims
+def _dining_set(b: RoomBuilder, n_chairs: int):
+    """A dining table with a matching set of chairs pulled up to it, placed free in the room
+    as one group."""
+    table = b.look("DiningTable", dims=(round(float(b.rng.uniform(1.1, 1.6)), 2),
+                                        round(float(b.rng.uniform(0.8, 1.0)), 2), None))
+    chair = b.look("Chair")
+    w, d, _h = table.dims
+    cd = chair.dims[1]
     seats = [(-w / 4, 0), (w / 4, 0), (-w / 4, 1), (w / 4, 1), (0, 2), (0, 3)][:6]
     order = b.rng.permutation(len(seats))[:n_chairs]
 
     def make(fr):
-        parts, chairs = target_parts("DiningTable", fr, 0.0, True, (w, d, h))[0], []
+        parts, chairs = target_parts("DiningTable", fr, 0.0, True, table)[0], []
         for k in sorted(order):
             lx, side = seats[k]
             if side == 0:
@@ -59,7 +61,7 @@ def _dining_set(b: RoomBuilder, n_chairs: int, dims=None):
             px, py = fr.point(cx, cy)
             # the chair's front faces the table: local facing in table frame -> world
             f_world = _face_world(fr, face)
-            chairs.append(target_parts("Chair", Frame(px, py, f_world), 0.0, True)[0])
+            chairs.append(target_parts("Chair", Frame(px, py, f_world), 0.0, True, chair)[0])
         return parts, chairs
 
     def flat(fr):
@@ -72,11 +74,10 @@ def _dining_set(b: RoomBuilder, n_chairs: int, dims=None):
     fr, _ = got
     g = b.new_group()
     table_parts, chairs = make(fr)
-    t = b.add(Obj("DiningTable", CATEGORY_ID["DiningTable"], table_parts, note="free-standing"),
-              group=g)
+    t = b.add(b.instance("DiningTable", table, table_parts, 0, note="free-standing"), group=g)
     b.top_surface(t, table_parts[0], inset=0.05)
     for c in chairs:
-        b.add(Obj("Chair", CATEGORY_ID["Chair"], c, note="at DiningTable"), group=g)
+        b.add(b.instance("Chair", chair, c, 0, note="at DiningTable"), group=g)
     return t
 
 
@@ -220,7 +221,7 @@ def _counter_piece(b: RoomBuilder, side, uc, w, kind, group):
         fr = Frame(*fr.point(0, d / 2), fr.facing)
         parts = counter_parts(fr, w, kind)
     rect, top = footprint(parts)
-    if not b.fits(rect, top, group):
+    if not (b.fits(rect, top, group) and b.affords(parts)):
         return None
     name = "Fridge" if kind == "fridge" else "CounterTop"
     idx = b.add(Obj(name, -1, parts, note=kind if kind != "fridge" else "against wall"), group=group)
@@ -231,38 +232,40 @@ def _counter_piece(b: RoomBuilder, side, uc, w, kind, group):
 
 def _living_room(b: RoomBuilder):
     g = b.new_group()
-    sofa_w = round(float(b.rng.uniform(1.7, 2.3)), 2)
-    sofa_dims = (sofa_w, 0.9, 0.85)
-    got = b.try_against_wall(lambda fr: target_parts("Sofa", fr, 0.0, True, sofa_dims)[0],
-                             sofa_w + 1.2, 0.9, group=g)
+    sofa = b.look("Sofa", dims=(round(float(b.rng.uniform(1.7, 2.3)), 2), None, None))
+    sofa_w, sofa_d, _h = sofa.dims
+    got = b.try_against_wall(lambda fr: target_parts("Sofa", fr, 0.0, True, sofa)[0],
+                             sofa_w + 1.2, sofa_d, group=g)
     sofa_side = None
     if got is not None:
         fr, parts, sofa_side, su = got
-        parts = target_parts("Sofa", fr, 0.0, True, sofa_dims)[0]
-        s = b.add(Obj("Sofa", CATEGORY_ID["Sofa"], parts, note="against wall"), group=g)
+        parts = target_parts("Sofa", fr, 0.0, True, sofa)[0]
+        s = b.add(b.instance("Sofa", sofa, parts, 0, note="against wall"), group=g)
         seat = parts[0]
-        b.add_surface(s, _front_strip(fr, seat, 0.2), seat.hi[2])
+        b.add_surface(s, _front_strip(fr, seat, 0.2 * sofa_d, 0.2), seat.hi[2])
         # coffee table in front, side tables beside
-        ct_w = round(float(b.rng.uniform(0.9, 1.2)), 2)
-        ct = Frame(*fr.point(0, 0.45 + 0.5 + 0.275), fr.facing)
-        ct_parts = target_parts("CoffeeTable", ct, 0.0, True, (ct_w, 0.55, 0.42))[0]
+        table = b.look("CoffeeTable", dims=(round(float(b.rng.uniform(0.9, 1.2)), 2), None, None))
+        ct = Frame(*fr.point(0, sofa_d / 2 + 0.5 + table.dims[1] / 2), fr.facing)
+        ct_parts = target_parts("CoffeeTable", ct, 0.0, True, table)[0]
         r, top = footprint(ct_parts)
-        if _chance(b, 0.85) and b.fits(r, top, g):
-            c = b.add(Obj("CoffeeTable", CATEGORY_ID["CoffeeTable"], ct_parts,
-                          note="in front of Sofa"), group=g)
+        if _chance(b, 0.85) and b.fits(r, top, g) and b.affords(ct_parts):
+            c = b.add(b.instance("CoffeeTable", table, ct_parts, 0, note="in front of Sofa"),
+                      group=g)
             b.top_surface(c, ct_parts[0], inset=0.04)
-            if _chance(b, 0.6):
-                rug = Frame(*fr.point(0, 1.2), fr.facing)
-                b._add_no_footprint(Obj("Rug", -1, furniture_parts(
-                    "Rug", rug, (sofa_w + 0.4, 1.6, 0.01)), note="under CoffeeTable"))
+            rug = furniture_parts("Rug", Frame(*fr.point(0, 1.2), fr.facing),
+                                  (sofa_w + 0.4, 1.6, 0.01))
+            if _chance(b, 0.6) and b.affords(rug):
+                b._add_no_footprint(Obj("Rug", -1, rug, note="under CoffeeTable"))
         for lx in (-1, 1):
             if _chance(b, 0.6):
-                st = Frame(*fr.point(lx * (sofa_w / 2 + 0.3), -0.45 + 0.25), fr.facing)
-                st_parts = target_parts("SideTable", st, 0.0, True)[0]
+                side = b.look("SideTable")
+                st = Frame(*fr.point(lx * (sofa_w / 2 + 0.3), -sofa_d / 2 + side.dims[1] / 2),
+                           fr.facing)
+                st_parts = target_parts("SideTable", st, 0.0, True, side)[0]
                 r, top = footprint(st_parts)
-                if b.fits(r, top, g):
-                    i = b.add(Obj("SideTable", CATEGORY_ID["SideTable"], st_parts,
-                                  note="beside Sofa"), group=g)
+                if b.fits(r, top, g) and b.affords(st_parts):
+                    i = b.add(b.instance("SideTable", side, st_parts, 0, note="beside Sofa"),
+                              group=g)
                     b.top_surface(i, st_parts[0], inset=0.03)
                     if _chance(b, 0.5):
                         b.place_on_surface("DeskLamp", surfaces=[i])
@@ -277,7 +280,8 @@ def _living_room(b: RoomBuilder):
         if _chance(b, 0.7):
             b.place_on_surface("Television", surfaces=[idx])
         else:
-            b.wall_target("Television", sides=[side], u=u, z=1.4)
+            b.wall_target("Television", sides=[side], u=u, z=1.4,
+                          look=b.look("Television", variants=("slim", "bezel")))
     b.add_door()
     for _ in range(_count(b, 1, 2)):
         if _chance(b, 0.5):
@@ -314,11 +318,16 @@ def _living_room(b: RoomBuilder):
         b.place_target_floor_wall("Box")
 
 
-def _front_strip(fr: Frame, seat: Part, back_depth: float):
-    """The seat area of a sofa in front of its back cushion, as a world rectangle."""
+def _front_strip(fr: Frame, seat: Part, back_depth: float, arms: float):
+    """The seat area of a sofa in front of its back cushion and between its arms (``arms``
+    wide), as a world rectangle."""
     lo, hi = seat.lo, seat.hi
     f = fr.forward
     x0, y0, x1, y1 = lo[0] + 0.05, lo[1] + 0.05, hi[0] - 0.05, hi[1] - 0.05
+    if f[0] == 0.0:
+        x0, x1 = x0 + arms, x1 - arms
+    else:
+        y0, y1 = y0 + arms, y1 - arms
     if f == (0.0, 1.0):
         y0 += back_depth
     elif f == (0.0, -1.0):
@@ -339,13 +348,14 @@ def _chair_at(b: RoomBuilder, placed):
     idx, fr, side, u = placed
     desk = b.objects[idx].parts[0]
     depth = 2 * (desk.half[1] if side < 2 else desk.half[0])
-    cd = TARGETS["Chair"].dims[1]
+    chair = b.look("Chair")
+    cd = chair.dims[1]
     c = Frame(*fr.point(0, depth / 2 + cd / 2 - 0.1), _opposite_facing(fr.facing))
-    parts = target_parts("Chair", c, 0.0, True)[0]
+    parts = target_parts("Chair", c, 0.0, True, chair)[0]
     g = b.footprints[-1].group
     r, top = footprint(parts)
-    if b.fits(r, top, g):
-        b.add(Obj("Chair", CATEGORY_ID["Chair"], parts, note="at Desk"), group=g)
+    if b.fits(r, top, g) and b.affords(parts):
+        b.add(b.instance("Chair", chair, parts, 0, note="at Desk"), group=g)
 
 
 def _opposite_facing(f: int) -> int:
@@ -354,15 +364,16 @@ def _opposite_facing(f: int) -> int:
 
 def _bedroom(b: RoomBuilder):
     g = b.new_group()
-    bed_w = float(b.rng.choice([1.0, 1.4, 1.6]))
-    bed_dims = (bed_w, 2.05, 1.05)
-    got = b.try_against_wall(lambda fr: target_parts("Bed", fr, 0.0, True, bed_dims)[0],
-                             bed_w + 1.0, 2.05, group=g)
+    bed = b.look("Bed", dims=(float(b.rng.choice([1.0, 1.4, 1.6])), None, None))
+    bed_w, bed_d, _h = bed.dims
+    got = b.try_against_wall(lambda fr: target_parts("Bed", fr, 0.0, True, bed)[0],
+                             bed_w + 1.0, bed_d, group=g)
     if got is not None:
         fr, parts, side, u = got
-        parts, main = target_parts("Bed", fr, 0.0, True, bed_dims)
-        bed = b.add(Obj("Bed", CATEGORY_ID["Bed"], parts, main, note="against wall"), group=g)
-        duvet = parts[3]
+        parts, main = target_parts("Bed", fr, 0.0, True, bed)
+        look = bed
+        bed = b.add(b.instance("Bed", look, parts, main, note="against wall"), group=g)
+        duvet = parts[main]
         b.add_surface(bed, (duvet.lo[0] + 0.1, duvet.lo[1] + 0.1, duvet.hi[0] - 0.1,
                             duvet.hi[1] - 0.1), duvet.hi[2])
         stands = []
@@ -370,10 +381,10 @@ def _bedroom(b: RoomBuilder):
             if _chance(b, 0.75):
                 spec = FURNITURE["Nightstand"]
                 ns = Frame(*fr.point(lx * (bed_w / 2 + 0.03 + spec.dims[0] / 2),
-                                     -2.05 / 2 + spec.dims[1] / 2), fr.facing)
+                                     -bed_d / 2 + spec.dims[1] / 2), fr.facing)
                 p = furniture_parts("Nightstand", ns)
                 r, top = footprint(p)
-                if b.fits(r, top, g):
+                if b.fits(r, top, g) and b.affords(p):
                     i = b.add(Obj("Nightstand", -1, p, note="beside Bed"), group=g)
                     b.top_surface(i, p[0], inset=0.03)
                     stands.append(i)
@@ -432,12 +443,12 @@ def _bathroom(b: RoomBuilder):
         fr, parts, side, u = got
         tub = b.add(Obj("Bathtub", -1, parts, note="in a corner"))
         name = "ShowerCurtain" if _chance(b, 0.5) else "ShowerDoor"
-        spec = TARGETS[name]
-        w, d, h = spec.dims
+        look = b.look(name, dims=(tub_w - 0.04, None, None))
         cf = Frame(*fr.point(0, 0.75 / 2 - 0.06), fr.facing)
-        cparts, main = target_parts(name, cf, 0.55, False, (tub_w - 0.04, d, h))
-        b._add_no_footprint(Obj(name, CATEGORY_ID[name], cparts, main, parent=tub,
-                                note="along Bathtub"))
+        cparts, main = target_parts(name, cf, 0.55, False, look)
+        if b.affords(cparts):
+            b._add_no_footprint(b.instance(name, look, cparts, main, parent=tub,
+                                           note="along Bathtub"))
     # toilet with paper hanger and plunger
     spec = FURNITURE["Toilet"]
     got = b.try_against_wall(lambda fr: furniture_parts("Toilet", fr), 0.9, spec.dims[1],
@@ -447,23 +458,28 @@ def _bathroom(b: RoomBuilder):
         t = b.add(Obj("Toilet", -1, parts, note="against wall"))
         b.top_surface(t, parts[1], inset=0.02)
         sgn = 1 if _chance(b, 0.5) else -1
-        hang = b.wall_target("ToiletPaperHanger", sides=[side], u=round(u + sgn * 0.42, 3))
+        hanger = b.look("ToiletPaperHanger")
+        hang = b.wall_target("ToiletPaperHanger", sides=[side], u=round(u + sgn * 0.42, 3),
+                             look=hanger)
         if hang is not None:
             h_idx = hang[0]
-            hp = b.objects[h_idx].parts[0]
-            roll = TARGETS["ToiletPaper"]
+            roll = b.look("ToiletPaper", variants=("roll", "tail", "soft"))
+            _w, rd, rh = roll.dims
             rf = b.wall_frame(side, hang[2], 0.0)
-            rf = Frame(*rf.point(0, hp_depth(hp, side) + roll.dims[1] / 2 - 0.03), rf.facing)
-            rparts, rmain = target_parts("ToiletPaper", rf, roll.mount_height - roll.dims[2] / 2,
-                                         False)
-            b._add_no_footprint(Obj("ToiletPaper", CATEGORY_ID["ToiletPaper"], rparts, rmain,
-                                    parent=h_idx, note="on ToiletPaperHanger"))
+            rf = Frame(*rf.point(0, hanger.dims[1] + rd / 2 - 0.03), rf.facing)
+            z0 = TARGETS["ToiletPaper"].mount_height + rd / 2 - rh
+            rparts, rmain = target_parts("ToiletPaper", rf, z0, False, roll)
+            if b.affords(rparts):
+                b._add_no_footprint(b.instance("ToiletPaper", roll, rparts, rmain, parent=h_idx,
+                                               note="on ToiletPaperHanger"))
         if _chance(b, 0.8):
             pf = b.wall_frame(side, u - sgn * 0.38, 0.0)
             pf = Frame(*pf.point(0, 0.12), pf.facing)
-            pparts, pmain = target_parts("Plunger", pf, 0.0, False)
-            b._add_no_footprint(Obj("Plunger", CATEGORY_ID["Plunger"], pparts, pmain,
-                                    note="beside Toilet"))
+            plunger = b.look("Plunger")
+            pparts, pmain = target_parts("Plunger", pf, 0.0, False, plunger)
+            if b.affords(pparts):
+                b._add_no_footprint(b.instance("Plunger", plunger, pparts, pmain,
+                                               note="beside Toilet"))
     # vanity with mirror and hand towel
     got = _plain(b, "Vanity", clearance=0.6) or _plain(b, "Vanity", dims=(0.6, 0.45, 0.85),
                                                        clearance=0.5)
@@ -488,36 +504,84 @@ def _bathroom(b: RoomBuilder):
         for _ in range(k):
             b.place_on_surface(name)
     if _chance(b, 0.3):
-        b.place_on_surface("ToiletPaper", dims=(0.11, 0.11, 0.13))
-
-
-def hp_depth(p: Part, side: int) -> float:
-    """How far a wall-mounted part sticks out of its wall."""
-    return 2 * (p.half[1] if side < 2 else p.half[0])
+        b.place_on_surface("ToiletPaper", look=b.look("ToiletPaper", variants=("standing", "soft")))
 
 
 def _towel_on_holder(b: RoomBuilder, holder: str, towel: str, side, u):
-    hs, ts = TARGETS[holder], TARGETS[towel]
-    zc = hs.mount_height
-    got = b.place_on_wall(holder, (zc + (zc - ts.dims[2] - 0.05)) / 2 + 0.015, hs.dims[0],
-                          ts.dims[2] + 0.1, hs.dims[1],
-                          lambda fr: target_parts(holder, Frame(fr.ox, fr.oy, fr.facing),
-                                                  zc - hs.dims[2] / 2, False),
+    hl, tl = b.look(holder), b.look(towel)
+    (hw, hd, hh), (_tw, td, th) = hl.dims, tl.dims
+    zc = TARGETS[holder].mount_height
+    got = b.place_on_wall(holder, (zc + (zc - th - 0.05)) / 2 + 0.015, hw, th + 0.1, hd,
+                          lambda fr: target_parts(holder, fr, zc - hh / 2, False, hl),
                           category=CATEGORY_ID[holder],
                           sides=None if side is None else [side], u=None if u is None else
-                          round(u, 3))
+                          round(u, 3), variant=hl.variant)
     if got is None:
         return False
     h_idx, side, uu = got
     fr = b.wall_frame(side, uu, 0.0)
-    tf = Frame(*fr.point(0, hs.dims[1] + ts.dims[1] / 2), fr.facing)
-    z0 = zc - hs.dims[2] / 2 - 0.02 - ts.dims[2]
-    tparts, tmain = target_parts(towel, tf, z0, False)
-    b._add_no_footprint(Obj(towel, CATEGORY_ID[towel], tparts, tmain, parent=h_idx,
-                            note=f"on {holder}"))
+    tf = Frame(*fr.point(0, hd + td / 2), fr.facing)
+    tparts, tmain = target_parts(towel, tf, zc - hh / 2 - 0.02 - th, False, tl)
+    if b.affords(tparts):
+        b._add_no_footprint(b.instance(towel, tl, tparts, tmain, parent=h_idx,
+                                       note=f"on {holder}"))
     return True
 
 
-PLANS = {"kitchen": _kitchen, "living_room": _living_room, "bedroom": _bedroom,
-         "bathroom": _bathroom}
+#: Clutter instances a room type is filled with: (least, most) drawn per room. The least is
+#: above ``MIN_CLUTTER`` so that a room keeps enough after the generator prunes targets.
+CLUTTER_RANGE = {"kitchen": (23, 28), "living_room": (23, 28), "bedroom": (15, 18),
+                 "bathroom": (12, 14)}
+#: What every room of a type holds at least (iTHOR's rooms are about as full).
+MIN_CLUTTER = {"kitchen": 20, "living_room": 20, "bedroom": 12, "bathroom": 10}
 
+
+def room_clutter(room_type: str) -> tuple[str, ...]:
+    """The clutter kinds of a room type (catalog order)."""
+    return tuple(n for n, spec in CLUTTER.items() if room_type in spec.rooms)
+
+
+def _clutter(b: RoomBuilder, tries_per_item: int = 6) -> int:
+    """Fill surfaces and floor with clutter: large kinds stand solid against walls, small
+    ones lie loose on the floor or stand on furniture tops. Returns how many were placed."""
+    kinds = room_clutter(b.room_type)
+    want = _count(b, *CLUTTER_RANGE[b.room_type])
+    placed = 0
+    for _ in range(want * tries_per_item):
+        if placed >= want:
+            break
+        name = kinds[int(b.rng.integers(len(kinds)))]
+        spec = CLUTTER[name]
+        where = spec.placement[int(b.rng.integers(len(spec.placement)))]
+        if where == SURFACE:
+            got = b.place_on_surface(name)
+        elif spec.blocks:
+            got = b.place_floor_wall(name, clearance=0.5)
+        else:
+            got = b.place_loose(name)
+        placed += got is not None
+    return placed
+
+
+def _shelves(b: RoomBuilder, lo: int, hi: int):
+    """Shelves on free wall spans, between waist and eye height, each a surface."""
+    for _ in range(_count(b, lo, hi)):
+        w = round(float(b.rng.uniform(0.6, 1.0)), 2)
+        d = FURNITURE["WallShelf"].dims[1]
+        got = b.wall_furniture("WallShelf", round(float(b.rng.uniform(1.0, 1.45)), 2),
+                               dims=(w, d, 0.03))
+        if got is not None:
+            b.top_surface(got[0], b.objects[got[0]].parts[0], inset=0.02)
+
+
+def _filled(plan):
+    """A plan followed by its room's wall shelves and clutter."""
+    def fill(b: RoomBuilder):
+        plan(b)
+        _shelves(b, 1, 2)
+        _clutter(b)
+    return fill
+
+
+PLANS = {rt: _filled(plan) for rt, plan in (("kitchen", _kitchen), ("living_room", _living_room),
+                                            ("bedroom", _bedroom), ("bathroom", _bathroom))}
