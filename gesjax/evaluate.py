@@ -28,8 +28,9 @@ from gesjax.experiment import (CHECKPOINT_DIR, CHECKPOINT_NAME, config_from_dict
 from gesjax.nn.policy import make_policy
 from gesjax.ppo.checkpoint import CheckpointError
 from gesjax.report import STOP_LIMITS, table1, table2, to_csv, to_markdown
-from gesjax.runs import make_output_dir, read_config, write_json_atomic
+from gesjax.runs import read_config, write_json_atomic
 from gesjax.scenes import SPLITS
+from gesjax.staging import check_target, staged
 
 
 def parse_args(argv=None) -> argparse.Namespace:
@@ -140,44 +141,46 @@ def main(argv=None) -> int:
     return 0
 
 
-def output_dirs(args, run_dirs: list[Path]) -> list[Path]:
-    """Each run's output directory, created now: a path that cannot be one fails before the
-    evaluation rather than after it."""
+def output_dirs(args, run_dirs: list[Path]) -> list[tuple[Path, str]]:
+    """(each run's output directory, the flag that names it), checked now: a path that cannot
+    be a writable directory fails before the evaluation rather than after it."""
     if args.out:
-        return [make_output_dir(args.out, "--out")]  # --out takes one run
+        return [(check_target(args.out, "--out"), "--out")]  # --out takes one run
     if args.out_root:
-        return [make_output_dir(Path(args.out_root) / d.name, "--out-root") for d in run_dirs]
-    return [make_output_dir(d / "eval", "--run-dir") for d in run_dirs]
+        return [(check_target(Path(args.out_root) / d.name, "--out-root"), "--out-root") for d in run_dirs]
+    return [(check_target(d / "eval", "--run-dir"), "--run-dir") for d in run_dirs]
 
 
-def write_tables(out: Path, summaries: dict, records: dict, splits, limits, cfg, ckpt, args) -> None:
+def write_tables(out: tuple[Path, str], summaries: dict, records: dict, splits, limits, cfg, ckpt, args) -> None:
     """table1/table2 (md, csv), results.json and episodes.npz of one run's per-split
-    summaries and per-episode records."""
+    summaries and per-episode records, into ``out`` (a directory and the flag naming it),
+    all of them or none (``staged``)."""
+    target, flag = out
     results = {split: {"summary": summaries[split], "episodes": summaries[split]["average"]["1"]["episodes"],
                        "per_scene": episode_records.per_scene(records, split)}
                for split in splits}
     for split in splits:
         print(f"{ckpt} {split} ({results[split]['episodes']:,d} episodes): "
               + "  ".join(f"SR@{lim} {summaries[split]['average'][lim]['SR']:.1f}%" for lim in limits), flush=True)
-    out.mkdir(parents=True, exist_ok=True)
     t1, t2 = table1(summaries), table2(summaries[splits[-1]])
     title = f"{cfg.method} on {cfg.room_type} ({ckpt})"
-    (out / "table1.md").write_text(f"# Table 1 layout: {title}\n\n" + to_markdown(t1))
-    (out / "table2.md").write_text(f"# Table 2 layout ({splits[-1]}): {title}\n\n" + to_markdown(t2))
-    (out / "table1.csv").write_text(to_csv(t1))
-    (out / "table2.csv").write_text(to_csv(t2))
-    write_json_atomic(out / "results.json", {"checkpoint": str(ckpt), "method": cfg.method,
-                                             "room_type": cfg.room_type, "physics": cfg.physics,
-                                             "gesture_encoder": cfg.gesture_encoder,
-                                             "image_encoder": cfg.image_encoder,
-                                             "centre_gestures": cfg.centre_gestures,
-                                             "seed": args.seed,
-                                             "train_seed": cfg.seed,
-                                             "episodes_per_scene": args.episodes_per_scene,
-                                             "splits": results})
-    episode_records.write(out / episode_records.FILE_NAME, records)
+    with staged(target, flag) as out:
+        (out / "table1.md").write_text(f"# Table 1 layout: {title}\n\n" + to_markdown(t1))
+        (out / "table2.md").write_text(f"# Table 2 layout ({splits[-1]}): {title}\n\n" + to_markdown(t2))
+        (out / "table1.csv").write_text(to_csv(t1))
+        (out / "table2.csv").write_text(to_csv(t2))
+        write_json_atomic(out / "results.json", {"checkpoint": str(ckpt), "method": cfg.method,
+                                                 "room_type": cfg.room_type, "physics": cfg.physics,
+                                                 "gesture_encoder": cfg.gesture_encoder,
+                                                 "image_encoder": cfg.image_encoder,
+                                                 "centre_gestures": cfg.centre_gestures,
+                                                 "seed": args.seed,
+                                                 "train_seed": cfg.seed,
+                                                 "episodes_per_scene": args.episodes_per_scene,
+                                                 "splits": results})
+        episode_records.write(out / episode_records.FILE_NAME, records)
     print(to_markdown(t2), end="")
-    print(f"tables written to {out}")
+    print(f"tables written to {target}")
 
 
 if __name__ == "__main__":

@@ -153,6 +153,10 @@ def validate(cfg: TrainConfig) -> None:
         raise UserError(f"--lr must be a finite number > 0, got {cfg.lr}")
     if cfg.num_devices < 0:
         raise UserError(f"--num-devices must be >= 0 (0: all local devices), got {cfg.num_devices}")
+    batch = cfg.num_envs * cfg.num_steps
+    if cfg.total_steps < batch:
+        raise UserError(f"--total-steps {cfg.total_steps} is less than one update's batch: --num-envs "
+                        f"{cfg.num_envs} x --num-steps {cfg.num_steps} = {batch} env steps")
     if cfg.num_envs % cfg.num_minibatches:
         raise UserError(f"--num-envs ({cfg.num_envs}) must be divisible by --num-minibatches "
                          f"({cfg.num_minibatches})")
@@ -317,12 +321,29 @@ def run_config_record(cfg: TrainConfig) -> dict:
     return record
 
 
-def config_from_dict(stored: dict) -> TrainConfig:
+def config_from_dict(stored: dict, source: str = "config.json") -> TrainConfig:
     """A TrainConfig from a run's config.json (unknown keys are ignored). A key it lacks from
     LEGACY_VALUES takes its legacy value: no ``physics`` ran MJX, no ``centre_gestures`` ran
-    raw gestures."""
-    known = {f.name for f in dataclasses.fields(TrainConfig)}
-    return TrainConfig(**{**LEGACY_VALUES, **{k: v for k, v in stored.items() if k in known}})
+    raw gestures. A value of the wrong type is a UserError naming ``source`` and the key."""
+    if not isinstance(stored, dict):
+        raise UserError(f"{source}: expected a JSON object of settings, got {type(stored).__name__}")
+    fields = {f.name: str(f.type) for f in dataclasses.fields(TrainConfig)}
+    values = {k: v for k, v in stored.items() if k in fields}
+    for name, value in values.items():
+        kinds = STORED_TYPES.get(fields[name])
+        if kinds is not None and not _stored_as(value, kinds):
+            raise UserError(f"{source}: {name} is {value!r}; expected {fields[name]}")
+    return TrainConfig(**{**LEGACY_VALUES, **values})
+
+
+#: The JSON values a config.json may hold for a TrainConfig field of each annotated type.
+STORED_TYPES = {"int": (int,), "int | None": (int, type(None)), "float": (int, float), "bool": (bool,),
+                "str": (str,), "str | None": (str, type(None))}
+
+
+def _stored_as(value, kinds: tuple[type, ...]) -> bool:
+    """True when ``value`` is one of ``kinds`` (a JSON true/false is no number)."""
+    return isinstance(value, kinds) and (bool in kinds or not isinstance(value, bool))
 
 
 def enable_compilation_cache() -> None:

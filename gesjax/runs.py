@@ -19,6 +19,7 @@ import dataclasses
 import json
 import math
 import os
+import tempfile
 import time
 from pathlib import Path
 from typing import Any, Mapping
@@ -71,7 +72,11 @@ def _write_atomic(path: Path, write) -> None:
 
 def write_json_atomic(path: Path, obj: Any) -> None:
     """Write JSON to ``path`` atomically (``_write_atomic``)."""
-    text = json.dumps(_jsonable(obj), indent=2, sort_keys=True) + "\n"
+    write_text_atomic(path, json.dumps(_jsonable(obj), indent=2, sort_keys=True) + "\n")
+
+
+def write_text_atomic(path: Path, text: str) -> None:
+    """Write text to ``path`` atomically (``_write_atomic``)."""
     _write_atomic(path, lambda f: f.write(text.encode()))
 
 
@@ -81,14 +86,26 @@ def write_npz_atomic(path: Path, arrays: Mapping[str, np.ndarray]) -> None:
 
 
 def make_output_dir(path: Path | str, flag: str) -> Path:
-    """Creates ``path`` (and its parents) now, so that a path that cannot be a directory (a
-    file in the way, no permission) fails naming ``flag`` before any work rather than after."""
+    """Creates ``path`` (and its parents) now, so that a path that cannot be a writable
+    directory (a file in the way, no permission) fails naming ``flag`` before any work rather
+    than after."""
     path = Path(path)
     try:
         path.mkdir(parents=True, exist_ok=True)
     except OSError as e:
         raise OutputError(f"{flag} {path}: cannot create it ({e.strerror}: {e.filename})") from None
+    check_writable(path, flag)
     return path
+
+
+def check_writable(directory: Path | str, flag: str) -> None:
+    """An OutputError naming ``flag`` unless a file can be created in ``directory``: tried
+    (and removed), since permission bits do not tell (a read-only mount, root, ACLs)."""
+    try:
+        with tempfile.TemporaryFile(dir=directory):
+            pass
+    except OSError as e:
+        raise OutputError(f"{flag} {directory}: cannot write there ({e.strerror})") from None
 
 
 def read_config(run_dir: Path) -> dict:

@@ -28,28 +28,55 @@ from gesjax.errors import ResumeError, UserError
 from gesjax.evaluation import split_evaluator
 from gesjax.experiment import (CHECKPOINT_DIR, CHECKPOINT_NAME, TrainConfig, build_trainer, check_one_device,
                                config_from_dict, device_mesh, enable_compilation_cache, env_ray_kernel, parse_methods,
-                               parse_seeds, resolve_defaults, run_config_record, stopped_before_first_checkpoint,
-                               validate)
+                               parse_seeds, ppo_config, resolve_defaults, run_config_record,
+                               stopped_before_first_checkpoint, validate)
+from gesjax.ppo.adam import linear_schedule
+from gesjax.ppo.checkpoint import remove_stale_saves
 from gesjax.ppo.seeds import SeedBatch
 from gesjax.ppo.trainer import NonFiniteLossError
 from gesjax.report import table2, to_markdown
 from gesjax.sim import METHODS, ray_kernel
-from gesjax.runs import (MetricsLog, format_duration, make_output_dir, method_slug, read_config, run_name,
-                         write_json_atomic)
+from gesjax.runs import (MetricsLog, check_writable, format_duration, make_output_dir, method_slug, read_config,
+                         run_name, write_json_atomic)
 
 
-def parse_args(argv=None) -> TrainConfig:
+def _parser(defaults: bool = True) -> argparse.ArgumentParser:
+    """The flags of TrainConfig; ``defaults=False``: a parser that returns only those given."""
     parser = errors.ArgumentParser(prog="python -m gesjax.train", description=__doc__.split("\n\n")[0],
-                                     formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+                                   formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     for f in dataclasses.fields(TrainConfig):
         flag = "--" + f.name.replace("_", "-")
+        default = f.default if defaults else argparse.SUPPRESS
         if f.type in ("bool", bool):  # --flag / --no-flag
-            parser.add_argument(flag, action=argparse.BooleanOptionalAction, default=f.default,
+            parser.add_argument(flag, action=argparse.BooleanOptionalAction, default=default,
                                 help=f.metadata["help"])
             continue
         kind = {"int | None": int, "int": int, "float": float}.get(str(f.type), str)
-        parser.add_argument(flag, type=kind, default=f.default, help=f.metadata["help"])
-    return TrainConfig(**vars(parser.parse_args(argv)))
+        parser.add_argument(flag, type=kind, default=default, help=f.metadata["help"])
+    return parser
+
+
+def parse_args(argv=None) -> TrainConfig:
+    return TrainConfig(**vars(_parser().parse_args(argv)))
+
+
+def given_flags(argv=None) -> dict:
+    """{field: value} of the flags the command line names (not those left at their defaults)."""
+    return vars(_parser(defaults=False).parse_args(argv))
+
+
+def flag(name: str) -> str:
+    """A TrainConfig field as its flag: ``num_envs`` -> ``--num-envs``."""
+    return "--" + name.replace("_", "-")
+
+
+def refuse_both_forms(given: dict) -> None:
+    """--seed with --seeds (or --method with --methods): the list replaces the single value,
+    so giving both would drop one without a word."""
+    for one, several in (("seed", "seeds"), ("method", "methods")):
+        if one in given and given.get(several):
+            raise UserError(f"{flag(one)} {given[one]} and {flag(several)} {given[several]}: give one of them "
+                            f"({flag(several)} replaces {flag(one)})")
 
 
 # ----- evaluation --------------------------------------------------------------------------
@@ -82,26 +109,71 @@ def refuse_existing_run(run_dir: Path) -> None:
                      "or choose another --run-dir")
 
 
-def prepare_run_dir(cfg: TrainConfig) -> tuple[TrainConfig, Path, bool]:
-    """(config, run dir, resuming?): a resumed run takes its config from its config.json."""
+#: What --resume may change: the run's length and when it checkpoints and evaluates. Every
+#: other setting (shapes, the task, the learner) is the run's own, fixed by its checkpoint.
+RESUME_CHANGES = ("total_steps", "checkpoint_every", "eval_every", "eval_split", "eval_episodes_per_scene")
+#: Flags of one invocation, never the run's: which run, and this command's share of it.
+INVOCATION = ("resume", "run_dir", "max_chunks")
+
+
+def resumed_config(was: TrainConfig, given: dict, run_dir: Path) -> tuple[TrainConfig, dict]:
+    """(the config a --resume continues with, {field: (old, new)} of what it changes): the
+    run's own with the given RESUME_CHANGES applied; another flag given with a value other
+    than the run's is refused, naming each flag and both values."""
+    fixed = [f"{flag(k)} {v!r} (the run has {getattr(was, k)!r})" for k, v in given.items()
+             if k not in RESUME_CHANGES + INVOCATION and v != getattr(was, k)]
+    if "run_dir" in given and Path(given["run_dir"]) != run_dir:
+        fixed.append(f"--run-dir {given['run_dir']} (a resumed run stays in {run_dir})")
+    if fixed:
+        raise ResumeError(f"--resume {run_dir}: cannot change {'; '.join(fixed)}; only "
+                          f"{', '.join(map(flag, RESUME_CHANGES))} may change on resume (start a new run for the rest)")
+    changes = {k: (getattr(was, k), v) for k, v in given.items() if k in RESUME_CHANGES and v != getattr(was, k)}
+    cfg = dataclasses.replace(was, **{k: new for k, (_, new) in changes.items()}, resume=str(run_dir),
+                              run_dir=str(run_dir), max_chunks=given.get("max_chunks", 0))
+    return cfg, changes
+
+
+def stored_run_config(run_dir: Path, stored: dict) -> TrainConfig:
+    """The run's config.json (``stored``) as a TrainConfig, checked as a command line is (one
+    line naming the file otherwise)."""
+    path = run_dir / "config.json"
+    cfg = config_from_dict(stored, source=str(path))
+    unset = [k for k, v in dataclasses.asdict(cfg).items()
+             if v is None and k not in ("resume", "run_dir", "gesture_bank")]
+    if unset:
+        raise ResumeError(f"{path}: no value for {', '.join(unset)}")
+    try:
+        validate(cfg)
+    except UserError as e:
+        raise ResumeError(f"{path}: {e}") from None
+    return cfg
+
+
+def prepare_run_dir(cfg: TrainConfig, given: dict | None = None) -> tuple["Run", bool]:
+    """(the run, resuming?): a resumed run takes its config from its config.json, with the
+    changes of ``given`` (``resumed_config``), and its dirs must be writable before anything
+    is compiled."""
     if cfg.resume:
         run_dir = Path(cfg.resume)
         try:
             stored = read_config(run_dir)
         except (FileNotFoundError, ValueError) as e:
-            raise UserError(f"--resume: {e}") from None
+            raise ResumeError(f"--resume: {e}") from None
         if not (run_dir / CHECKPOINT_NAME).is_file():
-            raise UserError(f"--resume {run_dir}: no checkpoint at {run_dir / CHECKPOINT_NAME}")
-        # The stored config, but this invocation's --max-chunks (a session's share of the run).
-        cfg = dataclasses.replace(config_from_dict(stored), resume=str(run_dir), run_dir=str(run_dir),
-                                  max_chunks=cfg.max_chunks)
-        return cfg, run_dir, True
+            raise ResumeError(f"--resume {run_dir}: no checkpoint at {run_dir / CHECKPOINT_NAME}")
+        cfg, changes = resumed_config(stored_run_config(run_dir, stored), given or {}, run_dir)
+        validate(cfg)
+        for d in (run_dir, run_dir / CHECKPOINT_DIR):
+            check_writable(d, "--resume")
+        for path in remove_stale_saves(str(run_dir / CHECKPOINT_DIR)):
+            print(f"removed {path}, left by a save that never finished")
+        return Run(cfg, run_dir, changes), True
     run_dir = Path(cfg.run_dir or Path("runs") / run_name(cfg.room_type, cfg.method, cfg.seed))
     refuse_existing_run(run_dir)
     (make_output_dir(run_dir, "--run-dir") / CHECKPOINT_DIR).mkdir(exist_ok=True)
     cfg = dataclasses.replace(cfg, run_dir=str(run_dir))
     write_json_atomic(run_dir / "config.json", dataclasses.asdict(cfg))
-    return cfg, run_dir, False
+    return Run(cfg, run_dir), False
 
 
 class OneSeed:
@@ -132,9 +204,11 @@ class OneSeed:
 
 @dataclasses.dataclass
 class Run:
-    """One seed's run: its config, directory and metrics log."""
+    """One seed's run: its config, directory and metrics log, and ``changes`` (field: (old,
+    new)) a resume makes to its config.json."""
     cfg: TrainConfig
     dir: Path
+    changes: dict = dataclasses.field(default_factory=dict)
 
     def __post_init__(self):
         self.log = MetricsLog(self.dir)
@@ -185,13 +259,14 @@ def group_resume_dirs(resume: str) -> list[Path]:
 PER_RUN = ("seed", "method", "run_dir", "resume", "seeds", "methods")
 
 
-def prepare_seed_runs(cfg: TrainConfig) -> tuple[list[Run], bool]:
-    """(one Run per method and seed, resuming?) for --seeds / --methods or a group --resume;
-    the runs' configs must agree in everything but the method, seed and run dir."""
+def prepare_seed_runs(cfg: TrainConfig, given: dict) -> tuple[list[Run], bool]:
+    """(one Run per method and seed, resuming?) for --seeds / --methods or a group --resume
+    (with the changes of ``given``); the runs' configs must agree in everything but the
+    method, seed and run dir."""
     if cfg.resume:
         if cfg.seeds or cfg.methods:
             raise UserError("--seeds/--methods start new runs; --resume takes them from the run dirs")
-        runs = [Run(*prepare_run_dir(dataclasses.replace(cfg, resume=str(d)))[:2])
+        runs = [prepare_run_dir(dataclasses.replace(cfg, resume=str(d)), given)[0]
                 for d in group_resume_dirs(cfg.resume)]
         members = [(r.cfg.method, r.cfg.seed) for r in runs]
         if len(set(members)) < len(members):
@@ -208,8 +283,7 @@ def prepare_seed_runs(cfg: TrainConfig) -> tuple[list[Run], bool]:
     dirs = batch_run_dirs(cfg, members)
     for d in dirs:
         refuse_existing_run(d)
-    runs = [Run(*prepare_run_dir(dataclasses.replace(cfg, method=m, seed=s, seeds="", methods="",
-                                                     run_dir=str(d)))[:2])
+    runs = [prepare_run_dir(dataclasses.replace(cfg, method=m, seed=s, seeds="", methods="", run_dir=str(d)))[0]
             for (m, s), d in zip(members, dirs)]
     return runs, False
 
@@ -264,8 +338,27 @@ def where(cfg: TrainConfig) -> str:
             f"images by the {kernel} ray kernel)")
 
 
+def apply_resume_changes(run: Run, done_updates: int, ppo) -> None:
+    """Print what this resume changes in ``run``'s config (the learning rate's schedule with
+    it) and write them to its config.json, once its checkpoint has loaded."""
+    if not run.changes:
+        return
+    print(f"--resume {run.dir}: " + ", ".join(f"{flag(k)} {old!r} -> {new!r}" for k, (old, new) in run.changes.items()))
+    if "total_steps" in run.changes:
+        old = ppo_config(dataclasses.replace(run.cfg, total_steps=run.changes["total_steps"][0]))
+        lr = lambda c: float(linear_schedule(c.lr, 0.0, c.optimizer_steps)(  # noqa: E731
+            done_updates * c.num_epochs * c.num_minibatches))
+        print(f"  the learning rate decays linearly from --lr {run.cfg.lr:g} to 0 over the whole run, now "
+              f"{ppo.num_updates} updates (was {old.num_updates}): at update {done_updates} it is "
+              f"{lr(ppo):.3g} (the old length's schedule: {lr(old):.3g})")
+    stored = read_config(run.dir)
+    write_json_atomic(run.dir / "config.json", {**stored, **{k: new for k, (_, new) in run.changes.items()}})
+
+
 def main(argv=None) -> int:
     cfg = parse_args(argv)
+    given = given_flags(argv)
+    refuse_both_forms(given)
     enable_compilation_cache()
     check_one_device(cfg)
     if cfg.distributed:
@@ -275,7 +368,7 @@ def main(argv=None) -> int:
         cfg = resolve_defaults(cfg)
         validate(cfg)
     if batched:
-        runs, resuming = prepare_seed_runs(cfg)
+        runs, resuming = prepare_seed_runs(cfg, given)
         dirs = ", ".join(str(r.dir) for r in runs)
         print(f"{where(runs[0].cfg)}; {len(runs)} runs batched in one jit; run dirs {dirs}")
         print(json.dumps({**dataclasses.asdict(runs[0].cfg), "method": [r.cfg.method for r in runs],
@@ -283,9 +376,9 @@ def main(argv=None) -> int:
                           "run_dir": [str(r.dir) for r in runs]}, indent=2))
         policy, trainer, engine = batch_engine(runs)
     else:
-        cfg_one, run_dir, resuming = prepare_run_dir(cfg)
-        runs = [Run(cfg_one, run_dir)]
-        print(f"{where(cfg_one)}; run dir {run_dir}")
+        run, resuming = prepare_run_dir(cfg, given)
+        runs, cfg_one = [run], run.cfg
+        print(f"{where(cfg_one)}; run dir {run.dir}")
         print(json.dumps(dataclasses.asdict(cfg_one), indent=2))
         _, policy, trainer = build_trainer(cfg_one, mesh=device_mesh(cfg_one))
         engine = OneSeed(trainer, cfg_one.seed)
@@ -296,16 +389,22 @@ def main(argv=None) -> int:
     if resuming:
         try:
             ts = engine.load([r.checkpoint for r in runs])
-        except ValueError as e:
-            if not batched:
-                raise
-            raise UserError(f"--resume: {e}") from None
-        done_steps = engine.done_updates(ts) * trainer.cfg.steps_per_update
+        except ValueError as e:  # CheckpointError, or a batch's checkpoints at different steps
+            raise ResumeError(f"--resume: {e}") from None
+        done = engine.done_updates(ts)
+        done_steps = done * trainer.cfg.steps_per_update
+        if done > trainer.cfg.num_updates:
+            raise ResumeError(f"--total-steps {head.total_steps:,d}: the run has already trained {done_steps:,d} "
+                              "steps; give at least as many to resume it")
         for r in runs:
+            apply_resume_changes(r, done, trainer.cfg)
             r.log.truncate_after(done_steps)
             print(f"{prefix(r)}resumed from {r.checkpoint} at step {done_steps:,d}")
     else:
         ts = engine.init()
+    if head.total_steps % trainer.cfg.steps_per_update:
+        print(f"--total-steps {head.total_steps:,d} is not a multiple of one update's {trainer.cfg.steps_per_update:,d} "
+              f"env steps: the run trains {trainer.cfg.num_updates * trainer.cfg.steps_per_update:,d}")
 
     compile_s = engine.compile(ts)
     print(f"compile time: {compile_s:.1f} s")
@@ -328,7 +427,7 @@ def main(argv=None) -> int:
         evaluators = [functools.partial(evaluate_split, method=r.cfg.method) for r in runs]
     else:
         evaluators = None
-    remaining = trainer.cfg.num_chunks - engine.done_updates(ts) // trainer.cfg.num_updates_per_chunk
+    remaining = trainer.cfg.chunks_left(engine.done_updates(ts))
     finishes = not cfg.max_chunks or cfg.max_chunks >= remaining
     if not finishes:
         remaining = cfg.max_chunks

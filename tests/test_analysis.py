@@ -212,7 +212,7 @@ def test_export_rejects_nan_out_of_range_and_wrong_shapes(tmp_path):
         cli.main(["export", "--run-dir", str(src), "--out", str(src), "--precision", "int8"])
     assert (src / EXPORT_NAME).read_bytes() == before
     (tmp_path / "a_file").write_text("kept")
-    with pytest.raises(UserError, match="--out .*a_file/x: cannot create it"):
+    with pytest.raises(UserError, match="--out .*a_file/x: .*a_file is a file, not a directory"):
         cli.main(["probe", "--run-dir", str(src), "--out", str(tmp_path / "a_file" / "x")])
     with pytest.raises(RunLoadError, match="neither"):
         (tmp_path / "empty").mkdir()

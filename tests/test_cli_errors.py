@@ -10,7 +10,8 @@ from gesjax import GESTURES_DIR, errors, evaluate, train
 from gesjax.errors import UserError
 
 README = Path(__file__).resolve().parents[1] / "README.md"
-COMMITTED_RUN = README.parent / "checkpoints" / "kitchen" / "baseline"
+COMMITTED_RUN = README.parent / "results" / "v1" / "checkpoints" / "kitchen" / "baseline"
+SMALL = ["--total-steps", "64", "--num-envs", "4", "--num-steps", "16"]  # one update
 
 
 @pytest.mark.parametrize("argv, message", [
@@ -59,18 +60,18 @@ def test_resume_needs_a_run_with_a_checkpoint(tmp_path):
 def test_train_names_a_run_dir_it_cannot_create(tmp_path):
     (tmp_path / "a_file").write_text("kept")
     with pytest.raises(UserError, match="--run-dir .*a_file: cannot create it"):
-        train.main(["--run-dir", str(tmp_path / "a_file"), "--total-steps", "64"])
+        train.main(["--run-dir", str(tmp_path / "a_file"), *SMALL])
     assert (tmp_path / "a_file").read_text() == "kept"
 
 
 def test_train_refuses_to_overwrite_a_run(tmp_path):
     (tmp_path / "config.json").write_text("{}")
     with pytest.raises(UserError, match="stopped before its first checkpoint"):
-        train.main(["--run-dir", str(tmp_path), "--total-steps", "64"])
+        train.main(["--run-dir", str(tmp_path), *SMALL])
     (tmp_path / "checkpoints").mkdir()
     (tmp_path / "checkpoints" / "latest.npz").write_bytes(b"kept")
     with pytest.raises(UserError, match="already holds a run; use --resume"):
-        train.main(["--run-dir", str(tmp_path), "--total-steps", "64"])
+        train.main(["--run-dir", str(tmp_path), *SMALL])
     assert (tmp_path / "config.json").read_text() == "{}"
     assert (tmp_path / "checkpoints" / "latest.npz").read_bytes() == b"kept"
 
@@ -96,6 +97,6 @@ def test_evaluate_errors(tmp_path):
         evaluate.main(["--run-dir", str(tmp_path), "--batch-size", "0"])
     # An output path that cannot be a directory fails before the evaluation, not after it.
     (tmp_path / "a_file").write_text("kept")
-    with pytest.raises(UserError, match="--out .*a_file/eval: cannot create it"):
+    with pytest.raises(UserError, match="--out .*a_file/eval: .*a_file is a file, not a directory"):
         evaluate.main(["--run-dir", str(COMMITTED_RUN), "--out", str(tmp_path / "a_file" / "eval")])
     assert (tmp_path / "a_file").read_text() == "kept"

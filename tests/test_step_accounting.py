@@ -21,7 +21,7 @@ def _trained(updates: int, per_chunk: int):
 
 def test_a_last_short_chunk_stops_at_num_updates():
     trainer, ts, history = _trained(updates=3, per_chunk=2)
-    assert trainer.guards_updates and trainer.cfg.num_chunks == 2
+    assert trainer.cfg.num_chunks == 2
     assert int(ts.update) == 3 and [m["update"] for m in history] == [2, 3]
     assert [m["env_steps"] for m in history] == [256, 384]
     # Adam stepped once per minibatch of the 3 updates: the schedule ends exactly at 0.
@@ -29,9 +29,9 @@ def test_a_last_short_chunk_stops_at_num_updates():
     assert history[-1]["charts/learning_rate"] == pytest.approx(0.0, abs=1e-9)
     assert all(np.isfinite(m["losses/loss"]) and m["charts/SPS"] > 0 for m in history)
 
-    # The same three updates as a run of one update per chunk, whose chunks need no guard.
+    # The same three updates as a run of one update per chunk.
     plain, ts1, _ = _trained(updates=3, per_chunk=1)
-    assert not plain.guards_updates and int(ts1.update) == 3
+    assert int(ts1.update) == 3
     for a, b in zip(jax.tree.leaves(jax.device_get(ts.params)), jax.tree.leaves(jax.device_get(ts1.params))):
         np.testing.assert_allclose(a, b, rtol=1e-5, atol=1e-6)
 

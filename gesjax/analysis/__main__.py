@@ -25,7 +25,8 @@ from gesjax.analysis.loading import eval_episodes, load_run
 from gesjax import errors
 from gesjax.errors import UserError
 from gesjax.evaluation import check_episode_flags
-from gesjax.runs import make_output_dir, write_json_atomic
+from gesjax.runs import write_json_atomic
+from gesjax.staging import check_target, refuse_foreign, staged
 from gesjax.scenes import SPLITS
 
 SECTIONS = ("shuffle", "probe", "personas", "embedding")
@@ -127,13 +128,17 @@ def gather(args, sections) -> dict:
     return {name: {"meta": meta, "result": result} for name, result in out.items()}
 
 
-def write_sections(results: dict, out: Path) -> list[Path]:
+#: Every file ``evidence`` and its pieces write: what an --out may already hold.
+EVIDENCE_FILES = {f"{name}.{ext}" for name in SECTIONS for ext in ("json", "md")} | {"evidence.md"}
+
+
+def write_sections(results: dict, out: Path) -> list[str]:
+    """Each section's JSON and markdown under ``out``; returns the names written."""
     written = []
     for name, data in results.items():
         write_json_atomic(out / f"{name}.json", jsonable(data))
-        md = out / f"{name}.md"
-        md.write_text(MARKDOWN[name](data["result"]))
-        written += [out / f"{name}.json", md]
+        (out / f"{name}.md").write_text(MARKDOWN[name](data["result"]))
+        written += [f"{name}.json", f"{name}.md"]
     return written
 
 
@@ -147,25 +152,28 @@ def main(argv=None) -> int:
     args = parse_args(argv)
     if Path(args.out).resolve() == Path(args.run_dir).resolve():
         raise UserError(f"--out {args.out}: the --run-dir it reads; write to another directory")
-    out = make_output_dir(args.out, "--out")
+    out = Path(args.out)
     try:
         if args.command == "export":
             path = export_run(args.run_dir, out, args.precision)
             print(f"exported {args.run_dir} -> {path} ({file_size_mb(path):.1f} MB)")
             return 0
+        refuse_foreign(out, EVIDENCE_FILES, "python -m gesjax.analysis", "--out")
+        check_target(out, "--out")
         sections = SECTIONS if args.command == "evidence" else (args.command,)
         results = gather(args, sections)
-    except (FileNotFoundError, ValueError) as e:  # RunLoadError, CheckpointError: bad input, named
+    except (FileNotFoundError, ValueError) as e:  # a run dir that is none: bad input, named
         raise UserError(str(e)) from None
-    written = write_sections(results, out)
     meta = next(iter(results.values()))["meta"]
-    if args.command == "evidence":
-        (out / "evidence.md").write_text(header(meta) + "\n".join(MARKDOWN[n](results[n]["result"])
-                                                                 for n in SECTIONS))
-        written.append(out / "evidence.md")
+    with staged(out, "--out") as staging:
+        written = write_sections(results, staging)
+        if args.command == "evidence":
+            (staging / "evidence.md").write_text(header(meta) + "\n".join(MARKDOWN[n](results[n]["result"])
+                                                                         for n in SECTIONS))
+            written.append("evidence.md")
     for name in results:
         print((out / f"{name}.md").read_text())
-    print("written: " + ", ".join(str(p) for p in written))
+    print("written: " + ", ".join(str(out / name) for name in written))
     return 0
 
 

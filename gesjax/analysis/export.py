@@ -21,6 +21,7 @@ import numpy as np
 from gesjax.experiment import TrainConfig, config_from_dict, run_config_record
 from gesjax.ppo.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 from gesjax.runs import read_config, write_json_atomic
+from gesjax.staging import check_target, refuse_foreign, staged
 
 #: Stored in the export's config so that a full checkpoint is never mistaken for one.
 FORMATS = {"float16": "gesjax-policy-float16", "int8": "gesjax-policy-int8"}
@@ -77,27 +78,39 @@ def to_storage(params, source: str = "params", precision: str = "float16"):
     return jax.tree_util.tree_map_with_path(convert, params)
 
 
-def export_params(config: dict, params, out_dir: Path | str, precision: str = "float16") -> Path:
-    """Writes ``out_dir/config.json`` (``config``, a run's config.json dict) and
-    ``out_dir/checkpoints/params.npz`` (``params`` at ``precision``), both atomically."""
+def check_export_dir(out_dir: Path | str, flag: str = "--out") -> Path:
+    """``out_dir`` if an export may be written there: new, empty or an earlier export (never
+    a training run or anything else), and writable."""
     from gesjax.analysis.loading import EXPORT_NAME
 
-    out_dir = Path(out_dir)
+    refuse_foreign(out_dir, {"config.json", EXPORT_NAME}, "an export", flag)
+    return check_target(out_dir, flag)
+
+
+def export_params(config: dict, params, out_dir: Path | str, precision: str = "float16",
+                  flag: str = "--out") -> Path:
+    """Writes ``out_dir/config.json`` (``config``, a run's config.json dict) and
+    ``out_dir/checkpoints/params.npz`` (``params`` at ``precision``), both or neither
+    (``staged``); ``out_dir`` must pass ``check_export_dir`` (``flag`` names it)."""
+    from gesjax.analysis.loading import EXPORT_NAME
+
+    out_dir = check_export_dir(out_dir, flag)
     cfg = config_from_dict(config)
     stored = to_storage(params, precision=precision)
-    path = out_dir / EXPORT_NAME
-    path.parent.mkdir(parents=True, exist_ok=True)
-    save_checkpoint(str(path), stored, export_record(cfg, precision), compress=precision == "int8")
-    write_json_atomic(out_dir / "config.json", config)
-    return path
+    with staged(out_dir, flag) as staging:
+        save_checkpoint(str(staging / EXPORT_NAME), stored, export_record(cfg, precision),
+                        compress=precision == "int8")
+        write_json_atomic(staging / "config.json", config)
+    return out_dir / EXPORT_NAME
 
 
-def export_run(run_dir: Path | str, out_dir: Path | str, precision: str = "float16") -> Path:
-    """Exports a run directory's (or another export's) policy to ``out_dir``."""
+def export_run(run_dir: Path | str, out_dir: Path | str, precision: str = "float16", flag: str = "--out") -> Path:
+    """Exports a run directory's (or another export's) policy to ``out_dir`` (``export_params``)."""
     from gesjax.analysis.loading import load_policy
 
+    check_export_dir(out_dir, flag)
     _, _, params, _ = load_policy(run_dir)
-    return export_params(read_config(Path(run_dir)), params, out_dir, precision)
+    return export_params(read_config(Path(run_dir)), params, out_dir, precision, flag)
 
 
 def stored_template(template, precision: str):

@@ -16,6 +16,8 @@ from gesjax.errors import UserError
 
 CONFIG_KEY = "__config__"
 KEY_IMPL_PREFIX = "__key_impl__"
+#: How a save's temporary file is named (beside its target) until it replaces the target.
+TMP_PREFIX = ".tmp_ckpt_"
 
 
 class CheckpointError(ValueError, UserError):
@@ -59,7 +61,7 @@ def save_checkpoint(path: str, state, config: dict, compress: bool = False) -> N
     arrays[CONFIG_KEY] = np.frombuffer(json.dumps(_canonical(config), sort_keys=True).encode(), np.uint8)
     directory = os.path.dirname(os.path.abspath(path))
     os.makedirs(directory, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=".tmp_ckpt_", suffix=".npz", dir=directory)
+    fd, tmp = tempfile.mkstemp(prefix=TMP_PREFIX, suffix=".npz", dir=directory)
     try:
         with os.fdopen(fd, "wb") as f:
             (np.savez_compressed if compress else np.savez)(f, **arrays)
@@ -75,6 +77,17 @@ def save_checkpoint(path: str, state, config: dict, compress: bool = False) -> N
         os.fsync(dir_fd)
     finally:
         os.close(dir_fd)
+
+
+def remove_stale_saves(directory: str) -> list[str]:
+    """Delete the temporary files of saves into ``directory`` that never finished (a process
+    killed mid-save leaves one); call it only where no save is running. Returns their paths."""
+    if not os.path.isdir(directory):
+        return []
+    stale = [os.path.join(directory, n) for n in sorted(os.listdir(directory)) if n.startswith(TMP_PREFIX)]
+    for path in stale:
+        os.unlink(path)
+    return stale
 
 
 def read_config(path: str) -> dict:
@@ -95,16 +108,20 @@ def _open(path: str) -> dict:
     return arrays
 
 
-def load_checkpoint(path: str, template, config: dict | None = None):
+def load_checkpoint(path: str, template, config: dict | None = None, may_differ: tuple[str, ...] = ()):
     """Read `path` into the structure, shapes, dtypes and shardings of `template`.
 
     Raises CheckpointError naming the file and the problem: missing or corrupt file, a config
-    that differs from `config` (when given), a missing array, a shape/dtype mismatch, NaN/Inf.
+    that differs from `config` (when given; keys of ``may_differ``, dotted as ``ppo.total_steps``,
+    may differ), a missing array, a shape/dtype mismatch, NaN/Inf.
     """
     arrays = _open(path)
     if config is not None:
-        stored = json.loads(arrays[CONFIG_KEY].tobytes().decode())
-        expected = _canonical(config)
+        try:
+            stored = _without(json.loads(arrays[CONFIG_KEY].tobytes().decode()), may_differ)
+        except (UnicodeDecodeError, ValueError) as e:
+            raise CheckpointError(f"checkpoint {path}: its stored config is not JSON ({e})") from None
+        expected = _without(_canonical(config), may_differ)
         if stored != expected:
             raise CheckpointError(f"checkpoint {path} was written with a different config: "
                                   f"{config_diff(stored, expected)}")
@@ -125,6 +142,22 @@ def load_checkpoint(path: str, template, config: dict | None = None):
         else:
             leaves.append(jax.device_put(value, getattr(ref, "sharding", None)))
     return jax.tree_util.tree_unflatten(treedef, leaves)
+
+
+def _without(config, keys: tuple[str, ...]):
+    """``config`` (a JSON dict) without the dotted ``keys``."""
+    if not isinstance(config, dict):
+        return config
+    out = dict(config)
+    for key in keys:
+        head, _, rest = key.partition(".")
+        if head not in out:
+            continue
+        if rest:
+            out[head] = _without(out[head], (rest,))
+        else:
+            del out[head]
+    return out
 
 
 def config_diff(stored: dict, expected: dict, against: str = "run", prefix: str = "") -> str:

@@ -62,6 +62,10 @@ class PPOConfig:
         """Chunks the host loop runs to cover num_updates."""
         return math.ceil(self.num_updates / self.num_updates_per_chunk)
 
+    def chunks_left(self, done_updates: int) -> int:
+        """Chunks that finish a run with ``done_updates`` done (the last may run fewer updates)."""
+        return math.ceil(max(0, self.num_updates - done_updates) / self.num_updates_per_chunk)
+
     @property
     def optimizer_steps(self) -> int:
         """Adam steps in the whole run: the length of the linear LR decay."""

@@ -13,7 +13,6 @@ methods, each member checkpointing under its own ``run_configs`` record.
 
 from __future__ import annotations
 
-import math
 import time
 from typing import Callable, Sequence
 
@@ -175,9 +174,7 @@ class SeedBatch:
         NaN/Inf; that chunk is saved for no seed, so the last good checkpoints stay on disk.
         Returns (stacked, list of per-chunk lists of K metrics dicts)."""
         cfg = self.trainer.cfg
-        done = done_updates(stacked)
-        remaining = math.ceil(max(0, cfg.num_updates - done) / cfg.num_updates_per_chunk)
-        num_chunks = remaining if num_chunks is None else num_chunks
+        num_chunks = cfg.chunks_left(done_updates(stacked)) if num_chunks is None else num_chunks
         history = []
         for i in range(num_chunks):
             stacked, metrics = self.run_chunk(stacked)

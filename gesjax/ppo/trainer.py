@@ -1,6 +1,5 @@
 """The recurrent PPO trainer: rollout + GAE + minibatch epochs as nested lax.scans in one jit."""
 
-import math
 import time
 from typing import Any, Callable, NamedTuple
 
@@ -139,16 +138,12 @@ class Trainer:
         metrics = {k: v.mean() for k, v in metrics.items()}
         return TrainState(params, opt, key, runner, ts.update + 1), metrics, sums
 
-    @property
-    def guards_updates(self) -> bool:
-        """True when the last chunk holds fewer updates than a chunk: each update of a chunk
-        then runs only while ``ts.update < num_updates`` (a ``lax.cond``), so a run never
-        performs more updates than ``num_updates`` (nor one past its learning rate's decay)."""
-        return self.cfg.num_updates % self.cfg.num_updates_per_chunk != 0
-
     def _guarded_update(self, ts: TrainState):
-        """``_update`` while updates remain, else ``ts`` unchanged with zero metrics; the
-        metrics gain ``done`` (1 or 0) to average over the updates done."""
+        """``_update`` while ``ts.update < num_updates``, else ``ts`` unchanged with zero
+        metrics (a ``lax.cond``): a chunk that reaches the end of the run (a last, shorter
+        chunk, or a run resumed off the chunk grid) never performs more updates than
+        ``num_updates``, nor one past its learning rate's decay. The metrics gain ``done``
+        (1 or 0), to average over the updates done."""
         def update(ts):
             ts, metrics, sums = self._update(ts)
             return ts, {**metrics, "done": jnp.ones((), jnp.float32)}, sums
@@ -158,19 +153,14 @@ class Trainer:
         return jax.lax.cond(ts.update < self.cfg.num_updates, update, skip, ts)
 
     def _run_chunk(self, ts: TrainState):
-        step = self._guarded_update if self.guards_updates else self._update
-
         def body(ts, _):
-            ts, metrics, sums = step(ts)
+            ts, metrics, sums = self._guarded_update(ts)
             return ts, (metrics, sums)
 
         ts, (metrics, sums) = jax.lax.scan(body, ts, None, length=self.cfg.num_updates_per_chunk)
         sums = jax.tree.map(lambda x: x.sum(axis=0), sums)
-        if self.guards_updates:
-            done = metrics.pop("done")
-            out = {LOSS_NAMES[k]: (v * done).sum() / jnp.maximum(done.sum(), 1.0) for k, v in metrics.items()}
-        else:
-            out = {LOSS_NAMES[k]: v.mean() for k, v in metrics.items()}
+        done = metrics.pop("done")
+        out = {LOSS_NAMES[k]: (v * done).sum() / jnp.maximum(done.sum(), 1.0) for k, v in metrics.items()}
         count = sums["count"]
         mean = lambda s: jnp.where(count > 0, s / jnp.maximum(count, 1.0), jnp.nan)
         out["charts/episodes"] = count
@@ -199,8 +189,8 @@ class Trainer:
         return time.perf_counter() - start
 
     def run_chunk(self, ts: TrainState) -> tuple[TrainState, dict]:
-        """num_updates_per_chunk PPO updates in one jitted call (fewer in a last, shorter
-        chunk: ``guards_updates``). Returns (ts', metrics) with
+        """num_updates_per_chunk PPO updates in one jitted call (fewer where the run ends:
+        ``_guarded_update``). Returns (ts', metrics) with
         float metrics: losses/*, charts/* (means over the episodes that ended in the chunk;
         NaN when none did), charts/SPS, update and env_steps."""
         fn = self._compiled or self._chunk
@@ -231,7 +221,9 @@ class Trainer:
         if self.mesh is not None:
             template = jax.tree.map(lambda s, sh: jax.ShapeDtypeStruct(s.shape, s.dtype, sharding=sh),
                                     template, self._state_shardings())
-        stored = load_checkpoint(path, without_episode_inputs(template), self._record(run_config))
+        # A resumed run may be given a new length (its schedule follows): total_steps may differ.
+        stored = load_checkpoint(path, without_episode_inputs(template), self._record(run_config),
+                                 may_differ=("ppo.total_steps",))
         ts = stored._replace(runner=with_stale_inputs(self.env, stored.runner))
         return ts if self.mesh is None else jax.device_put(ts, self._state_shardings())
 
@@ -248,8 +240,7 @@ class Trainer:
         Raises NonFiniteLossError when a chunk's loss or parameters are NaN/Inf; the state of
         that chunk is not saved, so the last good checkpoint stays on disk.
         Returns (ts, list of metrics dicts)."""
-        remaining = math.ceil(max(0, self.cfg.num_updates - int(ts.update)) / self.cfg.num_updates_per_chunk)
-        num_chunks = remaining if num_chunks is None else num_chunks
+        num_chunks = self.cfg.chunks_left(int(ts.update)) if num_chunks is None else num_chunks
         history = []
         for i in range(num_chunks):
             ts, metrics = self.run_chunk(ts)
