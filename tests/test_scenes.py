@@ -315,11 +315,12 @@ def test_catalog_is_complete_and_plausible():
     assert CATEGORIES == tuple(ISSUE_ORDER)
     assert ROOM_TYPES == ("kitchen", "living_room", "bedroom", "bathroom")
     assert SPLITS == ("train", "val", "test") and CELL_SIZE == 0.25
+    from gesjax.scenes.catalog import PALETTES
     for spec in TARGETS.values():
-        assert spec.shape in ("box", "sphere", "capsule", "ellipsoid")
         assert set(spec.placement) <= {"surface", "floor", "wall"} and spec.placement
-        assert all(0.005 < v <= 2.1 for v in spec.dims), spec.name
-        assert all(0 <= c <= 1 for c in spec.rgba) and set(spec.rooms) <= set(ROOM_TYPES)
+        assert all(0.005 < v <= 2.2 for _t, dims in spec.variants.values() for v in dims)
+        assert set(spec.palettes) | set(spec.accents) <= set(PALETTES)
+        assert set(spec.rooms) <= set(ROOM_TYPES)
     for rt in ROOM_TYPES:
         assert len(room_categories(rt)) >= 6
     for name in ("CounterTop", "Cabinet", "Fridge", "Stove", "ShelvingUnit", "Dresser", "Toilet",

@@ -247,7 +247,8 @@ TARGETS: dict[str, ObjectSpec] = {s.name: s for s in (
        _FIXTURE, _FIXTURE, [WALL], [_T], 1.30, jitter=0.08),
     _o("Window", {"sill": ("window_sill", (1.00, 0.03, 1.10)), "cross": ("window_cross", (1.00, 0.03, 1.10)),
                   "rails": ("window_rails", (1.20, 0.03, 1.00))},
-       ("glass",), ("whites", "wood", "greys", "blacks"), [WALL], list(_ALL), 1.45, jitter=0.1),
+       ("glass", "greys"), ("whites", "wood", "greys", "blacks"), [WALL], list(_ALL), 1.45,
+       jitter=0.1),
 )}
 assert tuple(TARGETS) == tuple(sorted(TARGETS)) and set(TARGETS) == set(CATEGORIES)
 #: Target categories whose glass parts are drawn see-through (alpha).
@@ -365,7 +366,6 @@ FURNITURE: dict[str, FurnitureSpec] = {s.name: s for s in (
     _f("Vanity", (0.80, 0.50, 0.85), (0.50, 0.36, 0.26), [_T]),
     _f("Mirror", (0.70, 0.02, 0.80), (0.78, 0.86, 0.90), [_T], surface=False),
     _f("GarbageCan", (0.32, 0.32, 0.45), (0.30, 0.32, 0.30), _ALL, surface=False),
-    _f("Plant", (0.34, 0.34, 0.40), (0.55, 0.35, 0.25), [_L, _B, _K], surface=False),
     _f("Rug", (2.00, 1.40, 0.01), (0.60, 0.30, 0.30), [_L, _B], surface=False),
     _f("Door", (0.90, 0.03, 2.05), (0.52, 0.36, 0.22), _ALL, surface=False),
     _f("Wardrobe", (1.00, 0.60, 2.00), (0.55, 0.38, 0.24), [_B], surface=False),

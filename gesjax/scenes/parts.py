@@ -339,7 +339,7 @@ def _glass_framed(fr, z0, w, d, h, c, a, solid):
 
 def _window_sill(fr, z0, w, d, h, c, a, solid):
     return [_box(fr, 0, 0, z0 + 0.04, z0 + h, w / 2, d / 2, c),
-            _box(fr, 0, 0.02, z0, z0 + 0.04, w / 2 + 0.05, d / 2 + 0.02, a)], 0
+            _box(fr, 0, 0.02, z0, z0 + 0.04, w / 2, d / 2 + 0.02, a)], 0
 
 
 def _window_cross(fr, z0, w, d, h, c, a, solid):
@@ -608,9 +608,6 @@ def furniture_parts(name: str, fr: Frame, dims=None) -> list[Part]:
     if name == "Vanity":
         return [fr.part("box", 0, 0, h / 2, w / 2, d / 2, h / 2, c, True),
                 fr.part("ellipsoid", 0, 0.03, h, 0.22, 0.16, 0.05, _WHITE)]
-    if name == "Plant":
-        return [fr.part("box", 0, 0, h / 2, w / 2, d / 2, h / 2, c, True),
-                fr.part("sphere", 0, 0, h + 0.22, 0.27, 0.27, 0.27, (0.20, 0.50, 0.22, 1.0))]
     if name == "Bathtub":
         return [fr.part("box", 0, 0, h / 2, w / 2, d / 2, h / 2, c, True),
                 fr.part("box", 0, 0, h + 0.002, w / 2 - 0.08, d / 2 - 0.08, 0.002,

@@ -23,6 +23,7 @@ from .parts import Look, draw_look, furniture_parts, object_parts
 
 CLEAR = 0.7                 # walkable gap kept between separate pieces of furniture
 SEGMENT = 1.0               # longest wall segment
+TOUCH = 0.05                # a gap to a wall this narrow counts as standing against it
 
 
 @dataclass
@@ -107,7 +108,7 @@ class RoomBuilder:
         if rect[0] < -W - 1e-6 or rect[2] > W + 1e-6 or rect[1] < -D - 1e-6 or rect[3] > D + 1e-6:
             return False
         for wd in self._wall_dist(rect):
-            if 1e-6 < wd < clearance:
+            if TOUCH < wd < clearance:
                 return False
         for fp in self.footprints:
             if fp.group == group:
@@ -198,9 +199,8 @@ class RoomBuilder:
             parts = make(centre)
             if not self.affords(parts):
                 return None
-            got = footprint(parts)
-            if got is None:
-                got = footprint(parts, solid_only=False)
+            # the whole object's extent: it must touch the wall or keep clear of it
+            got = footprint(parts, solid_only=False)
             g = group if group is not None else -1
             if self.fits(got[0], got[1], g, clearance):
                 return centre, parts, side, u

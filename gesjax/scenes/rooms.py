@@ -90,6 +90,11 @@ def _face_world(fr: Frame, local_face: int) -> int:
     return {(0, 1): 0, (0, -1): 1, (1, 0): 2, (-1, 0): 3}[(round(wx), round(wy))]
 
 
+def _corner_plant(b: RoomBuilder):
+    """A large potted plant (clutter) standing in a corner."""
+    b.place_floor_wall("Plant", corner=True, look=b.look("Plant", variants=("potted",)))
+
+
 def _windows(b: RoomBuilder, lo: int, hi: int):
     for _ in range(_count(b, lo, hi)):
         b.wall_target("Window")
@@ -174,7 +179,7 @@ def _kitchen(b: RoomBuilder):
     if _chance(b, 0.35):
         _plain(b, "ShelvingUnit")
     if _chance(b, 0.3):
-        _plain(b, "Plant", corner=True)
+        _corner_plant(b)
     n = {"Apple": _count(b, 1, 3), "Tomato": _count(b, 0, 2), "Bread": _count(b, 0, 1),
          "Knife": _count(b, 0, 1), "ButterKnife": _count(b, 0, 1), "Fork": _count(b, 0, 2),
          "Spoon": _count(b, 0, 1), "Potato": _count(b, 0, 2), "Plate": _count(b, 1, 2),
@@ -293,7 +298,7 @@ def _living_room(b: RoomBuilder):
     for name, p in (("ShelvingUnit", 0.5), ("Dresser", 0.25), ("Plant", 0.5),
                     ("GarbageCan", 0.3)):
         if _chance(b, p):
-            _plain(b, name, corner=name == "Plant")
+            _corner_plant(b) if name == "Plant" else _plain(b, name)
     if _chance(b, 0.35):
         d = _plain(b, "Desk")
         if d is not None:
@@ -416,7 +421,7 @@ def _bedroom(b: RoomBuilder):
         b.place_target_floor_wall("FloorLamp", corner=True)
     for name, p in (("ShelvingUnit", 0.3), ("Plant", 0.3), ("GarbageCan", 0.4)):
         if _chance(b, p):
-            _plain(b, name, corner=name == "Plant")
+            _corner_plant(b) if name == "Plant" else _plain(b, name)
     if _chance(b, 0.2):
         b.place_target_free("Chair")
     for _ in range(_count(b, 1, 2)):
