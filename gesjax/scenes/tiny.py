@@ -13,9 +13,9 @@ from pathlib import Path
 import numpy as np
 
 from .build import scene_files, write_manifest
-from .catalog import CATEGORY_ID, CELL_SIZE, TARGETS
-from .layout import FACINGS, Frame, Obj, Room
-from .parts import target_parts
+from .catalog import CELL_SIZE, TARGETS
+from .layout import FACINGS, Frame, Room
+from .parts import default_look, target_parts
 from .placement import RoomBuilder
 
 TWIN_SCENE_NAME = "twin_room"
@@ -43,9 +43,10 @@ def twin_room(category: str = "ArmChair", room_type: str = "living_room",
                          f"{width} x {depth} m room or onto each other")
     builder = RoomBuilder(room_type, np.random.default_rng(0))
     builder.width, builder.depth = width, depth
+    look = default_look(TARGETS[category])
     for x, facing in ((-dx, _FACE_EAST), (dx, _FACE_WEST)):
-        parts, main = target_parts(category, Frame(x, y, facing), 0.0, True)
-        builder.add(Obj(category, CATEGORY_ID[category], parts, main, note="twin"))
+        parts, main = target_parts(category, Frame(x, y, facing), 0.0, True, look)
+        builder.add(builder.instance(category, look, parts, main, note="twin"))
     return builder.shell(TWIN_SCENE_NAME, (0,))
 
 
