@@ -509,7 +509,8 @@ def _bathroom(b: RoomBuilder):
         for _ in range(k):
             b.place_on_surface(name)
     if _chance(b, 0.3):
-        b.place_on_surface("ToiletPaper", look=b.look("ToiletPaper", variants=("standing", "soft")))
+        b.place_on_surface("ToiletPaper",
+                           look=b.look("ToiletPaper", variants=("standing", "soft")))
 
 
 def _towel_on_holder(b: RoomBuilder, holder: str, towel: str, side, u):
