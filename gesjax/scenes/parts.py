@@ -11,6 +11,7 @@ floor), so a composite object has one solid footprint and visual details.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import partial
 
 from .catalog import CLUTTER, FURNITURE, GLASS_ALPHA, TARGETS, ObjectSpec, draw_colour
 from .layout import Frame, Part
@@ -220,7 +221,7 @@ def _stack2(fr, z0, w, d, h, c, a, solid):
             _ell(fr, 0, 0, z0 + 0.75 * h, 0.48 * w, 0.48 * d, h / 4, a)], 0
 
 
-def _plunger(fr, z0, w, d, h, c, a, cups, knob):
+def _plunger(fr, z0, w, d, h, c, a, solid, cups, knob):
     """A plunger: rubber cups (``cups`` of (scale, height fraction)), a handle, a knob."""
     parts, z = [], z0
     for k, (s, f) in enumerate(cups):
@@ -232,18 +233,6 @@ def _plunger(fr, z0, w, d, h, c, a, cups, knob):
     if knob:
         parts.append(_sph(fr, 0, 0, top, 0.035 * h, a))
     return parts, 0
-
-
-def _plunger_cup(fr, z0, w, d, h, c, a, solid):
-    return _plunger(fr, z0, w, d, h, c, a, [(1.0, 0.09)], False)
-
-
-def _plunger_bellows(fr, z0, w, d, h, c, a, solid):
-    return _plunger(fr, z0, w, d, h, c, a, [(1.0, 0.08), (0.8, 0.07)], False)
-
-
-def _plunger_knob(fr, z0, w, d, h, c, a, solid):
-    return _plunger(fr, z0, w, d, h, c, a, [(1.0, 0.09)], True)
 
 
 def _framed(fr, z0, w, d, h, c, a, solid):
@@ -417,22 +406,6 @@ def _chair(fr, z0, w, d, h, c, a, solid, under):
     return parts, 0
 
 
-def _chair_legs(fr, z0, w, d, h, c, a, solid):
-    return _chair(fr, z0, w, d, h, c, a, solid, "legs")
-
-
-def _chair_panels(fr, z0, w, d, h, c, a, solid):
-    return _chair(fr, z0, w, d, h, c, a, solid, "panels")
-
-
-def _chair_pedestal(fr, z0, w, d, h, c, a, solid):
-    return _chair(fr, z0, w, d, h, c, a, solid, "pedestal")
-
-
-def _chair_block(fr, z0, w, d, h, c, a, solid):
-    return _chair(fr, z0, w, d, h, c, a, solid, "block")
-
-
 def _table_top(fr, z0, w, d, h, c, solid):
     return _box(fr, 0, 0, z0 + h - 0.04, z0 + h, w / 2, d / 2, c, solid)
 
@@ -509,18 +482,6 @@ def _bed(fr, z0, w, d, h, c, a, solid, pillows=1, footboard=False):
     return parts, 1
 
 
-def _bed_plain(fr, z0, w, d, h, c, a, solid):
-    return _bed(fr, z0, w, d, h, c, a, solid)
-
-
-def _bed_pillows(fr, z0, w, d, h, c, a, solid):
-    return _bed(fr, z0, w, d, h, c, a, solid, pillows=2)
-
-
-def _bed_footboard(fr, z0, w, d, h, c, a, solid):
-    return _bed(fr, z0, w, d, h, c, a, solid, footboard=True)
-
-
 def _lamp(fr, z0, w, d, h, c, a, solid, head):
     """A lamp: base plate (solid on the floor), stem, and a shade, globe or bowl on top."""
     base = 0.03
@@ -536,18 +497,6 @@ def _lamp(fr, z0, w, d, h, c, a, solid, head):
     return parts, 2
 
 
-def _lamp_shade(fr, z0, w, d, h, c, a, solid):
-    return _lamp(fr, z0, w, d, h, c, a, solid, "shade")
-
-
-def _lamp_globe(fr, z0, w, d, h, c, a, solid):
-    return _lamp(fr, z0, w, d, h, c, a, solid, "globe")
-
-
-def _lamp_bowl(fr, z0, w, d, h, c, a, solid):
-    return _lamp(fr, z0, w, d, h, c, a, solid, "bowl")
-
-
 #: Template name (as the catalog's variants name them) -> builder.
 TEMPLATES = {
     "block": _block, "ball": _ball, "oval": _oval, "upright": _upright, "lying": _lying,
@@ -557,20 +506,26 @@ TEMPLATES = {
     "bowl_handle": _bowl_handle, "bowl_caphandle": _bowl_caphandle, "mug": _mug,
     "teacup": _teacup, "laptop_open": _laptop_open, "laptop_keys": _laptop_keys,
     "stacked": _stacked, "draped": _draped, "on_stand": _on_stand, "stack2": _stack2,
-    "plunger_cup": _plunger_cup, "plunger_bellows": _plunger_bellows,
-    "plunger_knob": _plunger_knob, "framed": _framed, "tuft": _tuft, "buttons": _buttons,
+    "plunger_cup": partial(_plunger, cups=((1.0, 0.09),), knob=False),
+    "plunger_bellows": partial(_plunger, cups=((1.0, 0.08), (0.8, 0.07)), knob=False),
+    "plunger_knob": partial(_plunger, cups=((1.0, 0.09),), knob=True),
+    "framed": _framed, "tuft": _tuft, "buttons": _buttons,
     "paper_tail": _paper_tail, "lidded": _lidded, "flaps": _flaps, "bar_posts": _bar_posts,
     "rod": _rod, "post_rod": _post_rod, "arm_ball": _arm_ball, "curtain": _curtain,
     "pleated": _pleated, "half_curtain": _half_curtain, "glass_rail": _glass_rail,
     "glass_sliding": _glass_sliding, "glass_framed": _glass_framed, "window_sill": _window_sill,
     "window_cross": _window_cross, "window_rails": _window_rails, "bezel": _bezel,
     "tv_stand": _tv_stand, "capped": _capped, "pan": _pan, "pot": _pot, "potted": _potted,
-    "bouquet": _bouquet, "chair_legs": _chair_legs, "chair_panels": _chair_panels,
-    "chair_pedestal": _chair_pedestal, "chair_block": _chair_block, "table_legs": _table_legs,
-    "table_trestle": _table_trestle, "table_pedestal": _table_pedestal, "box_arms": _box_arms,
-    "round_arms": _round_arms, "armless": _armless, "tub": _tub,
-    "bed": _bed_plain, "bed_pillows": _bed_pillows, "bed_footboard": _bed_footboard,
-    "lamp_shade": _lamp_shade, "lamp_globe": _lamp_globe, "lamp_bowl": _lamp_bowl,
+    "bouquet": _bouquet,
+    "chair_legs": partial(_chair, under="legs"), "chair_panels": partial(_chair, under="panels"),
+    "chair_pedestal": partial(_chair, under="pedestal"),
+    "chair_block": partial(_chair, under="block"),
+    "table_legs": _table_legs, "table_trestle": _table_trestle, "table_pedestal": _table_pedestal,
+    "box_arms": _box_arms, "round_arms": _round_arms, "armless": _armless, "tub": _tub,
+    "bed": _bed, "bed_pillows": partial(_bed, pillows=2),
+    "bed_footboard": partial(_bed, footboard=True),
+    "lamp_shade": partial(_lamp, head="shade"), "lamp_globe": partial(_lamp, head="globe"),
+    "lamp_bowl": partial(_lamp, head="bowl"),
 }
 for _spec in (*TARGETS.values(), *CLUTTER.values()):
     for _variant, (_template, _dims) in _spec.variants.items():
