@@ -12,6 +12,7 @@ the two forms in the same run. Writes ``results/<device>/conv_gradients.{json,md
 """
 
 import argparse
+import sys
 import json
 import platform
 from pathlib import Path
@@ -19,6 +20,8 @@ from pathlib import Path
 import jax
 import jax.numpy as jnp
 
+from gesjax import errors, flags
+from gesjax.runs import write_text_atomic
 from gesjax.nn.layers import conv_channels_last_grads
 from gesjax.nn.policy import PolicyConfig
 from learn_breakdown import timed
@@ -99,24 +102,21 @@ def to_markdown(rows: list[dict], device: str) -> str:
 
 
 def main(argv=None) -> None:
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--batch", type=int, default=128)
-    p.add_argument("--resolution", type=int, default=32)
-    p.add_argument("--repeats", type=int, default=3)
+    p = errors.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--batch", type=flags.positive_int, default=128)
+    p.add_argument("--resolution", type=flags.resolution, default=32)
+    p.add_argument("--repeats", type=flags.positive_int, default=3)
     p.add_argument("--out", type=Path, default=None, help="output stem (default results/<device>/conv_gradients)")
     args = p.parse_args(argv)
-    for name in ("batch", "resolution", "repeats"):
-        if getattr(args, name) < 1:
-            p.error(f"--{name} must be >= 1, got {getattr(args, name)}")
     device = device_name()
     rows = measure(args.batch, args.resolution, args.repeats)
     out = args.out or RESULTS / results_dir(device) / "conv_gradients"
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.with_suffix(".json").write_text(json.dumps({"device": device, "jax": jax.__version__,
+    write_text_atomic(out.with_suffix(".json"), json.dumps({"device": device, "jax": jax.__version__,
                                                     "host": platform.node(), "rows": rows}, indent=1) + "\n")
-    out.with_suffix(".md").write_text(to_markdown(rows, device))
+    write_text_atomic(out.with_suffix(".md"), to_markdown(rows, device))
     print(to_markdown(rows, device))
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(errors.run(main))

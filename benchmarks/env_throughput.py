@@ -38,6 +38,8 @@ import jax.numpy as jnp  # noqa: E402
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
+from gesjax import errors, flags
+from gesjax.runs import write_text_atomic
 from gesjax.mjx_import import mjx  # noqa: E402
 from gesjax.sim import EnvConfig, GesThorEnv, camera, physics  # noqa: E402
 from gesjax.sim.culling import default_fraction  # noqa: E402
@@ -250,8 +252,7 @@ def device_name():
 
 def write(results, out_dir):
     os.makedirs(out_dir, exist_ok=True)
-    with open(os.path.join(out_dir, "env_throughput.json"), "w") as f:
-        json.dump(results, f, indent=2)
+    write_text_atomic(os.path.join(out_dir, "env_throughput.json"), json.dumps(results, indent=2))
     # A physics column only where something other than the default mjx was measured.
     named = results["physics"] != ["mjx"]
     col, rule = (" physics | cull | ray kernel |", " --- | ---: | --- |") if named else ("", "")
@@ -315,19 +316,18 @@ def write(results, out_dir):
             ours = f"{p['gesjax_steps_per_s']:,.0f}" if p.get("gesjax_steps_per_s") else "n/a"
             lines.append(f"| {p['peer']} | {p.get('num_envs', 1)} | {p['resolution']} | "
                          f"{p['steps_per_s']:,.0f} | {ours} | {ratio} |")
-    with open(os.path.join(out_dir, "env_throughput.md"), "w") as f:
-        f.write("\n".join(lines) + "\n")
+    write_text_atomic(os.path.join(out_dir, "env_throughput.md"), "\n".join(lines) + "\n")
 
 
 def main(argv=None):
-    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    p.add_argument("--num-envs", type=int, nargs="+", default=list(DEFAULT_ENVS))
-    p.add_argument("--resolutions", type=int, nargs="+", default=list(DEFAULT_RES))
-    p.add_argument("--steps", type=int, default=50, help="batched steps per timed call")
-    p.add_argument("--repeats", type=int, default=3)
-    p.add_argument("--room-type", default="all")
-    p.add_argument("--split", default="train")
-    p.add_argument("--method", default="referencing")
+    p = errors.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--num-envs", type=flags.positive_int, nargs="+", default=list(DEFAULT_ENVS))
+    p.add_argument("--resolutions", type=flags.resolution, nargs="+", default=list(DEFAULT_RES))
+    p.add_argument("--steps", type=flags.positive_int, default=50, help="batched steps per timed call")
+    p.add_argument("--repeats", type=flags.positive_int, default=3)
+    p.add_argument("--room-type", type=flags.room_type, default="all")
+    p.add_argument("--split", type=flags.split, default="train")
+    p.add_argument("--method", type=flags.method, default="referencing")
     p.add_argument("--physics-substeps", type=int, default=EnvConfig.physics_substeps)
     p.add_argument("--solver-iterations", type=int, default=EnvConfig.solver_iterations)
     p.add_argument("--physics", nargs="+", choices=PHYSICS, default=[EnvConfig.physics],
@@ -343,8 +343,8 @@ def main(argv=None):
                         "unculled) and the pallas/xla ratio is reported")
     p.add_argument("--final-obs-capacity", type=int, default=EnvConfig.final_obs_capacity,
                    help="finished envs whose final images one step renders (0: num_envs//8)")
-    p.add_argument("--peer-envs", type=int, default=1024, help="num_envs of the mjx.ray peer")
-    p.add_argument("--peer-resolutions", type=int, nargs="*", default=[32, 64],
+    p.add_argument("--peer-envs", type=flags.positive_int, default=1024, help="num_envs of the mjx.ray peer")
+    p.add_argument("--peer-resolutions", type=flags.resolution, nargs="*", default=[32, 64],
                    help="resolutions for the peers (mjx.ray gets slow at large ones)")
     p.add_argument("--cpu-seconds", type=float, default=5.0)
     p.add_argument("--peers", nargs="*", choices=PEERS, default=list(PEERS),
@@ -479,4 +479,4 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(errors.run(main))

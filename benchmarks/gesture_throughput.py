@@ -10,6 +10,7 @@ each call ending in ``block_until_ready``. Writes JSON + markdown to benchmarks/
 from __future__ import annotations
 
 import argparse
+import sys
 import json
 import platform
 import statistics
@@ -20,6 +21,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from gesjax import errors, flags
+from gesjax.runs import write_text_atomic
 from gesjax.gestures import intervention, load_personas, reference
 
 RESULTS = Path(__file__).resolve().parent / "results"
@@ -53,13 +56,13 @@ def _measure(fn, args, repeats: int) -> dict:
             "best_gestures_per_s": batch / min(times)}
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--batch", type=int, default=4096)
-    parser.add_argument("--repeats", type=int, default=20)
+def main(argv=None) -> None:
+    parser = errors.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--batch", type=flags.positive_int, default=4096)
+    parser.add_argument("--repeats", type=flags.positive_int, default=20)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--tag", default=None, help="result file suffix (default: the platform)")
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
 
     personas = load_personas("train")
     pick = lambda i: jax.tree.map(lambda x: x[i], personas)
@@ -80,7 +83,7 @@ def main() -> None:
     }
     tag = args.tag or device.platform
     RESULTS.mkdir(parents=True, exist_ok=True)
-    (RESULTS / f"gesture_throughput_{tag}.json").write_text(json.dumps(result, indent=2) + "\n")
+    write_text_atomic((RESULTS / f"gesture_throughput_{tag}.json"), json.dumps(result, indent=2) + "\n")
     lines = [f"# Gesture synthesis throughput ({result['device']}, batch {args.batch})", "",
              f"jax {result['jax']}, {args.repeats} timed calls after compilation; "
              "each call synthesizes `batch` gestures of 100 x 95 and blocks until ready.", "",
@@ -90,9 +93,9 @@ def main() -> None:
         r = result[name]
         lines.append(f"| {name} | {r['compile_s']:.2f} | {r['gestures_per_s']:,.0f} | "
                      f"{r['best_gestures_per_s']:,.0f} |")
-    (RESULTS / f"gesture_throughput_{tag}.md").write_text("\n".join(lines) + "\n")
+    write_text_atomic((RESULTS / f"gesture_throughput_{tag}.md"), "\n".join(lines) + "\n")
     print("\n".join(lines))
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(errors.run(main))

@@ -30,6 +30,7 @@ Each row: compile time apart, then the best of ``--repeats`` timed calls, and it
 from __future__ import annotations
 
 import argparse
+import sys
 import json
 import platform
 import time
@@ -38,6 +39,8 @@ from pathlib import Path
 import jax
 import jax.numpy as jnp
 
+from gesjax import errors, flags
+from gesjax.runs import write_text_atomic
 from gesjax.experiment import env_fns
 from gesjax.ppo.rollout import encoded_sequence, expand_sequence
 from gesjax.nn.layers import gru_inputs, gru_update
@@ -182,12 +185,12 @@ def to_markdown(rows: list[dict], device: str) -> str:
 
 
 def main(argv=None) -> None:
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--num-steps", type=int, default=128)
-    p.add_argument("--batch", type=int, default=256, help="envs in the minibatch (num_envs / minibatches)")
-    p.add_argument("--resolution", type=int, default=64)
-    p.add_argument("--method", default="referencing")
-    p.add_argument("--room-type", default="kitchen")
+    p = errors.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--num-steps", type=flags.positive_int, default=128)
+    p.add_argument("--batch", type=flags.positive_int, default=256, help="envs in the minibatch (num_envs / minibatches)")
+    p.add_argument("--resolution", type=flags.resolution, default=64)
+    p.add_argument("--method", type=flags.method, default="referencing")
+    p.add_argument("--room-type", type=flags.room_type, default="kitchen")
     p.add_argument("--compute-dtype", nargs="+", default=["float32"])
     p.add_argument("--cnn-impl", nargs="+", default=["auto"], choices=CNN_IMPLS,
                    help="CNN implementation(s) to compare: auto (as training runs), direct and/or "
@@ -197,12 +200,9 @@ def main(argv=None) -> None:
     p.add_argument("--parts", nargs="+",
                    choices=("expand",) + BRANCHES + RGBD_BRANCHES[:1] + ("gru", "policy", "policy_per_step"),
                    help="time only these parts (default: all)")
-    p.add_argument("--repeats", type=int, default=5)
+    p.add_argument("--repeats", type=flags.positive_int, default=5)
     p.add_argument("--out", type=Path, default=RESULTS / "learn_breakdown")
     args = p.parse_args(argv)
-    for name, value in (("--num-steps", args.num_steps), ("--batch", args.batch), ("--repeats", args.repeats)):
-        if value < 1:
-            p.error(f"{name} must be >= 1, got {value}")
     impls = list(dict.fromkeys(PolicyConfig(cnn_impl=i).resolved_cnn_impl() for i in args.cnn_impl))
     device, rows = device_name(), []
     args.out.parent.mkdir(parents=True, exist_ok=True)
@@ -212,11 +212,11 @@ def main(argv=None) -> None:
                 rows += measure(args.num_steps, args.batch, args.resolution, args.method,
                                 args.room_type, dtype, args.repeats, impl, args.parts, encoder)
             # After every set of rows: a cut-off run keeps what it measured.
-            args.out.with_suffix(".json").write_text(json.dumps(
+            write_text_atomic(args.out.with_suffix(".json"), json.dumps(
                 {"device": device, "jax": jax.__version__, "host": platform.node(), "rows": rows}, indent=1))
-            args.out.with_suffix(".md").write_text(to_markdown(rows, device))
+            write_text_atomic(args.out.with_suffix(".md"), to_markdown(rows, device))
     print(to_markdown(rows, device))
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(errors.run(main))

@@ -25,6 +25,8 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."
 import jax  # noqa: E402
 import numpy as np  # noqa: E402
 
+from gesjax import errors, flags  # noqa: E402
+from gesjax.runs import write_text_atomic  # noqa: E402
 from gesjax.sim import EnvConfig, GesThorEnv, physics  # noqa: E402
 from gesjax.sim.ray_kernel import BatchKernel  # noqa: E402
 
@@ -61,17 +63,17 @@ def agreement(caster, keys, reference) -> dict:
 
 
 def main(argv=None):
-    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    p.add_argument("--num-envs", type=int, nargs="+", default=[4096, 16384])
-    p.add_argument("--resolutions", type=int, nargs="+", default=[64])
-    p.add_argument("--tiles", type=int, nargs="+", default=[16, 32, 64])
-    p.add_argument("--warps", type=int, nargs="+", default=[4])
+    p = errors.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--num-envs", type=flags.positive_int, nargs="+", default=[4096, 16384])
+    p.add_argument("--resolutions", type=flags.resolution, nargs="+", default=[64])
+    p.add_argument("--tiles", type=flags.positive_int, nargs="+", default=[16, 32, 64])
+    p.add_argument("--warps", type=flags.positive_int, nargs="+", default=[4])
     p.add_argument("--cull-tiles", type=int, nargs="+", choices=[0, 1], default=[0, 1],
                    help="BatchKernel.cull_tiles values (0 off, 1 on)")
-    p.add_argument("--max-pixels", type=int, default=4096 * 224 * 224,
+    p.add_argument("--max-pixels", type=flags.positive_int, default=4096 * 224 * 224,
                    help="skip (num_envs, resolution) pairs with more pixels a batch (memory)")
-    p.add_argument("--room-type", default="all")
-    p.add_argument("--repeats", type=int, default=5)
+    p.add_argument("--room-type", type=flags.room_type, default="all")
+    p.add_argument("--repeats", type=flags.positive_int, default=5)
     p.add_argument("--quick", action="store_true", help="8 envs, 32 px, tile 16 and 32 (CPU)")
     p.add_argument("--out-dir", default=os.path.join(os.path.dirname(__file__), "results"))
     a = p.parse_args(argv)
@@ -122,8 +124,7 @@ def main(argv=None):
 
 def write(results, out_dir):
     os.makedirs(out_dir, exist_ok=True)
-    with open(os.path.join(out_dir, "ray_kernel_throughput.json"), "w") as f:
-        json.dump(results, f, indent=2)
+    write_text_atomic(os.path.join(out_dir, "ray_kernel_throughput.json"), json.dumps(results, indent=2))
     lines = [f"# Pallas ray kernel against the XLA caster on {results['device']}", "",
              f"jax {results['jax']}; nearest-hit keys of a reset `GesThorEnv` batch "
              f"(room type {results['room_type']}), best of the timed calls; compile apart.", "",
@@ -136,9 +137,8 @@ def write(results, out_dir):
         lines.append(f"| {r['resolution']} | {r['num_envs']} | {r['kernel']} | {r.get('tile', '')} "
                      f"| {r.get('warps', '')} | {r.get('cull_tiles', '')} | {r['images_per_s']:,.0f} | {r['ms']:.2f} "
                      f"| {r['compile_s']:.1f} | {extra} |")
-    with open(os.path.join(out_dir, "ray_kernel_throughput.md"), "w") as f:
-        f.write("\n".join(lines) + "\n")
+    write_text_atomic(os.path.join(out_dir, "ray_kernel_throughput.md"), "\n".join(lines) + "\n")
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(errors.run(main))

@@ -25,6 +25,8 @@ import jax.numpy as jnp  # noqa: E402
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
+from gesjax import errors, flags  # noqa: E402
+from gesjax.runs import write_text_atomic  # noqa: E402
 from gesjax.scenes.mjcf import agent_body_lines  # noqa: E402
 from gesjax.sim import raycast, render  # noqa: E402
 
@@ -127,10 +129,10 @@ def time_call(fn, args, min_time=0.5, max_iters=50):
     return compile_s, (time.perf_counter() - start) / iters, nbytes
 
 
-def main():
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--resolutions", type=int, nargs="+", default=[64, 224, 32, 128])
-    ap.add_argument("--num-envs", type=int, nargs="+", default=[4096, 16384, 1024])
+def main(argv=None):
+    ap = errors.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--resolutions", type=flags.resolution, nargs="+", default=[64, 224, 32, 128])
+    ap.add_argument("--num-envs", type=flags.positive_int, nargs="+", default=[4096, 16384, 1024])
     ap.add_argument("--unroll", type=int, nargs="+", default=[0, 4, 8, 16],
                     help="Caster unroll settings to try first (at 64x64, 4096 envs); the "
                          "fastest is used for the grid")
@@ -144,7 +146,7 @@ def main():
                          "math, recomputed t and the min-reduction alone (4096 envs, R 64, 224)")
     ap.add_argument("--quick", action="store_true", help="small CPU smoke run")
     ap.add_argument("--out-dir", default=os.path.join(os.path.dirname(__file__), "results"))
-    args = ap.parse_args()
+    args = ap.parse_args(argv)
     if args.quick:
         args.resolutions, args.num_envs, args.mjx_max_rays = [32], [8], 2 ** 14
         args.unroll = args.unroll[:2]
@@ -257,8 +259,7 @@ def write(out_dir, scene, rows):
     meta = {"device": f"{dev.platform}: {dev.device_kind}", "jax": jax.__version__,
             "mujoco": mujoco.__version__, "python": platform.python_version(), "scene": scene,
             "time_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
-    with open(os.path.join(out_dir, "raycast_throughput.json"), "w") as fh:
-        json.dump({**meta, "rows": rows}, fh, indent=1)
+    write_text_atomic(os.path.join(out_dir, "raycast_throughput.json"), json.dumps({**meta, "rows": rows}, indent=1))
     lines = [f"# Ray-cast throughput on {meta['device']}", "",
              f"jax {meta['jax']}, mujoco {meta['mujoco']}; scene: {scene['name']} "
              f"({scene['ngeom']} geoms, {scene['active_geoms']} active; groups {scene['groups']}; "
@@ -271,9 +272,8 @@ def write(out_dir, scene, rows):
                      f"{r['images_per_s']:,.0f} | {r['rays_per_s'] / 1e9:.2f} | "
                      f"{r['ms_per_batch']:.2f} | {r['compile_s']:.1f} | "
                      f"{r['device_bytes'] / 2 ** 20:,.0f} |")
-    with open(os.path.join(out_dir, "raycast_throughput.md"), "w") as fh:
-        fh.write("\n".join(lines) + "\n")
+    write_text_atomic(os.path.join(out_dir, "raycast_throughput.md"), "\n".join(lines) + "\n")
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(errors.run(main))

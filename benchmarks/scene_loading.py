@@ -21,6 +21,9 @@ from pathlib import Path
 RESULTS = Path(__file__).resolve().parent / "results"
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))    # run from a checkout
 
+from gesjax import errors, flags  # noqa: E402
+from gesjax.runs import write_text_atomic  # noqa: E402
+
 
 def _cpu_name() -> str:
     try:
@@ -33,8 +36,8 @@ def _cpu_name() -> str:
 
 
 def main(argv=None) -> dict:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--repeats", type=int, default=3)
+    p = errors.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--repeats", type=flags.positive_int, default=3)
     args = p.parse_args(argv)
 
     import jax
@@ -84,7 +87,7 @@ def main(argv=None) -> dict:
                     "jax_backend": jax.default_backend()},
     }
     RESULTS.mkdir(parents=True, exist_ok=True)
-    (RESULTS / "scene_loading.json").write_text(json.dumps(result, indent=1) + "\n")
+    write_text_atomic((RESULTS / "scene_loading.json"), json.dumps(result, indent=1) + "\n")
     md = [
         "# Scene loading (CPU)",
         "",
@@ -106,10 +109,10 @@ def main(argv=None) -> dict:
     md += ["", f"Target: < {result['target_seconds']:.0f} s for all 120. Shared structure: "
            f"{result['ngeom']} geoms per scene, up to {result['max_instances']} target instances, "
            f"nav grids padded to {result['grid'][0]} x {result['grid'][1]} cells.", ""]
-    (RESULTS / "scene_loading.md").write_text("\n".join(md))
+    write_text_atomic((RESULTS / "scene_loading.md"), "\n".join(md))
     print("\n".join(md))
     return result
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(errors.run(main))

@@ -22,6 +22,9 @@ import numpy as np
 RESULTS = Path(__file__).resolve().parent / "results"
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))    # run from a checkout
 
+from gesjax import errors, flags  # noqa: E402
+from gesjax.runs import write_text_atomic  # noqa: E402
+
 FRACTIONS = (0.2, 0.25, 0.3, 0.35, 0.5)
 
 
@@ -78,11 +81,11 @@ def markdown(results: dict) -> str:
 
 
 def main(argv=None) -> dict:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--resolutions", type=int, nargs="+", default=[64, 224])
-    p.add_argument("--episodes", type=int, default=512)
-    p.add_argument("--room-type", default="all")
-    p.add_argument("--split", default="train")
+    p = errors.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--resolutions", type=flags.resolution, nargs="+", default=[64, 224])
+    p.add_argument("--episodes", type=flags.positive_int, default=512)
+    p.add_argument("--room-type", type=flags.room_type, default="all")
+    p.add_argument("--split", type=flags.split, default="train")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", default=str(RESULTS / "cpu" / "strip_candidates"),
                    help="output path without extension (.json and .md are written)")
@@ -104,11 +107,11 @@ def main(argv=None) -> dict:
         print(json.dumps({str(res): results["by_resolution"][str(res)]["recast_share"]}), flush=True)
     out = Path(a.out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.with_suffix(".json").write_text(json.dumps(results, indent=2) + "\n")
-    out.with_suffix(".md").write_text(markdown(results))
+    write_text_atomic(out.with_suffix(".json"), json.dumps(results, indent=2) + "\n")
+    write_text_atomic(out.with_suffix(".md"), markdown(results))
     print(markdown(results))
     return results
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(errors.run(main))

@@ -14,11 +14,14 @@ import argparse
 import json
 import re
 import subprocess
+import sys
 import time
 from pathlib import Path
 
 import jax
 
+from gesjax import errors, flags
+from gesjax.runs import write_text_atomic
 from gesjax.errors import UserError
 from train_throughput import build, device_name
 
@@ -43,13 +46,13 @@ def compiled(lowered):
 
 def add_program_args(p: argparse.ArgumentParser) -> None:
     """The settings of the measured training program (a tiny one by default)."""
-    p.add_argument("--method", default="referencing")
-    p.add_argument("--room-type", default="kitchen")
-    p.add_argument("--num-envs", type=int, default=8)
-    p.add_argument("--resolution", type=int, default=32)
-    p.add_argument("--num-steps", type=int, default=16)
-    p.add_argument("--gru-size", type=int, default=32)
-    p.add_argument("--num-minibatches", type=int, default=2)
+    p.add_argument("--method", type=flags.method, default="referencing")
+    p.add_argument("--room-type", type=flags.room_type, default="kitchen")
+    p.add_argument("--num-envs", type=flags.positive_int, default=8)
+    p.add_argument("--resolution", type=flags.resolution, default=32)
+    p.add_argument("--num-steps", type=flags.positive_int, default=16)
+    p.add_argument("--gru-size", type=flags.positive_int, default=32)
+    p.add_argument("--num-minibatches", type=flags.positive_int, default=2)
 
 
 def program_trainer(args):
@@ -83,7 +86,7 @@ def git_commit() -> str:
 
 
 def main(argv=None) -> None:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p = errors.ArgumentParser(description=__doc__.splitlines()[0])
     add_program_args(p)
     p.add_argument("--compare", type=Path, default=None,
                    help="an earlier run's JSON (same settings): its row goes first, with ratios")
@@ -101,9 +104,9 @@ def main(argv=None) -> None:
     device = device_name()
     out = args.out or RESULTS / results_dir(device) / f"train_program_size_{args.method}"
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.with_suffix(".json").write_text(json.dumps({"device": device, "jax": jax.__version__, "rows": rows},
+    write_text_atomic(out.with_suffix(".json"), json.dumps({"device": device, "jax": jax.__version__, "rows": rows},
                                                    indent=1) + "\n")
-    out.with_suffix(".md").write_text(markdown(rows, device))
+    write_text_atomic(out.with_suffix(".md"), markdown(rows, device))
     print(json.dumps(row))
 
 
@@ -133,4 +136,4 @@ def markdown(rows: list, device: str) -> str:
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(errors.run(main))

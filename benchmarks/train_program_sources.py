@@ -11,12 +11,15 @@ again), and its size drives its compile time. This tells which module a cut woul
 
 import argparse
 import collections
+import sys
 from pathlib import Path
 
 import jax
 from jax.extend import core as jex_core
 
 import gesjax
+from gesjax import errors, flags
+from gesjax.runs import write_text_atomic
 from train_program_size import add_program_args, program_trainer
 
 PACKAGE = Path(gesjax.__file__).resolve().parent  # where this process imports gesjax from
@@ -76,17 +79,17 @@ def markdown(counts: collections.Counter, args) -> str:
 
 
 def main(argv=None) -> None:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p = errors.ArgumentParser(description=__doc__.splitlines()[0])
     add_program_args(p)
     p.add_argument("--by", choices=("file", "function"), default="file")
-    p.add_argument("--top", type=int, default=30)
+    p.add_argument("--top", type=flags.positive_int, default=30)
     p.add_argument("--out", type=Path, default=None, help="also write this markdown file")
     args = p.parse_args(argv)
     text = markdown(count_sources(chunk_jaxpr(args), args.by), args)
     print(text)
     if args.out is not None:
-        args.out.write_text(text)
+        write_text_atomic(args.out, text)
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(errors.run(main))

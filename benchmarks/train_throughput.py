@@ -21,12 +21,15 @@ import argparse
 import itertools
 import json
 import platform
+import sys
 import time
 from pathlib import Path
 
 import jax
 import numpy as np
 
+from gesjax import errors, flags
+from gesjax.runs import write_text_atomic
 from gesjax.experiment import env_fns
 from gesjax.nn.policy import CNN_IMPLS, IMAGE_ENCODERS, PolicyConfig, make_policy
 from gesjax.ppo import PPOConfig, make_trainer
@@ -122,15 +125,15 @@ def measure(num_envs: int, resolution: int, num_steps: int, chunks: int, updates
 
 
 def main(argv=None) -> None:
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--num-envs", type=int, nargs="+", default=[1024, 4096])
-    p.add_argument("--resolution", type=int, default=64)
-    p.add_argument("--num-steps", type=int, default=128)
-    p.add_argument("--chunks", type=int, default=3, help="timed chunks after the warm-up")
-    p.add_argument("--updates-per-chunk", type=int, default=2)
-    p.add_argument("--method", default="referencing")
-    p.add_argument("--room-type", default="kitchen")
-    p.add_argument("--gru-size", type=int, default=512)
+    p = errors.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--num-envs", type=flags.positive_int, nargs="+", default=[1024, 4096])
+    p.add_argument("--resolution", type=flags.resolution, default=64)
+    p.add_argument("--num-steps", type=flags.positive_int, default=128)
+    p.add_argument("--chunks", type=flags.positive_int, default=3, help="timed chunks after the warm-up")
+    p.add_argument("--updates-per-chunk", type=flags.positive_int, default=2)
+    p.add_argument("--method", type=flags.method, default="referencing")
+    p.add_argument("--room-type", type=flags.room_type, default="kitchen")
+    p.add_argument("--gru-size", type=flags.positive_int, default=512)
     p.add_argument("--compute-dtype", nargs="+", default=["float32"],
                    help="policy compute dtype(s): float32 and/or bfloat16 (one row each)")
     p.add_argument("--cnn-impl", nargs="+", default=["auto"], choices=CNN_IMPLS,
@@ -143,7 +146,7 @@ def main(argv=None) -> None:
                    help="EnvConfig.ray_kernel value(s): the XLA caster and/or the Pallas kernel "
                         "(gesjax/sim/ray_kernel.py; with both, the pallas/xla ratio is reported; "
                         "default: the backend's)")
-    p.add_argument("--num-minibatches", type=int, default=4)
+    p.add_argument("--num-minibatches", type=flags.positive_int, default=4)
     p.add_argument("--gesture-encoding", nargs="+", default=["episode"], choices=GESTURE_ENCODINGS,
                    help="the update encodes each episode's gesture once, or the shown one every step (one row each)")
     p.add_argument("--breakdown", action="store_true",
@@ -176,7 +179,7 @@ def write(out: Path, rows: list, args) -> None:
     result = {"device": device_name(), "backend": jax.default_backend(), "jax": jax.__version__,
               "python": platform.python_version(), "rows": rows}
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.with_suffix(".json").write_text(json.dumps(result, indent=2) + "\n")
+    write_text_atomic(out.with_suffix(".json"), json.dumps(result, indent=2) + "\n")
     lines = [f"# Training throughput (recurrent PPO, {args.method}, {args.resolution}x{args.resolution} RGB-D)",
              "", f"Device: **{result['device']}** (jax {jax.__version__}). Steady state excludes compile.", "",
              "| num_envs | runs | dtype | CNN | images | gesture encoded per | ray kernel | minibatches "
@@ -196,7 +199,7 @@ def write(out: Path, rows: list, args) -> None:
     lines += (option_ratios(rows, "image_encoder", "rgbd", "separate")
               + option_ratios(rows, "gesture_encoding", "episode", "step")
               + option_ratios(rows, "ray_kernel", "pallas", "xla"))
-    out.with_suffix(".md").write_text("\n".join(lines) + "\n")
+    write_text_atomic(out.with_suffix(".md"), "\n".join(lines) + "\n")
 
 
 #: Row options, and their value in rows written before the option existed.
@@ -220,4 +223,4 @@ def option_ratios(rows: list, option: str, value: str, base: str) -> list[str]:
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(errors.run(main))

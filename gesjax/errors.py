@@ -53,11 +53,12 @@ def report(message: str) -> int:
     return EXIT_USER_ERROR
 
 
-def run(main: Callable[[Sequence[str] | None], int | None], argv: Sequence[str] | None = None) -> int:
-    """``main(argv)``'s exit status, a user error (or a ``SystemExit`` carrying a message)
-    reported in one line as status 2."""
+def run(main: Callable[[Sequence[str] | None], object], argv: Sequence[str] | None = None) -> int:
+    """``main(argv)``'s exit status (0 unless it returns an int), a user error (or a
+    ``SystemExit`` carrying a message) reported in one line as status 2."""
     try:
-        return main(argv) or 0
+        status = main(argv)
+        return status if isinstance(status, int) else 0
     except SystemExit as e:
         if isinstance(e.code, str):
             return report(e.code)

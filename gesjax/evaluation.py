@@ -27,12 +27,18 @@ from gesjax.sim.metrics import summary as episode_summary
 
 
 def first_per_scene(episodes, k: int):
-    """The first ``k`` episodes of every scene of a saved set (order kept)."""
+    """The first ``k`` episodes of every scene of a saved set (order kept); a UserError when
+    a scene holds fewer (the numbers would be recorded as ``k`` a scene, and were not)."""
     scene = np.asarray(episodes.scene)
     rank = np.zeros(len(scene), np.int64)
+    counts = []
     for s in np.unique(scene):
         idx = np.nonzero(scene == s)[0]
         rank[idx] = np.arange(len(idx))
+        counts.append(len(idx))
+    if counts and k > min(counts):
+        raise UserError(f"--episodes-per-scene {k}: the saved set holds only {min(counts)} episodes "
+                        f"of some scene; give at most {min(counts)}")
     keep = rank < k
     if not keep.any():
         raise ValueError(f"no evaluation episodes left with {k} per scene")

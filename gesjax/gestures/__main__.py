@@ -13,6 +13,8 @@ from gesjax.errors import UserError
 
 def _import(args):
     from gesjax.gestures.gesthor_io import import_gesthor, save_bank
+    from gesjax.staging import check_target
+    check_target(args.out.parent, "--out")
     bank = import_gesthor(args.directory)
     save_bank(bank, args.out)
     print(f"{args.out}: {len(bank.clips)} clip(s) from {args.directory}")

@@ -13,12 +13,15 @@ from __future__ import annotations
 
 import json
 import math
+import zipfile
+import zlib
 from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
 
 from gesjax.errors import UserError
+from gesjax.runs import write_npz_atomic
 from gesjax.gestures.muscles import NUM_FRAMES, NUM_MUSCLES
 
 POSITION_SCALE = 10.0     # the recorder divided positions by 10
@@ -165,9 +168,11 @@ def import_gesthor(directory) -> GestureBank:
 
 
 def save_bank(bank: GestureBank, path) -> None:
-    """Write a bank as a compressed npz with the fields of :class:`GestureBank`."""
+    """Write a bank as a compressed npz with the fields of :class:`GestureBank`, atomically
+    (``.npz`` appended to a path without it, as numpy does)."""
     validate_bank(bank, str(path))
-    np.savez_compressed(path, **bank._asdict())
+    path = Path(path) if str(path).endswith(".npz") else Path(f"{path}.npz")
+    write_npz_atomic(path, bank._asdict())
 
 
 def validate_bank(bank: GestureBank, name: str) -> None:
@@ -204,16 +209,25 @@ def load_bank(path) -> GestureBank:
     if not path.exists():
         raise GestureFormatError(f"{path}: no such gesture bank")
     try:
-        data = np.load(path, allow_pickle=False)
-    except (OSError, ValueError) as e:
-        raise GestureFormatError(f"{path}: not a gesture bank npz ({e})") from None
+        bank = _read_bank(path)
+    except GestureFormatError:
+        raise
+    # A truncated or damaged file fails in the zip reader or in decompressing a member.
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile, zlib.error) as e:
+        raise GestureFormatError(f"{path}: not a gesture bank npz ({type(e).__name__}: {e})") from None
+    validate_bank(bank, str(path))
+    return bank
+
+
+def _read_bank(path: Path) -> GestureBank:
+    data = np.load(path, allow_pickle=False)
     if not isinstance(data, np.lib.npyio.NpzFile):
         raise GestureFormatError(f"{path}: a single .npy array, not a gesture bank npz")
     with data:
         missing = [f for f in BANK_FIELDS if f not in data.files]
         if missing:
             raise GestureFormatError(f"{path}: missing field(s) {missing}")
-        bank = GestureBank(
+        return GestureBank(
             clips=data["clips"].astype(np.float32),
             human_pos=data["human_pos"].astype(np.float32),
             human_heading=data["human_heading"].astype(np.float32),
@@ -222,5 +236,3 @@ def load_bank(path) -> GestureBank:
             gesture_id=data["gesture_id"].astype(np.int32),
             persona=data["persona"].astype(np.int32),
             source=data["source"].astype(str))
-    validate_bank(bank, str(path))
-    return bank
