@@ -42,7 +42,7 @@ from gesjax.analysis import episode_factors
 from gesjax.experiment import LEGACY_VALUES, TrainConfig, stopped_before_first_checkpoint
 from gesjax.report import (STOP_LIMITS, aggregate_seeds, average_label, mean_pm, room_label, in_room_order,
                            paper_comparison_table, per_scene_table, to_markdown)
-from gesjax.runs import MetricsLog, method_slug, read_config
+from gesjax.runs import MetricsLog, method_slug, read_config, write_text_atomic
 from gesjax.sim.config import METHODS, PHYSICS
 
 ROOMS = ("kitchen", "living_room", "bedroom", "bathroom")
@@ -243,12 +243,12 @@ def aggregate(results_dir: Path, setup: dict) -> None:
             label = average_label(rooms) if room == "average" else room_label(room)
             lines.append(f"| {label} | " + " | ".join(cells) + " |")
         lines.append("")
-    (results_dir / "table1.md").write_text("\n".join(lines))
+    write_text_atomic(results_dir / "table1.md", "\n".join(lines))
     tests = {m: by_split["test"] for m, by_split in aggs.items() if "test" in by_split}
     out = ["# Table 2 layout: test SR / SPL (mean ± std over seeds, %) beside the paper", "", note, ""]
     for lim in STOP_LIMITS:
         out += [f"## within {lim} stop(s)", "", to_markdown(paper_comparison_table(tests, lim))]
-    (results_dir / "table2.md").write_text("\n".join(out))
+    write_text_atomic(results_dir / "table2.md", "\n".join(out))
     print(f"wrote {results_dir / 'table1.md'} and {results_dir / 'table2.md'}")
     scene_reports(results_dir, kept, note)
 
@@ -278,7 +278,7 @@ def scene_reports(results_dir: Path, kept: list[tuple[Path, dict]], note: str) -
                 test_records[room] = records
         factor_rows += factor_gains(room, "test", [(m, seed, r) for m, seed, _, r in runs], stored)
     if scene_rows:
-        (results_dir / "per_scene.md").write_text("\n".join(
+        write_text_atomic(results_dir / "per_scene.md", "\n".join(
             ["# SR@1 per scene (mean ± std over seeds, %) on the fixed val and test episodes", "", note, ""]
             + scene_rows))
     if paired_rows:
@@ -289,7 +289,7 @@ def scene_reports(results_dir: Path, kept: list[tuple[Path, dict]], note: str) -
                       "over rooms), over the seeds both methods have in every room.", "",
                       to_markdown([["Rooms", "split", "difference", "seeds", "SR@1", "SPL@1", "SR@inf"]]
                                   + ordering), ""] if ordering else []
-        (results_dir / "paired.md").write_text("\n".join(
+        write_text_atomic(results_dir / "paired.md", "\n".join(
             ["# Each method minus the baseline on the same episodes (percentage points, bootstrap 95% CI)",
              "", note, "", "Each episode's outcome is its mean over the seeds both methods have; the "
              "interval resamples episodes.", ""] + over_rooms
@@ -297,7 +297,7 @@ def scene_reports(results_dir: Path, kept: list[tuple[Path, dict]], note: str) -
         print(f"wrote {results_dir / 'per_scene.md'} and {results_dir / 'paired.md'}")
     if factor_rows:
         explained = "; ".join(f"`{name}`: {text}" for name, text in episode_factors.FACTORS.items())
-        (results_dir / "factors.md").write_text("\n".join(
+        write_text_atomic(results_dir / "factors.md", "\n".join(
             ["# Where the gestures help: SR@1 gain over the baseline on the same episodes, by episode "
              "(percentage points, bootstrap 95% CI)", "", note, "",
              f"Episodes split by {explained} (`gesjax/analysis/episode_factors.py`). Each episode's "

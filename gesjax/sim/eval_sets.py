@@ -16,6 +16,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from gesjax import REPO_ROOT
+from gesjax.runs import write_npz_atomic
 from gesjax.sim import episodes
 from gesjax.sim.episodes import Episode
 
@@ -63,12 +64,13 @@ def path_for(split: str, directory: Path = EPISODES_DIR) -> Path:
 
 def save(path, episode_set: Episode, scenes) -> None:
     """Writes a set generated on ``scenes`` (a SceneBatch) with its scenes' names and
-    fingerprints (the scene field indexes those names)."""
+    fingerprints (the scene field indexes those names), atomically: a failed save leaves the
+    old set."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fields = {f: np.asarray(getattr(episode_set, f)) for f in Episode._fields}
-    np.savez_compressed(path, scene_names=np.asarray(scenes.names, dtype=str),
-                        scene_fingerprints=scene_fingerprints(scenes), **fields)
+    write_npz_atomic(path, {"scene_names": np.asarray(scenes.names, dtype=str),
+                            "scene_fingerprints": scene_fingerprints(scenes), **fields})
 
 
 def load_eval_set(path, scenes) -> Episode:
