@@ -21,7 +21,7 @@ POOLS = (
     ("ceiling", "box", False, 1),
     ("wall", "box", True, 34),
     ("solid", "box", True, 26),
-    ("box", "box", False, 60),
+    ("box", "box", False, 64),
     ("sphere", "sphere", False, 14),
     ("capsule", "capsule", False, 30),
     ("ellipsoid", "ellipsoid", False, 22),

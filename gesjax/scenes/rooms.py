@@ -180,6 +180,7 @@ def _kitchen(b: RoomBuilder):
         _plain(b, "ShelvingUnit")
     if _chance(b, 0.3):
         _corner_plant(b)
+    _shelves(b, 1, 2)
     n = {"Apple": _count(b, 1, 3), "Tomato": _count(b, 0, 2), "Bread": _count(b, 0, 1),
          "Knife": _count(b, 0, 1), "ButterKnife": _count(b, 0, 1), "Fork": _count(b, 0, 2),
          "Spoon": _count(b, 0, 1), "Potato": _count(b, 0, 2), "Plate": _count(b, 1, 2),
@@ -312,6 +313,7 @@ def _living_room(b: RoomBuilder):
     _windows(b, 1, 2)
     for _ in range(_count(b, 0, 2)):
         b.wall_target("Poster")
+    _shelves(b, 1, 2)
     n = {"RemoteControl": _count(b, 1, 2), "Newspaper": _count(b, 0, 2),
          "Laptop": int(_chance(b, 0.5)), "TissueBox": int(_chance(b, 0.5)),
          "Box": _count(b, 0, 1), "Cup": int(_chance(b, 0.3)),
@@ -427,6 +429,7 @@ def _bedroom(b: RoomBuilder):
     for _ in range(_count(b, 1, 2)):
         b.wall_target("Poster")
     _windows(b, 1, 2)
+    _shelves(b, 1, 2)
     n = {"Laptop": int(_chance(b, 0.35)), "RemoteControl": int(_chance(b, 0.3)),
          "Newspaper": int(_chance(b, 0.2)), "TissueBox": int(_chance(b, 0.4)),
          "Box": _count(b, 0, 1), "AlarmClock": int(_chance(b, 0.2))}
@@ -504,6 +507,7 @@ def _bathroom(b: RoomBuilder):
         _plain(b, "GarbageCan", clearance=0.6)
     if _chance(b, 0.3):
         _plain(b, "ShelvingUnit", dims=(0.6, 0.35, 1.0), clearance=0.6)
+    _shelves(b, 1, 2)
     n = {"TissueBox": int(_chance(b, 0.5)), "Box": int(_chance(b, 0.2))}
     for name, k in n.items():
         for _ in range(k):
@@ -547,20 +551,29 @@ def room_clutter(room_type: str) -> tuple[str, ...]:
     return tuple(n for n, spec in CLUTTER.items() if room_type in spec.rooms)
 
 
-def _clutter(b: RoomBuilder, tries_per_item: int = 6) -> int:
+def _clutter(b: RoomBuilder):
     """Fill surfaces and floor with clutter: large kinds stand solid against walls, small
-    ones lie loose on the floor or stand on furniture tops. Returns how many were placed."""
+    ones lie loose on the floor or stand on tops. The first ``MIN_CLUTTER`` stand on
+    furniture or the floor, so that removing a target later never takes them with it."""
     kinds = room_clutter(b.room_type)
     want = _count(b, *CLUTTER_RANGE[b.room_type])
+    furniture = [s.owner for s in b.surfaces if b.objects[s.owner].category < 0]
+    placed = _place_clutter(b, kinds, MIN_CLUTTER[b.room_type], furniture)
+    _place_clutter(b, kinds, want - placed, None)
+
+
+def _place_clutter(b: RoomBuilder, kinds, n: int, surfaces, tries_per_item: int = 6) -> int:
+    """Place up to ``n`` clutter instances of random ``kinds`` (tops of ``surfaces`` owners,
+    default any); returns how many were placed."""
     placed = 0
-    for _ in range(want * tries_per_item):
-        if placed >= want:
+    for _ in range(max(n, 0) * tries_per_item):
+        if placed >= n:
             break
         name = kinds[int(b.rng.integers(len(kinds)))]
         spec = CLUTTER[name]
         where = spec.placement[int(b.rng.integers(len(spec.placement)))]
         if where == SURFACE:
-            got = b.place_on_surface(name)
+            got = b.place_on_surface(name, surfaces=surfaces)
         elif spec.blocks:
             got = b.place_floor_wall(name, clearance=0.5)
         else:
@@ -570,7 +583,8 @@ def _clutter(b: RoomBuilder, tries_per_item: int = 6) -> int:
 
 
 def _shelves(b: RoomBuilder, lo: int, hi: int):
-    """Shelves on free wall spans, between waist and eye height, each a surface."""
+    """Shelves on free wall spans, between waist and eye height, each a surface (placed
+    after the wall targets, before the small ones)."""
     for _ in range(_count(b, lo, hi)):
         w = round(float(b.rng.uniform(0.6, 1.0)), 2)
         d = FURNITURE["WallShelf"].dims[1]
@@ -581,10 +595,9 @@ def _shelves(b: RoomBuilder, lo: int, hi: int):
 
 
 def _filled(plan):
-    """A plan followed by its room's wall shelves and clutter."""
+    """A plan followed by its room's clutter."""
     def fill(b: RoomBuilder):
         plan(b)
-        _shelves(b, 1, 2)
         _clutter(b)
     return fill
 
