@@ -94,6 +94,10 @@ class TrainConfig:
     image_encoder: str = field(default="separate", metadata={
         "help": f"one of {IMAGE_ENCODERS}: separate RGB and depth CNNs (the original's structure), "
                 "or one CNN over the 4 stacked RGB-D channels (about half the convolution work)"})
+    flip: bool = field(default=True, metadata={
+        "help": "mirror half of the training episodes left-right for the learner, as the original "
+                "trained (images, RotateLeft/RotateRight, the gesture and the human's pose); "
+                "evaluation never flips. --no-flip trains on the episodes as they are"})
     cnn_impl: str = field(default="auto", metadata={
         "help": f"how the CNNs' strided layers compute, one of {CNN_IMPLS}: the same function "
                 "each way; auto = space_to_depth on a GPU (faster there), direct elsewhere"})
@@ -233,15 +237,16 @@ def parse_seeds(text: str) -> list[int]:
 # ----- building the pieces ---------------------------------------------------------------
 
 def env_config(cfg: TrainConfig, split: str = "train", num_envs: int | None = None,
-               batch_methods=None) -> EnvConfig:
+               batch_methods=None, flip: bool = False) -> EnvConfig:
     """The env of a run; ``batch_methods``: every method of a batch that trains several
-    side by side (each env keeps its own in its state), widened by ``--env-methods``."""
+    side by side (each env keeps its own in its state), widened by ``--env-methods``;
+    ``flip``: the training env's ``cfg.flip`` (evaluation envs never flip)."""
     methods = carried_methods(cfg, batch_methods)
     return EnvConfig(room_type=cfg.room_type, split=split, method=cfg.method,
                      resolution=cfg.resolution, num_envs=num_envs or cfg.num_envs,
                      gesture_bank=cfg.gesture_bank, physics=cfg.physics,
                      batch_methods=methods if len(methods) > 1 else None,
-                     ray_kernel=env_ray_kernel(cfg))
+                     ray_kernel=env_ray_kernel(cfg), flip=flip)
 
 
 def env_ray_kernel(cfg: TrainConfig) -> str | None:
@@ -302,7 +307,7 @@ LEGACY_PHYSICS = "mjx"
 #: What a run whose config.json or results.json lacks one of these keys ran: each flag's
 #: value before the flag existed (or, for ``centre_gestures``, before its default changed).
 LEGACY_VALUES = {"physics": LEGACY_PHYSICS, "gesture_encoder": "flatten", "centre_gestures": False,
-                 "image_encoder": "separate"}
+                 "image_encoder": "separate", "flip": False}
 
 
 def run_config_record(cfg: TrainConfig) -> dict:
@@ -318,6 +323,8 @@ def run_config_record(cfg: TrainConfig) -> dict:
         record["centre_gestures"] = True
     if cfg.image_encoder != LEGACY_VALUES["image_encoder"]:  # likewise
         record["image_encoder"] = cfg.image_encoder
+    if cfg.flip:  # likewise, only when on
+        record["flip"] = True
     return record
 
 
@@ -362,7 +369,7 @@ def build_trainer(cfg: TrainConfig, mesh=None, batch_methods=None):
     names inside the lowered program, so without this a second identical build in one process
     (a resumed piece, the next seed, a test) would miss the persistent compilation cache."""
     jax.clear_caches()
-    env = GesThorEnv(env_config(cfg, batch_methods=batch_methods))
+    env = GesThorEnv(env_config(cfg, batch_methods=batch_methods, flip=cfg.flip))
     # The same mean for every seed and method of a batch: a property of the gestures shown.
     mean = env.mean_shown_gesture(jax.random.PRNGKey(0)) if cfg.centre_gestures else None
     policy = make_policy(policy_config(cfg), gesture_mean=mean)

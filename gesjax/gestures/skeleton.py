@@ -20,7 +20,9 @@ angle ``b = 30 - ArmFrontBack_deg`` (from lateral towards forward):
 towards ``n = cos(tw) e_b + sin(tw) e_a`` (``tw`` = Arm Twist, ``e_b``/``e_a`` the unit
 derivatives of ``u`` along ``b``/``a``). Forearm Twist 0 turns the palm medially (thumb up),
 +1 supinates by 90 deg, -1 pronates; Hand Down-Up +1 extends the wrist (fingers away from
-the palm).
+the palm); Hand In-Out deviates it sideways, the left hand as the mirror image of the right.
+Every muscle follows that symmetry, so a pose and its ``muscles.mirror`` are mirror images
+(y -> -y) with the sides swapped.
 """
 
 from __future__ import annotations
@@ -144,7 +146,7 @@ def arm_frame(pose, side: int) -> ArmFrame:
     m, k = _forearm_axes(u, n, phi, s)
     fr = jnp.deg2rad(ftw)
     palm = jnp.cos(fr) * k + jnp.sin(fr) * m
-    side_axis = jnp.cross(f, palm)
+    side_axis = -s * jnp.cross(f, palm)
     hr, ir = jnp.deg2rad(hdu), jnp.deg2rad(hio)
     hand = jnp.cos(hr) * (jnp.cos(ir) * f + jnp.sin(ir) * side_axis) - jnp.sin(hr) * palm
     palm_out = jnp.cos(hr) * palm + jnp.sin(hr) * f

@@ -79,6 +79,10 @@ class EnvConfig:
     stop_capacity: int = 0
     """batch_step runs the success test for at most this many stopping envs at once (all of
     them when more stop together); 0: 30% of num_envs, at least 1 (random actions stop 25%)."""
+    flip: bool = False
+    """Mirror each fresh episode left-right for the learner with probability 1/2
+    (``gesjax.sim.flip``: images, turns, gesture and human pose), as the original trained;
+    saved episodes (``reset_to``) start unflipped. For training envs only."""
 
     def __post_init__(self):
         if self.room_type != "all" and self.room_type not in ROOM_TYPES:
@@ -111,6 +115,8 @@ class EnvConfig:
         _check_int("solver_iterations", self.solver_iterations, 1, None)
         _check_int("final_obs_capacity", self.final_obs_capacity, 0, None)
         _check_int("stop_capacity", self.stop_capacity, 0, None)
+        if not isinstance(self.flip, bool):
+            raise TypeError(f"EnvConfig.flip must be a bool, got {type(self.flip).__name__}")
         if self.cull_fraction is not None and not (
                 isinstance(self.cull_fraction, (int, float)) and 0 <= self.cull_fraction <= 1):
             raise ValueError(f"EnvConfig.cull_fraction must be in [0, 1], "

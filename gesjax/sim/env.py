@@ -22,7 +22,7 @@ from gesjax.mjx_import import mjx
 from gesjax.scenes import load_scenes
 from gesjax.scenes.catalog import SUCCESS_DISTANCE
 from gesjax.selected import map_selected
-from gesjax.sim import culling, episodes, human, methods, metrics, physics, planar, ray_kernel
+from gesjax.sim import culling, episodes, flip, human, methods, metrics, physics, planar, ray_kernel
 from gesjax.sim.camera import camera_frame
 from gesjax.sim.culling import StripCuller
 from gesjax.sim.config import METHODS, EnvConfig
@@ -55,6 +55,8 @@ class EnvState(NamedTuple):
     method: jnp.ndarray          # int32 gesture condition (methods.BASELINE ...), kept on auto-reset
     episode: Episode
     stats: metrics.EpisodeStats
+    flipped: jnp.ndarray | None = None   # bool: the learner sees this episode mirrored
+    # (``sim.flip``); None in an env that never flips, so its states keep their leaves
 
 
 class GesThorEnv:
@@ -130,11 +132,15 @@ class GesThorEnv:
     def _compact_obs(self, state: EnvState) -> dict:
         ep = state.episode
         yaw = physics.heading_angle(state.heading)
+        spec = methods.gesture_spec(state.method, ep, self._target_pos(ep), state.xy, yaw)
+        pose = human.pose_in_agent_frame(ep.human_xy, ep.human_yaw, state.xy, yaw)
+        if state.flipped is not None:
+            spec["mirrored"] = state.flipped
+            pose = flip.human_pose(pose, state.flipped)
         return {
             "target": ep.category.astype(jnp.int32),
-            "gesture_spec": methods.gesture_spec(state.method, ep, self._target_pos(ep),
-                                                 state.xy, yaw),
-            "human_pose": human.pose_in_agent_frame(ep.human_xy, ep.human_yaw, state.xy, yaw),
+            "gesture_spec": spec,
+            "human_pose": pose,
             "collision": jnp.asarray(state.collision, jnp.float32),
         }
 
@@ -147,19 +153,22 @@ class GesThorEnv:
         return geom, {k: v[scene] for k, v in self.plan.items()}
 
     def _images(self, state: EnvState) -> dict:
+        """The images the learner sees in ``state`` (mirrored in a flipped episode)."""
         geom, plan = self._view(state)
-        return render(self.caster, geom, state.xy[0], state.xy[1],
-                      physics.heading_angle(state.heading), self.cfg.resolution, plan,
-                      segmentation=self.cfg.segmentation)
+        views = render(self.caster, geom, state.xy[0], state.xy[1],
+                       physics.heading_angle(state.heading), self.cfg.resolution, plan,
+                       segmentation=self.cfg.segmentation)
+        return views if state.flipped is None else flip.images(views, state.flipped)
 
     def batch_images(self, state: EnvState) -> dict:
         """The images of a batch of states, as ``jax.vmap(observe)`` gives them
-        (``images_of_views``)."""
+        (``images_of_views``, mirrored in flipped episodes)."""
         if self.batch_caster is None:
             return jax.vmap(self._images)(state)
         geom, plan = jax.vmap(self._view)(state)
-        return self.images_of_views(geom, plan, state.xy[:, 0], state.xy[:, 1],
-                                    physics.heading_angle(state.heading))
+        views = self.images_of_views(geom, plan, state.xy[:, 0], state.xy[:, 1],
+                                     physics.heading_angle(state.heading))
+        return views if state.flipped is None else jax.vmap(flip.images)(views, state.flipped)
 
     def images_of_views(self, geom: SceneGeometry, plan: dict, x, y, yaw) -> dict:
         """The images of a batch of views (``_view``'s geometry and plan rows, leading axis N)
@@ -193,7 +202,8 @@ class GesThorEnv:
         """float32[K, 100, 95]: the episode's gesture of each kind this env can show
         (``kinds_shown``, K of them; K = 0 for baseline), as if shown. They depend only
         on the episode (persona, key, target, rejective id), so a learner may make them once
-        per episode; from the recorded bank when ``cfg.gesture_bank`` is set, else synthesized."""
+        per episode; from the recorded bank when ``cfg.gesture_bank`` is set, else synthesized;
+        mirrored when the spec's episode is flipped (``spec["mirrored"]``)."""
         persona = persona_at(self.personas, spec["persona"])
         key = jnp.asarray(spec["key"], jnp.uint32)
         rec = self.recorded
@@ -207,7 +217,8 @@ class GesThorEnv:
                             else recorded_rejective(rec, key, spec["gesture_id"]))
         if not made:
             return jnp.zeros((0, NUM_FRAMES, NUM_MUSCLES), jnp.float32)
-        return jnp.stack(made).astype(jnp.float32)
+        made = jnp.stack(made).astype(jnp.float32)
+        return flip.gesture(made, spec["mirrored"]) if "mirrored" in spec else made
 
     def shown_choice(self, spec: dict) -> jnp.ndarray:
         """int32: which of the episode's ``episode_gestures`` a spec shows this step (its index
@@ -233,7 +244,8 @@ class GesThorEnv:
     def mean_shown_gesture(self, key, count: int = 256) -> jnp.ndarray:
         """float32[100, 95]: the mean gesture over ``count`` freshly sampled episodes (persona,
         target, gesture randomness) for each kind of gesture this env shows, every kind
-        weighted alike; zeros when it shows none (baseline). What a policy with
+        weighted alike (in an env that flips, half of them mirrored: the mean and its mirror
+        image averaged); zeros when it shows none (baseline). What a policy with
         ``PolicyConfig.centre_gestures`` subtracts from shown gestures."""
         if count < 1:
             raise ValueError(f"mean_shown_gesture: count must be >= 1, got {count}")
@@ -251,7 +263,8 @@ class GesThorEnv:
             eps = jax.vmap(self.sample_episode)(keys)
             return sum(jax.vmap(lambda ep: shown(ep, kind))(eps).mean(axis=0) for kind in kinds) / len(kinds)
 
-        return mean(jax.random.split(key, count))
+        unflipped = mean(jax.random.split(key, count))
+        return 0.5 * (unflipped + flip.gesture(unflipped, True)) if self.cfg.flip else unflipped
 
     def episode_inputs(self, obs: dict) -> dict:
         """What ``expand_obs`` needs that stays fixed through an episode, for a batch of
@@ -302,21 +315,32 @@ class GesThorEnv:
             return jnp.asarray(METHODS.index(method), jnp.int32)
         return jnp.asarray(method, jnp.int32)
 
-    def start_state(self, episode: Episode, method=None) -> EnvState:
-        """The state at the start of ``episode`` under ``method`` (default: the config's)."""
+    def start_state(self, episode: Episode, method=None, flipped=False) -> EnvState:
+        """The state at the start of ``episode`` under ``method`` (default: the config's),
+        seen mirrored if ``flipped`` (a bool, may be traced) and the env flips
+        (``cfg.flip``; otherwise ``flipped`` is ignored and the state's is None)."""
         return EnvState(xy=jnp.asarray(episode.start_xy, jnp.float32),
                         heading=jnp.asarray(episode.start_heading, jnp.int32),
                         t=jnp.zeros((), jnp.int32), collision=jnp.zeros((), jnp.float32),
                         method=self.method_of(method), episode=episode,
-                        stats=metrics.start(episode.shortest_path))
+                        stats=metrics.start(episode.shortest_path),
+                        flipped=jnp.asarray(flipped, bool) if self.cfg.flip else None)
+
+    def start_sampled(self, key, method=None) -> EnvState:
+        """The start of a fresh random episode sampled from ``key``, flipped with probability
+        1/2 when the env flips (``flip.draw``: the episode is the same either way)."""
+        return self.start_state(self.sample_episode(key), method,
+                                flip.draw(key) if self.cfg.flip else False)
 
     def reset(self, key, method=None):
         """(obs, state) of a fresh random episode (under ``method``, default the config's)."""
-        return self.reset_to(self.sample_episode(key), method)
+        state = self.start_sampled(key, method)
+        return self.observe(state), state
 
-    def reset_to(self, episode: Episode, method=None):
-        """(obs, state) at the start of a given (e.g. saved evaluation) episode."""
-        state = self.start_state(episode, method)
+    def reset_to(self, episode: Episode, method=None, flipped=False):
+        """(obs, state) at the start of a given (e.g. saved evaluation) episode, unflipped
+        unless ``flipped`` (in an env that flips)."""
+        state = self.start_state(episode, method, flipped)
         return self.observe(state), state
 
     # -- dynamics -----------------------------------------------------------------------------
@@ -349,8 +373,11 @@ class GesThorEnv:
                                    physics.heading_angle(state.heading))
 
     def _move(self, state: EnvState, action):
-        """The agent's move under ``action``: xy, heading, displacement, collided."""
+        """The agent's move under the learner's ``action`` (its turns swapped in a flipped
+        episode): xy, heading, displacement, collided."""
         ep = state.episode
+        if state.flipped is not None:
+            action = flip.action(action, state.flipped)
         if self.cfg.physics == "planar":
             return planar.move(planar.select(self.footprints, ep.scene),
                                planar.human_disks(self.human_shape, ep.human_xy, ep.human_yaw),
@@ -386,7 +413,7 @@ class GesThorEnv:
 
     def _fresh(self, key, after: EnvState) -> EnvState:
         """The start of the next episode an env plays after ``after`` (same method)."""
-        return self.start_state(self.sample_episode(key), after.method)
+        return self.start_sampled(key, after.method)
 
     def _continue_or_reset(self, key, after: EnvState, done):
         return jax.tree.map(lambda a, b: jnp.where(done, a, b), self._fresh(key, after), after)
@@ -410,7 +437,7 @@ class GesThorEnv:
         ``method`` (default the config's)."""
         method = self.method_of(method)
         keys = jax.random.split(key, self.cfg.num_envs)
-        state = jax.vmap(lambda k: self.start_state(self.sample_episode(k), method))(keys)
+        state = jax.vmap(lambda k: self.start_sampled(k, method))(keys)
         return self.batch_observe(state), state
 
     def batch_advance(self, state: EnvState, action):
