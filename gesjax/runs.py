@@ -98,14 +98,16 @@ def make_output_dir(path: Path | str, flag: str) -> Path:
     return path
 
 
-def check_writable(directory: Path | str, flag: str) -> None:
-    """An OutputError naming ``flag`` unless a file can be created in ``directory``: tried
-    (and removed), since permission bits do not tell (a read-only mount, root, ACLs)."""
+def check_writable(directory: Path | str, flag: str, target: Path | str | None = None) -> None:
+    """An OutputError naming ``flag`` (and ``target``, a path to be made in ``directory``)
+    unless a file can be created in ``directory``: tried (and removed), since permission bits
+    do not tell (a read-only mount, root, ACLs)."""
     try:
         with tempfile.TemporaryFile(dir=directory):
             pass
     except OSError as e:
-        raise OutputError(f"{flag} {directory}: cannot write there ({e.strerror})") from None
+        where = "" if target is None else f" in {directory}"
+        raise OutputError(f"{flag} {target or directory}: cannot write there ({e.strerror}{where})") from None
 
 
 def read_config(run_dir: Path) -> dict:

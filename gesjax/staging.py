@@ -38,7 +38,7 @@ def check_target(target: Path | str, flag: str) -> Path:
     base = existing_ancestor(target)
     if not base.is_dir():
         raise OutputError(f"{flag} {target}: {base} is a file, not a directory")
-    check_writable(base, flag)
+    check_writable(base, flag, None if base == Path(os.path.abspath(target)) else target)
     return target
 
 

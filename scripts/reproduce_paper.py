@@ -21,9 +21,9 @@ under the chosen setup, with ``per_scene.md`` (val and test SR@1 of each scene) 
 the paper's ordering as pairs of methods over the rooms)
 from the runs' per-scene numbers and ``episodes.npz`` records, and ``factors.md`` (the same
 test gains split by facts of the episodes, ``gesjax.analysis.episode_factors``). ``--physics`` and the flags
-after ``--`` choose the setup (``--gesture-encoder``, ``--no-centre-gestures``: by default
-gestures are centred). A table never mixes setups; results of another setup are left in
-place and retrained, never counted.
+after ``--`` choose the setup (``--gesture-encoder``, ``--no-centre-gestures``, ``--no-flip``:
+by default gestures are centred and half the training episodes are mirrored). A table never
+mixes setups; results of another setup are left in place and retrained, never counted.
 """
 
 from __future__ import annotations
@@ -39,7 +39,7 @@ from pathlib import Path
 from gesjax import episode_records, errors, evaluate, train
 from gesjax.errors import UserError
 from gesjax.analysis import episode_factors
-from gesjax.experiment import LEGACY_VALUES, TrainConfig, stopped_before_first_checkpoint
+from gesjax.experiment import LEGACY_VALUES, TrainConfig, resolve_defaults, stopped_before_first_checkpoint, validate
 from gesjax.report import (STOP_LIMITS, aggregate_seeds, average_label, mean_pm, room_label, in_room_order,
                            paper_comparison_table, per_scene_table, to_markdown)
 from gesjax.runs import MetricsLog, method_slug, read_config, write_text_atomic
@@ -69,8 +69,9 @@ def run_finished(run_dir: Path) -> bool:
 
 def run_setup(record: dict) -> dict:
     """The setup of a run's config.json or results.json: what must agree, beside the task, for
-    results to share a table (the agent's physics and how the gesture enters the policy; the
-    keys of LEGACY_VALUES). A record without a key ran its legacy value."""
+    results to share a table (the agent's physics, how the gesture enters the policy and
+    whether training mirrored episodes; the keys of LEGACY_VALUES). A record without a key ran
+    its legacy value."""
     return {k: record.get(k, legacy) for k, legacy in LEGACY_VALUES.items()}
 
 
@@ -89,11 +90,20 @@ def requested_setup(physics: str, train_args: list[str]) -> dict:
     return run_setup(dataclasses.asdict(train.parse_args(list(train_args) + ["--physics", physics])))
 
 
+def check_train_flags(args) -> None:
+    """The gesjax.train flags of this call's runs, checked as gesjax.train checks them, before
+    any directory is made."""
+    validate(resolve_defaults(train.parse_args(
+        ["--room-type", args.rooms[0], "--total-steps", str(args.total_steps), "--physics", args.physics]
+        + args.train_args)))
+
+
 def setup_flags(setup: dict) -> str:
     """The gesjax.train flags of a setup, e.g. ``--physics planar --gesture-encoder flatten``."""
     return (f"--physics {setup['physics']} --gesture-encoder {setup['gesture_encoder']}"
             + (" --centre-gestures" if setup["centre_gestures"] else " --no-centre-gestures")
-            + f" --image-encoder {setup['image_encoder']}")
+            + f" --image-encoder {setup['image_encoder']}"
+            + (" --flip" if setup["flip"] else " --no-flip"))
 
 
 def evaluated(results: Path, room: str, method: str, seed: int, setup: dict) -> bool:
@@ -225,7 +235,8 @@ def aggregate(results_dir: Path, setup: dict) -> None:
     seeds = {cell["1"]["seeds"] for splits in aggs.values() for agg in splits.values() for cell in agg.values()}
     note = (f"Agent physics: {setup['physics']}. Gesture encoder: {setup['gesture_encoder']}, "
             f"{'centred' if setup['centre_gestures'] else 'raw'} gestures. Images: "
-            f"{'one RGB-D CNN' if setup['image_encoder'] == 'rgbd' else 'RGB and depth CNNs'}. Seeds per cell:"
+            f"{'one RGB-D CNN' if setup['image_encoder'] == 'rgbd' else 'RGB and depth CNNs'}, "
+            f"{'half the training episodes mirrored' if setup['flip'] else 'never mirrored'}. Seeds per cell:"
             f" {', '.join(map(str, sorted(seeds)))} (one seed shows no ± spread). An average over rooms "
             f"is taken over the seeds trained in every room it names.")
     lines = ["# Table 1 layout: SR / SPL at 1 stop (mean ± std over seeds, %)", "", note, ""]
@@ -437,6 +448,7 @@ def main(argv=None) -> int:
         p.error(f"--chunks-per-call must be >= 0 (0: each run in one call), got {args.chunks_per_call}")
     if len(set(args.seeds)) < len(args.seeds):
         p.error(f"--seeds must be distinct, got {args.seeds}")
+    check_train_flags(args)
     runs, results = Path(args.runs_dir), Path(args.results_dir)
     results.mkdir(parents=True, exist_ok=True)
     deadline = time.time() + args.budget_seconds
