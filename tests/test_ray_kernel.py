@@ -37,18 +37,18 @@ def states(env):
     return place(state)
 
 
-@pytest.mark.parametrize("tile, cull_tiles", [(16, True), (32, False)])
-def test_kernel_keys_match_the_xla_caster(env, states, tile, cull_tiles):
+@pytest.mark.parametrize("tile, cull_tiles, cull_images", [(16, True, True), (32, False, False)])
+def test_kernel_keys_match_the_xla_caster(env, states, tile, cull_tiles, cull_images):
     """Each pixel's nearest geom and its depth at the packed key's precision (relative
     2^-16 here; the tolerance is 4 steps), for tiles that split the image and that pad it,
-    with each tile skipping the geoms its rays cannot hit and without; humans, targets and
-    walls all show."""
+    with each image and tile skipping the geoms its rays cannot hit and without; humans,
+    targets and walls all show."""
     geom, plan = jax.jit(jax.vmap(env._view))(states)
     x, y = states.xy[:, 0], states.xy[:, 1]
     yaw = physics.heading_angle(states.heading)
     xla = jax.jit(jax.vmap(lambda g, a, b, c, p: env.caster.nearest_keys(g, a, b, c, RES, p)))(
         geom, x, y, yaw, plan)
-    kernel = BatchKernel(env.caster, tile=tile, cull_tiles=cull_tiles)
+    kernel = BatchKernel(env.caster, tile=tile, cull_tiles=cull_tiles, cull_images=cull_images)
     keys = jax.jit(lambda *a: kernel.batch_keys(*a[:4], RES, a[4]))(geom, x, y, yaw, plan)
     assert keys.shape == (N, RES, RES)
     hit, gid, t = map(np.asarray, env.caster.decode(xla))

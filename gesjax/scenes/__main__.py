@@ -23,6 +23,8 @@ def main(argv=None) -> int:
     b.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
                    help="scenes generated at a time (worker processes)")
     b.add_argument("-q", "--quiet", action="store_true")
+    v = sub.add_parser("navigate", help="write the navigation sidecars a scene set lacks")
+    v.add_argument("--scenes-dir", type=Path, default=SCENES_DIR)
     s = sub.add_parser("show", help="draw a top-down map of one scene")
     s.add_argument("name", help="scene name, e.g. kitchen_03")
     s.add_argument("--out", type=Path, required=True, help="PNG file to write")
@@ -41,6 +43,11 @@ def main(argv=None) -> int:
                           jobs=args.jobs)
             print(f"wrote {len(m['scenes'])} scenes to {args.out} in "
                   f"{time.perf_counter() - t:.1f} s")
+            return 0
+        if args.cmd == "navigate":
+            from .loader import write_sidecars
+            print(f"wrote {write_sidecars(args.scenes_dir)} navigation sidecars in "
+                  f"{args.scenes_dir}")
             return 0
         from .show import draw_scene
         draw_scene(args.name, args.out, args.scenes_dir)

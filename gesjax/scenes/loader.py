@@ -222,6 +222,24 @@ def load_scene(entry: dict, scenes_dir: Path, ref=None) -> _Scene:
     return _Scene(entry, m, geom_instance, target_geom, target_category, t_lo, t_hi, res)
 
 
+def write_sidecars(scenes_dir: Path | str = SCENES_DIR) -> int:
+    """Compute and write the navigation sidecar of every scene of a set that lacks a current
+    one (e.g. a hand-edited or older set); returns how many were written."""
+    scenes_dir = Path(scenes_dir)
+    written = 0
+    for e in read_manifest(scenes_dir)["scenes"]:
+        path = scenes_dir / e["file"]
+        xml = path.read_bytes()
+        side = navfile.sidecar_path(scenes_dir, e["name"])
+        if navfile.read_sidecar(side, xml) is not None:
+            continue
+        s = load_scene(e, scenes_dir)
+        side.parent.mkdir(exist_ok=True)
+        navfile.write_sidecar(side, s.nav, xml)
+        written += 1
+    return written
+
+
 def load_scenes(split: str | None = "train", room_type: str = "all", names=None,
                 scenes_dir: Path | str = SCENES_DIR) -> SceneBatch:
     """Load scenes of a split and room type ("all" for every type), or the given ``names``."""

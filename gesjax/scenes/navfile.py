@@ -38,6 +38,14 @@ def sidecar_bytes(res: nav.NavResult, xml_text: str | bytes) -> bytes:
     return buf.getvalue()
 
 
+def write_sidecar(path: Path, res: nav.NavResult, xml_text: str | bytes) -> None:
+    """Write a sidecar atomically (a temporary file beside it, then renamed)."""
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_bytes(sidecar_bytes(res, xml_text))
+    tmp.replace(path)
+
+
 def read_sidecar(path: Path, xml_text: str | bytes) -> nav.NavResult | None:
     """The sidecar's NavResult, or None when it is missing, stale or unreadable."""
     path = Path(path)

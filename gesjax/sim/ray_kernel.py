@@ -88,19 +88,24 @@ class BatchKernel:
     ``cull_tiles``: a program skips the geoms that no ray of its tile can hit (a uniform
     branch per geom: yaw boxes by the hulls of the tile's column and row intervals, other
     geoms but ellipsoids by their bounding sphere against the tile's pyramid of rays);
+    ``cull_images``: before the kernel, each image's geoms are reordered so that those any of
+    its rays can hit come first (the same conservative tests over the whole image, ellipsoids
+    by their bounding sphere), and its programs loop over those alone, so geoms out of view
+    cost nothing however many a room holds;
     ``interpret``: run in Pallas's interpreter (None: off on a GPU, on elsewhere)."""
 
     def __init__(self, caster: Caster, tile: int = DEFAULT_TILE, num_warps: int = DEFAULT_WARPS,
-                 cull_tiles: bool = True, interpret: bool | None = None):
+                 cull_tiles: bool = True, cull_images: bool = True, interpret: bool | None = None):
         if tile < 1 or tile & (tile - 1):
             raise ValueError(f"tile must be a power of two, got {tile!r}")
         self.caster = caster
         self.tile = tile
         self.num_warps = num_warps
         self.cull_tiles = bool(cull_tiles)
+        self.cull_images = bool(cull_images)
         self.interpret = jax.default_backend() != "gpu" if interpret is None else interpret
 
-    def _inputs(self, geom, frame, u, v, plan):
+    def _inputs(self, geom, frame, u, v, plan, span):
         """Per env (vmapped by ``batch_keys``): {group: arrays for the kernel} of the groups with
         geoms, and int32[8] per-group counts."""
         caster = self.caster
@@ -111,15 +116,21 @@ class BatchKernel:
             counts.append(jnp.asarray(k if plan is None else plan[count_key(name)], jnp.int32))
             if k == 0:
                 continue
-            c = caster.group_consts(name, jnp.asarray(idx, jnp.int32), geom, frame, u, v)
+            idx = jnp.asarray(idx, jnp.int32)
+            c = caster.group_consts(name, idx, geom, frame, u, v)
             width = _pow2(k)
-            ids = _pad_axis(c["id"], 0, width)
             if name == "yaw_box":
-                cols = jnp.stack([c["col_near"], c["col_far"]])             # [2, K, R]
-                rows = jnp.stack([c["row_near"], c["row_far"]])
-                groups[name] = (_pad_axis(cols, 1, width), _pad_axis(rows, 1, width), ids)
+                arrays = (jnp.stack([c["col_near"], c["col_far"]]),             # [2, K, R]
+                          jnp.stack([c["row_near"], c["row_far"]]), c["id"])
+                axes = (1, 1, 0)
             else:
-                groups[name] = (_pad_axis(_general_rows(c), 0, width), ids)
+                arrays, axes = (_general_rows(c), c["id"]), (0, 0)
+            if self.cull_images:
+                shown = _in_image(name, c, geom, idx, frame, span) & (jnp.arange(k) < counts[-1])
+                order = jnp.argsort(~shown, stable=True)       # the geoms it can show first
+                arrays = tuple(jnp.take(a, order, axis=ax) for a, ax in zip(arrays, axes))
+                counts[-1] = shown.sum().astype(jnp.int32)
+            groups[name] = tuple(_pad_axis(a, ax, width) for a, ax in zip(arrays, axes))
         counts = jnp.stack(counts + [jnp.zeros((), jnp.int32)] * (8 - len(counts)))
         return groups, counts
 
@@ -132,7 +143,9 @@ class BatchKernel:
         t = self.tile
         u, v, size = _padded_offsets(resolution, t)
         frames = jax.vmap(camera.camera_frame)(x, y, yaw)
-        groups, counts = jax.vmap(self._inputs, in_axes=(0, 0, None, None, 0 if plan else None))(
+        span = (float(u.min()), float(u.max()), float(v.min()), float(v.max()))
+        inputs = lambda g, f, uu, vv, p: self._inputs(g, f, uu, vv, p, span)  # noqa: E731
+        groups, counts = jax.vmap(inputs, in_axes=(0, 0, None, None, 0 if plan else None))(
             geom, frames, u, v, plan)
         n = x.shape[0]
         names = [g for g in GROUPS if g in groups]
@@ -191,6 +204,22 @@ class BatchKernel:
             out_ref[0] = key
 
         return kernel
+
+
+def _in_image(name, c, geom, idx, frame, span):
+    """bool[K]: whether any ray of the image can hit each geom of a group (``group_consts``
+    ``c``): the tile culls' tests over the whole image (yaw boxes by their column and row
+    intervals, other geoms by a bounding sphere against the image's pyramid of rays)."""
+    if name == "yaw_box":
+        near = jnp.maximum(c["col_near"].min(axis=1), c["row_near"].min(axis=1))
+        far = jnp.minimum(c["col_far"].max(axis=1), c["row_far"].max(axis=1))
+        return (near <= far) & (far >= 0)
+    size = geom.size[idx]
+    radius = {"box": jnp.linalg.norm(size, axis=1), "sphere": size[:, 0],
+              "capsule": size[:, 0] + size[:, 1], "ellipsoid": size.max(axis=1)}[name]
+    rel = geom.xpos[idx] - frame.origin[None, :]
+    a, b, w = (rel @ axis for axis in (frame.forward, frame.right, frame.up))
+    return c["visible"] & sphere_meets_pyramid(a, b, w, radius + CULL_MARGIN, *span)
 
 
 def _yaw_box_test(caster, cols, rows, ids):
