@@ -111,6 +111,7 @@ def test_turn_response_counts_rotations_with_and_without_the_rejective_gesture()
 
 # ----- exports ------------------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_export_round_trips_within_float16_and_is_small():
     run_dir = trained_referencing()
     cfg, _, full, _ = load_policy(run_dir)
@@ -127,6 +128,7 @@ def test_export_round_trips_within_float16_and_is_small():
     assert config_from_dict({k: v for k, v in stored.items() if k != "physics"}).physics == "mjx"
 
 
+@pytest.mark.slow
 def test_int8_export_is_within_half_a_step_per_column_and_acts_like_the_float_policy(tmp_path):
     """int8: each matrix within half a quantization step of its column's scale (vectors as
     float16), a quarter of the float32 size or less, and the policy's logits and values on
@@ -161,6 +163,7 @@ def test_int8_export_is_within_half_a_step_per_column_and_acts_like_the_float_po
         to_storage(f16, precision="int4")
 
 
+@pytest.mark.slow
 def test_export_rejects_nan_out_of_range_and_wrong_shapes(tmp_path):
     src = export_set() / "referencing"
     cfg, _, params, _ = load_policy(src)
@@ -222,6 +225,7 @@ def test_export_rejects_nan_out_of_range_and_wrong_shapes(tmp_path):
 
 # ----- on the env ---------------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_shuffle_moves_real_gestures_and_leaves_baseline_inputs_alone():
     runs = export_set()
     episodes = jax.tree.map(lambda x: x[:4], eval_episodes(load_run(runs / "referencing").env, 1))
@@ -252,6 +256,7 @@ def evidence(tmp_path_factory):
     return out
 
 
+@pytest.mark.slow
 def test_evidence_command_writes_every_piece(evidence):
     for name in ("shuffle", "probe", "personas", "embedding"):
         data = json.loads((evidence / f"{name}.json").read_text())
@@ -280,6 +285,7 @@ def test_evidence_command_writes_every_piece(evidence):
     assert "# Evidence: referencing on kitchen" in (evidence / "evidence.md").read_text()
 
 
+@pytest.mark.slow
 def test_trajectories_record_the_episode_the_evaluator_scored(evidence):
     run = load_run(export_set() / "referencing", persona_split="all")
     episodes = eval_episodes(run.env, EPISODES_PER_SCENE)

@@ -28,6 +28,7 @@ def setup():
     return policy, params, both, both.episode_metrics(params)
 
 
+@pytest.mark.slow
 def test_untrained_policy_metrics_vary_so_the_comparisons_mean_something(setup):
     *_, metrics = setup
     for split in ("val", "test"):
@@ -36,6 +37,7 @@ def test_untrained_policy_metrics_vary_so_the_comparisons_mean_something(setup):
         assert metrics[split]["stops"].sum() > 0
 
 
+@pytest.mark.slow
 def test_a_split_alone_at_another_batch_size_matches_it_evaluated_with_others(setup):
     policy, params, _, metrics = setup
     test_only = SplitsEvaluator(CFG, policy, ("test",), episodes_per_scene=2, batch_size=4)
@@ -44,12 +46,14 @@ def test_a_split_alone_at_another_batch_size_matches_it_evaluated_with_others(se
         np.testing.assert_allclose(alone[name], metrics["test"][name], rtol=1e-6, err_msg=name)
 
 
+@pytest.mark.slow
 def test_an_evaluator_refuses_a_batch_of_zero(setup):
     policy, *_ = setup
     with pytest.raises(ValueError, match="batch_size >= 1 and episodes, got 0 and 5"):
         SplitsEvaluator(CFG, policy, ("test",), episodes_per_scene=1, batch_size=0)
 
 
+@pytest.mark.slow
 def test_evaluate_cli_takes_several_runs_of_one_config(tmp_path):
     import shutil
 

@@ -139,6 +139,7 @@ def test_twin_room_is_ambiguous_without_the_gesture(scenes):
     assert 1 + 1 + 2 + 1 > MAX_STEPS >= 1 + 1
 
 
+@pytest.mark.slow
 def test_the_baseline_agent_sees_zero_gestures_in_the_same_episodes(setup):
     fns, _, _, starts = setup
     expand = jax.jit(fns.expand_obs)

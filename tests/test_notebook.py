@@ -31,6 +31,7 @@ def _outputs(nb):
     return [o for cell in nb.cells if cell.cell_type == "code" for o in cell.get("outputs", [])]
 
 
+@pytest.mark.slow
 def test_notebook_runs_end_to_end_and_draws_every_figure(tmp_path, monkeypatch):
     # referencing (trained), baseline and intervention (untrained); the episodes and batching of
     # test_analysis's evidence run, so the compiled referencing and baseline runs are shared

@@ -24,6 +24,7 @@ def _script():
     return module
 
 
+@pytest.mark.slow
 def test_reproduce_paper_tiny(tmp_path, monkeypatch):
     script = _script()
     calls, evaluated = [], []

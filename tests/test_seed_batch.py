@@ -83,6 +83,7 @@ def _in_process(history, i):
     return [{k: v for k, v in chunk[i].items() if k not in TIMING} for chunk in history]
 
 
+@pytest.mark.slow
 def test_batched_runs_match_separate_runs(runs):
     """Referencing seed 3 against its own single run; baseline seed 4 against its batch
     checkpoint resumed alone (a plain baseline env, which synthesizes no gesture)."""
@@ -100,6 +101,7 @@ def test_batched_runs_match_separate_runs(runs):
     assert len(set(loss.values())) == 4, loss
 
 
+@pytest.mark.slow
 def test_each_run_writes_an_ordinary_run_dir(runs):
     root = runs[0]
     assert sorted(p.name for p in (root / "split").iterdir()) == [f"{m}-seed{s}" for m, s in MEMBERS]
@@ -114,6 +116,7 @@ def test_each_run_writes_an_ordinary_run_dir(runs):
         assert read_checkpoint_config(str(run / CHECKPOINT_NAME))["method"] == method
 
 
+@pytest.mark.slow
 def test_resume_of_a_batch_matches_the_uninterrupted_batch(runs):
     root, batch, ts, history = runs
     for i, (method, seed) in enumerate(MEMBERS):
@@ -130,6 +133,7 @@ def test_resume_of_a_batch_matches_the_uninterrupted_batch(runs):
         assert set(np.asarray(one.runner.env_state.method).tolist()) == {METHODS.index(method)}
 
 
+@pytest.mark.slow
 def test_a_nan_seed_stops_the_batch_and_keeps_the_checkpoints(runs, tmp_path):
     root, batch, _, _ = runs
     paths = [str(tmp_path / f"{m}-seed{s}.npz") for m, s in MEMBERS]
@@ -164,6 +168,7 @@ def test_bad_seed_flags_fail_before_anything_is_written(argv, message, tmp_path,
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.slow
 def test_seed_batch_rejects_bad_seeds_and_a_mesh(runs):
     root = runs[0]
     with pytest.raises(ValueError, match=r"duplicate seeds \[3\]"):
@@ -184,6 +189,7 @@ def test_seed_batch_rejects_bad_seeds_and_a_mesh(runs):
         SeedBatch(plain, [1, 1], env_args=[{"method": 0}] * 2)
 
 
+@pytest.mark.slow
 def test_group_resume_refuses_mixed_runs(runs, tmp_path):
     root = runs[0]
     with pytest.raises(UserError, match="--seeds/--methods start new runs"):
@@ -211,6 +217,7 @@ def _lowered_batch(methods, env_methods="", abstract=False):
     return batch._chunk.lower(jax.eval_shape(batch.init) if abstract else batch.init()).as_text()
 
 
+@pytest.mark.slow
 def test_batches_naming_one_env_methods_set_compile_to_one_program(monkeypatch):
     """--env-methods widens what the env carries: two batches of different methods are then one
     program (what lets a compilation cache carried between device commands skip the compile);

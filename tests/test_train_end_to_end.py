@@ -49,6 +49,7 @@ def _without_timing(rows):
     return [{k: v for k, v in r.items() if k not in TIMING} for r in rows]
 
 
+@pytest.mark.slow
 def test_run_directory_holds_config_metrics_and_checkpoint(runs):
     _, straight, _, _ = runs
     config = json.loads((straight / "config.json").read_text())
@@ -62,6 +63,7 @@ def test_run_directory_holds_config_metrics_and_checkpoint(runs):
         assert name in rows[0]
 
 
+@pytest.mark.slow
 def test_stop_and_resume_matches_the_uninterrupted_run(runs):
     _, straight, split, first_part = runs
     assert [r["step"] for r in first_part] == [64]
@@ -70,6 +72,7 @@ def test_stop_and_resume_matches_the_uninterrupted_run(runs):
     assert _without_timing(resumed) == _without_timing(MetricsLog(straight).rows())
 
 
+@pytest.mark.slow
 def test_evaluation_is_repeatable_and_checks_the_config(runs, evaluated):
     root, straight, _, _ = runs
     assert evaluate.main(["--run-dir", str(straight), "--out", str(root / "e2")] + EVAL_ARGS) == 0
@@ -100,6 +103,7 @@ def test_evaluation_is_repeatable_and_checks_the_config(runs, evaluated):
         evaluate.main(["--run-dir", str(other), "--split", "val", "--episodes-per-scene", "1"])
 
 
+@pytest.mark.slow
 def test_evaluate_takes_a_compact_export_of_either_precision(runs, evaluated):
     """An export (float16 or int8) evaluates like its run: the same tables' layout, the
     export named as the checkpoint, and the same val outcomes as the full checkpoint here."""
