@@ -37,7 +37,7 @@ from gesjax.ppo.trainer import NonFiniteLossError
 from gesjax.report import table2, to_markdown
 from gesjax.sim import METHODS, ray_kernel
 from gesjax.runs import (MetricsLog, check_writable, format_duration, make_output_dir, method_slug, read_config,
-                         run_name, write_json_atomic)
+                         run_name, write_json_atomic, write_text_atomic)
 
 
 def _parser(defaults: bool = True) -> argparse.ArgumentParser:
@@ -323,8 +323,8 @@ def write_final_eval(run: Run, summary: dict) -> None:
     out = run_dir / "eval"
     out.mkdir(parents=True, exist_ok=True)
     write_json_atomic(out / f"{cfg.eval_split}.json", {"summary": summary})
-    (out / f"{cfg.eval_split}.md").write_text(f"# {cfg.method} on {cfg.room_type}, {cfg.eval_split}\n\n"
-                                              + to_markdown(table2(summary)))
+    write_text_atomic(out / f"{cfg.eval_split}.md", f"# {cfg.method} on {cfg.room_type}, {cfg.eval_split}\n\n"
+                      + to_markdown(table2(summary)))
     avg = summary["average"]
     print(f"final evaluation on {cfg.eval_split}: SR@1 {avg['1']['SR']:.1f}%  "
           f"SPL@1 {avg['1']['SPL']:.1f}%  SR@inf {avg['inf']['SR']:.1f}%  "
