@@ -116,13 +116,13 @@ def test_batches_and_commands(tmp_path):
 def test_tables_never_mix_physics(tmp_path, capsys):
     """A result without a physics (written before --physics existed) counts as MJX: it is done
     and tabled under --physics mjx, retrained and left out under planar; a started run of the
-    other physics is refused by name."""
+    other physics is refused by name. (The committed results never flipped: --no-flip.)"""
     import shutil
     script = _script()
     legacy = REPO_ROOT / "results" / "v1" / "mjx" / "kitchen__baseline__1"
     shutil.copytree(legacy, tmp_path / "kitchen__baseline__1")
     assert "physics" not in json.loads((legacy / "results.json").read_text())
-    mjx, planar = (script.requested_setup(physics, []) for physics in ("mjx", "planar"))
+    mjx, planar = (script.requested_setup(physics, ["--no-flip"]) for physics in ("mjx", "planar"))
     assert script.evaluated(tmp_path, "kitchen", "baseline", 1, mjx)
     assert not script.evaluated(tmp_path, "kitchen", "baseline", 1, planar)
     script.aggregate(tmp_path, planar)
@@ -149,7 +149,7 @@ def test_tables_list_methods_in_the_papers_order(tmp_path):
     for method in ("referencing-intervention", "intervention", "referencing", "baseline"):
         name = f"kitchen__{method}__1"
         shutil.copytree(REPO_ROOT / "results" / "v1" / name, tmp_path / name)
-    script.aggregate(tmp_path, script.requested_setup("planar", []))
+    script.aggregate(tmp_path, script.requested_setup("planar", ["--no-flip"]))  # v1 never flipped
     table1 = (tmp_path / "table1.md").read_text()
     headings = [line[3:] for line in table1.splitlines() if line.startswith("## ")]
     assert headings == list(script.METHODS)
@@ -178,7 +178,7 @@ def test_tables_of_several_rooms_keep_each_room_and_average_common_seeds(tmp_pat
                                   for lim, c in summary.pop("kitchen").items()}
     (tmp_path / "living_room__baseline__1").mkdir()
     (tmp_path / "living_room__baseline__1" / "results.json").write_text(json.dumps(record))
-    script.aggregate(tmp_path, script.requested_setup("planar", []))
+    script.aggregate(tmp_path, script.requested_setup("planar", ["--no-flip"]))  # v1 never flipped
     kitchen = [json.loads((tmp_path / f"kitchen__baseline__{s}" / "results.json").read_text())
                ["splits"]["test"]["summary"]["kitchen"]["1"] for s in (1, 2, 3)]
     living = record["splits"]["test"]["summary"]["living_room"]["1"]
@@ -196,18 +196,23 @@ def test_tables_of_several_rooms_keep_each_room_and_average_common_seeds(tmp_pat
 def test_centred_or_temporal_gesture_runs_are_a_setup_of_their_own(tmp_path, capsys):
     """A result of raw flatten gestures is not done for a centred call (the default; it is
     retrained) and never shares its table; the flags after '--' choose the setup. The one
-    exception is the baseline under centring, which shows no gesture and so computes the same."""
+    exception is the baseline under centring, which shows no gesture and so computes the same.
+    Flipping is a setup too: the committed results, which have no ``flip``, never flipped."""
     import shutil
     script = _script()
     for method in ("baseline", "referencing"):
         name = f"kitchen__{method}__1"
         shutil.copytree(REPO_ROOT / "results" / "v1" / "raw" / name, tmp_path / name)
-    raw = script.requested_setup("planar", ["--no-centre-gestures"])
-    centred = script.requested_setup("planar", ["--eval-every", "0"])  # centring is the default
-    temporal = script.requested_setup("planar", ["--gesture-encoder", "temporal"])
-    rgbd = script.requested_setup("planar", ["--image-encoder", "rgbd"])
+    raw = script.requested_setup("planar", ["--no-centre-gestures", "--no-flip"])
+    centred = script.requested_setup("planar", ["--eval-every", "0", "--no-flip"])  # centring is the default
+    temporal = script.requested_setup("planar", ["--gesture-encoder", "temporal", "--no-flip"])
+    rgbd = script.requested_setup("planar", ["--image-encoder", "rgbd", "--no-flip"])
+    flipped = script.requested_setup("planar", ["--no-centre-gestures"])    # flipping is the default
     assert raw == {"physics": "planar", "gesture_encoder": "flatten", "centre_gestures": False,
-                   "image_encoder": "separate"}
+                   "image_encoder": "separate", "flip": False}
+    assert flipped == {**raw, "flip": True}
+    assert not script.evaluated(tmp_path, "kitchen", "referencing", 1, flipped)
+    assert not script.evaluated(tmp_path, "kitchen", "baseline", 1, flipped)
     assert centred["centre_gestures"] and temporal["gesture_encoder"] == "temporal"
     assert rgbd["image_encoder"] == "rgbd" and not script.evaluated(tmp_path, "kitchen", "baseline", 1, rgbd)
     assert script.evaluated(tmp_path, "kitchen", "referencing", 1, raw)
@@ -216,12 +221,14 @@ def test_centred_or_temporal_gesture_runs_are_a_setup_of_their_own(tmp_path, cap
     assert script.evaluated(tmp_path, "kitchen", "baseline", 1, centred)
     assert not script.evaluated(tmp_path, "kitchen", "baseline", 1, temporal)
     script.aggregate(tmp_path, centred)
-    assert "1 result(s) of --physics planar --gesture-encoder flatten --no-centre-gestures" in capsys.readouterr().out
+    assert ("1 result(s) of --physics planar --gesture-encoder flatten --no-centre-gestures "
+            "--image-encoder separate --no-flip") in capsys.readouterr().out
     table1 = (tmp_path / "table1.md").read_text()
     assert "## baseline" in table1 and "## referencing" not in table1
     script.aggregate(tmp_path, raw)
     table1 = (tmp_path / "table1.md").read_text()
     assert "Gesture encoder: flatten, raw gestures" in table1 and "## referencing" in table1
+    assert "RGB and depth CNNs, never mirrored" in table1
 
 
 def test_a_run_stopped_before_its_first_checkpoint_starts_afresh(tmp_path, monkeypatch):
