@@ -1,6 +1,7 @@
 """Bad input to `python -m gesjax.train` and `python -m gesjax.evaluate` fails fast and clearly,
 before anything is built or written."""
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -8,9 +9,9 @@ import pytest
 
 from gesjax import GESTURES_DIR, errors, evaluate, train
 from gesjax.errors import UserError
+from gesjax.experiment import resolve_defaults
 
 README = Path(__file__).resolve().parents[1] / "README.md"
-COMMITTED_RUN = README.parent / "results" / "v1" / "checkpoints" / "kitchen" / "baseline"
 SMALL = ["--total-steps", "64", "--num-envs", "4", "--num-steps", "16"]  # one update
 
 
@@ -76,6 +77,13 @@ def test_train_refuses_to_overwrite_a_run(tmp_path):
     assert (tmp_path / "checkpoints" / "latest.npz").read_bytes() == b"kept"
 
 
+def an_export(out: Path) -> Path:
+    """An export of untrained parameters of a small run's config."""
+    from analysis_runs import untrained_export
+    cfg = resolve_defaults(train.parse_args(SMALL + ["--run-dir", str(out)]))
+    return untrained_export(dataclasses.asdict(cfg), "baseline", out)
+
+
 def test_evaluate_errors(tmp_path):
     with pytest.raises(UserError, match="no checkpoint"):
         evaluate.main(["--run-dir", str(tmp_path)])
@@ -98,5 +106,5 @@ def test_evaluate_errors(tmp_path):
     # An output path that cannot be a directory fails before the evaluation, not after it.
     (tmp_path / "a_file").write_text("kept")
     with pytest.raises(UserError, match="--out .*a_file/eval: .*a_file is a file, not a directory"):
-        evaluate.main(["--run-dir", str(COMMITTED_RUN), "--out", str(tmp_path / "a_file" / "eval")])
+        evaluate.main(["--run-dir", str(an_export(tmp_path / "export")), "--out", str(tmp_path / "a_file" / "eval")])
     assert (tmp_path / "a_file").read_text() == "kept"
