@@ -60,11 +60,11 @@
     <geom name="wall_32" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_33" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_00" class="solid" type="box" pos="-1.125 -0.7 0.275" size="0.375 0.8 0.275" rgba="0.95 0.95 0.97 1"/>  <!-- Bathtub, in a corner -->
-    <geom name="solid_01" class="solid" type="box" pos="0.6501 1.06 0.21" size="0.2 0.24 0.21" rgba="0.96 0.96 0.96 1"/>  <!-- Toilet, against wall -->
-    <geom name="solid_02" class="solid" type="box" pos="0.6501 1.4 0.41" size="0.23 0.1 0.41" rgba="0.9312 0.9312 0.9312 1"/>  <!-- Toilet, against wall -->
-    <geom name="solid_03" class="solid" type="box" pos="1.25 -0.4723 0.425" size="0.25 0.4 0.425" rgba="0.5 0.36 0.26 1"/>  <!-- Vanity, against wall -->
-    <geom name="solid_04" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_05" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_01" class="solid" type="box" pos="0.6576 -1.06 0.21" size="0.2 0.24 0.21" rgba="0.96 0.96 0.96 1"/>  <!-- Toilet, against wall -->
+    <geom name="solid_02" class="solid" type="box" pos="0.6576 -1.4 0.41" size="0.23 0.1 0.41" rgba="0.9312 0.9312 0.9312 1"/>  <!-- Toilet, against wall -->
+    <geom name="solid_03" class="solid" type="box" pos="0.3025 1.25 0.425" size="0.4 0.25 0.425" rgba="0.5 0.36 0.26 1"/>  <!-- Vanity, against wall -->
+    <geom name="solid_04" class="solid" type="box" pos="-1.398 -0.54 1.38" size="0.1 0.43 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_05" class="solid" type="box" pos="-1.398 -0.944 1.17" size="0.1 0.335 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
     <geom name="solid_06" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_07" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_08" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
@@ -81,42 +81,140 @@
     <geom name="solid_19" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_20" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_21" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_22" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_23" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_24" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_25" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="box_00" type="box" pos="-1.125 -0.7 0.552" size="0.295 0.72 0.002" rgba="0.8 0.88 0.92 1"/>  <!-- Bathtub, in a corner -->
-    <geom name="box_01" type="box" pos="-0.81 -0.7 1.35" size="0.01 0.78 0.8" rgba="0.55 0.75 0.9 1"/>  <!-- ShowerCurtain #0 (target geom), along Bathtub -->
-    <geom name="box_02" type="box" pos="0.23 1.463 0.76" size="0.09 0.035 0.02" rgba="0.6 0.6 0.62 1"/>  <!-- ToiletPaperHanger #0 (target geom), on wall -->
-    <geom name="box_03" type="box" pos="1.488 -0.472 1.55" size="0.01 0.35 0.4" rgba="0.78 0.86 0.9 1"/>  <!-- Mirror, on wall -->
-    <geom name="box_04" type="box" pos="1.473 -1.172 1.17" size="0.025 0.18 0.015" rgba="0.65 0.65 0.68 1"/>  <!-- HandTowelHolder #0 (target geom), on wall -->
-    <geom name="box_05" type="box" pos="1.44 -1.172 0.935" size="0.01 0.15 0.2" rgba="0.3 0.7 0.55 1"/>  <!-- HandTowel #0 (target geom), on HandTowelHolder -->
-    <geom name="box_06" type="box" pos="-0.894 1.483 1.025" size="0.45 0.015 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
-    <geom name="box_07" type="box" pos="1.468 0.374 1.3" size="0.03 0.3 0.015" rgba="0.62 0.62 0.65 1"/>  <!-- TowelHolder #0 (target geom), on wall -->
-    <geom name="box_08" type="box" pos="1.425 0.374 0.915" size="0.015 0.25 0.35" rgba="0.85 0.4 0.45 1"/>  <!-- Towel #0 (target geom), on TowelHolder -->
-    <geom name="box_09" type="box" pos="1.315 -0.608 0.9" size="0.12 0.06 0.05" rgba="0.4 0.65 0.9 1"/>  <!-- TissueBox #0 (target geom), on Vanity -->
-    <geom name="box_10" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_11" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_12" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_13" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_14" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_15" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_16" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_17" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_00" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_01" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_02" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="box_01" type="box" pos="1.078 -1.4621 0.76" size="0.0956 0.036 0.0213" rgba="0.8634 0.8828 0.9022 1"/>  <!-- ToiletPaperHanger #0 (target geom), on wall -->
+    <geom name="box_02" type="box" pos="0.302 1.488 1.55" size="0.35 0.01 0.4" rgba="0.78 0.86 0.9 1"/>  <!-- Mirror, on wall -->
+    <geom name="box_03" type="box" pos="1.002 1.4421 0.9456" size="0.1499 0.0103 0.1876" rgba="0.9809 0.9714 0.9237 1"/>  <!-- HandTowel #0 (target geom), on HandTowelHolder -->
+    <geom name="box_04" type="box" pos="1.483 0.02 1.025" size="0.015 0.45 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
+    <geom name="box_05" type="box" pos="-0.69 1.445 1.3" size="0.3317 0.0132 0.0193" rgba="0.8029 0.8127 0.8325 1"/>  <!-- TowelHolder #0 (target geom), on wall -->
+    <geom name="box_06" type="box" pos="-0.3848 1.4649 1.3" size="0.0265 0.0331 0.0154" rgba="0.4414 0.4414 0.4601 1"/>  <!-- TowelHolder #0, on wall -->
+    <geom name="box_07" type="box" pos="-0.9952 1.4649 1.3" size="0.0265 0.0331 0.0154" rgba="0.4414 0.4414 0.4601 1"/>  <!-- TowelHolder #0, on wall -->
+    <geom name="box_08" type="box" pos="0.32 -1.482 1.45" size="0.5976 0.016 0.4446" rgba="0.5288 0.5384 0.5576 1"/>  <!-- Window #0 (target geom), on wall -->
+    <geom name="box_09" type="box" pos="0.32 -1.478 0.9753" size="0.5976 0.016 0.03" rgba="0.9113 0.902 0.8555 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_10" type="box" pos="0.32 -1.478 1.9246" size="0.5976 0.016 0.03" rgba="0.9113 0.902 0.8555 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_11" type="box" pos="-0.9791 0.553 0.006" size="0.2559 0.3528 0.006" rgba="0.161 0.2542 0.4407 1"/>  <!-- Mat, on floor -->
+    <geom name="box_12" type="box" pos="0.132 1.288 0.8538" size="0.1103 0.1341 0.0038" rgba="0.8052 0.1233 0.1233 1"/>  <!-- Magazine, on Vanity -->
+    <geom name="box_13" type="box" pos="-1.1109 1.11 0.104" size="0.1291 0.0586 0.104" rgba="0.8706 0.8902 0.9097 1"/>  <!-- Shoe, on floor -->
+    <geom name="box_14" type="box" pos="-1.428 -0.836 1.5038" size="0.0188 0.078 0.1089" rgba="0.1359 0.3171 0.1812 1"/>  <!-- Book, on WallShelf -->
+    <geom name="box_15" type="box" pos="-1.381 -1.016 1.1998" size="0.0278 0.0445 0.0148" rgba="0.2384 0.5244 0.8104 1"/>  <!-- SoapBottle, on WallShelf -->
+    <geom name="box_16" type="box" pos="-1.414 -1.173 1.2019" size="0.0372 0.0471 0.0169" rgba="0.7466 0.6892 0.8615 1"/>  <!-- Sponge, on WallShelf -->
+    <geom name="box_17" type="box" pos="-1.393 -0.787 1.2017" size="0.0476 0.0344 0.0167" rgba="0.4325 0.6728 0.2403 1"/>  <!-- Sponge, on WallShelf -->
+    <geom name="box_18" type="box" pos="0.561 -1.389 0.9725" size="0.0196 0.0191 0.0187" rgba="0.7149 0.4468 0.2979 1"/>  <!-- SoapBottle, on Toilet -->
+    <geom name="box_19" type="box" pos="-0.205 -0.9151 0.0056" size="0.4071 0.256 0.0056" rgba="0.858 0.7917 0.6686 1"/>  <!-- Mat, on floor -->
+    <geom name="box_20" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_21" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_22" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_23" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_24" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_25" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_26" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_27" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_28" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_29" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_30" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_31" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_32" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_33" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_34" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_35" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_36" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_37" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_38" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_39" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_40" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_41" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_42" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_43" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_44" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_45" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_46" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_47" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_48" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_49" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_50" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_51" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_52" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_53" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_54" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_55" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_56" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_57" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_58" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_59" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_60" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_61" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_62" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_63" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_00" type="sphere" pos="0.2776 -1.38 0.5656" size="0.0213" rgba="0.2237 0.2139 0.2042 1"/>  <!-- Plunger #0, beside Toilet -->
+    <geom name="sphere_01" type="sphere" pos="1.1576 1.4742 1.17" size="0.0168" rgba="0.6007 0.5822 0.5544 1"/>  <!-- HandTowelHolder #0, on wall -->
+    <geom name="sphere_02" type="sphere" pos="0.8465 1.4742 1.17" size="0.0168" rgba="0.6007 0.5822 0.5544 1"/>  <!-- HandTowelHolder #0, on wall -->
     <geom name="sphere_03" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_04" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_05" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_00" type="capsule" pos="0.23 1.4 0.66" quat="0.7071 0 0.7071 0" size="0.06 0.04" rgba="0.97 0.97 0.97 1"/>  <!-- ToiletPaper #0 (target geom), on ToiletPaperHanger -->
-    <geom name="capsule_01" type="capsule" pos="1.0301 1.38 0.3" quat="0.7071 0 0 0.7071" size="0.012 0.238" rgba="0.55 0.38 0.22 1"/>  <!-- Plunger #0 (target geom), beside Toilet -->
-    <geom name="capsule_02" type="capsule" pos="1.25 -0.264 0.915" quat="0.7071 0 0 0.7071" size="0.055 0.01" rgba="0.97 0.97 0.97 1"/>  <!-- ToiletPaper #1 (target geom), on Vanity -->
-    <geom name="capsule_03" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_04" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_05" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_00" type="ellipsoid" pos="1.0301 1.38 0.05" size="0.07 0.07 0.05" rgba="0.85 0.2 0.2 1"/>  <!-- Plunger #0, beside Toilet -->
-    <geom name="ellipsoid_01" type="ellipsoid" pos="1.22 -0.4723 0.85" size="0.16 0.22 0.05" rgba="0.96 0.96 0.96 1"/>  <!-- Vanity, against wall -->
-    <geom name="ellipsoid_02" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_03" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_06" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_07" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_08" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_09" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_10" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_11" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_12" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_13" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_00" type="capsule" pos="1.078 -1.4046 0.6605" quat="0.7071 0 0.7071 0" size="0.0529 0.0205" rgba="0.91 0.86 0.76 1"/>  <!-- ToiletPaper #0 (target geom), on ToiletPaperHanger -->
+    <geom name="capsule_01" type="capsule" pos="0.2776 -1.38 0.3266" quat="0.7071 0 0 0.7071" size="0.013 0.226" rgba="0.2237 0.2139 0.2042 1"/>  <!-- Plunger #0, beside Toilet -->
+    <geom name="capsule_02" type="capsule" pos="1.002 1.4742 1.17" quat="0.7071 0 0.7071 0" size="0.0118 0.1433" rgba="0.8908 0.8908 0.8816 1"/>  <!-- HandTowelHolder #0 (target geom), on wall -->
+    <geom name="capsule_03" type="capsule" pos="-1.387 -0.495 1.5412" quat="0.7071 0 0 0.7071" size="0.0369 0.1093" rgba="0.9542 0.8626 0.3588 1"/>  <!-- Bottle, on WallShelf -->
+    <geom name="capsule_04" type="capsule" pos="0.561 -1.389 0.8919" quat="0.7071 0 0 0.7071" size="0.0382 0.0337" rgba="0.9502 0.8506 0.3029 1"/>  <!-- SoapBottle, on Toilet -->
+    <geom name="capsule_05" type="capsule" pos="-1.405 -0.216 1.461" quat="0.7071 0 0 0.7071" size="0.0425 0.0235" rgba="0.9535 0.9438 0.8951 1"/>  <!-- Jar, on WallShelf -->
+    <geom name="capsule_06" type="capsule" pos="0.404 1.398 0.9155" quat="0.7071 0 0 0.7071" size="0.0493 0.0162" rgba="0.8227 0.2742 0.2011 1"/>  <!-- Jar, on Vanity -->
+    <geom name="capsule_07" type="capsule" pos="0.539 1.434 0.9521" quat="0.7071 0 0 0.7071" size="0.0149 0.0872" rgba="0.9069 0.9069 0.8974 1"/>  <!-- Candle, on Vanity -->
+    <geom name="capsule_08" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_09" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_10" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_11" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_12" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_13" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_14" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_15" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_16" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_17" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_18" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_19" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_20" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_21" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_22" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_23" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_24" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_25" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_26" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_27" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_28" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_29" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_00" type="ellipsoid" pos="0.2776 -1.38 0.0547" size="0.0639 0.0694 0.0547" rgba="0.9206 0.6527 0.3551 1"/>  <!-- Plunger #0 (target geom), beside Toilet -->
+    <geom name="ellipsoid_01" type="ellipsoid" pos="0.3025 1.22 0.85" size="0.22 0.16 0.05" rgba="0.96 0.96 0.96 1"/>  <!-- Vanity, against wall -->
+    <geom name="ellipsoid_02" type="ellipsoid" pos="-0.69 1.3922 0.9664" size="0.2718 0.0415 0.2943" rgba="0.3682 0.3682 0.3866 1"/>  <!-- Towel #0 (target geom), on TowelHolder -->
+    <geom name="ellipsoid_03" type="ellipsoid" pos="-0.565 1.0358 0.0476" size="0.0578 0.1272 0.0476" rgba="0.5418 0.1218 0.16 1"/>  <!-- Shoe, on floor -->
     <geom name="ellipsoid_04" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="ellipsoid_05" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_06" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_07" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_08" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_09" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_10" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_11" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_12" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_13" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_14" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_15" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_16" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_17" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_18" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_19" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_20" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_21" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <body name="agent" pos="0 0 0">
       <joint name="agent_x" type="slide" axis="1 0 0"/>
       <joint name="agent_y" type="slide" axis="0 1 0"/>

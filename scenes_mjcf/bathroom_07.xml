@@ -60,13 +60,13 @@
     <geom name="wall_32" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_33" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_00" class="solid" type="box" pos="1.2 1.5 0.275" size="0.8 0.375 0.275" rgba="0.95 0.95 0.97 1"/>  <!-- Bathtub, in a corner -->
-    <geom name="solid_01" class="solid" type="box" pos="-1.56 0.4774 0.21" size="0.24 0.2 0.21" rgba="0.96 0.96 0.96 1"/>  <!-- Toilet, against wall -->
-    <geom name="solid_02" class="solid" type="box" pos="-1.9 0.4774 0.41" size="0.1 0.23 0.41" rgba="0.9312 0.9312 0.9312 1"/>  <!-- Toilet, against wall -->
-    <geom name="solid_03" class="solid" type="box" pos="0.3105 -1.625 0.425" size="0.4 0.25 0.425" rgba="0.5 0.36 0.26 1"/>  <!-- Vanity, against wall -->
-    <geom name="solid_04" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_05" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_06" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_07" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_01" class="solid" type="box" pos="1.56 0.1296 0.21" size="0.24 0.2 0.21" rgba="0.96 0.96 0.96 1"/>  <!-- Toilet, against wall -->
+    <geom name="solid_02" class="solid" type="box" pos="1.9 0.1296 0.41" size="0.1 0.23 0.41" rgba="0.9312 0.9312 0.9312 1"/>  <!-- Toilet, against wall -->
+    <geom name="solid_03" class="solid" type="box" pos="0.4709 -1.625 0.425" size="0.4 0.25 0.425" rgba="0.5 0.36 0.26 1"/>  <!-- Vanity, against wall -->
+    <geom name="solid_04" class="solid" type="box" pos="-1.898 1.191 1.38" size="0.1 0.355 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_05" class="solid" type="box" pos="-1.149 -1.773 1.33" size="0.415 0.1 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_06" class="solid" type="box" pos="-1.9039 -0.0806 0.0539" size="0.0923 0.1175 0.0539" rgba="0.9601 0.9601 0.9502 1"/>  <!-- StorageBox, against wall -->
+    <geom name="solid_07" class="solid" type="box" pos="-1.2477 -1.7387 0.1422" size="0.203 0.1363 0.1422" rgba="0.3699 0.3699 0.3884 1"/>  <!-- Basket, against wall -->
     <geom name="solid_08" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_09" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_10" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
@@ -81,42 +81,140 @@
     <geom name="solid_19" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_20" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_21" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_22" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_23" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_24" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_25" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="box_00" type="box" pos="1.2 1.5 0.552" size="0.72 0.295 0.002" rgba="0.8 0.88 0.92 1"/>  <!-- Bathtub, in a corner -->
-    <geom name="box_01" type="box" pos="1.2 1.185 1.45" size="0.78 0.01 0.9" rgba="0.7 0.85 0.9 0.45"/>  <!-- ShowerDoor #0 (target geom), along Bathtub -->
-    <geom name="box_02" type="box" pos="-1.963 0.897 0.76" size="0.035 0.09 0.02" rgba="0.6 0.6 0.62 1"/>  <!-- ToiletPaperHanger #0 (target geom), on wall -->
-    <geom name="box_03" type="box" pos="0.311 -1.863 1.55" size="0.35 0.01 0.4" rgba="0.78 0.86 0.9 1"/>  <!-- Mirror, on wall -->
-    <geom name="box_04" type="box" pos="1.011 -1.848 1.17" size="0.18 0.025 0.015" rgba="0.65 0.65 0.68 1"/>  <!-- HandTowelHolder #0 (target geom), on wall -->
-    <geom name="box_05" type="box" pos="1.011 -1.815 0.935" size="0.15 0.01 0.2" rgba="0.3 0.7 0.55 1"/>  <!-- HandTowel #0 (target geom), on HandTowelHolder -->
-    <geom name="box_06" type="box" pos="1.983 -0.251 1.025" size="0.015 0.45 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
-    <geom name="box_07" type="box" pos="-1.968 -0.692 1.3" size="0.03 0.3 0.015" rgba="0.62 0.62 0.65 1"/>  <!-- TowelHolder #0 (target geom), on wall -->
-    <geom name="box_08" type="box" pos="-1.925 -0.692 0.915" size="0.015 0.25 0.35" rgba="0.85 0.4 0.45 1"/>  <!-- Towel #0 (target geom), on TowelHolder -->
-    <geom name="box_09" type="box" pos="-0.057 1.843 1.3" size="0.3 0.03 0.015" rgba="0.62 0.62 0.65 1"/>  <!-- TowelHolder #1 (target geom), on wall -->
-    <geom name="box_10" type="box" pos="-0.057 1.8 0.915" size="0.25 0.015 0.35" rgba="0.85 0.4 0.45 1"/>  <!-- Towel #1 (target geom), on TowelHolder -->
-    <geom name="box_11" type="box" pos="0.277 -1.576 1" size="0.2 0.15 0.15" rgba="0.7 0.52 0.3 1"/>  <!-- Box #0 (target geom), on Vanity -->
-    <geom name="box_12" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_13" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_14" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_15" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_16" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_17" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_00" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_01" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_02" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_03" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_04" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_05" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_00" type="capsule" pos="-1.9 0.897 0.66" quat="0.7071 -0.7071 0 0" size="0.06 0.04" rgba="0.97 0.97 0.97 1"/>  <!-- ToiletPaper #0 (target geom), on ToiletPaperHanger -->
-    <geom name="capsule_01" type="capsule" pos="-1.902 0.552 0.885" quat="0.7071 0 0 0.7071" size="0.055 0.01" rgba="0.97 0.97 0.97 1"/>  <!-- ToiletPaper #1 (target geom), on Toilet -->
-    <geom name="capsule_02" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_03" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_04" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_05" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_00" type="ellipsoid" pos="0.3105 -1.595 0.85" size="0.22 0.16 0.05" rgba="0.96 0.96 0.96 1"/>  <!-- Vanity, against wall -->
-    <geom name="ellipsoid_01" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_02" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_03" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_01" type="box" pos="1.551 1.1971 1.4248" size="0.429 0.0097 0.8748" rgba="0.8067 0.884 0.9227 0.45"/>  <!-- ShowerDoor #0 (target geom), along Bathtub -->
+    <geom name="box_02" type="box" pos="0.849 1.1729 1.4248" size="0.429 0.0097 0.8748" rgba="0.8067 0.884 0.9227 0.45"/>  <!-- ShowerDoor #0, along Bathtub -->
+    <geom name="box_03" type="box" pos="1.2 1.185 2.336" size="0.78 0.0243 0.0364" rgba="0.9639 0.9639 0.9548 1"/>  <!-- ShowerDoor #0, along Bathtub -->
+    <geom name="box_04" type="box" pos="1.9604 -0.3071 0.76" size="0.0226 0.0682 0.0135" rgba="0.7242 0.7333 0.7514 1"/>  <!-- ToiletPaperHanger #0 (target geom), on wall -->
+    <geom name="box_05" type="box" pos="0.471 -1.863 1.55" size="0.35 0.01 0.4" rgba="0.78 0.86 0.9 1"/>  <!-- Mirror, on wall -->
+    <geom name="box_06" type="box" pos="-1.334 1.858 1.025" size="0.45 0.015 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
+    <geom name="box_07" type="box" pos="-1.9307 -0.566 0.9517" size="0.01 0.2436 0.3098" rgba="0.7634 0.5872 0.3719 1"/>  <!-- Towel #0 (target geom), on TowelHolder -->
+    <geom name="box_08" type="box" pos="-1.9109 -0.566 1.0911" size="0.01 0.2339 0.1704" rgba="0.6871 0.5285 0.3347 1"/>  <!-- Towel #0, on TowelHolder -->
+    <geom name="box_09" type="box" pos="-1.9308 0.305 0.9611" size="0.0095 0.2278 0.3006" rgba="0.895 0.895 0.8856 1"/>  <!-- Towel #1 (target geom), on TowelHolder -->
+    <geom name="box_10" type="box" pos="-1.9117 0.305 1.0964" size="0.0095 0.2187 0.1653" rgba="0.8055 0.8055 0.797 1"/>  <!-- Towel #1, on TowelHolder -->
+    <geom name="box_11" type="box" pos="0.945 1.8575 1.45" size="0.5117 0.0155 0.5776" rgba="0.5839 0.5932 0.6116 1"/>  <!-- Window #0 (target geom), on wall -->
+    <geom name="box_12" type="box" pos="0.945 1.8535 1.45" size="0.03 0.0155 0.5776" rgba="0.4075 0.4075 0.4272 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_13" type="box" pos="0.945 1.8535 1.45" size="0.5117 0.0155 0.03" rgba="0.4075 0.4075 0.4272 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_14" type="box" pos="0.327 -1.557 0.9248" size="0.0673 0.0672 0.0748" rgba="0.9809 0.9714 0.9237 1"/>  <!-- TissueBox #0 (target geom), on Vanity -->
+    <geom name="box_15" type="box" pos="1.892 0.2 1.0032" size="0.0182 0.0161 0.0214" rgba="0.6068 0.6166 0.6459 1"/>  <!-- SoapBottle, on Toilet -->
+    <geom name="box_16" type="box" pos="-1.413 -1.757 1.4965" size="0.0179 0.0194 0.0186" rgba="0.2328 0.2328 0.2418 1"/>  <!-- SoapBottle, on WallShelf -->
+    <geom name="box_17" type="box" pos="-0.178 -1.5666 0.2671" size="0.0187 0.0157 0.0287" rgba="0.6901 0.4313 0.2875 1"/>  <!-- Bottle, on floor -->
+    <geom name="box_18" type="box" pos="-1.9039 -0.0806 0.1174" size="0.0961 0.1224 0.0095" rgba="0.5066 0.5158 0.5342 1"/>  <!-- StorageBox, against wall -->
+    <geom name="box_19" type="box" pos="0.634 -1.653 0.8538" size="0.1414 0.1144 0.0037" rgba="0.9512 0.9415 0.8929 1"/>  <!-- Magazine, on Vanity -->
+    <geom name="box_20" type="box" pos="1.889 0.057 1.0047" size="0.0166 0.0193 0.0215" rgba="0.734 0.4776 0.3351 1"/>  <!-- SoapBottle, on Toilet -->
+    <geom name="box_21" type="box" pos="-1.6189 -1.283 0.0058" size="0.2431 0.364 0.0058" rgba="0.9131 0.8934 0.8443 1"/>  <!-- Mat, on floor -->
+    <geom name="box_22" type="box" pos="-0.075 -1.6657 0.0908" size="0.0532 0.1343 0.0908" rgba="0.1761 0.37 0.7092 1"/>  <!-- Shoe, on floor -->
+    <geom name="box_23" type="box" pos="-0.858 -1.782 1.528" size="0.0161 0.0173 0.0213" rgba="0.9611 0.9611 0.9514 1"/>  <!-- SoapBottle, on WallShelf -->
+    <geom name="box_24" type="box" pos="-1.89 1.139 1.4091" size="0.0421 0.0299 0.0141" rgba="0.7119 0.904 0.8079 1"/>  <!-- SoapBottle, on WallShelf -->
+    <geom name="box_25" type="box" pos="-1.89 1.012 1.4106" size="0.0516 0.0321 0.0156" rgba="0.8233 0.6736 0.1871 1"/>  <!-- Sponge, on WallShelf -->
+    <geom name="box_26" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_27" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_28" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_29" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_30" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_31" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_32" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_33" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_34" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_35" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_36" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_37" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_38" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_39" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_40" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_41" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_42" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_43" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_44" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_45" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_46" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_47" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_48" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_49" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_50" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_51" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_52" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_53" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_54" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_55" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_56" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_57" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_58" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_59" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_60" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_61" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_62" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_63" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_00" type="sphere" pos="1.9604 -0.2218 0.76" size="0.0171" rgba="0.9615 0.9615 0.9518 1"/>  <!-- ToiletPaperHanger #0, on wall -->
+    <geom name="sphere_01" type="sphere" pos="-0.3791 -1.848 1.17" size="0.0169" rgba="0.578 0.5874 0.6061 1"/>  <!-- HandTowelHolder #0, on wall -->
+    <geom name="sphere_02" type="sphere" pos="-0.0789 -1.848 1.17" size="0.0169" rgba="0.578 0.5874 0.6061 1"/>  <!-- HandTowelHolder #0, on wall -->
+    <geom name="sphere_03" type="sphere" pos="-1.9684 -0.2644 1.3" size="0.0185" rgba="0.9712 0.9613 0.9117 1"/>  <!-- TowelHolder #0, on wall -->
+    <geom name="sphere_04" type="sphere" pos="-1.9684 -0.8676 1.3" size="0.0185" rgba="0.9712 0.9613 0.9117 1"/>  <!-- TowelHolder #0, on wall -->
+    <geom name="sphere_05" type="sphere" pos="-1.9682 0.568 1.3" size="0.0182" rgba="0.3701 0.3701 0.3886 1"/>  <!-- TowelHolder #1, on wall -->
+    <geom name="sphere_06" type="sphere" pos="-1.9682 0.042 1.3" size="0.0182" rgba="0.3701 0.3701 0.3886 1"/>  <!-- TowelHolder #1, on wall -->
+    <geom name="sphere_07" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_08" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_09" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_10" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_11" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_12" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_13" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_00" type="capsule" pos="1.88 0.5096 0.311" quat="0.7071 0 0 0.7071" size="0.013 0.2197" rgba="0.9303 0.9104 0.8607 1"/>  <!-- Plunger #0, beside Toilet -->
+    <geom name="capsule_01" type="capsule" pos="-0.229 -1.848 1.17" quat="0.7071 0 0.7071 0" size="0.0118 0.1385" rgba="0.9197 0.9103 0.8634 1"/>  <!-- HandTowelHolder #0 (target geom), on wall -->
+    <geom name="capsule_02" type="capsule" pos="-1.9684 -0.566 1.3" quat="0.7071 -0.7071 0 0" size="0.0129 0.2752" rgba="0.7107 0.5611 0.3928 1"/>  <!-- TowelHolder #0 (target geom), on wall -->
+    <geom name="capsule_03" type="capsule" pos="-1.9682 0.305 1.3" quat="0.7071 -0.7071 0 0" size="0.0128 0.2403" rgba="0.7709 0.6181 0.4463 1"/>  <!-- TowelHolder #1 (target geom), on wall -->
+    <geom name="capsule_04" type="capsule" pos="1.892 0.2 0.9059" quat="0.7071 0 0 0.7071" size="0.0321 0.0538" rgba="0.94 0.7421 0.7916 1"/>  <!-- SoapBottle, on Toilet -->
+    <geom name="capsule_05" type="capsule" pos="1.7711 0.968 0.0951" quat="0.7071 0 0 0.7071" size="0.0266 0.0685" rgba="0.8773 0.2924 0.2145 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_06" type="capsule" pos="-1.413 -1.757 1.4164" quat="0.7071 0 0 0.7071" size="0.0357 0.0357" rgba="0.1717 0.3666 0.7077 1"/>  <!-- SoapBottle, on WallShelf -->
+    <geom name="capsule_07" type="capsule" pos="-0.178 -1.5666 0.1242" quat="0.7071 0 0 0.7071" size="0.0314 0.0928" rgba="0.1471 0.3433 0.6867 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_08" type="capsule" pos="-1.058 -1.767 1.4354" quat="0.7071 0 0 0.7071" size="0.0273 0.0631" rgba="0.8517 0.8709 0.89 1"/>  <!-- Bottle, on WallShelf -->
+    <geom name="capsule_09" type="capsule" pos="1.889 0.057 0.9066" quat="0.7071 0 0 0.7071" size="0.0333 0.0533" rgba="0.7915 0.8707 0.9102 1"/>  <!-- SoapBottle, on Toilet -->
+    <geom name="capsule_10" type="capsule" pos="-0.858 -1.782 1.4308" quat="0.7071 0 0 0.7071" size="0.0323 0.0535" rgba="0.6824 0.7945 0.7758 1"/>  <!-- SoapBottle, on WallShelf -->
+    <geom name="capsule_11" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_12" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_13" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_14" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_15" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_16" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_17" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_18" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_19" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_20" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_21" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_22" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_23" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_24" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_25" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_26" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_27" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_28" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_29" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_00" type="ellipsoid" pos="1.8988 -0.29 0.664" size="0.0559 0.0653 0.0519" rgba="0.8969 0.9157 0.9344 1"/>  <!-- ToiletPaper #0 (target geom), on ToiletPaperHanger -->
+    <geom name="ellipsoid_01" type="ellipsoid" pos="1.88 0.5096 0.0489" size="0.0685 0.0662 0.0489" rgba="0.9049 0.6393 0.3443 1"/>  <!-- Plunger #0 (target geom), beside Toilet -->
+    <geom name="ellipsoid_02" type="ellipsoid" pos="0.4709 -1.595 0.85" size="0.22 0.16 0.05" rgba="0.96 0.96 0.96 1"/>  <!-- Vanity, against wall -->
+    <geom name="ellipsoid_03" type="ellipsoid" pos="-0.229 -1.7957 0.9354" size="0.1524 0.0294 0.1978" rgba="0.7101 0.9034 0.8067 1"/>  <!-- HandTowel #0 (target geom), on HandTowelHolder -->
     <geom name="ellipsoid_04" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="ellipsoid_05" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_06" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_07" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_08" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_09" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_10" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_11" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_12" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_13" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_14" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_15" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_16" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_17" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_18" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_19" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_20" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_21" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <body name="agent" pos="0 0 0">
       <joint name="agent_x" type="slide" axis="1 0 0"/>
       <joint name="agent_y" type="slide" axis="0 1 0"/>

@@ -60,12 +60,12 @@
     <geom name="wall_32" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_33" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_00" class="solid" type="box" pos="1.25 0.7 0.275" size="0.375 0.8 0.275" rgba="0.95 0.95 0.97 1"/>  <!-- Bathtub, in a corner -->
-    <geom name="solid_01" class="solid" type="box" pos="0.3336 -1.06 0.21" size="0.2 0.24 0.21" rgba="0.96 0.96 0.96 1"/>  <!-- Toilet, against wall -->
-    <geom name="solid_02" class="solid" type="box" pos="0.3336 -1.4 0.41" size="0.23 0.1 0.41" rgba="0.9312 0.9312 0.9312 1"/>  <!-- Toilet, against wall -->
-    <geom name="solid_03" class="solid" type="box" pos="-1.375 0.3666 0.425" size="0.25 0.4 0.425" rgba="0.5 0.36 0.26 1"/>  <!-- Vanity, against wall -->
-    <geom name="solid_04" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_05" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_06" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_01" class="solid" type="box" pos="0.4567 -1.06 0.21" size="0.2 0.24 0.21" rgba="0.96 0.96 0.96 1"/>  <!-- Toilet, against wall -->
+    <geom name="solid_02" class="solid" type="box" pos="0.4567 -1.4 0.41" size="0.23 0.1 0.41" rgba="0.9312 0.9312 0.9312 1"/>  <!-- Toilet, against wall -->
+    <geom name="solid_03" class="solid" type="box" pos="-0.3287 1.25 0.425" size="0.4 0.25 0.425" rgba="0.5 0.36 0.26 1"/>  <!-- Vanity, against wall -->
+    <geom name="solid_04" class="solid" type="box" pos="0.861 -1.398 1.23" size="0.47 0.1 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_05" class="solid" type="box" pos="1.4098 -0.803 0.2688" size="0.2152 0.1948 0.2688" rgba="0.5853 0.5946 0.613 1"/>  <!-- Basket, against wall -->
+    <geom name="solid_06" class="solid" type="box" pos="-1.3078 -1.3425 0.1568" size="0.2686 0.1575 0.1568" rgba="0.6893 0.6893 0.6893 1"/>  <!-- StorageBox, against wall -->
     <geom name="solid_07" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_08" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_09" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
@@ -81,42 +81,140 @@
     <geom name="solid_19" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_20" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_21" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_22" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_23" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_24" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_25" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="box_00" type="box" pos="1.25 0.7 0.552" size="0.295 0.72 0.002" rgba="0.8 0.88 0.92 1"/>  <!-- Bathtub, in a corner -->
-    <geom name="box_01" type="box" pos="0.935 0.7 1.35" size="0.01 0.78 0.8" rgba="0.55 0.75 0.9 1"/>  <!-- ShowerCurtain #0 (target geom), along Bathtub -->
-    <geom name="box_02" type="box" pos="0.754 -1.463 0.76" size="0.09 0.035 0.02" rgba="0.6 0.6 0.62 1"/>  <!-- ToiletPaperHanger #0 (target geom), on wall -->
-    <geom name="box_03" type="box" pos="-1.613 0.367 1.55" size="0.01 0.35 0.4" rgba="0.78 0.86 0.9 1"/>  <!-- Mirror, on wall -->
-    <geom name="box_04" type="box" pos="-1.598 -0.333 1.17" size="0.025 0.18 0.015" rgba="0.65 0.65 0.68 1"/>  <!-- HandTowelHolder #0 (target geom), on wall -->
-    <geom name="box_05" type="box" pos="-1.565 -0.333 0.935" size="0.01 0.15 0.2" rgba="0.3 0.7 0.55 1"/>  <!-- HandTowel #0 (target geom), on HandTowelHolder -->
-    <geom name="box_06" type="box" pos="-0.757 -1.483 1.025" size="0.45 0.015 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
-    <geom name="box_07" type="box" pos="1.593 -0.492 1.3" size="0.03 0.3 0.015" rgba="0.62 0.62 0.65 1"/>  <!-- TowelHolder #0 (target geom), on wall -->
-    <geom name="box_08" type="box" pos="1.55 -0.492 0.915" size="0.015 0.25 0.35" rgba="0.85 0.4 0.45 1"/>  <!-- Towel #0 (target geom), on TowelHolder -->
-    <geom name="box_09" type="box" pos="-1.429 0.572 0.9" size="0.06 0.12 0.05" rgba="0.4 0.65 0.9 1"/>  <!-- TissueBox #0 (target geom), on Vanity -->
-    <geom name="box_10" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_11" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_12" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_13" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_14" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_15" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_16" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_17" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_00" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_01" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="box_01" type="box" pos="0.019 -1.4604 0.76" size="0.0718 0.0226 0.0134" rgba="0.7271 0.4639 0.3177 1"/>  <!-- ToiletPaperHanger #0 (target geom), on wall -->
+    <geom name="box_02" type="box" pos="-0.329 1.488 1.55" size="0.35 0.01 0.4" rgba="0.78 0.86 0.9 1"/>  <!-- Mirror, on wall -->
+    <geom name="box_03" type="box" pos="0.371 1.4512 1.17" size="0.1895 0.0117 0.0215" rgba="0.2735 0.1823 0.1185 1"/>  <!-- HandTowelHolder #0 (target geom), on wall -->
+    <geom name="box_04" type="box" pos="0.5453 1.4688 1.17" size="0.0152 0.0293 0.0172" rgba="0.7695 0.7695 0.7695 1"/>  <!-- HandTowelHolder #0, on wall -->
+    <geom name="box_05" type="box" pos="0.1967 1.4688 1.17" size="0.0152 0.0293 0.0172" rgba="0.7695 0.7695 0.7695 1"/>  <!-- HandTowelHolder #0, on wall -->
+    <geom name="box_06" type="box" pos="0.371 1.4339 0.9322" size="0.1404 0.0076 0.1963" rgba="0.9809 0.9237 0.5996 1"/>  <!-- HandTowel #0 (target geom), on HandTowelHolder -->
+    <geom name="box_07" type="box" pos="0.371 1.4186 1.0206" size="0.1347 0.0076 0.1079" rgba="0.8828 0.8313 0.5396 1"/>  <!-- HandTowel #0, on HandTowelHolder -->
+    <geom name="box_08" type="box" pos="-1.608 0.174 1.025" size="0.015 0.45 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
+    <geom name="box_09" type="box" pos="-1.177 1.4687 1.3" size="0.2899 0.0293 0.0155" rgba="0.689 0.5742 0.2871 1"/>  <!-- TowelHolder #0 (target geom), on wall -->
+    <geom name="box_10" type="box" pos="-1.177 1.427 0.8831" size="0.2622 0.0144 0.3814" rgba="0.9149 0.8677 0.7732 1"/>  <!-- Towel #0 (target geom), on TowelHolder -->
+    <geom name="box_11" type="box" pos="-0.53 1.232 0.8543" size="0.127 0.1138 0.0044" rgba="0.6783 0.1912 0.2188 1"/>  <!-- Magazine, on Vanity -->
+    <geom name="box_12" type="box" pos="0.657 -1.388 1.3813" size="0.0216 0.0239 0.0173" rgba="0.8484 0.8675 0.8866 1"/>  <!-- Jar, on WallShelf -->
+    <geom name="box_13" type="box" pos="1.0625 -0.756 0.0067" size="0.2555 0.3537 0.0067" rgba="0.8265 0.7584 0.632 1"/>  <!-- Mat, on floor -->
+    <geom name="box_14" type="box" pos="1.115 -1.438 1.3612" size="0.0896 0.0192 0.1162" rgba="0.9813 0.9252 0.6074 1"/>  <!-- Book, on WallShelf -->
+    <geom name="box_15" type="box" pos="-1.2854 1.06 0.0052" size="0.2505 0.3443 0.0052" rgba="0.8042 0.1187 0.1187 1"/>  <!-- Mat, on floor -->
+    <geom name="box_16" type="box" pos="0.867 -1.421 1.2621" size="0.0444 0.0341 0.0171" rgba="0.8628 0.4695 0.25 1"/>  <!-- Sponge, on WallShelf -->
+    <geom name="box_17" type="box" pos="0.499 -1.372 1.2607" size="0.0462 0.0324 0.0157" rgba="0.569 0.7017 0.7966 1"/>  <!-- SoapBottle, on WallShelf -->
+    <geom name="box_18" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_19" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_20" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_21" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_22" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_23" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_24" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_25" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_26" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_27" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_28" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_29" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_30" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_31" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_32" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_33" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_34" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_35" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_36" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_37" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_38" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_39" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_40" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_41" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_42" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_43" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_44" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_45" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_46" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_47" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_48" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_49" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_50" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_51" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_52" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_53" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_54" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_55" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_56" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_57" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_58" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_59" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_60" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_61" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_62" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_63" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_00" type="sphere" pos="0.1088 -1.4604 0.76" size="0.018" rgba="0.8576 0.8392 0.7931 1"/>  <!-- ToiletPaperHanger #0, on wall -->
+    <geom name="sphere_01" type="sphere" pos="-0.097 1.386 1.2275" size="0.0619" rgba="0.8102 0.1459 0.1459 1"/>  <!-- Vase, on Vanity -->
     <geom name="sphere_02" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_03" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_04" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_05" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_00" type="capsule" pos="0.754 -1.4 0.66" quat="0.7071 0 0.7071 0" size="0.06 0.04" rgba="0.97 0.97 0.97 1"/>  <!-- ToiletPaper #0 (target geom), on ToiletPaperHanger -->
-    <geom name="capsule_01" type="capsule" pos="-0.0464 -1.38 0.3" quat="0.7071 0 0 0.7071" size="0.012 0.238" rgba="0.55 0.38 0.22 1"/>  <!-- Plunger #0 (target geom), beside Toilet -->
-    <geom name="capsule_02" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_03" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_04" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_06" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_07" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_08" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_09" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_10" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_11" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_12" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_13" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_00" type="capsule" pos="0.8367 -1.38 0.3365" quat="0.7071 0 0 0.7071" size="0.013 0.1932" rgba="0.4384 0.4481 0.4771 1"/>  <!-- Plunger #0, beside Toilet -->
+    <geom name="capsule_01" type="capsule" pos="0.657 -1.388 1.3095" quat="0.7071 0 0 0.7071" size="0.0432 0.0213" rgba="0.9603 0.9603 0.9503 1"/>  <!-- Jar, on WallShelf -->
+    <geom name="capsule_02" type="capsule" pos="0.404 -1.391 0.9077" quat="0.7071 0 0 0.7071" size="0.0323 0.0554" rgba="0.2333 0.4137 0.2784 1"/>  <!-- Bottle, on Toilet -->
+    <geom name="capsule_03" type="capsule" pos="-0.097 1.386 0.9818" quat="0.7071 0 0 0.7071" size="0.0434 0.0884" rgba="0.9134 0.9134 0.9038 1"/>  <!-- Vase, on Vanity -->
+    <geom name="capsule_04" type="capsule" pos="0.568 -1.381 0.8838" quat="0.7071 0 0 0.7071" size="0.0311 0.0327" rgba="0.8015 0.7474 0.9098 1"/>  <!-- Candle, on Toilet -->
     <geom name="capsule_05" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_00" type="ellipsoid" pos="-0.0464 -1.38 0.05" size="0.07 0.07 0.05" rgba="0.85 0.2 0.2 1"/>  <!-- Plunger #0, beside Toilet -->
-    <geom name="ellipsoid_01" type="ellipsoid" pos="-1.345 0.3666 0.85" size="0.16 0.22 0.05" rgba="0.96 0.96 0.96 1"/>  <!-- Vanity, against wall -->
-    <geom name="ellipsoid_02" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_03" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_04" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_06" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_07" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_08" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_09" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_10" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_11" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_12" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_13" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_14" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_15" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_16" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_17" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_18" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_19" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_20" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_21" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_22" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_23" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_24" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_25" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_26" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_27" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_28" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_29" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_00" type="ellipsoid" pos="0.037 -1.4003 0.6582" size="0.066 0.0544 0.0561" rgba="0.9637 0.9637 0.9546 1"/>  <!-- ToiletPaper #0 (target geom), on ToiletPaperHanger -->
+    <geom name="ellipsoid_01" type="ellipsoid" pos="0.8367 -1.38 0.0434" size="0.0767 0.0766 0.0434" rgba="0.904 0.6387 0.3439 1"/>  <!-- Plunger #0 (target geom), beside Toilet -->
+    <geom name="ellipsoid_02" type="ellipsoid" pos="0.8367 -1.38 0.1075" size="0.0614 0.0612 0.038" rgba="0.8136 0.5748 0.3095 1"/>  <!-- Plunger #0, beside Toilet -->
+    <geom name="ellipsoid_03" type="ellipsoid" pos="-0.3287 1.22 0.85" size="0.22 0.16 0.05" rgba="0.96 0.96 0.96 1"/>  <!-- Vanity, against wall -->
+    <geom name="ellipsoid_04" type="ellipsoid" pos="-1.4063 -0.876 0.0529" size="0.1267 0.0585 0.0529" rgba="0.6871 0.5104 0.2945 1"/>  <!-- Shoe, on floor -->
     <geom name="ellipsoid_05" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_06" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_07" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_08" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_09" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_10" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_11" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_12" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_13" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_14" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_15" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_16" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_17" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_18" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_19" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_20" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_21" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <body name="agent" pos="0 0 0">
       <joint name="agent_x" type="slide" axis="1 0 0"/>
       <joint name="agent_y" type="slide" axis="0 1 0"/>

@@ -60,13 +60,13 @@
     <geom name="wall_32" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_33" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_00" class="solid" type="box" pos="1 -1.2 0.275" size="0.375 0.8 0.275" rgba="0.95 0.95 0.97 1"/>  <!-- Bathtub, in a corner -->
-    <geom name="solid_01" class="solid" type="box" pos="-0.935 0.3014 0.21" size="0.24 0.2 0.21" rgba="0.96 0.96 0.96 1"/>  <!-- Toilet, against wall -->
-    <geom name="solid_02" class="solid" type="box" pos="-1.275 0.3014 0.41" size="0.1 0.23 0.41" rgba="0.9312 0.9312 0.9312 1"/>  <!-- Toilet, against wall -->
-    <geom name="solid_03" class="solid" type="box" pos="1.125 0.681 0.425" size="0.25 0.4 0.425" rgba="0.5 0.36 0.26 1"/>  <!-- Vanity, against wall -->
-    <geom name="solid_04" class="solid" type="box" pos="-1.215 -0.8322 0.225" size="0.16 0.16 0.225" rgba="0.3 0.32 0.3 1"/>  <!-- GarbageCan, against wall -->
-    <geom name="solid_05" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_06" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_07" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_01" class="solid" type="box" pos="0.0523 1.56 0.21" size="0.2 0.24 0.21" rgba="0.96 0.96 0.96 1"/>  <!-- Toilet, against wall -->
+    <geom name="solid_02" class="solid" type="box" pos="0.0523 1.9 0.41" size="0.23 0.1 0.41" rgba="0.9312 0.9312 0.9312 1"/>  <!-- Toilet, against wall -->
+    <geom name="solid_03" class="solid" type="box" pos="-1.125 -0.8301 0.425" size="0.25 0.4 0.425" rgba="0.5 0.36 0.26 1"/>  <!-- Vanity, against wall -->
+    <geom name="solid_04" class="solid" type="box" pos="0.314 -1.898 1.07" size="0.47 0.1 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_05" class="solid" type="box" pos="-0.739 1.898 1.41" size="0.39 0.1 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_06" class="solid" type="box" pos="-1.2417 1.3049 0.1365" size="0.1333 0.1754 0.1365" rgba="0.7632 0.6053 0.4277 1"/>  <!-- Basket, against wall -->
+    <geom name="solid_07" class="solid" type="box" pos="-0.2334 -1.7913 0.2541" size="0.2122 0.2087 0.2541" rgba="0.4364 0.3001 0.1819 1"/>  <!-- Basket, against wall -->
     <geom name="solid_08" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_09" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_10" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
@@ -81,42 +81,140 @@
     <geom name="solid_19" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_20" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_21" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_22" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_23" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_24" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_25" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="box_00" type="box" pos="1 -1.2 0.552" size="0.295 0.72 0.002" rgba="0.8 0.88 0.92 1"/>  <!-- Bathtub, in a corner -->
-    <geom name="box_01" type="box" pos="0.685 -1.2 1.45" size="0.01 0.78 0.9" rgba="0.7 0.85 0.9 0.45"/>  <!-- ShowerDoor #0 (target geom), along Bathtub -->
-    <geom name="box_02" type="box" pos="-1.338 0.721 0.76" size="0.035 0.09 0.02" rgba="0.6 0.6 0.62 1"/>  <!-- ToiletPaperHanger #0 (target geom), on wall -->
-    <geom name="box_03" type="box" pos="1.363 0.681 1.55" size="0.01 0.35 0.4" rgba="0.78 0.86 0.9 1"/>  <!-- Mirror, on wall -->
-    <geom name="box_04" type="box" pos="0.044 1.983 1.025" size="0.45 0.015 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
-    <geom name="box_05" type="box" pos="-0.871 -1.968 1.3" size="0.3 0.03 0.015" rgba="0.62 0.62 0.65 1"/>  <!-- TowelHolder #0 (target geom), on wall -->
-    <geom name="box_06" type="box" pos="-0.871 -1.925 0.915" size="0.25 0.015 0.35" rgba="0.85 0.4 0.45 1"/>  <!-- Towel #0 (target geom), on TowelHolder -->
-    <geom name="box_07" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_08" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_09" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_10" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_11" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_12" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_13" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_01" type="box" pos="0.5305 1.982 0.76" size="0.0201 0.016 0.0246" rgba="0.7721 0.7721 0.7721 1"/>  <!-- ToiletPaperHanger #0, on wall -->
+    <geom name="box_02" type="box" pos="-1.363 -0.83 1.55" size="0.01 0.35 0.4" rgba="0.78 0.86 0.9 1"/>  <!-- Mirror, on wall -->
+    <geom name="box_03" type="box" pos="1.358 0.887 1.025" size="0.015 0.45 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
+    <geom name="box_04" type="box" pos="-0.756 -1.9688 1.3" size="0.3065 0.0291 0.0149" rgba="0.0751 0.0751 0.0845 1"/>  <!-- TowelHolder #0 (target geom), on wall -->
+    <geom name="box_05" type="box" pos="-0.756 -1.9253 0.8872" size="0.2276 0.0164 0.378" rgba="0.8558 0.7657 0.2703 1"/>  <!-- Towel #0 (target geom), on TowelHolder -->
+    <geom name="box_06" type="box" pos="-1.068 -1.026 0.8978" size="0.0633 0.1268 0.0478" rgba="0.2137 0.3987 0.7225 1"/>  <!-- TissueBox #0 (target geom), on Vanity -->
+    <geom name="box_07" type="box" pos="-1.12 -0.679 0.9648" size="0.1866 0.1438 0.1148" rgba="0.4699 0.323 0.1958 1"/>  <!-- Box #0 (target geom), on Vanity -->
+    <geom name="box_08" type="box" pos="-1.12 -0.679 1.0999" size="0.1944 0.1498 0.0203" rgba="0.5857 0.444 0.2645 1"/>  <!-- Box #0, on Vanity -->
+    <geom name="box_09" type="box" pos="0.142 1.884 0.9385" size="0.0859 0.0189 0.1185" rgba="0.9059 0.8967 0.8505 1"/>  <!-- Book, on Toilet -->
+    <geom name="box_10" type="box" pos="-0.9326 0.44 0.0054" size="0.2653 0.4522 0.0054" rgba="0.1256 0.2228 0.4171 1"/>  <!-- Mat, on floor -->
+    <geom name="box_11" type="box" pos="-0.551 -1.6911 0.0062" size="0.3741 0.2309 0.0062" rgba="0.1388 0.3238 0.6475 1"/>  <!-- Mat, on floor -->
+    <geom name="box_12" type="box" pos="-0.706 1.5234 0.0053" size="0.4291 0.2505 0.0053" rgba="0.1866 0.1866 0.1962 1"/>  <!-- Mat, on floor -->
+    <geom name="box_13" type="box" pos="-0.633 1.909 1.6765" size="0.0188 0.0186 0.0273" rgba="0.9376 0.928 0.8802 1"/>  <!-- Bottle, on WallShelf -->
     <geom name="box_14" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="box_15" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="box_16" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="box_17" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_00" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_01" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="box_18" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_19" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_20" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_21" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_22" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_23" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_24" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_25" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_26" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_27" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_28" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_29" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_30" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_31" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_32" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_33" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_34" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_35" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_36" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_37" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_38" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_39" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_40" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_41" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_42" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_43" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_44" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_45" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_46" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_47" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_48" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_49" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_50" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_51" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_52" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_53" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_54" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_55" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_56" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_57" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_58" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_59" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_60" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_61" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_62" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_63" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_00" type="sphere" pos="-1.3488 -1.3756 1.17" size="0.0181" rgba="0.5804 0.5897 0.6084 1"/>  <!-- HandTowelHolder #0, on wall -->
+    <geom name="sphere_01" type="sphere" pos="-1.3488 -1.6845 1.17" size="0.0181" rgba="0.5804 0.5897 0.6084 1"/>  <!-- HandTowelHolder #0, on wall -->
     <geom name="sphere_02" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_03" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_04" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_05" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_00" type="capsule" pos="-1.275 0.721 0.66" quat="0.7071 -0.7071 0 0" size="0.06 0.04" rgba="0.97 0.97 0.97 1"/>  <!-- ToiletPaper #0 (target geom), on ToiletPaperHanger -->
-    <geom name="capsule_01" type="capsule" pos="-1.255 -0.0786 0.3" quat="0.7071 0 0 0.7071" size="0.012 0.238" rgba="0.55 0.38 0.22 1"/>  <!-- Plunger #0 (target geom), beside Toilet -->
-    <geom name="capsule_02" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_03" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_04" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_05" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_00" type="ellipsoid" pos="-1.255 -0.0786 0.05" size="0.07 0.07 0.05" rgba="0.85 0.2 0.2 1"/>  <!-- Plunger #0, beside Toilet -->
-    <geom name="ellipsoid_01" type="ellipsoid" pos="1.095 0.681 0.85" size="0.16 0.22 0.05" rgba="0.96 0.96 0.96 1"/>  <!-- Vanity, against wall -->
-    <geom name="ellipsoid_02" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_03" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_04" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_06" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_07" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_08" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_09" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_10" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_11" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_12" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_13" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_00" type="capsule" pos="0.4636 1.9419 0.76" quat="0.7071 0 0.7071 0" size="0.0147 0.0605" rgba="0.8847 0.8756 0.8305 1"/>  <!-- ToiletPaperHanger #0 (target geom), on wall -->
+    <geom name="capsule_01" type="capsule" pos="0.472 1.8953 0.6608" quat="0.7071 0 0.7071 0" size="0.0537 0.0199" rgba="0.9591 0.9591 0.9491 1"/>  <!-- ToiletPaper #0 (target geom), on ToiletPaperHanger -->
+    <geom name="capsule_02" type="capsule" pos="-0.3277 1.88 0.316" quat="0.7071 0 0 0.7071" size="0.013 0.2235" rgba="0.1554 0.1554 0.1654 1"/>  <!-- Plunger #0, beside Toilet -->
+    <geom name="capsule_03" type="capsule" pos="-1.3488 -1.53 1.17" quat="0.7071 -0.7071 0 0" size="0.0127 0.1426" rgba="0.691 0.4318 0.2879 1"/>  <!-- HandTowelHolder #0 (target geom), on wall -->
+    <geom name="capsule_04" type="capsule" pos="-1.247 -1.049 0.919" quat="0.7071 0 0 0.7071" size="0.0333 0.0358" rgba="0.933 0.9138 0.8659 1"/>  <!-- Candle, on Vanity -->
+    <geom name="capsule_05" type="capsule" pos="0.167 -1.873 1.1622" quat="0.7071 0 0 0.7071" size="0.0307 0.0465" rgba="0.7149 0.905 0.8099 1"/>  <!-- Candle, on WallShelf -->
+    <geom name="capsule_06" type="capsule" pos="-0.999 1.883 1.5675" quat="0.7071 0 0 0.7071" size="0.0341 0.1084" rgba="0.6382 0.4741 0.2735 1"/>  <!-- Bottle, on WallShelf -->
+    <geom name="capsule_07" type="capsule" pos="-0.633 1.909 1.5421" quat="0.7071 0 0 0.7071" size="0.0373 0.0798" rgba="0.5144 0.3743 0.2529 1"/>  <!-- Bottle, on WallShelf -->
+    <geom name="capsule_08" type="capsule" pos="0.634 -1.899 1.2305" quat="0.7071 0 0 0.7071" size="0.0538 0.0916" rgba="0.1488 0.1488 0.1587 1"/>  <!-- Vase, on WallShelf -->
+    <geom name="capsule_09" type="capsule" pos="0.39 -1.902 1.241" quat="0.7071 0 0 0.7071" size="0.0327 0.1233" rgba="0.1486 0.3468 0.6936 1"/>  <!-- Bottle, on WallShelf -->
+    <geom name="capsule_10" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_11" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_12" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_13" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_14" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_15" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_16" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_17" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_18" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_19" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_20" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_21" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_22" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_23" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_24" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_25" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_26" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_27" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_28" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_29" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_00" type="ellipsoid" pos="-0.3277 1.88 0.0497" size="0.0735 0.0725 0.0497" rgba="0.1407 0.1407 0.15 1"/>  <!-- Plunger #0 (target geom), beside Toilet -->
+    <geom name="ellipsoid_01" type="ellipsoid" pos="-1.095 -0.8301 0.85" size="0.16 0.22 0.05" rgba="0.96 0.96 0.96 1"/>  <!-- Vanity, against wall -->
+    <geom name="ellipsoid_02" type="ellipsoid" pos="-1.2945 -1.53 0.9693" size="0.0321 0.1416 0.1626" rgba="0.806 0.8241 0.8422 1"/>  <!-- HandTowel #0 (target geom), on HandTowelHolder -->
+    <geom name="ellipsoid_03" type="ellipsoid" pos="-1.068 -1.026 0.9456" size="0.0443 0.038 0.0319" rgba="0.8283 0.8469 0.8655 1"/>  <!-- TissueBox #0, on Vanity -->
+    <geom name="ellipsoid_04" type="ellipsoid" pos="0.9313 1.798 0.0471" size="0.1487 0.06 0.0471" rgba="0.1828 0.1828 0.1924 1"/>  <!-- Shoe, on floor -->
     <geom name="ellipsoid_05" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_06" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_07" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_08" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_09" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_10" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_11" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_12" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_13" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_14" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_15" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_16" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_17" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_18" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_19" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_20" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_21" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <body name="agent" pos="0 0 0">
       <joint name="agent_x" type="slide" axis="1 0 0"/>
       <joint name="agent_y" type="slide" axis="0 1 0"/>

@@ -62,9 +62,9 @@
     <geom name="solid_00" class="solid" type="box" pos="-1.5 0.7 0.275" size="0.375 0.8 0.275" rgba="0.95 0.95 0.97 1"/>  <!-- Bathtub, in a corner -->
     <geom name="solid_01" class="solid" type="box" pos="0.4988 -1.06 0.21" size="0.2 0.24 0.21" rgba="0.96 0.96 0.96 1"/>  <!-- Toilet, against wall -->
     <geom name="solid_02" class="solid" type="box" pos="0.4988 -1.4 0.41" size="0.23 0.1 0.41" rgba="0.9312 0.9312 0.9312 1"/>  <!-- Toilet, against wall -->
-    <geom name="solid_03" class="solid" type="box" pos="0.4015 1.25 0.425" size="0.4 0.25 0.425" rgba="0.5 0.36 0.26 1"/>  <!-- Vanity, against wall -->
-    <geom name="solid_04" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_05" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_03" class="solid" type="box" pos="0.0362 1.25 0.425" size="0.4 0.25 0.425" rgba="0.5 0.36 0.26 1"/>  <!-- Vanity, against wall -->
+    <geom name="solid_04" class="solid" type="box" pos="-1.773 0.82 1.14" size="0.1 0.32 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_05" class="solid" type="box" pos="1.072 -1.398 1.24" size="0.495 0.1 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
     <geom name="solid_06" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_07" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_08" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
@@ -81,42 +81,140 @@
     <geom name="solid_19" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_20" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_21" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_22" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_23" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_24" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_25" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="box_00" type="box" pos="-1.5 0.7 0.552" size="0.295 0.72 0.002" rgba="0.8 0.88 0.92 1"/>  <!-- Bathtub, in a corner -->
-    <geom name="box_01" type="box" pos="-1.185 0.7 1.35" size="0.01 0.78 0.8" rgba="0.55 0.75 0.9 1"/>  <!-- ShowerCurtain #0 (target geom), along Bathtub -->
-    <geom name="box_02" type="box" pos="0.079 -1.463 0.76" size="0.09 0.035 0.02" rgba="0.6 0.6 0.62 1"/>  <!-- ToiletPaperHanger #0 (target geom), on wall -->
-    <geom name="box_03" type="box" pos="0.401 1.488 1.55" size="0.35 0.01 0.4" rgba="0.78 0.86 0.9 1"/>  <!-- Mirror, on wall -->
-    <geom name="box_04" type="box" pos="1.101 1.473 1.17" size="0.18 0.025 0.015" rgba="0.65 0.65 0.68 1"/>  <!-- HandTowelHolder #0 (target geom), on wall -->
-    <geom name="box_05" type="box" pos="1.101 1.44 0.935" size="0.15 0.01 0.2" rgba="0.3 0.7 0.55 1"/>  <!-- HandTowel #0 (target geom), on HandTowelHolder -->
-    <geom name="box_06" type="box" pos="-1.858 -0.844 1.025" size="0.015 0.45 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
-    <geom name="box_07" type="box" pos="1.843 -0.722 1.3" size="0.03 0.3 0.015" rgba="0.62 0.62 0.65 1"/>  <!-- TowelHolder #0 (target geom), on wall -->
-    <geom name="box_08" type="box" pos="1.8 -0.722 0.915" size="0.015 0.25 0.35" rgba="0.85 0.4 0.45 1"/>  <!-- Towel #0 (target geom), on TowelHolder -->
-    <geom name="box_09" type="box" pos="-0.537 1.468 1.3" size="0.3 0.03 0.015" rgba="0.62 0.62 0.65 1"/>  <!-- TowelHolder #1 (target geom), on wall -->
-    <geom name="box_10" type="box" pos="-0.537 1.425 0.915" size="0.25 0.015 0.35" rgba="0.85 0.4 0.45 1"/>  <!-- Towel #1 (target geom), on TowelHolder -->
-    <geom name="box_11" type="box" pos="0.66 1.286 0.9" size="0.06 0.12 0.05" rgba="0.4 0.65 0.9 1"/>  <!-- TissueBox #0 (target geom), on Vanity -->
-    <geom name="box_12" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_13" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_14" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_15" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_01" type="box" pos="-1.185 1.051 1.3057" size="0.0148 0.429 0.7557" rgba="0.6065 0.7564 0.4847 1"/>  <!-- ShowerCurtain #0 (target geom), along Bathtub -->
+    <geom name="box_02" type="box" pos="0.0599 -1.4565 0.76" size="0.0765 0.0249 0.0125" rgba="0.251 0.2412 0.2315 1"/>  <!-- ToiletPaperHanger #0 (target geom), on wall -->
+    <geom name="box_03" type="box" pos="0.036 1.488 1.55" size="0.35 0.01 0.4" rgba="0.78 0.86 0.9 1"/>  <!-- Mirror, on wall -->
+    <geom name="box_04" type="box" pos="1.858 0.4 1.025" size="0.015 0.45 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
+    <geom name="box_05" type="box" pos="-1.8437 -0.006 1.3" size="0.0294 0.2973 0.0139" rgba="0.2085 0.1995 0.1904 1"/>  <!-- TowelHolder #0 (target geom), on wall -->
+    <geom name="box_06" type="box" pos="-0.03 1.216 0.8977" size="0.127 0.0569 0.0477" rgba="0.8164 0.1736 0.1736 1"/>  <!-- TissueBox #0 (target geom), on Vanity -->
+    <geom name="box_07" type="box" pos="0.891 -1.1271 0.2486" size="0.0169 0.019 0.027" rgba="0.9332 0.9142 0.8665 1"/>  <!-- Bottle, on floor -->
+    <geom name="box_08" type="box" pos="0.61 -1.407 0.8377" size="0.0503 0.0365 0.0177" rgba="0.9504 0.8513 0.306 1"/>  <!-- Sponge, on Toilet -->
+    <geom name="box_09" type="box" pos="0.699 -1.391 1.3897" size="0.0253 0.0236 0.0171" rgba="0.6124 0.1131 0.1413 1"/>  <!-- Jar, on WallShelf -->
+    <geom name="box_10" type="box" pos="-1.018 1.0521 0.109" size="0.0542 0.1479 0.109" rgba="0.9002 0.9183 0.9365 1"/>  <!-- Shoe, on floor -->
+    <geom name="box_11" type="box" pos="-0.258 1.303 1.102" size="0.0157 0.0175 0.0274" rgba="0.2831 0.2738 0.2644 1"/>  <!-- Bottle, on Vanity -->
+    <geom name="box_12" type="box" pos="1.5415 -0.933 0.0051" size="0.2205 0.4598 0.0051" rgba="0.8312 0.2771 0.2032 1"/>  <!-- Mat, on floor -->
+    <geom name="box_13" type="box" pos="0.275 1.37 0.9825" size="0.0887 0.0212 0.1325" rgba="0.8562 0.7005 0.1946 1"/>  <!-- Book, on Vanity -->
+    <geom name="box_14" type="box" pos="-0.852 -0.9439 0.0063" size="0.4349 0.2351 0.0063" rgba="0.7917 0.735 0.9053 1"/>  <!-- Mat, on floor -->
+    <geom name="box_15" type="box" pos="-0.073 1.388 1.1462" size="0.0185 0.0191 0.0312" rgba="0.4616 0.4709 0.4987 1"/>  <!-- Bottle, on Vanity -->
     <geom name="box_16" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="box_17" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_00" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_01" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="box_18" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_19" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_20" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_21" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_22" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_23" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_24" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_25" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_26" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_27" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_28" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_29" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_30" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_31" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_32" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_33" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_34" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_35" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_36" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_37" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_38" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_39" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_40" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_41" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_42" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_43" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_44" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_45" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_46" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_47" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_48" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_49" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_50" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_51" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_52" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_53" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_54" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_55" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_56" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_57" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_58" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_59" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_60" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_61" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_62" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_63" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_00" type="sphere" pos="0.1555 -1.4565 0.76" size="0.0191" rgba="0.7915 0.8014 0.8212 1"/>  <!-- ToiletPaperHanger #0, on wall -->
+    <geom name="sphere_01" type="sphere" pos="0.291 1.187 1.2147" size="0.0622" rgba="0.8869 0.7361 0.2461 1"/>  <!-- Vase, on Vanity -->
     <geom name="sphere_02" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_03" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_04" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_05" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_00" type="capsule" pos="0.079 -1.4 0.66" quat="0.7071 0 0.7071 0" size="0.06 0.04" rgba="0.97 0.97 0.97 1"/>  <!-- ToiletPaper #0 (target geom), on ToiletPaperHanger -->
-    <geom name="capsule_01" type="capsule" pos="0.324 1.118 0.915" quat="0.7071 0 0 0.7071" size="0.055 0.01" rgba="0.97 0.97 0.97 1"/>  <!-- ToiletPaper #1 (target geom), on Vanity -->
-    <geom name="capsule_02" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_03" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_04" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_05" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_00" type="ellipsoid" pos="0.4015 1.22 0.85" size="0.22 0.16 0.05" rgba="0.96 0.96 0.96 1"/>  <!-- Vanity, against wall -->
-    <geom name="ellipsoid_01" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_02" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_03" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_04" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_05" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_06" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_07" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_08" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_09" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_10" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_11" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_12" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_13" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_00" type="capsule" pos="-1.185 0.7 2.1094" quat="0.7071 -0.7071 0 0" size="0.015 0.765" rgba="0.6528 0.662 0.6894 1"/>  <!-- ShowerCurtain #0, along Bathtub -->
+    <geom name="capsule_01" type="capsule" pos="0.079 -1.3951 0.6575" quat="0.7071 0 0.7071 0" size="0.0519 0.0213" rgba="0.9814 0.8137 0.6739 1"/>  <!-- ToiletPaper #0 (target geom), on ToiletPaperHanger -->
+    <geom name="capsule_02" type="capsule" pos="0.8788 -1.38 0.3362" quat="0.7071 0 0 0.7071" size="0.013 0.2385" rgba="0.9108 0.8912 0.8423 1"/>  <!-- Plunger #0, beside Toilet -->
+    <geom name="capsule_03" type="capsule" pos="0.891 -1.1271 0.1158" quat="0.7071 0 0 0.7071" size="0.0339 0.0819" rgba="0.7843 0.6078 0.3921 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_04" type="capsule" pos="0.291 1.187 0.9781" quat="0.7071 0 0 0.7071" size="0.0436 0.0845" rgba="0.7802 0.7202 0.9001 1"/>  <!-- Vase, on Vanity -->
+    <geom name="capsule_05" type="capsule" pos="0.699 -1.391 1.3188" quat="0.7071 0 0 0.7071" size="0.0472 0.0166" rgba="0.6815 0.1991 0.2264 1"/>  <!-- Jar, on WallShelf -->
+    <geom name="capsule_06" type="capsule" pos="-0.258 1.303 0.9673" quat="0.7071 0 0 0.7071" size="0.0314 0.0859" rgba="0.1359 0.317 0.1812 1"/>  <!-- Bottle, on Vanity -->
+    <geom name="capsule_07" type="capsule" pos="-1.753 0.731 1.2828" quat="0.7071 0 0 0.7071" size="0.033 0.0948" rgba="0.6649 0.7832 0.7635 1"/>  <!-- Bottle, on WallShelf -->
+    <geom name="capsule_08" type="capsule" pos="-1.5992 -0.172 0.1004" quat="0.7071 0 0 0.7071" size="0.0293 0.0711" rgba="0.6991 0.5193 0.2996 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_09" type="capsule" pos="-0.073 1.388 0.9875" quat="0.7071 0 0 0.7071" size="0.0369 0.1006" rgba="0.7802 0.6003 0.3805 1"/>  <!-- Bottle, on Vanity -->
+    <geom name="capsule_10" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_11" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_12" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_13" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_14" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_15" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_16" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_17" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_18" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_19" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_20" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_21" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_22" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_23" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_24" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_25" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_26" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_27" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_28" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_29" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_00" type="ellipsoid" pos="0.8788 -1.38 0.0529" size="0.0679 0.0704 0.0529" rgba="0.3866 0.3866 0.406 1"/>  <!-- Plunger #0 (target geom), beside Toilet -->
+    <geom name="ellipsoid_01" type="ellipsoid" pos="0.0362 1.22 0.85" size="0.22 0.16 0.05" rgba="0.96 0.96 0.96 1"/>  <!-- Vanity, against wall -->
+    <geom name="ellipsoid_02" type="ellipsoid" pos="-1.7772 -0.006 0.9865" size="0.0391 0.2567 0.2796" rgba="0.1417 0.3307 0.189 1"/>  <!-- Towel #0 (target geom), on TowelHolder -->
+    <geom name="ellipsoid_03" type="ellipsoid" pos="-0.03 1.216 0.9454" size="0.0381 0.0398 0.0318" rgba="0.9604 0.9604 0.9505 1"/>  <!-- TissueBox #0, on Vanity -->
+    <geom name="ellipsoid_04" type="ellipsoid" pos="1.175 -1.401 1.3113" size="0.0633 0.0527 0.0563" rgba="0.9237 0.9143 0.8672 1"/>  <!-- ToiletPaper #1 (target geom), on WallShelf -->
+    <geom name="ellipsoid_05" type="ellipsoid" pos="-1.5842 -1.383 0.0464" size="0.1468 0.0551 0.0464" rgba="0.5118 0.371 0.249 1"/>  <!-- Shoe, on floor -->
+    <geom name="ellipsoid_06" type="ellipsoid" pos="1.6361 1.241 0.0502" size="0.129 0.0535 0.0502" rgba="0.2103 0.2011 0.192 1"/>  <!-- Shoe, on floor -->
+    <geom name="ellipsoid_07" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_08" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_09" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_10" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_11" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_12" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_13" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_14" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_15" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_16" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_17" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_18" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_19" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_20" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_21" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <body name="agent" pos="0 0 0">
       <joint name="agent_x" type="slide" axis="1 0 0"/>
       <joint name="agent_y" type="slide" axis="0 1 0"/>

@@ -60,13 +60,13 @@
     <geom name="wall_32" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_33" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_00" class="solid" type="box" pos="-1.2 1.25 0.275" size="0.8 0.375 0.275" rgba="0.95 0.95 0.97 1"/>  <!-- Bathtub, in a corner -->
-    <geom name="solid_01" class="solid" type="box" pos="1.56 0.0968 0.21" size="0.24 0.2 0.21" rgba="0.96 0.96 0.96 1"/>  <!-- Toilet, against wall -->
-    <geom name="solid_02" class="solid" type="box" pos="1.9 0.0968 0.41" size="0.1 0.23 0.41" rgba="0.9312 0.9312 0.9312 1"/>  <!-- Toilet, against wall -->
-    <geom name="solid_03" class="solid" type="box" pos="0.9279 -1.375 0.425" size="0.4 0.25 0.425" rgba="0.5 0.36 0.26 1"/>  <!-- Vanity, against wall -->
-    <geom name="solid_04" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_05" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_06" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_07" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_01" class="solid" type="box" pos="-1.56 -0.0467 0.21" size="0.24 0.2 0.21" rgba="0.96 0.96 0.96 1"/>  <!-- Toilet, against wall -->
+    <geom name="solid_02" class="solid" type="box" pos="-1.9 -0.0467 0.41" size="0.1 0.23 0.41" rgba="0.9312 0.9312 0.9312 1"/>  <!-- Toilet, against wall -->
+    <geom name="solid_03" class="solid" type="box" pos="-0.0681 -1.375 0.425" size="0.4 0.25 0.425" rgba="0.5 0.36 0.26 1"/>  <!-- Vanity, against wall -->
+    <geom name="solid_04" class="solid" type="box" pos="1.898 -1.058 1.11" size="0.1 0.38 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_05" class="solid" type="box" pos="-1.463 -1.523 1.24" size="0.365 0.1 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_06" class="solid" type="box" pos="1.9311 -0.6155 0.0494" size="0.0413 0.0386 0.0494" rgba="0.6703 0.1709 0.1992 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_07" class="solid" type="box" pos="0.8021 1.4509 0.2768" size="0.2115 0.1741 0.2768" rgba="0.4587 0.3111 0.193 1"/>  <!-- Basket, against wall -->
     <geom name="solid_08" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_09" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_10" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
@@ -81,42 +81,140 @@
     <geom name="solid_19" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_20" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_21" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_22" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_23" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_24" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_25" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="box_00" type="box" pos="-1.2 1.25 0.552" size="0.72 0.295 0.002" rgba="0.8 0.88 0.92 1"/>  <!-- Bathtub, in a corner -->
-    <geom name="box_01" type="box" pos="-1.2 0.935 1.45" size="0.78 0.01 0.9" rgba="0.7 0.85 0.9 0.45"/>  <!-- ShowerDoor #0 (target geom), along Bathtub -->
-    <geom name="box_02" type="box" pos="1.963 0.517 0.76" size="0.035 0.09 0.02" rgba="0.6 0.6 0.62 1"/>  <!-- ToiletPaperHanger #0 (target geom), on wall -->
-    <geom name="box_03" type="box" pos="0.928 -1.613 1.55" size="0.35 0.01 0.4" rgba="0.78 0.86 0.9 1"/>  <!-- Mirror, on wall -->
-    <geom name="box_04" type="box" pos="1.628 -1.598 1.17" size="0.18 0.025 0.015" rgba="0.65 0.65 0.68 1"/>  <!-- HandTowelHolder #0 (target geom), on wall -->
-    <geom name="box_05" type="box" pos="1.628 -1.565 0.935" size="0.15 0.01 0.2" rgba="0.3 0.7 0.55 1"/>  <!-- HandTowel #0 (target geom), on HandTowelHolder -->
-    <geom name="box_06" type="box" pos="-1.983 -0.022 1.025" size="0.015 0.45 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
-    <geom name="box_07" type="box" pos="1.363 1.593 1.3" size="0.3 0.03 0.015" rgba="0.62 0.62 0.65 1"/>  <!-- TowelHolder #0 (target geom), on wall -->
-    <geom name="box_08" type="box" pos="1.363 1.55 0.915" size="0.25 0.015 0.35" rgba="0.85 0.4 0.45 1"/>  <!-- Towel #0 (target geom), on TowelHolder -->
-    <geom name="box_09" type="box" pos="1.968 -1.221 1.3" size="0.03 0.3 0.015" rgba="0.62 0.62 0.65 1"/>  <!-- TowelHolder #1 (target geom), on wall -->
-    <geom name="box_10" type="box" pos="1.925 -1.221 0.915" size="0.015 0.25 0.35" rgba="0.85 0.4 0.45 1"/>  <!-- Towel #1 (target geom), on TowelHolder -->
-    <geom name="box_11" type="box" pos="1.142 -1.322 0.9" size="0.06 0.12 0.05" rgba="0.4 0.65 0.9 1"/>  <!-- TissueBox #0 (target geom), on Vanity -->
-    <geom name="box_12" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_13" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_14" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_15" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_16" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_17" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_00" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="box_01" type="box" pos="-1.2 0.935 1.4184" size="0.7332 0.0098 0.8684" rgba="0.6253 0.6061 0.5772 0.45"/>  <!-- ShowerDoor #0 (target geom), along Bathtub -->
+    <geom name="box_02" type="box" pos="-0.4434 0.935 1.4546" size="0.0234 0.0146 0.9046" rgba="0.1698 0.1698 0.1788 1"/>  <!-- ShowerDoor #0, along Bathtub -->
+    <geom name="box_03" type="box" pos="-1.9566 0.935 1.4546" size="0.0234 0.0146 0.9046" rgba="0.1698 0.1698 0.1788 1"/>  <!-- ShowerDoor #0, along Bathtub -->
+    <geom name="box_04" type="box" pos="-1.2 0.935 2.323" size="0.7332 0.0146 0.0362" rgba="0.1698 0.1698 0.1788 1"/>  <!-- ShowerDoor #0, along Bathtub -->
+    <geom name="box_05" type="box" pos="-1.9579 0.3899 0.76" size="0.0241 0.0674 0.013" rgba="0.5251 0.5347 0.5538 1"/>  <!-- ToiletPaperHanger #0 (target geom), on wall -->
+    <geom name="box_06" type="box" pos="-0.068 -1.613 1.55" size="0.35 0.01 0.4" rgba="0.78 0.86 0.9 1"/>  <!-- Mirror, on wall -->
+    <geom name="box_07" type="box" pos="0.632 -1.5998 1.17" size="0.1769 0.0232 0.0157" rgba="0.0779 0.0779 0.0876 1"/>  <!-- HandTowelHolder #0 (target geom), on wall -->
+    <geom name="box_08" type="box" pos="0.632 -1.5707 0.9512" size="0.162 0.0078 0.183" rgba="0.1894 0.3802 0.7139 1"/>  <!-- HandTowel #0 (target geom), on HandTowelHolder -->
+    <geom name="box_09" type="box" pos="0.632 -1.5551 1.0336" size="0.1556 0.0078 0.1007" rgba="0.1705 0.3422 0.6425 1"/>  <!-- HandTowel #0, on HandTowelHolder -->
+    <geom name="box_10" type="box" pos="-1.983 -0.929 1.025" size="0.015 0.45 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
+    <geom name="box_11" type="box" pos="1.9675 0.88 1.3" size="0.0305 0.2835 0.0145" rgba="0.6306 0.6403 0.6695 1"/>  <!-- TowelHolder #0 (target geom), on wall -->
+    <geom name="box_12" type="box" pos="1.9292 0.88 0.9356" size="0.0099 0.2651 0.33" rgba="0.6662 0.4949 0.2855 1"/>  <!-- Towel #0 (target geom), on TowelHolder -->
+    <geom name="box_13" type="box" pos="1.9093 0.88 1.084" size="0.0099 0.2544 0.1815" rgba="0.5996 0.4454 0.257 1"/>  <!-- Towel #0, on TowelHolder -->
+    <geom name="box_14" type="box" pos="-0.133 -1.25 0.9196" size="0.0642 0.0621 0.0696" rgba="0.2557 0.5534 0.8511 1"/>  <!-- TissueBox #0 (target geom), on Vanity -->
+    <geom name="box_15" type="box" pos="1.8835 0.586 0.2738" size="0.0168 0.0188 0.0292" rgba="0.6483 0.5403 0.2701 1"/>  <!-- Bottle, on floor -->
+    <geom name="box_16" type="box" pos="-0.019 -1.489 0.8632" size="0.0333 0.042 0.0132" rgba="0.9802 0.8022 0.6538 1"/>  <!-- SoapBottle, on Vanity -->
+    <geom name="box_17" type="box" pos="1.892 -0.885 1.1431" size="0.0531 0.0327 0.0181" rgba="0.1564 0.2502 0.4376 1"/>  <!-- Sponge, on WallShelf -->
+    <geom name="box_18" type="box" pos="1.5029 0.347 0.0065" size="0.2231 0.4321 0.0065" rgba="0.6788 0.6605 0.6329 1"/>  <!-- Mat, on floor -->
+    <geom name="box_19" type="box" pos="-0.347 -1.269 0.8647" size="0.0435 0.029 0.0147" rgba="0.8789 0.7191 0.1998 1"/>  <!-- SoapBottle, on Vanity -->
+    <geom name="box_20" type="box" pos="1.9 -1.012 1.1443" size="0.0512 0.0319 0.0193" rgba="0.8749 0.6907 0.7367 1"/>  <!-- Sponge, on WallShelf -->
+    <geom name="box_21" type="box" pos="1.695 -1.3253 0.2677" size="0.0179 0.0169 0.0287" rgba="0.9818 0.9727 0.9271 1"/>  <!-- Bottle, on floor -->
+    <geom name="box_22" type="box" pos="-1.876 -0.015 1.006" size="0.0174 0.019 0.0216" rgba="0.8932 0.9126 0.932 1"/>  <!-- SoapBottle, on Toilet -->
+    <geom name="box_23" type="box" pos="-1.26 -1.521 1.2733" size="0.031 0.0442 0.0183" rgba="0.2373 0.522 0.8067 1"/>  <!-- Sponge, on WallShelf -->
+    <geom name="box_24" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_25" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_26" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_27" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_28" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_29" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_30" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_31" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_32" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_33" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_34" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_35" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_36" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_37" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_38" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_39" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_40" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_41" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_42" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_43" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_44" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_45" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_46" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_47" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_48" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_49" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_50" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_51" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_52" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_53" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_54" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_55" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_56" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_57" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_58" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_59" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_60" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_61" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_62" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_63" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_00" type="sphere" pos="-1.9579 0.3056 0.76" size="0.0169" rgba="0.4699 0.479 0.5064 1"/>  <!-- ToiletPaperHanger #0, on wall -->
     <geom name="sphere_01" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_02" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_03" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_04" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_05" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_00" type="capsule" pos="1.9 0.517 0.66" quat="0.7071 -0.7071 0 0" size="0.06 0.04" rgba="0.97 0.97 0.97 1"/>  <!-- ToiletPaper #0 (target geom), on ToiletPaperHanger -->
-    <geom name="capsule_01" type="capsule" pos="1.88 -0.2832 0.3" quat="0.7071 0 0 0.7071" size="0.012 0.238" rgba="0.55 0.38 0.22 1"/>  <!-- Plunger #0 (target geom), beside Toilet -->
-    <geom name="capsule_02" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_03" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_04" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_05" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_00" type="ellipsoid" pos="1.88 -0.2832 0.05" size="0.07 0.07 0.05" rgba="0.85 0.2 0.2 1"/>  <!-- Plunger #0, beside Toilet -->
-    <geom name="ellipsoid_01" type="ellipsoid" pos="0.9279 -1.345 0.85" size="0.22 0.16 0.05" rgba="0.96 0.96 0.96 1"/>  <!-- Vanity, against wall -->
-    <geom name="ellipsoid_02" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_03" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_04" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_06" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_07" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_08" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_09" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_10" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_11" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_12" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_13" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_00" type="capsule" pos="-1.88 -0.4267 0.3414" quat="0.7071 0 0 0.7071" size="0.013 0.1963" rgba="0.739 0.6271 0.3474 1"/>  <!-- Plunger #0, beside Toilet -->
+    <geom name="capsule_01" type="capsule" pos="1.903 -1.323 1.2547" quat="0.7071 0 0 0.7071" size="0.0542 0.0755" rgba="0.0952 0.0952 0.1051 1"/>  <!-- Vase, on WallShelf -->
+    <geom name="capsule_02" type="capsule" pos="0.138 -1.523 0.9107" quat="0.7071 0 0 0.7071" size="0.034 0.0267" rgba="0.9812 0.8118 0.6706 1"/>  <!-- Candle, on Vanity -->
+    <geom name="capsule_03" type="capsule" pos="1.8835 0.586 0.1273" quat="0.7071 0 0 0.7071" size="0.0336 0.0937" rgba="0.5294 0.3936 0.2759 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_04" type="capsule" pos="1.695 -1.3253 0.1245" quat="0.7071 0 0 0.7071" size="0.0337 0.0908" rgba="0.5827 0.4417 0.2631 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_05" type="capsule" pos="-1.876 -0.015 0.9072" quat="0.7071 0 0 0.7071" size="0.0348 0.0524" rgba="0.8917 0.7474 0.2782 1"/>  <!-- SoapBottle, on Toilet -->
+    <geom name="capsule_06" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_07" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_08" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_09" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_10" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_11" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_12" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_13" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_14" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_15" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_16" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_17" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_18" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_19" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_20" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_21" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_22" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_23" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_24" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_25" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_26" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_27" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_28" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_29" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_00" type="ellipsoid" pos="-1.8955 0.373 0.6625" size="0.0542 0.0654 0.0517" rgba="0.8155 0.7325 0.6034 1"/>  <!-- ToiletPaper #0 (target geom), on ToiletPaperHanger -->
+    <geom name="ellipsoid_01" type="ellipsoid" pos="-1.88 -0.4267 0.0441" size="0.073 0.0805 0.0441" rgba="0.5034 0.0775 0.1162 1"/>  <!-- Plunger #0 (target geom), beside Toilet -->
+    <geom name="ellipsoid_02" type="ellipsoid" pos="-1.88 -0.4267 0.109" size="0.0584 0.0644 0.0385" rgba="0.4531 0.0698 0.1046 1"/>  <!-- Plunger #0, beside Toilet -->
+    <geom name="ellipsoid_03" type="ellipsoid" pos="-0.0681 -1.345 0.85" size="0.22 0.16 0.05" rgba="0.96 0.96 0.96 1"/>  <!-- Vanity, against wall -->
+    <geom name="ellipsoid_04" type="ellipsoid" pos="1.9311 -0.6155 0.173" size="0.0688 0.0644 0.0742" rgba="0.158 0.3561 0.2075 1"/>  <!-- Plant, against wall -->
     <geom name="ellipsoid_05" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_06" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_07" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_08" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_09" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_10" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_11" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_12" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_13" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_14" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_15" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_16" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_17" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_18" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_19" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_20" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_21" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <body name="agent" pos="0 0 0">
       <joint name="agent_x" type="slide" axis="1 0 0"/>
       <joint name="agent_y" type="slide" axis="0 1 0"/>

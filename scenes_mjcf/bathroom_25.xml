@@ -60,12 +60,12 @@
     <geom name="wall_32" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_33" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_00" class="solid" type="box" pos="-1.5 0.575 0.275" size="0.375 0.8 0.275" rgba="0.95 0.95 0.97 1"/>  <!-- Bathtub, in a corner -->
-    <geom name="solid_01" class="solid" type="box" pos="1.435 -0.4628 0.21" size="0.24 0.2 0.21" rgba="0.96 0.96 0.96 1"/>  <!-- Toilet, against wall -->
-    <geom name="solid_02" class="solid" type="box" pos="1.775 -0.4628 0.41" size="0.1 0.23 0.41" rgba="0.9312 0.9312 0.9312 1"/>  <!-- Toilet, against wall -->
-    <geom name="solid_03" class="solid" type="box" pos="-0.3311 -1.125 0.425" size="0.4 0.25 0.425" rgba="0.5 0.36 0.26 1"/>  <!-- Vanity, against wall -->
-    <geom name="solid_04" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_05" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_06" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_01" class="solid" type="box" pos="0.4635 0.935 0.21" size="0.2 0.24 0.21" rgba="0.96 0.96 0.96 1"/>  <!-- Toilet, against wall -->
+    <geom name="solid_02" class="solid" type="box" pos="0.4635 1.275 0.41" size="0.23 0.1 0.41" rgba="0.9312 0.9312 0.9312 1"/>  <!-- Toilet, against wall -->
+    <geom name="solid_03" class="solid" type="box" pos="0.1848 -1.125 0.425" size="0.4 0.25 0.425" rgba="0.5 0.36 0.26 1"/>  <!-- Vanity, against wall -->
+    <geom name="solid_04" class="solid" type="box" pos="-1.0867 -1.215 0.225" size="0.16 0.16 0.225" rgba="0.3 0.32 0.3 1"/>  <!-- GarbageCan, against wall -->
+    <geom name="solid_05" class="solid" type="box" pos="1.078 1.273 1.29" size="0.455 0.1 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_06" class="solid" type="box" pos="-0.766 -1.273 1.01" size="0.405 0.1 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
     <geom name="solid_07" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_08" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_09" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
@@ -81,42 +81,140 @@
     <geom name="solid_19" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_20" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_21" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_22" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_23" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_24" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_25" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="box_00" type="box" pos="-1.5 0.575 0.552" size="0.295 0.72 0.002" rgba="0.8 0.88 0.92 1"/>  <!-- Bathtub, in a corner -->
-    <geom name="box_01" type="box" pos="-1.185 0.575 1.35" size="0.01 0.78 0.8" rgba="0.55 0.75 0.9 1"/>  <!-- ShowerCurtain #0 (target geom), along Bathtub -->
-    <geom name="box_02" type="box" pos="1.838 -0.043 0.76" size="0.035 0.09 0.02" rgba="0.6 0.6 0.62 1"/>  <!-- ToiletPaperHanger #0 (target geom), on wall -->
-    <geom name="box_03" type="box" pos="-0.331 -1.363 1.55" size="0.35 0.01 0.4" rgba="0.78 0.86 0.9 1"/>  <!-- Mirror, on wall -->
-    <geom name="box_04" type="box" pos="-1.031 -1.348 1.17" size="0.18 0.025 0.015" rgba="0.65 0.65 0.68 1"/>  <!-- HandTowelHolder #0 (target geom), on wall -->
-    <geom name="box_05" type="box" pos="-1.031 -1.315 0.935" size="0.15 0.01 0.2" rgba="0.3 0.7 0.55 1"/>  <!-- HandTowel #0 (target geom), on HandTowelHolder -->
-    <geom name="box_06" type="box" pos="-0.276 1.358 1.025" size="0.45 0.015 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
-    <geom name="box_07" type="box" pos="1.124 -1.343 1.3" size="0.3 0.03 0.015" rgba="0.62 0.62 0.65 1"/>  <!-- TowelHolder #0 (target geom), on wall -->
-    <geom name="box_08" type="box" pos="1.124 -1.3 0.915" size="0.25 0.015 0.35" rgba="0.85 0.4 0.45 1"/>  <!-- Towel #0 (target geom), on TowelHolder -->
-    <geom name="box_09" type="box" pos="1.843 0.973 1.3" size="0.03 0.3 0.015" rgba="0.62 0.62 0.65 1"/>  <!-- TowelHolder #1 (target geom), on wall -->
-    <geom name="box_10" type="box" pos="1.8 0.973 0.915" size="0.015 0.25 0.35" rgba="0.85 0.4 0.45 1"/>  <!-- Towel #1 (target geom), on TowelHolder -->
-    <geom name="box_11" type="box" pos="-1.858 -0.572 1.45" size="0.015 0.5 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #0 (target geom), on wall -->
-    <geom name="box_12" type="box" pos="-0.327 -1.216 0.9" size="0.12 0.06 0.05" rgba="0.4 0.65 0.9 1"/>  <!-- TissueBox #0 (target geom), on Vanity -->
-    <geom name="box_13" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_14" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_15" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_16" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_17" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_00" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_01" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_02" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_03" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="box_01" type="box" pos="-1.2005 1.095 1.3408" size="0.0155 0.26 0.7908" rgba="0.931 0.76 0.6175 1"/>  <!-- ShowerCurtain #0 (target geom), along Bathtub -->
+    <geom name="box_02" type="box" pos="-1.1695 0.575 1.3408" size="0.0155 0.26 0.7908" rgba="0.8379 0.684 0.5558 1"/>  <!-- ShowerCurtain #0, along Bathtub -->
+    <geom name="box_03" type="box" pos="-1.2005 0.055 1.3408" size="0.0155 0.26 0.7908" rgba="0.931 0.76 0.6175 1"/>  <!-- ShowerCurtain #0, along Bathtub -->
+    <geom name="box_04" type="box" pos="0.9471 1.358 0.76" size="0.022 0.015 0.0263" rgba="0.3628 0.3628 0.3809 1"/>  <!-- ToiletPaperHanger #0, on wall -->
+    <geom name="box_05" type="box" pos="0.883 1.229 0.5815" size="0.058 0.003 0.0785" rgba="0.7954 0.7167 0.5945 1"/>  <!-- ToiletPaper #0, on ToiletPaperHanger -->
+    <geom name="box_06" type="box" pos="0.185 -1.363 1.55" size="0.35 0.01 0.4" rgba="0.78 0.86 0.9 1"/>  <!-- Mirror, on wall -->
+    <geom name="box_07" type="box" pos="0.885 -1.3191 0.9412" size="0.1353 0.0097 0.19" rgba="0.7682 0.7049 0.5874 1"/>  <!-- HandTowel #0 (target geom), on HandTowelHolder -->
+    <geom name="box_08" type="box" pos="1.858 0.491 1.025" size="0.015 0.45 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
+    <geom name="box_09" type="box" pos="-1.8208 0.698 1.3" size="0.0131 0.3014 0.0201" rgba="0.743 0.743 0.743 1"/>  <!-- TowelHolder #1 (target geom), on wall -->
+    <geom name="box_10" type="box" pos="-1.8403 0.9753 1.3" size="0.0326 0.0241 0.016" rgba="0.89 0.91 0.93 1"/>  <!-- TowelHolder #1, on wall -->
+    <geom name="box_11" type="box" pos="-1.8403 0.4207 1.3" size="0.0326 0.0241 0.016" rgba="0.89 0.91 0.93 1"/>  <!-- TowelHolder #1, on wall -->
+    <geom name="box_12" type="box" pos="-1.7936 0.698 0.9272" size="0.016 0.265 0.3327" rgba="0.5775 0.5869 0.6057 1"/>  <!-- Towel #1 (target geom), on TowelHolder -->
+    <geom name="box_13" type="box" pos="1.8573 -0.622 1.45" size="0.0157 0.4606 0.5959" rgba="0.3626 0.3626 0.3807 1"/>  <!-- Window #0 (target geom), on wall -->
+    <geom name="box_14" type="box" pos="1.8533 -0.622 1.45" size="0.0157 0.03 0.5959" rgba="0.8838 0.9036 0.9235 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_15" type="box" pos="1.8533 -0.622 1.45" size="0.0157 0.4606 0.03" rgba="0.8838 0.9036 0.9235 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_16" type="box" pos="1.163 1.271 1.3233" size="0.0553 0.0357 0.0183" rgba="0.8009 0.7466 0.9095 1"/>  <!-- Sponge, on WallShelf -->
+    <geom name="box_17" type="box" pos="0.361 1.279 0.8359" size="0.043 0.0272 0.016" rgba="0.1876 0.5159 0.2345 1"/>  <!-- SoapBottle, on Toilet -->
+    <geom name="box_18" type="box" pos="0.053 -1.115 1.1035" size="0.1776 0.162 0.2535" rgba="0.7275 0.9092 0.8183 1"/>  <!-- StorageBox, on Vanity -->
+    <geom name="box_19" type="box" pos="0.582 1.277 0.97" size="0.025 0.0254 0.0185" rgba="0.4428 0.4524 0.4812 1"/>  <!-- Jar, on Toilet -->
+    <geom name="box_20" type="box" pos="-0.635 -1.301 1.0389" size="0.0406 0.0312 0.014" rgba="0.5809 0.7405 0.4512 1"/>  <!-- SoapBottle, on WallShelf -->
+    <geom name="box_21" type="box" pos="0.847 1.248 1.3218" size="0.0552 0.0321 0.0169" rgba="0.9474 0.8477 0.2992 1"/>  <!-- Sponge, on WallShelf -->
+    <geom name="box_22" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_23" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_24" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_25" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_26" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_27" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_28" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_29" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_30" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_31" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_32" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_33" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_34" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_35" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_36" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_37" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_38" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_39" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_40" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_41" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_42" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_43" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_44" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_45" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_46" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_47" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_48" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_49" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_50" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_51" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_52" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_53" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_54" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_55" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_56" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_57" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_58" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_59" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_60" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_61" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_62" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_63" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_00" type="sphere" pos="0.7162 -1.3499 1.17" size="0.0187" rgba="0.7634 0.773 0.792 1"/>  <!-- HandTowelHolder #0, on wall -->
+    <geom name="sphere_01" type="sphere" pos="1.0538 -1.3499 1.17" size="0.0187" rgba="0.7634 0.773 0.792 1"/>  <!-- HandTowelHolder #0, on wall -->
+    <geom name="sphere_02" type="sphere" pos="-0.8288 1.3435 1.3" size="0.0173" rgba="0.4033 0.4129 0.4417 1"/>  <!-- TowelHolder #0, on wall -->
+    <geom name="sphere_03" type="sphere" pos="-1.3971 1.3435 1.3" size="0.0173" rgba="0.4033 0.4129 0.4417 1"/>  <!-- TowelHolder #0, on wall -->
     <geom name="sphere_04" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_05" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_00" type="capsule" pos="1.775 -0.043 0.66" quat="0.7071 -0.7071 0 0" size="0.06 0.04" rgba="0.97 0.97 0.97 1"/>  <!-- ToiletPaper #0 (target geom), on ToiletPaperHanger -->
-    <geom name="capsule_01" type="capsule" pos="1.755 -0.8428 0.3" quat="0.7071 0 0 0.7071" size="0.012 0.238" rgba="0.55 0.38 0.22 1"/>  <!-- Plunger #0 (target geom), beside Toilet -->
-    <geom name="capsule_02" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_03" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_04" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_05" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_00" type="ellipsoid" pos="1.755 -0.8428 0.05" size="0.07 0.07 0.05" rgba="0.85 0.2 0.2 1"/>  <!-- Plunger #0, beside Toilet -->
-    <geom name="ellipsoid_01" type="ellipsoid" pos="-0.3311 -1.095 0.85" size="0.22 0.16 0.05" rgba="0.96 0.96 0.96 1"/>  <!-- Vanity, against wall -->
-    <geom name="ellipsoid_02" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_03" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_04" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_05" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_06" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_07" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_08" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_09" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_10" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_11" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_12" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_13" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_00" type="capsule" pos="-1.185 0.575 2.1825" quat="0.7071 -0.7071 0 0" size="0.015 0.765" rgba="0.5955 0.6051 0.6339 1"/>  <!-- ShowerCurtain #0, along Bathtub -->
+    <geom name="capsule_01" type="capsule" pos="0.8738 1.3206 0.76" quat="0.7071 0 0.7071 0" size="0.0158 0.0666" rgba="0.6712 0.4195 0.2797 1"/>  <!-- ToiletPaperHanger #0 (target geom), on wall -->
+    <geom name="capsule_02" type="capsule" pos="0.883 1.278 0.66" quat="0.7071 0 0.7071 0" size="0.052 0.0171" rgba="0.82 0.7389 0.6129 1"/>  <!-- ToiletPaper #0 (target geom), on ToiletPaperHanger -->
+    <geom name="capsule_03" type="capsule" pos="0.0835 1.255 0.33" quat="0.7071 0 0 0.7071" size="0.013 0.1892" rgba="0.9624 0.9624 0.953 1"/>  <!-- Plunger #0, beside Toilet -->
+    <geom name="capsule_04" type="capsule" pos="0.885 -1.3499 1.17" quat="0.7071 0 0.7071 0" size="0.0131 0.1557" rgba="0.0739 0.0739 0.0831 1"/>  <!-- HandTowelHolder #0 (target geom), on wall -->
+    <geom name="capsule_05" type="capsule" pos="-1.113 1.3435 1.3" quat="0.7071 0 0.7071 0" size="0.0121 0.2592" rgba="0.5697 0.5789 0.6064 1"/>  <!-- TowelHolder #0 (target geom), on wall -->
+    <geom name="capsule_06" type="capsule" pos="1.301 1.314 1.4264" quat="0.7071 0 0 0.7071" size="0.0154 0.1059" rgba="0.8163 0.7337 0.6051 1"/>  <!-- Candle, on WallShelf -->
+    <geom name="capsule_07" type="capsule" pos="0.582 1.277 0.8908" quat="0.7071 0 0 0.7071" size="0.05 0.0208" rgba="0.5762 0.7351 0.447 1"/>  <!-- Jar, on Toilet -->
+    <geom name="capsule_08" type="capsule" pos="-0.452 -1.287 1.0862" quat="0.7071 0 0 0.7071" size="0.0314 0.0298" rgba="0.8925 0.912 0.9316 1"/>  <!-- Candle, on WallShelf -->
+    <geom name="capsule_09" type="capsule" pos="-1.7622 -0.295 0.154" quat="0.7071 0 0 0.7071" size="0.0348 0.1192" rgba="0.6081 0.4609 0.2746 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_10" type="capsule" pos="-1.011 -1.29 1.1316" quat="0.7071 0 0 0.7071" size="0.0131 0.0935" rgba="0.9187 0.8736 0.7833 1"/>  <!-- Candle, on WallShelf -->
+    <geom name="capsule_11" type="capsule" pos="1.021 1.23 1.4063" quat="0.7071 0 0 0.7071" size="0.0132 0.0881" rgba="0.8721 0.7803 0.2754 1"/>  <!-- Candle, on WallShelf -->
+    <geom name="capsule_12" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_13" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_14" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_15" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_16" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_17" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_18" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_19" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_20" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_21" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_22" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_23" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_24" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_25" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_26" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_27" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_28" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_29" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_00" type="ellipsoid" pos="0.0835 1.255 0.0426" size="0.076 0.0742 0.0426" rgba="0.4793 0.0737 0.1106 1"/>  <!-- Plunger #0 (target geom), beside Toilet -->
+    <geom name="ellipsoid_01" type="ellipsoid" pos="0.0835 1.255 0.1054" size="0.0608 0.0594 0.0373" rgba="0.4314 0.0663 0.0995 1"/>  <!-- Plunger #0, beside Toilet -->
+    <geom name="ellipsoid_02" type="ellipsoid" pos="0.1848 -1.095 0.85" size="0.22 0.16 0.05" rgba="0.96 0.96 0.96 1"/>  <!-- Vanity, against wall -->
+    <geom name="ellipsoid_03" type="ellipsoid" pos="-1.113 1.2795 0.9601" size="0.2495 0.0365 0.3025" rgba="0.759 0.6736 0.5408 1"/>  <!-- Towel #0 (target geom), on TowelHolder -->
+    <geom name="ellipsoid_04" type="ellipsoid" pos="1.4416 -0.459 0.0543" size="0.1424 0.0515 0.0543" rgba="0.9629 0.9629 0.9536 1"/>  <!-- Shoe, on floor -->
+    <geom name="ellipsoid_05" type="ellipsoid" pos="1.6799 -0.246 0.0512" size="0.1401 0.0507 0.0512" rgba="0.564 0.1643 0.2006 1"/>  <!-- Shoe, on floor -->
+    <geom name="ellipsoid_06" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_07" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_08" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_09" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_10" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_11" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_12" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_13" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_14" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_15" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_16" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_17" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_18" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_19" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_20" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_21" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <body name="agent" pos="0 0 0">
       <joint name="agent_x" type="slide" axis="1 0 0"/>
       <joint name="agent_y" type="slide" axis="0 1 0"/>

@@ -59,17 +59,17 @@
     <geom name="wall_31" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_32" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_33" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_00" class="solid" type="box" pos="1.475 -0.8433 0.25" size="1.025 0.8 0.25" rgba="0.96 0.96 0.96 1"/>  <!-- Bed #0, against wall -->
-    <geom name="solid_01" class="solid" type="box" pos="2.46 -0.8433 0.775" size="0.04 0.8 0.275" rgba="0.21 0.24 0.39 1"/>  <!-- Bed #0, against wall -->
-    <geom name="solid_02" class="solid" type="box" pos="2.3 0.2117 0.275" size="0.2 0.225 0.275" rgba="0.58 0.4 0.25 1"/>  <!-- Nightstand, beside Bed -->
-    <geom name="solid_03" class="solid" type="box" pos="2.34 2.59 0.02" size="0.16 0.16 0.02" rgba="0.1 0.1 0.11 1"/>  <!-- FloorLamp #0, against wall -->
-    <geom name="solid_04" class="solid" type="box" pos="-2.33 -2.58 0.2" size="0.17 0.17 0.2" rgba="0.55 0.35 0.25 1"/>  <!-- Plant, against wall -->
-    <geom name="solid_05" class="solid" type="box" pos="-1.234 0.09 0.23" size="0.23 0.23 0.23" rgba="0.55 0.35 0.2 1"/>  <!-- Chair #0 (target geom), free-standing -->
-    <geom name="solid_06" class="solid" type="box" pos="-1.234 0.29 0.69" size="0.23 0.03 0.23" rgba="0.4675 0.2975 0.17 1"/>  <!-- Chair #0, free-standing -->
-    <geom name="solid_07" class="solid" type="box" pos="-0.0614 2.6 0.15" size="0.2 0.15 0.15" rgba="0.7 0.52 0.3 1"/>  <!-- Box #1 (target geom), against wall -->
-    <geom name="solid_08" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_09" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_10" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_00" class="solid" type="box" pos="0.0226 -1.6928 0.225" size="0.8 1.0572 0.225" rgba="0.6585 0.639 0.6097 1"/>  <!-- Bed #0, against wall -->
+    <geom name="solid_01" class="solid" type="box" pos="-1.0324 -2.55 0.275" size="0.225 0.2 0.275" rgba="0.58 0.4 0.25 1"/>  <!-- Nightstand, beside Bed -->
+    <geom name="solid_02" class="solid" type="box" pos="1.0776 -2.55 0.275" size="0.225 0.2 0.275" rgba="0.58 0.4 0.25 1"/>  <!-- Nightstand, beside Bed -->
+    <geom name="solid_03" class="solid" type="box" pos="1.0449 2.5 0.425" size="0.6 0.25 0.425" rgba="0.62 0.42 0.26 1"/>  <!-- Dresser, against wall -->
+    <geom name="solid_04" class="solid" type="box" pos="-2.2 -0.421 0.375" size="0.3 0.6 0.375" rgba="0.7 0.55 0.38 1"/>  <!-- Desk, against wall -->
+    <geom name="solid_05" class="solid" type="box" pos="-1.2845 2.59 0.225" size="0.16 0.16 0.225" rgba="0.3 0.32 0.3 1"/>  <!-- GarbageCan, against wall -->
+    <geom name="solid_06" class="solid" type="box" pos="-0.789 1.375 0.23" size="0.2376 0.2361 0.23" rgba="0.5442 0.6943 0.4222 1"/>  <!-- Chair #0 (target geom), free-standing -->
+    <geom name="solid_07" class="solid" type="box" pos="-2.398 -0.525 1.39" size="0.1 0.485 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_08" class="solid" type="box" pos="2.3425 -1.2918 0.1385" size="0.1575 0.2191 0.1385" rgba="0.8373 0.7913 0.6993 1"/>  <!-- Box #1 (target geom), against wall -->
+    <geom name="solid_09" class="solid" type="box" pos="-2.3403 -1.8108 0.1597" size="0.0958 0.1168 0.1597" rgba="0.661 0.1476 0.1767 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_10" class="solid" type="box" pos="-2.4099 1.8365 0.0562" size="0.0864 0.1209 0.0562" rgba="0.5318 0.6785 0.4126 1"/>  <!-- StorageBox, against wall -->
     <geom name="solid_11" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_12" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_13" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
@@ -81,42 +81,140 @@
     <geom name="solid_19" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_20" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_21" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_00" type="box" pos="1.225 -0.8433 0.515" size="0.785 0.81 0.015" rgba="0.35 0.4 0.65 1"/>  <!-- Bed #0 (target geom), against wall -->
-    <geom name="box_01" type="box" pos="-2.483 1.691 1.025" size="0.015 0.45 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
-    <geom name="box_02" type="box" pos="-0.904 -2.738 1.55" size="0.3 0.01 0.4" rgba="0.85 0.5 0.15 1"/>  <!-- Poster #0 (target geom), on wall -->
-    <geom name="box_03" type="box" pos="1.094 -2.733 1.45" size="0.5 0.015 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #0 (target geom), on wall -->
-    <geom name="box_04" type="box" pos="1.427 -0.514 0.54" size="0.17 0.12 0.01" rgba="0.25 0.25 0.28 1"/>  <!-- Laptop #0, on Bed -->
-    <geom name="box_05" type="box" pos="1.427 -0.628 0.66" size="0.17 0.006 0.11" rgba="0.1 0.1 0.11 1"/>  <!-- Laptop #0 (target geom), on Bed -->
-    <geom name="box_06" type="box" pos="0.678 -0.73 0.58" size="0.06 0.12 0.05" rgba="0.4 0.65 0.9 1"/>  <!-- TissueBox #0 (target geom), on Bed -->
-    <geom name="box_07" type="box" pos="1.036 -1.305 0.68" size="0.2 0.15 0.15" rgba="0.7 0.52 0.3 1"/>  <!-- Box #0 (target geom), on Bed -->
-    <geom name="box_08" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_09" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_10" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_11" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_12" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_13" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_14" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_15" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_16" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_17" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_00" type="sphere" pos="-2.33 -2.58 0.62" size="0.27" rgba="0.2 0.5 0.22 1"/>  <!-- Plant, against wall -->
-    <geom name="sphere_01" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_02" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="solid_22" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_23" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_24" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_25" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_00" type="box" pos="0.0226 -1.4928 0.48" size="0.8 0.8572 0.03" rgba="0.703 0.703 0.703 1"/>  <!-- Bed #0 (target geom), against wall -->
+    <geom name="box_01" type="box" pos="0.0226 -2.71 0.7105" size="0.8 0.04 0.2604" rgba="0.5268 0.5112 0.4878 1"/>  <!-- Bed #0, against wall -->
+    <geom name="box_02" type="box" pos="-1.088 -2.521 0.565" size="0.0788 0.0702 0.015" rgba="0.0846 0.0846 0.0945 1"/>  <!-- DeskLamp #0, on Nightstand -->
+    <geom name="box_03" type="box" pos="-2.074 -0.308 0.76" size="0.1098 0.1631 0.01" rgba="0.9275 0.9076 0.8577 1"/>  <!-- Laptop #0 (target geom), on Desk -->
+    <geom name="box_04" type="box" pos="-2.1777 -0.308 0.8745" size="0.006 0.1631 0.1045" rgba="0.7884 0.7715 0.729 1"/>  <!-- Laptop #0, on Desk -->
+    <geom name="box_05" type="box" pos="2.483 0.638 1.025" size="0.015 0.45 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
+    <geom name="box_06" type="box" pos="-0.789 1.1689 0.7327" size="0.2376 0.03 0.2727" rgba="0.4626 0.5902 0.3589 1"/>  <!-- Chair #0, free-standing -->
+    <geom name="box_07" type="box" pos="-2.4867 -1.772 1.55" size="0.0113 0.3882 0.2648" rgba="0.969 0.9097 0.5735 1"/>  <!-- Poster #0 (target geom), on wall -->
+    <geom name="box_08" type="box" pos="-0.937 -2.7334 1.47" size="0.4928 0.0146 0.4884" rgba="0.6805 0.7933 0.7745 1"/>  <!-- Window #0 (target geom), on wall -->
+    <geom name="box_09" type="box" pos="-0.937 -2.7134 0.9616" size="0.4928 0.0347 0.02" rgba="0.5849 0.4151 0.2547 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_10" type="box" pos="-0.326 2.7319 1.47" size="0.485 0.0162 0.5437" rgba="0.779 0.857 0.8959 1"/>  <!-- Window #1 (target geom), on wall -->
+    <geom name="box_11" type="box" pos="-0.326 2.7119 0.9063" size="0.485 0.0362 0.02" rgba="0.1434 0.1434 0.1527 1"/>  <!-- Window #1, on wall -->
+    <geom name="box_12" type="box" pos="0.695 2.586 0.8604" size="0.0988 0.0255 0.0104" rgba="0.9819 0.9729 0.9277 1"/>  <!-- RemoteControl #0 (target geom), on Dresser -->
+    <geom name="box_13" type="box" pos="0.6654 2.586 0.8734" size="0.0494 0.0153 0.0026" rgba="0.5553 0.1476 0.1847 1"/>  <!-- RemoteControl #0, on Dresser -->
+    <geom name="box_14" type="box" pos="0.531 -2.031 0.5613" size="0.0598 0.1084 0.0513" rgba="0.9549 0.8646 0.3681 1"/>  <!-- TissueBox #0 (target geom), on Bed -->
+    <geom name="box_15" type="box" pos="0.001 -2.006 0.6462" size="0.2352 0.1841 0.1362" rgba="0.9021 0.8525 0.7534 1"/>  <!-- Box #0 (target geom), on Bed -->
+    <geom name="box_16" type="box" pos="0.001 -1.8269 0.8165" size="0.2352 0.005 0.0341" rgba="0.8119 0.7673 0.6781 1"/>  <!-- Box #0, on Bed -->
+    <geom name="box_17" type="box" pos="0.001 -2.1851 0.8165" size="0.2352 0.005 0.0341" rgba="0.8119 0.7673 0.6781 1"/>  <!-- Box #0, on Bed -->
+    <geom name="box_18" type="box" pos="2.495 -1.2918 0.3117" size="0.005 0.2191 0.0346" rgba="0.7536 0.7122 0.6294 1"/>  <!-- Box #1, against wall -->
+    <geom name="box_19" type="box" pos="2.19 -1.2918 0.3117" size="0.005 0.2191 0.0346" rgba="0.7536 0.7122 0.6294 1"/>  <!-- Box #1, against wall -->
+    <geom name="box_20" type="box" pos="-2.302 -0.615 0.8804" size="0.0762 0.0211 0.1304" rgba="0.7696 0.0962 0.0962 1"/>  <!-- Book, on Desk -->
+    <geom name="box_21" type="box" pos="1.014 2.469 0.8653" size="0.1333 0.0809 0.0153" rgba="0.9809 0.9713 0.9235 1"/>  <!-- Book, on Dresser -->
+    <geom name="box_22" type="box" pos="1.309 2.42 0.9002" size="0.0452 0.0476 0.0502" rgba="0.1089 0.1089 0.1185 1"/>  <!-- Plant, on Dresser -->
+    <geom name="box_23" type="box" pos="-2.4099 1.8365 0.1224" size="0.0901 0.126 0.0099" rgba="0.7191 0.7191 0.7191 1"/>  <!-- StorageBox, against wall -->
+    <geom name="box_24" type="box" pos="-2.3059 -2.618 0.0916" size="0.1501 0.0583 0.0916" rgba="0.5948 0.6038 0.6218 1"/>  <!-- Shoe, on floor -->
+    <geom name="box_25" type="box" pos="0.175 -1.174 0.7549" size="0.2167 0.1962 0.2449" rgba="0.5235 0.386 0.2669 1"/>  <!-- Basket, on Bed -->
+    <geom name="box_26" type="box" pos="-0.397 -1.359 0.7274" size="0.1856 0.1948 0.2174" rgba="0.7184 0.7184 0.7184 1"/>  <!-- Basket, on Bed -->
+    <geom name="box_27" type="box" pos="0.452 -1.631 0.5138" size="0.1106 0.1372 0.0038" rgba="0.15 0.3499 0.6999 1"/>  <!-- Magazine, on Bed -->
+    <geom name="box_28" type="box" pos="-0.131 -1.383 0.6169" size="0.0201 0.0782 0.1069" rgba="0.6413 0.1184 0.148 1"/>  <!-- Book, on Bed -->
+    <geom name="box_29" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_30" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_31" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_32" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_33" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_34" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_35" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_36" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_37" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_38" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_39" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_40" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_41" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_42" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_43" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_44" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_45" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_46" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_47" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_48" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_49" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_50" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_51" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_52" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_53" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_54" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_55" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_56" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_57" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_58" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_59" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_60" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_61" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_62" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_63" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_00" type="sphere" pos="0.979 -2.4837 0.6745" size="0.0138" rgba="0.2717 0.2622 0.2528 1"/>  <!-- AlarmClock #0, on Nightstand -->
+    <geom name="sphere_01" type="sphere" pos="0.979 -2.5643 0.6745" size="0.0138" rgba="0.2717 0.2622 0.2528 1"/>  <!-- AlarmClock #0, on Nightstand -->
+    <geom name="sphere_02" type="sphere" pos="-2.289 -0.778 1.07" size="0.0658" rgba="0.6815 0.1992 0.2265 1"/>  <!-- Vase, on Desk -->
     <geom name="sphere_03" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_04" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_05" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_00" type="capsule" pos="2.34 2.59 0.76" quat="0.7071 0 0 0.7071" size="0.015 0.705" rgba="0.1 0.1 0.11 1"/>  <!-- FloorLamp #0, against wall -->
-    <geom name="capsule_01" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_02" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_03" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_04" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_05" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_00" type="ellipsoid" pos="2.22 -0.8433 0.57" size="0.16 0.65 0.07" rgba="0.96 0.96 0.96 1"/>  <!-- Bed #0, against wall -->
-    <geom name="ellipsoid_01" type="ellipsoid" pos="2.34 2.59 1.55" size="0.16 0.16 0.15" rgba="0.98 0.92 0.7 1"/>  <!-- FloorLamp #0 (target geom), against wall -->
-    <geom name="ellipsoid_02" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_03" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_04" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_05" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_06" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_07" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_08" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_09" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_10" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_11" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_12" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_13" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_00" type="capsule" pos="-1.088 -2.521 0.7331" quat="0.7071 0 0 0.7071" size="0.0101 0.143" rgba="0.0846 0.0846 0.0945 1"/>  <!-- DeskLamp #0, on Nightstand -->
+    <geom name="capsule_01" type="capsule" pos="1.002 2.666 0.9466" quat="0.7071 0 0 0.7071" size="0.0129 0.0836" rgba="0.8346 0.7887 0.697 1"/>  <!-- Candle, on Dresser -->
+    <geom name="capsule_02" type="capsule" pos="-2.289 -0.778 0.8657" quat="0.7071 0 0 0.7071" size="0.046 0.0697" rgba="0.4385 0.6821 0.2436 1"/>  <!-- Vase, on Desk -->
+    <geom name="capsule_03" type="capsule" pos="-2.367 -0.204 0.8515" quat="0.7071 0 0 0.7071" size="0.0137 0.0878" rgba="0.7419 0.8617 0.9539 1"/>  <!-- Candle, on Desk -->
+    <geom name="capsule_04" type="capsule" pos="0.595 2.449 0.9683" quat="0.7071 0 0 0.7071" size="0.015 0.1033" rgba="0.9367 0.9186 0.8734 1"/>  <!-- Candle, on Dresser -->
+    <geom name="capsule_05" type="capsule" pos="1.759 -2.5546 0.1461" quat="0.7071 0 0 0.7071" size="0.037 0.1091" rgba="0.5418 0.6912 0.4203 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_06" type="capsule" pos="1.148 -2.479 0.6564" quat="0.7071 0 0 0.7071" size="0.0129 0.0935" rgba="0.7229 0.6673 0.8341 1"/>  <!-- Candle, on Nightstand -->
+    <geom name="capsule_07" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_08" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_09" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_10" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_11" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_12" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_13" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_14" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_15" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_16" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_17" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_18" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_19" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_20" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_21" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_22" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_23" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_24" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_25" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_26" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_27" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_28" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_29" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_00" type="ellipsoid" pos="-0.3774 -2.51 0.52" size="0.32 0.15 0.07" rgba="0.8812 0.8812 0.8812 1"/>  <!-- Bed #0, against wall -->
+    <geom name="ellipsoid_01" type="ellipsoid" pos="0.4226 -2.51 0.52" size="0.32 0.15 0.07" rgba="0.8812 0.8812 0.8812 1"/>  <!-- Bed #0, against wall -->
+    <geom name="ellipsoid_02" type="ellipsoid" pos="0.979 -2.524 0.6053" size="0.0299 0.0671 0.0553" rgba="0.9517 0.9419 0.8934 1"/>  <!-- AlarmClock #0 (target geom), on Nightstand -->
+    <geom name="ellipsoid_03" type="ellipsoid" pos="-1.088 -2.521 0.9552" size="0.1125 0.1003 0.089" rgba="0.7707 0.7114 0.8893 1"/>  <!-- DeskLamp #0 (target geom), on Nightstand -->
+    <geom name="ellipsoid_04" type="ellipsoid" pos="0.531 -2.031 0.6127" size="0.0419 0.0325 0.0342" rgba="0.9339 0.915 0.8679 1"/>  <!-- TissueBox #0, on Bed -->
+    <geom name="ellipsoid_05" type="ellipsoid" pos="-2.34 -0.051 0.8542" size="0.0843 0.0756 0.1042" rgba="0.2156 0.4002 0.7232 1"/>  <!-- Vase, on Desk -->
+    <geom name="ellipsoid_06" type="ellipsoid" pos="-2.3403 -1.8108 0.5591" size="0.1596 0.1946 0.2396" rgba="0.1449 0.3382 0.1933 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_07" type="ellipsoid" pos="1.309 2.42 1.0256" size="0.0753 0.0794 0.0753" rgba="0.2338 0.4141 0.2788 1"/>  <!-- Plant, on Dresser -->
+    <geom name="ellipsoid_08" type="ellipsoid" pos="2.2233 -0.156 0.0549" size="0.1366 0.0563 0.0549" rgba="0.2808 0.5685 0.8562 1"/>  <!-- Shoe, on floor -->
+    <geom name="ellipsoid_09" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_10" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_11" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_12" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_13" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_14" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_15" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_16" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_17" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_18" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_19" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_20" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_21" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <body name="agent" pos="0 0 0">
       <joint name="agent_x" type="slide" axis="1 0 0"/>
       <joint name="agent_y" type="slide" axis="0 1 0"/>

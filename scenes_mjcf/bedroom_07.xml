@@ -59,20 +59,20 @@
     <geom name="wall_31" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_32" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_33" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_00" class="solid" type="box" pos="1.975 0.2886 0.25" size="1.025 0.5 0.25" rgba="0.96 0.96 0.96 1"/>  <!-- Bed #0, against wall -->
-    <geom name="solid_01" class="solid" type="box" pos="2.96 0.2886 0.775" size="0.04 0.5 0.275" rgba="0.21 0.24 0.39 1"/>  <!-- Bed #0, against wall -->
-    <geom name="solid_02" class="solid" type="box" pos="2.8 -0.4664 0.275" size="0.2 0.225 0.275" rgba="0.58 0.4 0.25 1"/>  <!-- Nightstand, beside Bed -->
-    <geom name="solid_03" class="solid" type="box" pos="2.8 1.0436 0.275" size="0.2 0.225 0.275" rgba="0.58 0.4 0.25 1"/>  <!-- Nightstand, beside Bed -->
-    <geom name="solid_04" class="solid" type="box" pos="-2.75 0.4728 0.425" size="0.25 0.6 0.425" rgba="0.62 0.42 0.26 1"/>  <!-- Dresser, against wall -->
-    <geom name="solid_05" class="solid" type="box" pos="-0.0246 -2.45 0.375" size="0.6 0.3 0.375" rgba="0.7 0.55 0.38 1"/>  <!-- Desk, against wall -->
-    <geom name="solid_06" class="solid" type="box" pos="-1.4456 2.325 0.22" size="0.425 0.425 0.22" rgba="0.2 0.45 0.5 1"/>  <!-- ArmChair #0 (target geom), against wall -->
-    <geom name="solid_07" class="solid" type="box" pos="-1.4456 2.66 0.67" size="0.425 0.09 0.23" rgba="0.16 0.36 0.4 1"/>  <!-- ArmChair #0, against wall -->
-    <geom name="solid_08" class="solid" type="box" pos="2.84 2.59 0.02" size="0.16 0.16 0.02" rgba="0.1 0.1 0.11 1"/>  <!-- FloorLamp #0, against wall -->
-    <geom name="solid_09" class="solid" type="box" pos="-2.84 -1.152 0.225" size="0.16 0.16 0.225" rgba="0.3 0.32 0.3 1"/>  <!-- GarbageCan, against wall -->
-    <geom name="solid_10" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_11" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_12" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_13" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_00" class="solid" type="box" pos="-1.2554 -1.6969 0.225" size="0.5 1.0531 0.225" rgba="0.2298 0.2298 0.2388 1"/>  <!-- Bed #0, against wall -->
+    <geom name="solid_01" class="solid" type="box" pos="-0.5004 -2.55 0.275" size="0.225 0.2 0.275" rgba="0.58 0.4 0.25 1"/>  <!-- Nightstand, beside Bed -->
+    <geom name="solid_02" class="solid" type="box" pos="0.3083 2.5 0.425" size="0.6 0.25 0.425" rgba="0.62 0.42 0.26 1"/>  <!-- Dresser, against wall -->
+    <geom name="solid_03" class="solid" type="box" pos="-1.3366 2.4978 0.5073" size="0.2737 0.2522 0.02" rgba="0.4423 0.4423 0.4609 1"/>  <!-- SideTable #0 (target geom), against wall -->
+    <geom name="solid_04" class="solid" type="box" pos="2.5947 1.0681 0.2082" size="0.4053 0.4498 0.2082" rgba="0.9166 0.8703 0.7776 1"/>  <!-- ArmChair #0 (target geom), against wall -->
+    <geom name="solid_05" class="solid" type="box" pos="2.8287 -2.6012 0.015" size="0.1199 0.1042 0.015" rgba="0.0818 0.0818 0.0918 1"/>  <!-- FloorLamp #0, against wall -->
+    <geom name="solid_06" class="solid" type="box" pos="-1.079 0.673 0.44" size="0.2326 0.2188 0.02" rgba="0.9183 0.8729 0.7821 1"/>  <!-- Chair #0 (target geom), free-standing -->
+    <geom name="solid_07" class="solid" type="box" pos="-1.828 -2.648 1.13" size="0.43 0.1 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_08" class="solid" type="box" pos="1.117 -2.648 1.27" size="0.5 0.1 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_09" class="solid" type="box" pos="-2.8489 -0.7951 0.112" size="0.1451 0.2003 0.112" rgba="0.7365 0.5665 0.3588 1"/>  <!-- Box #0 (target geom), against wall -->
+    <geom name="solid_10" class="solid" type="box" pos="-2.8381 1.46 0.1648" size="0.1619 0.2378 0.1648" rgba="0.42 0.42 0.4393 1"/>  <!-- StorageBox, against wall -->
+    <geom name="solid_11" class="solid" type="box" pos="2.0496 2.5852 0.2236" size="0.2102 0.1648 0.2236" rgba="0.9341 0.9153 0.8682 1"/>  <!-- Basket, against wall -->
+    <geom name="solid_12" class="solid" type="box" pos="-2.836 0.2996 0.1416" size="0.164 0.2223 0.1416" rgba="0.5748 0.4357 0.2596 1"/>  <!-- Basket, against wall -->
+    <geom name="solid_13" class="solid" type="box" pos="0.8935 -2.6677 0.0507" size="0.1362 0.079 0.0507" rgba="0.8633 0.7995 0.6809 1"/>  <!-- StorageBox, against wall -->
     <geom name="solid_14" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_15" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_16" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
@@ -81,42 +81,140 @@
     <geom name="solid_19" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_20" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_21" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_00" type="box" pos="1.725 0.2886 0.515" size="0.785 0.51 0.015" rgba="0.35 0.4 0.65 1"/>  <!-- Bed #0 (target geom), against wall -->
-    <geom name="box_01" type="box" pos="2.803 1.175 0.6" size="0.065 0.035 0.05" rgba="0.75 0.12 0.1 1"/>  <!-- AlarmClock #0 (target geom), on Nightstand -->
-    <geom name="box_02" type="box" pos="0.441 2.733 1.025" size="0.45 0.015 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
-    <geom name="box_03" type="box" pos="-2.988 1.584 1.55" size="0.01 0.3 0.4" rgba="0.85 0.5 0.15 1"/>  <!-- Poster #0 (target geom), on wall -->
-    <geom name="box_04" type="box" pos="-2.983 -1.031 1.45" size="0.015 0.5 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #0 (target geom), on wall -->
-    <geom name="box_05" type="box" pos="1.42 0.306 0.54" size="0.085 0.025 0.01" rgba="0.08 0.08 0.1 1"/>  <!-- RemoteControl #0 (target geom), on Bed -->
-    <geom name="box_06" type="box" pos="-0.32 -2.432 0.7575" size="0.15 0.11 0.0075" rgba="0.88 0.88 0.84 1"/>  <!-- Newspaper #0 (target geom), on Desk -->
-    <geom name="box_07" type="box" pos="-2.794 0.675 0.9" size="0.12 0.06 0.05" rgba="0.4 0.65 0.9 1"/>  <!-- TissueBox #0 (target geom), on Dresser -->
-    <geom name="box_08" type="box" pos="2.093 0.306 0.68" size="0.2 0.15 0.15" rgba="0.7 0.52 0.3 1"/>  <!-- Box #0 (target geom), on Bed -->
-    <geom name="box_09" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_10" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_11" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_12" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_13" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_14" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_15" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_16" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_17" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_00" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_01" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="solid_22" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_23" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_24" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_25" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_00" type="box" pos="-1.2554 -1.527 0.48" size="0.5 0.8231 0.03" rgba="0.4214 0.6556 0.2341 1"/>  <!-- Bed #0 (target geom), against wall -->
+    <geom name="box_01" type="box" pos="-1.2554 -2.71 0.7633" size="0.5 0.04 0.3134" rgba="0.1838 0.1838 0.191 1"/>  <!-- Bed #0, against wall -->
+    <geom name="box_02" type="box" pos="-1.2554 -0.6739 0.55" size="0.5 0.03 0.1" rgba="0.1838 0.1838 0.191 1"/>  <!-- Bed #0, against wall -->
+    <geom name="box_03" type="box" pos="2.983 -1.194 1.025" size="0.015 0.45 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
+    <geom name="box_04" type="box" pos="-1.1079 2.705 0.2437" size="0.025 0.025 0.2437" rgba="0.8531 0.7062 0.5104 1"/>  <!-- SideTable #0, against wall -->
+    <geom name="box_05" type="box" pos="-1.1079 2.2906 0.2437" size="0.025 0.025 0.2437" rgba="0.8531 0.7062 0.5104 1"/>  <!-- SideTable #0, against wall -->
+    <geom name="box_06" type="box" pos="-1.5654 2.705 0.2437" size="0.025 0.025 0.2437" rgba="0.8531 0.7062 0.5104 1"/>  <!-- SideTable #0, against wall -->
+    <geom name="box_07" type="box" pos="-1.5654 2.2906 0.2437" size="0.025 0.025 0.2437" rgba="0.8531 0.7062 0.5104 1"/>  <!-- SideTable #0, against wall -->
+    <geom name="box_08" type="box" pos="2.9189 1.0681 0.6244" size="0.0811 0.4498 0.2082" rgba="0.7791 0.7398 0.661 1"/>  <!-- ArmChair #0, against wall -->
+    <geom name="box_09" type="box" pos="2.5947 0.6683 0.5079" size="0.4053 0.05 0.0916" rgba="0.8433 0.8007 0.7154 1"/>  <!-- ArmChair #0, against wall -->
+    <geom name="box_10" type="box" pos="2.5947 1.4679 0.5079" size="0.4053 0.05 0.0916" rgba="0.8433 0.8007 0.7154 1"/>  <!-- ArmChair #0, against wall -->
+    <geom name="box_11" type="box" pos="-1.079 0.8618 0.7132" size="0.2326 0.03 0.2531" rgba="0.7806 0.742 0.6648 1"/>  <!-- Chair #0, free-standing -->
+    <geom name="box_12" type="box" pos="-0.8714 0.8668 0.21" size="0.02 0.02 0.21" rgba="0.9183 0.8729 0.7821 1"/>  <!-- Chair #0, free-standing -->
+    <geom name="box_13" type="box" pos="-0.8714 0.4792 0.21" size="0.02 0.02 0.21" rgba="0.9183 0.8729 0.7821 1"/>  <!-- Chair #0, free-standing -->
+    <geom name="box_14" type="box" pos="-1.2866 0.8668 0.21" size="0.02 0.02 0.21" rgba="0.9183 0.8729 0.7821 1"/>  <!-- Chair #0, free-standing -->
+    <geom name="box_15" type="box" pos="-1.2866 0.4792 0.21" size="0.02 0.02 0.21" rgba="0.9183 0.8729 0.7821 1"/>  <!-- Chair #0, free-standing -->
+    <geom name="box_16" type="box" pos="-2.085 2.7389 1.55" size="0.4669 0.0091 0.3269" rgba="0.5865 0.744 0.4585 1"/>  <!-- Poster #0 (target geom), on wall -->
+    <geom name="box_17" type="box" pos="-0.012 2.7334 1.45" size="0.6444 0.0146 0.4601" rgba="0.5495 0.6777 0.7693 1"/>  <!-- Window #0 (target geom), on wall -->
+    <geom name="box_18" type="box" pos="-0.012 2.7294 0.9599" size="0.6444 0.0146 0.03" rgba="0.9058 0.9058 0.8964 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_19" type="box" pos="-0.012 2.7294 1.9401" size="0.6444 0.0146 0.03" rgba="0.9058 0.9058 0.8964 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_20" type="box" pos="-2.9829 1.475 1.45" size="0.0151 0.5399 0.5926" rgba="0.7103 0.8262 0.9034 1"/>  <!-- Window #1 (target geom), on wall -->
+    <geom name="box_21" type="box" pos="-2.9789 1.475 1.45" size="0.0151 0.03 0.5926" rgba="0.674 0.6554 0.6274 1"/>  <!-- Window #1, on wall -->
+    <geom name="box_22" type="box" pos="-2.9789 1.475 1.45" size="0.0151 0.5399 0.03" rgba="0.674 0.6554 0.6274 1"/>  <!-- Window #1, on wall -->
+    <geom name="box_23" type="box" pos="-2.8489 -0.7951 0.2438" size="0.1511 0.2086 0.0198" rgba="0.9601 0.9601 0.9501 1"/>  <!-- Box #0, against wall -->
+    <geom name="box_24" type="box" pos="-2.564 1.147 0.0059" size="0.261 0.3408 0.0059" rgba="0.2166 0.4009 0.2626 1"/>  <!-- Mat, on floor -->
+    <geom name="box_25" type="box" pos="0.199 2.509 0.8538" size="0.1085 0.1295 0.0038" rgba="0.9621 0.9621 0.9527 1"/>  <!-- Magazine, on Dresser -->
+    <geom name="box_26" type="box" pos="-2.036 2.3849 0.0051" size="0.3548 0.2812 0.0051" rgba="0.1407 0.3283 0.1876 1"/>  <!-- Mat, on floor -->
+    <geom name="box_27" type="box" pos="0.689 2.455 1.1293" size="0.163 0.1446 0.2793" rgba="0.8622 0.8816 0.9009 1"/>  <!-- StorageBox, on Dresser -->
+    <geom name="box_28" type="box" pos="2.7098 2.47 0.1904" size="0.0662 0.1938 0.1904" rgba="0.0748 0.0748 0.0841 1"/>  <!-- Pillow, on floor -->
+    <geom name="box_29" type="box" pos="1.347 -2.6021 0.2127" size="0.2099 0.0619 0.2127" rgba="0.6013 0.5828 0.5551 1"/>  <!-- Pillow, on floor -->
+    <geom name="box_30" type="box" pos="1.172 2.5576 0.2818" size="0.0191 0.0162 0.0299" rgba="0.9819 0.9728 0.9275 1"/>  <!-- Bottle, on floor -->
+    <geom name="box_31" type="box" pos="-1.206 -1.751 0.7278" size="0.1905 0.0619 0.2177" rgba="0.8 0.6364 0.4364 1"/>  <!-- Pillow, on Bed -->
+    <geom name="box_32" type="box" pos="-1.063 -2.069 0.5249" size="0.0884 0.1359 0.0149" rgba="0.4465 0.6945 0.248 1"/>  <!-- Book, on Bed -->
+    <geom name="box_33" type="box" pos="0.8935 -2.6677 0.1104" size="0.1419 0.0823 0.009" rgba="0.5797 0.5891 0.6077 1"/>  <!-- StorageBox, against wall -->
+    <geom name="box_34" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_35" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_36" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_37" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_38" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_39" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_40" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_41" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_42" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_43" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_44" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_45" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_46" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_47" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_48" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_49" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_50" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_51" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_52" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_53" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_54" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_55" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_56" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_57" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_58" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_59" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_60" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_61" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_62" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_63" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_00" type="sphere" pos="2.8287 -2.6012 1.4192" size="0.1488" rgba="0.1515 0.1515 0.1607 1"/>  <!-- FloorLamp #0 (target geom), against wall -->
+    <geom name="sphere_01" type="sphere" pos="-2.6603 -1.972 0.0415" size="0.0415" rgba="0.616 0.7623 0.4971 1"/>  <!-- Ball, on floor -->
     <geom name="sphere_02" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_03" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_04" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_05" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_00" type="capsule" pos="2.833 -0.46 0.71" quat="0.7071 0 0 0.7071" size="0.012 0.148" rgba="0.1 0.1 0.11 1"/>  <!-- DeskLamp #0, on Nightstand -->
-    <geom name="capsule_01" type="capsule" pos="2.84 2.59 0.76" quat="0.7071 0 0 0.7071" size="0.015 0.705" rgba="0.1 0.1 0.11 1"/>  <!-- FloorLamp #0, against wall -->
-    <geom name="capsule_02" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_03" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_04" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_06" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_07" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_08" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_09" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_10" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_11" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_12" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_13" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_00" type="capsule" pos="2.8287 -2.6012 0.6602" quat="0.7071 0 0 0.7071" size="0.0134 0.6168" rgba="0.0818 0.0818 0.0918 1"/>  <!-- FloorLamp #0, against wall -->
+    <geom name="capsule_01" type="capsule" pos="-1.384 -1.429 0.5403" quat="0.7071 0 0.7071 0" size="0.0303 0.1448" rgba="0.0929 0.1858 0.3715 1"/>  <!-- Newspaper #0 (target geom), on Bed -->
+    <geom name="capsule_02" type="capsule" pos="-2.089 -2.647 1.2196" quat="0.7071 0 0 0.7071" size="0.0312 0.0434" rgba="0.85 0.8691 0.8882 1"/>  <!-- Candle, on WallShelf -->
+    <geom name="capsule_03" type="capsule" pos="-0.054 2.643 0.9124" quat="0.7071 0 0 0.7071" size="0.0299 0.0325" rgba="0.9123 0.8636 0.7662 1"/>  <!-- Candle, on Dresser -->
+    <geom name="capsule_04" type="capsule" pos="1.172 2.5576 0.1309" quat="0.7071 0 0 0.7071" size="0.0324 0.0985" rgba="0.6702 0.7866 0.7672 1"/>  <!-- Bottle, on floor -->
     <geom name="capsule_05" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_00" type="ellipsoid" pos="2.72 0.2886 0.57" size="0.16 0.35 0.07" rgba="0.96 0.96 0.96 1"/>  <!-- Bed #0, against wall -->
-    <geom name="ellipsoid_01" type="ellipsoid" pos="2.833 -0.46 0.92" size="0.11 0.11 0.08" rgba="0.95 0.85 0.45 1"/>  <!-- DeskLamp #0 (target geom), on Nightstand -->
-    <geom name="ellipsoid_02" type="ellipsoid" pos="2.84 2.59 1.55" size="0.16 0.16 0.15" rgba="0.98 0.92 0.7 1"/>  <!-- FloorLamp #0 (target geom), against wall -->
-    <geom name="ellipsoid_03" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_06" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_07" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_08" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_09" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_10" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_11" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_12" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_13" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_14" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_15" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_16" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_17" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_18" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_19" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_20" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_21" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_22" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_23" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_24" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_25" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_26" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_27" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_28" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_29" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_00" type="ellipsoid" pos="-1.2554 -2.51 0.52" size="0.42 0.15 0.07" rgba="0.7686 0.8622 0.6936 1"/>  <!-- Bed #0, against wall -->
+    <geom name="ellipsoid_01" type="ellipsoid" pos="-0.602 -2.663 0.6167" size="0.0673 0.0261 0.0667" rgba="0.1198 0.2176 0.4132 1"/>  <!-- AlarmClock #0 (target geom), on Nightstand -->
+    <geom name="ellipsoid_02" type="ellipsoid" pos="-0.985 -1.383 0.6361" size="0.0882 0.0724 0.1261" rgba="0.565 0.7209 0.4384 1"/>  <!-- Vase, on Bed -->
+    <geom name="ellipsoid_03" type="ellipsoid" pos="-1.408 -1.157 0.6109" size="0.0721 0.0692 0.1009" rgba="0.4372 0.6801 0.2429 1"/>  <!-- Vase, on Bed -->
     <geom name="ellipsoid_04" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="ellipsoid_05" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_06" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_07" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_08" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_09" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_10" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_11" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_12" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_13" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_14" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_15" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_16" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_17" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_18" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_19" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_20" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_21" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <body name="agent" pos="0 0 0">
       <joint name="agent_x" type="slide" axis="1 0 0"/>
       <joint name="agent_y" type="slide" axis="0 1 0"/>

@@ -59,17 +59,17 @@
     <geom name="wall_31" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_32" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_33" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_00" class="solid" type="box" pos="1.6 0.1065 0.25" size="1.025 0.7 0.25" rgba="0.96 0.96 0.96 1"/>  <!-- Bed #0, against wall -->
-    <geom name="solid_01" class="solid" type="box" pos="2.585 0.1065 0.775" size="0.04 0.7 0.275" rgba="0.21 0.24 0.39 1"/>  <!-- Bed #0, against wall -->
-    <geom name="solid_02" class="solid" type="box" pos="2.425 -0.8485 0.275" size="0.2 0.225 0.275" rgba="0.58 0.4 0.25 1"/>  <!-- Nightstand, beside Bed -->
-    <geom name="solid_03" class="solid" type="box" pos="2.425 1.0615 0.275" size="0.2 0.225 0.275" rgba="0.58 0.4 0.25 1"/>  <!-- Nightstand, beside Bed -->
-    <geom name="solid_04" class="solid" type="box" pos="-2.375 -0.9458 0.425" size="0.25 0.6 0.425" rgba="0.62 0.42 0.26 1"/>  <!-- Dresser, against wall -->
-    <geom name="solid_05" class="solid" type="box" pos="-2.325 1.6551 0.375" size="0.3 0.6 0.375" rgba="0.7 0.55 0.38 1"/>  <!-- Desk, against wall -->
-    <geom name="solid_06" class="solid" type="box" pos="-0.7063 -2.75 0.3" size="0.25 0.25 0.3" rgba="0.45 0.3 0.2 1"/>  <!-- SideTable #0 (target geom), against wall -->
-    <geom name="solid_07" class="solid" type="box" pos="-0.9798 2.85 0.15" size="0.2 0.15 0.15" rgba="0.7 0.52 0.3 1"/>  <!-- Box #1 (target geom), against wall -->
-    <geom name="solid_08" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_09" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_10" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_00" class="solid" type="box" pos="-0.3204 1.9816 0.225" size="0.7 1.0184 0.225" rgba="0.6996 0.5523 0.3866 1"/>  <!-- Bed #0, against wall -->
+    <geom name="solid_01" class="solid" type="box" pos="0.6346 2.8 0.275" size="0.225 0.2 0.275" rgba="0.58 0.4 0.25 1"/>  <!-- Nightstand, beside Bed -->
+    <geom name="solid_02" class="solid" type="box" pos="-1.2754 2.8 0.275" size="0.225 0.2 0.275" rgba="0.58 0.4 0.25 1"/>  <!-- Nightstand, beside Bed -->
+    <geom name="solid_03" class="solid" type="box" pos="-2.375 -0.8571 0.425" size="0.25 0.6 0.425" rgba="0.62 0.42 0.26 1"/>  <!-- Dresser, against wall -->
+    <geom name="solid_04" class="solid" type="box" pos="-0.4918 -2.7 1" size="0.5 0.3 1" rgba="0.55 0.38 0.24 1"/>  <!-- Wardrobe, against wall -->
+    <geom name="solid_05" class="solid" type="box" pos="-2.3632 1.7865 0.5179" size="0.2618 0.2545 0.02" rgba="0.5303 0.2603 0.1639 1"/>  <!-- SideTable #0 (target geom), against wall -->
+    <geom name="solid_06" class="solid" type="box" pos="2.425 0.9138 0.5" size="0.2 0.5 0.5" rgba="0.6 0.45 0.3 1"/>  <!-- ShelvingUnit, against wall -->
+    <geom name="solid_07" class="solid" type="box" pos="2.523 -2.401 1.25" size="0.1 0.47 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_08" class="solid" type="box" pos="-1.895 -2.898 1.19" size="0.45 0.1 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_09" class="solid" type="box" pos="-2.439 -2.1831 0.1647" size="0.1116 0.0958 0.1647" rgba="0.1767 0.1767 0.1863 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_10" class="solid" type="box" pos="2.4261 -0.9596 0.1464" size="0.1988 0.2626 0.1464" rgba="0.0922 0.1844 0.3688 1"/>  <!-- StorageBox, against wall -->
     <geom name="solid_11" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_12" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_13" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
@@ -81,42 +81,140 @@
     <geom name="solid_19" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_20" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_21" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_00" type="box" pos="1.35 0.1065 0.515" size="0.785 0.71 0.015" rgba="0.35 0.4 0.65 1"/>  <!-- Bed #0 (target geom), against wall -->
-    <geom name="box_01" type="box" pos="2.333 -0.936 0.6" size="0.035 0.065 0.05" rgba="0.75 0.12 0.1 1"/>  <!-- AlarmClock #0 (target geom), on Nightstand -->
-    <geom name="box_02" type="box" pos="-2.273 1.586 0.76" size="0.17 0.12 0.01" rgba="0.25 0.25 0.28 1"/>  <!-- Laptop #0, on Desk -->
-    <geom name="box_03" type="box" pos="-2.273 1.7 0.88" size="0.17 0.006 0.11" rgba="0.1 0.1 0.11 1"/>  <!-- Laptop #0 (target geom), on Desk -->
-    <geom name="box_04" type="box" pos="1.864 -2.983 1.025" size="0.45 0.015 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
-    <geom name="box_05" type="box" pos="-1.725 2.988 1.55" size="0.3 0.01 0.4" rgba="0.85 0.5 0.15 1"/>  <!-- Poster #0 (target geom), on wall -->
-    <geom name="box_06" type="box" pos="2.608 -1.817 1.45" size="0.015 0.5 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #0 (target geom), on wall -->
-    <geom name="box_07" type="box" pos="-0.735 -2.721 0.61" size="0.12 0.17 0.01" rgba="0.25 0.25 0.28 1"/>  <!-- Laptop #1, on SideTable -->
-    <geom name="box_08" type="box" pos="-0.621 -2.721 0.73" size="0.006 0.17 0.11" rgba="0.1 0.1 0.11 1"/>  <!-- Laptop #1 (target geom), on SideTable -->
-    <geom name="box_09" type="box" pos="2.35 1.102 0.6" size="0.06 0.12 0.05" rgba="0.4 0.65 0.9 1"/>  <!-- TissueBox #0 (target geom), on Nightstand -->
-    <geom name="box_10" type="box" pos="1.017 -0.066 0.68" size="0.2 0.15 0.15" rgba="0.7 0.52 0.3 1"/>  <!-- Box #0 (target geom), on Bed -->
-    <geom name="box_11" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_12" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_13" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_14" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_15" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_16" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_17" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_00" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_01" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_02" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_03" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="solid_22" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_23" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_24" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_25" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_00" type="box" pos="-0.3204 1.8116 0.48" size="0.7 0.7884 0.03" rgba="0.9022 0.3153 0.237 1"/>  <!-- Bed #0 (target geom), against wall -->
+    <geom name="box_01" type="box" pos="-0.3204 2.96 0.7876" size="0.7 0.04 0.3377" rgba="0.5597 0.4418 0.3093 1"/>  <!-- Bed #0, against wall -->
+    <geom name="box_02" type="box" pos="-0.3204 0.9932 0.55" size="0.7 0.03 0.1" rgba="0.5597 0.4418 0.3093 1"/>  <!-- Bed #0, against wall -->
+    <geom name="box_03" type="box" pos="0.631 2.807 0.565" size="0.0778 0.0855 0.015" rgba="0.4176 0.4275 0.4574 1"/>  <!-- DeskLamp #0, on Nightstand -->
+    <geom name="box_04" type="box" pos="1.487 -2.983 1.025" size="0.45 0.015 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
+    <geom name="box_05" type="box" pos="-2.58 1.996 0.249" size="0.025 0.025 0.249" rgba="0.9224 0.9224 0.9128 1"/>  <!-- SideTable #0, against wall -->
+    <geom name="box_06" type="box" pos="-2.1464 1.996 0.249" size="0.025 0.025 0.249" rgba="0.9224 0.9224 0.9128 1"/>  <!-- SideTable #0, against wall -->
+    <geom name="box_07" type="box" pos="-2.58 1.577 0.249" size="0.025 0.025 0.249" rgba="0.9224 0.9224 0.9128 1"/>  <!-- SideTable #0, against wall -->
+    <geom name="box_08" type="box" pos="-2.1464 1.577 0.249" size="0.025 0.025 0.249" rgba="0.9224 0.9224 0.9128 1"/>  <!-- SideTable #0, against wall -->
+    <geom name="box_09" type="box" pos="-2.105 2.9885 1.55" size="0.4157 0.0095 0.3081" rgba="0.8618 0.7711 0.2721 1"/>  <!-- Poster #0 (target geom), on wall -->
+    <geom name="box_10" type="box" pos="-2.6071 1.156 1.45" size="0.0158 0.6057 0.4288" rgba="0.6198 0.7529 0.8479 1"/>  <!-- Window #0 (target geom), on wall -->
+    <geom name="box_11" type="box" pos="-2.6031 1.156 0.9912" size="0.0158 0.6057 0.03" rgba="0.8103 0.8285 0.8467 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_12" type="box" pos="-2.6031 1.156 1.9088" size="0.0158 0.6057 0.03" rgba="0.8103 0.8285 0.8467 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_13" type="box" pos="0.764 2.9825 1.47" size="0.4864 0.0155 0.5481" rgba="0.7707 0.7707 0.7707 1"/>  <!-- Window #1 (target geom), on wall -->
+    <geom name="box_14" type="box" pos="0.764 2.9625 0.9019" size="0.4864 0.0355 0.02" rgba="0.4806 0.3389 0.2255 1"/>  <!-- Window #1, on wall -->
+    <geom name="box_15" type="box" pos="2.421 0.776 1.0097" size="0.0919 0.0249 0.0097" rgba="0.693 0.693 0.693 1"/>  <!-- RemoteControl #0 (target geom), on ShelvingUnit -->
+    <geom name="box_16" type="box" pos="2.4486 0.776 1.0219" size="0.0459 0.0149 0.0024" rgba="0.5961 0.11 0.1376 1"/>  <!-- RemoteControl #0, on ShelvingUnit -->
+    <geom name="box_17" type="box" pos="-0.099 1.704 0.6511" size="0.1417 0.2254 0.1411" rgba="0.7146 0.5497 0.3481 1"/>  <!-- Box #0 (target geom), on Bed -->
+    <geom name="box_18" type="box" pos="-1.263 2.676 0.6722" size="0.0915 0.0209 0.1222" rgba="0.7117 0.5387 0.3273 1"/>  <!-- Book, on Nightstand -->
+    <geom name="box_19" type="box" pos="-2.327 -0.434 0.8704" size="0.1369 0.0946 0.0204" rgba="0.1966 0.5407 0.2458 1"/>  <!-- Book, on Dresser -->
+    <geom name="box_20" type="box" pos="-2.3352 -0.4416 0.9111" size="0.115 0.0795 0.0204" rgba="0.0919 0.1838 0.3676 1"/>  <!-- Book, on Dresser -->
+    <geom name="box_21" type="box" pos="-2.389 -1.02 1.102" size="0.18 0.1933 0.252" rgba="0.5573 0.7111 0.4324 1"/>  <!-- StorageBox, on Dresser -->
+    <geom name="box_22" type="box" pos="2.033 1.823 0.0058" size="0.2601 0.3603 0.0058" rgba="0.2049 0.392 0.2517 1"/>  <!-- Mat, on floor -->
+    <geom name="box_23" type="box" pos="2.458 0.596 1.0187" size="0.108 0.0762 0.0187" rgba="0.5012 0.6826 0.8186 1"/>  <!-- Book, on ShelvingUnit -->
+    <geom name="box_24" type="box" pos="-0.562 1.59 0.5137" size="0.1463 0.0965 0.0037" rgba="0.1816 0.2725 0.4544 1"/>  <!-- Magazine, on Bed -->
+    <geom name="box_25" type="box" pos="-0.791 1.904 0.5143" size="0.0998 0.1449 0.0043" rgba="0.8589 0.8118 0.7174 1"/>  <!-- Magazine, on Bed -->
+    <geom name="box_26" type="box" pos="-2.367 1.775 0.6833" size="0.121 0.1 0.1454" rgba="0.2257 0.2257 0.2348 1"/>  <!-- Plant, on SideTable -->
+    <geom name="box_27" type="box" pos="-0.491 2.049 0.5329" size="0.1084 0.1012 0.0229" rgba="0.4627 0.7069 0.2673 1"/>  <!-- Book, on Bed -->
+    <geom name="box_28" type="box" pos="-0.4845 2.0571 0.5787" size="0.091 0.085 0.0229" rgba="0.8915 0.8369 0.5276 1"/>  <!-- Book, on Bed -->
+    <geom name="box_29" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_30" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_31" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_32" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_33" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_34" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_35" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_36" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_37" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_38" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_39" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_40" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_41" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_42" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_43" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_44" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_45" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_46" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_47" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_48" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_49" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_50" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_51" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_52" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_53" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_54" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_55" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_56" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_57" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_58" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_59" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_60" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_61" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_62" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_63" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_00" type="sphere" pos="-1.4019 2.879 0.6633" size="0.0126" rgba="0.1423 0.1423 0.1518 1"/>  <!-- AlarmClock #0, on Nightstand -->
+    <geom name="sphere_01" type="sphere" pos="-1.3381 2.879 0.6633" size="0.0126" rgba="0.1423 0.1423 0.1518 1"/>  <!-- AlarmClock #0, on Nightstand -->
+    <geom name="sphere_02" type="sphere" pos="-2.2942 2.78 0.0418" size="0.0418" rgba="0.856 0.2853 0.2093 1"/>  <!-- Ball, on floor -->
+    <geom name="sphere_03" type="sphere" pos="-2.234 -2.914 1.2482" size="0.0432" rgba="0.7373 0.0922 0.0922 1"/>  <!-- Ball, on WallShelf -->
     <geom name="sphere_04" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_05" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_00" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_01" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_02" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_06" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_07" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_08" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_09" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_10" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_11" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_12" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_13" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_00" type="capsule" pos="0.631 2.807 0.7099" quat="0.7071 0 0 0.7071" size="0.011 0.1189" rgba="0.4176 0.4275 0.4574 1"/>  <!-- DeskLamp #0, on Nightstand -->
+    <geom name="capsule_01" type="capsule" pos="-2.372 -1.34 0.9219" quat="0.7071 0 0 0.7071" size="0.0374 0.0345" rgba="0.9053 0.8556 0.7561 1"/>  <!-- Candle, on Dresser -->
+    <geom name="capsule_02" type="capsule" pos="-1.218 2.909 0.6225" quat="0.7071 0 0 0.7071" size="0.0364 0.0361" rgba="0.8909 0.9108 0.9306 1"/>  <!-- Candle, on Nightstand -->
     <geom name="capsule_03" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
     <geom name="capsule_04" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
     <geom name="capsule_05" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_00" type="ellipsoid" pos="2.345 0.1065 0.57" size="0.16 0.55 0.07" rgba="0.96 0.96 0.96 1"/>  <!-- Bed #0, against wall -->
-    <geom name="ellipsoid_01" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_02" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_03" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_04" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_05" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_06" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_07" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_08" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_09" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_10" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_11" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_12" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_13" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_14" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_15" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_16" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_17" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_18" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_19" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_20" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_21" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_22" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_23" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_24" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_25" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_26" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_27" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_28" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_29" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_00" type="ellipsoid" pos="-0.3204 2.76 0.52" size="0.62 0.15 0.07" rgba="0.9609 0.7261 0.6948 1"/>  <!-- Bed #0, against wall -->
+    <geom name="ellipsoid_01" type="ellipsoid" pos="-1.37 2.879 0.6004" size="0.0532 0.0296 0.0504" rgba="0.0961 0.1921 0.3842 1"/>  <!-- AlarmClock #0 (target geom), on Nightstand -->
+    <geom name="ellipsoid_02" type="ellipsoid" pos="0.631 2.807 0.8957" size="0.1111 0.1221 0.0759" rgba="0.9023 0.8829 0.8344 1"/>  <!-- DeskLamp #0 (target geom), on Nightstand -->
+    <geom name="ellipsoid_03" type="ellipsoid" pos="2.492 1.221 1.0941" size="0.0762 0.0865 0.0941" rgba="0.5719 0.7053 0.8007 1"/>  <!-- Vase, on ShelvingUnit -->
+    <geom name="ellipsoid_04" type="ellipsoid" pos="-2.439 -2.1831 0.5764" size="0.186 0.1596 0.247" rgba="0.4988 0.7266 0.3165 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_05" type="ellipsoid" pos="-2.367 1.775 1.0467" size="0.2017 0.1667 0.218" rgba="0.5899 0.7462 0.463 1"/>  <!-- Plant, on SideTable -->
+    <geom name="ellipsoid_06" type="ellipsoid" pos="2.362 2.7029 0.051" size="0.0505 0.1472 0.051" rgba="0.0943 0.1885 0.377 1"/>  <!-- Shoe, on floor -->
+    <geom name="ellipsoid_07" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_08" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_09" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_10" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_11" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_12" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_13" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_14" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_15" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_16" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_17" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_18" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_19" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_20" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_21" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <body name="agent" pos="0 0 0">
       <joint name="agent_x" type="slide" axis="1 0 0"/>
       <joint name="agent_y" type="slide" axis="0 1 0"/>

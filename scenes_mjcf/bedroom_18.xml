@@ -59,16 +59,16 @@
     <geom name="wall_31" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_32" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_33" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_00" class="solid" type="box" pos="1.725 -0.1811 0.25" size="1.025 0.7 0.25" rgba="0.96 0.96 0.96 1"/>  <!-- Bed #0, against wall -->
-    <geom name="solid_01" class="solid" type="box" pos="2.71 -0.1811 0.775" size="0.04 0.7 0.275" rgba="0.21 0.24 0.39 1"/>  <!-- Bed #0, against wall -->
-    <geom name="solid_02" class="solid" type="box" pos="2.55 -1.1361 0.275" size="0.2 0.225 0.275" rgba="0.58 0.4 0.25 1"/>  <!-- Nightstand, beside Bed -->
-    <geom name="solid_03" class="solid" type="box" pos="1.2406 -2.25 0.425" size="0.6 0.25 0.425" rgba="0.62 0.42 0.26 1"/>  <!-- Dresser, against wall -->
-    <geom name="solid_04" class="solid" type="box" pos="-2.45 1.0575 0.375" size="0.3 0.6 0.375" rgba="0.7 0.55 0.38 1"/>  <!-- Desk, against wall -->
-    <geom name="solid_05" class="solid" type="box" pos="-0.7908 2.075 0.22" size="0.425 0.425 0.22" rgba="0.2 0.45 0.5 1"/>  <!-- ArmChair #0 (target geom), against wall -->
-    <geom name="solid_06" class="solid" type="box" pos="-0.7908 2.41 0.67" size="0.425 0.09 0.23" rgba="0.16 0.36 0.4 1"/>  <!-- ArmChair #0, against wall -->
-    <geom name="solid_07" class="solid" type="box" pos="2.59 2.34 0.02" size="0.16 0.16 0.02" rgba="0.1 0.1 0.11 1"/>  <!-- FloorLamp #0, against wall -->
-    <geom name="solid_08" class="solid" type="box" pos="-0.8655 -2.35 0.15" size="0.2 0.15 0.15" rgba="0.7 0.52 0.3 1"/>  <!-- Box #1 (target geom), against wall -->
-    <geom name="solid_09" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_00" class="solid" type="box" pos="0.9008 1.4675 0.225" size="0.7 1.0325 0.225" rgba="0.3683 0.3683 0.3867 1"/>  <!-- Bed #0, against wall -->
+    <geom name="solid_01" class="solid" type="box" pos="-0.0542 2.3 0.275" size="0.225 0.2 0.275" rgba="0.58 0.4 0.25 1"/>  <!-- Nightstand, beside Bed -->
+    <geom name="solid_02" class="solid" type="box" pos="-2.5 -0.6015 0.425" size="0.25 0.6 0.425" rgba="0.62 0.42 0.26 1"/>  <!-- Dresser, against wall -->
+    <geom name="solid_03" class="solid" type="box" pos="2.5705 2.3421 0.015" size="0.1256 0.1105 0.015" rgba="0.1361 0.1361 0.1452 1"/>  <!-- FloorLamp #0, against wall -->
+    <geom name="solid_04" class="solid" type="box" pos="2.5895 -2.3287 0.1403" size="0.0963 0.1028 0.1403" rgba="0.2851 0.2758 0.2665 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_05" class="solid" type="box" pos="-1.2107 2.34 0.225" size="0.16 0.16 0.225" rgba="0.3 0.32 0.3 1"/>  <!-- GarbageCan, against wall -->
+    <geom name="solid_06" class="solid" type="box" pos="1.378 2.398 1.14" size="0.465 0.1 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_07" class="solid" type="box" pos="-1.442 -2.398 1.13" size="0.345 0.1 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_08" class="solid" type="box" pos="2.6822 1.1201 0.0527" size="0.0407 0.0372 0.0527" rgba="0.6595 0.4899 0.2827 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_09" class="solid" type="box" pos="0.0139 -2.3184 0.1704" size="0.1129 0.109 0.1704" rgba="0.2598 0.2502 0.2406 1"/>  <!-- Plant, against wall -->
     <geom name="solid_10" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_11" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_12" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
@@ -81,42 +81,140 @@
     <geom name="solid_19" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_20" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_21" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_00" type="box" pos="1.475 -0.1811 0.515" size="0.785 0.71 0.015" rgba="0.35 0.4 0.65 1"/>  <!-- Bed #0 (target geom), against wall -->
-    <geom name="box_01" type="box" pos="-2.733 -1.283 1.025" size="0.015 0.45 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
-    <geom name="box_02" type="box" pos="2.738 0.538 1.55" size="0.01 0.3 0.4" rgba="0.85 0.5 0.15 1"/>  <!-- Poster #0 (target geom), on wall -->
-    <geom name="box_03" type="box" pos="-0.339 2.488 1.55" size="0.3 0.01 0.4" rgba="0.85 0.5 0.15 1"/>  <!-- Poster #1 (target geom), on wall -->
-    <geom name="box_04" type="box" pos="-1.353 -2.483 1.45" size="0.5 0.015 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #0 (target geom), on wall -->
-    <geom name="box_05" type="box" pos="1.626 -2.483 1.45" size="0.5 0.015 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #1 (target geom), on wall -->
-    <geom name="box_06" type="box" pos="1.94 -0.44 0.68" size="0.2 0.15 0.15" rgba="0.7 0.52 0.3 1"/>  <!-- Box #0 (target geom), on Bed -->
-    <geom name="box_07" type="box" pos="-2.394 1.411 0.8" size="0.065 0.035 0.05" rgba="0.75 0.12 0.1 1"/>  <!-- AlarmClock #0 (target geom), on Desk -->
-    <geom name="box_08" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_09" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_10" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_11" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_12" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_13" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_14" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_15" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_16" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_17" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_00" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="solid_22" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_23" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_24" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_25" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_00" type="box" pos="0.9008 1.2975 0.48" size="0.7 0.8025 0.03" rgba="0.84 0.8589 0.8778 1"/>  <!-- Bed #0 (target geom), against wall -->
+    <geom name="box_01" type="box" pos="0.9008 2.46 0.7958" size="0.7 0.04 0.3458" rgba="0.2946 0.2946 0.3094 1"/>  <!-- Bed #0, against wall -->
+    <geom name="box_02" type="box" pos="0.9008 0.4651 0.55" size="0.7 0.03 0.1" rgba="0.2946 0.2946 0.3094 1"/>  <!-- Bed #0, against wall -->
+    <geom name="box_03" type="box" pos="-2.517 -0.611 1.1798" size="0.0374 0.5363 0.3298" rgba="0.3847 0.3847 0.4039 1"/>  <!-- Television #0 (target geom), on Dresser -->
+    <geom name="box_04" type="box" pos="-2.5503 -0.611 1.1797" size="0.005 0.4934 0.2836" rgba="0.1 0.1 0.11 1"/>  <!-- Television #0, on Dresser -->
+    <geom name="box_05" type="box" pos="2.733 -0.48 1.025" size="0.015 0.45 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
+    <geom name="box_06" type="box" pos="-2.7382 0.771 1.55" size="0.0098 0.283 0.3997" rgba="0.9077 0.3537 0.2798 1"/>  <!-- Poster #0 (target geom), on wall -->
+    <geom name="box_07" type="box" pos="-0.307 2.4818 1.47" size="0.5222 0.0162 0.5613" rgba="0.7361 0.7361 0.7361 1"/>  <!-- Window #0 (target geom), on wall -->
+    <geom name="box_08" type="box" pos="-0.307 2.4618 0.8887" size="0.5222 0.0362 0.02" rgba="0.1682 0.1682 0.1773 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_09" type="box" pos="0.688 1.282 0.5218" size="0.11 0.1535 0.0118" rgba="0.4894 0.0753 0.1129 1"/>  <!-- Laptop #0 (target geom), on Bed -->
+    <geom name="box_10" type="box" pos="1.185 1.727 0.6417" size="0.1786 0.219 0.1317" rgba="0.7396 0.0924 0.0924 1"/>  <!-- Box #0 (target geom), on Bed -->
+    <geom name="box_11" type="box" pos="1.0114 1.727 0.8064" size="0.005 0.219 0.0329" rgba="0.6656 0.0832 0.0832 1"/>  <!-- Box #0, on Bed -->
+    <geom name="box_12" type="box" pos="1.3586 1.727 0.8064" size="0.005 0.219 0.0329" rgba="0.6656 0.0832 0.0832 1"/>  <!-- Box #0, on Bed -->
+    <geom name="box_13" type="box" pos="2.4686 1.261 0.0059" size="0.2334 0.3424 0.0059" rgba="0.6115 0.1129 0.1411 1"/>  <!-- Mat, on floor -->
+    <geom name="box_14" type="box" pos="-0.037 2.305 0.6047" size="0.0756 0.125 0.0547" rgba="0.9183 0.7497 0.6091 1"/>  <!-- StorageBox, on Nightstand -->
+    <geom name="box_15" type="box" pos="-0.037 2.305 0.669" size="0.0787 0.1303 0.0096" rgba="0.927 0.927 0.9173 1"/>  <!-- StorageBox, on Nightstand -->
+    <geom name="box_16" type="box" pos="-2.3208 -1.83 0.0061" size="0.2672 0.4156 0.0061" rgba="0.8123 0.7279 0.5966 1"/>  <!-- Mat, on floor -->
+    <geom name="box_17" type="box" pos="0.248 -2.2238 0.0066" size="0.3688 0.2172 0.0066" rgba="0.0916 0.1832 0.3664 1"/>  <!-- Mat, on floor -->
+    <geom name="box_18" type="box" pos="2.4517 -1.541 0.2064" size="0.0553 0.2309 0.2064" rgba="0.6549 0.4865 0.2807 1"/>  <!-- Pillow, on floor -->
+    <geom name="box_19" type="box" pos="-1.584 2.103 0.0919" size="0.0534 0.135 0.0919" rgba="0.1358 0.3168 0.6336 1"/>  <!-- Shoe, on floor -->
+    <geom name="box_20" type="box" pos="-2.1827 0.533 0.0057" size="0.2564 0.4255 0.0057" rgba="0.7591 0.5839 0.3698 1"/>  <!-- Mat, on floor -->
+    <geom name="box_21" type="box" pos="1.086 1.001 0.752" size="0.1859 0.1654 0.242" rgba="0.1538 0.2478 0.4359 1"/>  <!-- StorageBox, on Bed -->
+    <geom name="box_22" type="box" pos="-2.081 2.2776 0.2214" size="0.1868 0.0604 0.2214" rgba="0.953 0.765 0.812 1"/>  <!-- Pillow, on floor -->
+    <geom name="box_23" type="box" pos="0.789 1.717 0.6926" size="0.0928 0.1066 0.1826" rgba="0.5648 0.4281 0.2551 1"/>  <!-- Plant, on Bed -->
+    <geom name="box_24" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_25" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_26" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_27" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_28" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_29" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_30" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_31" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_32" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_33" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_34" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_35" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_36" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_37" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_38" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_39" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_40" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_41" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_42" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_43" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_44" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_45" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_46" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_47" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_48" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_49" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_50" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_51" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_52" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_53" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_54" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_55" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_56" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_57" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_58" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_59" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_60" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_61" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_62" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_63" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_00" type="sphere" pos="1.608 -2.0898 0.093" size="0.093" rgba="0.9816 0.9723 0.9262 1"/>  <!-- Ball, on floor -->
     <geom name="sphere_01" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_02" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_03" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_04" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_05" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_00" type="capsule" pos="2.518 -1.156 0.71" quat="0.7071 0 0 0.7071" size="0.012 0.148" rgba="0.1 0.1 0.11 1"/>  <!-- DeskLamp #0, on Nightstand -->
-    <geom name="capsule_01" type="capsule" pos="2.59 2.34 0.76" quat="0.7071 0 0 0.7071" size="0.015 0.705" rgba="0.1 0.1 0.11 1"/>  <!-- FloorLamp #0, against wall -->
-    <geom name="capsule_02" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_06" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_07" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_08" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_09" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_10" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_11" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_12" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_13" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_00" type="capsule" pos="2.5705 2.3421 0.7719" quat="0.7071 0 0 0.7071" size="0.0162 0.7257" rgba="0.1361 0.1361 0.1452 1"/>  <!-- FloorLamp #0, against wall -->
+    <geom name="capsule_01" type="capsule" pos="1.686 2.42 1.2176" quat="0.7071 0 0 0.7071" size="0.0297 0.0329" rgba="0.9345 0.7628 0.6198 1"/>  <!-- Candle, on WallShelf -->
+    <geom name="capsule_02" type="capsule" pos="0.913 -2.0898 0.0726" quat="0.7071 0 0.7071 0" size="0.0726 0.1881" rgba="0.0917 0.1835 0.367 1"/>  <!-- Pillow, on floor -->
     <geom name="capsule_03" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
     <geom name="capsule_04" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
     <geom name="capsule_05" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_00" type="ellipsoid" pos="2.47 -0.1811 0.57" size="0.16 0.55 0.07" rgba="0.96 0.96 0.96 1"/>  <!-- Bed #0, against wall -->
-    <geom name="ellipsoid_01" type="ellipsoid" pos="2.518 -1.156 0.92" size="0.11 0.11 0.08" rgba="0.95 0.85 0.45 1"/>  <!-- DeskLamp #0 (target geom), on Nightstand -->
-    <geom name="ellipsoid_02" type="ellipsoid" pos="2.59 2.34 1.55" size="0.16 0.16 0.15" rgba="0.98 0.92 0.7 1"/>  <!-- FloorLamp #0 (target geom), against wall -->
-    <geom name="ellipsoid_03" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_04" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_05" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_06" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_07" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_08" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_09" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_10" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_11" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_12" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_13" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_14" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_15" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_16" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_17" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_18" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_19" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_20" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_21" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_22" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_23" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_24" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_25" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_26" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_27" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_28" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_29" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_00" type="ellipsoid" pos="0.9008 2.26 0.52" size="0.62 0.15 0.07" rgba="0.936 0.9436 0.9511 1"/>  <!-- Bed #0, against wall -->
+    <geom name="ellipsoid_01" type="ellipsoid" pos="2.5705 2.3421 1.6438" size="0.1794 0.1579 0.15" rgba="0.9023 0.316 0.2379 1"/>  <!-- FloorLamp #0 (target geom), against wall -->
+    <geom name="ellipsoid_02" type="ellipsoid" pos="2.5895 -2.3287 0.4912" size="0.1605 0.1713 0.2105" rgba="0.1731 0.3677 0.2218 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_03" type="ellipsoid" pos="2.6822 1.1201 0.1846" size="0.0678 0.062 0.0791" rgba="0.4434 0.6898 0.2464 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_04" type="ellipsoid" pos="0.0139 -2.3184 0.5965" size="0.1882 0.1816 0.2557" rgba="0.214 0.5579 0.2631 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_05" type="ellipsoid" pos="-2.5154 1.801 0.0507" size="0.1286 0.0558 0.0507" rgba="0.1649 0.3614 0.7053 1"/>  <!-- Shoe, on floor -->
+    <geom name="ellipsoid_06" type="ellipsoid" pos="0.789 1.717 1.1492" size="0.1547 0.1777 0.2739" rgba="0.4284 0.6664 0.238 1"/>  <!-- Plant, on Bed -->
+    <geom name="ellipsoid_07" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_08" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_09" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_10" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_11" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_12" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_13" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_14" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_15" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_16" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_17" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_18" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_19" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_20" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_21" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <body name="agent" pos="0 0 0">
       <joint name="agent_x" type="slide" axis="1 0 0"/>
       <joint name="agent_y" type="slide" axis="0 1 0"/>

@@ -59,13 +59,13 @@
     <geom name="wall_31" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_32" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_33" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_00" class="solid" type="box" pos="-1.225 0.1606 0.25" size="1.025 0.7 0.25" rgba="0.96 0.96 0.96 1"/>  <!-- Bed #0, against wall -->
-    <geom name="solid_01" class="solid" type="box" pos="-2.21 0.1606 0.775" size="0.04 0.7 0.275" rgba="0.21 0.24 0.39 1"/>  <!-- Bed #0, against wall -->
-    <geom name="solid_02" class="solid" type="box" pos="-2.05 -0.7944 0.275" size="0.2 0.225 0.275" rgba="0.58 0.4 0.25 1"/>  <!-- Nightstand, beside Bed -->
-    <geom name="solid_03" class="solid" type="box" pos="-0.5653 -1.75 0.425" size="0.6 0.25 0.425" rgba="0.62 0.42 0.26 1"/>  <!-- Dresser, against wall -->
-    <geom name="solid_04" class="solid" type="box" pos="1.95 -0.5389 0.375" size="0.3 0.6 0.375" rgba="0.7 0.55 0.38 1"/>  <!-- Desk, against wall -->
-    <geom name="solid_05" class="solid" type="box" pos="2.09 1.84 0.02" size="0.16 0.16 0.02" rgba="0.1 0.1 0.11 1"/>  <!-- FloorLamp #0, against wall -->
-    <geom name="solid_06" class="solid" type="box" pos="-2.08 1.83 0.2" size="0.17 0.17 0.2" rgba="0.55 0.35 0.25 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_00" class="solid" type="box" pos="0.5398 1.8 0.275" size="0.225 0.2 0.275" rgba="0.58 0.4 0.25 1"/>  <!-- Nightstand, beside Bed -->
+    <geom name="solid_01" class="solid" type="box" pos="2.0854 -1.8422 0.015" size="0.1152 0.1104 0.015" rgba="0.4759 0.485 0.5121 1"/>  <!-- FloorLamp #0, against wall -->
+    <geom name="solid_02" class="solid" type="box" pos="-1.078 -0.94 0.44" size="0.2389 0.2181 0.02" rgba="0.2293 0.2194 0.2094 1"/>  <!-- Chair #0 (target geom), free-standing -->
+    <geom name="solid_03" class="solid" type="box" pos="-1.063 -1.898 1.12" size="0.395 0.1 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_04" class="solid" type="box" pos="-2.0811 -0.7906 0.1811" size="0.1013 0.1038 0.1811" rgba="0.303 0.2939 0.2849 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_05" class="solid" type="box" pos="2.0832 1.1377 0.1536" size="0.1001 0.1153 0.1536" rgba="0.2991 0.29 0.2809 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_06" class="solid" type="box" pos="-2.1225 -1.925 0.0509" size="0.0473 0.045 0.0509" rgba="0.7863 0.6115 0.3978 1"/>  <!-- Plant, against wall -->
     <geom name="solid_07" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_08" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_09" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
@@ -81,42 +81,140 @@
     <geom name="solid_19" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_20" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_21" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_00" type="box" pos="-0.975 0.1606 0.515" size="0.785 0.71 0.015" rgba="0.35 0.4 0.65 1"/>  <!-- Bed #0 (target geom), against wall -->
-    <geom name="box_01" type="box" pos="-0.268 1.983 1.025" size="0.45 0.015 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
-    <geom name="box_02" type="box" pos="-1.555 1.988 1.55" size="0.3 0.01 0.4" rgba="0.85 0.5 0.15 1"/>  <!-- Poster #0 (target geom), on wall -->
-    <geom name="box_03" type="box" pos="2.238 1.433 1.55" size="0.01 0.3 0.4" rgba="0.85 0.5 0.15 1"/>  <!-- Poster #1 (target geom), on wall -->
-    <geom name="box_04" type="box" pos="0.045 -1.983 1.45" size="0.5 0.015 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #0 (target geom), on wall -->
-    <geom name="box_05" type="box" pos="2.233 0.325 1.45" size="0.015 0.5 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #1 (target geom), on wall -->
-    <geom name="box_06" type="box" pos="-0.059 -1.761 0.9" size="0.035 0.065 0.05" rgba="0.75 0.12 0.1 1"/>  <!-- AlarmClock #0 (target geom), on Dresser -->
-    <geom name="box_07" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_08" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_09" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_10" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_11" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_12" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_13" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_22" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_23" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_24" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_25" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_00" type="box" pos="-2.233 0.882 1.025" size="0.015 0.45 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
+    <geom name="box_01" type="box" pos="-1.078 -0.7519 0.7036" size="0.2389 0.03 0.2436" rgba="0.1949 0.1865 0.178 1"/>  <!-- Chair #0, free-standing -->
+    <geom name="box_02" type="box" pos="-0.8641 -0.7469 0.21" size="0.02 0.02 0.21" rgba="0.2293 0.2194 0.2094 1"/>  <!-- Chair #0, free-standing -->
+    <geom name="box_03" type="box" pos="-0.8641 -1.1331 0.21" size="0.02 0.02 0.21" rgba="0.2293 0.2194 0.2094 1"/>  <!-- Chair #0, free-standing -->
+    <geom name="box_04" type="box" pos="-1.2919 -0.7469 0.21" size="0.02 0.02 0.21" rgba="0.2293 0.2194 0.2094 1"/>  <!-- Chair #0, free-standing -->
+    <geom name="box_05" type="box" pos="-1.2919 -1.1331 0.21" size="0.02 0.02 0.21" rgba="0.2293 0.2194 0.2094 1"/>  <!-- Chair #0, free-standing -->
+    <geom name="box_06" type="box" pos="-2.2378 -0.754 1.55" size="0.0101 0.4503 0.2625" rgba="0.1447 0.1447 0.1543 1"/>  <!-- Poster #0 (target geom), on wall -->
+    <geom name="box_07" type="box" pos="-1.62 1.9838 1.47" size="0.4664 0.0141 0.5508" rgba="0.6213 0.7342 0.7154 1"/>  <!-- Window #0 (target geom), on wall -->
+    <geom name="box_08" type="box" pos="-1.62 1.9638 0.8992" size="0.4664 0.0341 0.02" rgba="0.9627 0.9627 0.9534 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_09" type="box" pos="1.9381 -0.37 0.0067" size="0.2629 0.4221 0.0067" rgba="0.6314 0.4859 0.3016 1"/>  <!-- Mat, on floor -->
+    <geom name="box_10" type="box" pos="-1.6362 -0.924 0.0062" size="0.2727 0.3911 0.0062" rgba="0.8904 0.7443 0.2695 1"/>  <!-- Mat, on floor -->
+    <geom name="box_11" type="box" pos="1.257 -1.7646 0.2394" size="0.0182 0.0157 0.0262" rgba="0.2235 0.2235 0.2327 1"/>  <!-- Bottle, on floor -->
+    <geom name="box_12" type="box" pos="-1.214 -1.5973 0.0052" size="0.4355 0.2397 0.0052" rgba="0.6437 0.6239 0.5942 1"/>  <!-- Mat, on floor -->
+    <geom name="box_13" type="box" pos="0.374 -1.4327 0.0058" size="0.3947 0.2683 0.0058" rgba="0.2435 0.5358 0.828 1"/>  <!-- Mat, on floor -->
     <geom name="box_14" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="box_15" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="box_16" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="box_17" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_00" type="sphere" pos="-2.08 1.83 0.62" size="0.27" rgba="0.2 0.5 0.22 1"/>  <!-- Plant, against wall -->
+    <geom name="box_18" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_19" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_20" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_21" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_22" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_23" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_24" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_25" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_26" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_27" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_28" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_29" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_30" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_31" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_32" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_33" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_34" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_35" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_36" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_37" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_38" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_39" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_40" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_41" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_42" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_43" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_44" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_45" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_46" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_47" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_48" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_49" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_50" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_51" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_52" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_53" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_54" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_55" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_56" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_57" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_58" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_59" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_60" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_61" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_62" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_63" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_00" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_01" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_02" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_03" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_04" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_05" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_00" type="capsule" pos="-2.02 -0.813 0.71" quat="0.7071 0 0 0.7071" size="0.012 0.148" rgba="0.1 0.1 0.11 1"/>  <!-- DeskLamp #0, on Nightstand -->
-    <geom name="capsule_01" type="capsule" pos="2.09 1.84 0.76" quat="0.7071 0 0 0.7071" size="0.015 0.705" rgba="0.1 0.1 0.11 1"/>  <!-- FloorLamp #0, against wall -->
-    <geom name="capsule_02" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_03" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_04" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_06" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_07" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_08" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_09" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_10" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_11" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_12" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_13" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_00" type="capsule" pos="2.0854 -1.8422 0.6835" quat="0.7071 0 0 0.7071" size="0.0148 0.6387" rgba="0.4759 0.485 0.5121 1"/>  <!-- FloorLamp #0, against wall -->
+    <geom name="capsule_01" type="capsule" pos="-1.145 -1.892 1.2656" quat="0.7071 0 0 0.7071" size="0.0532 0.0774" rgba="0.1939 0.3835 0.2413 1"/>  <!-- Vase, on WallShelf -->
+    <geom name="capsule_02" type="capsule" pos="0.546 1.743 0.6679" quat="0.7071 0 0 0.7071" size="0.0576 0.0603" rgba="0.727 0.8362 0.909 1"/>  <!-- Vase, on Nightstand -->
+    <geom name="capsule_03" type="capsule" pos="-0.903 -1.902 1.2159" quat="0.7071 0 0 0.7071" size="0.029 0.0519" rgba="0.6557 0.5198 0.3477 1"/>  <!-- Bottle, on WallShelf -->
+    <geom name="capsule_04" type="capsule" pos="1.257 -1.7646 0.1116" quat="0.7071 0 0 0.7071" size="0.0314 0.0802" rgba="0.9818 0.9272 0.6179 1"/>  <!-- Bottle, on floor -->
     <geom name="capsule_05" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_00" type="ellipsoid" pos="-1.97 0.1606 0.57" size="0.16 0.55 0.07" rgba="0.96 0.96 0.96 1"/>  <!-- Bed #0, against wall -->
-    <geom name="ellipsoid_01" type="ellipsoid" pos="-2.02 -0.813 0.92" size="0.11 0.11 0.08" rgba="0.95 0.85 0.45 1"/>  <!-- DeskLamp #0 (target geom), on Nightstand -->
-    <geom name="ellipsoid_02" type="ellipsoid" pos="2.09 1.84 1.55" size="0.16 0.16 0.15" rgba="0.98 0.92 0.7 1"/>  <!-- FloorLamp #0 (target geom), against wall -->
-    <geom name="ellipsoid_03" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_04" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_05" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_06" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_07" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_08" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_09" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_10" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_11" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_12" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_13" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_14" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_15" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_16" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_17" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_18" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_19" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_20" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_21" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_22" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_23" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_24" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_25" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_26" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_27" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_28" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_29" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_00" type="ellipsoid" pos="0.646 1.901 0.6159" size="0.0658 0.034 0.0659" rgba="0.0777 0.0777 0.0874 1"/>  <!-- AlarmClock #0 (target geom), on Nightstand -->
+    <geom name="ellipsoid_01" type="ellipsoid" pos="2.0854 -1.8422 1.467" size="0.1646 0.1578 0.15" rgba="0.8005 0.1024 0.1024 1"/>  <!-- FloorLamp #0 (target geom), against wall -->
+    <geom name="ellipsoid_02" type="ellipsoid" pos="-2.0811 -0.7906 0.6338" size="0.1689 0.1729 0.2717" rgba="0.5751 0.7337 0.4462 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_03" type="ellipsoid" pos="2.0832 1.1377 0.5376" size="0.1668 0.1923 0.2304" rgba="0.1407 0.3283 0.1876 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_04" type="ellipsoid" pos="-2.1225 -1.925 0.1783" size="0.0788 0.075 0.0764" rgba="0.1389 0.324 0.1852 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_05" type="ellipsoid" pos="0.383 -1.8135 0.2074" size="0.2511 0.0856 0.2074" rgba="0.9535 0.7675 0.814 1"/>  <!-- Pillow, on floor -->
+    <geom name="ellipsoid_06" type="ellipsoid" pos="-0.484 -1.855 0.2235" size="0.2038 0.077 0.2235" rgba="0.4492 0.6988 0.2496 1"/>  <!-- Pillow, on floor -->
+    <geom name="ellipsoid_07" type="ellipsoid" pos="-0.645 -1.552 0.0486" size="0.0527 0.132 0.0486" rgba="0.4093 0.5912 0.7277 1"/>  <!-- Shoe, on floor -->
+    <geom name="ellipsoid_08" type="ellipsoid" pos="1.34 1.7033 0.0515" size="0.0539 0.1337 0.0515" rgba="0.5987 0.4538 0.2704 1"/>  <!-- Shoe, on floor -->
+    <geom name="ellipsoid_09" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_10" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_11" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_12" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_13" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_14" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_15" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_16" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_17" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_18" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_19" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_20" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_21" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <body name="agent" pos="0 0 0">
       <joint name="agent_x" type="slide" axis="1 0 0"/>
       <joint name="agent_y" type="slide" axis="0 1 0"/>

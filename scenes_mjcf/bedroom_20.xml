@@ -59,17 +59,17 @@
     <geom name="wall_31" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_32" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_33" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_00" class="solid" type="box" pos="-1.725 0.4953 0.25" size="1.025 0.5 0.25" rgba="0.96 0.96 0.96 1"/>  <!-- Bed #0, against wall -->
-    <geom name="solid_01" class="solid" type="box" pos="-2.71 0.4953 0.775" size="0.04 0.5 0.275" rgba="0.21 0.24 0.39 1"/>  <!-- Bed #0, against wall -->
-    <geom name="solid_02" class="solid" type="box" pos="-2.55 -0.2597 0.275" size="0.2 0.225 0.275" rgba="0.58 0.4 0.25 1"/>  <!-- Nightstand, beside Bed -->
-    <geom name="solid_03" class="solid" type="box" pos="0.1846 2.625 0.425" size="0.6 0.25 0.425" rgba="0.62 0.42 0.26 1"/>  <!-- Dresser, against wall -->
-    <geom name="solid_04" class="solid" type="box" pos="1.4468 -2.725 0.15" size="0.2 0.15 0.15" rgba="0.7 0.52 0.3 1"/>  <!-- Box #0 (target geom), against wall -->
-    <geom name="solid_05" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_06" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_07" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_08" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_09" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_10" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_00" class="solid" type="box" pos="-1.6616 -0.1483 0.225" size="1.0884 0.5 0.225" rgba="0.2281 0.2281 0.2371 1"/>  <!-- Bed #0, against wall -->
+    <geom name="solid_01" class="solid" type="box" pos="-2.55 -0.9033 0.275" size="0.2 0.225 0.275" rgba="0.58 0.4 0.25 1"/>  <!-- Nightstand, beside Bed -->
+    <geom name="solid_02" class="solid" type="box" pos="-0.468 2.625 0.425" size="0.6 0.25 0.425" rgba="0.62 0.42 0.26 1"/>  <!-- Dresser, against wall -->
+    <geom name="solid_03" class="solid" type="box" pos="0.7508 -2.575 1" size="0.5 0.3 1" rgba="0.55 0.38 0.24 1"/>  <!-- Wardrobe, against wall -->
+    <geom name="solid_04" class="solid" type="box" pos="2.5072 -0.2089 0.5772" size="0.2428 0.2414 0.02" rgba="0.9315 0.9119 0.863 1"/>  <!-- SideTable #0 (target geom), against wall -->
+    <geom name="solid_05" class="solid" type="box" pos="2.538 2.6784 0.015" size="0.1484 0.1377 0.015" rgba="0.4294 0.2863 0.1718 1"/>  <!-- FloorLamp #0, against wall -->
+    <geom name="solid_06" class="solid" type="box" pos="2.59 1.51 0.225" size="0.16 0.16 0.225" rgba="0.3 0.32 0.3 1"/>  <!-- GarbageCan, against wall -->
+    <geom name="solid_07" class="solid" type="box" pos="-1.616 2.773 1.14" size="0.41 0.1 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_08" class="solid" type="box" pos="2.648 -1.905 1.26" size="0.1 0.445 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_09" class="solid" type="box" pos="-1.8711 -2.7188 0.1445" size="0.181 0.1562 0.1445" rgba="0.58 0.4397 0.262 1"/>  <!-- Basket, against wall -->
+    <geom name="solid_10" class="solid" type="box" pos="2.5499 -1.4608 0.2737" size="0.2001 0.2109 0.2737" rgba="0.6763 0.6578 0.6301 1"/>  <!-- Basket, against wall -->
     <geom name="solid_11" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_12" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_13" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
@@ -81,42 +81,140 @@
     <geom name="solid_19" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_20" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_21" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_00" type="box" pos="-1.475 0.4953 0.515" size="0.785 0.51 0.015" rgba="0.35 0.4 0.65 1"/>  <!-- Bed #0 (target geom), against wall -->
-    <geom name="box_01" type="box" pos="-2.556 -0.131 0.6" size="0.065 0.035 0.05" rgba="0.75 0.12 0.1 1"/>  <!-- AlarmClock #0 (target geom), on Nightstand -->
-    <geom name="box_02" type="box" pos="2.733 1.265 1.025" size="0.015 0.45 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
-    <geom name="box_03" type="box" pos="1.085 2.863 1.55" size="0.3 0.01 0.4" rgba="0.85 0.5 0.15 1"/>  <!-- Poster #0 (target geom), on wall -->
-    <geom name="box_04" type="box" pos="-2.738 1.395 1.55" size="0.01 0.3 0.4" rgba="0.85 0.5 0.15 1"/>  <!-- Poster #1 (target geom), on wall -->
-    <geom name="box_05" type="box" pos="2.733 -0.939 1.45" size="0.015 0.5 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #0 (target geom), on wall -->
-    <geom name="box_06" type="box" pos="-1.371 0.521 0.54" size="0.12 0.17 0.01" rgba="0.25 0.25 0.28 1"/>  <!-- Laptop #0, on Bed -->
-    <geom name="box_07" type="box" pos="-1.257 0.521 0.66" size="0.006 0.17 0.11" rgba="0.1 0.1 0.11 1"/>  <!-- Laptop #0 (target geom), on Bed -->
-    <geom name="box_08" type="box" pos="-2.532 -0.368 0.6" size="0.12 0.06 0.05" rgba="0.4 0.65 0.9 1"/>  <!-- TissueBox #0 (target geom), on Nightstand -->
-    <geom name="box_09" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_10" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_11" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_12" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_13" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_14" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_15" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_16" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_17" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_00" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_01" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="solid_22" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_23" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_24" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_25" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_00" type="box" pos="-1.4915 -0.1483 0.48" size="0.8584 0.5 0.03" rgba="0.4249 0.6137 0.7553 1"/>  <!-- Bed #0 (target geom), against wall -->
+    <geom name="box_01" type="box" pos="-2.71 -0.1483 0.7859" size="0.04 0.5 0.3359" rgba="0.1825 0.1825 0.1897 1"/>  <!-- Bed #0, against wall -->
+    <geom name="box_02" type="box" pos="-0.6031 -0.1483 0.55" size="0.03 0.5 0.1" rgba="0.1825 0.1825 0.1897 1"/>  <!-- Bed #0, against wall -->
+    <geom name="box_03" type="box" pos="-2.522 -0.992 0.5953" size="0.0735 0.0372 0.0453" rgba="0.0957 0.1914 0.3828 1"/>  <!-- AlarmClock #0 (target geom), on Nightstand -->
+    <geom name="box_04" type="box" pos="0.752 2.858 1.025" size="0.45 0.015 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
+    <geom name="box_05" type="box" pos="2.5072 -0.2089 0.02" size="0.1207 0.1207 0.02" rgba="0.7956 0.6552 0.468 1"/>  <!-- SideTable #0, against wall -->
+    <geom name="box_06" type="box" pos="-2.737 1.128 1.55" size="0.0109 0.3332 0.4204" rgba="0.4189 0.4189 0.4382 1"/>  <!-- Poster #0 (target geom), on wall -->
+    <geom name="box_07" type="box" pos="2.7386 0.432 1.55" size="0.0094 0.5062 0.2785" rgba="0.9362 0.918 0.8724 1"/>  <!-- Poster #1 (target geom), on wall -->
+    <geom name="box_08" type="box" pos="-2.7321 -1.087 1.45" size="0.0159 0.5281 0.4983" rgba="0.6613 0.642 0.613 1"/>  <!-- Window #0 (target geom), on wall -->
+    <geom name="box_09" type="box" pos="-2.7281 -1.087 1.45" size="0.0159 0.03 0.4983" rgba="0.9362 0.9179 0.8723 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_10" type="box" pos="-2.7281 -1.087 1.45" size="0.0159 0.5281 0.03" rgba="0.9362 0.9179 0.8723 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_11" type="box" pos="2.53 -0.152 0.6075" size="0.1547 0.1134 0.0102" rgba="0.5088 0.518 0.5365 1"/>  <!-- Laptop #0 (target geom), on SideTable -->
+    <geom name="box_12" type="box" pos="-1.586 0.056 0.517" size="0.16 0.1183 0.007" rgba="0.4147 0.599 0.7372 1"/>  <!-- Newspaper #0 (target geom), on Bed -->
+    <geom name="box_13" type="box" pos="-1.5732 0.0489 0.5309" size="0.1344 0.0994 0.007" rgba="0.4986 0.5077 0.5258 1"/>  <!-- Newspaper #0, on Bed -->
+    <geom name="box_14" type="box" pos="-2.3557 1.931 0.006" size="0.2283 0.4014 0.006" rgba="0.8831 0.7272 0.2205 1"/>  <!-- Mat, on floor -->
+    <geom name="box_15" type="box" pos="-0.137 2.632 0.8697" size="0.0817 0.122 0.0197" rgba="0.2012 0.5507 0.2511 1"/>  <!-- Book, on Dresser -->
+    <geom name="box_16" type="box" pos="2.2529 0.842 0.0063" size="0.2142 0.4196 0.0063" rgba="0.1736 0.368 0.7083 1"/>  <!-- Mat, on floor -->
+    <geom name="box_17" type="box" pos="-0.397 2.67 0.914" size="0.0402 0.0429 0.064" rgba="0.1699 0.1699 0.1797 1"/>  <!-- Plant, on Dresser -->
+    <geom name="box_18" type="box" pos="2.5888 0.614 0.2241" size="0.0662 0.1926 0.2241" rgba="0.1583 0.2518 0.4389 1"/>  <!-- Pillow, on floor -->
+    <geom name="box_19" type="box" pos="-1.563 2.5519 0.0069" size="0.3698 0.2401 0.0069" rgba="0.7384 0.7384 0.7384 1"/>  <!-- Mat, on floor -->
+    <geom name="box_20" type="box" pos="-1.31 -0.346 0.5139" size="0.1457 0.1143 0.0039" rgba="0.5351 0.5449 0.5643 1"/>  <!-- Magazine, on Bed -->
+    <geom name="box_21" type="box" pos="-0.887 -0.1 0.5137" size="0.096 0.129 0.0037" rgba="0.78 0.7201 0.9 1"/>  <!-- Magazine, on Bed -->
+    <geom name="box_22" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_23" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_24" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_25" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_26" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_27" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_28" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_29" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_30" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_31" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_32" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_33" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_34" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_35" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_36" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_37" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_38" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_39" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_40" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_41" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_42" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_43" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_44" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_45" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_46" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_47" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_48" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_49" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_50" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_51" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_52" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_53" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_54" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_55" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_56" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_57" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_58" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_59" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_60" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_61" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_62" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_63" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_00" type="sphere" pos="-2.6221 -1.214 0.0428" size="0.0428" rgba="0.9427 0.933 0.8849 1"/>  <!-- Ball, on floor -->
+    <geom name="sphere_01" type="sphere" pos="-1.765 -0.291 0.805" size="0.0629" rgba="0.6203 0.7649 0.5027 1"/>  <!-- Vase, on Bed -->
     <geom name="sphere_02" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_03" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_04" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_05" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_00" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_01" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_02" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_03" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_04" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_05" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_00" type="ellipsoid" pos="-2.47 0.4953 0.57" size="0.16 0.35 0.07" rgba="0.96 0.96 0.96 1"/>  <!-- Bed #0, against wall -->
-    <geom name="ellipsoid_01" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_02" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_03" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_04" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_06" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_07" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_08" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_09" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_10" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_11" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_12" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_13" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_00" type="capsule" pos="2.5072 -0.2089 0.2786" quat="0.7071 0 0 0.7071" size="0.0338 0.2448" rgba="0.7956 0.6552 0.468 1"/>  <!-- SideTable #0, against wall -->
+    <geom name="capsule_01" type="capsule" pos="2.538 2.6784 0.8574" quat="0.7071 0 0 0.7071" size="0.0177 0.8097" rgba="0.4294 0.2863 0.1718 1"/>  <!-- FloorLamp #0, against wall -->
+    <geom name="capsule_02" type="capsule" pos="2.669 -1.537 1.3672" quat="0.7071 0 0 0.7071" size="0.0305 0.0617" rgba="0.7374 0.0922 0.0922 1"/>  <!-- Bottle, on WallShelf -->
+    <geom name="capsule_03" type="capsule" pos="-2.636 -0.789 0.6512" quat="0.7071 0 0 0.7071" size="0.0154 0.0858" rgba="0.7913 0.7344 0.9051 1"/>  <!-- Candle, on Nightstand -->
+    <geom name="capsule_04" type="capsule" pos="-1.765 -0.291 0.6174" quat="0.7071 0 0 0.7071" size="0.044 0.0634" rgba="0.895 0.9141 0.9332 1"/>  <!-- Vase, on Bed -->
+    <geom name="capsule_05" type="capsule" pos="-1.596 -0.509 0.6049" quat="0.7071 0 0 0.7071" size="0.015 0.0799" rgba="0.8819 0.7244 0.2126 1"/>  <!-- Candle, on Bed -->
+    <geom name="capsule_06" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_07" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_08" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_09" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_10" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_11" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_12" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_13" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_14" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_15" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_16" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_17" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_18" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_19" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_20" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_21" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_22" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_23" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_24" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_25" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_26" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_27" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_28" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_29" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_00" type="ellipsoid" pos="-2.51 -0.1483 0.52" size="0.15 0.42 0.07" rgba="0.77 0.8455 0.9021 1"/>  <!-- Bed #0, against wall -->
+    <geom name="ellipsoid_01" type="ellipsoid" pos="2.538 2.6784 1.6648" size="0.212 0.1966 0.05" rgba="0.1375 0.1375 0.1468 1"/>  <!-- FloorLamp #0 (target geom), against wall -->
+    <geom name="ellipsoid_02" type="ellipsoid" pos="-0.786 2.529 1.0567" size="0.2045 0.0793 0.2067" rgba="0.7144 0.5431 0.3336 1"/>  <!-- Pillow, on Dresser -->
+    <geom name="ellipsoid_03" type="ellipsoid" pos="-0.397 2.67 1.0739" size="0.067 0.0716 0.0959" rgba="0.138 0.3219 0.184 1"/>  <!-- Plant, on Dresser -->
+    <geom name="ellipsoid_04" type="ellipsoid" pos="2.5324 -1.895 0.0513" size="0.1336 0.0532 0.0513" rgba="0.377 0.377 0.3958 1"/>  <!-- Shoe, on floor -->
     <geom name="ellipsoid_05" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_06" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_07" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_08" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_09" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_10" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_11" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_12" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_13" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_14" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_15" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_16" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_17" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_18" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_19" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_20" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_21" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <body name="agent" pos="0 0 0">
       <joint name="agent_x" type="slide" axis="1 0 0"/>
       <joint name="agent_y" type="slide" axis="0 1 0"/>

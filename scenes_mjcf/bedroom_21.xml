@@ -59,16 +59,16 @@
     <geom name="wall_31" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_32" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_33" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_00" class="solid" type="box" pos="1.475 1.3945 0.25" size="1.025 0.5 0.25" rgba="0.96 0.96 0.96 1"/>  <!-- Bed #0, against wall -->
-    <geom name="solid_01" class="solid" type="box" pos="2.46 1.3945 0.775" size="0.04 0.5 0.275" rgba="0.21 0.24 0.39 1"/>  <!-- Bed #0, against wall -->
-    <geom name="solid_02" class="solid" type="box" pos="2.3 0.6395 0.275" size="0.2 0.225 0.275" rgba="0.58 0.4 0.25 1"/>  <!-- Nightstand, beside Bed -->
-    <geom name="solid_03" class="solid" type="box" pos="2.25 -1.1257 0.425" size="0.25 0.6 0.425" rgba="0.62 0.42 0.26 1"/>  <!-- Dresser, against wall -->
-    <geom name="solid_04" class="solid" type="box" pos="-2.2 0.6648 0.375" size="0.3 0.6 0.375" rgba="0.7 0.55 0.38 1"/>  <!-- Desk, against wall -->
-    <geom name="solid_05" class="solid" type="box" pos="0.1105 -2.375 0.3" size="0.25 0.25 0.3" rgba="0.45 0.3 0.2 1"/>  <!-- SideTable #0 (target geom), against wall -->
-    <geom name="solid_06" class="solid" type="box" pos="-0.7414 2.2 0.22" size="0.425 0.425 0.22" rgba="0.2 0.45 0.5 1"/>  <!-- ArmChair #0 (target geom), against wall -->
-    <geom name="solid_07" class="solid" type="box" pos="-0.7414 2.535 0.67" size="0.425 0.09 0.23" rgba="0.16 0.36 0.4 1"/>  <!-- ArmChair #0, against wall -->
-    <geom name="solid_08" class="solid" type="box" pos="-2.34 2.465 0.02" size="0.16 0.16 0.02" rgba="0.1 0.1 0.11 1"/>  <!-- FloorLamp #0, against wall -->
-    <geom name="solid_09" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_00" class="solid" type="box" pos="-0.2227 1.5962 0.225" size="0.5 1.0288 0.225" rgba="0.8208 0.6759 0.4828 1"/>  <!-- Bed #0, against wall -->
+    <geom name="solid_01" class="solid" type="box" pos="-0.9777 2.425 0.275" size="0.225 0.2 0.275" rgba="0.58 0.4 0.25 1"/>  <!-- Nightstand, beside Bed -->
+    <geom name="solid_02" class="solid" type="box" pos="0.979 -2.375 0.425" size="0.6 0.25 0.425" rgba="0.62 0.42 0.26 1"/>  <!-- Dresser, against wall -->
+    <geom name="solid_03" class="solid" type="box" pos="-2.2 -0.8196 0.375" size="0.3 0.6 0.375" rgba="0.7 0.55 0.38 1"/>  <!-- Desk, against wall -->
+    <geom name="solid_04" class="solid" type="box" pos="-2.3337 2.4461 0.1648" size="0.0998 0.1073 0.1648" rgba="0.5376 0.5474 0.5669 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_05" class="solid" type="box" pos="2.34 1.5377 0.225" size="0.16 0.16 0.225" rgba="0.3 0.32 0.3 1"/>  <!-- GarbageCan, against wall -->
+    <geom name="solid_06" class="solid" type="box" pos="2.398 1.294 1.33" size="0.1 0.42 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_07" class="solid" type="box" pos="0.159 -2.523 1.01" size="0.315 0.1 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_08" class="solid" type="box" pos="2.3138 -1.5243 0.282" size="0.1862 0.1704 0.282" rgba="0.444 0.6413 0.7893 1"/>  <!-- StorageBox, against wall -->
+    <geom name="solid_09" class="solid" type="box" pos="-0.3668 -2.439 0.2671" size="0.1773 0.186 0.2671" rgba="0.9347 0.9347 0.9249 1"/>  <!-- Basket, against wall -->
     <geom name="solid_10" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_11" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_12" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
@@ -81,42 +81,140 @@
     <geom name="solid_19" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_20" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_21" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_00" type="box" pos="1.225 1.3945 0.515" size="0.785 0.51 0.015" rgba="0.35 0.4 0.65 1"/>  <!-- Bed #0 (target geom), against wall -->
-    <geom name="box_01" type="box" pos="2.325 0.591 0.6" size="0.065 0.035 0.05" rgba="0.75 0.12 0.1 1"/>  <!-- AlarmClock #0 (target geom), on Nightstand -->
-    <geom name="box_02" type="box" pos="-2.153 0.532 0.76" size="0.17 0.12 0.01" rgba="0.25 0.25 0.28 1"/>  <!-- Laptop #0, on Desk -->
-    <geom name="box_03" type="box" pos="-2.153 0.418 0.88" size="0.17 0.006 0.11" rgba="0.1 0.1 0.11 1"/>  <!-- Laptop #0 (target geom), on Desk -->
-    <geom name="box_04" type="box" pos="-1.674 -2.608 1.025" size="0.45 0.015 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
-    <geom name="box_05" type="box" pos="-2.488 -1.932 1.55" size="0.01 0.3 0.4" rgba="0.85 0.5 0.15 1"/>  <!-- Poster #0 (target geom), on wall -->
-    <geom name="box_06" type="box" pos="2.488 -2.124 1.55" size="0.01 0.3 0.4" rgba="0.85 0.5 0.15 1"/>  <!-- Poster #1 (target geom), on wall -->
-    <geom name="box_07" type="box" pos="0.145 2.608 1.45" size="0.5 0.015 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #0 (target geom), on wall -->
-    <geom name="box_08" type="box" pos="2.344 -1.323 0.86" size="0.025 0.085 0.01" rgba="0.08 0.08 0.1 1"/>  <!-- RemoteControl #0 (target geom), on Dresser -->
-    <geom name="box_09" type="box" pos="-0.014 -2.334 0.65" size="0.06 0.12 0.05" rgba="0.4 0.65 0.9 1"/>  <!-- TissueBox #0 (target geom), on SideTable -->
-    <geom name="box_10" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_11" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_12" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_13" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_14" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_15" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_16" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_17" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_00" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="solid_22" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_23" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_24" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_25" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_00" type="box" pos="-0.2227 1.4262 0.48" size="0.5 0.7988 0.03" rgba="0.1709 0.366 0.2197 1"/>  <!-- Bed #0 (target geom), against wall -->
+    <geom name="box_01" type="box" pos="-0.2227 2.585 0.7901" size="0.5 0.04 0.3401" rgba="0.6566 0.5407 0.3862 1"/>  <!-- Bed #0, against wall -->
+    <geom name="box_02" type="box" pos="-0.2227 0.5974 0.55" size="0.5 0.03 0.1" rgba="0.6566 0.5407 0.3862 1"/>  <!-- Bed #0, against wall -->
+    <geom name="box_03" type="box" pos="-0.958 2.451 0.6068" size="0.0583 0.0391 0.0568" rgba="0.5105 0.0785 0.1178 1"/>  <!-- AlarmClock #0 (target geom), on Nightstand -->
+    <geom name="box_04" type="box" pos="-1.566 -2.608 1.025" size="0.45 0.015 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
+    <geom name="box_05" type="box" pos="-0.192 -2.612 1.55" size="0.4401 0.0109 0.3214" rgba="0.6569 0.7755 0.8668 1"/>  <!-- Poster #0 (target geom), on wall -->
+    <geom name="box_06" type="box" pos="-0.845 2.6067 1.55" size="0.3687 0.0163 0.4374" rgba="0.614 0.5951 0.5668 1"/>  <!-- Poster #1, on wall -->
+    <geom name="box_07" type="box" pos="-0.845 2.5965 1.55" size="0.3097 0.0082 0.3674" rgba="0.1428 0.3333 0.1904 1"/>  <!-- Poster #1 (target geom), on wall -->
+    <geom name="box_08" type="box" pos="1.676 2.6079 1.45" size="0.4553 0.0151 0.6037" rgba="0.7637 0.7637 0.7637 1"/>  <!-- Window #0 (target geom), on wall -->
+    <geom name="box_09" type="box" pos="1.676 2.6039 1.45" size="0.03 0.0151 0.6037" rgba="0.8846 0.8756 0.8304 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_10" type="box" pos="1.676 2.6039 1.45" size="0.4553 0.0151 0.03" rgba="0.8846 0.8756 0.8304 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_11" type="box" pos="1.369 -2.6075 1.47" size="0.4719 0.0155 0.5338" rgba="0.6579 0.6383 0.609 1"/>  <!-- Window #1 (target geom), on wall -->
+    <geom name="box_12" type="box" pos="1.369 -2.5875 0.9162" size="0.4719 0.0355 0.02" rgba="0.2725 0.263 0.2536 1"/>  <!-- Window #1, on wall -->
+    <geom name="box_13" type="box" pos="-0.104 1.926 0.5196" size="0.0896 0.0271 0.0096" rgba="0.82 0.2733 0.2004 1"/>  <!-- RemoteControl #0 (target geom), on Bed -->
+    <geom name="box_14" type="box" pos="-0.413 1.719 0.5663" size="0.1123 0.0618 0.0563" rgba="0.9309 0.9112 0.8619 1"/>  <!-- TissueBox #0 (target geom), on Bed -->
+    <geom name="box_15" type="box" pos="2.0692 0.161 0.0063" size="0.2598 0.4076 0.0063" rgba="0.759 0.6736 0.5408 1"/>  <!-- Mat, on floor -->
+    <geom name="box_16" type="box" pos="-2.1128 0.509 0.0066" size="0.2412 0.3414 0.0066" rgba="0.6898 0.5125 0.2956 1"/>  <!-- Mat, on floor -->
+    <geom name="box_17" type="box" pos="-2.055 -0.425 0.8089" size="0.0402 0.0361 0.0589" rgba="0.5903 0.5721 0.5449 1"/>  <!-- Plant, on Desk -->
+    <geom name="box_18" type="box" pos="-0.361 -2.1199 0.0054" size="0.3907 0.2721 0.0054" rgba="0.9314 0.9118 0.8628 1"/>  <!-- Mat, on floor -->
+    <geom name="box_19" type="box" pos="0.856 -2.324 0.8538" size="0.1482 0.1047 0.0037" rgba="0.8352 0.6834 0.1898 1"/>  <!-- Magazine, on Dresser -->
+    <geom name="box_20" type="box" pos="-1.9674 1.338 0.006" size="0.2435 0.3565 0.006" rgba="0.9813 0.9719 0.925 1"/>  <!-- Mat, on floor -->
+    <geom name="box_21" type="box" pos="-2.318 -0.775 0.7699" size="0.1121 0.0954 0.0199" rgba="0.8862 0.9061 0.926 1"/>  <!-- Book, on Desk -->
+    <geom name="box_22" type="box" pos="-2.3113 -0.7674 0.8097" size="0.0942 0.0802 0.0199" rgba="0.8836 0.7283 0.2238 1"/>  <!-- Book, on Desk -->
+    <geom name="box_23" type="box" pos="-0.17 1.218 0.6866" size="0.0931 0.1178 0.1766" rgba="0.2198 0.2102 0.2007 1"/>  <!-- Plant, on Bed -->
+    <geom name="box_24" type="box" pos="2.296 -2.3939 0.0929" size="0.0537 0.1341 0.0929" rgba="0.2245 0.407 0.7263 1"/>  <!-- Shoe, on floor -->
+    <geom name="box_25" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_26" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_27" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_28" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_29" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_30" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_31" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_32" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_33" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_34" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_35" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_36" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_37" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_38" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_39" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_40" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_41" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_42" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_43" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_44" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_45" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_46" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_47" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_48" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_49" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_50" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_51" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_52" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_53" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_54" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_55" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_56" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_57" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_58" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_59" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_60" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_61" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_62" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_63" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_00" type="sphere" pos="1.406 -2.365 1.1914" size="0.0619" rgba="0.1887 0.3796 0.2364 1"/>  <!-- Vase, on Dresser -->
     <geom name="sphere_01" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_02" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_03" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_04" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_05" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_00" type="capsule" pos="-2.34 2.465 0.76" quat="0.7071 0 0 0.7071" size="0.015 0.705" rgba="0.1 0.1 0.11 1"/>  <!-- FloorLamp #0, against wall -->
-    <geom name="capsule_01" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_02" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_03" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_06" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_07" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_08" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_09" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_10" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_11" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_12" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_13" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_00" type="capsule" pos="-2.359 -1.297 0.8465" quat="0.7071 0 0 0.7071" size="0.0131 0.0834" rgba="0.8098 0.7242 0.5911 1"/>  <!-- Candle, on Desk -->
+    <geom name="capsule_01" type="capsule" pos="1.406 -2.365 0.971" quat="0.7071 0 0 0.7071" size="0.0433 0.0777" rgba="0.1955 0.3848 0.2428 1"/>  <!-- Vase, on Dresser -->
+    <geom name="capsule_02" type="capsule" pos="-2.355 -0.999 0.8507" quat="0.7071 0 0 0.7071" size="0.0146 0.0861" rgba="0.9505 0.9408 0.8923 1"/>  <!-- Candle, on Desk -->
+    <geom name="capsule_03" type="capsule" pos="-2.3164 -2.207 0.0766" quat="0.7071 -0.7071 0 0" size="0.0766 0.1605" rgba="0.6044 0.7551 0.482 1"/>  <!-- Pillow, on floor -->
     <geom name="capsule_04" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
     <geom name="capsule_05" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_00" type="ellipsoid" pos="2.22 1.3945 0.57" size="0.16 0.35 0.07" rgba="0.96 0.96 0.96 1"/>  <!-- Bed #0, against wall -->
-    <geom name="ellipsoid_01" type="ellipsoid" pos="-2.34 2.465 1.55" size="0.16 0.16 0.15" rgba="0.98 0.92 0.7 1"/>  <!-- FloorLamp #0 (target geom), against wall -->
-    <geom name="ellipsoid_02" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_03" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_04" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_05" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_06" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_07" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_08" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_09" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_10" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_11" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_12" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_13" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_14" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_15" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_16" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_17" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_18" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_19" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_20" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_21" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_22" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_23" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_24" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_25" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_26" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_27" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_28" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_29" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_00" type="ellipsoid" pos="-0.2227 2.385 0.52" size="0.42 0.15 0.07" rgba="0.6684 0.7464 0.6879 1"/>  <!-- Bed #0, against wall -->
+    <geom name="ellipsoid_01" type="ellipsoid" pos="-2.3337 2.4461 0.5769" size="0.1663 0.1789 0.2472" rgba="0.203 0.3906 0.2499 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_02" type="ellipsoid" pos="-0.413 1.719 0.6225" size="0.0337 0.0433 0.0375" rgba="0.8906 0.9105 0.9304 1"/>  <!-- TissueBox #0, on Bed -->
+    <geom name="ellipsoid_03" type="ellipsoid" pos="-2.055 -0.425 0.9561" size="0.067 0.0601 0.0883" rgba="0.4207 0.6544 0.2337 1"/>  <!-- Plant, on Desk -->
+    <geom name="ellipsoid_04" type="ellipsoid" pos="-1.823 2.1515 0.046" size="0.0566 0.1295 0.046" rgba="0.7664 0.5895 0.3734 1"/>  <!-- Shoe, on floor -->
+    <geom name="ellipsoid_05" type="ellipsoid" pos="-0.17 1.218 1.1281" size="0.1552 0.1963 0.2649" rgba="0.1875 0.5156 0.2344 1"/>  <!-- Plant, on Bed -->
+    <geom name="ellipsoid_06" type="ellipsoid" pos="1.02 2.3921 0.2187" size="0.2485 0.0849 0.2187" rgba="0.7221 0.6409 0.5145 1"/>  <!-- Pillow, on floor -->
+    <geom name="ellipsoid_07" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_08" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_09" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_10" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_11" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_12" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_13" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_14" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_15" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_16" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_17" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_18" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_19" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_20" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_21" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <body name="agent" pos="0 0 0">
       <joint name="agent_x" type="slide" axis="1 0 0"/>
       <joint name="agent_y" type="slide" axis="0 1 0"/>

@@ -59,16 +59,16 @@
     <geom name="wall_31" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_32" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_33" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_00" class="solid" type="box" pos="0.8879 1.6 0.25" size="0.8 1.025 0.25" rgba="0.96 0.96 0.96 1"/>  <!-- Bed #0, against wall -->
-    <geom name="solid_01" class="solid" type="box" pos="0.8879 2.585 0.775" size="0.8 0.04 0.275" rgba="0.21 0.24 0.39 1"/>  <!-- Bed #0, against wall -->
-    <geom name="solid_02" class="solid" type="box" pos="-0.1671 2.425 0.275" size="0.225 0.2 0.275" rgba="0.58 0.4 0.25 1"/>  <!-- Nightstand, beside Bed -->
-    <geom name="solid_03" class="solid" type="box" pos="0.702 -2.325 1" size="0.5 0.3 1" rgba="0.55 0.38 0.24 1"/>  <!-- Wardrobe, against wall -->
-    <geom name="solid_04" class="solid" type="box" pos="-2.5 -0.6383 0.3" size="0.25 0.25 0.3" rgba="0.45 0.3 0.2 1"/>  <!-- SideTable #0 (target geom), against wall -->
-    <geom name="solid_05" class="solid" type="box" pos="2.325 -1.1027 0.22" size="0.425 0.425 0.22" rgba="0.2 0.45 0.5 1"/>  <!-- ArmChair #0 (target geom), against wall -->
-    <geom name="solid_06" class="solid" type="box" pos="2.66 -1.1027 0.67" size="0.09 0.425 0.23" rgba="0.16 0.36 0.4 1"/>  <!-- ArmChair #0, against wall -->
-    <geom name="solid_07" class="solid" type="box" pos="2.59 2.465 0.02" size="0.16 0.16 0.02" rgba="0.1 0.1 0.11 1"/>  <!-- FloorLamp #0, against wall -->
-    <geom name="solid_08" class="solid" type="box" pos="2.59 0.8236 0.225" size="0.16 0.16 0.225" rgba="0.3 0.32 0.3 1"/>  <!-- GarbageCan, against wall -->
-    <geom name="solid_09" class="solid" type="box" pos="-2.6 0.9992 0.15" size="0.15 0.2 0.15" rgba="0.7 0.52 0.3 1"/>  <!-- Box #1 (target geom), against wall -->
+    <geom name="solid_00" class="solid" type="box" pos="1.2278 1.6366 0.225" size="0.8 0.9884 0.225" rgba="0.8973 0.916 0.9347 1"/>  <!-- Bed #0, against wall -->
+    <geom name="solid_01" class="solid" type="box" pos="0.1728 2.425 0.275" size="0.225 0.2 0.275" rgba="0.58 0.4 0.25 1"/>  <!-- Nightstand, beside Bed -->
+    <geom name="solid_02" class="solid" type="box" pos="-1.1313 -2.375 0.425" size="0.6 0.25 0.425" rgba="0.62 0.42 0.26 1"/>  <!-- Dresser, against wall -->
+    <geom name="solid_03" class="solid" type="box" pos="-2.45 -0.0873 0.375" size="0.3 0.6 0.375" rgba="0.7 0.55 0.38 1"/>  <!-- Desk, against wall -->
+    <geom name="solid_04" class="solid" type="box" pos="-2.45 2.1155 1" size="0.3 0.5 1" rgba="0.55 0.38 0.24 1"/>  <!-- Wardrobe, against wall -->
+    <geom name="solid_05" class="solid" type="box" pos="2.272 2.523 1.02" size="0.36 0.1 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_06" class="solid" type="box" pos="-2.648 -0.796 1.11" size="0.1 0.325 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_07" class="solid" type="box" pos="0.5766 -2.4962 0.1228" size="0.1992 0.1237 0.1228" rgba="0.9818 0.9726 0.9271 1"/>  <!-- Box #1 (target geom), against wall -->
+    <geom name="solid_08" class="solid" type="box" pos="2.0671 -2.4602 0.1644" size="0.0992 0.0989 0.1644" rgba="0.9306 0.9107 0.8611 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_09" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_10" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_11" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_12" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
@@ -81,42 +81,140 @@
     <geom name="solid_19" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_20" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_21" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_00" type="box" pos="0.8879 1.35 0.515" size="0.81 0.785 0.015" rgba="0.35 0.4 0.65 1"/>  <!-- Bed #0 (target geom), against wall -->
-    <geom name="box_01" type="box" pos="-1.139 -2.608 1.025" size="0.45 0.015 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
-    <geom name="box_02" type="box" pos="-2.738 -1.176 1.55" size="0.01 0.3 0.4" rgba="0.85 0.5 0.15 1"/>  <!-- Poster #0 (target geom), on wall -->
-    <geom name="box_03" type="box" pos="-0.379 2.613 1.55" size="0.3 0.01 0.4" rgba="0.85 0.5 0.15 1"/>  <!-- Poster #1 (target geom), on wall -->
-    <geom name="box_04" type="box" pos="2.733 -1.43 1.45" size="0.015 0.5 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #0 (target geom), on wall -->
-    <geom name="box_05" type="box" pos="-2.733 1.079 1.45" size="0.015 0.5 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #1 (target geom), on wall -->
-    <geom name="box_06" type="box" pos="0.882 1.629 0.58" size="0.12 0.06 0.05" rgba="0.4 0.65 0.9 1"/>  <!-- TissueBox #0 (target geom), on Bed -->
-    <geom name="box_07" type="box" pos="0.455 1.399 0.68" size="0.15 0.2 0.15" rgba="0.7 0.52 0.3 1"/>  <!-- Box #0 (target geom), on Bed -->
-    <geom name="box_08" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_09" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_10" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_11" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_12" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_13" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_14" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_15" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_16" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_17" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_00" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_01" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_02" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_03" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_04" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="solid_22" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_23" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_24" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_25" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_00" type="box" pos="1.2278 1.4366 0.48" size="0.8 0.7884 0.03" rgba="0.4851 0.6723 0.8128 1"/>  <!-- Bed #0 (target geom), against wall -->
+    <geom name="box_01" type="box" pos="1.2278 2.585 0.7019" size="0.8 0.04 0.252" rgba="0.7178 0.7328 0.7478 1"/>  <!-- Bed #0, against wall -->
+    <geom name="box_02" type="box" pos="0.209 2.321 0.5974" size="0.0595 0.0319 0.0474" rgba="0.6178 0.114 0.1426 1"/>  <!-- AlarmClock #0 (target geom), on Nightstand -->
+    <geom name="box_03" type="box" pos="-2.5 -0.45 0.76" size="0.1671 0.1362 0.01" rgba="0.9038 0.3266 0.2496 1"/>  <!-- Laptop #0 (target geom), on Desk -->
+    <geom name="box_04" type="box" pos="-2.5 -0.3198 0.8851" size="0.1671 0.006 0.1151" rgba="0.7682 0.2776 0.2122 1"/>  <!-- Laptop #0, on Desk -->
+    <geom name="box_05" type="box" pos="-2.5 -0.4772 0.772" size="0.1337 0.0681 0.002" rgba="0.2417 0.2318 0.222 1"/>  <!-- Laptop #0, on Desk -->
+    <geom name="box_06" type="box" pos="2.733 -0.056 1.025" size="0.015 0.45 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
+    <geom name="box_07" type="box" pos="1.272 -2.6067 1.55" size="0.371 0.0163 0.506" rgba="0.5981 0.4244 0.2604 1"/>  <!-- Poster #0, on wall -->
+    <geom name="box_08" type="box" pos="1.272 -2.5966 1.55" size="0.3116 0.0081 0.425" rgba="0.8551 0.4397 0.2079 1"/>  <!-- Poster #0 (target geom), on wall -->
+    <geom name="box_09" type="box" pos="-2.7365 -0.911 1.55" size="0.0115 0.4264 0.2636" rgba="0.5019 0.511 0.5293 1"/>  <!-- Poster #1 (target geom), on wall -->
+    <geom name="box_10" type="box" pos="-2.042 -2.6079 1.45" size="0.5424 0.0151 0.4395" rgba="0.7309 0.7309 0.7309 1"/>  <!-- Window #0 (target geom), on wall -->
+    <geom name="box_11" type="box" pos="-2.042 -2.6039 0.9806" size="0.5424 0.0151 0.03" rgba="0.7592 0.7592 0.7592 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_12" type="box" pos="-2.042 -2.6039 1.9195" size="0.5424 0.0151 0.03" rgba="0.7592 0.7592 0.7592 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_13" type="box" pos="-0.813 -2.608 1.45" size="0.5169 0.015 0.5176" rgba="0.6888 0.7986 0.7803 1"/>  <!-- Window #1 (target geom), on wall -->
+    <geom name="box_14" type="box" pos="-0.813 -2.604 1.45" size="0.03 0.015 0.5176" rgba="0.6938 0.6938 0.6938 1"/>  <!-- Window #1, on wall -->
+    <geom name="box_15" type="box" pos="-0.813 -2.604 1.45" size="0.5169 0.015 0.03" rgba="0.6938 0.6938 0.6938 1"/>  <!-- Window #1, on wall -->
+    <geom name="box_16" type="box" pos="0.874 1.876 0.6187" size="0.1609 0.1794 0.1087" rgba="0.8435 0.7972 0.7045 1"/>  <!-- Box #0 (target geom), on Bed -->
+    <geom name="box_17" type="box" pos="0.874 1.876 0.7466" size="0.1676 0.1868 0.0192" rgba="0.98 0.97 0.92 1"/>  <!-- Box #0, on Bed -->
+    <geom name="box_18" type="box" pos="0.5766 -2.4962 0.2673" size="0.2075 0.1288 0.0217" rgba="0.9618 0.9618 0.9522 1"/>  <!-- Box #1, against wall -->
+    <geom name="box_19" type="box" pos="-0.866 -2.291 0.8727" size="0.0893 0.1063 0.0227" rgba="0.807 0.1315 0.1315 1"/>  <!-- Book, on Dresser -->
+    <geom name="box_20" type="box" pos="-0.8731 -2.2846 0.918" size="0.075 0.0893 0.0227" rgba="0.5805 0.7403 0.4507 1"/>  <!-- Book, on Dresser -->
+    <geom name="box_21" type="box" pos="1.651 -2.3587 0.0984" size="0.0523 0.1463 0.0984" rgba="0.2201 0.2105 0.2009 1"/>  <!-- Shoe, on floor -->
+    <geom name="box_22" type="box" pos="-0.961 2.1392 0.0063" size="0.4259 0.2339 0.0063" rgba="0.2201 0.2105 0.201 1"/>  <!-- Mat, on floor -->
+    <geom name="box_23" type="box" pos="-0.805 -2.534 1.0905" size="0.0176 0.0162 0.0263" rgba="0.0792 0.0792 0.0891 1"/>  <!-- Bottle, on Dresser -->
+    <geom name="box_24" type="box" pos="-2.3731 -1.601 0.0944" size="0.1479 0.0544 0.0944" rgba="0.7501 0.7501 0.7501 1"/>  <!-- Shoe, on floor -->
+    <geom name="box_25" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_26" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_27" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_28" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_29" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_30" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_31" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_32" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_33" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_34" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_35" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_36" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_37" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_38" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_39" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_40" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_41" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_42" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_43" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_44" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_45" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_46" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_47" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_48" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_49" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_50" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_51" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_52" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_53" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_54" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_55" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_56" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_57" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_58" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_59" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_60" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_61" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_62" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_63" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_00" type="sphere" pos="-2.525 0.175 1.0334" size="0.068" rgba="0.4705 0.0724 0.1086 1"/>  <!-- Vase, on Desk -->
+    <geom name="sphere_01" type="sphere" pos="2.54 2.2443 0.0455" size="0.0455" rgba="0.9072 0.3504 0.2762 1"/>  <!-- Ball, on floor -->
+    <geom name="sphere_02" type="sphere" pos="-1.584 -2.523 0.897" size="0.047" rgba="0.5418 0.1217 0.1599 1"/>  <!-- Ball, on Dresser -->
+    <geom name="sphere_03" type="sphere" pos="1.735 1.778 0.6061" size="0.0961" rgba="0.9491 0.891 0.5617 1"/>  <!-- Ball, on Bed -->
+    <geom name="sphere_04" type="sphere" pos="2.3647 2.025 0.0403" size="0.0403" rgba="0.9016 0.637 0.343 1"/>  <!-- Ball, on floor -->
     <geom name="sphere_05" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_00" type="capsule" pos="2.59 2.465 0.76" quat="0.7071 0 0 0.7071" size="0.015 0.705" rgba="0.1 0.1 0.11 1"/>  <!-- FloorLamp #0, against wall -->
-    <geom name="capsule_01" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_02" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_03" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_06" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_07" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_08" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_09" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_10" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_11" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_12" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_13" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_00" type="capsule" pos="-2.525 0.175 0.8555" quat="0.7071 0 0 0.7071" size="0.0476 0.0578" rgba="0.1966 0.5408 0.2458 1"/>  <!-- Vase, on Desk -->
+    <geom name="capsule_01" type="capsule" pos="2.233 2.548 1.1371" quat="0.7071 0 0 0.7071" size="0.0129 0.0892" rgba="0.7348 0.6522 0.5236 1"/>  <!-- Candle, on WallShelf -->
+    <geom name="capsule_02" type="capsule" pos="-2.507 -0.121 0.8515" quat="0.7071 0 0 0.7071" size="0.0155 0.0859" rgba="0.9628 0.9628 0.9535 1"/>  <!-- Candle, on Desk -->
+    <geom name="capsule_03" type="capsule" pos="-0.805 -2.534 0.9621" quat="0.7071 0 0 0.7071" size="0.0324 0.0797" rgba="0.8019 0.6561 0.1822 1"/>  <!-- Bottle, on Dresser -->
     <geom name="capsule_04" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
     <geom name="capsule_05" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_00" type="ellipsoid" pos="0.8879 2.345 0.57" size="0.65 0.16 0.07" rgba="0.96 0.96 0.96 1"/>  <!-- Bed #0, against wall -->
-    <geom name="ellipsoid_01" type="ellipsoid" pos="2.59 2.465 1.55" size="0.16 0.16 0.15" rgba="0.98 0.92 0.7 1"/>  <!-- FloorLamp #0 (target geom), against wall -->
-    <geom name="ellipsoid_02" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_03" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_04" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_06" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_07" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_08" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_09" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_10" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_11" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_12" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_13" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_14" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_15" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_16" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_17" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_18" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_19" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_20" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_21" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_22" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_23" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_24" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_25" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_26" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_27" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_28" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_29" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_00" type="ellipsoid" pos="1.6278 2.385 0.52" size="0.32 0.15 0.07" rgba="0.794 0.8689 0.9251 1"/>  <!-- Bed #0, against wall -->
+    <geom name="ellipsoid_01" type="ellipsoid" pos="0.8278 2.385 0.52" size="0.32 0.15 0.07" rgba="0.794 0.8689 0.9251 1"/>  <!-- Bed #0, against wall -->
+    <geom name="ellipsoid_02" type="ellipsoid" pos="-1.215 -2.278 0.9516" size="0.0829 0.0891 0.1016" rgba="0.204 0.204 0.2134 1"/>  <!-- Vase, on Dresser -->
+    <geom name="ellipsoid_03" type="ellipsoid" pos="2.0671 -2.4602 0.5753" size="0.1654 0.1648 0.2465" rgba="0.4579 0.7043 0.2608 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_04" type="ellipsoid" pos="1.397 1.144 0.6036" size="0.0892 0.0689 0.0936" rgba="0.5532 0.7058 0.4292 1"/>  <!-- Vase, on Bed -->
     <geom name="ellipsoid_05" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_06" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_07" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_08" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_09" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_10" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_11" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_12" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_13" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_14" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_15" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_16" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_17" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_18" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_19" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_20" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_21" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <body name="agent" pos="0 0 0">
       <joint name="agent_x" type="slide" axis="1 0 0"/>
       <joint name="agent_y" type="slide" axis="0 1 0"/>

@@ -59,14 +59,14 @@
     <geom name="wall_31" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_32" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_33" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_00" class="solid" type="box" pos="1.725 -0.3958 0.25" size="1.025 0.7 0.25" rgba="0.96 0.96 0.96 1"/>  <!-- Bed #0, against wall -->
-    <geom name="solid_01" class="solid" type="box" pos="2.71 -0.3958 0.775" size="0.04 0.7 0.275" rgba="0.21 0.24 0.39 1"/>  <!-- Bed #0, against wall -->
-    <geom name="solid_02" class="solid" type="box" pos="-1.1809 -1.825 0.375" size="0.6 0.3 0.375" rgba="0.7 0.55 0.38 1"/>  <!-- Desk, against wall -->
-    <geom name="solid_03" class="solid" type="box" pos="1.2567 1.825 1" size="0.5 0.3 1" rgba="0.55 0.38 0.24 1"/>  <!-- Wardrobe, against wall -->
-    <geom name="solid_04" class="solid" type="box" pos="-2.325 -0.3508 0.22" size="0.425 0.425 0.22" rgba="0.2 0.45 0.5 1"/>  <!-- ArmChair #0 (target geom), against wall -->
-    <geom name="solid_05" class="solid" type="box" pos="-2.66 -0.3508 0.67" size="0.09 0.425 0.23" rgba="0.16 0.36 0.4 1"/>  <!-- ArmChair #0, against wall -->
-    <geom name="solid_06" class="solid" type="box" pos="2.59 -1.965 0.02" size="0.16 0.16 0.02" rgba="0.1 0.1 0.11 1"/>  <!-- FloorLamp #0, against wall -->
-    <geom name="solid_07" class="solid" type="box" pos="1.3865 -1.965 0.225" size="0.16 0.16 0.225" rgba="0.3 0.32 0.3 1"/>  <!-- GarbageCan, against wall -->
+    <geom name="solid_00" class="solid" type="box" pos="1.723 -0.6873 0.225" size="1.027 0.7 0.225" rgba="0.7709 0.6349 0.4535 1"/>  <!-- Bed #0, against wall -->
+    <geom name="solid_01" class="solid" type="box" pos="1.297 1.875 0.425" size="0.6 0.25 0.425" rgba="0.62 0.42 0.26 1"/>  <!-- Dresser, against wall -->
+    <geom name="solid_02" class="solid" type="box" pos="-1.3765 -1.825 0.375" size="0.6 0.3 0.375" rgba="0.7 0.55 0.38 1"/>  <!-- Desk, against wall -->
+    <geom name="solid_03" class="solid" type="box" pos="-1.5741 1.9042 0.504" size="0.2244 0.2208 0.02" rgba="0.6786 0.6602 0.6326 1"/>  <!-- SideTable #0 (target geom), against wall -->
+    <geom name="solid_04" class="solid" type="box" pos="-0.2593 1.965 0.225" size="0.16 0.16 0.225" rgba="0.3 0.32 0.3 1"/>  <!-- GarbageCan, against wall -->
+    <geom name="solid_05" class="solid" type="box" pos="2.648 1.543 1.29" size="0.1 0.44 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_06" class="solid" type="box" pos="-2.5549 0.8684 0.163" size="0.117 0.1073 0.163" rgba="0.5908 0.4479 0.2668 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_07" class="solid" type="box" pos="2.5338 0.8989 0.2473" size="0.2162 0.1653 0.2473" rgba="0.911 0.8616 0.7627 1"/>  <!-- Basket, against wall -->
     <geom name="solid_08" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_09" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_10" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
@@ -81,42 +81,140 @@
     <geom name="solid_19" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_20" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_21" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_00" type="box" pos="1.475 -0.3958 0.515" size="0.785 0.71 0.015" rgba="0.35 0.4 0.65 1"/>  <!-- Bed #0 (target geom), against wall -->
-    <geom name="box_01" type="box" pos="-0.821 2.108 1.025" size="0.45 0.015 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
-    <geom name="box_02" type="box" pos="-2.294 2.113 1.55" size="0.3 0.01 0.4" rgba="0.85 0.5 0.15 1"/>  <!-- Poster #0 (target geom), on wall -->
-    <geom name="box_03" type="box" pos="-0.762 -2.108 1.45" size="0.5 0.015 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #0 (target geom), on wall -->
-    <geom name="box_04" type="box" pos="-1.01 -1.668 0.8" size="0.12 0.06 0.05" rgba="0.4 0.65 0.9 1"/>  <!-- TissueBox #0 (target geom), on Desk -->
-    <geom name="box_05" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_06" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_07" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_08" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_09" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_10" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_11" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_12" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_13" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_14" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_15" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_16" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_17" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_00" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_01" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_02" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="solid_22" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_23" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_24" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_25" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_00" type="box" pos="1.5531 -0.6873 0.48" size="0.797 0.7 0.03" rgba="0.6745 0.7962 0.8899 1"/>  <!-- Bed #0 (target geom), against wall -->
+    <geom name="box_01" type="box" pos="2.71 -0.6873 0.8003" size="0.04 0.7 0.3503" rgba="0.6167 0.5079 0.3628 1"/>  <!-- Bed #0, against wall -->
+    <geom name="box_02" type="box" pos="0.7261 -0.6873 0.55" size="0.03 0.7 0.1" rgba="0.6167 0.5079 0.3628 1"/>  <!-- Bed #0, against wall -->
+    <geom name="box_03" type="box" pos="-2.733 -0.378 1.025" size="0.015 0.45 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
+    <geom name="box_04" type="box" pos="-1.3947 2.08 0.242" size="0.025 0.025 0.242" rgba="0.7015 0.7015 0.7015 1"/>  <!-- SideTable #0, against wall -->
+    <geom name="box_05" type="box" pos="-1.3947 1.7284 0.242" size="0.025 0.025 0.242" rgba="0.7015 0.7015 0.7015 1"/>  <!-- SideTable #0, against wall -->
+    <geom name="box_06" type="box" pos="-1.7535 2.08 0.242" size="0.025 0.025 0.242" rgba="0.7015 0.7015 0.7015 1"/>  <!-- SideTable #0, against wall -->
+    <geom name="box_07" type="box" pos="-1.7535 1.7284 0.242" size="0.025 0.025 0.242" rgba="0.7015 0.7015 0.7015 1"/>  <!-- SideTable #0, against wall -->
+    <geom name="box_08" type="box" pos="1.197 -2.1132 1.55" size="0.4402 0.0098 0.2883" rgba="0.8752 0.6183 0.3329 1"/>  <!-- Poster #0 (target geom), on wall -->
+    <geom name="box_09" type="box" pos="2.7388 -1.476 1.55" size="0.0092 0.2651 0.4354" rgba="0.0774 0.0774 0.087 1"/>  <!-- Poster #1 (target geom), on wall -->
+    <geom name="box_10" type="box" pos="2.7342 -0.156 1.45" size="0.0138 0.5827 0.4367" rgba="0.6064 0.5877 0.5598 1"/>  <!-- Window #0 (target geom), on wall -->
+    <geom name="box_11" type="box" pos="2.7302 -0.156 0.9832" size="0.0138 0.5827 0.03" rgba="0.824 0.6786 0.4847 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_12" type="box" pos="2.7302 -0.156 1.9167" size="0.0138 0.5827 0.03" rgba="0.824 0.6786 0.4847 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_13" type="box" pos="1.722 1.915 0.8678" size="0.0833 0.1211 0.0177" rgba="0.8583 0.8399 0.7937 1"/>  <!-- Book, on Dresser -->
+    <geom name="box_14" type="box" pos="-1.163 -1.792 0.8769" size="0.1411 0.2015 0.1269" rgba="0.794 0.6255 0.4196 1"/>  <!-- Basket, on Desk -->
+    <geom name="box_15" type="box" pos="-1.746 -1.797 0.8911" size="0.1381 0.2012 0.1411" rgba="0.8134 0.7464 0.622 1"/>  <!-- Basket, on Desk -->
+    <geom name="box_16" type="box" pos="-2.4049 0.85 0.0965" size="0.1511 0.055 0.0965" rgba="0.6875 0.6875 0.6875 1"/>  <!-- Shoe, on floor -->
+    <geom name="box_17" type="box" pos="-0.897 -1.844 0.9528" size="0.061 0.2014 0.2028" rgba="0.4649 0.3196 0.1937 1"/>  <!-- Pillow, on Desk -->
+    <geom name="box_18" type="box" pos="0.851 1.834 0.9087" size="0.0415 0.0424 0.0587" rgba="0.6604 0.1462 0.1753 1"/>  <!-- Plant, on Dresser -->
+    <geom name="box_19" type="box" pos="-2.2591 1.472 0.0063" size="0.2559 0.3901 0.0063" rgba="0.2287 0.2287 0.2377 1"/>  <!-- Mat, on floor -->
+    <geom name="box_20" type="box" pos="2.2905 1.925 0.1069" size="0.1265 0.0568 0.1069" rgba="0.6407 0.4989 0.3193 1"/>  <!-- Shoe, on floor -->
+    <geom name="box_21" type="box" pos="2.513 1.621 0.1953" size="0.061 0.2188 0.1953" rgba="0.6756 0.8686 0.7721 1"/>  <!-- Pillow, on floor -->
+    <geom name="box_22" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_23" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_24" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_25" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_26" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_27" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_28" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_29" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_30" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_31" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_32" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_33" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_34" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_35" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_36" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_37" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_38" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_39" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_40" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_41" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_42" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_43" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_44" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_45" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_46" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_47" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_48" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_49" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_50" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_51" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_52" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_53" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_54" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_55" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_56" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_57" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_58" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_59" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_60" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_61" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_62" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_63" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_00" type="sphere" pos="1.111 1.953 0.9364" size="0.0863" rgba="0.4904 0.722 0.305 1"/>  <!-- Ball, on Dresser -->
+    <geom name="sphere_01" type="sphere" pos="-1.01 1.7997 0.0386" size="0.0386" rgba="0.9746 0.9149 0.5768 1"/>  <!-- Ball, on floor -->
+    <geom name="sphere_02" type="sphere" pos="1.692 -0.595 0.605" size="0.095" rgba="0.4797 0.6689 0.8108 1"/>  <!-- Ball, on Bed -->
     <geom name="sphere_03" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_04" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_05" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_00" type="capsule" pos="2.59 -1.965 0.76" quat="0.7071 0 0 0.7071" size="0.015 0.705" rgba="0.1 0.1 0.11 1"/>  <!-- FloorLamp #0, against wall -->
-    <geom name="capsule_01" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_02" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_06" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_07" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_08" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_09" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_10" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_11" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_12" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_13" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_00" type="capsule" pos="2.668 1.627 1.4578" quat="0.7071 0 0 0.7071" size="0.0321 0.1208" rgba="0.5039 0.6843 0.8196 1"/>  <!-- Bottle, on WallShelf -->
+    <geom name="capsule_01" type="capsule" pos="1.07 -0.438 0.6258" quat="0.7071 0 0 0.7071" size="0.0641 0.0517" rgba="0.9435 0.9339 0.8858 1"/>  <!-- Vase, on Bed -->
+    <geom name="capsule_02" type="capsule" pos="1.028 -0.231 0.6142" quat="0.7071 0 0 0.7071" size="0.014 0.0902" rgba="0.934 0.8357 0.2949 1"/>  <!-- Candle, on Bed -->
     <geom name="capsule_03" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
     <geom name="capsule_04" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
     <geom name="capsule_05" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_00" type="ellipsoid" pos="2.47 -0.3958 0.57" size="0.16 0.55 0.07" rgba="0.96 0.96 0.96 1"/>  <!-- Bed #0, against wall -->
-    <geom name="ellipsoid_01" type="ellipsoid" pos="2.59 -1.965 1.55" size="0.16 0.16 0.15" rgba="0.98 0.92 0.7 1"/>  <!-- FloorLamp #0 (target geom), against wall -->
-    <geom name="ellipsoid_02" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_03" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_06" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_07" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_08" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_09" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_10" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_11" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_12" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_13" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_14" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_15" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_16" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_17" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_18" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_19" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_20" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_21" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_22" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_23" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_24" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_25" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_26" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_27" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_28" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_29" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_00" type="ellipsoid" pos="2.51 -0.6873 0.52" size="0.15 0.62 0.07" rgba="0.8698 0.9185 0.956 1"/>  <!-- Bed #0, against wall -->
+    <geom name="ellipsoid_01" type="ellipsoid" pos="-2.245 -1.654 0.0463" size="0.0565 0.129 0.0463" rgba="0.5667 0.1696 0.2057 1"/>  <!-- Shoe, on floor -->
+    <geom name="ellipsoid_02" type="ellipsoid" pos="0.851 1.834 1.0553" size="0.0692 0.0707 0.088" rgba="0.4336 0.6745 0.2409 1"/>  <!-- Plant, on Dresser -->
+    <geom name="ellipsoid_03" type="ellipsoid" pos="-2.5549 0.8684 0.5705" size="0.1951 0.1788 0.2445" rgba="0.1581 0.3562 0.2076 1"/>  <!-- Plant, against wall -->
     <geom name="ellipsoid_04" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="ellipsoid_05" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_06" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_07" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_08" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_09" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_10" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_11" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_12" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_13" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_14" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_15" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_16" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_17" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_18" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_19" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_20" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_21" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <body name="agent" pos="0 0 0">
       <joint name="agent_x" type="slide" axis="1 0 0"/>
       <joint name="agent_y" type="slide" axis="0 1 0"/>

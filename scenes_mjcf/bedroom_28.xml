@@ -59,20 +59,20 @@
     <geom name="wall_31" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_32" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_33" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_00" class="solid" type="box" pos="0.5763 1.85 0.25" size="0.8 1.025 0.25" rgba="0.96 0.96 0.96 1"/>  <!-- Bed #0, against wall -->
-    <geom name="solid_01" class="solid" type="box" pos="0.5763 2.835 0.775" size="0.8 0.04 0.275" rgba="0.21 0.24 0.39 1"/>  <!-- Bed #0, against wall -->
-    <geom name="solid_02" class="solid" type="box" pos="-0.4787 2.675 0.275" size="0.225 0.2 0.275" rgba="0.58 0.4 0.25 1"/>  <!-- Nightstand, beside Bed -->
-    <geom name="solid_03" class="solid" type="box" pos="-2.125 0.0029 0.425" size="0.25 0.6 0.425" rgba="0.62 0.42 0.26 1"/>  <!-- Dresser, against wall -->
-    <geom name="solid_04" class="solid" type="box" pos="-0.8817 -2.625 0.3" size="0.25 0.25 0.3" rgba="0.45 0.3 0.2 1"/>  <!-- SideTable #0 (target geom), against wall -->
-    <geom name="solid_05" class="solid" type="box" pos="-2.215 2.715 0.02" size="0.16 0.16 0.02" rgba="0.1 0.1 0.11 1"/>  <!-- FloorLamp #0, against wall -->
-    <geom name="solid_06" class="solid" type="box" pos="1.0293 -2.675 0.5" size="0.5 0.2 0.5" rgba="0.6 0.45 0.3 1"/>  <!-- ShelvingUnit, against wall -->
-    <geom name="solid_07" class="solid" type="box" pos="-2.205 -2.705 0.2" size="0.17 0.17 0.2" rgba="0.55 0.35 0.25 1"/>  <!-- Plant, against wall -->
-    <geom name="solid_08" class="solid" type="box" pos="-0.015 -0.822 0.23" size="0.23 0.23 0.23" rgba="0.55 0.35 0.2 1"/>  <!-- Chair #0 (target geom), free-standing -->
-    <geom name="solid_09" class="solid" type="box" pos="-0.215 -0.822 0.69" size="0.03 0.23 0.23" rgba="0.4675 0.2975 0.17 1"/>  <!-- Chair #0, free-standing -->
-    <geom name="solid_10" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_11" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_12" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_13" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_00" class="solid" type="box" pos="-0.3565 -1.8099 0.225" size="0.8 1.0651 0.225" rgba="0.9274 0.9274 0.9177 1"/>  <!-- Bed #0, against wall -->
+    <geom name="solid_01" class="solid" type="box" pos="-1.4115 -2.675 0.275" size="0.225 0.2 0.275" rgba="0.58 0.4 0.25 1"/>  <!-- Nightstand, beside Bed -->
+    <geom name="solid_02" class="solid" type="box" pos="-2.125 -1.1753 0.425" size="0.25 0.6 0.425" rgba="0.62 0.42 0.26 1"/>  <!-- Dresser, against wall -->
+    <geom name="solid_03" class="solid" type="box" pos="2.075 -0.6652 0.375" size="0.3 0.6 0.375" rgba="0.7 0.55 0.38 1"/>  <!-- Desk, against wall -->
+    <geom name="solid_04" class="solid" type="box" pos="0.7181 2.4167 0.2369" size="0.3987 0.4582 0.2369" rgba="0.858 0.7677 0.271 1"/>  <!-- ArmChair #0 (target geom), against wall -->
+    <geom name="solid_05" class="solid" type="box" pos="2.2115 -2.6923 0.015" size="0.1144 0.1279 0.015" rgba="0.5626 0.5717 0.5989 1"/>  <!-- FloorLamp #0, against wall -->
+    <geom name="solid_06" class="solid" type="box" pos="2.2046 2.6823 0.149" size="0.1022 0.1156 0.149" rgba="0.6088 0.4615 0.2749 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_07" class="solid" type="box" pos="2.215 1.0763 0.225" size="0.16 0.16 0.225" rgba="0.3 0.32 0.3 1"/>  <!-- GarbageCan, against wall -->
+    <geom name="solid_08" class="solid" type="box" pos="0.521 0.497 0.44" size="0.2519 0.2516 0.02" rgba="0.1554 0.1554 0.1646 1"/>  <!-- Chair #0 (target geom), free-standing -->
+    <geom name="solid_09" class="solid" type="box" pos="1.253 2.773 1.16" size="0.38 0.1 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_10" class="solid" type="box" pos="-2.2374 0.6753 0.0939" size="0.1321 0.1592 0.0939" rgba="0.9171 0.8711 0.779 1"/>  <!-- Box #1 (target geom), against wall -->
+    <geom name="solid_11" class="solid" type="box" pos="1.252 -2.7752 0.0573" size="0.1301 0.0959 0.0573" rgba="0.7574 0.7574 0.7574 1"/>  <!-- StorageBox, against wall -->
+    <geom name="solid_12" class="solid" type="box" pos="-2.3136 2.7549 0.0567" size="0.0368 0.0481 0.0567" rgba="0.5469 0.5569 0.5768 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_13" class="solid" type="box" pos="-2.2052 1.9622 0.3001" size="0.1698 0.1938 0.3001" rgba="0.7106 0.9035 0.807 1"/>  <!-- StorageBox, against wall -->
     <geom name="solid_14" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_15" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_16" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
@@ -81,42 +81,140 @@
     <geom name="solid_19" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_20" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_21" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_00" type="box" pos="0.5763 1.6 0.515" size="0.81 0.785 0.015" rgba="0.35 0.4 0.65 1"/>  <!-- Bed #0 (target geom), against wall -->
-    <geom name="box_01" type="box" pos="2.358 -1.175 1.025" size="0.015 0.45 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
-    <geom name="box_02" type="box" pos="-1.972 -2.863 1.55" size="0.3 0.01 0.4" rgba="0.85 0.5 0.15 1"/>  <!-- Poster #0 (target geom), on wall -->
-    <geom name="box_03" type="box" pos="-2.358 -1.097 1.45" size="0.015 0.5 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #0 (target geom), on wall -->
-    <geom name="box_04" type="box" pos="-0.021 -2.858 1.45" size="0.5 0.015 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #1 (target geom), on wall -->
-    <geom name="box_05" type="box" pos="-0.923 -2.706 0.61" size="0.085 0.025 0.01" rgba="0.08 0.08 0.1 1"/>  <!-- RemoteControl #0 (target geom), on SideTable -->
-    <geom name="box_06" type="box" pos="1.021 1.928 0.68" size="0.15 0.2 0.15" rgba="0.7 0.52 0.3 1"/>  <!-- Box #0 (target geom), on Bed -->
-    <geom name="box_07" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_08" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_09" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_10" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_11" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_12" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_13" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_14" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_15" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_16" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_17" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_00" type="sphere" pos="-2.205 -2.705 0.62" size="0.27" rgba="0.2 0.5 0.22 1"/>  <!-- Plant, against wall -->
-    <geom name="sphere_01" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_02" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="solid_22" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_23" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_24" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_25" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_00" type="box" pos="-0.3565 -1.6099 0.48" size="0.8 0.8651 0.03" rgba="0.5515 0.1403 0.1777 1"/>  <!-- Bed #0 (target geom), against wall -->
+    <geom name="box_01" type="box" pos="-0.3565 -2.835 0.759" size="0.8 0.04 0.309" rgba="0.7419 0.7419 0.7342 1"/>  <!-- Bed #0, against wall -->
+    <geom name="box_02" type="box" pos="-0.986 2.858 1.025" size="0.45 0.015 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
+    <geom name="box_03" type="box" pos="0.7181 2.7833 0.7106" size="0.3987 0.0917 0.2369" rgba="0.7293 0.6525 0.2303 1"/>  <!-- ArmChair #0, against wall -->
+    <geom name="box_04" type="box" pos="1.0668 2.4167 0.578" size="0.05 0.4582 0.1042" rgba="0.7894 0.7063 0.2493 1"/>  <!-- ArmChair #0, against wall -->
+    <geom name="box_05" type="box" pos="0.3693 2.4167 0.578" size="0.05 0.4582 0.1042" rgba="0.7894 0.7063 0.2493 1"/>  <!-- ArmChair #0, against wall -->
+    <geom name="box_06" type="box" pos="0.7429 0.497 0.6562" size="0.03 0.2516 0.1961" rgba="0.1321 0.1321 0.1399 1"/>  <!-- Chair #0, free-standing -->
+    <geom name="box_07" type="box" pos="-0.514 -2.8595 1.55" size="0.3713 0.0135 0.5078" rgba="0.63 0.4548 0.2893 1"/>  <!-- Poster #0, on wall -->
+    <geom name="box_08" type="box" pos="-0.514 -2.8508 1.55" size="0.3119 0.0067 0.4266" rgba="0.775 0.775 0.775 1"/>  <!-- Poster #0 (target geom), on wall -->
+    <geom name="box_09" type="box" pos="0.265 -2.8617 1.55" size="0.292 0.0113 0.3953" rgba="0.5278 0.095 0.1343 1"/>  <!-- Poster #1 (target geom), on wall -->
+    <geom name="box_10" type="box" pos="0.07 2.8582 1.47" size="0.502 0.0148 0.501" rgba="0.5677 0.7002 0.7948 1"/>  <!-- Window #0 (target geom), on wall -->
+    <geom name="box_11" type="box" pos="0.07 2.8382 0.9489" size="0.502 0.0348 0.02" rgba="0.9812 0.9718 0.9247 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_12" type="box" pos="2.19 -0.756 0.76" size="0.1265 0.1633 0.01" rgba="0.4293 0.6201 0.7631 1"/>  <!-- Laptop #0 (target geom), on Desk -->
+    <geom name="box_13" type="box" pos="2.3105 -0.756 0.8883" size="0.006 0.1633 0.1183" rgba="0.3649 0.5271 0.6486 1"/>  <!-- Laptop #0, on Desk -->
+    <geom name="box_14" type="box" pos="-0.367 -1.507 0.6399" size="0.1895 0.1413 0.1299" rgba="0.2362 0.5195 0.8029 1"/>  <!-- Box #0 (target geom), on Bed -->
+    <geom name="box_15" type="box" pos="-0.367 -1.507 0.7927" size="0.1974 0.1472 0.0229" rgba="0.4387 0.3016 0.1828 1"/>  <!-- Box #0, on Bed -->
+    <geom name="box_16" type="box" pos="-2.2374 0.6753 0.2043" size="0.1376 0.1658 0.0166" rgba="0.9323 0.9228 0.8752 1"/>  <!-- Box #1, against wall -->
+    <geom name="box_17" type="box" pos="-2.128 -1.27 0.8716" size="0.098 0.1198 0.0216" rgba="0.5491 0.1359 0.1734 1"/>  <!-- Book, on Dresser -->
+    <geom name="box_18" type="box" pos="-2.1202 -1.2772 0.9147" size="0.0823 0.1006 0.0216" rgba="0.9302 0.9207 0.8732 1"/>  <!-- Book, on Dresser -->
+    <geom name="box_19" type="box" pos="0.985 -2.4238 0.0057" size="0.4195 0.2522 0.0057" rgba="0.2815 0.5689 0.8563 1"/>  <!-- Mat, on floor -->
+    <geom name="box_20" type="box" pos="1.561 2.783 0.2845" size="0.0191 0.016 0.0302" rgba="0.7358 0.6226 0.3395 1"/>  <!-- Bottle, on floor -->
+    <geom name="box_21" type="box" pos="1.252 -2.7752 0.1248" size="0.1355 0.0998 0.0101" rgba="0.9341 0.9153 0.8683 1"/>  <!-- StorageBox, against wall -->
+    <geom name="box_22" type="box" pos="-2.1505 1.197 0.1073" size="0.1346 0.0515 0.1073" rgba="0.5603 0.5701 0.5896 1"/>  <!-- Shoe, on floor -->
+    <geom name="box_23" type="box" pos="0.57 -2.7223 0.2742" size="0.0158 0.0174 0.0293" rgba="0.6416 0.6511 0.6794 1"/>  <!-- Bottle, on floor -->
+    <geom name="box_24" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_25" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_26" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_27" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_28" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_29" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_30" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_31" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_32" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_33" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_34" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_35" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_36" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_37" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_38" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_39" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_40" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_41" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_42" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_43" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_44" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_45" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_46" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_47" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_48" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_49" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_50" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_51" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_52" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_53" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_54" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_55" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_56" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_57" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_58" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_59" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_60" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_61" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_62" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_63" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_00" type="sphere" pos="-0.006 -1.7753 0.6443" size="0.0149" rgba="0.1571 0.1571 0.167 1"/>  <!-- AlarmClock #0, on Bed -->
+    <geom name="sphere_01" type="sphere" pos="-0.006 -1.6947 0.6443" size="0.0149" rgba="0.1571 0.1571 0.167 1"/>  <!-- AlarmClock #0, on Bed -->
+    <geom name="sphere_02" type="sphere" pos="2.0362 1.723 0.1038" size="0.1038" rgba="0.0947 0.1893 0.3786 1"/>  <!-- Ball, on floor -->
     <geom name="sphere_03" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_04" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_05" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_00" type="capsule" pos="-2.215 2.715 0.76" quat="0.7071 0 0 0.7071" size="0.015 0.705" rgba="0.1 0.1 0.11 1"/>  <!-- FloorLamp #0, against wall -->
-    <geom name="capsule_01" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_02" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_03" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_04" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_05" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_00" type="ellipsoid" pos="0.5763 2.595 0.57" size="0.65 0.16 0.07" rgba="0.96 0.96 0.96 1"/>  <!-- Bed #0, against wall -->
-    <geom name="ellipsoid_01" type="ellipsoid" pos="-2.215 2.715 1.55" size="0.16 0.16 0.15" rgba="0.98 0.92 0.7 1"/>  <!-- FloorLamp #0 (target geom), against wall -->
-    <geom name="ellipsoid_02" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_03" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_04" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_05" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_06" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_07" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_08" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_09" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_10" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_11" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_12" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_13" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_00" type="capsule" pos="2.2115 -2.6923 0.6792" quat="0.7071 0 0 0.7071" size="0.0164 0.6328" rgba="0.5626 0.5717 0.5989 1"/>  <!-- FloorLamp #0, against wall -->
+    <geom name="capsule_01" type="capsule" pos="0.521 0.497 0.21" quat="0.7071 0 0 0.7071" size="0.03 0.18" rgba="0.7613 0.6021 0.4231 1"/>  <!-- Chair #0, free-standing -->
+    <geom name="capsule_02" type="capsule" pos="-2.133 -0.857 0.97" quat="0.7071 0 0 0.7071" size="0.0522 0.0679" rgba="0.9619 0.9619 0.9524 1"/>  <!-- Vase, on Dresser -->
+    <geom name="capsule_03" type="capsule" pos="2.146 -0.231 0.8262" quat="0.7071 0 0 0.7071" size="0.0357 0.0405" rgba="0.9501 0.8503 0.3013 1"/>  <!-- Candle, on Desk -->
+    <geom name="capsule_04" type="capsule" pos="1.561 2.783 0.1322" quat="0.7071 0 0 0.7071" size="0.0321 0.1001" rgba="0.5441 0.6711 0.7618 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_05" type="capsule" pos="-1.333 -2.668 0.6635" quat="0.7071 0 0 0.7071" size="0.051 0.0625" rgba="0.6345 0.7624 0.8538 1"/>  <!-- Vase, on Nightstand -->
+    <geom name="capsule_06" type="capsule" pos="2.067 -1.121 0.8307" quat="0.7071 0 0.7071 0" size="0.0807 0.1395" rgba="0.7956 0.0995 0.0995 1"/>  <!-- Pillow, on Desk -->
+    <geom name="capsule_07" type="capsule" pos="2.2532 -1.835 0.0848" quat="0.7071 -0.7071 0 0" size="0.0848 0.1696" rgba="0.447 0.6953 0.2483 1"/>  <!-- Pillow, on floor -->
+    <geom name="capsule_08" type="capsule" pos="0.57 -2.7223 0.1275" quat="0.7071 0 0 0.7071" size="0.0316 0.0959" rgba="0.9549 0.8648 0.3691 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_09" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_10" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_11" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_12" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_13" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_14" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_15" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_16" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_17" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_18" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_19" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_20" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_21" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_22" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_23" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_24" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_25" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_26" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_27" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_28" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_29" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_00" type="ellipsoid" pos="-0.3565 -2.635 0.52" size="0.72 0.15 0.07" rgba="0.8206 0.6561 0.6711 1"/>  <!-- Bed #0, against wall -->
+    <geom name="ellipsoid_01" type="ellipsoid" pos="2.2115 -2.6923 1.4584" size="0.1635 0.1827 0.15" rgba="0.9489 0.7491 0.7991 1"/>  <!-- FloorLamp #0 (target geom), against wall -->
+    <geom name="ellipsoid_02" type="ellipsoid" pos="2.2046 2.6823 0.5214" size="0.1704 0.1927 0.2234" rgba="0.4778 0.7152 0.288 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_03" type="ellipsoid" pos="0.521 0.497 0.015" size="0.2015 0.2013 0.015" rgba="0.7613 0.6021 0.4231 1"/>  <!-- Chair #0, free-standing -->
+    <geom name="ellipsoid_04" type="ellipsoid" pos="-0.006 -1.735 0.5697" size="0.0256 0.0672 0.0597" rgba="0.4113 0.594 0.7311 1"/>  <!-- AlarmClock #0 (target geom), on Bed -->
+    <geom name="ellipsoid_05" type="ellipsoid" pos="-2.212 -1.595 0.9662" size="0.0804 0.0818 0.1163" rgba="0.2369 0.227 0.2171 1"/>  <!-- Vase, on Dresser -->
+    <geom name="ellipsoid_06" type="ellipsoid" pos="-2.3136 2.7549 0.1984" size="0.0614 0.0801 0.085" rgba="0.1395 0.3256 0.186 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_07" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_08" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_09" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_10" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_11" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_12" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_13" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_14" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_15" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_16" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_17" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_18" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_19" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_20" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_21" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <body name="agent" pos="0 0 0">
       <joint name="agent_x" type="slide" axis="1 0 0"/>
       <joint name="agent_y" type="slide" axis="0 1 0"/>

@@ -59,19 +59,19 @@
     <geom name="wall_31" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_32" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_33" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_00" class="solid" type="box" pos="-0.4904 1.6 0.25" size="0.7 1.025 0.25" rgba="0.96 0.96 0.96 1"/>  <!-- Bed #0, against wall -->
-    <geom name="solid_01" class="solid" type="box" pos="-0.4904 2.585 0.775" size="0.7 0.04 0.275" rgba="0.21 0.24 0.39 1"/>  <!-- Bed #0, against wall -->
-    <geom name="solid_02" class="solid" type="box" pos="0.4646 2.425 0.275" size="0.225 0.2 0.275" rgba="0.58 0.4 0.25 1"/>  <!-- Nightstand, beside Bed -->
-    <geom name="solid_03" class="solid" type="box" pos="-1.4454 2.425 0.275" size="0.225 0.2 0.275" rgba="0.58 0.4 0.25 1"/>  <!-- Nightstand, beside Bed -->
-    <geom name="solid_04" class="solid" type="box" pos="2.5 -1.2339 0.425" size="0.25 0.6 0.425" rgba="0.62 0.42 0.26 1"/>  <!-- Dresser, against wall -->
-    <geom name="solid_05" class="solid" type="box" pos="-2.45 -0.4837 0.375" size="0.3 0.6 0.375" rgba="0.7 0.55 0.38 1"/>  <!-- Desk, against wall -->
-    <geom name="solid_06" class="solid" type="box" pos="-2.59 -2.465 0.02" size="0.16 0.16 0.02" rgba="0.1 0.1 0.11 1"/>  <!-- FloorLamp #0, against wall -->
-    <geom name="solid_07" class="solid" type="box" pos="0.6989 -2.465 0.225" size="0.16 0.16 0.225" rgba="0.3 0.32 0.3 1"/>  <!-- GarbageCan, against wall -->
-    <geom name="solid_08" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_09" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_10" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_11" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_12" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_00" class="solid" type="box" pos="-1.0703 -1.6119 0.225" size="0.7 1.0131 0.225" rgba="0.6672 0.6482 0.6197 1"/>  <!-- Bed #0, against wall -->
+    <geom name="solid_01" class="solid" type="box" pos="-0.1153 -2.425 0.275" size="0.225 0.2 0.275" rgba="0.58 0.4 0.25 1"/>  <!-- Nightstand, beside Bed -->
+    <geom name="solid_02" class="solid" type="box" pos="-2.5 1.0523 0.425" size="0.25 0.6 0.425" rgba="0.62 0.42 0.26 1"/>  <!-- Dresser, against wall -->
+    <geom name="solid_03" class="solid" type="box" pos="-0.6901 2.325 0.375" size="0.6 0.3 0.375" rgba="0.7 0.55 0.38 1"/>  <!-- Desk, against wall -->
+    <geom name="solid_04" class="solid" type="box" pos="1.4288 -2.325 1" size="0.5 0.3 1" rgba="0.55 0.38 0.24 1"/>  <!-- Wardrobe, against wall -->
+    <geom name="solid_05" class="solid" type="box" pos="1.1097 2.3677 0.6175" size="0.2576 0.2573 0.02" rgba="0.1474 0.3439 0.6879 1"/>  <!-- SideTable #0 (target geom), against wall -->
+    <geom name="solid_06" class="solid" type="box" pos="0.337 0.791 0.23" size="0.2413 0.2457 0.23" rgba="0.1503 0.1503 0.1603 1"/>  <!-- Chair #0 (target geom), free-standing -->
+    <geom name="solid_07" class="solid" type="box" pos="2.648 -1.57 1.41" size="0.1 0.3 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_08" class="solid" type="box" pos="-2.6153 -0.8854 0.0958" size="0.1293 0.1486 0.0958" rgba="0.9128 0.9128 0.9033 1"/>  <!-- Box #0 (target geom), against wall -->
+    <geom name="solid_09" class="solid" type="box" pos="2.6797 -0.9752 0.0533" size="0.0422 0.0379 0.0533" rgba="0.5053 0.3626 0.239 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_10" class="solid" type="box" pos="2.6708 -1.8215 0.0543" size="0.076 0.1309 0.0543" rgba="0.7275 0.9092 0.8183 1"/>  <!-- StorageBox, against wall -->
+    <geom name="solid_11" class="solid" type="box" pos="2.5755 2.5482 0.049" size="0.1205 0.0737 0.049" rgba="0.4959 0.725 0.3126 1"/>  <!-- StorageBox, against wall -->
+    <geom name="solid_12" class="solid" type="box" pos="2.5966 1.6911 0.1518" size="0.1533 0.2185 0.1518" rgba="0.8377 0.8197 0.7747 1"/>  <!-- StorageBox, against wall -->
     <geom name="solid_13" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_14" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_15" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
@@ -81,42 +81,140 @@
     <geom name="solid_19" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_20" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_21" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_00" type="box" pos="-0.4904 1.35 0.515" size="0.71 0.785 0.015" rgba="0.35 0.4 0.65 1"/>  <!-- Bed #0 (target geom), against wall -->
-    <geom name="box_01" type="box" pos="0.595 2.467 0.6" size="0.035 0.065 0.05" rgba="0.75 0.12 0.1 1"/>  <!-- AlarmClock #0 (target geom), on Nightstand -->
-    <geom name="box_02" type="box" pos="-2.511 -0.383 0.76" size="0.17 0.12 0.01" rgba="0.25 0.25 0.28 1"/>  <!-- Laptop #0, on Desk -->
-    <geom name="box_03" type="box" pos="-2.511 -0.497 0.88" size="0.17 0.006 0.11" rgba="0.1 0.1 0.11 1"/>  <!-- Laptop #0 (target geom), on Desk -->
-    <geom name="box_04" type="box" pos="2.733 1.594 1.025" size="0.015 0.45 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
-    <geom name="box_05" type="box" pos="1.129 2.613 1.55" size="0.3 0.01 0.4" rgba="0.85 0.5 0.15 1"/>  <!-- Poster #0 (target geom), on wall -->
-    <geom name="box_06" type="box" pos="1.726 -2.613 1.55" size="0.3 0.01 0.4" rgba="0.85 0.5 0.15 1"/>  <!-- Poster #1 (target geom), on wall -->
-    <geom name="box_07" type="box" pos="-2.733 -0.355 1.45" size="0.015 0.5 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #0 (target geom), on wall -->
-    <geom name="box_08" type="box" pos="-0.545 -2.608 1.45" size="0.5 0.015 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #1 (target geom), on wall -->
-    <geom name="box_09" type="box" pos="2.49 -1.38 0.86" size="0.17 0.12 0.01" rgba="0.25 0.25 0.28 1"/>  <!-- Laptop #1, on Dresser -->
-    <geom name="box_10" type="box" pos="2.49 -1.266 0.98" size="0.17 0.006 0.11" rgba="0.1 0.1 0.11 1"/>  <!-- Laptop #1 (target geom), on Dresser -->
-    <geom name="box_11" type="box" pos="-0.359 1.566 0.54" size="0.025 0.085 0.01" rgba="0.08 0.08 0.1 1"/>  <!-- RemoteControl #0 (target geom), on Bed -->
-    <geom name="box_12" type="box" pos="-1.463 2.415 0.5575" size="0.15 0.11 0.0075" rgba="0.88 0.88 0.84 1"/>  <!-- Newspaper #0 (target geom), on Nightstand -->
-    <geom name="box_13" type="box" pos="-0.648 1.939 0.58" size="0.12 0.06 0.05" rgba="0.4 0.65 0.9 1"/>  <!-- TissueBox #0 (target geom), on Bed -->
-    <geom name="box_14" type="box" pos="-0.358 1.041 0.68" size="0.2 0.15 0.15" rgba="0.7 0.52 0.3 1"/>  <!-- Box #0 (target geom), on Bed -->
-    <geom name="box_15" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_16" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_17" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_00" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_01" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_02" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_03" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="solid_22" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_23" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_24" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_25" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_00" type="box" pos="-1.0703 -1.412 0.48" size="0.7 0.8131 0.03" rgba="0.1526 0.352 0.7009 1"/>  <!-- Bed #0 (target geom), against wall -->
+    <geom name="box_01" type="box" pos="-1.0703 -2.585 0.7107" size="0.7 0.04 0.2608" rgba="0.5338 0.5186 0.4958 1"/>  <!-- Bed #0, against wall -->
+    <geom name="box_02" type="box" pos="2.733 0.107 1.025" size="0.015 0.45 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
+    <geom name="box_03" type="box" pos="1.1097 2.3677 0.02" size="0.1286 0.1286 0.02" rgba="0.9332 0.9142 0.8665 1"/>  <!-- SideTable #0, against wall -->
+    <geom name="box_04" type="box" pos="0.337 1.0068 0.7067" size="0.2413 0.03 0.2467" rgba="0.1278 0.1278 0.1363 1"/>  <!-- Chair #0, free-standing -->
+    <geom name="box_05" type="box" pos="-1.828 -2.6126 1.55" size="0.2588 0.0103 0.3578" rgba="0.0741 0.0741 0.0833 1"/>  <!-- Poster #0 (target geom), on wall -->
+    <geom name="box_06" type="box" pos="-2.7323 -0.943 1.47" size="0.0158 0.495 0.5518" rgba="0.7015 0.8209 0.9005 1"/>  <!-- Window #0 (target geom), on wall -->
+    <geom name="box_07" type="box" pos="-2.7123 -0.943 0.8982" size="0.0358 0.495 0.02" rgba="0.8353 0.854 0.8728 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_08" type="box" pos="-1.365 -1.505 0.52" size="0.16 0.1117 0.01" rgba="0.3785 0.3875 0.4146 1"/>  <!-- Laptop #0 (target geom), on Bed -->
+    <geom name="box_09" type="box" pos="-1.365 -1.6107 0.6281" size="0.16 0.006 0.0981" rgba="0.3217 0.3294 0.3524 1"/>  <!-- Laptop #0, on Bed -->
+    <geom name="box_10" type="box" pos="-2.6153 -0.8854 0.2084" size="0.1347 0.1548 0.0169" rgba="0.7143 0.5494 0.348 1"/>  <!-- Box #0, against wall -->
+    <geom name="box_11" type="box" pos="2.3653 -1.506 0.0055" size="0.2286 0.3945 0.0055" rgba="0.8199 0.1894 0.1894 1"/>  <!-- Mat, on floor -->
+    <geom name="box_12" type="box" pos="-0.94 2.19 0.7542" size="0.153 0.1124 0.0042" rgba="0.9078 0.8522 0.5373 1"/>  <!-- Magazine, on Desk -->
+    <geom name="box_13" type="box" pos="-0.797 2.455 0.9568" size="0.2272 0.06 0.2068" rgba="0.5025 0.6834 0.8191 1"/>  <!-- Pillow, on Desk -->
+    <geom name="box_14" type="box" pos="-2.488 0.861 0.9038" size="0.0877 0.1289 0.0538" rgba="0.8442 0.7747 0.6456 1"/>  <!-- StorageBox, on Dresser -->
+    <geom name="box_15" type="box" pos="-2.488 0.861 0.967" size="0.0914 0.1343 0.0095" rgba="0.9803 0.9705 0.9213 1"/>  <!-- StorageBox, on Dresser -->
+    <geom name="box_16" type="box" pos="-0.256 2.352 0.7653" size="0.109 0.0746 0.0153" rgba="0.9268 0.8701 0.5485 1"/>  <!-- Book, on Desk -->
+    <geom name="box_17" type="box" pos="2.6708 -1.8215 0.1181" size="0.0792 0.1364 0.0096" rgba="0.7011 0.7011 0.7011 1"/>  <!-- StorageBox, against wall -->
+    <geom name="box_18" type="box" pos="-2.245 2.0981 0.0065" size="0.4054 0.251 0.0065" rgba="0.218 0.218 0.2272 1"/>  <!-- Mat, on floor -->
+    <geom name="box_19" type="box" pos="2.5755 2.5482 0.1067" size="0.1255 0.0767 0.0087" rgba="0.3722 0.3722 0.3908 1"/>  <!-- StorageBox, against wall -->
+    <geom name="box_20" type="box" pos="2.4801 -2.345 0.2344" size="0.0639 0.1978 0.2344" rgba="0.4571 0.3142 0.1905 1"/>  <!-- Pillow, on floor -->
+    <geom name="box_21" type="box" pos="-0.969 -1.215 0.5142" size="0.1118 0.15 0.0042" rgba="0.8596 0.7941 0.6724 1"/>  <!-- Magazine, on Bed -->
+    <geom name="box_22" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_23" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_24" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_25" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_26" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_27" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_28" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_29" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_30" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_31" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_32" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_33" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_34" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_35" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_36" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_37" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_38" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_39" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_40" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_41" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_42" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_43" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_44" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_45" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_46" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_47" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_48" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_49" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_50" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_51" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_52" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_53" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_54" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_55" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_56" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_57" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_58" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_59" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_60" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_61" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_62" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_63" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_00" type="sphere" pos="-0.066 -2.4047 0.681" size="0.0146" rgba="0.386 0.3952 0.4228 1"/>  <!-- AlarmClock #0, on Nightstand -->
+    <geom name="sphere_01" type="sphere" pos="-0.066 -2.4693 0.681" size="0.0146" rgba="0.386 0.3952 0.4228 1"/>  <!-- AlarmClock #0, on Nightstand -->
+    <geom name="sphere_02" type="sphere" pos="-0.8563 -1.512 0.6319" size="0.0135" rgba="0.7434 0.496 0.3585 1"/>  <!-- AlarmClock #1, on Bed -->
+    <geom name="sphere_03" type="sphere" pos="-0.9177 -1.512 0.6319" size="0.0135" rgba="0.7434 0.496 0.3585 1"/>  <!-- AlarmClock #1, on Bed -->
     <geom name="sphere_04" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_05" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_00" type="capsule" pos="-2.59 -2.465 0.76" quat="0.7071 0 0 0.7071" size="0.015 0.705" rgba="0.1 0.1 0.11 1"/>  <!-- FloorLamp #0, against wall -->
-    <geom name="capsule_01" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_02" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_03" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_04" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_05" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_00" type="ellipsoid" pos="-0.4904 2.345 0.57" size="0.55 0.16 0.07" rgba="0.96 0.96 0.96 1"/>  <!-- Bed #0, against wall -->
-    <geom name="ellipsoid_01" type="ellipsoid" pos="-2.59 -2.465 1.55" size="0.16 0.16 0.15" rgba="0.98 0.92 0.7 1"/>  <!-- FloorLamp #0 (target geom), against wall -->
-    <geom name="ellipsoid_02" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_03" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_04" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_05" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_06" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_07" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_08" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_09" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_10" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_11" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_12" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_13" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_00" type="capsule" pos="1.1097 2.3677 0.2987" quat="0.7071 0 0 0.7071" size="0.036 0.2627" rgba="0.9332 0.9142 0.8665 1"/>  <!-- SideTable #0, against wall -->
+    <geom name="capsule_01" type="capsule" pos="-2.665 1.154 0.9182" quat="0.7071 0 0 0.7071" size="0.0318 0.0364" rgba="0.8108 0.744 0.62 1"/>  <!-- Candle, on Dresser -->
+    <geom name="capsule_02" type="capsule" pos="-2.533 1.374 0.9235" quat="0.7071 0 0 0.7071" size="0.032 0.0416" rgba="0.9809 0.809 0.6657 1"/>  <!-- Candle, on Dresser -->
+    <geom name="capsule_03" type="capsule" pos="-2.583 0.587 0.9641" quat="0.7071 0 0 0.7071" size="0.0554 0.0588" rgba="0.1875 0.5155 0.2343 1"/>  <!-- Vase, on Dresser -->
+    <geom name="capsule_04" type="capsule" pos="-0.511 2.151 0.9049" quat="0.7071 0 0 0.7071" size="0.0344 0.1205" rgba="0.5031 0.6838 0.8193 1"/>  <!-- Bottle, on Desk -->
+    <geom name="capsule_05" type="capsule" pos="-2.344 -2.3961 0.0709" quat="0.7071 0 0.7071 0" size="0.0709 0.1805" rgba="0.5141 0.3739 0.2525 1"/>  <!-- Pillow, on floor -->
+    <geom name="capsule_06" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_07" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_08" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_09" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_10" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_11" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_12" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_13" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_14" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_15" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_16" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_17" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_18" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_19" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_20" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_21" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_22" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_23" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_24" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_25" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_26" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_27" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_28" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_29" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_00" type="ellipsoid" pos="-1.4203 -2.385 0.52" size="0.27 0.15 0.07" rgba="0.661 0.7408 0.8804 1"/>  <!-- Bed #0, against wall -->
+    <geom name="ellipsoid_01" type="ellipsoid" pos="-0.7203 -2.385 0.52" size="0.27 0.15 0.07" rgba="0.661 0.7408 0.8804 1"/>  <!-- Bed #0, against wall -->
+    <geom name="ellipsoid_02" type="ellipsoid" pos="-0.066 -2.437 0.6082" size="0.0305 0.0539 0.0582" rgba="0.9001 0.301 0.2211 1"/>  <!-- AlarmClock #0 (target geom), on Nightstand -->
+    <geom name="ellipsoid_03" type="ellipsoid" pos="-0.887 -1.512 0.5642" size="0.0512 0.0283 0.0542" rgba="0.7092 0.9031 0.8061 1"/>  <!-- AlarmClock #1 (target geom), on Bed -->
+    <geom name="ellipsoid_04" type="ellipsoid" pos="2.6797 -0.9752 0.1865" size="0.0703 0.0632 0.08" rgba="0.2445 0.575 0.2917 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_05" type="ellipsoid" pos="2.3882 -2.016 0.054" size="0.1508 0.0537 0.054" rgba="0.1661 0.1661 0.1752 1"/>  <!-- Shoe, on floor -->
+    <geom name="ellipsoid_06" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_07" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_08" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_09" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_10" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_11" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_12" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_13" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_14" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_15" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_16" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_17" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_18" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_19" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_20" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_21" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <body name="agent" pos="0 0 0">
       <joint name="agent_x" type="slide" axis="1 0 0"/>
       <joint name="agent_y" type="slide" axis="0 1 0"/>

@@ -59,16 +59,16 @@
     <geom name="wall_31" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_32" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_33" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_00" class="solid" type="box" pos="-1.35 0.8773 0.25" size="1.025 0.7 0.25" rgba="0.96 0.96 0.96 1"/>  <!-- Bed #0, against wall -->
-    <geom name="solid_01" class="solid" type="box" pos="-2.335 0.8773 0.775" size="0.04 0.7 0.275" rgba="0.21 0.24 0.39 1"/>  <!-- Bed #0, against wall -->
-    <geom name="solid_02" class="solid" type="box" pos="-2.175 -0.0777 0.275" size="0.2 0.225 0.275" rgba="0.58 0.4 0.25 1"/>  <!-- Nightstand, beside Bed -->
-    <geom name="solid_03" class="solid" type="box" pos="2.125 0.412 0.425" size="0.25 0.6 0.425" rgba="0.62 0.42 0.26 1"/>  <!-- Dresser, against wall -->
-    <geom name="solid_04" class="solid" type="box" pos="0.7255 -2.075 1" size="0.5 0.3 1" rgba="0.55 0.38 0.24 1"/>  <!-- Wardrobe, against wall -->
-    <geom name="solid_05" class="solid" type="box" pos="-2.125 -1.3584 0.3" size="0.25 0.25 0.3" rgba="0.45 0.3 0.2 1"/>  <!-- SideTable #0 (target geom), against wall -->
-    <geom name="solid_06" class="solid" type="box" pos="2.215 -2.215 0.02" size="0.16 0.16 0.02" rgba="0.1 0.1 0.11 1"/>  <!-- FloorLamp #0, against wall -->
-    <geom name="solid_07" class="solid" type="box" pos="2.215 -1.0623 0.225" size="0.16 0.16 0.225" rgba="0.3 0.32 0.3 1"/>  <!-- GarbageCan, against wall -->
-    <geom name="solid_08" class="solid" type="box" pos="-0.7533 -2.225 0.15" size="0.2 0.15 0.15" rgba="0.7 0.52 0.3 1"/>  <!-- Box #0 (target geom), against wall -->
-    <geom name="solid_09" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_00" class="solid" type="box" pos="-0.8337 -1.3457 0.225" size="0.7 1.0293 0.225" rgba="0.6553 0.6356 0.606 1"/>  <!-- Bed #0, against wall -->
+    <geom name="solid_01" class="solid" type="box" pos="0.1213 -2.175 0.275" size="0.225 0.2 0.275" rgba="0.58 0.4 0.25 1"/>  <!-- Nightstand, beside Bed -->
+    <geom name="solid_02" class="solid" type="box" pos="-2.125 0.9781 0.425" size="0.25 0.6 0.425" rgba="0.62 0.42 0.26 1"/>  <!-- Dresser, against wall -->
+    <geom name="solid_03" class="solid" type="box" pos="0.3797 1.9841 0.1849" size="0.3856 0.3909 0.1849" rgba="0.8838 0.6977 0.7443 1"/>  <!-- ArmChair #0 (target geom), against wall -->
+    <geom name="solid_04" class="solid" type="box" pos="2.2047 -2.215 0.225" size="0.16 0.16 0.225" rgba="0.3 0.32 0.3 1"/>  <!-- GarbageCan, against wall -->
+    <geom name="solid_05" class="solid" type="box" pos="-1.555 2.273 1.02" size="0.5 0.1 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_06" class="solid" type="box" pos="-1.1142 2.2328 0.1266" size="0.1794 0.1422 0.1266" rgba="0.8124 0.7455 0.6213 1"/>  <!-- Box #0 (target geom), against wall -->
+    <geom name="solid_07" class="solid" type="box" pos="2.1935 1.2135 0.2869" size="0.1815 0.146 0.2869" rgba="0.1387 0.2344 0.4258 1"/>  <!-- StorageBox, against wall -->
+    <geom name="solid_08" class="solid" type="box" pos="-2.2115 -2.1177 0.1534" size="0.1635 0.2387 0.1534" rgba="0.9476 0.7735 0.6285 1"/>  <!-- StorageBox, against wall -->
+    <geom name="solid_09" class="solid" type="box" pos="1.3019 -2.1892 0.1727" size="0.1237 0.1115 0.1727" rgba="0.6476 0.6277 0.5978 1"/>  <!-- Plant, against wall -->
     <geom name="solid_10" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_11" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_12" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
@@ -81,42 +81,140 @@
     <geom name="solid_19" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_20" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_21" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_00" type="box" pos="-1.1 0.8773 0.515" size="0.785 0.71 0.015" rgba="0.35 0.4 0.65 1"/>  <!-- Bed #0 (target geom), against wall -->
-    <geom name="box_01" type="box" pos="-2.113 -0.061 0.6" size="0.035 0.065 0.05" rgba="0.75 0.12 0.1 1"/>  <!-- AlarmClock #0 (target geom), on Nightstand -->
-    <geom name="box_02" type="box" pos="1.036 2.358 1.025" size="0.45 0.015 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
-    <geom name="box_03" type="box" pos="-1.215 -2.363 1.55" size="0.3 0.01 0.4" rgba="0.85 0.5 0.15 1"/>  <!-- Poster #0 (target geom), on wall -->
-    <geom name="box_04" type="box" pos="-2.358 -0.453 1.45" size="0.015 0.5 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #0 (target geom), on wall -->
-    <geom name="box_05" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_06" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_07" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_08" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_09" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_10" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_11" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_12" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_13" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_14" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_15" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_16" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_17" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_00" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_01" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_02" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_03" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_04" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="solid_22" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_23" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_24" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_25" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_00" type="box" pos="-0.8337 -1.1457 0.48" size="0.7 0.8294 0.03" rgba="0.6747 0.1821 0.2099 1"/>  <!-- Bed #0 (target geom), against wall -->
+    <geom name="box_01" type="box" pos="-0.8337 -2.335 0.7021" size="0.7 0.04 0.2521" rgba="0.5242 0.5085 0.4848 1"/>  <!-- Bed #0, against wall -->
+    <geom name="box_02" type="box" pos="2.358 -0.13 1.025" size="0.015 0.45 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
+    <geom name="box_03" type="box" pos="1.602 -2.3616 1.55" size="0.4955 0.0114 0.3333" rgba="0.4455 0.6434 0.7919 1"/>  <!-- Poster #0 (target geom), on wall -->
+    <geom name="box_04" type="box" pos="-2.3584 0.947 1.45" size="0.0146 0.5414 0.4458" rgba="0.8032 0.8819 0.9213 1"/>  <!-- Window #0 (target geom), on wall -->
+    <geom name="box_05" type="box" pos="-2.3544 0.947 0.9742" size="0.0146 0.5414 0.03" rgba="0.7534 0.7534 0.7534 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_06" type="box" pos="-2.3544 0.947 1.9258" size="0.0146 0.5414 0.03" rgba="0.7534 0.7534 0.7534 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_07" type="box" pos="2.3569 -1.564 1.45" size="0.0162 0.493 0.5268" rgba="0.5722 0.7057 0.801 1"/>  <!-- Window #1 (target geom), on wall -->
+    <geom name="box_08" type="box" pos="2.3529 -1.564 1.45" size="0.0162 0.03 0.5268" rgba="0.9817 0.9725 0.9267 1"/>  <!-- Window #1, on wall -->
+    <geom name="box_09" type="box" pos="2.3529 -1.564 1.45" size="0.0162 0.493 0.03" rgba="0.9817 0.9725 0.9267 1"/>  <!-- Window #1, on wall -->
+    <geom name="box_10" type="box" pos="-1.218 -1.381 0.519" size="0.0898 0.0268 0.009" rgba="0.2276 0.2177 0.2078 1"/>  <!-- RemoteControl #0 (target geom), on Bed -->
+    <geom name="box_11" type="box" pos="-1.2449 -1.381 0.5302" size="0.0449 0.0161 0.0022" rgba="0.9001 0.3009 0.221 1"/>  <!-- RemoteControl #0, on Bed -->
+    <geom name="box_12" type="box" pos="-0.668 -0.954 0.5819" size="0.0597 0.0658 0.0719" rgba="0.8007 0.711 0.5715 1"/>  <!-- TissueBox #0 (target geom), on Bed -->
+    <geom name="box_13" type="box" pos="-1.1142 2.37 0.2849" size="0.1794 0.005 0.0316" rgba="0.7312 0.671 0.5592 1"/>  <!-- Box #0, against wall -->
+    <geom name="box_14" type="box" pos="-1.1142 2.0956 0.2849" size="0.1794 0.005 0.0316" rgba="0.7312 0.671 0.5592 1"/>  <!-- Box #0, against wall -->
+    <geom name="box_15" type="box" pos="-2.126 1.35 1.1332" size="0.1485 0.1762 0.2832" rgba="0.3011 0.5806 0.8602 1"/>  <!-- StorageBox, on Dresser -->
+    <geom name="box_16" type="box" pos="-2.111 0.848 0.8543" size="0.1313 0.0995 0.0043" rgba="0.9451 0.8456 0.2985 1"/>  <!-- Magazine, on Dresser -->
+    <geom name="box_17" type="box" pos="2.2605 -1.232 0.2937" size="0.0168 0.0167 0.031" rgba="0.0753 0.0753 0.0847 1"/>  <!-- Bottle, on floor -->
+    <geom name="box_18" type="box" pos="-1.172 2.257 1.3326" size="0.0177 0.0186 0.0313" rgba="0.1014 0.1014 0.1112 1"/>  <!-- Bottle, on WallShelf -->
+    <geom name="box_19" type="box" pos="-1.8902 -0.821 0.0065" size="0.2459 0.443 0.0065" rgba="0.8895 0.7422 0.2635 1"/>  <!-- Mat, on floor -->
+    <geom name="box_20" type="box" pos="1.603 1.9606 0.0062" size="0.36 0.2664 0.0062" rgba="0.4671 0.3212 0.1946 1"/>  <!-- Mat, on floor -->
+    <geom name="box_21" type="box" pos="-1.303 -1.052 0.5279" size="0.1067 0.084 0.0179" rgba="0.9422 0.8845 0.5577 1"/>  <!-- Book, on Bed -->
+    <geom name="box_22" type="box" pos="-0.378 -1.483 0.5141" size="0.0998 0.1469 0.0041" rgba="0.5284 0.0962 0.1355 1"/>  <!-- Magazine, on Bed -->
+    <geom name="box_23" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_24" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_25" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_26" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_27" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_28" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_29" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_30" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_31" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_32" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_33" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_34" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_35" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_36" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_37" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_38" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_39" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_40" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_41" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_42" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_43" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_44" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_45" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_46" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_47" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_48" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_49" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_50" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_51" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_52" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_53" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_54" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_55" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_56" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_57" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_58" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_59" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_60" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_61" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_62" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_63" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_00" type="sphere" pos="0.1188 -2.215 0.6723" size="0.0136" rgba="0.2274 0.2274 0.2365 1"/>  <!-- AlarmClock #0, on Nightstand -->
+    <geom name="sphere_01" type="sphere" pos="0.0532 -2.215 0.6723" size="0.0136" rgba="0.2274 0.2274 0.2365 1"/>  <!-- AlarmClock #0, on Nightstand -->
+    <geom name="sphere_02" type="sphere" pos="-1.212 -0.6815 0.6266" size="0.013" rgba="0.1711 0.1711 0.1801 1"/>  <!-- AlarmClock #1, on Bed -->
+    <geom name="sphere_03" type="sphere" pos="-1.212 -0.6025 0.6266" size="0.013" rgba="0.1711 0.1711 0.1801 1"/>  <!-- AlarmClock #1, on Bed -->
+    <geom name="sphere_04" type="sphere" pos="-2.0268 -0.196 0.0852" size="0.0852" rgba="0.818 0.1812 0.1812 1"/>  <!-- Ball, on floor -->
     <geom name="sphere_05" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_00" type="capsule" pos="2.215 -2.215 0.76" quat="0.7071 0 0 0.7071" size="0.015 0.705" rgba="0.1 0.1 0.11 1"/>  <!-- FloorLamp #0, against wall -->
-    <geom name="capsule_01" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_02" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_06" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_07" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_08" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_09" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_10" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_11" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_12" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_13" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_00" type="capsule" pos="-1.657 2.246 1.1288" quat="0.7071 0 0 0.7071" size="0.0312 0.0627" rgba="0.8644 0.8458 0.7994 1"/>  <!-- Bottle, on WallShelf -->
+    <geom name="capsule_01" type="capsule" pos="2.2605 -1.232 0.1364" quat="0.7071 0 0 0.7071" size="0.0333 0.1031" rgba="0.6865 0.7972 0.7787 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_02" type="capsule" pos="-1.172 2.257 1.1731" quat="0.7071 0 0 0.7071" size="0.0354 0.1027" rgba="0.8149 0.8889 0.926 1"/>  <!-- Bottle, on WallShelf -->
     <geom name="capsule_03" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
     <geom name="capsule_04" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
     <geom name="capsule_05" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_00" type="ellipsoid" pos="-2.095 0.8773 0.57" size="0.16 0.55 0.07" rgba="0.96 0.96 0.96 1"/>  <!-- Bed #0, against wall -->
-    <geom name="ellipsoid_01" type="ellipsoid" pos="2.215 -2.215 1.55" size="0.16 0.16 0.15" rgba="0.98 0.92 0.7 1"/>  <!-- FloorLamp #0 (target geom), against wall -->
-    <geom name="ellipsoid_02" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_03" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_04" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_05" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_06" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_07" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_08" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_09" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_10" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_11" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_12" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_13" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_14" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_15" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_16" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_17" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_18" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_19" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_20" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_21" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_22" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_23" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_24" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_25" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_26" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_27" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_28" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_29" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_00" type="ellipsoid" pos="-1.1837 -2.135 0.52" size="0.27 0.15 0.07" rgba="0.8699 0.6728 0.684 1"/>  <!-- Bed #0, against wall -->
+    <geom name="ellipsoid_01" type="ellipsoid" pos="-0.4837 -2.135 0.52" size="0.27 0.15 0.07" rgba="0.8699 0.6728 0.684 1"/>  <!-- Bed #0, against wall -->
+    <geom name="ellipsoid_02" type="ellipsoid" pos="0.086 -2.215 0.6044" size="0.0547 0.034 0.0544" rgba="0.7073 0.9024 0.8049 1"/>  <!-- AlarmClock #0 (target geom), on Nightstand -->
+    <geom name="ellipsoid_03" type="ellipsoid" pos="0.3797 2.2186 0.4068" size="0.3856 0.1564 0.3329" rgba="0.7512 0.593 0.6327 1"/>  <!-- ArmChair #0, against wall -->
+    <geom name="ellipsoid_04" type="ellipsoid" pos="0.3797 1.9059 0.3699" size="0.3085 0.2345 0.05" rgba="0.9012 0.743 0.7827 1"/>  <!-- ArmChair #0, against wall -->
+    <geom name="ellipsoid_05" type="ellipsoid" pos="-1.212 -0.642 0.5618" size="0.0256 0.0658 0.0518" rgba="0.6708 0.7919 0.885 1"/>  <!-- AlarmClock #1 (target geom), on Bed -->
+    <geom name="ellipsoid_06" type="ellipsoid" pos="-2.077 0.572 0.9462" size="0.0683 0.0846 0.0962" rgba="0.9363 0.9181 0.8726 1"/>  <!-- Vase, on Dresser -->
+    <geom name="ellipsoid_07" type="ellipsoid" pos="1.3019 -2.1892 0.6045" size="0.2062 0.1858 0.2591" rgba="0.2375 0.5711 0.2851 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_08" type="ellipsoid" pos="1.8895 -0.91 0.0515" size="0.1535 0.0512 0.0515" rgba="0.1628 0.1628 0.1726 1"/>  <!-- Shoe, on floor -->
+    <geom name="ellipsoid_09" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_10" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_11" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_12" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_13" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_14" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_15" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_16" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_17" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_18" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_19" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_20" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_21" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <body name="agent" pos="0 0 0">
       <joint name="agent_x" type="slide" axis="1 0 0"/>
       <joint name="agent_y" type="slide" axis="0 1 0"/>

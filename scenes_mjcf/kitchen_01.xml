@@ -64,13 +64,13 @@
     <geom name="solid_02" class="solid" type="box" pos="-0.91 -2.19 0.45" size="0.3 0.31 0.45" rgba="0.88 0.86 0.8 1"/>  <!-- CounterTop, stove -->
     <geom name="solid_03" class="solid" type="box" pos="-1.705 -2.323 1.8" size="0.495 0.175 0.35" rgba="0.7 0.55 0.38 1"/>  <!-- Cabinet, on wall -->
     <geom name="solid_04" class="solid" type="box" pos="1.217 0.685 0.45" size="0.76 0.44 0.45" rgba="0.82 0.8 0.74 1"/>  <!-- KitchenIsland, free-standing -->
-    <geom name="solid_05" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_06" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_07" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_08" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_09" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_10" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_11" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_05" class="solid" type="box" pos="2.84 0.8201 0.225" size="0.16 0.16 0.225" rgba="0.3 0.32 0.3 1"/>  <!-- GarbageCan, against wall -->
+    <geom name="solid_06" class="solid" type="box" pos="2.8122 2.3367 0.17" size="0.1127 0.0979 0.17" rgba="0.8936 0.913 0.9323 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_07" class="solid" type="box" pos="2.898 0.137 1.05" size="0.1 0.33 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_08" class="solid" type="box" pos="0.7348 -2.2948 0.1593" size="0.1072 0.1231 0.1593" rgba="0.4482 0.4482 0.4666 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_09" class="solid" type="box" pos="1.3355 2.3188 0.2442" size="0.2047 0.1812 0.2442" rgba="0.393 0.393 0.4127 1"/>  <!-- Basket, against wall -->
+    <geom name="solid_10" class="solid" type="box" pos="-2.9317 -0.3725 0.0579" size="0.041 0.0408 0.0579" rgba="0.2276 0.2276 0.2367 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_11" class="solid" type="box" pos="-2.7833 1.3055 0.2675" size="0.2167 0.1913 0.2675" rgba="0.6415 0.4766 0.2749 1"/>  <!-- Basket, against wall -->
     <geom name="solid_12" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_13" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_14" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
@@ -81,42 +81,140 @@
     <geom name="solid_19" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_20" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_21" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_22" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_23" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_24" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_25" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="box_00" type="box" pos="-0.91 -2.19 0.91" size="0.28 0.27 0.01" rgba="0.12 0.12 0.12 1"/>  <!-- CounterTop, stove -->
     <geom name="box_01" type="box" pos="-1.425 2.483 1.025" size="0.45 0.015 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
-    <geom name="box_02" type="box" pos="-1.886 -2.284 1.08" size="0.14 0.11 0.18" rgba="0.12 0.12 0.12 1"/>  <!-- CoffeeMachine, on CounterTop -->
-    <geom name="box_03" type="box" pos="1.476 -2.483 1.45" size="0.5 0.015 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #0 (target geom), on wall -->
-    <geom name="box_04" type="box" pos="-2.983 0.18 1.45" size="0.015 0.5 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #1 (target geom), on wall -->
-    <geom name="box_05" type="box" pos="-1.397 -2.34 0.906" size="0.0175 0.085 0.006" rgba="0.78 0.78 0.8 1"/>  <!-- Spoon #0 (target geom), on CounterTop -->
-    <geom name="box_06" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_07" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_08" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_09" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_10" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_11" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_12" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_13" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_14" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_15" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_16" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_17" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_00" type="sphere" pos="1.033 0.584 0.945" size="0.045" rgba="0.8 0.08 0.08 1"/>  <!-- Apple #0 (target geom), on KitchenIsland -->
-    <geom name="sphere_01" type="sphere" pos="0.754 0.786 0.94" size="0.04" rgba="0.9 0.2 0.1 1"/>  <!-- Tomato #0 (target geom), on KitchenIsland -->
-    <geom name="sphere_02" type="sphere" pos="-1.527 -2.267 0.94" size="0.04" rgba="0.9 0.2 0.1 1"/>  <!-- Tomato #1 (target geom), on CounterTop -->
-    <geom name="sphere_03" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_04" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_05" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_00" type="capsule" pos="-1.676 -2.038 0.965" quat="0.7071 0 0 0.7071" size="0.04 0.025" rgba="0.2 0.55 0.85 1"/>  <!-- Cup #0 (target geom), on CounterTop -->
-    <geom name="capsule_01" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_02" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_03" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_04" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_05" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_00" type="ellipsoid" pos="1.851 0.447 0.93" size="0.05 0.035 0.03" rgba="0.62 0.47 0.28 1"/>  <!-- Potato #0 (target geom), on KitchenIsland -->
-    <geom name="ellipsoid_01" type="ellipsoid" pos="1.105 0.84 0.93" size="0.05 0.035 0.03" rgba="0.62 0.47 0.28 1"/>  <!-- Potato #1 (target geom), on KitchenIsland -->
-    <geom name="ellipsoid_02" type="ellipsoid" pos="1.417 0.58 0.9125" size="0.12 0.12 0.0125" rgba="0.95 0.95 0.97 1"/>  <!-- Plate #0 (target geom), on KitchenIsland -->
-    <geom name="ellipsoid_03" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_04" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_05" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_02" type="box" pos="-1.896 -2.068 1.08" size="0.14 0.11 0.18" rgba="0.12 0.12 0.12 1"/>  <!-- CoffeeMachine, on CounterTop -->
+    <geom name="box_03" type="box" pos="-1.595 -2.218 0.99" size="0.08 0.14 0.09" rgba="0.72 0.72 0.74 1"/>  <!-- Toaster, on CounterTop -->
+    <geom name="box_04" type="box" pos="-2.9815 0.955 1.47" size="0.0164 0.5193 0.492" rgba="0.5896 0.7272 0.8255 1"/>  <!-- Window #0 (target geom), on wall -->
+    <geom name="box_05" type="box" pos="-2.9615 0.955 0.958" size="0.0364 0.5193 0.02" rgba="0.9213 0.9119 0.8648 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_06" type="box" pos="0.813 -2.4827 1.47" size="0.5429 0.0152 0.5068" rgba="0.6613 0.7747 0.8502 1"/>  <!-- Window #1 (target geom), on wall -->
+    <geom name="box_07" type="box" pos="0.813 -2.4627 0.9432" size="0.5429 0.0353 0.02" rgba="0.6667 0.6476 0.6191 1"/>  <!-- Window #1, on wall -->
+    <geom name="box_08" type="box" pos="1.2245 0.509 0.9042" size="0.0652 0.01 0.0042" rgba="0.5843 0.3256 0.2333 1"/>  <!-- ButterKnife #0 (target geom), on KitchenIsland -->
+    <geom name="box_09" type="box" pos="1.3332 0.509 0.9083" size="0.0435 0.0125 0.0084" rgba="0.2512 0.2414 0.2317 1"/>  <!-- ButterKnife #0, on KitchenIsland -->
+    <geom name="box_10" type="box" pos="1.342 0.324 0.906" size="0.0854 0.0115 0.006" rgba="0.6067 0.6165 0.6458 1"/>  <!-- Fork #0 (target geom), on KitchenIsland -->
+    <geom name="box_11" type="box" pos="2.893 0.385 1.2511" size="0.0188 0.0188 0.0216" rgba="0.7328 0.6184 0.3321 1"/>  <!-- SoapBottle, on WallShelf -->
+    <geom name="box_12" type="box" pos="-2.6301 -0.285 0.0069" size="0.2679 0.3784 0.0069" rgba="0.8172 0.1773 0.1773 1"/>  <!-- Mat, on floor -->
+    <geom name="box_13" type="box" pos="1.711 0.406 0.9135" size="0.0498 0.0271 0.0135" rgba="0.6625 0.8517 0.7571 1"/>  <!-- SoapBottle, on KitchenIsland -->
+    <geom name="box_14" type="box" pos="2.872 -0.074 1.0802" size="0.0279 0.0425 0.0152" rgba="0.6171 0.7293 0.7106 1"/>  <!-- SoapBottle, on WallShelf -->
+    <geom name="box_15" type="box" pos="-1.845 -2.288 1.1919" size="0.0185 0.0179 0.0308" rgba="0.1962 0.1962 0.2056 1"/>  <!-- Bottle, on CounterTop -->
+    <geom name="box_16" type="box" pos="2.319 2.3138 0.2526" size="0.0177 0.0186 0.0274" rgba="0.2221 0.2125 0.2028 1"/>  <!-- Bottle, on floor -->
+    <geom name="box_17" type="box" pos="0.99 0.47 1.046" size="0.0222 0.025 0.0181" rgba="0.8701 0.8701 0.861 1"/>  <!-- Jar, on KitchenIsland -->
+    <geom name="box_18" type="box" pos="-2.4758 1.082 0.0056" size="0.2542 0.4063 0.0056" rgba="0.9144 0.8669 0.7718 1"/>  <!-- Mat, on floor -->
+    <geom name="box_19" type="box" pos="0.615 0.37 0.9138" size="0.0326 0.0468 0.0137" rgba="0.1464 0.3416 0.6832 1"/>  <!-- SoapBottle, on KitchenIsland -->
+    <geom name="box_20" type="box" pos="0.811 0.406 0.9155" size="0.0456 0.0324 0.0155" rgba="0.557 0.7107 0.4322 1"/>  <!-- Sponge, on KitchenIsland -->
+    <geom name="box_21" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_22" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_23" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_24" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_25" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_26" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_27" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_28" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_29" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_30" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_31" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_32" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_33" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_34" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_35" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_36" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_37" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_38" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_39" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_40" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_41" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_42" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_43" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_44" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_45" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_46" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_47" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_48" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_49" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_50" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_51" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_52" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_53" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_54" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_55" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_56" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_57" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_58" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_59" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_60" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_61" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_62" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_63" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_00" type="sphere" pos="-1.481 -1.977 0.9392" size="0.0392" rgba="0.6462 0.1193 0.1491 1"/>  <!-- Apple #0 (target geom), on CounterTop -->
+    <geom name="sphere_01" type="sphere" pos="1.49 0.553 0.9416" size="0.0416" rgba="0.957 0.8984 0.5664 1"/>  <!-- Apple #1 (target geom), on KitchenIsland -->
+    <geom name="sphere_02" type="sphere" pos="1.861 0.681 0.9452" size="0.0452" rgba="0.9182 0.862 0.5435 1"/>  <!-- Apple #2 (target geom), on KitchenIsland -->
+    <geom name="sphere_03" type="sphere" pos="-1.38 -2.309 0.9382" size="0.0382" rgba="0.9015 0.3105 0.2317 1"/>  <!-- Tomato #0 (target geom), on CounterTop -->
+    <geom name="sphere_04" type="sphere" pos="1.561 0.986 0.9341" size="0.034" rgba="0.7814 0.0977 0.0977 1"/>  <!-- Tomato #1 (target geom), on KitchenIsland -->
+    <geom name="sphere_05" type="sphere" pos="-1.999 -2.405 0.9394" size="0.0394" rgba="0.9801 0.9205 0.5826 1"/>  <!-- Fruit, on CounterTop -->
+    <geom name="sphere_06" type="sphere" pos="0.964 0.971 0.9362" size="0.0362" rgba="0.8456 0.5974 0.3217 1"/>  <!-- Fruit, on KitchenIsland -->
+    <geom name="sphere_07" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_08" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_09" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_10" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_11" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_12" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_13" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_00" type="capsule" pos="1.861 0.681 1.0013" quat="0.7071 0 0 0.7071" size="0.005 0.01" rgba="0.4849 0.719 0.2975 1"/>  <!-- Apple #2, on KitchenIsland -->
+    <geom name="capsule_01" type="capsule" pos="1.38 0.83 0.9335" quat="0.7071 0 0.7071 0" size="0.0335 0.233" rgba="0.766 0.7029 0.5857 1"/>  <!-- Bread #0 (target geom), on KitchenIsland -->
+    <geom name="capsule_02" type="capsule" pos="2.883 0.076 1.1294" quat="0.7071 0 0 0.7071" size="0.036 0.0284" rgba="0.141 0.3289 0.188 1"/>  <!-- Cup #0 (target geom), on WallShelf -->
+    <geom name="capsule_03" type="capsule" pos="2.893 0.385 1.1522" quat="0.7071 0 0 0.7071" size="0.0376 0.0496" rgba="0.5981 0.7377 0.8374 1"/>  <!-- SoapBottle, on WallShelf -->
+    <geom name="capsule_04" type="capsule" pos="0.827 0.965 0.9581" quat="0.7071 0 0 0.7071" size="0.0315 0.0265" rgba="0.9815 0.9261 0.6121 1"/>  <!-- Can, on KitchenIsland -->
+    <geom name="capsule_05" type="capsule" pos="1.245 0.682 0.997" quat="0.7071 0 0 0.7071" size="0.0298 0.0672" rgba="0.6109 0.7471 0.8443 1"/>  <!-- Bottle, on KitchenIsland -->
+    <geom name="capsule_06" type="capsule" pos="-1.845 -2.288 1.0355" quat="0.7071 0 0 0.7071" size="0.0357 0.0998" rgba="0.5778 0.7126 0.8089 1"/>  <!-- Bottle, on CounterTop -->
+    <geom name="capsule_07" type="capsule" pos="2.319 2.3138 0.1176" quat="0.7071 0 0 0.7071" size="0.0353 0.0823" rgba="0.2272 0.4998 0.7725 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_08" type="capsule" pos="0.99 0.47 0.9689" quat="0.7071 0 0 0.7071" size="0.0445 0.0244" rgba="0.8062 0.1279 0.1279 1"/>  <!-- Jar, on KitchenIsland -->
+    <geom name="capsule_09" type="capsule" pos="1.865 0.941 0.9629" quat="0.7071 0 0 0.7071" size="0.0325 0.0305" rgba="0.8119 0.6643 0.1845 1"/>  <!-- Candle, on KitchenIsland -->
+    <geom name="capsule_10" type="capsule" pos="-1.417 -2.158 0.9558" quat="0.7071 0 0 0.7071" size="0.0347 0.0211" rgba="0.638 0.1178 0.1472 1"/>  <!-- Can, on CounterTop -->
+    <geom name="capsule_11" type="capsule" pos="1.143 0.99 0.968" quat="0.7071 0 0 0.7071" size="0.0344 0.0336" rgba="0.8547 0.7868 0.6609 1"/>  <!-- Candle, on KitchenIsland -->
+    <geom name="capsule_12" type="capsule" pos="-1.582 -2.433 1.0214" quat="0.7071 0 0 0.7071" size="0.0136 0.1079" rgba="0.9121 0.8161 0.288 1"/>  <!-- Candle, on CounterTop -->
+    <geom name="capsule_13" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_14" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_15" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_16" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_17" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_18" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_19" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_20" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_21" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_22" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_23" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_24" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_25" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_26" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_27" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_28" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_29" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_00" type="ellipsoid" pos="2.8122 2.3367 0.595" size="0.1878 0.1633 0.255" rgba="0.2058 0.5532 0.2554 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_01" type="ellipsoid" pos="0.755 0.667 0.9133" size="0.1158 0.1331 0.0134" rgba="0.1448 0.3378 0.6757 1"/>  <!-- Plate #0 (target geom), on KitchenIsland -->
+    <geom name="ellipsoid_02" type="ellipsoid" pos="0.7348 -2.2948 0.5575" size="0.1787 0.2052 0.2389" rgba="0.471 0.7114 0.2786 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_03" type="ellipsoid" pos="-0.521 2.1169 0.0622" size="0.1114 0.1171 0.0622" rgba="0.2125 0.2033 0.194 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_04" type="ellipsoid" pos="2.6864 -0.066 0.0677" size="0.1026 0.1027 0.0677" rgba="0.1322 0.1322 0.1416 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_05" type="ellipsoid" pos="2.6138 0.434 0.0432" size="0.1002 0.0833 0.0432" rgba="0.9811 0.9716 0.9242 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_06" type="ellipsoid" pos="-2.9317 -0.3725 0.2027" size="0.0683 0.068 0.0869" rgba="0.2746 0.592 0.32 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_07" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_08" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_09" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_10" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_11" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_12" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_13" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_14" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_15" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_16" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_17" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_18" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_19" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_20" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_21" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <body name="agent" pos="0 0 0">
       <joint name="agent_x" type="slide" axis="1 0 0"/>
       <joint name="agent_y" type="slide" axis="0 1 0"/>

@@ -64,13 +64,13 @@
     <geom name="solid_02" class="solid" type="box" pos="0.265 2.315 0.45" size="0.3 0.31 0.45" rgba="0.88 0.86 0.8 1"/>  <!-- CounterTop, stove -->
     <geom name="solid_03" class="solid" type="box" pos="0.965 2.265 0.925" size="0.4 0.36 0.925" rgba="0.85 0.87 0.88 1"/>  <!-- Fridge, against wall -->
     <geom name="solid_04" class="solid" type="box" pos="-0.57 2.448 1.8" size="0.535 0.175 0.35" rgba="0.7 0.55 0.38 1"/>  <!-- Cabinet, on wall -->
-    <geom name="solid_05" class="solid" type="box" pos="-1.955 -2.455 0.2" size="0.17 0.17 0.2" rgba="0.55 0.35 0.25 1"/>  <!-- Plant, against wall -->
-    <geom name="solid_06" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_07" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_08" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_09" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_10" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_11" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_05" class="solid" type="box" pos="1.2057 -2.465 0.225" size="0.16 0.16 0.225" rgba="0.3 0.32 0.3 1"/>  <!-- GarbageCan, against wall -->
+    <geom name="solid_06" class="solid" type="box" pos="0.194 2.523 1.11" size="0.34 0.1 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_07" class="solid" type="box" pos="-0.855 -2.523 1.17" size="0.47 0.1 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_08" class="solid" type="box" pos="-1.9934 0.8781 0.1515" size="0.1316 0.209 0.1515" rgba="0.8901 0.8412 0.7434 1"/>  <!-- Box #0 (target geom), against wall -->
+    <geom name="solid_09" class="solid" type="box" pos="-1.9656 -0.4103 0.2905" size="0.1594 0.1449 0.2905" rgba="0.4378 0.4378 0.4565 1"/>  <!-- StorageBox, against wall -->
+    <geom name="solid_10" class="solid" type="box" pos="-1.9325 -1.6782 0.2624" size="0.1925 0.2016 0.2624" rgba="0.7551 0.7551 0.7551 1"/>  <!-- Basket, against wall -->
+    <geom name="solid_11" class="solid" type="box" pos="1.9347 -1.2258 0.1604" size="0.1903 0.221 0.1604" rgba="0.5283 0.3923 0.2744 1"/>  <!-- StorageBox, against wall -->
     <geom name="solid_12" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_13" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_14" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
@@ -81,42 +81,140 @@
     <geom name="solid_19" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_20" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_21" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_22" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_23" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_24" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_25" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="box_00" type="box" pos="0.265 2.315 0.91" size="0.28 0.27 0.01" rgba="0.12 0.12 0.12 1"/>  <!-- CounterTop, stove -->
     <geom name="box_01" type="box" pos="2.108 0.283 1.025" size="0.015 0.45 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
-    <geom name="box_02" type="box" pos="-0.777 2.273 1.04" size="0.24 0.18 0.14" rgba="0.15 0.15 0.16 1"/>  <!-- Microwave, on CounterTop -->
-    <geom name="box_03" type="box" pos="-1.69 2.297 0.99" size="0.14 0.08 0.09" rgba="0.72 0.72 0.74 1"/>  <!-- Toaster, on CounterTop -->
-    <geom name="box_04" type="box" pos="0.168 -2.608 1.45" size="0.5 0.015 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #0 (target geom), on wall -->
-    <geom name="box_05" type="box" pos="-1.48 -2.608 1.45" size="0.5 0.015 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #1 (target geom), on wall -->
-    <geom name="box_06" type="box" pos="-1.932 2.319 0.9075" size="0.015 0.13 0.0075" rgba="0.15 0.15 0.15 1"/>  <!-- Knife #0 (target geom), on CounterTop -->
-    <geom name="box_07" type="box" pos="-1.435 2.257 0.906" size="0.0125 0.09 0.006" rgba="0.75 0.75 0.78 1"/>  <!-- Fork #0 (target geom), on CounterTop -->
-    <geom name="box_08" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_09" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_10" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_11" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_12" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_13" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_14" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_15" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_16" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_17" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_00" type="sphere" pos="-1.955 -2.455 0.62" size="0.27" rgba="0.2 0.5 0.22 1"/>  <!-- Plant, against wall -->
-    <geom name="sphere_01" type="sphere" pos="-0.177 2.47 0.945" size="0.045" rgba="0.8 0.08 0.08 1"/>  <!-- Apple #0 (target geom), on CounterTop -->
-    <geom name="sphere_02" type="sphere" pos="-0.398 2.243 0.945" size="0.045" rgba="0.8 0.08 0.08 1"/>  <!-- Apple #1 (target geom), on CounterTop -->
-    <geom name="sphere_03" type="sphere" pos="-1.222 2.135 0.945" size="0.045" rgba="0.8 0.08 0.08 1"/>  <!-- Apple #2 (target geom), on CounterTop -->
-    <geom name="sphere_04" type="sphere" pos="-1.317 2.347 0.94" size="0.04" rgba="0.9 0.2 0.1 1"/>  <!-- Tomato #0 (target geom), on CounterTop -->
+    <geom name="box_02" type="box" pos="-1.731 2.368 1.04" size="0.24 0.18 0.14" rgba="0.15 0.15 0.16 1"/>  <!-- Microwave, on CounterTop -->
+    <geom name="box_03" type="box" pos="-0.646 2.405 1.08" size="0.11 0.14 0.18" rgba="0.12 0.12 0.12 1"/>  <!-- CoffeeMachine, on CounterTop -->
+    <geom name="box_04" type="box" pos="-1.342 2.211 0.99" size="0.08 0.14 0.09" rgba="0.72 0.72 0.74 1"/>  <!-- Toaster, on CounterTop -->
+    <geom name="box_05" type="box" pos="2.109 1.706 1.47" size="0.014 0.5301 0.5317" rgba="0.4457 0.4457 0.4641 1"/>  <!-- Window #0 (target geom), on wall -->
+    <geom name="box_06" type="box" pos="2.089 1.706 0.9183" size="0.034 0.5301 0.02" rgba="0.2093 0.2093 0.2186 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_07" type="box" pos="-0.981 2.189 0.9691" size="0.0273 0.0204 0.005" rgba="0.4217 0.656 0.2343 1"/>  <!-- Tomato #0, on CounterTop -->
+    <geom name="box_08" type="box" pos="-0.033 2.501 1.2002" size="0.0264 0.0223 0.005" rgba="0.5268 0.6721 0.4087 1"/>  <!-- Tomato #1, on WallShelf -->
+    <geom name="box_09" type="box" pos="-1.6806 2.074 0.9041" size="0.0582 0.0121 0.004" rgba="0.457 0.3089 0.1904 1"/>  <!-- Fork #0 (target geom), on CounterTop -->
+    <geom name="box_10" type="box" pos="-0.248 2.249 0.9095" size="0.1154 0.1208 0.0095" rgba="0.6867 0.8829 0.7848 1"/>  <!-- Plate #0 (target geom), on CounterTop -->
+    <geom name="box_11" type="box" pos="-1.1531 -2.523 1.2247" size="0.0109 0.0103 0.0181" rgba="0.5981 0.7512 0.4737 1"/>  <!-- Cup #0, on WallShelf -->
+    <geom name="box_12" type="box" pos="-0.7906 -2.506 1.2249" size="0.0144 0.0099 0.0181" rgba="0.188 0.5169 0.2349 1"/>  <!-- Cup #1, on WallShelf -->
+    <geom name="box_13" type="box" pos="0.302 2.519 1.3998" size="0.0168 0.0182 0.0293" rgba="0.2143 0.2049 0.1956 1"/>  <!-- Bottle, on WallShelf -->
+    <geom name="box_14" type="box" pos="-0.481 -2.532 1.1993" size="0.0299 0.045 0.0143" rgba="0.9809 0.9238 0.5998 1"/>  <!-- SoapBottle, on WallShelf -->
+    <geom name="box_15" type="box" pos="-0.954 2.517 0.9172" size="0.0385 0.054 0.0172" rgba="0.8062 0.3983 0.1707 1"/>  <!-- Sponge, on CounterTop -->
+    <geom name="box_16" type="box" pos="-0.546 2.098 0.9159" size="0.0503 0.0386 0.0159" rgba="0.4294 0.668 0.2386 1"/>  <!-- Sponge, on CounterTop -->
+    <geom name="box_17" type="box" pos="-0.369 -2.2383 0.0064" size="0.3695 0.2767 0.0064" rgba="0.9503 0.8509 0.3041 1"/>  <!-- Mat, on floor -->
+    <geom name="box_18" type="box" pos="1.6854 1.665 0.0066" size="0.2245 0.3821 0.0066" rgba="0.8533 0.7848 0.6576 1"/>  <!-- Mat, on floor -->
+    <geom name="box_19" type="box" pos="-1.293 -2.2926 0.0059" size="0.4292 0.2374 0.0059" rgba="0.7009 0.8275 0.9248 1"/>  <!-- Mat, on floor -->
+    <geom name="box_20" type="box" pos="-1.7329 -0.189 0.0054" size="0.2581 0.3664 0.0054" rgba="0.9133 0.8651 0.7687 1"/>  <!-- Mat, on floor -->
+    <geom name="box_21" type="box" pos="-0.927 2.334 0.9158" size="0.0509 0.0374 0.0157" rgba="0.6931 0.8182 0.9145 1"/>  <!-- Sponge, on CounterTop -->
+    <geom name="box_22" type="box" pos="0.547 -2.2549 0.2556" size="0.0182 0.0156 0.0277" rgba="0.3793 0.3884 0.4155 1"/>  <!-- Bottle, on floor -->
+    <geom name="box_23" type="box" pos="1.8349 -1.836 0.0063" size="0.219 0.3508 0.0063" rgba="0.7933 0.7279 0.6066 1"/>  <!-- Mat, on floor -->
+    <geom name="box_24" type="box" pos="1.8057 -2.539 0.2693" size="0.0176 0.0167 0.0288" rgba="0.9187 0.9093 0.8625 1"/>  <!-- Bottle, on floor -->
+    <geom name="box_25" type="box" pos="-1.5515 1.523 0.0057" size="0.2374 0.3918 0.0057" rgba="0.5291 0.0974 0.1367 1"/>  <!-- Mat, on floor -->
+    <geom name="box_26" type="box" pos="-1.178 2.205 1.0375" size="0.023 0.0711 0.1376" rgba="0.8371 0.5915 0.3185 1"/>  <!-- Book, on CounterTop -->
+    <geom name="box_27" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_28" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_29" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_30" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_31" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_32" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_33" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_34" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_35" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_36" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_37" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_38" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_39" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_40" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_41" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_42" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_43" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_44" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_45" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_46" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_47" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_48" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_49" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_50" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_51" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_52" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_53" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_54" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_55" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_56" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_57" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_58" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_59" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_60" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_61" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_62" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_63" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_00" type="sphere" pos="-0.207 2.483 0.9432" size="0.0432" rgba="0.5032 0.0774 0.1161 1"/>  <!-- Apple #1 (target geom), on CounterTop -->
+    <geom name="sphere_01" type="sphere" pos="-0.981 2.189 0.9341" size="0.034" rgba="0.8915 0.2972 0.2179 1"/>  <!-- Tomato #0 (target geom), on CounterTop -->
+    <geom name="sphere_02" type="sphere" pos="-0.033 2.501 1.1621" size="0.0371" rgba="0.846 0.5977 0.3219 1"/>  <!-- Tomato #1 (target geom), on WallShelf -->
+    <geom name="sphere_03" type="sphere" pos="-1.312 2.464 0.9378" size="0.0378" rgba="0.8012 0.1056 0.1056 1"/>  <!-- Potato #0 (target geom), on CounterTop -->
+    <geom name="sphere_04" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_05" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_00" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_01" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_02" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_03" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_04" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_05" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_00" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_01" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_02" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_03" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_04" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_06" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_07" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_08" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_09" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_10" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_11" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_12" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_13" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_00" type="capsule" pos="-0.207 2.483 0.9923" quat="0.7071 0 0 0.7071" size="0.005 0.005" rgba="0.7924 0.6226 0.415 1"/>  <!-- Apple #1, on CounterTop -->
+    <geom name="capsule_01" type="capsule" pos="-1.5868 2.074 0.9081" quat="0.7071 0 0.7071 0" size="0.0081 0.0275" rgba="0.078 0.078 0.0877 1"/>  <!-- Fork #0, on CounterTop -->
+    <geom name="capsule_02" type="capsule" pos="-0.914 -2.506 1.2726" quat="0.7071 0 0 0.7071" size="0.028 0.0597" rgba="0.5258 0.6709 0.408 1"/>  <!-- Bottle, on WallShelf -->
+    <geom name="capsule_03" type="capsule" pos="0.302 2.519 1.2527" quat="0.7071 0 0 0.7071" size="0.0336 0.0941" rgba="0.6774 0.5032 0.2903 1"/>  <!-- Bottle, on WallShelf -->
+    <geom name="capsule_04" type="capsule" pos="-2.049 2.241 0.9973" quat="0.7071 0 0 0.7071" size="0.0131 0.0842" rgba="0.7887 0.7237 0.6031 1"/>  <!-- Candle, on CounterTop -->
+    <geom name="capsule_05" type="capsule" pos="0.153 2.535 1.1952" quat="0.7071 0 0 0.7071" size="0.033 0.0373" rgba="0.9809 0.9714 0.9237 1"/>  <!-- Candle, on WallShelf -->
+    <geom name="capsule_06" type="capsule" pos="-0.371 2.512 0.9787" quat="0.7071 0 0 0.7071" size="0.0484 0.0302" rgba="0.8849 0.9048 0.9247 1"/>  <!-- Jar, on CounterTop -->
+    <geom name="capsule_07" type="capsule" pos="1.9051 -0.815 0.095" quat="0.7071 0 0 0.7071" size="0.0294 0.0656" rgba="0.7946 0.6266 0.4213 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_08" type="capsule" pos="-1.045 -2.534 1.2395" quat="0.7071 0 0 0.7071" size="0.0311 0.0235" rgba="0.6115 0.1129 0.1411 1"/>  <!-- Can, on WallShelf -->
+    <geom name="capsule_09" type="capsule" pos="0.547 -2.2549 0.119" quat="0.7071 0 0 0.7071" size="0.0312 0.0878" rgba="0.9699 0.96 0.9105 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_10" type="capsule" pos="1.9566 1.125 0.1267" quat="0.7071 0 0 0.7071" size="0.0365 0.0902" rgba="0.8866 0.7353 0.2438 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_11" type="capsule" pos="1.8057 -2.539 0.1252" quat="0.7071 0 0 0.7071" size="0.0333 0.0919" rgba="0.9017 0.8068 0.2848 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_12" type="capsule" pos="-0.6 -2.564 1.2844" quat="0.7071 0 0 0.7071" size="0.0139 0.0855" rgba="0.891 0.7273 0.5909 1"/>  <!-- Candle, on WallShelf -->
+    <geom name="capsule_13" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_14" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_15" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_16" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_17" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_18" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_19" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_20" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_21" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_22" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_23" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_24" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_25" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_26" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_27" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_28" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_29" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_00" type="ellipsoid" pos="-0.746 2.143 0.949" size="0.0435 0.0367 0.049" rgba="0.6037 0.1114 0.1393 1"/>  <!-- Apple #0 (target geom), on CounterTop -->
+    <geom name="ellipsoid_01" type="ellipsoid" pos="-1.2148 -2.523 1.2211" size="0.043 0.043 0.0361" rgba="0.5981 0.7512 0.4737 1"/>  <!-- Cup #0 (target geom), on WallShelf -->
+    <geom name="ellipsoid_02" type="ellipsoid" pos="-0.7201 -2.506 1.2212" size="0.0412 0.0412 0.0362" rgba="0.188 0.5169 0.2349 1"/>  <!-- Cup #1 (target geom), on WallShelf -->
+    <geom name="ellipsoid_03" type="ellipsoid" pos="0.444 2.53 1.1562" size="0.0341 0.0473 0.0312" rgba="0.882 0.7247 0.2135 1"/>  <!-- Fruit, on WallShelf -->
+    <geom name="ellipsoid_04" type="ellipsoid" pos="-1.9401 1.531 0.0406" size="0.0779 0.0968 0.0406" rgba="0.5073 0.078 0.1171 1"/>  <!-- Bowl, on floor -->
     <geom name="ellipsoid_05" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_06" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_07" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_08" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_09" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_10" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_11" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_12" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_13" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_14" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_15" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_16" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_17" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_18" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_19" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_20" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_21" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <body name="agent" pos="0 0 0">
       <joint name="agent_x" type="slide" axis="1 0 0"/>
       <joint name="agent_y" type="slide" axis="0 1 0"/>

@@ -65,10 +65,10 @@
     <geom name="solid_03" class="solid" type="box" pos="2.44 0.28 0.45" size="0.31 0.3 0.45" rgba="0.88 0.86 0.8 1"/>  <!-- CounterTop, stove -->
     <geom name="solid_04" class="solid" type="box" pos="2.44 0.905 0.45" size="0.31 0.325 0.45" rgba="0.88 0.86 0.8 1"/>  <!-- CounterTop, plain -->
     <geom name="solid_05" class="solid" type="box" pos="-0.988 0.11 0.45" size="0.445 0.71 0.45" rgba="0.82 0.8 0.74 1"/>  <!-- KitchenIsland, free-standing -->
-    <geom name="solid_06" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_07" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_08" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_09" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_06" class="solid" type="box" pos="1.0766 2.59 0.225" size="0.16 0.16 0.225" rgba="0.3 0.32 0.3 1"/>  <!-- GarbageCan, against wall -->
+    <geom name="solid_07" class="solid" type="box" pos="-2.648 1.124 1.26" size="0.1 0.39 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_08" class="solid" type="box" pos="-2.648 -0.754 1.13" size="0.1 0.43 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_09" class="solid" type="box" pos="-2.5922 0.7255 0.1426" size="0.1578 0.2727 0.1426" rgba="0.4507 0.3098 0.1878 1"/>  <!-- StorageBox, against wall -->
     <geom name="solid_10" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_11" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_12" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
@@ -81,42 +81,140 @@
     <geom name="solid_19" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_20" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_21" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_22" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_23" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_24" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_25" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="box_00" type="box" pos="2.42 -0.42 0.903" size="0.21 0.275 0.003" rgba="0.55 0.57 0.6 1"/>  <!-- CounterTop, sink -->
     <geom name="box_01" type="box" pos="2.44 0.28 0.91" size="0.27 0.28 0.01" rgba="0.12 0.12 0.12 1"/>  <!-- CounterTop, stove -->
     <geom name="box_02" type="box" pos="1.16 -2.733 1.025" size="0.45 0.015 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
-    <geom name="box_03" type="box" pos="2.562 -1.183 0.99" size="0.08 0.14 0.09" rgba="0.72 0.72 0.74 1"/>  <!-- Toaster, on CounterTop -->
-    <geom name="box_04" type="box" pos="2.733 -0.852 1.45" size="0.015 0.5 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #0 (target geom), on wall -->
-    <geom name="box_05" type="box" pos="-0.778 -0.431 0.9075" size="0.13 0.015 0.0075" rgba="0.15 0.15 0.15 1"/>  <!-- Knife #0 (target geom), on KitchenIsland -->
-    <geom name="box_06" type="box" pos="-1.248 -0.409 0.906" size="0.0125 0.1 0.006" rgba="0.8 0.8 0.82 1"/>  <!-- ButterKnife #0 (target geom), on KitchenIsland -->
-    <geom name="box_07" type="box" pos="-1.13 0.414 0.906" size="0.09 0.0125 0.006" rgba="0.75 0.75 0.78 1"/>  <!-- Fork #0 (target geom), on KitchenIsland -->
-    <geom name="box_08" type="box" pos="-0.866 -0.096 0.906" size="0.09 0.0125 0.006" rgba="0.75 0.75 0.78 1"/>  <!-- Fork #1 (target geom), on KitchenIsland -->
-    <geom name="box_09" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_10" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_11" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_12" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_13" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_14" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_15" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_16" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_17" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_00" type="sphere" pos="2.509 0.681 0.945" size="0.045" rgba="0.8 0.08 0.08 1"/>  <!-- Apple #0 (target geom), on CounterTop -->
-    <geom name="sphere_01" type="sphere" pos="2.434 -1.799 0.945" size="0.045" rgba="0.8 0.08 0.08 1"/>  <!-- Apple #1 (target geom), on CounterTop -->
-    <geom name="sphere_02" type="sphere" pos="2.429 -1.547 0.945" size="0.045" rgba="0.8 0.08 0.08 1"/>  <!-- Apple #2 (target geom), on CounterTop -->
-    <geom name="sphere_03" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="box_03" type="box" pos="2.537 0.817 0.99" size="0.08 0.14 0.09" rgba="0.72 0.72 0.74 1"/>  <!-- Toaster, on CounterTop -->
+    <geom name="box_04" type="box" pos="-0.751 2.7325 1.45" size="0.4703 0.0155 0.4964" rgba="0.698 0.8177 0.8975 1"/>  <!-- Window #0 (target geom), on wall -->
+    <geom name="box_05" type="box" pos="-0.751 2.7285 1.45" size="0.03 0.0155 0.4964" rgba="0.7442 0.7442 0.7442 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_06" type="box" pos="-0.751 2.7285 1.45" size="0.4703 0.0155 0.03" rgba="0.7442 0.7442 0.7442 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_07" type="box" pos="-1.0213 0.125 0.905" size="0.083 0.0126 0.005" rgba="0.8646 0.846 0.7995 1"/>  <!-- Knife #0 (target geom), on KitchenIsland -->
+    <geom name="box_08" type="box" pos="-0.883 0.125 0.91" size="0.0553 0.0158 0.01" rgba="0.7688 0.6332 0.4523 1"/>  <!-- Knife #0, on KitchenIsland -->
+    <geom name="box_09" type="box" pos="-1.204 0.033 0.9061" size="0.096 0.0132 0.0061" rgba="0.4684 0.4776 0.5051 1"/>  <!-- Fork #0 (target geom), on KitchenIsland -->
+    <geom name="box_10" type="box" pos="2.323 -1.219 0.906" size="0.0118 0.0959 0.006" rgba="0.5403 0.2652 0.167 1"/>  <!-- Fork #1 (target geom), on CounterTop -->
+    <geom name="box_11" type="box" pos="-1.271 0.5601 0.9351" size="0.0109 0.0116 0.016" rgba="0.415 0.5994 0.7377 1"/>  <!-- Cup #0, on KitchenIsland -->
+    <geom name="box_12" type="box" pos="2.3163 1.011 0.9578" size="0.0112 0.0126 0.0289" rgba="0.8315 0.8502 0.8689 1"/>  <!-- Cup #1, on CounterTop -->
+    <geom name="box_13" type="box" pos="-0.787 -2.318 0.0056" size="0.348 0.268 0.0056" rgba="0.6962 0.8951 0.7956 1"/>  <!-- Mat, on floor -->
+    <geom name="box_14" type="box" pos="2.445 -0.972 0.92" size="0.1174 0.0883 0.02" rgba="0.5224 0.0845 0.1243 1"/>  <!-- Book, on CounterTop -->
+    <geom name="box_15" type="box" pos="2.438 -0.9791 0.9599" size="0.0987 0.0742 0.0199" rgba="0.2512 0.5507 0.8502 1"/>  <!-- Book, on CounterTop -->
+    <geom name="box_16" type="box" pos="-0.681 0.413 0.9191" size="0.0519 0.0308 0.0191" rgba="0.6979 0.8973 0.7976 1"/>  <!-- Sponge, on KitchenIsland -->
+    <geom name="box_17" type="box" pos="-0.81 0.657 0.9186" size="0.0558 0.0311 0.0186" rgba="0.9195 0.8632 0.5442 1"/>  <!-- Sponge, on KitchenIsland -->
+    <geom name="box_18" type="box" pos="2.534 -1.728 1.058" size="0.0172 0.0163 0.0192" rgba="0.7208 0.6012 0.3021 1"/>  <!-- SoapBottle, on CounterTop -->
+    <geom name="box_19" type="box" pos="-0.815 -0.222 1.0186" size="0.021 0.0888 0.1185" rgba="0.925 0.925 0.9154 1"/>  <!-- Book, on KitchenIsland -->
+    <geom name="box_20" type="box" pos="-1.07 -0.16 1.0066" size="0.0201 0.0681 0.1066" rgba="0.9518 0.566 0.1802 1"/>  <!-- Book, on KitchenIsland -->
+    <geom name="box_21" type="box" pos="-2.1881 0.777 0.006" size="0.2239 0.3528 0.006" rgba="0.8534 0.7851 0.658 1"/>  <!-- Mat, on floor -->
+    <geom name="box_22" type="box" pos="-2.651 1.245 1.2937" size="0.0315 0.0541 0.0187" rgba="0.9801 0.8014 0.6525 1"/>  <!-- Sponge, on WallShelf -->
+    <geom name="box_23" type="box" pos="-1.281 -0.358 0.9136" size="0.049 0.0272 0.0136" rgba="0.6323 0.761 0.8529 1"/>  <!-- SoapBottle, on KitchenIsland -->
+    <geom name="box_24" type="box" pos="-0.662 -0.365 1.0709" size="0.0182 0.0175 0.0203" rgba="0.9271 0.9177 0.8704 1"/>  <!-- SoapBottle, on KitchenIsland -->
+    <geom name="box_25" type="box" pos="2.575 1.095 1.0223" size="0.0883 0.0177 0.1223" rgba="0.5512 0.1398 0.1772 1"/>  <!-- Book, on CounterTop -->
+    <geom name="box_26" type="box" pos="2.1599 1.939 0.006" size="0.2421 0.3483 0.006" rgba="0.9818 0.8185 0.6824 1"/>  <!-- Mat, on floor -->
+    <geom name="box_27" type="box" pos="2.47 -1.861 1.0037" size="0.0825 0.0173 0.1037" rgba="0.9525 0.8576 0.3353 1"/>  <!-- Book, on CounterTop -->
+    <geom name="box_28" type="box" pos="2.456 -1.212 0.9151" size="0.0297 0.0463 0.0151" rgba="0.9602 0.9602 0.9503 1"/>  <!-- SoapBottle, on CounterTop -->
+    <geom name="box_29" type="box" pos="2.35 0.792 0.9157" size="0.0345 0.0542 0.0156" rgba="0.1192 0.2171 0.4128 1"/>  <!-- Sponge, on CounterTop -->
+    <geom name="box_30" type="box" pos="-2.654 -0.474 1.1609" size="0.0529 0.0323 0.016" rgba="0.4109 0.6392 0.2283 1"/>  <!-- Sponge, on WallShelf -->
+    <geom name="box_31" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_32" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_33" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_34" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_35" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_36" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_37" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_38" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_39" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_40" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_41" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_42" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_43" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_44" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_45" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_46" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_47" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_48" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_49" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_50" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_51" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_52" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_53" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_54" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_55" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_56" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_57" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_58" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_59" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_60" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_61" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_62" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_63" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_00" type="sphere" pos="-1.234 -0.146 0.9397" size="0.0398" rgba="0.8325 0.5881 0.3167 1"/>  <!-- Apple #1 (target geom), on KitchenIsland -->
+    <geom name="sphere_01" type="sphere" pos="-0.972 0.244 0.9325" size="0.0324" rgba="0.5644 0.4279 0.2549 1"/>  <!-- Potato #0 (target geom), on KitchenIsland -->
+    <geom name="sphere_02" type="sphere" pos="-0.936 -0.428 0.9329" size="0.0329" rgba="0.4868 0.3387 0.2104 1"/>  <!-- Potato #1 (target geom), on KitchenIsland -->
+    <geom name="sphere_03" type="sphere" pos="2.596 -1.541 0.9359" size="0.0358" rgba="0.7915 0.0989 0.0989 1"/>  <!-- Fruit, on CounterTop -->
     <geom name="sphere_04" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_05" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_00" type="capsule" pos="-1.173 0.157 0.965" quat="0.7071 0 0 0.7071" size="0.04 0.025" rgba="0.2 0.55 0.85 1"/>  <!-- Cup #0 (target geom), on KitchenIsland -->
-    <geom name="capsule_01" type="capsule" pos="2.494 0.877 0.965" quat="0.7071 0 0 0.7071" size="0.04 0.025" rgba="0.2 0.55 0.85 1"/>  <!-- Cup #1 (target geom), on CounterTop -->
-    <geom name="capsule_02" type="capsule" pos="-0.712 0.071 1.04" quat="0.7071 0 0 0.7071" size="0.055 0.085" rgba="0.96 0.96 0.94 1"/>  <!-- PaperTowelRoll #0 (target geom), on KitchenIsland -->
-    <geom name="capsule_03" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_04" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_05" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_00" type="ellipsoid" pos="2.49 1.047 0.96" size="0.14 0.07 0.06" rgba="0.78 0.55 0.25 1"/>  <!-- Bread #0 (target geom), on CounterTop -->
-    <geom name="ellipsoid_01" type="ellipsoid" pos="-1.113 0.561 0.93" size="0.05 0.035 0.03" rgba="0.62 0.47 0.28 1"/>  <!-- Potato #0 (target geom), on KitchenIsland -->
-    <geom name="ellipsoid_02" type="ellipsoid" pos="-1.147 -0.103 0.9125" size="0.12 0.12 0.0125" rgba="0.95 0.95 0.97 1"/>  <!-- Plate #0 (target geom), on KitchenIsland -->
-    <geom name="ellipsoid_03" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_06" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_07" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_08" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_09" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_10" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_11" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_12" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_13" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_00" type="capsule" pos="2.2547 1.011 0.9577" quat="0.7071 0 0 0.7071" size="0.0421 0.0157" rgba="0.8315 0.8502 0.8689 1"/>  <!-- Cup #1 (target geom), on CounterTop -->
+    <geom name="capsule_01" type="capsule" pos="-0.888 -0.036 0.975" quat="0.7071 0 0 0.7071" size="0.0323 0.0427" rgba="0.8566 0.7897 0.6655 1"/>  <!-- Candle, on KitchenIsland -->
+    <geom name="capsule_02" type="capsule" pos="2.344 -1.62 0.9747" quat="0.7071 0 0 0.7071" size="0.0389 0.0358" rgba="0.8057 0.7182 0.5822 1"/>  <!-- Candle, on CounterTop -->
+    <geom name="capsule_03" type="capsule" pos="2.3 -1.446 0.9754" quat="0.7071 0 0 0.7071" size="0.0468 0.0286" rgba="0.5879 0.1085 0.1357 1"/>  <!-- Jar, on CounterTop -->
+    <geom name="capsule_04" type="capsule" pos="-2.645 0.925 1.4308" quat="0.7071 0 0 0.7071" size="0.0328 0.123" rgba="0.8838 0.7289 0.2253 1"/>  <!-- Bottle, on WallShelf -->
+    <geom name="capsule_05" type="capsule" pos="2.534 -1.728 0.9744" quat="0.7071 0 0 0.7071" size="0.0325 0.0419" rgba="0.5025 0.6834 0.8191 1"/>  <!-- SoapBottle, on CounterTop -->
+    <geom name="capsule_06" type="capsule" pos="2.493 -1.368 0.9607" quat="0.7071 0 0 0.7071" size="0.0326 0.0281" rgba="0.1415 0.3302 0.1887 1"/>  <!-- Can, on CounterTop -->
+    <geom name="capsule_07" type="capsule" pos="-0.668 0.104 0.9784" quat="0.7071 0 0 0.7071" size="0.034 0.0444" rgba="0.9255 0.9161 0.8688 1"/>  <!-- Candle, on KitchenIsland -->
+    <geom name="capsule_08" type="capsule" pos="-0.662 -0.365 0.9803" quat="0.7071 0 0 0.7071" size="0.0351 0.0452" rgba="0.1873 0.5149 0.2341 1"/>  <!-- SoapBottle, on KitchenIsland -->
+    <geom name="capsule_09" type="capsule" pos="-1.289 0.176 0.9989" quat="0.7071 0 0 0.7071" size="0.0139 0.085" rgba="0.8132 0.7292 0.5984 1"/>  <!-- Candle, on KitchenIsland -->
+    <geom name="capsule_10" type="capsule" pos="-0.639 0.716 0.9558" quat="0.7071 0 0 0.7071" size="0.0326 0.0232" rgba="0.8733 0.7813 0.2758 1"/>  <!-- Can, on KitchenIsland -->
+    <geom name="capsule_11" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_12" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_13" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_14" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_15" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_16" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_17" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_18" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_19" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_20" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_21" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_22" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_23" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_24" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_25" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_26" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_27" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_28" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_29" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_00" type="ellipsoid" pos="-0.683 -0.188 0.9441" size="0.0436 0.0428 0.044" rgba="0.9548 0.8645 0.3678 1"/>  <!-- Apple #0 (target geom), on KitchenIsland -->
+    <geom name="ellipsoid_01" type="ellipsoid" pos="-1.043 0.565 0.9128" size="0.1146 0.13 0.0128" rgba="0.4546 0.7025 0.2562 1"/>  <!-- Plate #0 (target geom), on KitchenIsland -->
+    <geom name="ellipsoid_02" type="ellipsoid" pos="-1.271 0.4937 0.932" size="0.0454 0.0454 0.0319" rgba="0.415 0.5994 0.7377 1"/>  <!-- Cup #0 (target geom), on KitchenIsland -->
+    <geom name="ellipsoid_03" type="ellipsoid" pos="-2.646 1.401 1.3034" size="0.0477 0.0305 0.0284" rgba="0.5581 0.153 0.1898 1"/>  <!-- Fruit, on WallShelf -->
     <geom name="ellipsoid_04" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="ellipsoid_05" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_06" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_07" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_08" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_09" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_10" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_11" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_12" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_13" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_14" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_15" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_16" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_17" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_18" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_19" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_20" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_21" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <body name="agent" pos="0 0 0">
       <joint name="agent_x" type="slide" axis="1 0 0"/>
       <joint name="agent_y" type="slide" axis="0 1 0"/>

@@ -66,57 +66,155 @@
     <geom name="solid_04" class="solid" type="box" pos="1.94 1.045 0.45" size="0.31 0.315 0.45" rgba="0.88 0.86 0.8 1"/>  <!-- CounterTop, plain -->
     <geom name="solid_05" class="solid" type="box" pos="2.073 -1.8 1.8" size="0.175 0.4 0.35" rgba="0.7 0.55 0.38 1"/>  <!-- Cabinet, on wall -->
     <geom name="solid_06" class="solid" type="box" pos="2.073 1.045 1.8" size="0.175 0.315 0.35" rgba="0.7 0.55 0.38 1"/>  <!-- Cabinet, on wall -->
-    <geom name="solid_07" class="solid" type="box" pos="-0.243 1.051 0.375" size="0.425 0.67 0.375" rgba="0.5 0.32 0.18 1"/>  <!-- DiningTable #0 (target geom), free-standing -->
-    <geom name="solid_08" class="solid" type="box" pos="0.332 0.716 0.23" size="0.23 0.23 0.23" rgba="0.55 0.35 0.2 1"/>  <!-- Chair #0 (target geom), at DiningTable -->
-    <geom name="solid_09" class="solid" type="box" pos="0.532 0.716 0.69" size="0.03 0.23 0.23" rgba="0.4675 0.2975 0.17 1"/>  <!-- Chair #0, at DiningTable -->
-    <geom name="solid_10" class="solid" type="box" pos="-0.243 1.871 0.23" size="0.23 0.23 0.23" rgba="0.55 0.35 0.2 1"/>  <!-- Chair #1 (target geom), at DiningTable -->
-    <geom name="solid_11" class="solid" type="box" pos="-0.243 2.071 0.69" size="0.23 0.03 0.23" rgba="0.4675 0.2975 0.17 1"/>  <!-- Chair #1, at DiningTable -->
-    <geom name="solid_12" class="solid" type="box" pos="-2.09 -1.9152 0.225" size="0.16 0.16 0.225" rgba="0.3 0.32 0.3 1"/>  <!-- GarbageCan, against wall -->
-    <geom name="solid_13" class="solid" type="box" pos="-2.1 1.3247 0.15" size="0.15 0.2 0.15" rgba="0.7 0.52 0.3 1"/>  <!-- Box #0 (target geom), against wall -->
-    <geom name="solid_14" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_15" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_07" class="solid" type="box" pos="-0.039 1.023 0.7152" size="0.565 0.47 0.02" rgba="0.8965 0.9153 0.9341 1"/>  <!-- DiningTable #0 (target geom), free-standing -->
+    <geom name="solid_08" class="solid" type="box" pos="0.2435 0.4018 0.44" size="0.241 0.2312 0.02" rgba="0.8617 0.7972 0.6773 1"/>  <!-- Chair #0 (target geom), at DiningTable -->
+    <geom name="solid_09" class="solid" type="box" pos="0.2435 1.6442 0.44" size="0.241 0.2312 0.02" rgba="0.8617 0.7972 0.6773 1"/>  <!-- Chair #1 (target geom), at DiningTable -->
+    <geom name="solid_10" class="solid" type="box" pos="0.6772 1.023 0.44" size="0.2312 0.241 0.02" rgba="0.8617 0.7972 0.6773 1"/>  <!-- Chair #2 (target geom), at DiningTable -->
+    <geom name="solid_11" class="solid" type="box" pos="-0.3416 2.84 0.225" size="0.16 0.16 0.225" rgba="0.3 0.32 0.3 1"/>  <!-- GarbageCan, against wall -->
+    <geom name="solid_12" class="solid" type="box" pos="-1.649 2.898 1.12" size="0.375 0.1 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_13" class="solid" type="box" pos="2.148 1.96 1.36" size="0.1 0.335 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_14" class="solid" type="box" pos="-1.4577 -2.8487 0.129" size="0.2275 0.1513 0.129" rgba="0.8476 0.8294 0.7838 1"/>  <!-- Basket, against wall -->
+    <geom name="solid_15" class="solid" type="box" pos="-2.0676 1.2292 0.1467" size="0.1094 0.0962 0.1467" rgba="0.7378 0.7378 0.7378 1"/>  <!-- Plant, against wall -->
     <geom name="solid_16" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_17" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_18" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_19" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_20" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_21" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_22" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_23" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_24" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_25" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="box_00" type="box" pos="1.92 -1.8 0.903" size="0.21 0.275 0.003" rgba="0.55 0.57 0.6 1"/>  <!-- CounterTop, sink -->
     <geom name="box_01" type="box" pos="-2.233 -0.418 1.025" size="0.015 0.45 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
-    <geom name="box_02" type="box" pos="1.888 0.419 1.04" size="0.18 0.24 0.14" rgba="0.15 0.15 0.16 1"/>  <!-- Microwave, on CounterTop -->
-    <geom name="box_03" type="box" pos="1.832 -0.856 1.08" size="0.11 0.14 0.18" rgba="0.12 0.12 0.12 1"/>  <!-- CoffeeMachine, on CounterTop -->
-    <geom name="box_04" type="box" pos="-0.419 -2.983 1.45" size="0.5 0.015 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #0 (target geom), on wall -->
-    <geom name="box_05" type="box" pos="1.318 2.983 1.45" size="0.5 0.015 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #1 (target geom), on wall -->
-    <geom name="box_06" type="box" pos="0.074 0.61 0.756" size="0.0125 0.1 0.006" rgba="0.8 0.8 0.82 1"/>  <!-- ButterKnife #0 (target geom), on DiningTable -->
-    <geom name="box_07" type="box" pos="0.043 1.185 0.756" size="0.0125 0.09 0.006" rgba="0.75 0.75 0.78 1"/>  <!-- Fork #0 (target geom), on DiningTable -->
-    <geom name="box_08" type="box" pos="1.799 1.242 0.906" size="0.09 0.0125 0.006" rgba="0.75 0.75 0.78 1"/>  <!-- Fork #1 (target geom), on CounterTop -->
-    <geom name="box_09" type="box" pos="-0.355 1.367 0.756" size="0.0175 0.085 0.006" rgba="0.78 0.78 0.8 1"/>  <!-- Spoon #0 (target geom), on DiningTable -->
-    <geom name="box_10" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_11" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_12" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_13" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_14" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_15" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_16" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_17" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_00" type="sphere" pos="2.095 1.238 0.945" size="0.045" rgba="0.8 0.08 0.08 1"/>  <!-- Apple #0 (target geom), on CounterTop -->
-    <geom name="sphere_01" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_02" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="box_02" type="box" pos="1.927 -0.508 1.04" size="0.24 0.18 0.14" rgba="0.15 0.15 0.16 1"/>  <!-- Microwave, on CounterTop -->
+    <geom name="box_03" type="box" pos="1.936 0.083 1.08" size="0.11 0.14 0.18" rgba="0.12 0.12 0.12 1"/>  <!-- CoffeeMachine, on CounterTop -->
+    <geom name="box_04" type="box" pos="-0.554 0.603 0.3476" size="0.03 0.03 0.3476" rgba="0.5299 0.2602 0.1638 1"/>  <!-- DiningTable #0, free-standing -->
+    <geom name="box_05" type="box" pos="-0.554 1.443 0.3476" size="0.03 0.03 0.3476" rgba="0.5299 0.2602 0.1638 1"/>  <!-- DiningTable #0, free-standing -->
+    <geom name="box_06" type="box" pos="0.476 0.603 0.3476" size="0.03 0.03 0.3476" rgba="0.5299 0.2602 0.1638 1"/>  <!-- DiningTable #0, free-standing -->
+    <geom name="box_07" type="box" pos="0.476 1.443 0.3476" size="0.03 0.03 0.3476" rgba="0.5299 0.2602 0.1638 1"/>  <!-- DiningTable #0, free-standing -->
+    <geom name="box_08" type="box" pos="0.2435 0.2006 0.6656" size="0.241 0.03 0.2056" rgba="0.7324 0.6776 0.5757 1"/>  <!-- Chair #0, at DiningTable -->
+    <geom name="box_09" type="box" pos="0.0175 0.4018 0.21" size="0.015 0.2112 0.21" rgba="0.8617 0.7972 0.6773 1"/>  <!-- Chair #0, at DiningTable -->
+    <geom name="box_10" type="box" pos="0.4695 0.4018 0.21" size="0.015 0.2112 0.21" rgba="0.8617 0.7972 0.6773 1"/>  <!-- Chair #0, at DiningTable -->
+    <geom name="box_11" type="box" pos="0.2435 1.8454 0.6656" size="0.241 0.03 0.2056" rgba="0.7324 0.6776 0.5757 1"/>  <!-- Chair #1, at DiningTable -->
+    <geom name="box_12" type="box" pos="0.4695 1.6442 0.21" size="0.015 0.2112 0.21" rgba="0.8617 0.7972 0.6773 1"/>  <!-- Chair #1, at DiningTable -->
+    <geom name="box_13" type="box" pos="0.0175 1.6442 0.21" size="0.015 0.2112 0.21" rgba="0.8617 0.7972 0.6773 1"/>  <!-- Chair #1, at DiningTable -->
+    <geom name="box_14" type="box" pos="0.8784 1.023 0.6656" size="0.03 0.241 0.2056" rgba="0.7324 0.6776 0.5757 1"/>  <!-- Chair #2, at DiningTable -->
+    <geom name="box_15" type="box" pos="0.6772 0.797 0.21" size="0.2112 0.015 0.21" rgba="0.8617 0.7972 0.6773 1"/>  <!-- Chair #2, at DiningTable -->
+    <geom name="box_16" type="box" pos="0.6772 1.249 0.21" size="0.2112 0.015 0.21" rgba="0.8617 0.7972 0.6773 1"/>  <!-- Chair #2, at DiningTable -->
+    <geom name="box_17" type="box" pos="0.836 2.9815 1.47" size="0.5071 0.0165 0.5625" rgba="0.8012 0.8807 0.9205 1"/>  <!-- Window #0 (target geom), on wall -->
+    <geom name="box_18" type="box" pos="0.836 2.9615 0.8875" size="0.5071 0.0365 0.02" rgba="0.9813 0.9719 0.9252 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_19" type="box" pos="-0.605 2.9829 1.45" size="0.5494 0.0151 0.518" rgba="0.6727 0.7882 0.769 1"/>  <!-- Window #1 (target geom), on wall -->
+    <geom name="box_20" type="box" pos="-0.605 2.9789 1.45" size="0.03 0.0151 0.518" rgba="0.9804 0.9705 0.9215 1"/>  <!-- Window #1, on wall -->
+    <geom name="box_21" type="box" pos="-0.605 2.9789 1.45" size="0.5494 0.0151 0.03" rgba="0.9804 0.9705 0.9215 1"/>  <!-- Window #1, on wall -->
+    <geom name="box_22" type="box" pos="-0.105 1.0573 0.7404" size="0.0207 0.0951 0.0052" rgba="0.1679 0.1679 0.1776 1"/>  <!-- Knife #0 (target geom), on DiningTable -->
+    <geom name="box_23" type="box" pos="1.753 -0.0464 0.9044" size="0.0109 0.061 0.0044" rgba="0.6182 0.6281 0.6581 1"/>  <!-- ButterKnife #0 (target geom), on CounterTop -->
+    <geom name="box_24" type="box" pos="0.2542 0.724 0.7389" size="0.0568 0.0113 0.0037" rgba="0.6752 0.422 0.2813 1"/>  <!-- Fork #0 (target geom), on DiningTable -->
+    <geom name="box_25" type="box" pos="2.069 0.43 0.9578" size="0.014 0.0123 0.0289" rgba="0.5129 0.0789 0.1184 1"/>  <!-- Cup #0, on CounterTop -->
+    <geom name="box_26" type="box" pos="2.169 1.988 1.5385" size="0.0167 0.0164 0.0196" rgba="0.9637 0.9538 0.9047 1"/>  <!-- SoapBottle, on WallShelf -->
+    <geom name="box_27" type="box" pos="1.76 -0.81 0.9162" size="0.0472 0.0384 0.0162" rgba="0.4063 0.6321 0.2257 1"/>  <!-- Sponge, on CounterTop -->
+    <geom name="box_28" type="box" pos="1.802 0.537 0.9194" size="0.0857 0.1325 0.0194" rgba="0.8465 0.4183 0.1793 1"/>  <!-- Book, on CounterTop -->
+    <geom name="box_29" type="box" pos="1.7951 0.545 0.9581" size="0.0719 0.1113 0.0194" rgba="0.2299 0.4111 0.2752 1"/>  <!-- Book, on CounterTop -->
+    <geom name="box_30" type="box" pos="1.918 1.22 1.0218" size="0.0767 0.0229 0.1218" rgba="0.0738 0.0738 0.083 1"/>  <!-- Book, on CounterTop -->
+    <geom name="box_31" type="box" pos="2.123 2.133 1.5464" size="0.0173 0.0174 0.0203" rgba="0.9814 0.9721 0.9257 1"/>  <!-- SoapBottle, on WallShelf -->
+    <geom name="box_32" type="box" pos="-1.8971 -1.661 0.0057" size="0.2698 0.4365 0.0057" rgba="0.9166 0.9073 0.8605 1"/>  <!-- Mat, on floor -->
+    <geom name="box_33" type="box" pos="1.924 -1.01 1.1606" size="0.0176 0.0184 0.0281" rgba="0.3015 0.2925 0.2834 1"/>  <!-- Bottle, on CounterTop -->
+    <geom name="box_34" type="box" pos="-1.16 2.7107 0.0062" size="0.3524 0.2392 0.0062" rgba="0.6069 0.4601 0.2741 1"/>  <!-- Mat, on floor -->
+    <geom name="box_35" type="box" pos="-0.395 0.674 0.7512" size="0.0462 0.0341 0.016" rgba="0.7863 0.728 0.9029 1"/>  <!-- Sponge, on DiningTable -->
+    <geom name="box_36" type="box" pos="1.26 2.6621 0.0052" size="0.4435 0.2509 0.0052" rgba="0.2951 0.5771 0.859 1"/>  <!-- Mat, on floor -->
+    <geom name="box_37" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_38" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_39" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_40" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_41" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_42" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_43" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_44" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_45" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_46" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_47" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_48" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_49" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_50" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_51" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_52" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_53" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_54" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_55" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_56" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_57" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_58" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_59" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_60" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_61" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_62" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_63" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_00" type="sphere" pos="-1.707 2.877 1.1695" size="0.0345" rgba="0.9003 0.3021 0.2224 1"/>  <!-- Fruit, on WallShelf -->
+    <geom name="sphere_01" type="sphere" pos="-1.544 2.884 1.1695" size="0.0345" rgba="0.8634 0.4718 0.2533 1"/>  <!-- Fruit, on WallShelf -->
+    <geom name="sphere_02" type="sphere" pos="-0.295 0.862 0.7713" size="0.0362" rgba="0.8872 0.7938 0.2802 1"/>  <!-- Fruit, on DiningTable -->
     <geom name="sphere_03" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_04" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_05" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_00" type="capsule" pos="-0.505 1.035 0.815" quat="0.7071 0 0 0.7071" size="0.04 0.025" rgba="0.2 0.55 0.85 1"/>  <!-- Cup #0 (target geom), on DiningTable -->
-    <geom name="capsule_01" type="capsule" pos="-0.118 1.074 0.815" quat="0.7071 0 0 0.7071" size="0.04 0.025" rgba="0.2 0.55 0.85 1"/>  <!-- Cup #1 (target geom), on DiningTable -->
-    <geom name="capsule_02" type="capsule" pos="2.121 0.914 1.04" quat="0.7071 0 0 0.7071" size="0.055 0.085" rgba="0.96 0.96 0.94 1"/>  <!-- PaperTowelRoll #0 (target geom), on CounterTop -->
-    <geom name="capsule_03" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_04" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_05" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_00" type="ellipsoid" pos="1.902 -1.209 0.96" size="0.14 0.07 0.06" rgba="0.78 0.55 0.25 1"/>  <!-- Bread #0 (target geom), on CounterTop -->
-    <geom name="ellipsoid_01" type="ellipsoid" pos="-0.226 1.46 0.78" size="0.05 0.035 0.03" rgba="0.62 0.47 0.28 1"/>  <!-- Potato #0 (target geom), on DiningTable -->
-    <geom name="ellipsoid_02" type="ellipsoid" pos="1.828 1.002 0.9125" size="0.12 0.12 0.0125" rgba="0.95 0.95 0.97 1"/>  <!-- Plate #0 (target geom), on CounterTop -->
-    <geom name="ellipsoid_03" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_04" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_05" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_06" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_07" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_08" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_09" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_10" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_11" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_12" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_13" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_00" type="capsule" pos="-0.105 0.9039 0.7456" quat="0.7071 -0.7071 0 0" size="0.0104 0.0479" rgba="0.7279 0.7279 0.7279 1"/>  <!-- Knife #0, on DiningTable -->
+    <geom name="capsule_01" type="capsule" pos="1.753 0.052 0.9088" quat="0.7071 -0.7071 0 0" size="0.0088 0.0286" rgba="0.6351 0.4623 0.2991 1"/>  <!-- ButterKnife #0, on CounterTop -->
+    <geom name="capsule_02" type="capsule" pos="0.3458 0.724 0.7426" quat="0.7071 0 0.7071 0" size="0.0074 0.0274" rgba="0.2929 0.1953 0.1269 1"/>  <!-- Fork #0, on DiningTable -->
+    <geom name="capsule_03" type="capsule" pos="2 0.43 0.9578" quat="0.7071 0 0 0.7071" size="0.041 0.0168" rgba="0.5129 0.0789 0.1184 1"/>  <!-- Cup #0 (target geom), on CounterTop -->
+    <geom name="capsule_04" type="capsule" pos="2.169 1.988 1.4519" quat="0.7071 0 0 0.7071" size="0.0328 0.0441" rgba="0.4761 0.7142 0.2856 1"/>  <!-- SoapBottle, on WallShelf -->
+    <geom name="capsule_05" type="capsule" pos="2.107 -1.112 0.9672" quat="0.7071 0 0 0.7071" size="0.0481 0.0191" rgba="0.8003 0.1012 0.1012 1"/>  <!-- Jar, on CounterTop -->
+    <geom name="capsule_06" type="capsule" pos="2.123 2.133 1.4555" quat="0.7071 0 0 0.7071" size="0.0346 0.0459" rgba="0.9545 0.7726 0.8181 1"/>  <!-- SoapBottle, on WallShelf -->
+    <geom name="capsule_07" type="capsule" pos="2.16 1.745 1.4485" quat="0.7071 0 0 0.7071" size="0.0429 0.0306" rgba="0.6225 0.7546 0.849 1"/>  <!-- Jar, on WallShelf -->
+    <geom name="capsule_08" type="capsule" pos="1.728 -0.963 0.9622" quat="0.7071 0 0 0.7071" size="0.0299 0.0323" rgba="0.9604 0.9604 0.9505 1"/>  <!-- Can, on CounterTop -->
+    <geom name="capsule_09" type="capsule" pos="2.063 -0.886 0.9613" quat="0.7071 0 0 0.7071" size="0.0362 0.0251" rgba="0.9202 0.9108 0.8639 1"/>  <!-- Candle, on CounterTop -->
+    <geom name="capsule_10" type="capsule" pos="1.847 0.845 0.9628" quat="0.7071 0 0 0.7071" size="0.0331 0.0298" rgba="0.9813 0.9251 0.6068 1"/>  <!-- Can, on CounterTop -->
+    <geom name="capsule_11" type="capsule" pos="1.924 -1.01 1.0213" quat="0.7071 0 0 0.7071" size="0.0353 0.086" rgba="0.418 0.6037 0.7431 1"/>  <!-- Bottle, on CounterTop -->
+    <geom name="capsule_12" type="capsule" pos="0.371 1.238 0.7954" quat="0.7071 0 0 0.7071" size="0.0312 0.029" rgba="0.6095 0.7583 0.4887 1"/>  <!-- Can, on DiningTable -->
+    <geom name="capsule_13" type="capsule" pos="0.212 1.22 0.8397" quat="0.7071 0 0 0.7071" size="0.0146 0.0899" rgba="0.9176 0.8719 0.7804 1"/>  <!-- Candle, on DiningTable -->
+    <geom name="capsule_14" type="capsule" pos="-0.128 1.362 0.8629" quat="0.7071 0 0 0.7071" size="0.052 0.0757" rgba="0.9817 0.9725 0.9267 1"/>  <!-- Vase, on DiningTable -->
+    <geom name="capsule_15" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_16" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_17" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_18" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_19" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_20" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_21" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_22" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_23" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_24" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_25" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_26" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_27" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_28" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_29" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_00" type="ellipsoid" pos="1.872 -1.234 0.9433" size="0.0442 0.0402 0.0432" rgba="0.8607 0.4983 0.1359 1"/>  <!-- Apple #0 (target geom), on CounterTop -->
+    <geom name="ellipsoid_01" type="ellipsoid" pos="-0.214 0.723 0.7854" size="0.0405 0.0381 0.0503" rgba="0.8662 0.5015 0.1368 1"/>  <!-- Apple #1 (target geom), on DiningTable -->
+    <geom name="ellipsoid_02" type="ellipsoid" pos="2.012 1.008 0.9644" size="0.1565 0.0672 0.0644" rgba="0.9319 0.9125 0.8638 1"/>  <!-- Bread #0 (target geom), on CounterTop -->
+    <geom name="ellipsoid_03" type="ellipsoid" pos="-0.042 0.671 0.7637" size="0.0539 0.0316 0.0285" rgba="0.9819 0.9274 0.6189 1"/>  <!-- Potato #0 (target geom), on DiningTable -->
+    <geom name="ellipsoid_04" type="ellipsoid" pos="0.228 0.976 0.7473" size="0.1268 0.1249 0.0121" rgba="0.0996 0.1992 0.3985 1"/>  <!-- Plate #0 (target geom), on DiningTable -->
+    <geom name="ellipsoid_05" type="ellipsoid" pos="-0.382 1.111 0.7488" size="0.1071 0.107 0.0136" rgba="0.7938 0.0992 0.0992 1"/>  <!-- Plate #1 (target geom), on DiningTable -->
+    <geom name="ellipsoid_06" type="ellipsoid" pos="-0.382 1.111 0.7759" size="0.1028 0.1027 0.0136" rgba="0.623 0.115 0.1438 1"/>  <!-- Plate #1, on DiningTable -->
+    <geom name="ellipsoid_07" type="ellipsoid" pos="2.1202 1.51 0.0407" size="0.0798 0.1018 0.0407" rgba="0.8913 0.7463 0.2752 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_08" type="ellipsoid" pos="-1.9548 2.153 0.0645" size="0.1252 0.0961 0.0645" rgba="0.7226 0.0903 0.0903 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_09" type="ellipsoid" pos="1.743 1.097 0.9354" size="0.0355 0.0439 0.0354" rgba="0.4973 0.7258 0.3144 1"/>  <!-- Fruit, on CounterTop -->
+    <geom name="ellipsoid_10" type="ellipsoid" pos="-2.0676 1.2292 0.5135" size="0.1824 0.1604 0.2201" rgba="0.2207 0.5616 0.2694 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_11" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_12" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_13" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_14" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_15" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_16" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_17" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_18" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_19" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_20" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_21" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <body name="agent" pos="0 0 0">
       <joint name="agent_x" type="slide" axis="1 0 0"/>
       <joint name="agent_y" type="slide" axis="0 1 0"/>

@@ -67,56 +67,154 @@
     <geom name="solid_05" class="solid" type="box" pos="1.565 -2.64 0.925" size="0.4 0.36 0.925" rgba="0.85 0.87 0.88 1"/>  <!-- Fridge, against wall -->
     <geom name="solid_06" class="solid" type="box" pos="0.78 -2.823 1.8" size="0.385 0.175 0.35" rgba="0.7 0.55 0.38 1"/>  <!-- Cabinet, on wall -->
     <geom name="solid_07" class="solid" type="box" pos="0.566 -0.219 0.45" size="0.455 0.795 0.45" rgba="0.82 0.8 0.74 1"/>  <!-- KitchenIsland, free-standing -->
-    <geom name="solid_08" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_09" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_10" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_11" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_12" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_13" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_14" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_15" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_08" class="solid" type="box" pos="-2.418 2.898 1.35" size="0.335 0.1 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_09" class="solid" type="box" pos="2.773 1.464 1.19" size="0.1 0.49 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_10" class="solid" type="box" pos="-2.738 0.2453 0.1489" size="0.137 0.1839 0.1489" rgba="0.6115 0.5927 0.5644 1"/>  <!-- Box #0 (target geom), against wall -->
+    <geom name="solid_11" class="solid" type="box" pos="-2.7111 -1.4845 0.2464" size="0.1638 0.1908 0.2464" rgba="0.5984 0.4536 0.2702 1"/>  <!-- StorageBox, against wall -->
+    <geom name="solid_12" class="solid" type="box" pos="2.7887 -0.185 0.0493" size="0.0828 0.1044 0.0493" rgba="0.7214 0.9071 0.8143 1"/>  <!-- StorageBox, against wall -->
+    <geom name="solid_13" class="solid" type="box" pos="-2.7041 2.0657 0.1633" size="0.1025 0.108 0.1633" rgba="0.8941 0.9133 0.9326 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_14" class="solid" type="box" pos="-2.7847 -0.5634 0.0552" size="0.0867 0.103 0.0552" rgba="0.8398 0.8218 0.7766 1"/>  <!-- StorageBox, against wall -->
+    <geom name="solid_15" class="solid" type="box" pos="2.693 -1.1465 0.2368" size="0.182 0.204 0.2368" rgba="0.4602 0.313 0.1953 1"/>  <!-- Basket, against wall -->
     <geom name="solid_16" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_17" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_18" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_19" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_20" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_21" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_22" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_23" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_24" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_25" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="box_00" type="box" pos="-2.475 -2.67 0.903" size="0.275 0.21 0.003" rgba="0.55 0.57 0.6 1"/>  <!-- CounterTop, sink -->
     <geom name="box_01" type="box" pos="0.273 2.983 1.025" size="0.45 0.015 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
-    <geom name="box_02" type="box" pos="-1.425 -2.983 1.45" size="0.5 0.015 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #0 (target geom), on wall -->
-    <geom name="box_03" type="box" pos="-0.161 -2.773 0.9075" size="0.13 0.015 0.0075" rgba="0.15 0.15 0.15 1"/>  <!-- Knife #0 (target geom), on CounterTop -->
-    <geom name="box_04" type="box" pos="0.558 0.199 0.906" size="0.09 0.0125 0.006" rgba="0.75 0.75 0.78 1"/>  <!-- Fork #0 (target geom), on KitchenIsland -->
-    <geom name="box_05" type="box" pos="-1.674 -2.627 0.906" size="0.09 0.0125 0.006" rgba="0.75 0.75 0.78 1"/>  <!-- Fork #1 (target geom), on CounterTop -->
-    <geom name="box_06" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_07" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_08" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_09" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_10" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_11" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_12" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_13" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_14" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_15" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_16" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_17" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_00" type="sphere" pos="0.786 0.236 0.945" size="0.045" rgba="0.8 0.08 0.08 1"/>  <!-- Apple #0 (target geom), on KitchenIsland -->
-    <geom name="sphere_01" type="sphere" pos="-1.846 -2.751 0.945" size="0.045" rgba="0.8 0.08 0.08 1"/>  <!-- Apple #1 (target geom), on CounterTop -->
-    <geom name="sphere_02" type="sphere" pos="-0.254 -2.608 0.945" size="0.045" rgba="0.8 0.08 0.08 1"/>  <!-- Apple #2 (target geom), on CounterTop -->
+    <geom name="box_02" type="box" pos="-2.859 -1.961 1.45" size="0.014 0.607 0.4258" rgba="0.5192 0.5287 0.5475 1"/>  <!-- Window #0 (target geom), on wall -->
+    <geom name="box_03" type="box" pos="-2.855 -1.961 0.9942" size="0.014 0.607 0.03" rgba="0.892 0.9116 0.9313 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_04" type="box" pos="-2.855 -1.961 1.9058" size="0.014 0.607 0.03" rgba="0.892 0.9116 0.9313 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_05" type="box" pos="2.8586 -0.413 1.45" size="0.0144 0.4904 0.5313" rgba="0.6583 0.778 0.758 1"/>  <!-- Window #1 (target geom), on wall -->
+    <geom name="box_06" type="box" pos="2.8546 -0.413 1.45" size="0.0144 0.03 0.5313" rgba="0.8948 0.8756 0.8275 1"/>  <!-- Window #1, on wall -->
+    <geom name="box_07" type="box" pos="2.8546 -0.413 1.45" size="0.0144 0.4904 0.03" rgba="0.8948 0.8756 0.8275 1"/>  <!-- Window #1, on wall -->
+    <geom name="box_08" type="box" pos="-1.262 -2.6499 0.9047" size="0.0119 0.0589 0.0047" rgba="0.6525 0.5437 0.2719 1"/>  <!-- ButterKnife #0 (target geom), on CounterTop -->
+    <geom name="box_09" type="box" pos="0.745 -0.2168 0.9043" size="0.011 0.0535 0.0043" rgba="0.5378 0.5476 0.5671 1"/>  <!-- Fork #0 (target geom), on KitchenIsland -->
+    <geom name="box_10" type="box" pos="-1.453 -2.792 0.9093" size="0.1136 0.1185 0.0093" rgba="0.4274 0.6174 0.7598 1"/>  <!-- Plate #0 (target geom), on CounterTop -->
+    <geom name="box_11" type="box" pos="0.48 -0.0817 0.9608" size="0.0111 0.0124 0.0304" rgba="0.9809 0.9234 0.5981 1"/>  <!-- Cup #0, on KitchenIsland -->
+    <geom name="box_12" type="box" pos="-0.766 -2.669 0.9086" size="0.1699 0.1163 0.0086" rgba="0.2832 0.2739 0.2646 1"/>  <!-- CuttingBoard, on CounterTop -->
+    <geom name="box_13" type="box" pos="0.29 -0.033 0.918" size="0.0312 0.0467 0.018" rgba="0.482 0.7174 0.2936 1"/>  <!-- Sponge, on KitchenIsland -->
+    <geom name="box_14" type="box" pos="-2.4738 -1.262 0.0067" size="0.2571 0.3962 0.0067" rgba="0.9439 0.8445 0.2981 1"/>  <!-- Mat, on floor -->
+    <geom name="box_15" type="box" pos="-0.032 -2.693 0.9444" size="0.0771 0.1106 0.0444" rgba="0.9313 0.9117 0.8626 1"/>  <!-- StorageBox, on CounterTop -->
+    <geom name="box_16" type="box" pos="-0.032 -2.693 0.9966" size="0.0804 0.1152 0.0078" rgba="0.6005 0.582 0.5543 1"/>  <!-- StorageBox, on CounterTop -->
+    <geom name="box_17" type="box" pos="-2.5332 1.696 0.0063" size="0.2578 0.3966 0.0063" rgba="0.9055 0.3383 0.2627 1"/>  <!-- Mat, on floor -->
+    <geom name="box_18" type="box" pos="0.218 -2.768 1.0417" size="0.0244 0.0249 0.0178" rgba="0.6835 0.2043 0.2315 1"/>  <!-- Jar, on CounterTop -->
+    <geom name="box_19" type="box" pos="0.765 -0.511 1.0154" size="0.02 0.078 0.1154" rgba="0.9814 0.9255 0.609 1"/>  <!-- Book, on KitchenIsland -->
+    <geom name="box_20" type="box" pos="2.7887 -0.185 0.1074" size="0.0863 0.1087 0.0087" rgba="0.518 0.5274 0.5462 1"/>  <!-- StorageBox, against wall -->
+    <geom name="box_21" type="box" pos="0.301 0.397 1.0232" size="0.0751 0.0211 0.1232" rgba="0.6045 0.7552 0.4821 1"/>  <!-- Book, on KitchenIsland -->
+    <geom name="box_22" type="box" pos="0.796 -2.818 0.9142" size="0.0328 0.0492 0.0142" rgba="0.8278 0.6773 0.1881 1"/>  <!-- SoapBottle, on CounterTop -->
+    <geom name="box_23" type="box" pos="-2.7847 -0.5634 0.1201" size="0.0903 0.1072 0.0097" rgba="0.9609 0.9609 0.9512 1"/>  <!-- StorageBox, against wall -->
+    <geom name="box_24" type="box" pos="-0.303 -2.6567 0.947" size="0.0804 0.1024 0.047" rgba="0.4525 0.6516 0.8009 1"/>  <!-- Pot, on CounterTop -->
+    <geom name="box_25" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_26" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_27" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_28" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_29" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_30" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_31" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_32" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_33" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_34" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_35" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_36" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_37" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_38" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_39" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_40" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_41" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_42" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_43" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_44" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_45" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_46" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_47" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_48" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_49" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_50" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_51" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_52" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_53" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_54" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_55" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_56" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_57" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_58" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_59" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_60" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_61" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_62" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_63" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_00" type="sphere" pos="0.181 -2.592 0.9431" size="0.0431" rgba="0.8569 0.4466 0.2176 1"/>  <!-- Apple #0 (target geom), on CounterTop -->
+    <geom name="sphere_01" type="sphere" pos="-1.711 -2.493 0.9401" size="0.0401" rgba="0.8136 0.1614 0.1614 1"/>  <!-- Apple #1 (target geom), on CounterTop -->
+    <geom name="sphere_02" type="sphere" pos="0.352 -0.657 0.9368" size="0.0368" rgba="0.8978 0.8428 0.5313 1"/>  <!-- Tomato #1 (target geom), on KitchenIsland -->
     <geom name="sphere_03" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_04" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_05" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_00" type="capsule" pos="-0.781 -2.663 0.965" quat="0.7071 0 0 0.7071" size="0.04 0.025" rgba="0.2 0.55 0.85 1"/>  <!-- Cup #0 (target geom), on CounterTop -->
-    <geom name="capsule_01" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_02" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_03" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_04" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_05" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_00" type="ellipsoid" pos="0.288 -0.417 0.96" size="0.07 0.14 0.06" rgba="0.78 0.55 0.25 1"/>  <!-- Bread #0 (target geom), on KitchenIsland -->
-    <geom name="ellipsoid_01" type="ellipsoid" pos="0.142 -2.913 0.93" size="0.05 0.035 0.03" rgba="0.62 0.47 0.28 1"/>  <!-- Potato #0 (target geom), on CounterTop -->
-    <geom name="ellipsoid_02" type="ellipsoid" pos="0.733 -2.537 0.93" size="0.035 0.05 0.03" rgba="0.62 0.47 0.28 1"/>  <!-- Potato #1 (target geom), on CounterTop -->
-    <geom name="ellipsoid_03" type="ellipsoid" pos="-1.361 -2.617 0.9125" size="0.12 0.12 0.0125" rgba="0.95 0.95 0.97 1"/>  <!-- Plate #0 (target geom), on CounterTop -->
-    <geom name="ellipsoid_04" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_05" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_06" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_07" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_08" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_09" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_10" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_11" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_12" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_13" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_00" type="capsule" pos="0.181 -2.592 0.994" quat="0.7071 0 0 0.7071" size="0.005 0.0068" rgba="0.6147 0.7615 0.4954 1"/>  <!-- Apple #0, on CounterTop -->
+    <geom name="capsule_01" type="capsule" pos="-1.262 -2.7449 0.9094" quat="0.7071 -0.7071 0 0" size="0.0094 0.0267" rgba="0.7648 0.608 0.4316 1"/>  <!-- ButterKnife #0, on CounterTop -->
+    <geom name="capsule_02" type="capsule" pos="0.745 -0.1305 0.9085" quat="0.7071 -0.7071 0 0" size="0.0086 0.0242" rgba="0.3334 0.2382 0.1716 1"/>  <!-- Fork #0, on KitchenIsland -->
+    <geom name="capsule_03" type="capsule" pos="0.48 -0.1418 0.9608" quat="0.7071 0 0 0.7071" size="0.0369 0.024" rgba="0.9809 0.9234 0.5981 1"/>  <!-- Cup #0 (target geom), on KitchenIsland -->
+    <geom name="capsule_04" type="capsule" pos="0.626 -0.065 0.9586" quat="0.7071 0 0 0.7071" size="0.0314 0.0271" rgba="0.954 0.8619 0.3557 1"/>  <!-- Cup #1 (target geom), on KitchenIsland -->
+    <geom name="capsule_05" type="capsule" pos="0.58 -0.589 0.9739" quat="0.7071 0 0 0.7071" size="0.0453 0.0286" rgba="0.5043 0.7296 0.324 1"/>  <!-- Jar, on KitchenIsland -->
+    <geom name="capsule_06" type="capsule" pos="-1.069 -2.622 1.0124" quat="0.7071 0 0 0.7071" size="0.0138 0.0986" rgba="0.9319 0.8748 0.5515 1"/>  <!-- Candle, on CounterTop -->
+    <geom name="capsule_07" type="capsule" pos="0.748 0.299 0.973" quat="0.7071 0 0 0.7071" size="0.0372 0.0358" rgba="0.9238 0.8673 0.5468 1"/>  <!-- Candle, on KitchenIsland -->
+    <geom name="capsule_08" type="capsule" pos="0.218 -2.768 0.967" quat="0.7071 0 0 0.7071" size="0.0488 0.0182" rgba="0.6059 0.7561 0.484 1"/>  <!-- Jar, on CounterTop -->
+    <geom name="capsule_09" type="capsule" pos="0.2 0.21 1.0035" quat="0.7071 0 0 0.7071" size="0.0134 0.0902" rgba="0.9803 0.8034 0.6559 1"/>  <!-- Candle, on KitchenIsland -->
+    <geom name="capsule_10" type="capsule" pos="-2.555 2.923 1.4257" quat="0.7071 0 0 0.7071" size="0.034 0.0267" rgba="0.457 0.7038 0.2595 1"/>  <!-- Can, on WallShelf -->
+    <geom name="capsule_11" type="capsule" pos="2.811 1.749 1.3067" quat="0.7071 0 0 0.7071" size="0.0164 0.0853" rgba="0.718 0.906 0.812 1"/>  <!-- Candle, on WallShelf -->
+    <geom name="capsule_12" type="capsule" pos="-0.303 -2.8274 0.9747" quat="0.7071 -0.7071 0 0" size="0.0193 0.049" rgba="0.2551 0.2454 0.2357 1"/>  <!-- Pot, on CounterTop -->
+    <geom name="capsule_13" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_14" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_15" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_16" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_17" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_18" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_19" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_20" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_21" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_22" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_23" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_24" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_25" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_26" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_27" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_28" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_29" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_00" type="ellipsoid" pos="-1.841 -2.714 0.9511" size="0.0365 0.0384 0.051" rgba="0.8348 0.683 0.1897 1"/>  <!-- Apple #2 (target geom), on CounterTop -->
+    <geom name="ellipsoid_01" type="ellipsoid" pos="0.551 -0.788 0.9358" size="0.0383 0.0437 0.0358" rgba="0.5872 0.1084 0.1355 1"/>  <!-- Tomato #0 (target geom), on KitchenIsland -->
+    <geom name="ellipsoid_02" type="ellipsoid" pos="-0.743 -2.903 0.9317" size="0.0574 0.0355 0.0317" rgba="0.5352 0.1092 0.1479 1"/>  <!-- Potato #0 (target geom), on CounterTop -->
+    <geom name="ellipsoid_03" type="ellipsoid" pos="-2.7041 2.0657 0.5714" size="0.1709 0.1799 0.2449" rgba="0.2164 0.4008 0.2625 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_04" type="ellipsoid" pos="-2.5152 -0.224 0.0387" size="0.0988 0.1027 0.0387" rgba="0.4213 0.6086 0.749 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_05" type="ellipsoid" pos="-1.375 -2.53 0.9349" size="0.0313 0.0477 0.0349" rgba="0.6304 0.1164 0.1455 1"/>  <!-- Fruit, on CounterTop -->
+    <geom name="ellipsoid_06" type="ellipsoid" pos="2.121 2.5721 0.0432" size="0.0777 0.0789 0.0432" rgba="0.2356 0.57 0.2834 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_07" type="ellipsoid" pos="-1.946 -2.508 0.9352" size="0.036 0.0407 0.0352" rgba="0.9508 0.5576 0.1644 1"/>  <!-- Fruit, on CounterTop -->
+    <geom name="ellipsoid_08" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_09" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_10" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_11" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_12" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_13" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_14" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_15" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_16" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_17" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_18" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_19" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_20" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_21" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <body name="agent" pos="0 0 0">
       <joint name="agent_x" type="slide" axis="1 0 0"/>
       <joint name="agent_y" type="slide" axis="0 1 0"/>

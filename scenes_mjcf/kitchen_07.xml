@@ -64,16 +64,16 @@
     <geom name="solid_02" class="solid" type="box" pos="0.84 -1.815 0.45" size="0.3 0.31 0.45" rgba="0.88 0.86 0.8 1"/>  <!-- CounterTop, stove -->
     <geom name="solid_03" class="solid" type="box" pos="0.21 -1.815 0.45" size="0.33 0.31 0.45" rgba="0.88 0.86 0.8 1"/>  <!-- CounterTop, plain -->
     <geom name="solid_04" class="solid" type="box" pos="1.67 -1.948 1.8" size="0.53 0.175 0.35" rgba="0.7 0.55 0.38 1"/>  <!-- Cabinet, on wall -->
-    <geom name="solid_05" class="solid" type="box" pos="-0.232 -0.155 0.375" size="0.78 0.46 0.375" rgba="0.5 0.32 0.18 1"/>  <!-- DiningTable #0 (target geom), free-standing -->
-    <geom name="solid_06" class="solid" type="box" pos="0.698 -0.155 0.23" size="0.23 0.23 0.23" rgba="0.55 0.35 0.2 1"/>  <!-- Chair #0 (target geom), at DiningTable -->
-    <geom name="solid_07" class="solid" type="box" pos="0.898 -0.155 0.69" size="0.03 0.23 0.23" rgba="0.4675 0.2975 0.17 1"/>  <!-- Chair #0, at DiningTable -->
-    <geom name="solid_08" class="solid" type="box" pos="-2.8 -0.5663 0.5" size="0.2 0.5 0.5" rgba="0.6 0.45 0.3 1"/>  <!-- ShelvingUnit, against wall -->
-    <geom name="solid_09" class="solid" type="box" pos="-2.83 1.955 0.2" size="0.17 0.17 0.2" rgba="0.55 0.35 0.25 1"/>  <!-- Plant, against wall -->
-    <geom name="solid_10" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_11" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_12" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_13" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_14" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_05" class="solid" type="box" pos="-2.84 0.795 0.225" size="0.16 0.16 0.225" rgba="0.3 0.32 0.3 1"/>  <!-- GarbageCan, against wall -->
+    <geom name="solid_06" class="solid" type="box" pos="-1.3848 1.925 0.5" size="0.5 0.2 0.5" rgba="0.6 0.45 0.3 1"/>  <!-- ShelvingUnit, against wall -->
+    <geom name="solid_07" class="solid" type="box" pos="-2.898 0.842 1.02" size="0.1 0.39 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_08" class="solid" type="box" pos="-1.438 2.023 1.38" size="0.48 0.1 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_09" class="solid" type="box" pos="-2.858 -0.2136 0.142" size="0.1419 0.1756 0.142" rgba="0.8216 0.7539 0.6283 1"/>  <!-- Basket, against wall -->
+    <geom name="solid_10" class="solid" type="box" pos="1.2351 1.9751 0.1691" size="0.2595 0.1499 0.1691" rgba="0.9549 0.7747 0.8198 1"/>  <!-- StorageBox, against wall -->
+    <geom name="solid_11" class="solid" type="box" pos="-2.7946 -1.1226 0.249" size="0.2054 0.1872 0.249" rgba="0.8166 0.7494 0.6245 1"/>  <!-- Basket, against wall -->
+    <geom name="solid_12" class="solid" type="box" pos="-2.1931 -1.9758 0.1588" size="0.1954 0.1492 0.1588" rgba="0.9319 0.9319 0.9222 1"/>  <!-- Basket, against wall -->
+    <geom name="solid_13" class="solid" type="box" pos="-1.1434 -2.0614 0.0574" size="0.0419 0.0381 0.0574" rgba="0.8286 0.8472 0.8658 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_14" class="solid" type="box" pos="0.0068 1.9434 0.1507" size="0.1213 0.109 0.1507" rgba="0.6886 0.5116 0.2951 1"/>  <!-- Plant, against wall -->
     <geom name="solid_15" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_16" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_17" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
@@ -81,42 +81,140 @@
     <geom name="solid_19" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_20" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_21" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_22" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_23" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_24" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_25" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="box_00" type="box" pos="0.84 -1.815 0.91" size="0.28 0.27 0.01" rgba="0.12 0.12 0.12 1"/>  <!-- CounterTop, stove -->
     <geom name="box_01" type="box" pos="2.983 0.84 1.025" size="0.015 0.45 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
     <geom name="box_02" type="box" pos="1.668 -1.907 1.08" size="0.11 0.14 0.18" rgba="0.12 0.12 0.12 1"/>  <!-- CoffeeMachine, on CounterTop -->
-    <geom name="box_03" type="box" pos="0.076 -1.728 0.99" size="0.14 0.08 0.09" rgba="0.72 0.72 0.74 1"/>  <!-- Toaster, on CounterTop -->
-    <geom name="box_04" type="box" pos="-2.983 1.206 1.45" size="0.015 0.5 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #0 (target geom), on wall -->
-    <geom name="box_05" type="box" pos="1.329 -1.685 0.906" size="0.0125 0.09 0.006" rgba="0.75 0.75 0.78 1"/>  <!-- Fork #0 (target geom), on CounterTop -->
-    <geom name="box_06" type="box" pos="-0.895 -0.189 0.756" size="0.0125 0.09 0.006" rgba="0.75 0.75 0.78 1"/>  <!-- Fork #1 (target geom), on DiningTable -->
-    <geom name="box_07" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_08" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_09" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_10" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_11" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_12" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_13" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_14" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_15" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_16" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_17" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_00" type="sphere" pos="-2.83 1.955 0.62" size="0.27" rgba="0.2 0.5 0.22 1"/>  <!-- Plant, against wall -->
-    <geom name="sphere_01" type="sphere" pos="-2.812 -0.936 1.045" size="0.045" rgba="0.8 0.08 0.08 1"/>  <!-- Apple #0 (target geom), on ShelvingUnit -->
-    <geom name="sphere_02" type="sphere" pos="-2.73 -0.358 1.045" size="0.045" rgba="0.8 0.08 0.08 1"/>  <!-- Apple #1 (target geom), on ShelvingUnit -->
-    <geom name="sphere_03" type="sphere" pos="0.377 -1.921 0.945" size="0.045" rgba="0.8 0.08 0.08 1"/>  <!-- Apple #2 (target geom), on CounterTop -->
-    <geom name="sphere_04" type="sphere" pos="1.409 -2.005 0.94" size="0.04" rgba="0.9 0.2 0.1 1"/>  <!-- Tomato #0 (target geom), on CounterTop -->
+    <geom name="box_03" type="box" pos="0.233 -1.681 0.99" size="0.14 0.08 0.09" rgba="0.72 0.72 0.74 1"/>  <!-- Toaster, on CounterTop -->
+    <geom name="box_04" type="box" pos="2.9829 -0.454 1.47" size="0.0152 0.5458 0.4752" rgba="0.711 0.8266 0.9037 1"/>  <!-- Window #0 (target geom), on wall -->
+    <geom name="box_05" type="box" pos="2.9628 -0.454 0.9748" size="0.0352 0.5458 0.02" rgba="0.5768 0.5862 0.605 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_06" type="box" pos="-1.4118 2.037 1.3997" size="0.0791 0.0135 0.0047" rgba="0.7984 0.8084 0.8283 1"/>  <!-- Knife #0 (target geom), on WallShelf -->
+    <geom name="box_07" type="box" pos="-1.2799 2.037 1.4044" size="0.0528 0.0169 0.0094" rgba="0.2181 0.2086 0.1991 1"/>  <!-- Knife #0, on WallShelf -->
+    <geom name="box_08" type="box" pos="1.257 -1.97 0.9062" size="0.0126 0.0984 0.0061" rgba="0.8927 0.9122 0.9317 1"/>  <!-- Fork #0 (target geom), on CounterTop -->
+    <geom name="box_09" type="box" pos="2.023 -1.928 0.9107" size="0.1149 0.104 0.0107" rgba="0.5002 0.7274 0.3185 1"/>  <!-- Plate #0 (target geom), on CounterTop -->
+    <geom name="box_10" type="box" pos="0.438 -1.884 0.9492" size="0.0123 0.011 0.0246" rgba="0.8817 0.724 0.2114 1"/>  <!-- Cup #0, on CounterTop -->
+    <geom name="box_11" type="box" pos="0.017 -2.02 1.1797" size="0.0187 0.0167 0.0298" rgba="0.8646 0.846 0.7995 1"/>  <!-- Bottle, on CounterTop -->
+    <geom name="box_12" type="box" pos="1.404 -1.822 0.916" size="0.0496 0.034 0.016" rgba="0.9816 0.9262 0.6127 1"/>  <!-- Sponge, on CounterTop -->
+    <geom name="box_13" type="box" pos="-2.919 0.767 1.0516" size="0.0369 0.0474 0.0167" rgba="0.6688 0.8599 0.7644 1"/>  <!-- Sponge, on WallShelf -->
+    <geom name="box_14" type="box" pos="-1.82 2.027 1.5424" size="0.0223 0.025 0.0183" rgba="0.6368 0.1176 0.147 1"/>  <!-- Jar, on WallShelf -->
+    <geom name="box_15" type="box" pos="-0.942 -1.8518 0.0067" size="0.4482 0.2362 0.0067" rgba="0.733 0.6766 0.8457 1"/>  <!-- Mat, on floor -->
+    <geom name="box_16" type="box" pos="-1.282 1.806 1.0168" size="0.0484 0.0299 0.0168" rgba="0.7081 0.6537 0.8171 1"/>  <!-- SoapBottle, on ShelvingUnit -->
+    <geom name="box_17" type="box" pos="2.484 -0.111 0.0063" size="0.251 0.3819 0.0063" rgba="0.5706 0.4325 0.2577 1"/>  <!-- Mat, on floor -->
+    <geom name="box_18" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_19" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_20" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_21" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_22" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_23" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_24" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_25" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_26" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_27" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_28" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_29" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_30" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_31" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_32" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_33" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_34" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_35" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_36" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_37" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_38" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_39" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_40" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_41" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_42" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_43" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_44" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_45" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_46" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_47" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_48" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_49" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_50" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_51" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_52" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_53" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_54" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_55" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_56" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_57" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_58" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_59" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_60" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_61" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_62" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_63" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_00" type="sphere" pos="0.206 -1.99 0.9381" size="0.0381" rgba="0.9538 0.8615 0.3535 1"/>  <!-- Apple #0 (target geom), on CounterTop -->
+    <geom name="sphere_01" type="sphere" pos="-1.029 1.888 1.037" size="0.037" rgba="0.7464 0.0933 0.0933 1"/>  <!-- Fruit, on ShelvingUnit -->
+    <geom name="sphere_02" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_03" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_04" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_05" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_00" type="capsule" pos="-0.073 -0.212 0.815" quat="0.7071 0 0 0.7071" size="0.04 0.025" rgba="0.2 0.55 0.85 1"/>  <!-- Cup #0 (target geom), on DiningTable -->
-    <geom name="capsule_01" type="capsule" pos="-0.706 -0.319 0.815" quat="0.7071 0 0 0.7071" size="0.04 0.025" rgba="0.2 0.55 0.85 1"/>  <!-- Cup #1 (target geom), on DiningTable -->
-    <geom name="capsule_02" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_03" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_04" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_05" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_00" type="ellipsoid" pos="-0.316 -0.238 0.81" size="0.07 0.14 0.06" rgba="0.78 0.55 0.25 1"/>  <!-- Bread #0 (target geom), on DiningTable -->
-    <geom name="ellipsoid_01" type="ellipsoid" pos="-0.768 -0.157 0.78" size="0.05 0.035 0.03" rgba="0.62 0.47 0.28 1"/>  <!-- Potato #0 (target geom), on DiningTable -->
-    <geom name="ellipsoid_02" type="ellipsoid" pos="-0.458 0.177 0.78" size="0.05 0.035 0.03" rgba="0.62 0.47 0.28 1"/>  <!-- Potato #1 (target geom), on DiningTable -->
-    <geom name="ellipsoid_03" type="ellipsoid" pos="1.962 -1.779 0.9125" size="0.12 0.12 0.0125" rgba="0.95 0.95 0.97 1"/>  <!-- Plate #0 (target geom), on CounterTop -->
-    <geom name="ellipsoid_04" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_05" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_06" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_07" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_08" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_09" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_10" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_11" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_12" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_13" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_00" type="capsule" pos="0.206 -1.99 0.9899" quat="0.7071 0 0 0.7071" size="0.005 0.0128" rgba="0.1357 0.3167 0.181 1"/>  <!-- Apple #0, on CounterTop -->
+    <geom name="capsule_01" type="capsule" pos="-1.582 1.949 1.0339" quat="0.7071 0 0.7071 0" size="0.034 0.1969" rgba="0.9819 0.9728 0.9275 1"/>  <!-- Bread #0 (target geom), on ShelvingUnit -->
+    <geom name="capsule_02" type="capsule" pos="0.3783 -1.884 0.9492" quat="0.7071 0 0 0.7071" size="0.0366 0.0126" rgba="0.8817 0.724 0.2114 1"/>  <!-- Cup #0 (target geom), on CounterTop -->
+    <geom name="capsule_03" type="capsule" pos="0.017 -2.02 1.03" quat="0.7071 0 0 0.7071" size="0.0334 0.0966" rgba="0.8019 0.6397 0.4416 1"/>  <!-- Bottle, on CounterTop -->
+    <geom name="capsule_04" type="capsule" pos="-0.23 2.0625 0.0808" quat="0.7071 0 0 0.7071" size="0.0295 0.0513" rgba="0.8062 0.8837 0.9225 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_05" type="capsule" pos="1.56 -1.61 0.9751" quat="0.7071 0 0 0.7071" size="0.0495 0.0256" rgba="0.4286 0.6667 0.2381 1"/>  <!-- Jar, on CounterTop -->
+    <geom name="capsule_06" type="capsule" pos="-1.82 2.027 1.4646" quat="0.7071 0 0 0.7071" size="0.0447 0.0249" rgba="0.6624 0.7816 0.7617 1"/>  <!-- Jar, on WallShelf -->
+    <geom name="capsule_07" type="capsule" pos="-1.624 1.816 1.1562" quat="0.7071 0 0 0.7071" size="0.0308 0.1254" rgba="0.0999 0.1997 0.3995 1"/>  <!-- Bottle, on ShelvingUnit -->
+    <geom name="capsule_08" type="capsule" pos="-1.649 2.029 1.454" quat="0.7071 0 0 0.7071" size="0.0313 0.0277" rgba="0.2307 0.4117 0.276 1"/>  <!-- Can, on WallShelf -->
+    <geom name="capsule_09" type="capsule" pos="1.348 -1.602 0.9607" quat="0.7071 0 0 0.7071" size="0.0298 0.0309" rgba="0.4395 0.6349 0.7814 1"/>  <!-- Can, on CounterTop -->
+    <geom name="capsule_10" type="capsule" pos="-2.907 1.128 1.1083" quat="0.7071 0 0 0.7071" size="0.0449 0.0284" rgba="0.8194 0.8916 0.9277 1"/>  <!-- Jar, on WallShelf -->
+    <geom name="capsule_11" type="capsule" pos="-1.017 2.034 1.0579" quat="0.7071 0 0 0.7071" size="0.035 0.0229" rgba="0.122 0.2196 0.4147 1"/>  <!-- Can, on ShelvingUnit -->
+    <geom name="capsule_12" type="capsule" pos="-2.908 0.946 1.0986" quat="0.7071 0 0 0.7071" size="0.0301 0.0335" rgba="0.8111 0.8205 0.8394 1"/>  <!-- Can, on WallShelf -->
+    <geom name="capsule_13" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_14" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_15" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_16" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_17" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_18" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_19" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_20" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_21" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_22" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_23" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_24" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_25" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_26" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_27" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_28" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_29" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_00" type="ellipsoid" pos="1.939 -1.658 0.9283" size="0.0379 0.0372 0.0283" rgba="0.5546 0.1462 0.1834 1"/>  <!-- Potato #0 (target geom), on CounterTop -->
+    <geom name="ellipsoid_01" type="ellipsoid" pos="1.939 -1.6137 0.9255" size="0.0342 0.0349 0.0255" rgba="0.5269 0.1389 0.1742 1"/>  <!-- Potato #0, on CounterTop -->
+    <geom name="ellipsoid_02" type="ellipsoid" pos="-2.899 0.539 1.065" size="0.0494 0.0345 0.0301" rgba="0.1861 0.5117 0.2326 1"/>  <!-- Fruit, on WallShelf -->
+    <geom name="ellipsoid_03" type="ellipsoid" pos="2.8469 -0.972 0.0442" size="0.0951 0.0847 0.0442" rgba="0.6926 0.8905 0.7916 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_04" type="ellipsoid" pos="-1.1434 -2.0614 0.201" size="0.0699 0.0635 0.0861" rgba="0.5335 0.6807 0.4139 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_05" type="ellipsoid" pos="0.0068 1.9434 0.5276" size="0.2021 0.1816 0.2261" rgba="0.475 0.7136 0.2841 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_06" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_07" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_08" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_09" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_10" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_11" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_12" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_13" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_14" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_15" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_16" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_17" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_18" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_19" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_20" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_21" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <body name="agent" pos="0 0 0">
       <joint name="agent_x" type="slide" axis="1 0 0"/>
       <joint name="agent_y" type="slide" axis="0 1 0"/>

@@ -60,18 +60,18 @@
     <geom name="wall_32" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_33" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_00" class="solid" type="box" pos="-2.19 -1.815 0.45" size="0.31 0.31 0.45" rgba="0.88 0.86 0.8 1"/>  <!-- CounterTop, plain -->
-    <geom name="solid_01" class="solid" type="box" pos="-0.051 0.082 0.375" size="0.785 0.455 0.375" rgba="0.5 0.32 0.18 1"/>  <!-- DiningTable #0 (target geom), free-standing -->
-    <geom name="solid_02" class="solid" type="box" pos="0.3415 -0.523 0.23" size="0.23 0.23 0.23" rgba="0.55 0.35 0.2 1"/>  <!-- Chair #0 (target geom), at DiningTable -->
-    <geom name="solid_03" class="solid" type="box" pos="0.3415 -0.723 0.69" size="0.23 0.03 0.23" rgba="0.4675 0.2975 0.17 1"/>  <!-- Chair #0, at DiningTable -->
-    <geom name="solid_04" class="solid" type="box" pos="-0.4435 0.687 0.23" size="0.23 0.23 0.23" rgba="0.55 0.35 0.2 1"/>  <!-- Chair #1 (target geom), at DiningTable -->
-    <geom name="solid_05" class="solid" type="box" pos="-0.4435 0.887 0.69" size="0.23 0.03 0.23" rgba="0.4675 0.2975 0.17 1"/>  <!-- Chair #1, at DiningTable -->
-    <geom name="solid_06" class="solid" type="box" pos="-0.986 0.082 0.23" size="0.23 0.23 0.23" rgba="0.55 0.35 0.2 1"/>  <!-- Chair #2 (target geom), at DiningTable -->
-    <geom name="solid_07" class="solid" type="box" pos="-1.186 0.082 0.69" size="0.03 0.23 0.23" rgba="0.4675 0.2975 0.17 1"/>  <!-- Chair #2, at DiningTable -->
-    <geom name="solid_08" class="solid" type="box" pos="-1.5433 1.965 0.225" size="0.16 0.16 0.225" rgba="0.3 0.32 0.3 1"/>  <!-- GarbageCan, against wall -->
-    <geom name="solid_09" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_10" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_11" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_12" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_01" class="solid" type="box" pos="-1.3568 1.965 0.225" size="0.16 0.16 0.225" rgba="0.3 0.32 0.3 1"/>  <!-- GarbageCan, against wall -->
+    <geom name="solid_02" class="solid" type="box" pos="2.3253 -1.967 0.1798" size="0.1048 0.0948 0.1798" rgba="0.7818 0.6032 0.385 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_03" class="solid" type="box" pos="-0.698 2.023 1.27" size="0.39 0.1 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_04" class="solid" type="box" pos="-2.385 1.9411 0.1076" size="0.1104 0.161 0.1076" rgba="0.7873 0.6132 0.4005 1"/>  <!-- Box #0 (target geom), against wall -->
+    <geom name="solid_05" class="solid" type="box" pos="-2.4067 0.58 0.0568" size="0.0896 0.1262 0.0568" rgba="0.7074 0.5441 0.3446 1"/>  <!-- StorageBox, against wall -->
+    <geom name="solid_06" class="solid" type="box" pos="1.1795 1.9528 0.1465" size="0.2617 0.1722 0.1465" rgba="0.5795 0.5889 0.6076 1"/>  <!-- StorageBox, against wall -->
+    <geom name="solid_07" class="solid" type="box" pos="-0.1272 -1.9594 0.1595" size="0.1784 0.1656 0.1595" rgba="0.5011 0.3572 0.2324 1"/>  <!-- Basket, against wall -->
+    <geom name="solid_08" class="solid" type="box" pos="-2.3148 -0.5894 0.2927" size="0.1852 0.1645 0.2927" rgba="0.1992 0.5478 0.249 1"/>  <!-- StorageBox, against wall -->
+    <geom name="solid_09" class="solid" type="box" pos="0.9345 -1.9582 0.2798" size="0.1735 0.1668 0.2798" rgba="0.4584 0.4584 0.4765 1"/>  <!-- StorageBox, against wall -->
+    <geom name="solid_10" class="solid" type="box" pos="2.3329 -0.8012 0.1455" size="0.1002 0.1115 0.1455" rgba="0.8553 0.8369 0.7909 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_11" class="solid" type="box" pos="0.0659 1.95 0.1524" size="0.2478 0.175 0.1524" rgba="0.5223 0.5317 0.5507 1"/>  <!-- StorageBox, against wall -->
+    <geom name="solid_12" class="solid" type="box" pos="-1.1557 -1.9373 0.2658" size="0.1734 0.1877 0.2658" rgba="0.6612 0.4911 0.2834 1"/>  <!-- Basket, against wall -->
     <geom name="solid_13" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_14" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_15" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
@@ -81,42 +81,140 @@
     <geom name="solid_19" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_20" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_21" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_22" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_23" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_24" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_25" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="box_00" type="box" pos="2.483 0.738 1.025" size="0.015 0.45 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
-    <geom name="box_01" type="box" pos="-2.186 -1.757 1.04" size="0.24 0.18 0.14" rgba="0.15 0.15 0.16 1"/>  <!-- Microwave, on CounterTop -->
-    <geom name="box_02" type="box" pos="-2.483 0.291 1.45" size="0.015 0.5 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #0 (target geom), on wall -->
-    <geom name="box_03" type="box" pos="-0.741 0.034 0.7575" size="0.015 0.13 0.0075" rgba="0.15 0.15 0.15 1"/>  <!-- Knife #0 (target geom), on DiningTable -->
-    <geom name="box_04" type="box" pos="0.215 -0.255 0.756" size="0.1 0.0125 0.006" rgba="0.8 0.8 0.82 1"/>  <!-- ButterKnife #0 (target geom), on DiningTable -->
-    <geom name="box_05" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_06" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_07" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_08" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_09" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_10" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_11" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_12" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_13" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_14" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_15" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_16" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_01" type="box" pos="-2.175 -1.816 1.04" size="0.24 0.18 0.14" rgba="0.15 0.15 0.16 1"/>  <!-- Microwave, on CounterTop -->
+    <geom name="box_02" type="box" pos="-0.816 -2.1094 1.45" size="0.6512 0.0136 0.4497" rgba="0.6876 0.7979 0.7795 1"/>  <!-- Window #0 (target geom), on wall -->
+    <geom name="box_03" type="box" pos="-0.816 -2.1054 0.9703" size="0.6512 0.0136 0.03" rgba="0.6793 0.661 0.6335 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_04" type="box" pos="-0.816 -2.1054 1.9297" size="0.6512 0.0136 0.03" rgba="0.6793 0.661 0.6335 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_05" type="box" pos="0.776 -2.109 1.45" size="0.6342 0.014 0.4845" rgba="0.6628 0.6435 0.6146 1"/>  <!-- Window #1 (target geom), on wall -->
+    <geom name="box_06" type="box" pos="0.776 -2.105 0.9354" size="0.6342 0.014 0.03" rgba="0.5927 0.4206 0.2581 1"/>  <!-- Window #1, on wall -->
+    <geom name="box_07" type="box" pos="0.776 -2.105 1.9645" size="0.6342 0.014 0.03" rgba="0.5927 0.4206 0.2581 1"/>  <!-- Window #1, on wall -->
+    <geom name="box_08" type="box" pos="-2.385 1.9411 0.2341" size="0.115 0.1678 0.019" rgba="0.5235 0.3861 0.267 1"/>  <!-- Box #0, against wall -->
+    <geom name="box_09" type="box" pos="-1.459 -1.7295 0.0055" size="0.3614 0.2125 0.0055" rgba="0.9522 0.7611 0.8088 1"/>  <!-- Mat, on floor -->
+    <geom name="box_10" type="box" pos="-2.4067 0.58 0.1237" size="0.0933 0.1315 0.01" rgba="0.5216 0.5311 0.5501 1"/>  <!-- StorageBox, against wall -->
+    <geom name="box_11" type="box" pos="1.235 1.6078 0.006" size="0.3634 0.2382 0.006" rgba="0.917 0.9077 0.8609 1"/>  <!-- Mat, on floor -->
+    <geom name="box_12" type="box" pos="-2.4271 -0.982 0.2879" size="0.0169 0.0192 0.0305" rgba="0.9414 0.9318 0.8838 1"/>  <!-- Bottle, on floor -->
+    <geom name="box_13" type="box" pos="-2.0293 0.865 0.0056" size="0.2457 0.44 0.0056" rgba="0.5972 0.4527 0.2697 1"/>  <!-- Mat, on floor -->
+    <geom name="box_14" type="box" pos="-0.645 1.6118 0.0056" size="0.4278 0.2582 0.0056" rgba="0.1632 0.3601 0.2124 1"/>  <!-- Mat, on floor -->
+    <geom name="box_15" type="box" pos="-2.1669 -0.94 0.2489" size="0.0191 0.0176 0.0271" rgba="0.3792 0.3882 0.4153 1"/>  <!-- Bottle, on floor -->
+    <geom name="box_16" type="box" pos="1.57 -1.6812 0.0059" size="0.3893 0.2559 0.0059" rgba="0.6697 0.1695 0.1978 1"/>  <!-- Mat, on floor -->
     <geom name="box_17" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_00" type="sphere" pos="0.487 -0.09 0.795" size="0.045" rgba="0.8 0.08 0.08 1"/>  <!-- Apple #0 (target geom), on DiningTable -->
-    <geom name="sphere_01" type="sphere" pos="0.497 0.069 0.79" size="0.04" rgba="0.9 0.2 0.1 1"/>  <!-- Tomato #0 (target geom), on DiningTable -->
+    <geom name="box_18" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_19" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_20" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_21" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_22" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_23" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_24" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_25" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_26" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_27" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_28" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_29" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_30" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_31" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_32" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_33" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_34" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_35" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_36" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_37" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_38" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_39" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_40" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_41" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_42" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_43" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_44" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_45" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_46" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_47" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_48" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_49" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_50" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_51" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_52" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_53" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_54" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_55" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_56" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_57" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_58" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_59" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_60" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_61" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_62" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_63" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_00" type="sphere" pos="-0.844 2.018 1.324" size="0.0391" rgba="0.8025 0.6566 0.1824 1"/>  <!-- Apple #1 (target geom), on WallShelf -->
+    <geom name="sphere_01" type="sphere" pos="-0.413 2.029 1.3239" size="0.0389" rgba="0.9811 0.9243 0.6028 1"/>  <!-- Apple #2 (target geom), on WallShelf -->
     <geom name="sphere_02" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_03" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_04" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_05" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_00" type="capsule" pos="0.124 0.252 0.815" quat="0.7071 0 0 0.7071" size="0.04 0.025" rgba="0.2 0.55 0.85 1"/>  <!-- Cup #0 (target geom), on DiningTable -->
-    <geom name="capsule_01" type="capsule" pos="0.497 0.313 0.815" quat="0.7071 0 0 0.7071" size="0.04 0.025" rgba="0.2 0.55 0.85 1"/>  <!-- Cup #1 (target geom), on DiningTable -->
-    <geom name="capsule_02" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_03" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_04" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_06" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_07" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_08" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_09" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_10" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_11" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_12" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_13" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_00" type="capsule" pos="-0.413 2.029 1.3691" quat="0.7071 0 0 0.7071" size="0.005 0.0053" rgba="0.1957 0.5381 0.2446 1"/>  <!-- Apple #2, on WallShelf -->
+    <geom name="capsule_01" type="capsule" pos="2.1504 -1.188 0.1406" quat="0.7071 0 0 0.7071" size="0.035 0.1056" rgba="0.8079 0.1355 0.1355 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_02" type="capsule" pos="-2.4271 -0.982 0.1337" quat="0.7071 0 0 0.7071" size="0.0338 0.0999" rgba="0.504 0.7295 0.3236 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_03" type="capsule" pos="-1.016 -1.9248 0.1281" quat="0.7071 0 0 0.7071" size="0.0352 0.0929" rgba="0.148 0.3453 0.1973 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_04" type="capsule" pos="-2.1669 -0.94 0.1159" quat="0.7071 0 0 0.7071" size="0.0352 0.0807" rgba="0.215 0.5584 0.2641 1"/>  <!-- Bottle, on floor -->
     <geom name="capsule_05" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_00" type="ellipsoid" pos="0.146 -0.125 0.78" size="0.035 0.05 0.03" rgba="0.62 0.47 0.28 1"/>  <!-- Potato #0 (target geom), on DiningTable -->
-    <geom name="ellipsoid_01" type="ellipsoid" pos="-0.123 -0.101 0.7625" size="0.12 0.12 0.0125" rgba="0.95 0.95 0.97 1"/>  <!-- Plate #0 (target geom), on DiningTable -->
-    <geom name="ellipsoid_02" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_03" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_04" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_05" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_06" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_07" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_08" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_09" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_10" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_11" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_12" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_13" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_14" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_15" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_16" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_17" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_18" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_19" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_20" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_21" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_22" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_23" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_24" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_25" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_26" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_27" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_28" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_29" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_00" type="ellipsoid" pos="2.3253 -1.967 0.6294" size="0.1746 0.158 0.2697" rgba="0.1845 0.3764 0.2325 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_01" type="ellipsoid" pos="-0.63 2.017 1.33" size="0.04 0.0392 0.045" rgba="0.9045 0.5237 0.1428 1"/>  <!-- Apple #0 (target geom), on WallShelf -->
+    <geom name="ellipsoid_02" type="ellipsoid" pos="-0.993 2.013 1.3203" size="0.0408 0.0472 0.0353" rgba="0.4713 0.7116 0.2791 1"/>  <!-- Tomato #0 (target geom), on WallShelf -->
+    <geom name="ellipsoid_03" type="ellipsoid" pos="2.1508 -1.692 0.0518" size="0.1042 0.0954 0.0518" rgba="0.691 0.8157 0.9117 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_04" type="ellipsoid" pos="-2.1599 -0.449 0.0594" size="0.1121 0.1196 0.0594" rgba="0.448 0.2987 0.1792 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_05" type="ellipsoid" pos="2.1311 -1.386 0.0391" size="0.0909 0.0916 0.0391" rgba="0.4825 0.6707 0.8118 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_06" type="ellipsoid" pos="2.01 1.7946 0.0444" size="0.0911 0.0794 0.0444" rgba="0.1428 0.2381 0.4286 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_07" type="ellipsoid" pos="2.3329 -0.8012 0.5092" size="0.1671 0.1858 0.2182" rgba="0.5483 0.6995 0.4254 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_08" type="ellipsoid" pos="2.3561 -0.477 0.0576" size="0.1069 0.1093 0.0576" rgba="0.708 0.6536 0.817 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_09" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_10" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_11" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_12" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_13" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_14" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_15" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_16" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_17" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_18" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_19" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_20" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_21" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <body name="agent" pos="0 0 0">
       <joint name="agent_x" type="slide" axis="1 0 0"/>
       <joint name="agent_y" type="slide" axis="0 1 0"/>

@@ -63,13 +63,13 @@
     <geom name="solid_01" class="solid" type="box" pos="-2.315 -1.565 0.45" size="0.31 0.51 0.45" rgba="0.88 0.86 0.8 1"/>  <!-- CounterTop, plain -->
     <geom name="solid_02" class="solid" type="box" pos="-2.315 -0.655 0.45" size="0.31 0.4 0.45" rgba="0.88 0.86 0.8 1"/>  <!-- CounterTop, sink -->
     <geom name="solid_03" class="solid" type="box" pos="-2.448 -1.565 1.8" size="0.175 0.51 0.35" rgba="0.7 0.55 0.38 1"/>  <!-- Cabinet, on wall -->
-    <geom name="solid_04" class="solid" type="box" pos="-2.455 2.705 0.2" size="0.17 0.17 0.2" rgba="0.55 0.35 0.25 1"/>  <!-- Plant, against wall -->
-    <geom name="solid_05" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_06" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_07" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_08" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_09" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_10" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_04" class="solid" type="box" pos="2.425 0.5491 0.5" size="0.2 0.5 0.5" rgba="0.6 0.45 0.3 1"/>  <!-- ShelvingUnit, against wall -->
+    <geom name="solid_05" class="solid" type="box" pos="2.523 1.901 1.13" size="0.1 0.355 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_06" class="solid" type="box" pos="2.523 0.948 1.32" size="0.1 0.315 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_07" class="solid" type="box" pos="-2.4638 1.6832 0.1252" size="0.1612 0.1769 0.1252" rgba="0.7377 0.6547 0.5256 1"/>  <!-- Basket, against wall -->
+    <geom name="solid_08" class="solid" type="box" pos="0.9156 2.6876 0.1419" size="0.2374 0.1874 0.1419" rgba="0.5952 0.7494 0.4699 1"/>  <!-- StorageBox, against wall -->
+    <geom name="solid_09" class="solid" type="box" pos="-0.6693 2.7026 0.1348" size="0.2097 0.1724 0.1348" rgba="0.3484 0.2553 0.1901 1"/>  <!-- Basket, against wall -->
+    <geom name="solid_10" class="solid" type="box" pos="2.5551 -1.5758 0.0557" size="0.0419 0.0406 0.0557" rgba="0.7553 0.7553 0.7553 1"/>  <!-- Plant, against wall -->
     <geom name="solid_11" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_12" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_13" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
@@ -81,42 +81,140 @@
     <geom name="solid_19" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_20" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_21" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_22" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_23" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_24" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_25" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="box_00" type="box" pos="-2.295 -0.655 0.903" size="0.21 0.275 0.003" rgba="0.55 0.57 0.6 1"/>  <!-- CounterTop, sink -->
     <geom name="box_01" type="box" pos="0.219 -2.858 1.025" size="0.45 0.015 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
-    <geom name="box_02" type="box" pos="-2.232 -1.318 0.99" size="0.08 0.14 0.09" rgba="0.72 0.72 0.74 1"/>  <!-- Toaster, on CounterTop -->
-    <geom name="box_03" type="box" pos="2.608 1.016 1.45" size="0.015 0.5 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #0 (target geom), on wall -->
-    <geom name="box_04" type="box" pos="-2.372 -1.812 0.9075" size="0.13 0.015 0.0075" rgba="0.15 0.15 0.15 1"/>  <!-- Knife #0 (target geom), on CounterTop -->
-    <geom name="box_05" type="box" pos="-2.385 -1.608 0.906" size="0.1 0.0125 0.006" rgba="0.8 0.8 0.82 1"/>  <!-- ButterKnife #0 (target geom), on CounterTop -->
-    <geom name="box_06" type="box" pos="-2.498 -1.265 0.906" size="0.0125 0.09 0.006" rgba="0.75 0.75 0.78 1"/>  <!-- Fork #0 (target geom), on CounterTop -->
-    <geom name="box_07" type="box" pos="-2.39 -1.283 0.906" size="0.0125 0.09 0.006" rgba="0.75 0.75 0.78 1"/>  <!-- Fork #1 (target geom), on CounterTop -->
-    <geom name="box_08" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_09" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_10" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_11" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_12" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_13" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_14" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_15" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_16" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_17" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_00" type="sphere" pos="-2.455 2.705 0.62" size="0.27" rgba="0.2 0.5 0.22 1"/>  <!-- Plant, against wall -->
-    <geom name="sphere_01" type="sphere" pos="-2.509 -1.469 0.945" size="0.045" rgba="0.8 0.08 0.08 1"/>  <!-- Apple #0 (target geom), on CounterTop -->
-    <geom name="sphere_02" type="sphere" pos="-2.096 -1.762 0.94" size="0.04" rgba="0.9 0.2 0.1 1"/>  <!-- Tomato #0 (target geom), on CounterTop -->
+    <geom name="box_02" type="box" pos="-2.176 -1.378 0.99" size="0.08 0.14 0.09" rgba="0.72 0.72 0.74 1"/>  <!-- Toaster, on CounterTop -->
+    <geom name="box_03" type="box" pos="-2.6075 0.884 1.45" size="0.0155 0.5223 0.5712" rgba="0.712 0.8272 0.904 1"/>  <!-- Window #0 (target geom), on wall -->
+    <geom name="box_04" type="box" pos="-2.6035 0.884 1.45" size="0.0155 0.03 0.5712" rgba="0.9631 0.9631 0.9539 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_05" type="box" pos="-2.6035 0.884 1.45" size="0.0155 0.5223 0.03" rgba="0.9631 0.9631 0.9539 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_06" type="box" pos="2.6078 -0.897 1.45" size="0.0152 0.5329 0.5889" rgba="0.7666 0.7666 0.7666 1"/>  <!-- Window #1 (target geom), on wall -->
+    <geom name="box_07" type="box" pos="2.6038 -0.897 1.45" size="0.0152 0.03 0.5889" rgba="0.8964 0.9152 0.9341 1"/>  <!-- Window #1, on wall -->
+    <geom name="box_08" type="box" pos="2.6038 -0.897 1.45" size="0.0152 0.5329 0.03" rgba="0.8964 0.9152 0.9341 1"/>  <!-- Window #1, on wall -->
+    <geom name="box_09" type="box" pos="-2.559 -1.5042 0.9057" size="0.0061 0.0482 0.0057" rgba="0.3606 0.3606 0.3786 1"/>  <!-- Fork #0 (target geom), on CounterTop -->
+    <geom name="box_10" type="box" pos="-2.5681 -1.4078 0.904" size="0.0055 0.0482 0.004" rgba="0.3606 0.3606 0.3786 1"/>  <!-- Fork #0, on CounterTop -->
+    <geom name="box_11" type="box" pos="-2.5499 -1.4078 0.904" size="0.0055 0.0482 0.004" rgba="0.3606 0.3606 0.3786 1"/>  <!-- Fork #0, on CounterTop -->
+    <geom name="box_12" type="box" pos="2.52 0.8852 1.3388" size="0.012 0.0552 0.0038" rgba="0.7626 0.7626 0.7626 1"/>  <!-- Fork #1 (target geom), on WallShelf -->
+    <geom name="box_13" type="box" pos="2.449 0.863 1.0092" size="0.1042 0.1209 0.0092" rgba="0.487 0.0749 0.1124 1"/>  <!-- Plate #0 (target geom), on ShelvingUnit -->
+    <geom name="box_14" type="box" pos="2.5618 1.12 1.3918" size="0.0125 0.0112 0.0284" rgba="0.3995 0.3995 0.4195 1"/>  <!-- Cup #0, on WallShelf -->
+    <geom name="box_15" type="box" pos="0.738 2.3904 0.0066" size="0.3826 0.2346 0.0066" rgba="0.0869 0.0869 0.0969 1"/>  <!-- Mat, on floor -->
+    <geom name="box_16" type="box" pos="-2.196 -1.823 0.922" size="0.0905 0.1107 0.022" rgba="0.9698 0.9104 0.574 1"/>  <!-- Book, on CounterTop -->
+    <geom name="box_17" type="box" pos="-2.2032 -1.8164 0.966" size="0.076 0.093 0.022" rgba="0.1839 0.2746 0.456 1"/>  <!-- Book, on CounterTop -->
+    <geom name="box_18" type="box" pos="-2.167 -1.602 1.028" size="0.0884 0.0228 0.128" rgba="0.2428 0.5741 0.2901 1"/>  <!-- Book, on CounterTop -->
+    <geom name="box_19" type="box" pos="2.319 2.73 0.2899" size="0.0187 0.0155 0.0306" rgba="0.2105 0.2014 0.1922 1"/>  <!-- Bottle, on floor -->
+    <geom name="box_20" type="box" pos="-2.397 -1.966 0.9164" size="0.0373 0.0495 0.0164" rgba="0.9806 0.9222 0.5917 1"/>  <!-- Sponge, on CounterTop -->
+    <geom name="box_21" type="box" pos="-0.6 2.314 0.0056" size="0.3432 0.2301 0.0056" rgba="0.1664 0.3625 0.2154 1"/>  <!-- Mat, on floor -->
+    <geom name="box_22" type="box" pos="2.472 0.164 1.0147" size="0.0283 0.0428 0.0147" rgba="0.7962 0.7406 0.9074 1"/>  <!-- SoapBottle, on ShelvingUnit -->
+    <geom name="box_23" type="box" pos="-0.863 -2.2803 0.0064" size="0.3447 0.2547 0.0064" rgba="0.2273 0.5001 0.7729 1"/>  <!-- Mat, on floor -->
+    <geom name="box_24" type="box" pos="2.1952 -0.571 0.0065" size="0.2558 0.4568 0.0065" rgba="0.9459 0.7468 0.7966 1"/>  <!-- Mat, on floor -->
+    <geom name="box_25" type="box" pos="2.083 -2.5123 0.0065" size="0.3483 0.2337 0.0065" rgba="0.5278 0.0949 0.1343 1"/>  <!-- Mat, on floor -->
+    <geom name="box_26" type="box" pos="2.2652 1.76 0.0062" size="0.2728 0.4545 0.0062" rgba="0.966 0.9562 0.9069 1"/>  <!-- Mat, on floor -->
+    <geom name="box_27" type="box" pos="-2.1267 0.541 0.0052" size="0.2223 0.4202 0.0052" rgba="0.1874 0.2777 0.4583 1"/>  <!-- Mat, on floor -->
+    <geom name="box_28" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_29" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_30" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_31" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_32" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_33" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_34" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_35" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_36" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_37" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_38" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_39" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_40" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_41" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_42" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_43" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_44" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_45" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_46" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_47" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_48" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_49" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_50" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_51" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_52" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_53" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_54" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_55" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_56" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_57" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_58" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_59" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_60" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_61" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_62" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_63" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_00" type="sphere" pos="-2.426 -1.812 0.9376" size="0.0377" rgba="0.8616 0.4647 0.2432 1"/>  <!-- Apple #0 (target geom), on CounterTop -->
+    <geom name="sphere_01" type="sphere" pos="-2.427 -1.386 0.9416" size="0.0416" rgba="0.1982 0.545 0.2477 1"/>  <!-- Apple #2 (target geom), on CounterTop -->
+    <geom name="sphere_02" type="sphere" pos="2.499 0.621 1.0355" size="0.0355" rgba="0.8916 0.7471 0.2775 1"/>  <!-- Tomato #0 (target geom), on ShelvingUnit -->
     <geom name="sphere_03" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_04" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_05" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_00" type="capsule" pos="-2.318 -1.973 0.965" quat="0.7071 0 0 0.7071" size="0.04 0.025" rgba="0.2 0.55 0.85 1"/>  <!-- Cup #0 (target geom), on CounterTop -->
-    <geom name="capsule_01" type="capsule" pos="-2.148 -1.56 0.965" quat="0.7071 0 0 0.7071" size="0.04 0.025" rgba="0.2 0.55 0.85 1"/>  <!-- Cup #1 (target geom), on CounterTop -->
-    <geom name="capsule_02" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_03" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_04" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_05" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_00" type="ellipsoid" pos="-2.512 -1.922 0.93" size="0.05 0.035 0.03" rgba="0.62 0.47 0.28 1"/>  <!-- Potato #0 (target geom), on CounterTop -->
-    <geom name="ellipsoid_01" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_02" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_03" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_04" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_05" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_06" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_07" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_08" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_09" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_10" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_11" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_12" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_13" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_00" type="capsule" pos="-2.426 -1.812 0.9844" quat="0.7071 0 0 0.7071" size="0.005 0.008" rgba="0.7235 0.5566 0.3525 1"/>  <!-- Apple #0, on CounterTop -->
+    <geom name="capsule_01" type="capsule" pos="-2.427 -1.386 0.9969" quat="0.7071 0 0 0.7071" size="0.005 0.0126" rgba="0.2521 0.5793 0.2988 1"/>  <!-- Apple #2, on CounterTop -->
+    <geom name="capsule_02" type="capsule" pos="2.541 1.918 1.1783" quat="0.7071 -0.7071 0 0" size="0.0333 0.2444" rgba="0.9721 0.9126 0.5753 1"/>  <!-- Bread #0 (target geom), on WallShelf -->
+    <geom name="capsule_03" type="capsule" pos="2.52 0.9742 1.3426" quat="0.7071 -0.7071 0 0" size="0.0076 0.0262" rgba="0.3651 0.3651 0.3834 1"/>  <!-- Fork #1, on WallShelf -->
+    <geom name="capsule_04" type="capsule" pos="2.501 1.12 1.3918" quat="0.7071 0 0 0.7071" size="0.0372 0.0196" rgba="0.3995 0.3995 0.4195 1"/>  <!-- Cup #0 (target geom), on WallShelf -->
+    <geom name="capsule_05" type="capsule" pos="2.339 0.618 1.0641" quat="0.7071 0 0 0.7071" size="0.0326 0.0315" rgba="0.1396 0.3257 0.6515 1"/>  <!-- Cup #1 (target geom), on ShelvingUnit -->
+    <geom name="capsule_06" type="capsule" pos="2.528 0.31 1.0655" quat="0.7071 0 0 0.7071" size="0.035 0.0305" rgba="0.8779 0.2926 0.2146 1"/>  <!-- Can, on ShelvingUnit -->
+    <geom name="capsule_07" type="capsule" pos="2.319 2.73 0.1346" quat="0.7071 0 0 0.7071" size="0.031 0.1036" rgba="0.1497 0.3492 0.1995 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_08" type="capsule" pos="-2.481 -1.243 1.0358" quat="0.7071 0 0 0.7071" size="0.0324 0.1034" rgba="0.1802 0.2713 0.4535 1"/>  <!-- Bottle, on CounterTop -->
+    <geom name="capsule_09" type="capsule" pos="-2.355 -1.156 1.007" quat="0.7071 0 0 0.7071" size="0.0129 0.0941" rgba="0.955 0.7749 0.8199 1"/>  <!-- Candle, on CounterTop -->
+    <geom name="capsule_10" type="capsule" pos="2.365 0.488 1.1112" quat="0.7071 0 0 0.7071" size="0.0166 0.0945" rgba="0.8701 0.8223 0.7267 1"/>  <!-- Candle, on ShelvingUnit -->
+    <geom name="capsule_11" type="capsule" pos="-2.4371 1.041 0.1238" quat="0.7071 0 0 0.7071" size="0.0336 0.0902" rgba="0.8359 0.2786 0.2043 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_12" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_13" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_14" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_15" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_16" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_17" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_18" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_19" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_20" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_21" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_22" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_23" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_24" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_25" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_26" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_27" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_28" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_29" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_00" type="ellipsoid" pos="2.368 0.336 1.0453" size="0.044 0.0416 0.0452" rgba="0.8029 0.3967 0.17 1"/>  <!-- Apple #1 (target geom), on ShelvingUnit -->
+    <geom name="ellipsoid_01" type="ellipsoid" pos="-2.326 2.665 0.0556" size="0.124 0.125 0.0556" rgba="0.9812 0.9248 0.6053 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_02" type="ellipsoid" pos="-2.422 -1.596 0.9304" size="0.028 0.046 0.0303" rgba="0.9096 0.3672 0.2949 1"/>  <!-- Fruit, on CounterTop -->
+    <geom name="ellipsoid_03" type="ellipsoid" pos="2.5551 -1.5758 0.195" size="0.0698 0.0677 0.0836" rgba="0.2204 0.4038 0.2662 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_04" type="ellipsoid" pos="1.845 2.4557 0.0602" size="0.1139 0.1053 0.0602" rgba="0.2586 0.2489 0.2393 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_05" type="ellipsoid" pos="-1.126 2.7271 0.0532" size="0.119 0.0989 0.0532" rgba="0.1457 0.3399 0.1942 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_06" type="ellipsoid" pos="-0.424 -2.6987 0.0371" size="0.0977 0.0993 0.0371" rgba="0.3084 0.585 0.8617 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_07" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_08" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_09" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_10" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_11" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_12" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_13" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_14" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_15" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_16" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_17" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_18" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_19" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_20" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_21" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <body name="agent" pos="0 0 0">
       <joint name="agent_x" type="slide" axis="1 0 0"/>
       <joint name="agent_y" type="slide" axis="0 1 0"/>

@@ -62,17 +62,17 @@
     <geom name="solid_00" class="solid" type="box" pos="-2.1 2.265 0.925" size="0.4 0.36 0.925" rgba="0.85 0.87 0.88 1"/>  <!-- Fridge, against wall -->
     <geom name="solid_01" class="solid" type="box" pos="-1.3 2.315 0.45" size="0.4 0.31 0.45" rgba="0.88 0.86 0.8 1"/>  <!-- CounterTop, sink -->
     <geom name="solid_02" class="solid" type="box" pos="-0.6 2.315 0.45" size="0.3 0.31 0.45" rgba="0.88 0.86 0.8 1"/>  <!-- CounterTop, stove -->
-    <geom name="solid_03" class="solid" type="box" pos="2.34 -1.425 0.225" size="0.16 0.16 0.225" rgba="0.3 0.32 0.3 1"/>  <!-- GarbageCan, against wall -->
-    <geom name="solid_04" class="solid" type="box" pos="2.3 0.8515 0.5" size="0.2 0.5 0.5" rgba="0.6 0.45 0.3 1"/>  <!-- ShelvingUnit, against wall -->
-    <geom name="solid_05" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_06" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_07" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_08" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_09" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_10" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_11" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_12" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_13" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_03" class="solid" type="box" pos="2.34 -0.7634 0.225" size="0.16 0.16 0.225" rgba="0.3 0.32 0.3 1"/>  <!-- GarbageCan, against wall -->
+    <geom name="solid_04" class="solid" type="box" pos="-0.723 -2.523 1.34" size="0.475 0.1 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_05" class="solid" type="box" pos="-2.3412 -0.275 0.1817" size="0.0953 0.1006 0.1817" rgba="0.716 0.716 0.716 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_06" class="solid" type="box" pos="-2.4219 -1.2788 0.0501" size="0.0469 0.0446 0.0501" rgba="0.9089 0.3623 0.2894 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_07" class="solid" type="box" pos="2.4074 1.6381 0.0463" size="0.0889 0.128 0.0463" rgba="0.884 0.865 0.8175 1"/>  <!-- StorageBox, against wall -->
+    <geom name="solid_08" class="solid" type="box" pos="1.3798 -2.4299 0.1605" size="0.1001 0.1171 0.1605" rgba="0.8618 0.2873 0.2107 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_09" class="solid" type="box" pos="0.6904 2.4768 0.2781" size="0.1825 0.1482 0.2781" rgba="0.8845 0.9044 0.9243 1"/>  <!-- StorageBox, against wall -->
+    <geom name="solid_10" class="solid" type="box" pos="-1.5547 -2.5481 0.0536" size="0.112 0.0738 0.0536" rgba="0.7576 0.6994 0.8742 1"/>  <!-- StorageBox, against wall -->
+    <geom name="solid_11" class="solid" type="box" pos="2.4354 0.7228 0.0504" size="0.0388 0.0372 0.0504" rgba="0.8147 0.1662 0.1662 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_12" class="solid" type="box" pos="-0.0547 -2.4693 0.1263" size="0.2298 0.1557 0.1263" rgba="0.614 0.4357 0.2674 1"/>  <!-- Basket, against wall -->
+    <geom name="solid_13" class="solid" type="box" pos="1.6443 2.5425 0.0489" size="0.1121 0.0792 0.0489" rgba="0.5738 0.5833 0.6022 1"/>  <!-- StorageBox, against wall -->
     <geom name="solid_14" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_15" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_16" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
@@ -81,42 +81,140 @@
     <geom name="solid_19" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_20" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_21" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_22" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_23" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_24" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_25" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="box_00" type="box" pos="-1.3 2.295 0.903" size="0.275 0.21 0.003" rgba="0.55 0.57 0.6 1"/>  <!-- CounterTop, sink -->
     <geom name="box_01" type="box" pos="-0.6 2.315 0.91" size="0.28 0.27 0.01" rgba="0.12 0.12 0.12 1"/>  <!-- CounterTop, stove -->
     <geom name="box_02" type="box" pos="-2.483 1.031 1.025" size="0.015 0.45 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
-    <geom name="box_03" type="box" pos="0.925 -2.608 1.45" size="0.5 0.015 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #0 (target geom), on wall -->
-    <geom name="box_04" type="box" pos="-2.483 -1.985 1.45" size="0.015 0.5 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #1 (target geom), on wall -->
-    <geom name="box_05" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_06" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_07" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_08" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_09" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_10" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_11" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_12" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_13" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_14" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_15" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_16" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_17" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_00" type="sphere" pos="2.317 1.23 1.045" size="0.045" rgba="0.8 0.08 0.08 1"/>  <!-- Apple #0 (target geom), on ShelvingUnit -->
-    <geom name="sphere_01" type="sphere" pos="2.355 0.772 1.045" size="0.045" rgba="0.8 0.08 0.08 1"/>  <!-- Apple #1 (target geom), on ShelvingUnit -->
-    <geom name="sphere_02" type="sphere" pos="2.217 1.073 1.045" size="0.045" rgba="0.8 0.08 0.08 1"/>  <!-- Apple #2 (target geom), on ShelvingUnit -->
-    <geom name="sphere_03" type="sphere" pos="2.219 0.596 1.04" size="0.04" rgba="0.9 0.2 0.1 1"/>  <!-- Tomato #0 (target geom), on ShelvingUnit -->
+    <geom name="box_03" type="box" pos="2.4844 1.108 1.47" size="0.0135 0.5243 0.5258" rgba="0.6017 0.5832 0.5554 1"/>  <!-- Window #0 (target geom), on wall -->
+    <geom name="box_04" type="box" pos="2.4644 1.108 0.9242" size="0.0335 0.5243 0.02" rgba="0.5913 0.337 0.2462 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_05" type="box" pos="2.4816 -1.054 1.45" size="0.0164 0.4612 0.5251" rgba="0.6931 0.8014 0.7834 1"/>  <!-- Window #1 (target geom), on wall -->
+    <geom name="box_06" type="box" pos="2.4776 -1.054 1.45" size="0.0164 0.03 0.5251" rgba="0.2609 0.2513 0.2417 1"/>  <!-- Window #1, on wall -->
+    <geom name="box_07" type="box" pos="2.4776 -1.054 1.45" size="0.0164 0.4612 0.03" rgba="0.2609 0.2513 0.2417 1"/>  <!-- Window #1, on wall -->
+    <geom name="box_08" type="box" pos="0.309 2.2706 0.0052" size="0.4454 0.2814 0.0052" rgba="0.7737 0.6867 0.5513 1"/>  <!-- Mat, on floor -->
+    <geom name="box_09" type="box" pos="2.4074 1.6381 0.1008" size="0.0926 0.1333 0.0082" rgba="0.3732 0.3732 0.3919 1"/>  <!-- StorageBox, against wall -->
+    <geom name="box_10" type="box" pos="-0.353 -2.3023 0.0053" size="0.4353 0.2137 0.0053" rgba="0.95 0.75 0.8 1"/>  <!-- Mat, on floor -->
+    <geom name="box_11" type="box" pos="2.0316 -1.381 0.0055" size="0.2683 0.4083 0.0055" rgba="0.9526 0.8579 0.3369 1"/>  <!-- Mat, on floor -->
+    <geom name="box_12" type="box" pos="-1.5547 -2.5481 0.1166" size="0.1167 0.0769 0.0095" rgba="0.9361 0.9179 0.8722 1"/>  <!-- StorageBox, against wall -->
+    <geom name="box_13" type="box" pos="-1.9951 -1.859 0.006" size="0.2509 0.43 0.006" rgba="0.5652 0.1666 0.2029 1"/>  <!-- Mat, on floor -->
+    <geom name="box_14" type="box" pos="1.969 -2.1845 0.0065" size="0.3414 0.2764 0.0065" rgba="0.6693 0.6504 0.622 1"/>  <!-- Mat, on floor -->
+    <geom name="box_15" type="box" pos="1.9649 0.328 0.0066" size="0.2752 0.3685 0.0066" rgba="0.8802 0.7876 0.278 1"/>  <!-- Mat, on floor -->
+    <geom name="box_16" type="box" pos="1.9567 1.296 0.0052" size="0.2453 0.3497 0.0052" rgba="0.4504 0.7002 0.2506 1"/>  <!-- Mat, on floor -->
+    <geom name="box_17" type="box" pos="-1.181 -2.0844 0.0061" size="0.3633 0.2436 0.0061" rgba="0.7493 0.665 0.5339 1"/>  <!-- Mat, on floor -->
+    <geom name="box_18" type="box" pos="1.6443 2.5425 0.1065" size="0.1168 0.0825 0.0086" rgba="0.9303 0.9303 0.9206 1"/>  <!-- StorageBox, against wall -->
+    <geom name="box_19" type="box" pos="-2.3903 -1.882 0.2633" size="0.0168 0.0168 0.0283" rgba="0.7923 0.8022 0.822 1"/>  <!-- Bottle, on floor -->
+    <geom name="box_20" type="box" pos="0.858 -2.1474 0.0062" size="0.3661 0.2366 0.0062" rgba="0.7723 0.7723 0.7723 1"/>  <!-- Mat, on floor -->
+    <geom name="box_21" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_22" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_23" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_24" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_25" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_26" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_27" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_28" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_29" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_30" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_31" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_32" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_33" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_34" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_35" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_36" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_37" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_38" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_39" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_40" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_41" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_42" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_43" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_44" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_45" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_46" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_47" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_48" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_49" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_50" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_51" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_52" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_53" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_54" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_55" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_56" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_57" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_58" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_59" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_60" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_61" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_62" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_63" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_00" type="sphere" pos="-0.362 -2.516 1.3943" size="0.0394" rgba="0.4058 0.6313 0.2255 1"/>  <!-- Apple #0 (target geom), on WallShelf -->
+    <geom name="sphere_01" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_02" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_03" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_04" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_05" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_00" type="capsule" pos="2.4 0.618 1.065" quat="0.7071 0 0 0.7071" size="0.04 0.025" rgba="0.2 0.55 0.85 1"/>  <!-- Cup #0 (target geom), on ShelvingUnit -->
-    <geom name="capsule_01" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_02" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_03" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_04" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_05" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_00" type="ellipsoid" pos="2.329 0.928 1.03" size="0.05 0.035 0.03" rgba="0.62 0.47 0.28 1"/>  <!-- Potato #0 (target geom), on ShelvingUnit -->
-    <geom name="ellipsoid_01" type="ellipsoid" pos="2.254 0.451 1.03" size="0.05 0.035 0.03" rgba="0.62 0.47 0.28 1"/>  <!-- Potato #1 (target geom), on ShelvingUnit -->
-    <geom name="ellipsoid_02" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_03" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_04" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_05" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_06" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_07" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_08" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_09" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_10" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_11" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_12" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_13" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_00" type="capsule" pos="-0.722 -2.537 1.3925" quat="0.7071 0 0.7071 0" size="0.0375 0.209" rgba="0.924 0.5349 0.1459 1"/>  <!-- Bread #0 (target geom), on WallShelf -->
+    <geom name="capsule_01" type="capsule" pos="2.4097 0.405 0.1248" quat="0.7071 0 0 0.7071" size="0.0352 0.0896" rgba="0.4833 0.3342 0.205 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_02" type="capsule" pos="2.3216 0.435 0.0939" quat="0.7071 0 0 0.7071" size="0.0286 0.0653" rgba="0.8171 0.8902 0.9268 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_03" type="capsule" pos="2.2743 -1.852 0.151" quat="0.7071 0 0 0.7071" size="0.0326 0.1184" rgba="0.7185 0.5527 0.35 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_04" type="capsule" pos="-2.3903 -1.882 0.1225" quat="0.7071 0 0 0.7071" size="0.0335 0.089" rgba="0.6599 0.7731 0.8485 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_05" type="capsule" pos="2.395 -2.3798 0.0873" quat="0.7071 0 0 0.7071" size="0.0292 0.0581" rgba="0.8833 0.7277 0.2219 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_06" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_07" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_08" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_09" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_10" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_11" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_12" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_13" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_14" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_15" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_16" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_17" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_18" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_19" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_20" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_21" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_22" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_23" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_24" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_25" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_26" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_27" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_28" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_29" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_00" type="ellipsoid" pos="-1.068 -2.522 1.3887" size="0.033 0.0508 0.0337" rgba="0.6179 0.4684 0.2791 1"/>  <!-- Potato #0 (target geom), on WallShelf -->
+    <geom name="ellipsoid_01" type="ellipsoid" pos="-2.3412 -0.275 0.636" size="0.1588 0.1676 0.2726" rgba="0.4678 0.7097 0.2743 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_02" type="ellipsoid" pos="-2.4219 -1.2788 0.1753" size="0.0781 0.0743 0.0751" rgba="0.1821 0.5009 0.2277 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_03" type="ellipsoid" pos="1.3798 -2.4299 0.5617" size="0.1668 0.1951 0.2407" rgba="0.1552 0.354 0.2049 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_04" type="ellipsoid" pos="2.4354 0.7228 0.1763" size="0.0646 0.0621 0.0755" rgba="0.5789 0.7386 0.4492 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_05" type="ellipsoid" pos="2.1092 1.99 0.036" size="0.0908 0.0879 0.036" rgba="0.9532 0.7659 0.8127 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_06" type="ellipsoid" pos="-2.1151 -0.431 0.0452" size="0.0898 0.0804 0.0452" rgba="0.2478 0.5452 0.8426 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_07" type="ellipsoid" pos="1.298 2.3887 0.0585" size="0.1037 0.1263 0.0585" rgba="0.2299 0.2199 0.2099 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_08" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_09" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_10" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_11" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_12" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_13" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_14" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_15" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_16" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_17" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_18" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_19" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_20" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_21" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <body name="agent" pos="0 0 0">
       <joint name="agent_x" type="slide" axis="1 0 0"/>
       <joint name="agent_y" type="slide" axis="0 1 0"/>

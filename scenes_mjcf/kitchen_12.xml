@@ -65,15 +65,15 @@
     <geom name="solid_03" class="solid" type="box" pos="2.315 0.045 0.45" size="0.31 0.4 0.45" rgba="0.88 0.86 0.8 1"/>  <!-- CounterTop, sink -->
     <geom name="solid_04" class="solid" type="box" pos="2.265 -0.755 0.925" size="0.36 0.4 0.925" rgba="0.85 0.87 0.88 1"/>  <!-- Fridge, against wall -->
     <geom name="solid_05" class="solid" type="box" pos="2.448 1.745 1.8" size="0.175 0.41 0.35" rgba="0.7 0.55 0.38 1"/>  <!-- Cabinet, on wall -->
-    <geom name="solid_06" class="solid" type="box" pos="-0.406 -0.564 0.375" size="0.615 0.425 0.375" rgba="0.5 0.32 0.18 1"/>  <!-- DiningTable #0 (target geom), free-standing -->
-    <geom name="solid_07" class="solid" type="box" pos="-0.7135 0.011 0.23" size="0.23 0.23 0.23" rgba="0.55 0.35 0.2 1"/>  <!-- Chair #0 (target geom), at DiningTable -->
-    <geom name="solid_08" class="solid" type="box" pos="-0.7135 0.211 0.69" size="0.23 0.03 0.23" rgba="0.4675 0.2975 0.17 1"/>  <!-- Chair #0, at DiningTable -->
-    <geom name="solid_09" class="solid" type="box" pos="-0.0985 -1.139 0.23" size="0.23 0.23 0.23" rgba="0.55 0.35 0.2 1"/>  <!-- Chair #1 (target geom), at DiningTable -->
-    <geom name="solid_10" class="solid" type="box" pos="-0.0985 -1.339 0.69" size="0.23 0.03 0.23" rgba="0.4675 0.2975 0.17 1"/>  <!-- Chair #1, at DiningTable -->
-    <geom name="solid_11" class="solid" type="box" pos="-0.7135 -1.139 0.23" size="0.23 0.23 0.23" rgba="0.55 0.35 0.2 1"/>  <!-- Chair #2 (target geom), at DiningTable -->
-    <geom name="solid_12" class="solid" type="box" pos="-0.7135 -1.339 0.69" size="0.23 0.03 0.23" rgba="0.4675 0.2975 0.17 1"/>  <!-- Chair #2, at DiningTable -->
-    <geom name="solid_13" class="solid" type="box" pos="0.0353 -2.675 0.5" size="0.5 0.2 0.5" rgba="0.6 0.45 0.3 1"/>  <!-- ShelvingUnit, against wall -->
-    <geom name="solid_14" class="solid" type="box" pos="-2.475 -0.8874 0.15" size="0.15 0.2 0.15" rgba="0.7 0.52 0.3 1"/>  <!-- Box #0 (target geom), against wall -->
+    <geom name="solid_06" class="solid" type="box" pos="-2.523 -0.897 1.08" size="0.1 0.305 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_07" class="solid" type="box" pos="-1.785 -2.8022 0.0625" size="0.0468 0.0437 0.0625" rgba="0.4518 0.3106 0.1882 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_08" class="solid" type="box" pos="-2.4358 -1.3373 0.2478" size="0.1892 0.1507 0.2478" rgba="0.8107 0.7255 0.593 1"/>  <!-- StorageBox, against wall -->
+    <geom name="solid_09" class="solid" type="box" pos="-0.9446 -2.8053 0.058" size="0.048 0.0418 0.058" rgba="0.2152 0.2058 0.1965 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_10" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_11" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_12" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_13" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_14" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_15" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_16" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_17" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
@@ -81,42 +81,140 @@
     <geom name="solid_19" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_20" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_21" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_22" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_23" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_24" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_25" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="box_00" type="box" pos="2.295 0.045 0.903" size="0.21 0.275 0.003" rgba="0.55 0.57 0.6 1"/>  <!-- CounterTop, sink -->
     <geom name="box_01" type="box" pos="-2.608 1.039 1.025" size="0.015 0.45 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
-    <geom name="box_02" type="box" pos="2.43 2.493 1.08" size="0.11 0.14 0.18" rgba="0.12 0.12 0.12 1"/>  <!-- CoffeeMachine, on CounterTop -->
-    <geom name="box_03" type="box" pos="2.423 1.573 0.99" size="0.08 0.14 0.09" rgba="0.72 0.72 0.74 1"/>  <!-- Toaster, on CounterTop -->
-    <geom name="box_04" type="box" pos="2.608 0.251 1.45" size="0.015 0.5 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #0 (target geom), on wall -->
-    <geom name="box_05" type="box" pos="1.015 2.858 1.45" size="0.5 0.015 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #1 (target geom), on wall -->
-    <geom name="box_06" type="box" pos="2.341 0.648 0.906" size="0.09 0.0125 0.006" rgba="0.75 0.75 0.78 1"/>  <!-- Fork #0 (target geom), on CounterTop -->
-    <geom name="box_07" type="box" pos="0.432 -2.731 1.006" size="0.0125 0.09 0.006" rgba="0.75 0.75 0.78 1"/>  <!-- Fork #1 (target geom), on ShelvingUnit -->
-    <geom name="box_08" type="box" pos="2.369 0.976 0.906" size="0.085 0.0175 0.006" rgba="0.78 0.78 0.8 1"/>  <!-- Spoon #0 (target geom), on CounterTop -->
-    <geom name="box_09" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_10" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_11" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_12" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_13" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_14" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_15" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_16" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_17" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_00" type="sphere" pos="-0.021 -0.471 0.795" size="0.045" rgba="0.8 0.08 0.08 1"/>  <!-- Apple #0 (target geom), on DiningTable -->
-    <geom name="sphere_01" type="sphere" pos="2.17 2 0.945" size="0.045" rgba="0.8 0.08 0.08 1"/>  <!-- Apple #1 (target geom), on CounterTop -->
-    <geom name="sphere_02" type="sphere" pos="2.238 1.438 0.94" size="0.04" rgba="0.9 0.2 0.1 1"/>  <!-- Tomato #0 (target geom), on CounterTop -->
-    <geom name="sphere_03" type="sphere" pos="2.462 1.904 0.94" size="0.04" rgba="0.9 0.2 0.1 1"/>  <!-- Tomato #1 (target geom), on CounterTop -->
-    <geom name="sphere_04" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_05" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_00" type="capsule" pos="2.136 2.601 0.965" quat="0.7071 0 0 0.7071" size="0.04 0.025" rgba="0.2 0.55 0.85 1"/>  <!-- Cup #0 (target geom), on CounterTop -->
-    <geom name="capsule_01" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_02" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_03" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_04" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_05" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_00" type="ellipsoid" pos="-0.075 -2.699 1.0125" size="0.12 0.12 0.0125" rgba="0.95 0.95 0.97 1"/>  <!-- Plate #0 (target geom), on ShelvingUnit -->
-    <geom name="ellipsoid_01" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_02" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_03" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_04" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_05" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_02" type="box" pos="2.296 1.559 1.08" size="0.11 0.14 0.18" rgba="0.12 0.12 0.12 1"/>  <!-- CoffeeMachine, on CounterTop -->
+    <geom name="box_03" type="box" pos="-0.883 2.8577 1.47" size="0.5038 0.0153 0.5043" rgba="0.7146 0.8288 0.9049 1"/>  <!-- Window #0 (target geom), on wall -->
+    <geom name="box_04" type="box" pos="-0.883 2.8377 0.9457" size="0.5038 0.0353 0.02" rgba="0.4285 0.2857 0.1714 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_05" type="box" pos="0.033 -2.8579 1.47" size="0.5101 0.0152 0.5606" rgba="0.5726 0.5821 0.601 1"/>  <!-- Window #1 (target geom), on wall -->
+    <geom name="box_06" type="box" pos="0.033 -2.8378 0.8894" size="0.5101 0.0352 0.02" rgba="0.0732 0.0732 0.0824 1"/>  <!-- Window #1, on wall -->
+    <geom name="box_07" type="box" pos="2.261 2.574 0.9062" size="0.0993 0.0116 0.0062" rgba="0.6105 0.5917 0.5636 1"/>  <!-- ButterKnife #0 (target geom), on CounterTop -->
+    <geom name="box_08" type="box" pos="2.339 1.119 0.9062" size="0.0183 0.084 0.0062" rgba="0.8934 0.9128 0.9322 1"/>  <!-- Spoon #0 (target geom), on CounterTop -->
+    <geom name="box_09" type="box" pos="2.106 1.625 1.0252" size="0.0173 0.0836 0.1252" rgba="0.9038 0.3266 0.2497 1"/>  <!-- Book, on CounterTop -->
+    <geom name="box_10" type="box" pos="-2.495 -1.084 1.2738" size="0.0155 0.0155 0.021" rgba="0.2214 0.2117 0.2021 1"/>  <!-- SoapBottle, on WallShelf -->
+    <geom name="box_11" type="box" pos="2.301 0.561 1.0551" size="0.0172 0.0192 0.0189" rgba="0.892 0.9116 0.9313 1"/>  <!-- SoapBottle, on CounterTop -->
+    <geom name="box_12" type="box" pos="2.104 1.836 1.0623" size="0.0223 0.0258 0.0195" rgba="0.7845 0.7943 0.8139 1"/>  <!-- Jar, on CounterTop -->
+    <geom name="box_13" type="box" pos="2.297 2.406 1.0869" size="0.0194 0.0184 0.0217" rgba="0.7229 0.6041 0.3072 1"/>  <!-- SoapBottle, on CounterTop -->
+    <geom name="box_14" type="box" pos="1.076 2.4595 0.0056" size="0.3494 0.2726 0.0056" rgba="0.6462 0.6263 0.5965 1"/>  <!-- Mat, on floor -->
+    <geom name="box_15" type="box" pos="2.267 1.862 1.0728" size="0.0194 0.0162 0.0205" rgba="0.2123 0.2031 0.1939 1"/>  <!-- SoapBottle, on CounterTop -->
+    <geom name="box_16" type="box" pos="-1.129 -2.4313 0.0067" size="0.452 0.2307 0.0067" rgba="0.0995 0.1991 0.3982 1"/>  <!-- Mat, on floor -->
+    <geom name="box_17" type="box" pos="2.3175 -1.741 0.0052" size="0.2566 0.3907 0.0052" rgba="0.2249 0.2249 0.234 1"/>  <!-- Mat, on floor -->
+    <geom name="box_18" type="box" pos="-1.492 2.3745 0.0057" size="0.3602 0.2585 0.0057" rgba="0.2077 0.1987 0.1897 1"/>  <!-- Mat, on floor -->
+    <geom name="box_19" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_20" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_21" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_22" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_23" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_24" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_25" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_26" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_27" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_28" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_29" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_30" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_31" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_32" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_33" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_34" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_35" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_36" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_37" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_38" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_39" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_40" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_41" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_42" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_43" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_44" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_45" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_46" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_47" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_48" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_49" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_50" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_51" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_52" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_53" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_54" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_55" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_56" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_57" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_58" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_59" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_60" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_61" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_62" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_63" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_00" type="sphere" pos="2.419 2.026 0.9413" size="0.0413" rgba="0.6061 0.1119 0.1399 1"/>  <!-- Apple #0 (target geom), on CounterTop -->
+    <geom name="sphere_01" type="sphere" pos="2.175 2.028 0.9381" size="0.0381" rgba="0.974 0.9143 0.5764 1"/>  <!-- Apple #1 (target geom), on CounterTop -->
+    <geom name="sphere_02" type="sphere" pos="2.184 1.107 0.9395" size="0.0395" rgba="0.889 0.7411 0.2603 1"/>  <!-- Tomato #0 (target geom), on CounterTop -->
+    <geom name="sphere_03" type="sphere" pos="2.156 0.684 0.9355" size="0.0355" rgba="0.6364 0.1175 0.1469 1"/>  <!-- Tomato #1 (target geom), on CounterTop -->
+    <geom name="sphere_04" type="sphere" pos="2.519 1.619 0.9374" size="0.0374" rgba="0.9229 0.6626 0.3734 1"/>  <!-- Fruit, on CounterTop -->
+    <geom name="sphere_05" type="sphere" pos="2.482 0.762 0.9345" size="0.0345" rgba="0.5232 0.6675 0.4059 1"/>  <!-- Fruit, on CounterTop -->
+    <geom name="sphere_06" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_07" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_08" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_09" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_10" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_11" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_12" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_13" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_00" type="capsule" pos="2.419 2.026 0.9943" quat="0.7071 0 0 0.7071" size="0.005 0.0106" rgba="0.5594 0.7137 0.434 1"/>  <!-- Apple #0, on CounterTop -->
+    <geom name="capsule_01" type="capsule" pos="2.472 2.448 0.9535" quat="0.7071 0 0 0.7071" size="0.037 0.0165" rgba="0.7504 0.7504 0.7504 1"/>  <!-- Cup #0 (target geom), on CounterTop -->
+    <geom name="capsule_02" type="capsule" pos="2.135 2.29 1.0449" quat="0.7071 0 0 0.7071" size="0.0568 0.0881" rgba="0.9542 0.7711 0.8169 1"/>  <!-- PaperTowelRoll #0 (target geom), on CounterTop -->
+    <geom name="capsule_03" type="capsule" pos="2.46 0.586 0.9647" quat="0.7071 0 0 0.7071" size="0.0428 0.022" rgba="0.1734 0.3679 0.2221 1"/>  <!-- Jar, on CounterTop -->
+    <geom name="capsule_04" type="capsule" pos="-2.523 -0.912 1.2095" quat="0.7071 0 0 0.7071" size="0.0536 0.0609" rgba="0.6052 0.7434 0.8421 1"/>  <!-- Vase, on WallShelf -->
+    <geom name="capsule_05" type="capsule" pos="2.156 2.706 0.9725" quat="0.7071 0 0 0.7071" size="0.0349 0.0376" rgba="0.8414 0.8603 0.8792 1"/>  <!-- Candle, on CounterTop -->
+    <geom name="capsule_06" type="capsule" pos="2.489 2.699 0.9862" quat="0.7071 0 0 0.7071" size="0.0471 0.0391" rgba="0.6748 0.1824 0.2103 1"/>  <!-- Jar, on CounterTop -->
+    <geom name="capsule_07" type="capsule" pos="-2.495 -1.084 1.1789" quat="0.7071 0 0 0.7071" size="0.0309 0.053" rgba="0.8897 0.8352 0.5265 1"/>  <!-- SoapBottle, on WallShelf -->
+    <geom name="capsule_08" type="capsule" pos="2.301 0.561 0.9731" quat="0.7071 0 0 0.7071" size="0.0345 0.0386" rgba="0.421 0.6081 0.7485 1"/>  <!-- SoapBottle, on CounterTop -->
+    <geom name="capsule_09" type="capsule" pos="2.104 1.836 0.9764" quat="0.7071 0 0 0.7071" size="0.0447 0.0317" rgba="0.4687 0.7102 0.2755 1"/>  <!-- Jar, on CounterTop -->
+    <geom name="capsule_10" type="capsule" pos="2.297 2.406 0.9876" quat="0.7071 0 0 0.7071" size="0.0369 0.0507" rgba="0.747 0.8645 0.9548 1"/>  <!-- SoapBottle, on CounterTop -->
+    <geom name="capsule_11" type="capsule" pos="2.495 1.254 1.0219" quat="0.7071 0 0 0.7071" size="0.0138 0.1082" rgba="0.9373 0.7652 0.6217 1"/>  <!-- Candle, on CounterTop -->
+    <geom name="capsule_12" type="capsule" pos="2.267 1.862 0.9812" quat="0.7071 0 0 0.7071" size="0.0323 0.0489" rgba="0.8978 0.9164 0.9349 1"/>  <!-- SoapBottle, on CounterTop -->
+    <geom name="capsule_13" type="capsule" pos="2.541 1.146 1.0083" quat="0.7071 0 0 0.7071" size="0.0154 0.0929" rgba="0.9399 0.8824 0.5563 1"/>  <!-- Candle, on CounterTop -->
+    <geom name="capsule_14" type="capsule" pos="2.123 0.542 0.9622" quat="0.7071 0 0 0.7071" size="0.034 0.0282" rgba="0.8926 0.9122 0.9317 1"/>  <!-- Can, on CounterTop -->
+    <geom name="capsule_15" type="capsule" pos="-2.543 -0.706 1.1569" quat="0.7071 0 0 0.7071" size="0.0307 0.0312" rgba="0.9345 0.9158 0.8691 1"/>  <!-- Can, on WallShelf -->
+    <geom name="capsule_16" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_17" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_18" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_19" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_20" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_21" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_22" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_23" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_24" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_25" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_26" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_27" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_28" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_29" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_00" type="ellipsoid" pos="2.493 0.971 0.9483" size="0.0388 0.0369 0.0483" rgba="0.834 0.5892 0.3173 1"/>  <!-- Apple #2 (target geom), on CounterTop -->
+    <geom name="ellipsoid_01" type="ellipsoid" pos="2.241 0.894 0.9634" size="0.1344 0.0674 0.0634" rgba="0.8821 0.9019 0.9218 1"/>  <!-- Bread #0 (target geom), on CounterTop -->
+    <geom name="ellipsoid_02" type="ellipsoid" pos="2.4256 2.248 0.9339" size="0.0366 0.0375 0.0338" rgba="0.8509 0.8041 0.7106 1"/>  <!-- Potato #0 (target geom), on CounterTop -->
+    <geom name="ellipsoid_03" type="ellipsoid" pos="2.3821 2.248 0.9305" size="0.0343 0.0338 0.0305" rgba="0.8084 0.7639 0.6751 1"/>  <!-- Potato #0, on CounterTop -->
+    <geom name="ellipsoid_04" type="ellipsoid" pos="2.434 1.877 0.9304" size="0.0503 0.0377 0.0304" rgba="0.8188 0.1845 0.1845 1"/>  <!-- Potato #1 (target geom), on CounterTop -->
+    <geom name="ellipsoid_05" type="ellipsoid" pos="0.377 -2.705 0.0636" size="0.1231 0.119 0.0636" rgba="0.9819 0.9728 0.9275 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_06" type="ellipsoid" pos="-1.785 -2.8022 0.2188" size="0.078 0.0728 0.0938" rgba="0.2186 0.4025 0.2646 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_07" type="ellipsoid" pos="-0.9446 -2.8053 0.2029" size="0.08 0.0697 0.087" rgba="0.2675 0.588 0.3133 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_08" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_09" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_10" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_11" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_12" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_13" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_14" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_15" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_16" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_17" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_18" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_19" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_20" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_21" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <body name="agent" pos="0 0 0">
       <joint name="agent_x" type="slide" axis="1 0 0"/>
       <joint name="agent_y" type="slide" axis="0 1 0"/>

@@ -60,18 +60,18 @@
     <geom name="wall_32" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_33" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_00" class="solid" type="box" pos="-1.95 1.815 0.45" size="0.3 0.31 0.45" rgba="0.88 0.86 0.8 1"/>  <!-- CounterTop, stove -->
-    <geom name="solid_01" class="solid" type="box" pos="-2.09 -0.2923 0.225" size="0.16 0.16 0.225" rgba="0.3 0.32 0.3 1"/>  <!-- GarbageCan, against wall -->
-    <geom name="solid_02" class="solid" type="box" pos="0.0805 -1.925 0.5" size="0.5 0.2 0.5" rgba="0.6 0.45 0.3 1"/>  <!-- ShelvingUnit, against wall -->
-    <geom name="solid_03" class="solid" type="box" pos="2.08 -1.955 0.2" size="0.17 0.17 0.2" rgba="0.55 0.35 0.25 1"/>  <!-- Plant, against wall -->
-    <geom name="solid_04" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_05" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_06" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_07" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_08" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_09" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_10" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_11" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_12" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_01" class="solid" type="box" pos="-2.09 -1.1912 0.225" size="0.16 0.16 0.225" rgba="0.3 0.32 0.3 1"/>  <!-- GarbageCan, against wall -->
+    <geom name="solid_02" class="solid" type="box" pos="2.0663 1.9652 0.1446" size="0.1102 0.0959 0.1446" rgba="0.436 0.436 0.4548 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_03" class="solid" type="box" pos="-2.148 1.015 1.45" size="0.1 0.38 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_04" class="solid" type="box" pos="-0.912 -2.023 1.37" size="0.375 0.1 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_05" class="solid" type="box" pos="0.9165 1.9876 0.128" size="0.2014 0.1373 0.128" rgba="0.5687 0.4311 0.2568 1"/>  <!-- Box #0 (target geom), against wall -->
+    <geom name="solid_06" class="solid" type="box" pos="0.0256 -1.9915 0.159" size="0.2189 0.1335 0.159" rgba="0.8902 0.8902 0.881 1"/>  <!-- Basket, against wall -->
+    <geom name="solid_07" class="solid" type="box" pos="-1.349 -1.941 0.2808" size="0.215 0.184 0.2808" rgba="0.6498 0.6298 0.5998 1"/>  <!-- Basket, against wall -->
+    <geom name="solid_08" class="solid" type="box" pos="1.4887 -1.9506 0.153" size="0.1133 0.1046 0.153" rgba="0.8983 0.879 0.8307 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_09" class="solid" type="box" pos="-2.0574 0.5781 0.1438" size="0.1156 0.1138 0.1438" rgba="0.6556 0.487 0.281 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_10" class="solid" type="box" pos="-1.0338 2.0491 0.0621" size="0.0416 0.0455 0.0621" rgba="0.6919 0.514 0.2965 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_11" class="solid" type="box" pos="0.0735 2.0553 0.0626" size="0.0469 0.0418 0.0626" rgba="0.7642 0.7642 0.7642 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_12" class="solid" type="box" pos="2.1852 -1.5493 0.0619" size="0.0389 0.0367 0.0619" rgba="0.6471 0.4807 0.2773 1"/>  <!-- Plant, against wall -->
     <geom name="solid_13" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_14" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_15" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
@@ -81,42 +81,140 @@
     <geom name="solid_19" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_20" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_21" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_22" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_23" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_24" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_25" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="box_00" type="box" pos="-1.95 1.815 0.91" size="0.28 0.27 0.01" rgba="0.12 0.12 0.12 1"/>  <!-- CounterTop, stove -->
     <geom name="box_01" type="box" pos="2.233 0.045 1.025" size="0.015 0.45 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
-    <geom name="box_02" type="box" pos="-0.178 2.108 1.45" size="0.5 0.015 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #0 (target geom), on wall -->
-    <geom name="box_03" type="box" pos="-2.233 -0.437 1.45" size="0.015 0.5 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #1 (target geom), on wall -->
-    <geom name="box_04" type="box" pos="0.13 -1.927 1.0075" size="0.015 0.13 0.0075" rgba="0.15 0.15 0.15 1"/>  <!-- Knife #0 (target geom), on ShelvingUnit -->
-    <geom name="box_05" type="box" pos="0.321 -1.8 1.006" size="0.1 0.0125 0.006" rgba="0.8 0.8 0.82 1"/>  <!-- ButterKnife #0 (target geom), on ShelvingUnit -->
-    <geom name="box_06" type="box" pos="0.506 -1.923 1.006" size="0.0125 0.09 0.006" rgba="0.75 0.75 0.78 1"/>  <!-- Fork #0 (target geom), on ShelvingUnit -->
-    <geom name="box_07" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_08" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_09" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_10" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_11" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_12" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_13" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_14" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_02" type="box" pos="0.796 2.1083 1.45" size="0.4946 0.0147 0.5107" rgba="0.6827 0.7997 0.8777 1"/>  <!-- Window #0 (target geom), on wall -->
+    <geom name="box_03" type="box" pos="0.796 2.1043 1.45" size="0.03 0.0147 0.5107" rgba="0.5203 0.2554 0.1608 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_04" type="box" pos="0.796 2.1043 1.45" size="0.4946 0.0147 0.03" rgba="0.5203 0.2554 0.1608 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_05" type="box" pos="-2.2342 0.014 1.47" size="0.0138 0.4925 0.5705" rgba="0.6541 0.7662 0.841 1"/>  <!-- Window #1 (target geom), on wall -->
+    <geom name="box_06" type="box" pos="-2.2142 0.014 0.8795" size="0.0338 0.4925 0.02" rgba="0.9619 0.9619 0.9523 1"/>  <!-- Window #1, on wall -->
+    <geom name="box_07" type="box" pos="-2.175 0.9097 1.4694" size="0.0096 0.0605 0.0044" rgba="0.8631 0.7262 0.5437 1"/>  <!-- ButterKnife #0 (target geom), on WallShelf -->
+    <geom name="box_08" type="box" pos="-2.175 1.0105 1.4737" size="0.012 0.0403 0.0088" rgba="0.8337 0.6866 0.4904 1"/>  <!-- ButterKnife #0, on WallShelf -->
+    <geom name="box_09" type="box" pos="-0.846 -1.975 1.3912" size="0.0932 0.012 0.0061" rgba="0.1523 0.1523 0.1615 1"/>  <!-- Fork #0 (target geom), on WallShelf -->
+    <geom name="box_10" type="box" pos="-0.565 1.6009 0.0069" size="0.3995 0.2591 0.0069" rgba="0.8887 0.7255 0.5894 1"/>  <!-- Mat, on floor -->
+    <geom name="box_11" type="box" pos="-0.462 -1.5934 0.0054" size="0.3772 0.2236 0.0054" rgba="0.7583 0.673 0.5403 1"/>  <!-- Mat, on floor -->
+    <geom name="box_12" type="box" pos="-1.7583 -0.504 0.0067" size="0.2267 0.3467 0.0067" rgba="0.9027 0.3188 0.241 1"/>  <!-- Mat, on floor -->
+    <geom name="box_13" type="box" pos="-2.1012 -0.302 0.2451" size="0.0194 0.0193 0.0267" rgba="0.2195 0.21 0.2004 1"/>  <!-- Bottle, on floor -->
+    <geom name="box_14" type="box" pos="1.6971 -1.376 0.0066" size="0.2459 0.4239 0.0066" rgba="0.5058 0.515 0.5334 1"/>  <!-- Mat, on floor -->
     <geom name="box_15" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="box_16" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="box_17" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_00" type="sphere" pos="2.08 -1.955 0.62" size="0.27" rgba="0.2 0.5 0.22 1"/>  <!-- Plant, against wall -->
-    <geom name="sphere_01" type="sphere" pos="-0.224 -1.86 1.045" size="0.045" rgba="0.8 0.08 0.08 1"/>  <!-- Apple #0 (target geom), on ShelvingUnit -->
-    <geom name="sphere_02" type="sphere" pos="0.344 -1.979 1.045" size="0.045" rgba="0.8 0.08 0.08 1"/>  <!-- Apple #1 (target geom), on ShelvingUnit -->
-    <geom name="sphere_03" type="sphere" pos="-0.068 -1.986 1.045" size="0.045" rgba="0.8 0.08 0.08 1"/>  <!-- Apple #2 (target geom), on ShelvingUnit -->
+    <geom name="box_18" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_19" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_20" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_21" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_22" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_23" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_24" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_25" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_26" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_27" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_28" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_29" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_30" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_31" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_32" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_33" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_34" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_35" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_36" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_37" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_38" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_39" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_40" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_41" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_42" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_43" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_44" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_45" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_46" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_47" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_48" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_49" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_50" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_51" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_52" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_53" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_54" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_55" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_56" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_57" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_58" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_59" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_60" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_61" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_62" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_63" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_00" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_01" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_02" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_03" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_04" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_05" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_00" type="capsule" pos="-0.253 -2.031 1.065" quat="0.7071 0 0 0.7071" size="0.04 0.025" rgba="0.2 0.55 0.85 1"/>  <!-- Cup #0 (target geom), on ShelvingUnit -->
-    <geom name="capsule_01" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_02" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_03" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_04" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_05" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_00" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_01" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_02" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_03" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_04" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_05" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_06" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_07" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_08" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_09" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_10" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_11" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_12" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_13" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_00" type="capsule" pos="-0.65 -2.01 1.444" quat="0.7071 0 0 0.7071" size="0.0326 0.0264" rgba="0.2566 0.5539 0.8513 1"/>  <!-- Can, on WallShelf -->
+    <geom name="capsule_01" type="capsule" pos="-0.884 -2.067 1.5102" quat="0.7071 0 0 0.7071" size="0.0143 0.1109" rgba="0.8902 0.9101 0.9301 1"/>  <!-- Candle, on WallShelf -->
+    <geom name="capsule_02" type="capsule" pos="-2.157 1.337 1.5781" quat="0.7071 0 0 0.7071" size="0.013 0.1002" rgba="0.8412 0.2804 0.2056 1"/>  <!-- Candle, on WallShelf -->
+    <geom name="capsule_03" type="capsule" pos="-1.211 -2.05 1.5028" quat="0.7071 0 0 0.7071" size="0.016 0.1018" rgba="0.8909 0.7455 0.273 1"/>  <!-- Candle, on WallShelf -->
+    <geom name="capsule_04" type="capsule" pos="-2.1012 -0.302 0.1142" quat="0.7071 0 0 0.7071" size="0.0386 0.0756" rgba="0.6922 0.8008 0.7827 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_05" type="capsule" pos="2.1423 -1.029 0.0795" quat="0.7071 0 0 0.7071" size="0.0286 0.0509" rgba="0.2289 0.5035 0.7781 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_06" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_07" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_08" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_09" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_10" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_11" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_12" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_13" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_14" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_15" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_16" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_17" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_18" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_19" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_20" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_21" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_22" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_23" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_24" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_25" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_26" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_27" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_28" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_29" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_00" type="ellipsoid" pos="2.0663 1.9652 0.506" size="0.1837 0.1598 0.2169" rgba="0.2692 0.5889 0.3149 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_01" type="ellipsoid" pos="-1.082 -2.022 1.4296" size="0.039 0.0428 0.0445" rgba="0.859 0.455 0.2295 1"/>  <!-- Apple #0 (target geom), on WallShelf -->
+    <geom name="ellipsoid_02" type="ellipsoid" pos="-2.16 1.1603 1.4997" size="0.0363 0.0439 0.0347" rgba="0.87 0.5037 0.1374 1"/>  <!-- Potato #0 (target geom), on WallShelf -->
+    <geom name="ellipsoid_03" type="ellipsoid" pos="-2.16 1.2124 1.4962" size="0.0327 0.0411 0.0312" rgba="0.8265 0.4785 0.1305 1"/>  <!-- Potato #0, on WallShelf -->
+    <geom name="ellipsoid_04" type="ellipsoid" pos="-2.162 0.743 1.5013" size="0.0367 0.0413 0.0363" rgba="0.808 0.136 0.136 1"/>  <!-- Fruit, on WallShelf -->
+    <geom name="ellipsoid_05" type="ellipsoid" pos="1.4887 -1.9506 0.5356" size="0.1889 0.1744 0.2296" rgba="0.2345 0.5694 0.2823 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_06" type="ellipsoid" pos="-2.0574 0.5781 0.5032" size="0.1926 0.1896 0.2157" rgba="0.499 0.7267 0.3168 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_07" type="ellipsoid" pos="-1.0338 2.0491 0.2173" size="0.0693 0.0759 0.0931" rgba="0.2693 0.589 0.3149 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_08" type="ellipsoid" pos="1.9986 1.197 0.0425" size="0.0993 0.0833 0.0425" rgba="0.6275 0.6082 0.5792 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_09" type="ellipsoid" pos="0.0735 2.0553 0.2192" size="0.0781 0.0697 0.0939" rgba="0.5486 0.6999 0.4256 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_10" type="ellipsoid" pos="-0.967 -1.9355 0.0456" size="0.0941 0.0865 0.0456" rgba="0.2285 0.5027 0.777 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_11" type="ellipsoid" pos="2.1852 -1.5493 0.2165" size="0.0648 0.0611 0.0928" rgba="0.4633 0.7073 0.2681 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_12" type="ellipsoid" pos="0.144 1.6654 0.0646" size="0.109 0.1176 0.0646" rgba="0.2115 0.2023 0.1931 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_13" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_14" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_15" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_16" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_17" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_18" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_19" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_20" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_21" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <body name="agent" pos="0 0 0">
       <joint name="agent_x" type="slide" axis="1 0 0"/>
       <joint name="agent_y" type="slide" axis="0 1 0"/>

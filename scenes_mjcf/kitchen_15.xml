@@ -64,11 +64,11 @@
     <geom name="solid_02" class="solid" type="box" pos="0.41 2.44 0.45" size="0.3 0.31 0.45" rgba="0.88 0.86 0.8 1"/>  <!-- CounterTop, stove -->
     <geom name="solid_03" class="solid" type="box" pos="0.41 2.573 1.8" size="0.3 0.175 0.35" rgba="0.7 0.55 0.38 1"/>  <!-- Cabinet, on wall -->
     <geom name="solid_04" class="solid" type="box" pos="0.622 0.039 0.45" size="0.615 0.475 0.45" rgba="0.82 0.8 0.74 1"/>  <!-- KitchenIsland, free-standing -->
-    <geom name="solid_05" class="solid" type="box" pos="0.6049 -2.59 0.225" size="0.16 0.16 0.225" rgba="0.3 0.32 0.3 1"/>  <!-- GarbageCan, against wall -->
-    <geom name="solid_06" class="solid" type="box" pos="2.35 -1.0158 0.15" size="0.15 0.2 0.15" rgba="0.7 0.52 0.3 1"/>  <!-- Box #0 (target geom), against wall -->
-    <geom name="solid_07" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_08" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_09" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_05" class="solid" type="box" pos="-2.398 -2.242 1.2" size="0.1 0.305 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_06" class="solid" type="box" pos="0.812 -2.648 1.08" size="0.34 0.1 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_07" class="solid" type="box" pos="0.7714 -2.6552 0.0478" size="0.1175 0.091 0.0478" rgba="0.8457 0.7993 0.7063 1"/>  <!-- StorageBox, against wall -->
+    <geom name="solid_08" class="solid" type="box" pos="-2.4191 0.5842 0.0572" size="0.0777 0.13 0.0572" rgba="0.9814 0.8138 0.6741 1"/>  <!-- StorageBox, against wall -->
+    <geom name="solid_09" class="solid" type="box" pos="-2.4289 -0.6436 0.0623" size="0.0427 0.045 0.0623" rgba="0.4335 0.298 0.1806 1"/>  <!-- Plant, against wall -->
     <geom name="solid_10" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_11" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_12" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
@@ -81,42 +81,140 @@
     <geom name="solid_19" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_20" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_21" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_22" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_23" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_24" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_25" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="box_00" type="box" pos="0.41 2.44 0.91" size="0.28 0.27 0.01" rgba="0.12 0.12 0.12 1"/>  <!-- CounterTop, stove -->
     <geom name="box_01" type="box" pos="-2.483 1.817 1.025" size="0.015 0.45 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
-    <geom name="box_02" type="box" pos="1.311 2.457 0.99" size="0.08 0.14 0.09" rgba="0.72 0.72 0.74 1"/>  <!-- Toaster, on CounterTop -->
-    <geom name="box_03" type="box" pos="-1.221 -2.733 1.45" size="0.5 0.015 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #0 (target geom), on wall -->
-    <geom name="box_04" type="box" pos="0.736 -2.733 1.45" size="0.5 0.015 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #1 (target geom), on wall -->
-    <geom name="box_05" type="box" pos="0.981 2.315 0.906" size="0.1 0.0125 0.006" rgba="0.8 0.8 0.82 1"/>  <!-- ButterKnife #0 (target geom), on CounterTop -->
-    <geom name="box_06" type="box" pos="0.854 -0.358 0.906" size="0.09 0.0125 0.006" rgba="0.75 0.75 0.78 1"/>  <!-- Fork #0 (target geom), on KitchenIsland -->
-    <geom name="box_07" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_08" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_09" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_10" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_11" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_12" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_13" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_14" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_15" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_16" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_17" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_00" type="sphere" pos="0.843 2.56 0.945" size="0.045" rgba="0.8 0.08 0.08 1"/>  <!-- Apple #0 (target geom), on CounterTop -->
-    <geom name="sphere_01" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_02" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="box_02" type="box" pos="1.257 2.352 0.99" size="0.08 0.14 0.09" rgba="0.72 0.72 0.74 1"/>  <!-- Toaster, on CounterTop -->
+    <geom name="box_03" type="box" pos="-0.908 -2.7336 1.45" size="0.6061 0.0144 0.462" rgba="0.8112 0.8867 0.9245 1"/>  <!-- Window #0 (target geom), on wall -->
+    <geom name="box_04" type="box" pos="-0.908 -2.7296 0.958" size="0.6061 0.0144 0.03" rgba="0.8978 0.8978 0.8884 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_05" type="box" pos="-0.908 -2.7296 1.942" size="0.6061 0.0144 0.03" rgba="0.8978 0.8978 0.8884 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_06" type="box" pos="2.4845 0.95 1.45" size="0.0135 0.6299 0.4803" rgba="0.6927 0.8012 0.7831 1"/>  <!-- Window #1 (target geom), on wall -->
+    <geom name="box_07" type="box" pos="2.4805 0.95 0.9396" size="0.0135 0.6299 0.03" rgba="0.1388 0.1388 0.148 1"/>  <!-- Window #1, on wall -->
+    <geom name="box_08" type="box" pos="2.4805 0.95 1.9603" size="0.0135 0.6299 0.03" rgba="0.1388 0.1388 0.148 1"/>  <!-- Window #1, on wall -->
+    <geom name="box_09" type="box" pos="0.779 0.2409 0.9408" size="0.01 0.0154 0.0186" rgba="0.94 0.94 0.9302 1"/>  <!-- Cup #0, on KitchenIsland -->
+    <geom name="box_10" type="box" pos="0.593 -0.169 0.9103" size="0.062 0.063 0.0103" rgba="0.5977 0.4241 0.2603 1"/>  <!-- PaperTowelRoll #0, on KitchenIsland -->
+    <geom name="box_11" type="box" pos="0.7714 -2.6552 0.1041" size="0.1224 0.0948 0.0084" rgba="0.8813 0.8813 0.8721 1"/>  <!-- StorageBox, against wall -->
+    <geom name="box_12" type="box" pos="-0.797 2.2188 0.0053" size="0.3856 0.2303 0.0053" rgba="0.0961 0.1923 0.3845 1"/>  <!-- Mat, on floor -->
+    <geom name="box_13" type="box" pos="0.258 0.138 0.9489" size="0.0918 0.12 0.0489" rgba="0.2617 0.2521 0.2425 1"/>  <!-- Pot, on KitchenIsland -->
+    <geom name="box_14" type="box" pos="0.628 -2.651 1.1125" size="0.0326 0.05 0.0175" rgba="0.9515 0.7573 0.8059 1"/>  <!-- Sponge, on WallShelf -->
+    <geom name="box_15" type="box" pos="-2.387 -2.155 1.2306" size="0.0476 0.0311 0.0156" rgba="0.7091 0.903 0.8061 1"/>  <!-- SoapBottle, on WallShelf -->
+    <geom name="box_16" type="box" pos="0.607 -0.331 1.1645" size="0.016 0.0184 0.0284" rgba="0.0768 0.0768 0.0864 1"/>  <!-- Bottle, on KitchenIsland -->
+    <geom name="box_17" type="box" pos="-2.1297 -0.705 0.0063" size="0.2463 0.4415 0.0063" rgba="0.9811 0.9245 0.6034 1"/>  <!-- Mat, on floor -->
+    <geom name="box_18" type="box" pos="-2.4191 0.5842 0.1245" size="0.0809 0.1354 0.0101" rgba="0.9806 0.9709 0.9224 1"/>  <!-- StorageBox, against wall -->
+    <geom name="box_19" type="box" pos="1.604 2.394 1.0279" size="0.0173 0.0846 0.1279" rgba="0.9813 0.9253 0.6079 1"/>  <!-- Book, on CounterTop -->
+    <geom name="box_20" type="box" pos="1.9011 0.852 0.0065" size="0.2499 0.3962 0.0065" rgba="0.7839 0.6958 0.5586 1"/>  <!-- Mat, on floor -->
+    <geom name="box_21" type="box" pos="1.9731 -1.502 0.006" size="0.2248 0.4541 0.006" rgba="0.7294 0.6733 0.8417 1"/>  <!-- Mat, on floor -->
+    <geom name="box_22" type="box" pos="0.328 -2.5305 0.2606" size="0.016 0.0173 0.0281" rgba="0.9636 0.9636 0.9545 1"/>  <!-- Bottle, on floor -->
+    <geom name="box_23" type="box" pos="0.725 0.122 1.0537" size="0.016 0.017 0.0188" rgba="0.2113 0.2113 0.2206 1"/>  <!-- SoapBottle, on KitchenIsland -->
+    <geom name="box_24" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_25" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_26" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_27" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_28" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_29" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_30" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_31" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_32" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_33" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_34" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_35" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_36" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_37" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_38" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_39" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_40" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_41" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_42" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_43" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_44" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_45" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_46" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_47" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_48" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_49" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_50" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_51" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_52" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_53" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_54" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_55" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_56" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_57" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_58" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_59" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_60" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_61" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_62" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_63" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_00" type="sphere" pos="0.459 0.148 0.9395" size="0.0396" rgba="0.2368 0.5707 0.2845 1"/>  <!-- Apple #1 (target geom), on KitchenIsland -->
+    <geom name="sphere_01" type="sphere" pos="0.847 -2.638 1.1305" size="0.0355" rgba="0.9172 0.8711 0.7791 1"/>  <!-- Potato #0 (target geom), on WallShelf -->
+    <geom name="sphere_02" type="sphere" pos="1.01 -0.289 0.9427" size="0.0427" rgba="0.8909 0.7453 0.2724 1"/>  <!-- Fruit, on KitchenIsland -->
     <geom name="sphere_03" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_04" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_05" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_00" type="capsule" pos="1.076 2.504 0.965" quat="0.7071 0 0 0.7071" size="0.04 0.025" rgba="0.2 0.55 0.85 1"/>  <!-- Cup #0 (target geom), on CounterTop -->
-    <geom name="capsule_01" type="capsule" pos="1.577 2.284 0.965" quat="0.7071 0 0 0.7071" size="0.04 0.025" rgba="0.2 0.55 0.85 1"/>  <!-- Cup #1 (target geom), on CounterTop -->
-    <geom name="capsule_02" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_03" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_04" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_05" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_00" type="ellipsoid" pos="1.053 0.39 0.93" size="0.035 0.05 0.03" rgba="0.62 0.47 0.28 1"/>  <!-- Potato #0 (target geom), on KitchenIsland -->
-    <geom name="ellipsoid_01" type="ellipsoid" pos="0.626 0.226 0.93" size="0.035 0.05 0.03" rgba="0.62 0.47 0.28 1"/>  <!-- Potato #1 (target geom), on KitchenIsland -->
-    <geom name="ellipsoid_02" type="ellipsoid" pos="0.213 0.012 0.9125" size="0.12 0.12 0.0125" rgba="0.95 0.95 0.97 1"/>  <!-- Plate #0 (target geom), on KitchenIsland -->
-    <geom name="ellipsoid_03" type="ellipsoid" pos="0.571 -0.145 0.9125" size="0.12 0.12 0.0125" rgba="0.95 0.95 0.97 1"/>  <!-- Plate #1 (target geom), on KitchenIsland -->
-    <geom name="ellipsoid_04" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_05" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_06" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_07" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_08" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_09" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_10" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_11" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_12" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_13" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_00" type="capsule" pos="0.593 -0.169 1.0827" quat="0.7071 0 0 0.7071" size="0.0521 0.11" rgba="0.8511 0.7817 0.6527 1"/>  <!-- PaperTowelRoll #0 (target geom), on KitchenIsland -->
+    <geom name="capsule_01" type="capsule" pos="0.258 -0.062 0.9758" quat="0.7071 -0.7071 0 0" size="0.022 0.058" rgba="0.0873 0.0873 0.0972 1"/>  <!-- Pot, on KitchenIsland -->
+    <geom name="capsule_02" type="capsule" pos="0.163 0.364 1.001" quat="0.7071 0 0 0.7071" size="0.0133 0.0876" rgba="0.8939 0.8939 0.8846 1"/>  <!-- Candle, on KitchenIsland -->
+    <geom name="capsule_03" type="capsule" pos="-2.1254 1.234 0.1497" quat="0.7071 0 0 0.7071" size="0.033 0.1167" rgba="0.5957 0.4516 0.269 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_04" type="capsule" pos="0.828 -0.332 0.9576" quat="0.7071 0 0 0.7071" size="0.0299 0.0277" rgba="0.5234 0.6678 0.4061 1"/>  <!-- Can, on KitchenIsland -->
+    <geom name="capsule_05" type="capsule" pos="1.455 2.423 0.9601" quat="0.7071 0 0 0.7071" size="0.0311 0.029" rgba="0.1831 0.5036 0.2289 1"/>  <!-- Can, on CounterTop -->
+    <geom name="capsule_06" type="capsule" pos="1.039 -2.645 1.1811" quat="0.7071 0 0 0.7071" size="0.0507 0.0354" rgba="0.7295 0.8377 0.9098 1"/>  <!-- Jar, on WallShelf -->
+    <geom name="capsule_07" type="capsule" pos="0.433 -0.275 0.9623" quat="0.7071 0 0 0.7071" size="0.0338 0.0284" rgba="0.8166 0.1746 0.1746 1"/>  <!-- Candle, on KitchenIsland -->
+    <geom name="capsule_08" type="capsule" pos="0.415 0.387 1.0116" quat="0.7071 0 0 0.7071" size="0.0537 0.0579" rgba="0.8912 0.8912 0.8819 1"/>  <!-- Vase, on KitchenIsland -->
+    <geom name="capsule_09" type="capsule" pos="0.607 -0.331 1.023" quat="0.7071 0 0 0.7071" size="0.0319 0.0911" rgba="0.7991 0.6538 0.1816 1"/>  <!-- Bottle, on KitchenIsland -->
+    <geom name="capsule_10" type="capsule" pos="-0.166 -2.6475 0.089" quat="0.7071 0 0 0.7071" size="0.0312 0.0578" rgba="0.9389 0.9389 0.9292 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_11" type="capsule" pos="0.585 0.083 1.0124" quat="0.7071 0 0 0.7071" size="0.0143 0.0981" rgba="0.6809 0.8755 0.7782 1"/>  <!-- Candle, on KitchenIsland -->
+    <geom name="capsule_12" type="capsule" pos="0.328 -2.5305 0.1213" quat="0.7071 0 0 0.7071" size="0.0319 0.0894" rgba="0.9003 0.9184 0.9365 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_13" type="capsule" pos="0.725 0.122 0.9725" quat="0.7071 0 0 0.7071" size="0.032 0.0404" rgba="0.6279 0.7581 0.8512 1"/>  <!-- SoapBottle, on KitchenIsland -->
+    <geom name="capsule_14" type="capsule" pos="0.949 0.402 0.9609" quat="0.7071 0 0 0.7071" size="0.0321 0.0288" rgba="0.645 0.1191 0.1488 1"/>  <!-- Can, on KitchenIsland -->
+    <geom name="capsule_15" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_16" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_17" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_18" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_19" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_20" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_21" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_22" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_23" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_24" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_25" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_26" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_27" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_28" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_29" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_00" type="ellipsoid" pos="1.276 2.611 0.9476" size="0.0378 0.0447 0.0476" rgba="0.8914 0.7466 0.276 1"/>  <!-- Apple #0 (target geom), on CounterTop -->
+    <geom name="ellipsoid_01" type="ellipsoid" pos="-2.406 -2.452 1.2623" size="0.0387 0.0433 0.0474" rgba="0.9092 0.3643 0.2917 1"/>  <!-- Apple #2 (target geom), on WallShelf -->
+    <geom name="ellipsoid_02" type="ellipsoid" pos="0.242 -0.316 0.9314" size="0.042 0.044 0.0314" rgba="0.8042 0.1191 0.1191 1"/>  <!-- Tomato #0 (target geom), on KitchenIsland -->
+    <geom name="ellipsoid_03" type="ellipsoid" pos="1.558 2.65 0.9294" size="0.0382 0.0429 0.0294" rgba="0.6536 0.1291 0.1588 1"/>  <!-- Tomato #1 (target geom), on CounterTop -->
+    <geom name="ellipsoid_04" type="ellipsoid" pos="0.993 2.474 0.9133" size="0.1129 0.1272 0.0133" rgba="0.1318 0.2283 0.4212 1"/>  <!-- Plate #0 (target geom), on CounterTop -->
+    <geom name="ellipsoid_05" type="ellipsoid" pos="0.993 2.474 0.9399" size="0.1083 0.1221 0.0133" rgba="0.8875 0.7245 0.5886 1"/>  <!-- Plate #0, on CounterTop -->
+    <geom name="ellipsoid_06" type="ellipsoid" pos="0.954 -0.065 0.9113" size="0.1295 0.1144 0.0113" rgba="0.4707 0.0724 0.1086 1"/>  <!-- Plate #1 (target geom), on KitchenIsland -->
+    <geom name="ellipsoid_07" type="ellipsoid" pos="0.954 -0.065 0.934" size="0.1244 0.1099 0.0113" rgba="0.2257 0.4965 0.7672 1"/>  <!-- Plate #1, on KitchenIsland -->
+    <geom name="ellipsoid_08" type="ellipsoid" pos="0.779 0.3148 0.9371" size="0.0416 0.0416 0.0371" rgba="0.94 0.94 0.9302 1"/>  <!-- Cup #0 (target geom), on KitchenIsland -->
+    <geom name="ellipsoid_09" type="ellipsoid" pos="1.133 0.308 0.9372" size="0.0372 0.042 0.0372" rgba="0.1965 0.5402 0.2456 1"/>  <!-- Fruit, on KitchenIsland -->
+    <geom name="ellipsoid_10" type="ellipsoid" pos="-2.4289 -0.6436 0.2181" size="0.0711 0.075 0.0935" rgba="0.4804 0.7166 0.2915 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_11" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_12" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_13" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_14" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_15" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_16" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_17" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_18" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_19" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_20" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_21" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <body name="agent" pos="0 0 0">
       <joint name="agent_x" type="slide" axis="1 0 0"/>
       <joint name="agent_y" type="slide" axis="0 1 0"/>

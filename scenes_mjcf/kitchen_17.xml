@@ -64,12 +64,12 @@
     <geom name="solid_02" class="solid" type="box" pos="-0.455 -1.815 0.45" size="0.3 0.31 0.45" rgba="0.88 0.86 0.8 1"/>  <!-- CounterTop, stove -->
     <geom name="solid_03" class="solid" type="box" pos="0.16 -1.815 0.45" size="0.315 0.31 0.45" rgba="0.88 0.86 0.8 1"/>  <!-- CounterTop, plain -->
     <geom name="solid_04" class="solid" type="box" pos="0.875 -1.765 0.925" size="0.4 0.36 0.925" rgba="0.85 0.87 0.88 1"/>  <!-- Fridge, against wall -->
-    <geom name="solid_05" class="solid" type="box" pos="-0.284 0.445 0.375" size="0.775 0.48 0.375" rgba="0.5 0.32 0.18 1"/>  <!-- DiningTable #0 (target geom), free-standing -->
-    <geom name="solid_06" class="solid" type="box" pos="0.641 0.445 0.23" size="0.23 0.23 0.23" rgba="0.55 0.35 0.2 1"/>  <!-- Chair #0 (target geom), at DiningTable -->
-    <geom name="solid_07" class="solid" type="box" pos="0.841 0.445 0.69" size="0.03 0.23 0.23" rgba="0.4675 0.2975 0.17 1"/>  <!-- Chair #0, at DiningTable -->
-    <geom name="solid_08" class="solid" type="box" pos="-2.465 -0.0832 0.225" size="0.16 0.16 0.225" rgba="0.3 0.32 0.3 1"/>  <!-- GarbageCan, against wall -->
-    <geom name="solid_09" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_10" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_05" class="solid" type="box" pos="-0.6025 0.99 0.44" size="0.2208 0.237 0.02" rgba="0.199 0.5473 0.2488 1"/>  <!-- Chair #0 (target geom), at DiningTable -->
+    <geom name="solid_06" class="solid" type="box" pos="0.1725 0.99 0.44" size="0.2208 0.237 0.02" rgba="0.199 0.5473 0.2488 1"/>  <!-- Chair #1 (target geom), at DiningTable -->
+    <geom name="solid_07" class="solid" type="box" pos="-1.32 2.023 1.1" size="0.32 0.1 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_08" class="solid" type="box" pos="2.523 1.498 1.11" size="0.1 0.485 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_09" class="solid" type="box" pos="1.8035 1.9354 0.1524" size="0.215 0.1896 0.1524" rgba="0.7414 0.5703 0.3612 1"/>  <!-- StorageBox, against wall -->
+    <geom name="solid_10" class="solid" type="box" pos="-1.7531 1.909 0.2142" size="0.1646 0.216 0.2142" rgba="0.5385 0.5483 0.5678 1"/>  <!-- Basket, against wall -->
     <geom name="solid_11" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_12" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_13" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
@@ -81,42 +81,140 @@
     <geom name="solid_19" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_20" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_21" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_22" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_23" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_24" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_25" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="box_00" type="box" pos="-0.455 -1.815 0.91" size="0.28 0.27 0.01" rgba="0.12 0.12 0.12 1"/>  <!-- CounterTop, stove -->
     <geom name="box_01" type="box" pos="2.608 0.053 1.025" size="0.015 0.45 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
-    <geom name="box_02" type="box" pos="0.16 -1.807 1.04" size="0.24 0.18 0.14" rgba="0.15 0.15 0.16 1"/>  <!-- Microwave, on CounterTop -->
-    <geom name="box_03" type="box" pos="-0.412 2.108 1.45" size="0.5 0.015 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #0 (target geom), on wall -->
-    <geom name="box_04" type="box" pos="2.608 -1.26 1.45" size="0.015 0.5 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #1 (target geom), on wall -->
-    <geom name="box_05" type="box" pos="-1.365 -1.989 0.906" size="0.1 0.0125 0.006" rgba="0.8 0.8 0.82 1"/>  <!-- ButterKnife #0 (target geom), on CounterTop -->
-    <geom name="box_06" type="box" pos="-0.411 0.783 0.756" size="0.09 0.0125 0.006" rgba="0.75 0.75 0.78 1"/>  <!-- Fork #0 (target geom), on DiningTable -->
-    <geom name="box_07" type="box" pos="-2.224 -1.871 0.91" size="0.12 0.17 0.01" rgba="0.25 0.25 0.28 1"/>  <!-- Laptop #0, on CounterTop -->
-    <geom name="box_08" type="box" pos="-2.11 -1.871 1.03" size="0.006 0.17 0.11" rgba="0.1 0.1 0.11 1"/>  <!-- Laptop #0 (target geom), on CounterTop -->
-    <geom name="box_09" type="box" pos="-0.978 -1.76 1.05" size="0.15 0.2 0.15" rgba="0.7 0.52 0.3 1"/>  <!-- Box #0 (target geom), on CounterTop -->
-    <geom name="box_10" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_11" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_12" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_13" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_14" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_15" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_16" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_17" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_00" type="sphere" pos="-1.997 -1.601 0.945" size="0.045" rgba="0.8 0.08 0.08 1"/>  <!-- Apple #0 (target geom), on CounterTop -->
-    <geom name="sphere_01" type="sphere" pos="-0.679 0.752 0.795" size="0.045" rgba="0.8 0.08 0.08 1"/>  <!-- Apple #1 (target geom), on DiningTable -->
-    <geom name="sphere_02" type="sphere" pos="-1.309 -1.731 0.945" size="0.045" rgba="0.8 0.08 0.08 1"/>  <!-- Apple #2 (target geom), on CounterTop -->
+    <geom name="box_02" type="box" pos="-2.219 -1.811 1.04" size="0.18 0.24 0.14" rgba="0.15 0.15 0.16 1"/>  <!-- Microwave, on CounterTop -->
+    <geom name="box_03" type="box" pos="-0.6025 1.197 0.7107" size="0.2208 0.03 0.2507" rgba="0.1691 0.4652 0.2115 1"/>  <!-- Chair #0, at DiningTable -->
+    <geom name="box_04" type="box" pos="-0.4067 1.202 0.21" size="0.02 0.02 0.21" rgba="0.199 0.5473 0.2488 1"/>  <!-- Chair #0, at DiningTable -->
+    <geom name="box_05" type="box" pos="-0.4067 0.778 0.21" size="0.02 0.02 0.21" rgba="0.199 0.5473 0.2488 1"/>  <!-- Chair #0, at DiningTable -->
+    <geom name="box_06" type="box" pos="-0.7983 1.202 0.21" size="0.02 0.02 0.21" rgba="0.199 0.5473 0.2488 1"/>  <!-- Chair #0, at DiningTable -->
+    <geom name="box_07" type="box" pos="-0.7983 0.778 0.21" size="0.02 0.02 0.21" rgba="0.199 0.5473 0.2488 1"/>  <!-- Chair #0, at DiningTable -->
+    <geom name="box_08" type="box" pos="0.1725 1.197 0.7107" size="0.2208 0.03 0.2507" rgba="0.1691 0.4652 0.2115 1"/>  <!-- Chair #1, at DiningTable -->
+    <geom name="box_09" type="box" pos="0.3683 1.202 0.21" size="0.02 0.02 0.21" rgba="0.199 0.5473 0.2488 1"/>  <!-- Chair #1, at DiningTable -->
+    <geom name="box_10" type="box" pos="0.3683 0.778 0.21" size="0.02 0.02 0.21" rgba="0.199 0.5473 0.2488 1"/>  <!-- Chair #1, at DiningTable -->
+    <geom name="box_11" type="box" pos="-0.0233 1.202 0.21" size="0.02 0.02 0.21" rgba="0.199 0.5473 0.2488 1"/>  <!-- Chair #1, at DiningTable -->
+    <geom name="box_12" type="box" pos="-0.0233 0.778 0.21" size="0.02 0.02 0.21" rgba="0.199 0.5473 0.2488 1"/>  <!-- Chair #1, at DiningTable -->
+    <geom name="box_13" type="box" pos="-1.898 -2.1071 1.45" size="0.5025 0.0159 0.5096" rgba="0.6319 0.7468 0.7277 1"/>  <!-- Window #0 (target geom), on wall -->
+    <geom name="box_14" type="box" pos="-1.898 -2.1031 1.45" size="0.03 0.0159 0.5096" rgba="0.7045 0.5562 0.3893 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_15" type="box" pos="-1.898 -2.1031 1.45" size="0.5025 0.0159 0.03" rgba="0.7045 0.5562 0.3893 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_16" type="box" pos="-2.6086 1.498 1.47" size="0.0144 0.5216 0.5156" rgba="0.6874 0.7977 0.7794 1"/>  <!-- Window #1 (target geom), on wall -->
+    <geom name="box_17" type="box" pos="-2.5886 1.498 0.9344" size="0.0345 0.5216 0.02" rgba="0.6726 0.6539 0.6258 1"/>  <!-- Window #1, on wall -->
+    <geom name="box_18" type="box" pos="2.522 1.6071 1.1288" size="0.0105 0.0638 0.0039" rgba="0.7339 0.4772 0.3347 1"/>  <!-- Fork #0 (target geom), on WallShelf -->
+    <geom name="box_19" type="box" pos="-1.139 -1.9093 0.9588" size="0.0123 0.0086 0.0294" rgba="0.2644 0.2549 0.2453 1"/>  <!-- Cup #0, on CounterTop -->
+    <geom name="box_20" type="box" pos="0.014 -1.833 0.917" size="0.0806 0.1109 0.017" rgba="0.8521 0.4282 0.1915 1"/>  <!-- Book, on CounterTop -->
+    <geom name="box_21" type="box" pos="0.0204 -1.8397 0.951" size="0.0677 0.0931 0.017" rgba="0.0906 0.1812 0.3623 1"/>  <!-- Book, on CounterTop -->
+    <geom name="box_22" type="box" pos="-2.524 -1.934 1.0402" size="0.0215 0.0245 0.0176" rgba="0.6833 0.2037 0.2308 1"/>  <!-- Jar, on CounterTop -->
+    <geom name="box_23" type="box" pos="-0.995 -1.709 1.0315" size="0.0227 0.0727 0.1316" rgba="0.5385 0.687 0.4178 1"/>  <!-- Book, on CounterTop -->
+    <geom name="box_24" type="box" pos="0.32 -1.964 1.0776" size="0.0155 0.0168 0.0209" rgba="0.9806 0.9709 0.9224 1"/>  <!-- SoapBottle, on CounterTop -->
+    <geom name="box_25" type="box" pos="-1.149 2.015 1.2903" size="0.0165 0.0196 0.0207" rgba="0.9308 0.9111 0.8617 1"/>  <!-- SoapBottle, on WallShelf -->
+    <geom name="box_26" type="box" pos="-2.3013 -0.466 0.0064" size="0.2278 0.4356 0.0064" rgba="0.2105 0.2105 0.2198 1"/>  <!-- Mat, on floor -->
+    <geom name="box_27" type="box" pos="-1.33 2.042 1.2358" size="0.0199 0.0203 0.0159" rgba="0.5102 0.0785 0.1177 1"/>  <!-- Jar, on WallShelf -->
+    <geom name="box_28" type="box" pos="-2.5582 0.619 0.268" size="0.0159 0.0192 0.0287" rgba="0.3903 0.3995 0.4274 1"/>  <!-- Bottle, on floor -->
+    <geom name="box_29" type="box" pos="-1.671 -2.001 1.0355" size="0.0885 0.022 0.1355" rgba="0.2673 0.5604 0.8535 1"/>  <!-- Book, on CounterTop -->
+    <geom name="box_30" type="box" pos="1.189 1.8392 0.0056" size="0.3607 0.2339 0.0056" rgba="0.3053 0.2963 0.2873 1"/>  <!-- Mat, on floor -->
+    <geom name="box_31" type="box" pos="-2.0869 1.07 0.0053" size="0.2281 0.4298 0.0053" rgba="0.18 0.495 0.225 1"/>  <!-- Mat, on floor -->
+    <geom name="box_32" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_33" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_34" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_35" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_36" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_37" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_38" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_39" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_40" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_41" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_42" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_43" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_44" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_45" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_46" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_47" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_48" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_49" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_50" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_51" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_52" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_53" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_54" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_55" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_56" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_57" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_58" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_59" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_60" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_61" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_62" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_63" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_00" type="sphere" pos="0.26 -1.818 0.9407" size="0.0407" rgba="0.9524 0.8573 0.3341 1"/>  <!-- Apple #0 (target geom), on CounterTop -->
+    <geom name="sphere_01" type="sphere" pos="2.516 1.252 1.161" size="0.036" rgba="0.2405 0.5728 0.2879 1"/>  <!-- Fruit, on WallShelf -->
+    <geom name="sphere_02" type="sphere" pos="-0.852 -1.626 0.935" size="0.035" rgba="0.7847 0.0981 0.0981 1"/>  <!-- Fruit, on CounterTop -->
     <geom name="sphere_03" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_04" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_05" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_00" type="capsule" pos="-0.293 0.121 0.815" quat="0.7071 0 0 0.7071" size="0.04 0.025" rgba="0.2 0.55 0.85 1"/>  <!-- Cup #0 (target geom), on DiningTable -->
-    <geom name="capsule_01" type="capsule" pos="-1.996 -1.822 0.965" quat="0.7071 0 0 0.7071" size="0.04 0.025" rgba="0.2 0.55 0.85 1"/>  <!-- Cup #1 (target geom), on CounterTop -->
-    <geom name="capsule_02" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_03" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_04" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_05" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_00" type="ellipsoid" pos="-0.458 0.317 0.78" size="0.035 0.05 0.03" rgba="0.62 0.47 0.28 1"/>  <!-- Potato #0 (target geom), on DiningTable -->
-    <geom name="ellipsoid_01" type="ellipsoid" pos="-0.021 0.586 0.7625" size="0.12 0.12 0.0125" rgba="0.95 0.95 0.97 1"/>  <!-- Plate #0 (target geom), on DiningTable -->
+    <geom name="sphere_06" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_07" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_08" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_09" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_10" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_11" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_12" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_13" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_00" type="capsule" pos="0.26 -1.818 0.9932" quat="0.7071 0 0 0.7071" size="0.005 0.0108" rgba="0.158 0.3561 0.2076 1"/>  <!-- Apple #0, on CounterTop -->
+    <geom name="capsule_01" type="capsule" pos="2.522 1.5042 1.1327" quat="0.7071 -0.7071 0 0" size="0.0077 0.0314" rgba="0.592 0.6011 0.6192 1"/>  <!-- Fork #0, on WallShelf -->
+    <geom name="capsule_02" type="capsule" pos="-1.139 -1.9622 0.9588" quat="0.7071 0 0 0.7071" size="0.0411 0.0177" rgba="0.2644 0.2549 0.2453 1"/>  <!-- Cup #0 (target geom), on CounterTop -->
+    <geom name="capsule_03" type="capsule" pos="-1.248 -1.732 1.047" quat="0.7071 0 0 0.7071" size="0.0624 0.0845" rgba="0.9171 0.9078 0.861 1"/>  <!-- Vase, on CounterTop -->
+    <geom name="capsule_04" type="capsule" pos="-2.524 -1.934 0.9663" quat="0.7071 0 0 0.7071" size="0.0431 0.0232" rgba="0.2163 0.5592 0.2653 1"/>  <!-- Jar, on CounterTop -->
+    <geom name="capsule_05" type="capsule" pos="0.32 -1.964 0.9834" quat="0.7071 0 0 0.7071" size="0.031 0.0524" rgba="0.7552 0.8308 0.8685 1"/>  <!-- SoapBottle, on CounterTop -->
+    <geom name="capsule_06" type="capsule" pos="-1.149 2.015 1.1973" quat="0.7071 0 0 0.7071" size="0.033 0.0493" rgba="0.9018 0.8069 0.2848 1"/>  <!-- SoapBottle, on WallShelf -->
+    <geom name="capsule_07" type="capsule" pos="2.516 1.868 1.1892" quat="0.7071 0 0 0.7071" size="0.049 0.0153" rgba="0.6471 0.1195 0.1493 1"/>  <!-- Jar, on WallShelf -->
+    <geom name="capsule_08" type="capsule" pos="-2.3895 0.04 0.0901" quat="0.7071 0 0 0.7071" size="0.0266 0.0635" rgba="0.812 0.1541 0.1541 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_09" type="capsule" pos="-1.33 2.042 1.1724" quat="0.7071 0 0 0.7071" size="0.0399 0.0175" rgba="0.7971 0.6311 0.4282 1"/>  <!-- Jar, on WallShelf -->
+    <geom name="capsule_10" type="capsule" pos="2.282 -0.965 0.0884" quat="0.7071 0 0 0.7071" size="0.031 0.0574" rgba="0.8094 0.1423 0.1423 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_11" type="capsule" pos="-2.5582 0.619 0.1246" quat="0.7071 0 0 0.7071" size="0.0318 0.0928" rgba="0.8855 0.7329 0.237 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_12" type="capsule" pos="-1.495 2.001 1.2109" quat="0.7071 0 0 0.7071" size="0.0133 0.0826" rgba="0.8439 0.8629 0.8818 1"/>  <!-- Candle, on WallShelf -->
+    <geom name="capsule_13" type="capsule" pos="-0.918 -1.943 1.0183" quat="0.7071 0 0 0.7071" size="0.014 0.1042" rgba="0.7523 0.094 0.094 1"/>  <!-- Candle, on CounterTop -->
+    <geom name="capsule_14" type="capsule" pos="0.235 -1.668 1.0474" quat="0.7071 0 0 0.7071" size="0.034 0.1134" rgba="0.4137 0.6435 0.2298 1"/>  <!-- Bottle, on CounterTop -->
+    <geom name="capsule_15" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_16" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_17" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_18" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_19" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_20" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_21" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_22" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_23" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_24" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_25" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_26" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_27" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_28" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_29" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_00" type="ellipsoid" pos="-1.539 -1.73 0.9113" size="0.1288 0.1135 0.0112" rgba="0.9572 0.9572 0.9473 1"/>  <!-- Plate #0 (target geom), on CounterTop -->
+    <geom name="ellipsoid_01" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="ellipsoid_02" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="ellipsoid_03" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="ellipsoid_04" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="ellipsoid_05" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_06" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_07" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_08" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_09" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_10" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_11" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_12" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_13" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_14" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_15" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_16" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_17" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_18" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_19" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_20" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_21" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <body name="agent" pos="0 0 0">
       <joint name="agent_x" type="slide" axis="1 0 0"/>
       <joint name="agent_y" type="slide" axis="0 1 0"/>

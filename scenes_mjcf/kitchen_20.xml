@@ -63,17 +63,17 @@
     <geom name="solid_01" class="solid" type="box" pos="2.69 1.665 0.45" size="0.31 0.41 0.45" rgba="0.88 0.86 0.8 1"/>  <!-- CounterTop, plain -->
     <geom name="solid_02" class="solid" type="box" pos="2.69 0.855 0.45" size="0.31 0.4 0.45" rgba="0.88 0.86 0.8 1"/>  <!-- CounterTop, sink -->
     <geom name="solid_03" class="solid" type="box" pos="2.823 0.855 1.8" size="0.175 0.4 0.35" rgba="0.7 0.55 0.38 1"/>  <!-- Cabinet, on wall -->
-    <geom name="solid_04" class="solid" type="box" pos="0.226 0.626 0.375" size="0.61 0.44 0.375" rgba="0.5 0.32 0.18 1"/>  <!-- DiningTable #0 (target geom), free-standing -->
-    <geom name="solid_05" class="solid" type="box" pos="-0.079 1.216 0.23" size="0.23 0.23 0.23" rgba="0.55 0.35 0.2 1"/>  <!-- Chair #0 (target geom), at DiningTable -->
-    <geom name="solid_06" class="solid" type="box" pos="-0.079 1.416 0.69" size="0.23 0.03 0.23" rgba="0.4675 0.2975 0.17 1"/>  <!-- Chair #0, at DiningTable -->
-    <geom name="solid_07" class="solid" type="box" pos="1.9825 -2.715 0.225" size="0.16 0.16 0.225" rgba="0.3 0.32 0.3 1"/>  <!-- GarbageCan, against wall -->
-    <geom name="solid_08" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_09" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_10" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_11" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_12" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_13" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_14" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_04" class="solid" type="box" pos="0.631 -0.642 0.7232" size="0.56 0.495 0.02" rgba="0.5726 0.5821 0.6011 1"/>  <!-- DiningTable #0 (target geom), free-standing -->
+    <geom name="solid_05" class="solid" type="box" pos="0.911 0.0132 0.44" size="0.2531 0.2402 0.02" rgba="0.0773 0.0773 0.087 1"/>  <!-- Chair #0 (target geom), at DiningTable -->
+    <geom name="solid_06" class="solid" type="box" pos="0.351 0.0132 0.44" size="0.2531 0.2402 0.02" rgba="0.0773 0.0773 0.087 1"/>  <!-- Chair #1 (target geom), at DiningTable -->
+    <geom name="solid_07" class="solid" type="box" pos="1.3513 -0.642 0.44" size="0.2402 0.2531 0.02" rgba="0.0773 0.0773 0.087 1"/>  <!-- Chair #2 (target geom), at DiningTable -->
+    <geom name="solid_08" class="solid" type="box" pos="-0.0893 -0.642 0.44" size="0.2402 0.2531 0.02" rgba="0.0773 0.0773 0.087 1"/>  <!-- Chair #3 (target geom), at DiningTable -->
+    <geom name="solid_09" class="solid" type="box" pos="-0.0669 -2.715 0.225" size="0.16 0.16 0.225" rgba="0.3 0.32 0.3 1"/>  <!-- GarbageCan, against wall -->
+    <geom name="solid_10" class="solid" type="box" pos="1.4482 -2.675 0.5" size="0.5 0.2 0.5" rgba="0.6 0.45 0.3 1"/>  <!-- ShelvingUnit, against wall -->
+    <geom name="solid_11" class="solid" type="box" pos="2.898 -2.403 1.08" size="0.1 0.365 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_12" class="solid" type="box" pos="-0.1477 2.7172 0.139" size="0.2361 0.1578 0.139" rgba="0.8934 0.8443 0.7462 1"/>  <!-- StorageBox, against wall -->
+    <geom name="solid_13" class="solid" type="box" pos="-2.814 1.705 0.264" size="0.186 0.2102 0.264" rgba="0.6363 0.4927 0.3108 1"/>  <!-- Basket, against wall -->
+    <geom name="solid_14" class="solid" type="box" pos="-2.0222 -2.7973 0.0556" size="0.0456 0.0466 0.0556" rgba="0.5102 0.5195 0.5381 1"/>  <!-- Plant, against wall -->
     <geom name="solid_15" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_16" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_17" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
@@ -81,42 +81,140 @@
     <geom name="solid_19" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_20" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_21" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_22" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_23" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_24" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_25" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="box_00" type="box" pos="2.67 0.855 0.903" size="0.21 0.275 0.003" rgba="0.55 0.57 0.6 1"/>  <!-- CounterTop, sink -->
     <geom name="box_01" type="box" pos="-2.983 0.054 1.025" size="0.015 0.45 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
-    <geom name="box_02" type="box" pos="2.706 1.761 1.04" size="0.24 0.18 0.14" rgba="0.15 0.15 0.16 1"/>  <!-- Microwave, on CounterTop -->
-    <geom name="box_03" type="box" pos="2.642 1.436 0.99" size="0.14 0.08 0.09" rgba="0.72 0.72 0.74 1"/>  <!-- Toaster, on CounterTop -->
-    <geom name="box_04" type="box" pos="0.713 -2.858 1.45" size="0.5 0.015 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #0 (target geom), on wall -->
-    <geom name="box_05" type="box" pos="0.062 0.562 0.756" size="0.1 0.0125 0.006" rgba="0.8 0.8 0.82 1"/>  <!-- ButterKnife #0 (target geom), on DiningTable -->
-    <geom name="box_06" type="box" pos="0.351 0.618 0.756" size="0.09 0.0125 0.006" rgba="0.75 0.75 0.78 1"/>  <!-- Fork #0 (target geom), on DiningTable -->
-    <geom name="box_07" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_08" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_09" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_10" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_11" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_12" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_13" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_14" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_15" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_16" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_17" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_00" type="sphere" pos="0.636 0.704 0.795" size="0.045" rgba="0.8 0.08 0.08 1"/>  <!-- Apple #0 (target geom), on DiningTable -->
-    <geom name="sphere_01" type="sphere" pos="0.438 0.818 0.795" size="0.045" rgba="0.8 0.08 0.08 1"/>  <!-- Apple #1 (target geom), on DiningTable -->
+    <geom name="box_02" type="box" pos="2.701 1.743 1.04" size="0.24 0.18 0.14" rgba="0.15 0.15 0.16 1"/>  <!-- Microwave, on CounterTop -->
+    <geom name="box_03" type="box" pos="1.0566 -0.642 0.3516" size="0.025 0.396 0.3516" rgba="0.9817 0.9726 0.9268 1"/>  <!-- DiningTable #0, free-standing -->
+    <geom name="box_04" type="box" pos="0.2054 -0.642 0.3516" size="0.025 0.396 0.3516" rgba="0.9817 0.9726 0.9268 1"/>  <!-- DiningTable #0, free-standing -->
+    <geom name="box_05" type="box" pos="0.911 0.2235 0.6763" size="0.2531 0.03 0.2163" rgba="0.0657 0.0657 0.0739 1"/>  <!-- Chair #0, at DiningTable -->
+    <geom name="box_06" type="box" pos="0.351 0.2235 0.6763" size="0.2531 0.03 0.2163" rgba="0.0657 0.0657 0.0739 1"/>  <!-- Chair #1, at DiningTable -->
+    <geom name="box_07" type="box" pos="1.5615 -0.642 0.6763" size="0.03 0.2531 0.2163" rgba="0.0657 0.0657 0.0739 1"/>  <!-- Chair #2, at DiningTable -->
+    <geom name="box_08" type="box" pos="-0.2995 -0.642 0.6763" size="0.03 0.2531 0.2163" rgba="0.0657 0.0657 0.0739 1"/>  <!-- Chair #3, at DiningTable -->
+    <geom name="box_09" type="box" pos="-1.068 2.8567 1.47" size="0.4909 0.0163 0.5172" rgba="0.6073 0.5886 0.5605 1"/>  <!-- Window #0 (target geom), on wall -->
+    <geom name="box_10" type="box" pos="-1.068 2.8367 0.9327" size="0.4909 0.0363 0.02" rgba="0.5588 0.5686 0.5882 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_11" type="box" pos="0.251 -0.4022 0.7492" size="0.0195 0.0878 0.006" rgba="0.3611 0.3611 0.3791 1"/>  <!-- Knife #0 (target geom), on DiningTable -->
+    <geom name="box_12" type="box" pos="1.488 -2.652 1.0105" size="0.0995 0.1017 0.0105" rgba="0.9539 0.8955 0.5646 1"/>  <!-- Plate #0 (target geom), on ShelvingUnit -->
+    <geom name="box_13" type="box" pos="0.735 -0.719 0.752" size="0.1229 0.1162 0.0088" rgba="0.143 0.143 0.1526 1"/>  <!-- Plate #1 (target geom), on DiningTable -->
+    <geom name="box_14" type="box" pos="1.038 -0.484 0.7533" size="0.0678 0.0698 0.0101" rgba="0.7614 0.7614 0.7614 1"/>  <!-- PaperTowelRoll #0, on DiningTable -->
+    <geom name="box_15" type="box" pos="1.403 2.4148 0.006" size="0.3445 0.2132 0.006" rgba="0.9091 0.7421 0.603 1"/>  <!-- Mat, on floor -->
+    <geom name="box_16" type="box" pos="-1.445 2.3622 0.0056" size="0.4503 0.2818 0.0056" rgba="0.899 0.9174 0.9357 1"/>  <!-- Mat, on floor -->
+    <geom name="box_17" type="box" pos="2.5951 -2.126 0.0067" size="0.2369 0.3441 0.0067" rgba="0.7389 0.0924 0.0924 1"/>  <!-- Mat, on floor -->
+    <geom name="box_18" type="box" pos="-2.034 -2.5929 0.0059" size="0.4348 0.2461 0.0059" rgba="0.3961 0.3961 0.4159 1"/>  <!-- Mat, on floor -->
+    <geom name="box_19" type="box" pos="1.24 -2.736 1.1888" size="0.0165 0.0164 0.0219" rgba="0.8083 0.8179 0.8371 1"/>  <!-- SoapBottle, on ShelvingUnit -->
+    <geom name="box_20" type="box" pos="1.125 -2.563 1.1165" size="0.0841 0.0186 0.1165" rgba="0.9816 0.9725 0.9265 1"/>  <!-- Book, on ShelvingUnit -->
+    <geom name="box_21" type="box" pos="0.768 -0.319 0.7591" size="0.0318 0.0491 0.0159" rgba="0.8837 0.7287 0.2249 1"/>  <!-- Sponge, on DiningTable -->
+    <geom name="box_22" type="box" pos="0.632 2.5405 0.0053" size="0.4194 0.2685 0.0053" rgba="0.9532 0.7662 0.8129 1"/>  <!-- Mat, on floor -->
+    <geom name="box_23" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_24" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_25" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_26" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_27" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_28" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_29" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_30" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_31" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_32" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_33" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_34" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_35" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_36" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_37" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_38" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_39" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_40" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_41" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_42" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_43" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_44" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_45" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_46" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_47" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_48" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_49" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_50" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_51" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_52" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_53" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_54" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_55" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_56" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_57" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_58" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_59" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_60" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_61" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_62" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_63" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_00" type="sphere" pos="0.371 -0.79 0.779" size="0.0358" rgba="0.8678 0.5024 0.137 1"/>  <!-- Potato #1 (target geom), on DiningTable -->
+    <geom name="sphere_01" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_02" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_03" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_04" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_05" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_00" type="capsule" pos="-0.18 0.843 0.815" quat="0.7071 0 0 0.7071" size="0.04 0.025" rgba="0.2 0.55 0.85 1"/>  <!-- Cup #0 (target geom), on DiningTable -->
-    <geom name="capsule_01" type="capsule" pos="0.662 0.482 0.815" quat="0.7071 0 0 0.7071" size="0.04 0.025" rgba="0.2 0.55 0.85 1"/>  <!-- Cup #1 (target geom), on DiningTable -->
-    <geom name="capsule_02" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_03" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_04" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_05" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_00" type="ellipsoid" pos="0.339 0.396 0.81" size="0.07 0.14 0.06" rgba="0.78 0.55 0.25 1"/>  <!-- Bread #0 (target geom), on DiningTable -->
-    <geom name="ellipsoid_01" type="ellipsoid" pos="-0.153 0.686 0.78" size="0.05 0.035 0.03" rgba="0.62 0.47 0.28 1"/>  <!-- Potato #0 (target geom), on DiningTable -->
-    <geom name="ellipsoid_02" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_03" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_04" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_05" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_06" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_07" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_08" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_09" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_10" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_11" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_12" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_13" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_00" type="capsule" pos="0.911 0.0132 0.21" quat="0.7071 0 0 0.7071" size="0.03 0.18" rgba="0.5402 0.55 0.5696 1"/>  <!-- Chair #0, at DiningTable -->
+    <geom name="capsule_01" type="capsule" pos="0.351 0.0132 0.21" quat="0.7071 0 0 0.7071" size="0.03 0.18" rgba="0.5402 0.55 0.5696 1"/>  <!-- Chair #1, at DiningTable -->
+    <geom name="capsule_02" type="capsule" pos="1.3513 -0.642 0.21" quat="0.7071 0 0 0.7071" size="0.03 0.18" rgba="0.5402 0.55 0.5696 1"/>  <!-- Chair #2, at DiningTable -->
+    <geom name="capsule_03" type="capsule" pos="-0.0893 -0.642 0.21" quat="0.7071 0 0 0.7071" size="0.03 0.18" rgba="0.5402 0.55 0.5696 1"/>  <!-- Chair #3, at DiningTable -->
+    <geom name="capsule_04" type="capsule" pos="0.251 -0.5438 0.7553" quat="0.7071 -0.7071 0 0" size="0.0121 0.0417" rgba="0.2311 0.2211 0.2112 1"/>  <!-- Knife #0, on DiningTable -->
+    <geom name="capsule_05" type="capsule" pos="0.382 -0.285 0.8044" quat="0.7071 0 0 0.7071" size="0.0314 0.0298" rgba="0.705 0.705 0.705 1"/>  <!-- Cup #0 (target geom), on DiningTable -->
+    <geom name="capsule_06" type="capsule" pos="1.038 -0.484 0.922" quat="0.7071 0 0 0.7071" size="0.0569 0.1017" rgba="0.9223 0.9223 0.9127 1"/>  <!-- PaperTowelRoll #0 (target geom), on DiningTable -->
+    <geom name="capsule_07" type="capsule" pos="1.765 -2.754 1.0984" quat="0.7071 0 0 0.7071" size="0.0155 0.0829" rgba="0.8223 0.8408 0.8592 1"/>  <!-- Candle, on ShelvingUnit -->
+    <geom name="capsule_08" type="capsule" pos="2.882 -2.669 1.1594" quat="0.7071 0 0 0.7071" size="0.0316 0.0328" rgba="0.8832 0.7275 0.2216 1"/>  <!-- Candle, on WallShelf -->
+    <geom name="capsule_09" type="capsule" pos="2.913 -2.506 1.1571" quat="0.7071 0 0 0.7071" size="0.0342 0.0279" rgba="0.7838 0.7248 0.9017 1"/>  <!-- Candle, on WallShelf -->
+    <geom name="capsule_10" type="capsule" pos="2.685 1.466 1.0135" quat="0.7071 0 0 0.7071" size="0.0132 0.1003" rgba="0.8251 0.7798 0.6891 1"/>  <!-- Candle, on CounterTop -->
+    <geom name="capsule_11" type="capsule" pos="2.881 -2.154 1.195" quat="0.7071 0 0 0.7071" size="0.0308 0.0693" rgba="0.8916 0.7471 0.2775 1"/>  <!-- Bottle, on WallShelf -->
+    <geom name="capsule_12" type="capsule" pos="1.717 -2.559 1.0636" quat="0.7071 0 0 0.7071" size="0.0297 0.0339" rgba="0.4845 0.7188 0.297 1"/>  <!-- Can, on ShelvingUnit -->
+    <geom name="capsule_13" type="capsule" pos="-2.7471 -0.676 0.1004" quat="0.7071 0 0 0.7071" size="0.0268 0.0736" rgba="0.7265 0.5623 0.3617 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_14" type="capsule" pos="2.816 1.402 0.9762" quat="0.7071 0 0 0.7071" size="0.03 0.0462" rgba="0.7207 0.8504 0.9501 1"/>  <!-- Candle, on CounterTop -->
+    <geom name="capsule_15" type="capsule" pos="1.24 -2.736 1.0885" quat="0.7071 0 0 0.7071" size="0.0329 0.0556" rgba="0.9815 0.926 0.6113 1"/>  <!-- SoapBottle, on ShelvingUnit -->
+    <geom name="capsule_16" type="capsule" pos="-0.537 2.608 0.1399" quat="0.7071 0 0 0.7071" size="0.036 0.1039" rgba="0.9621 0.9621 0.9527 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_17" type="capsule" pos="0.233 -1.03 0.8693" quat="0.7071 0 0 0.7071" size="0.0129 0.1133" rgba="0.8849 0.7315 0.2329 1"/>  <!-- Candle, on DiningTable -->
+    <geom name="capsule_18" type="capsule" pos="0.979 -0.698 0.8085" quat="0.7071 0 0 0.7071" size="0.0299 0.0355" rgba="0.5421 0.1224 0.1605 1"/>  <!-- Can, on DiningTable -->
+    <geom name="capsule_19" type="capsule" pos="-0.51 -2.771 0.0907" quat="0.7071 0 0 0.7071" size="0.027 0.0637" rgba="0.4719 0.3244 0.1966 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_20" type="capsule" pos="0.468 -0.939 0.87" quat="0.7071 0 0 0.7071" size="0.0376 0.0892" rgba="0.7125 0.54 0.3291 1"/>  <!-- Bottle, on DiningTable -->
+    <geom name="capsule_21" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_22" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_23" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_24" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_25" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_26" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_27" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_28" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_29" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_00" type="ellipsoid" pos="0.911 0.0132 0.015" size="0.2025 0.1922 0.015" rgba="0.5402 0.55 0.5696 1"/>  <!-- Chair #0, at DiningTable -->
+    <geom name="ellipsoid_01" type="ellipsoid" pos="0.351 0.0132 0.015" size="0.2025 0.1922 0.015" rgba="0.5402 0.55 0.5696 1"/>  <!-- Chair #1, at DiningTable -->
+    <geom name="ellipsoid_02" type="ellipsoid" pos="1.3513 -0.642 0.015" size="0.1922 0.2025 0.015" rgba="0.5402 0.55 0.5696 1"/>  <!-- Chair #2, at DiningTable -->
+    <geom name="ellipsoid_03" type="ellipsoid" pos="-0.0893 -0.642 0.015" size="0.1922 0.2025 0.015" rgba="0.5402 0.55 0.5696 1"/>  <!-- Chair #3, at DiningTable -->
+    <geom name="ellipsoid_04" type="ellipsoid" pos="0.869 -0.952 0.7888" size="0.0427 0.0411 0.0457" rgba="0.8655 0.2885 0.2116 1"/>  <!-- Apple #0 (target geom), on DiningTable -->
+    <geom name="ellipsoid_05" type="ellipsoid" pos="2.905 -2.313 1.1449" size="0.0441 0.0444 0.0499" rgba="0.4809 0.074 0.111 1"/>  <!-- Apple #1 (target geom), on WallShelf -->
+    <geom name="ellipsoid_06" type="ellipsoid" pos="0.497 -0.44 0.7762" size="0.0457 0.0476 0.0331" rgba="0.6771 0.1882 0.2158 1"/>  <!-- Tomato #0 (target geom), on DiningTable -->
+    <geom name="ellipsoid_07" type="ellipsoid" pos="1.0677 -2.732 1.0296" size="0.036 0.0308 0.0296" rgba="0.9087 0.361 0.288 1"/>  <!-- Potato #0 (target geom), on ShelvingUnit -->
+    <geom name="ellipsoid_08" type="ellipsoid" pos="1.1105 -2.732 1.0267" size="0.0338 0.0277 0.0267" rgba="0.8633 0.3429 0.2736 1"/>  <!-- Potato #0, on ShelvingUnit -->
+    <geom name="ellipsoid_09" type="ellipsoid" pos="2.526 1.438 0.9309" size="0.028 0.0418 0.0309" rgba="0.5986 0.1105 0.1381 1"/>  <!-- Fruit, on CounterTop -->
+    <geom name="ellipsoid_10" type="ellipsoid" pos="2.5568 -0.097 0.0648" size="0.1163 0.1133 0.0648" rgba="0.9063 0.8109 0.2862 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_11" type="ellipsoid" pos="-2.6415 -1.042 0.0688" size="0.1226 0.104 0.0688" rgba="0.4398 0.6353 0.7819 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_12" type="ellipsoid" pos="-2.0222 -2.7973 0.1945" size="0.0761 0.0777 0.0834" rgba="0.6125 0.7601 0.4926 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_13" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_14" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_15" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_16" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_17" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_18" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_19" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_20" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_21" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <body name="agent" pos="0 0 0">
       <joint name="agent_x" type="slide" axis="1 0 0"/>
       <joint name="agent_y" type="slide" axis="0 1 0"/>

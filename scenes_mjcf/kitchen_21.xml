@@ -65,15 +65,15 @@
     <geom name="solid_03" class="solid" type="box" pos="-1.815 0.4 0.45" size="0.31 0.54 0.45" rgba="0.88 0.86 0.8 1"/>  <!-- CounterTop, plain -->
     <geom name="solid_04" class="solid" type="box" pos="-1.948 -1.4 1.8" size="0.175 0.3 0.35" rgba="0.7 0.55 0.38 1"/>  <!-- Cabinet, on wall -->
     <geom name="solid_05" class="solid" type="box" pos="-1.948 0.4 1.8" size="0.175 0.54 0.35" rgba="0.7 0.55 0.38 1"/>  <!-- Cabinet, on wall -->
-    <geom name="solid_06" class="solid" type="box" pos="1.925 0.8614 0.5" size="0.2 0.5 0.5" rgba="0.6 0.45 0.3 1"/>  <!-- ShelvingUnit, against wall -->
-    <geom name="solid_07" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_08" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_09" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_10" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_11" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_12" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_13" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_14" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_06" class="solid" type="box" pos="1.061 2.34 0.225" size="0.16 0.16 0.225" rgba="0.3 0.32 0.3 1"/>  <!-- GarbageCan, against wall -->
+    <geom name="solid_07" class="solid" type="box" pos="-0.0011 -2.3 0.5" size="0.5 0.2 0.5" rgba="0.6 0.45 0.3 1"/>  <!-- ShelvingUnit, against wall -->
+    <geom name="solid_08" class="solid" type="box" pos="-1.9472 2.3039 0.1658" size="0.1066 0.1177 0.1658" rgba="0.4978 0.353 0.2275 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_09" class="solid" type="box" pos="-2.023 1.316 1.18" size="0.1 0.48 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_10" class="solid" type="box" pos="-0.255 2.398 1.11" size="0.47 0.1 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_11" class="solid" type="box" pos="-0.384 2.3221 0.2297" size="0.1764 0.1779 0.2297" rgba="0.9114 0.8621 0.7636 1"/>  <!-- Basket, against wall -->
+    <geom name="solid_12" class="solid" type="box" pos="1.9665 1.0414 0.1406" size="0.1585 0.2079 0.1406" rgba="0.7988 0.709 0.5692 1"/>  <!-- Basket, against wall -->
+    <geom name="solid_13" class="solid" type="box" pos="2.0637 2.3899 0.0506" size="0.0368 0.0387 0.0506" rgba="0.4974 0.0765 0.1148 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_14" class="solid" type="box" pos="1.8812 -2.3062 0.1587" size="0.1206 0.1163 0.1587" rgba="0.6843 0.6663 0.6392 1"/>  <!-- Plant, against wall -->
     <geom name="solid_15" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_16" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_17" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
@@ -81,42 +81,140 @@
     <geom name="solid_19" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_20" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_21" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_22" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_23" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_24" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_25" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="box_00" type="box" pos="-1.815 -1.4 0.91" size="0.27 0.28 0.01" rgba="0.12 0.12 0.12 1"/>  <!-- CounterTop, stove -->
     <geom name="box_01" type="box" pos="2.108 -0.922 1.025" size="0.015 0.45 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
-    <geom name="box_02" type="box" pos="-0.174 2.483 1.45" size="0.5 0.015 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #0 (target geom), on wall -->
-    <geom name="box_03" type="box" pos="-0.666 -2.483 1.45" size="0.5 0.015 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #1 (target geom), on wall -->
-    <geom name="box_04" type="box" pos="1.908 0.661 1.0075" size="0.13 0.015 0.0075" rgba="0.15 0.15 0.15 1"/>  <!-- Knife #0 (target geom), on ShelvingUnit -->
-    <geom name="box_05" type="box" pos="1.917 0.818 1.006" size="0.1 0.0125 0.006" rgba="0.8 0.8 0.82 1"/>  <!-- ButterKnife #0 (target geom), on ShelvingUnit -->
-    <geom name="box_06" type="box" pos="-1.825 -0.361 0.906" size="0.0125 0.09 0.006" rgba="0.75 0.75 0.78 1"/>  <!-- Fork #0 (target geom), on CounterTop -->
-    <geom name="box_07" type="box" pos="-1.973 0.04 0.906" size="0.0125 0.09 0.006" rgba="0.75 0.75 0.78 1"/>  <!-- Fork #1 (target geom), on CounterTop -->
-    <geom name="box_08" type="box" pos="-1.786 0.131 0.906" size="0.085 0.0175 0.006" rgba="0.78 0.78 0.8 1"/>  <!-- Spoon #0 (target geom), on CounterTop -->
-    <geom name="box_09" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_10" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_11" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_12" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_13" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_14" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_15" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_16" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_17" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_00" type="sphere" pos="-1.699 -0.739 0.945" size="0.045" rgba="0.8 0.08 0.08 1"/>  <!-- Apple #0 (target geom), on CounterTop -->
-    <geom name="sphere_01" type="sphere" pos="-1.905 0.725 0.945" size="0.045" rgba="0.8 0.08 0.08 1"/>  <!-- Apple #1 (target geom), on CounterTop -->
-    <geom name="sphere_02" type="sphere" pos="-2.006 -0.829 0.94" size="0.04" rgba="0.9 0.2 0.1 1"/>  <!-- Tomato #0 (target geom), on CounterTop -->
-    <geom name="sphere_03" type="sphere" pos="-1.739 0.573 0.94" size="0.04" rgba="0.9 0.2 0.1 1"/>  <!-- Tomato #1 (target geom), on CounterTop -->
+    <geom name="box_02" type="box" pos="2.1066 1.294 1.47" size="0.0164 0.5059 0.533" rgba="0.5584 0.5682 0.5878 1"/>  <!-- Window #0 (target geom), on wall -->
+    <geom name="box_03" type="box" pos="2.0866 1.294 0.917" size="0.0364 0.5059 0.02" rgba="0.4336 0.4336 0.4524 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_04" type="box" pos="-1.986 1.4039 1.2003" size="0.0121 0.0824 0.0053" rgba="0.6352 0.6157 0.5863 1"/>  <!-- Knife #0 (target geom), on WallShelf -->
+    <geom name="box_05" type="box" pos="-1.986 1.2667 1.2056" size="0.0151 0.0549 0.0107" rgba="0.5937 0.4213 0.2585 1"/>  <!-- Knife #0, on WallShelf -->
+    <geom name="box_06" type="box" pos="0.216 -2.268 1.0109" size="0.1197 0.1088 0.0109" rgba="0.752 0.752 0.752 1"/>  <!-- Plate #0 (target geom), on ShelvingUnit -->
+    <geom name="box_07" type="box" pos="-1.705 0.332 0.911" size="0.1036 0.1022 0.011" rgba="0.6585 0.6389 0.6097 1"/>  <!-- Plate #1 (target geom), on CounterTop -->
+    <geom name="box_08" type="box" pos="-2.028 1.1242 1.23" size="0.0112 0.0085 0.0159" rgba="0.4413 0.6865 0.2452 1"/>  <!-- Cup #0, on WallShelf -->
+    <geom name="box_09" type="box" pos="-1.862 -0.602 0.9095" size="0.0625 0.0604 0.0095" rgba="0.2471 0.2373 0.2275 1"/>  <!-- PaperTowelRoll #0, on CounterTop -->
+    <geom name="box_10" type="box" pos="-0.227 -2.318 1.1252" size="0.1814 0.1205 0.1252" rgba="0.8099 0.7244 0.5914 1"/>  <!-- Box #0 (target geom), on ShelvingUnit -->
+    <geom name="box_11" type="box" pos="-0.227 -2.318 1.2726" size="0.189 0.1255 0.0221" rgba="0.9289 0.9289 0.9192 1"/>  <!-- Box #0, on ShelvingUnit -->
+    <geom name="box_12" type="box" pos="-1.666 0.649 1.0506" size="0.0244 0.021 0.0185" rgba="0.3913 0.4006 0.4285 1"/>  <!-- Jar, on CounterTop -->
+    <geom name="box_13" type="box" pos="-1.877 -0.782 0.9146" size="0.0279 0.0443 0.0146" rgba="0.9303 0.9104 0.8606 1"/>  <!-- SoapBottle, on CounterTop -->
+    <geom name="box_14" type="box" pos="-2.03 1.655 1.2126" size="0.0457 0.035 0.0176" rgba="0.9534 0.8601 0.3471 1"/>  <!-- Sponge, on WallShelf -->
+    <geom name="box_15" type="box" pos="-1.942 -0.985 0.914" size="0.048 0.0329 0.014" rgba="0.8735 0.7815 0.2758 1"/>  <!-- SoapBottle, on CounterTop -->
+    <geom name="box_16" type="box" pos="-0.312 2.428 1.2411" size="0.0814 0.0215 0.1161" rgba="0.446 0.6938 0.2478 1"/>  <!-- Book, on WallShelf -->
+    <geom name="box_17" type="box" pos="0.012 2.386 1.1395" size="0.0319 0.0479 0.0144" rgba="0.0909 0.1817 0.3635 1"/>  <!-- SoapBottle, on WallShelf -->
+    <geom name="box_18" type="box" pos="-1.605 -0.583 1.0802" size="0.0173 0.0159 0.0211" rgba="0.6544 0.5454 0.2727 1"/>  <!-- SoapBottle, on CounterTop -->
+    <geom name="box_19" type="box" pos="-1.8094 1.573 0.0066" size="0.2326 0.3503 0.0066" rgba="0.6535 0.6338 0.6041 1"/>  <!-- Mat, on floor -->
+    <geom name="box_20" type="box" pos="-0.647 2.2803 0.293" size="0.018 0.0164 0.0309" rgba="0.7967 0.8066 0.8265 1"/>  <!-- Bottle, on floor -->
+    <geom name="box_21" type="box" pos="-1.739 2.3756 0.2463" size="0.0168 0.0177 0.0268" rgba="0.6464 0.6557 0.6836 1"/>  <!-- Bottle, on floor -->
+    <geom name="box_22" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_23" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_24" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_25" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_26" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_27" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_28" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_29" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_30" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_31" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_32" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_33" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_34" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_35" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_36" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_37" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_38" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_39" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_40" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_41" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_42" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_43" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_44" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_45" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_46" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_47" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_48" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_49" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_50" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_51" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_52" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_53" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_54" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_55" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_56" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_57" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_58" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_59" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_60" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_61" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_62" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_63" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_00" type="sphere" pos="-1.892 0.767 0.9344" size="0.0343" rgba="0.7794 0.3851 0.1651 1"/>  <!-- Tomato #0 (target geom), on CounterTop -->
+    <geom name="sphere_01" type="sphere" pos="-1.723 -0.992 0.9325" size="0.0325" rgba="0.8649 0.8019 0.6848 1"/>  <!-- Potato #1 (target geom), on CounterTop -->
+    <geom name="sphere_02" type="sphere" pos="-1.925 0.578 1.2197" size="0.0653" rgba="0.5502 0.1379 0.1753 1"/>  <!-- Vase, on CounterTop -->
+    <geom name="sphere_03" type="sphere" pos="-0.599 2.393 1.1637" size="0.0387" rgba="0.9456 0.8877 0.5596 1"/>  <!-- Fruit, on WallShelf -->
     <geom name="sphere_04" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_05" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_00" type="capsule" pos="2.029 0.478 1.065" quat="0.7071 0 0 0.7071" size="0.04 0.025" rgba="0.2 0.55 0.85 1"/>  <!-- Cup #0 (target geom), on ShelvingUnit -->
-    <geom name="capsule_01" type="capsule" pos="-1.649 -0.464 0.965" quat="0.7071 0 0 0.7071" size="0.04 0.025" rgba="0.2 0.55 0.85 1"/>  <!-- Cup #1 (target geom), on CounterTop -->
-    <geom name="capsule_02" type="capsule" pos="-1.717 -0.975 1.04" quat="0.7071 0 0 0.7071" size="0.055 0.085" rgba="0.96 0.96 0.94 1"/>  <!-- PaperTowelRoll #0 (target geom), on CounterTop -->
-    <geom name="capsule_03" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_04" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_05" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_00" type="ellipsoid" pos="1.907 1.074 1.06" size="0.07 0.14 0.06" rgba="0.78 0.55 0.25 1"/>  <!-- Bread #0 (target geom), on ShelvingUnit -->
-    <geom name="ellipsoid_01" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_02" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_03" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_04" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_05" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_06" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_07" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_08" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_09" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_10" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_11" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_12" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_13" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_00" type="capsule" pos="-1.598 0.815 0.9614" quat="0.7071 0 0 0.7071" size="0.034 0.0274" rgba="0.5608 0.7155 0.4351 1"/>  <!-- Cup #1 (target geom), on CounterTop -->
+    <geom name="capsule_01" type="capsule" pos="-1.862 -0.602 1.0674" quat="0.7071 0 0 0.7071" size="0.0507 0.0978" rgba="0.9801 0.9203 0.5814 1"/>  <!-- PaperTowelRoll #0 (target geom), on CounterTop -->
+    <geom name="capsule_02" type="capsule" pos="-1.925 0.578 1.0155" quat="0.7071 0 0 0.7071" size="0.0457 0.0698" rgba="0.9511 0.7557 0.8046 1"/>  <!-- Vase, on CounterTop -->
+    <geom name="capsule_03" type="capsule" pos="-1.666 0.649 0.971" quat="0.7071 0 0 0.7071" size="0.0421 0.0289" rgba="0.5508 0.139 0.1765 1"/>  <!-- Jar, on CounterTop -->
+    <geom name="capsule_04" type="capsule" pos="-2.012 0.261 1.04" quat="0.7071 0 0 0.7071" size="0.0309 0.1091" rgba="0.7059 0.5295 0.3138 1"/>  <!-- Bottle, on CounterTop -->
+    <geom name="capsule_05" type="capsule" pos="-1.663 0.059 0.9606" quat="0.7071 0 0 0.7071" size="0.0321 0.0285" rgba="0.9632 0.9632 0.954 1"/>  <!-- Candle, on CounterTop -->
+    <geom name="capsule_06" type="capsule" pos="-2.016 0.1 0.9732" quat="0.7071 0 0 0.7071" size="0.034 0.0392" rgba="0.7941 0.7287 0.6073 1"/>  <!-- Candle, on CounterTop -->
+    <geom name="capsule_07" type="capsule" pos="-1.605 -0.583 0.9845" quat="0.7071 0 0 0.7071" size="0.0318 0.0527" rgba="0.8999 0.9181 0.9363 1"/>  <!-- SoapBottle, on CounterTop -->
+    <geom name="capsule_08" type="capsule" pos="-2.011 -0.681 1.0195" quat="0.7071 0 0 0.7071" size="0.0132 0.1063" rgba="0.9513 0.7563 0.805 1"/>  <!-- Candle, on CounterTop -->
+    <geom name="capsule_09" type="capsule" pos="-0.647 2.2803 0.136" quat="0.7071 0 0 0.7071" size="0.0328 0.1032" rgba="0.9801 0.9702 0.9205 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_10" type="capsule" pos="1.7813 -1.658 0.0916" quat="0.7071 0 0 0.7071" size="0.0302 0.0614" rgba="0.725 0.835 0.9083 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_11" type="capsule" pos="-1.739 2.3756 0.1147" quat="0.7071 0 0 0.7071" size="0.0336 0.0811" rgba="0.6063 0.1119 0.1399 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_12" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_13" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_14" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_15" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_16" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_17" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_18" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_19" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_20" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_21" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_22" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_23" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_24" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_25" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_26" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_27" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_28" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_29" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_00" type="ellipsoid" pos="-1.9472 2.3039 0.5802" size="0.1777 0.1961 0.2486" rgba="0.1893 0.5206 0.2366 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_01" type="ellipsoid" pos="-1.866 0.115 0.9444" size="0.0416 0.0408 0.0444" rgba="0.8892 0.7414 0.261 1"/>  <!-- Apple #0 (target geom), on CounterTop -->
+    <geom name="ellipsoid_02" type="ellipsoid" pos="-2.015 -0.414 0.9424" size="0.0424 0.0369 0.0423" rgba="0.9008 0.8456 0.5331 1"/>  <!-- Apple #1 (target geom), on CounterTop -->
+    <geom name="ellipsoid_03" type="ellipsoid" pos="-1.622 -0.8022 0.9315" size="0.0333 0.044 0.0314" rgba="0.9516 0.8547 0.3219 1"/>  <!-- Potato #0 (target geom), on CounterTop -->
+    <geom name="ellipsoid_04" type="ellipsoid" pos="-1.622 -0.8545 0.9283" size="0.0299 0.0413 0.0283" rgba="0.904 0.812 0.3058 1"/>  <!-- Potato #0, on CounterTop -->
+    <geom name="ellipsoid_05" type="ellipsoid" pos="-2.028 1.0659 1.2268" size="0.0466 0.0466 0.0319" rgba="0.4413 0.6865 0.2452 1"/>  <!-- Cup #0 (target geom), on WallShelf -->
+    <geom name="ellipsoid_06" type="ellipsoid" pos="-1.676 -0.377 1.0206" size="0.0795 0.0882 0.1206" rgba="0.6896 0.8078 0.8866 1"/>  <!-- Vase, on CounterTop -->
+    <geom name="ellipsoid_07" type="ellipsoid" pos="-0.132 2.402 1.1526" size="0.0359 0.0503 0.0277" rgba="0.9254 0.6736 0.3938 1"/>  <!-- Fruit, on WallShelf -->
+    <geom name="ellipsoid_08" type="ellipsoid" pos="1.7808 0.13 0.0403" size="0.0963 0.0911 0.0403" rgba="0.8886 0.9086 0.9286 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_09" type="ellipsoid" pos="2.0637 2.3899 0.1771" size="0.0613 0.0644 0.0759" rgba="0.2706 0.5897 0.3162 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_10" type="ellipsoid" pos="1.8812 -2.3062 0.5556" size="0.201 0.1938 0.2381" rgba="0.2042 0.5524 0.2539 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_11" type="ellipsoid" pos="-1.239 -2.2019 0.0517" size="0.1058 0.1251 0.0517" rgba="0.4377 0.6809 0.2432 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_12" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_13" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_14" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_15" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_16" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_17" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_18" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_19" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_20" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_21" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <body name="agent" pos="0 0 0">
       <joint name="agent_x" type="slide" axis="1 0 0"/>
       <joint name="agent_y" type="slide" axis="0 1 0"/>

@@ -63,15 +63,15 @@
     <geom name="solid_01" class="solid" type="box" pos="-0.9 1.69 0.45" size="0.3 0.31 0.45" rgba="0.88 0.86 0.8 1"/>  <!-- CounterTop, stove -->
     <geom name="solid_02" class="solid" type="box" pos="-0.19 1.69 0.45" size="0.41 0.31 0.45" rgba="0.88 0.86 0.8 1"/>  <!-- CounterTop, plain -->
     <geom name="solid_03" class="solid" type="box" pos="-0.9 1.823 1.8" size="0.3 0.175 0.35" rgba="0.7 0.55 0.38 1"/>  <!-- Cabinet, on wall -->
-    <geom name="solid_04" class="solid" type="box" pos="0.8165 -1.84 0.225" size="0.16 0.16 0.225" rgba="0.3 0.32 0.3 1"/>  <!-- GarbageCan, against wall -->
-    <geom name="solid_05" class="solid" type="box" pos="-0.5812 -1.8 0.5" size="0.5 0.2 0.5" rgba="0.6 0.45 0.3 1"/>  <!-- ShelvingUnit, against wall -->
-    <geom name="solid_06" class="solid" type="box" pos="-1.85 0.254 0.15" size="0.15 0.2 0.15" rgba="0.7 0.52 0.3 1"/>  <!-- Box #0 (target geom), against wall -->
-    <geom name="solid_07" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_08" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_09" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_10" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_11" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_12" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_04" class="solid" type="box" pos="-0.783 -1.898 1.09" size="0.305 0.1 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_05" class="solid" type="box" pos="-1.8306 0.1353 0.1691" size="0.1694 0.2139 0.1691" rgba="0.8611 0.7963 0.6759 1"/>  <!-- Box #0 (target geom), against wall -->
+    <geom name="solid_06" class="solid" type="box" pos="-0.4084 -1.933 0.0532" size="0.0417 0.0402 0.0532" rgba="0.8771 0.2924 0.2144 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_07" class="solid" type="box" pos="1.8236 -0.536 0.1536" size="0.1059 0.1054 0.1536" rgba="0.9044 0.8952 0.849 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_08" class="solid" type="box" pos="-1.9308 -1.9137 0.054" size="0.0415 0.0421 0.054" rgba="0.1515 0.1515 0.1607 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_09" class="solid" type="box" pos="-1.8179 -1.098 0.2761" size="0.1821 0.1941 0.2761" rgba="0.7162 0.6611 0.8263 1"/>  <!-- StorageBox, against wall -->
+    <geom name="solid_10" class="solid" type="box" pos="1.8077 -1.7176 0.1588" size="0.1923 0.2371 0.1588" rgba="0.6695 0.4974 0.2869 1"/>  <!-- StorageBox, against wall -->
+    <geom name="solid_11" class="solid" type="box" pos="0.4561 -1.8625 0.1512" size="0.23 0.1374 0.1512" rgba="0.5553 0.5652 0.585 1"/>  <!-- Basket, against wall -->
+    <geom name="solid_12" class="solid" type="box" pos="-1.0859 -1.9207 0.0498" size="0.0457 0.0476 0.0498" rgba="0.0754 0.0754 0.0848 1"/>  <!-- Plant, against wall -->
     <geom name="solid_13" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_14" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_15" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
@@ -81,42 +81,140 @@
     <geom name="solid_19" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_20" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_21" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_22" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_23" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_24" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_25" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="box_00" type="box" pos="-0.9 1.69 0.91" size="0.28 0.27 0.01" rgba="0.12 0.12 0.12 1"/>  <!-- CounterTop, stove -->
     <geom name="box_01" type="box" pos="1.983 0.964 1.025" size="0.015 0.45 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
-    <geom name="box_02" type="box" pos="-0.28 1.77 1.04" size="0.24 0.18 0.14" rgba="0.15 0.15 0.16 1"/>  <!-- Microwave, on CounterTop -->
-    <geom name="box_03" type="box" pos="-1.983 -0.14 1.45" size="0.015 0.5 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #0 (target geom), on wall -->
-    <geom name="box_04" type="box" pos="0.224 1.983 1.45" size="0.5 0.015 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #1 (target geom), on wall -->
-    <geom name="box_05" type="box" pos="-0.728 -1.781 1.0075" size="0.015 0.13 0.0075" rgba="0.15 0.15 0.15 1"/>  <!-- Knife #0 (target geom), on ShelvingUnit -->
-    <geom name="box_06" type="box" pos="-0.155 1.51 0.906" size="0.1 0.0125 0.006" rgba="0.8 0.8 0.82 1"/>  <!-- ButterKnife #0 (target geom), on CounterTop -->
-    <geom name="box_07" type="box" pos="0.055 1.829 0.906" size="0.0125 0.09 0.006" rgba="0.75 0.75 0.78 1"/>  <!-- Fork #0 (target geom), on CounterTop -->
-    <geom name="box_08" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_09" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_10" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_11" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_12" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_13" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_02" type="box" pos="-0.071 1.611 1.04" size="0.24 0.18 0.14" rgba="0.15 0.15 0.16 1"/>  <!-- Microwave, on CounterTop -->
+    <geom name="box_03" type="box" pos="1.9843 -0.846 1.45" size="0.0137 0.5071 0.5944" rgba="0.7506 0.8257 0.8632 1"/>  <!-- Window #0 (target geom), on wall -->
+    <geom name="box_04" type="box" pos="1.9803 -0.846 1.45" size="0.0137 0.03 0.5944" rgba="0.8572 0.7145 0.5242 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_05" type="box" pos="1.9803 -0.846 1.45" size="0.0137 0.5071 0.03" rgba="0.8572 0.7145 0.5242 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_06" type="box" pos="-1.9822 0.491 1.45" size="0.0158 0.4834 0.5885" rgba="0.7863 0.865 0.9043 1"/>  <!-- Window #1 (target geom), on wall -->
+    <geom name="box_07" type="box" pos="-1.9782 0.491 1.45" size="0.0158 0.03 0.5885" rgba="0.5623 0.29 0.1927 1"/>  <!-- Window #1, on wall -->
+    <geom name="box_08" type="box" pos="-1.9782 0.491 1.45" size="0.0158 0.4834 0.03" rgba="0.5623 0.29 0.1927 1"/>  <!-- Window #1, on wall -->
+    <geom name="box_09" type="box" pos="1.7665 -0.071 0.2433" size="0.0182 0.0169 0.0266" rgba="0.9077 0.8882 0.8394 1"/>  <!-- Bottle, on floor -->
+    <geom name="box_10" type="box" pos="-1.5034 -1.186 0.0068" size="0.2816 0.3991 0.0068" rgba="0.8842 0.7911 0.2792 1"/>  <!-- Mat, on floor -->
+    <geom name="box_11" type="box" pos="-0.277 -1.413 0.0057" size="0.4508 0.251 0.0057" rgba="0.521 0.3828 0.263 1"/>  <!-- Mat, on floor -->
+    <geom name="box_12" type="box" pos="1.6346 -1.048 0.0054" size="0.2624 0.3588 0.0054" rgba="0.1922 0.5286 0.2403 1"/>  <!-- Mat, on floor -->
+    <geom name="box_13" type="box" pos="-1.777 0.517 0.2972" size="0.0185 0.0177 0.0313" rgba="0.9184 0.909 0.8621 1"/>  <!-- Bottle, on floor -->
     <geom name="box_14" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="box_15" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="box_16" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="box_17" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_00" type="sphere" pos="-0.3 -1.847 1.045" size="0.045" rgba="0.8 0.08 0.08 1"/>  <!-- Apple #0 (target geom), on ShelvingUnit -->
-    <geom name="sphere_01" type="sphere" pos="-0.916 -1.749 1.045" size="0.045" rgba="0.8 0.08 0.08 1"/>  <!-- Apple #1 (target geom), on ShelvingUnit -->
-    <geom name="sphere_02" type="sphere" pos="-0.52 -1.825 1.045" size="0.045" rgba="0.8 0.08 0.08 1"/>  <!-- Apple #2 (target geom), on ShelvingUnit -->
+    <geom name="box_18" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_19" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_20" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_21" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_22" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_23" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_24" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_25" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_26" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_27" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_28" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_29" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_30" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_31" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_32" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_33" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_34" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_35" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_36" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_37" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_38" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_39" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_40" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_41" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_42" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_43" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_44" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_45" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_46" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_47" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_48" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_49" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_50" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_51" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_52" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_53" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_54" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_55" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_56" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_57" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_58" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_59" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_60" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_61" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_62" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_63" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_00" type="sphere" pos="-0.668 -1.91 1.1469" size="0.042" rgba="0.5958 0.11 0.1375 1"/>  <!-- Apple #1 (target geom), on WallShelf -->
+    <geom name="sphere_01" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_02" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_03" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_04" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_05" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_00" type="capsule" pos="0.125 1.498 0.965" quat="0.7071 0 0 0.7071" size="0.04 0.025" rgba="0.2 0.55 0.85 1"/>  <!-- Cup #0 (target geom), on CounterTop -->
-    <geom name="capsule_01" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_02" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_03" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_04" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_05" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_00" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_01" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_02" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_03" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_04" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_05" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_06" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_07" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_08" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_09" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_10" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_11" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_12" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_13" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_00" type="capsule" pos="-0.668 -1.91 1.2028" quat="0.7071 0 0 0.7071" size="0.005 0.0129" rgba="0.2 0.5499 0.2499 1"/>  <!-- Apple #1, on WallShelf -->
+    <geom name="capsule_01" type="capsule" pos="1.7665 -0.071 0.1134" quat="0.7071 0 0 0.7071" size="0.0339 0.0795" rgba="0.7589 0.5838 0.3697 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_02" type="capsule" pos="-0.339 1.897 0.9557" quat="0.7071 0 0 0.7071" size="0.0301 0.0257" rgba="0.8158 0.6674 0.1854 1"/>  <!-- Can, on CounterTop -->
+    <geom name="capsule_03" type="capsule" pos="-1.8706 -1.901 0.0904" quat="0.7071 0 0 0.7071" size="0.0274 0.063" rgba="0.9087 0.3611 0.288 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_04" type="capsule" pos="-0.158 1.9 0.9634" quat="0.7071 0 0 0.7071" size="0.0307 0.0327" rgba="0.2784 0.5941 0.3235 1"/>  <!-- Can, on CounterTop -->
+    <geom name="capsule_05" type="capsule" pos="1.043 1.8594 0.1388" quat="0.7071 0 0 0.7071" size="0.0345 0.1043" rgba="0.2647 0.5864 0.3107 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_06" type="capsule" pos="1.562 1.8582 0.147" quat="0.7071 0 0 0.7071" size="0.033 0.114" rgba="0.8592 0.703 0.1953 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_07" type="capsule" pos="1.6742 -0.015 0.1349" quat="0.7071 0 0 0.7071" size="0.0368 0.0981" rgba="0.6875 0.7978 0.7794 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_08" type="capsule" pos="0.592 1.6818 0.0842" quat="0.7071 0 0 0.7071" size="0.0295 0.0547" rgba="0.5015 0.3577 0.2331 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_09" type="capsule" pos="-1.777 0.517 0.138" quat="0.7071 0 0 0.7071" size="0.0353 0.1027" rgba="0.8784 0.8981 0.9179 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_10" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_11" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_12" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_13" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_14" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_15" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_16" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_17" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_18" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_19" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_20" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_21" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_22" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_23" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_24" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_25" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_26" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_27" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_28" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_29" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_00" type="ellipsoid" pos="-0.902 -1.902 1.1556" size="0.0357 0.0396 0.0506" rgba="0.8009 0.1042 0.1042 1"/>  <!-- Apple #0 (target geom), on WallShelf -->
+    <geom name="ellipsoid_01" type="ellipsoid" pos="-0.5 1.586 0.9327" size="0.0454 0.0392 0.0327" rgba="0.9808 0.9231 0.5965 1"/>  <!-- Tomato #0 (target geom), on CounterTop -->
+    <geom name="ellipsoid_02" type="ellipsoid" pos="0.073 1.916 0.9322" size="0.0534 0.0307 0.0321" rgba="0.6197 0.4698 0.2799 1"/>  <!-- Potato #0 (target geom), on CounterTop -->
+    <geom name="ellipsoid_03" type="ellipsoid" pos="-0.509 1.8085 0.9328" size="0.0329 0.0346 0.0328" rgba="0.8975 0.8482 0.7496 1"/>  <!-- Potato #1 (target geom), on CounterTop -->
+    <geom name="ellipsoid_04" type="ellipsoid" pos="-0.509 1.7674 0.9295" size="0.0296 0.0324 0.0295" rgba="0.8526 0.8058 0.7121 1"/>  <!-- Potato #1, on CounterTop -->
+    <geom name="ellipsoid_05" type="ellipsoid" pos="-0.4084 -1.933 0.1863" size="0.0695 0.067 0.0798" rgba="0.4668 0.7092 0.273 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_06" type="ellipsoid" pos="1.8236 -0.536 0.5375" size="0.1764 0.1756 0.2303" rgba="0.1953 0.5371 0.2441 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_07" type="ellipsoid" pos="-1.9308 -1.9137 0.1889" size="0.0692 0.0702 0.0809" rgba="0.2114 0.5564 0.2607 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_08" type="ellipsoid" pos="1.75 -1.7852 0.045" size="0.0823 0.0898 0.045" rgba="0.2348 0.4148 0.2798 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_09" type="ellipsoid" pos="1.8361 0.182 0.0668" size="0.1189 0.0993 0.0668" rgba="0.982 0.928 0.6218 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_10" type="ellipsoid" pos="-1.0859 -1.9207 0.1744" size="0.0762 0.0793 0.0748" rgba="0.567 0.7235 0.4399 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_11" type="ellipsoid" pos="1.31 1.8031 0.0665" size="0.125 0.12 0.0665" rgba="0.9546 0.7732 0.8186 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_12" type="ellipsoid" pos="1.8217 -0.241 0.0623" size="0.1172 0.1048 0.0623" rgba="0.1396 0.3258 0.6517 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_13" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_14" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_15" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_16" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_17" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_18" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_19" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_20" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_21" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <body name="agent" pos="0 0 0">
       <joint name="agent_x" type="slide" axis="1 0 0"/>
       <joint name="agent_y" type="slide" axis="0 1 0"/>

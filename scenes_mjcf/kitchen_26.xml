@@ -65,13 +65,13 @@
     <geom name="solid_03" class="solid" type="box" pos="-2.44 0.015 0.45" size="0.31 0.465 0.45" rgba="0.88 0.86 0.8 1"/>  <!-- CounterTop, plain -->
     <geom name="solid_04" class="solid" type="box" pos="-2.573 0.015 1.8" size="0.175 0.465 0.35" rgba="0.7 0.55 0.38 1"/>  <!-- Cabinet, on wall -->
     <geom name="solid_05" class="solid" type="box" pos="-0.454 -0.641 0.45" size="0.61 0.46 0.45" rgba="0.82 0.8 0.74 1"/>  <!-- KitchenIsland, free-standing -->
-    <geom name="solid_06" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_07" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_08" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_09" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_10" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_11" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_12" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_06" class="solid" type="box" pos="-0.7103 -2.59 0.225" size="0.16 0.16 0.225" rgba="0.3 0.32 0.3 1"/>  <!-- GarbageCan, against wall -->
+    <geom name="solid_07" class="solid" type="box" pos="2.55 1.1414 0.5" size="0.2 0.5 0.5" rgba="0.6 0.45 0.3 1"/>  <!-- ShelvingUnit, against wall -->
+    <geom name="solid_08" class="solid" type="box" pos="-0.929 -2.648 1.44" size="0.47 0.1 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_09" class="solid" type="box" pos="-0.732 -2.648 1.06" size="0.315 0.1 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_10" class="solid" type="box" pos="2.5376 -0.5977 0.2482" size="0.2124 0.215 0.2482" rgba="0.7224 0.6411 0.5147 1"/>  <!-- Basket, against wall -->
+    <geom name="solid_11" class="solid" type="box" pos="2.5966 -1.7825 0.1718" size="0.092 0.1057 0.1718" rgba="0.5652 0.4285 0.2553 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_12" class="solid" type="box" pos="-2.5932 1.5456 0.1565" size="0.1568 0.1995 0.1565" rgba="0.6394 0.475 0.274 1"/>  <!-- Basket, against wall -->
     <geom name="solid_13" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_14" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_15" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
@@ -81,42 +81,140 @@
     <geom name="solid_19" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_20" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_21" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_22" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_23" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_24" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_25" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="box_00" type="box" pos="-2.42 -1.55 0.903" size="0.21 0.275 0.003" rgba="0.55 0.57 0.6 1"/>  <!-- CounterTop, sink -->
     <geom name="box_01" type="box" pos="0.471 2.733 1.025" size="0.45 0.015 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
-    <geom name="box_02" type="box" pos="-2.529 -0.906 1.08" size="0.14 0.11 0.18" rgba="0.12 0.12 0.12 1"/>  <!-- CoffeeMachine, on CounterTop -->
-    <geom name="box_03" type="box" pos="-1.429 2.733 1.45" size="0.5 0.015 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #0 (target geom), on wall -->
-    <geom name="box_04" type="box" pos="2.733 2.069 1.45" size="0.015 0.5 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #1 (target geom), on wall -->
-    <geom name="box_05" type="box" pos="-2.562 0.145 0.9075" size="0.13 0.015 0.0075" rgba="0.15 0.15 0.15 1"/>  <!-- Knife #0 (target geom), on CounterTop -->
-    <geom name="box_06" type="box" pos="-2.5 -0.677 0.906" size="0.09 0.0125 0.006" rgba="0.75 0.75 0.78 1"/>  <!-- Fork #0 (target geom), on CounterTop -->
-    <geom name="box_07" type="box" pos="-0.246 -0.351 0.906" size="0.0125 0.09 0.006" rgba="0.75 0.75 0.78 1"/>  <!-- Fork #1 (target geom), on KitchenIsland -->
-    <geom name="box_08" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_09" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_10" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_11" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_12" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_13" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_14" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_15" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_16" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_17" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_00" type="sphere" pos="-0.154 -0.579 0.945" size="0.045" rgba="0.8 0.08 0.08 1"/>  <!-- Apple #0 (target geom), on KitchenIsland -->
-    <geom name="sphere_01" type="sphere" pos="-0.644 -0.353 0.945" size="0.045" rgba="0.8 0.08 0.08 1"/>  <!-- Apple #1 (target geom), on KitchenIsland -->
-    <geom name="sphere_02" type="sphere" pos="-2.479 0.004 0.94" size="0.04" rgba="0.9 0.2 0.1 1"/>  <!-- Tomato #0 (target geom), on CounterTop -->
-    <geom name="sphere_03" type="sphere" pos="-2.599 -0.319 0.94" size="0.04" rgba="0.9 0.2 0.1 1"/>  <!-- Tomato #1 (target geom), on CounterTop -->
+    <geom name="box_02" type="box" pos="-2.551 -0.139 1.08" size="0.11 0.14 0.18" rgba="0.12 0.12 0.12 1"/>  <!-- CoffeeMachine, on CounterTop -->
+    <geom name="box_03" type="box" pos="-1.471 2.7322 1.45" size="0.6105 0.0158 0.4212" rgba="0.6643 0.6451 0.6163 1"/>  <!-- Window #0 (target geom), on wall -->
+    <geom name="box_04" type="box" pos="-1.471 2.7282 0.9988" size="0.6105 0.0158 0.03" rgba="0.5485 0.2692 0.1695 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_05" type="box" pos="-1.471 2.7282 1.9012" size="0.6105 0.0158 0.03" rgba="0.5485 0.2692 0.1695 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_06" type="box" pos="1.183 -2.733 1.45" size="0.5466 0.015 0.4337" rgba="0.5847 0.7211 0.8185 1"/>  <!-- Window #1 (target geom), on wall -->
+    <geom name="box_07" type="box" pos="1.183 -2.729 0.9863" size="0.5466 0.015 0.03" rgba="0.0773 0.0773 0.0869 1"/>  <!-- Window #1, on wall -->
+    <geom name="box_08" type="box" pos="1.183 -2.729 1.9137" size="0.5466 0.015 0.03" rgba="0.0773 0.0773 0.0869 1"/>  <!-- Window #1, on wall -->
+    <geom name="box_09" type="box" pos="-2.61 -0.77 0.9713" size="0.0211 0.0255 0.005" rgba="0.2053 0.3923 0.2521 1"/>  <!-- Tomato #0, on CounterTop -->
+    <geom name="box_10" type="box" pos="2.6089 1.196 1.0036" size="0.0599 0.0097 0.0036" rgba="0.8165 0.8257 0.844 1"/>  <!-- ButterKnife #0 (target geom), on ShelvingUnit -->
+    <geom name="box_11" type="box" pos="2.5091 1.196 1.0072" size="0.0399 0.0121 0.0072" rgba="0.3984 0.4079 0.4364 1"/>  <!-- ButterKnife #0, on ShelvingUnit -->
+    <geom name="box_12" type="box" pos="-2.244 -0.9343 0.9039" size="0.0121 0.0631 0.0039" rgba="0.5772 0.3142 0.2202 1"/>  <!-- Fork #0 (target geom), on CounterTop -->
+    <geom name="box_13" type="box" pos="2.546 0.9444 1.0057" size="0.0059 0.0474 0.0057" rgba="0.7612 0.7612 0.7612 1"/>  <!-- Fork #1 (target geom), on ShelvingUnit -->
+    <geom name="box_14" type="box" pos="2.5548 0.8496 1.004" size="0.0053 0.0474 0.004" rgba="0.7612 0.7612 0.7612 1"/>  <!-- Fork #1, on ShelvingUnit -->
+    <geom name="box_15" type="box" pos="2.5372 0.8496 1.004" size="0.0053 0.0474 0.004" rgba="0.7612 0.7612 0.7612 1"/>  <!-- Fork #1, on ShelvingUnit -->
+    <geom name="box_16" type="box" pos="-0.246 -0.928 0.9089" size="0.1038 0.1032 0.0089" rgba="0.9507 0.7535 0.8028 1"/>  <!-- Plate #0 (target geom), on KitchenIsland -->
+    <geom name="box_17" type="box" pos="-2.289 0.059 1.0253" size="0.0829 0.0196 0.1253" rgba="0.7251 0.5602 0.3587 1"/>  <!-- Book, on CounterTop -->
+    <geom name="box_18" type="box" pos="0.028 -0.934 0.915" size="0.0462 0.0335 0.015" rgba="0.9233 0.9035 0.8538 1"/>  <!-- SoapBottle, on KitchenIsland -->
+    <geom name="box_19" type="box" pos="0.098 -2.2701 0.0054" size="0.4443 0.253 0.0054" rgba="0.9529 0.7645 0.8116 1"/>  <!-- Mat, on floor -->
+    <geom name="box_20" type="box" pos="-1.957 2.2781 0.0066" size="0.4303 0.2809 0.0066" rgba="0.7346 0.8578 0.9526 1"/>  <!-- Mat, on floor -->
+    <geom name="box_21" type="box" pos="-0.689 -0.807 1.0521" size="0.0173 0.0166 0.0187" rgba="0.7216 0.7306 0.7487 1"/>  <!-- SoapBottle, on KitchenIsland -->
+    <geom name="box_22" type="box" pos="-0.471 -0.833 0.9188" size="0.045 0.0359 0.0188" rgba="0.8118 0.4011 0.1719 1"/>  <!-- Sponge, on KitchenIsland -->
+    <geom name="box_23" type="box" pos="-0.265 -0.729 1.0728" size="0.0194 0.0162 0.0205" rgba="0.1536 0.1536 0.1635 1"/>  <!-- SoapBottle, on KitchenIsland -->
+    <geom name="box_24" type="box" pos="-0.949 -0.286 0.9162" size="0.0302 0.041 0.0162" rgba="0.1409 0.3288 0.1879 1"/>  <!-- SoapBottle, on KitchenIsland -->
+    <geom name="box_25" type="box" pos="-2.65 0.285 1.1542" size="0.0181 0.0161 0.0275" rgba="0.8918 0.9115 0.9311 1"/>  <!-- Bottle, on CounterTop -->
+    <geom name="box_26" type="box" pos="-1.24 -2.643 1.6099" size="0.0241 0.0248 0.0189" rgba="0.7345 0.0918 0.0918 1"/>  <!-- Jar, on WallShelf -->
+    <geom name="box_27" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_28" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_29" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_30" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_31" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_32" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_33" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_34" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_35" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_36" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_37" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_38" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_39" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_40" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_41" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_42" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_43" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_44" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_45" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_46" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_47" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_48" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_49" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_50" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_51" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_52" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_53" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_54" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_55" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_56" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_57" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_58" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_59" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_60" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_61" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_62" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_63" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_00" type="sphere" pos="-0.771 -2.652 1.4932" size="0.0382" rgba="0.7996 0.6542 0.1817 1"/>  <!-- Apple #1 (target geom), on WallShelf -->
+    <geom name="sphere_01" type="sphere" pos="-2.61 -0.77 0.9352" size="0.0352" rgba="0.7791 0.0974 0.0974 1"/>  <!-- Tomato #0 (target geom), on CounterTop -->
+    <geom name="sphere_02" type="sphere" pos="-2.618 0.116 0.9351" size="0.0351" rgba="0.9337 0.8765 0.5526 1"/>  <!-- Fruit, on CounterTop -->
+    <geom name="sphere_03" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_04" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_05" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_00" type="capsule" pos="-0.366 -0.418 0.965" quat="0.7071 0 0 0.7071" size="0.04 0.025" rgba="0.2 0.55 0.85 1"/>  <!-- Cup #0 (target geom), on KitchenIsland -->
-    <geom name="capsule_01" type="capsule" pos="-0.857 -0.969 0.965" quat="0.7071 0 0 0.7071" size="0.04 0.025" rgba="0.2 0.55 0.85 1"/>  <!-- Cup #1 (target geom), on KitchenIsland -->
-    <geom name="capsule_02" type="capsule" pos="0.034 -0.87 1.04" quat="0.7071 0 0 0.7071" size="0.055 0.085" rgba="0.96 0.96 0.94 1"/>  <!-- PaperTowelRoll #0 (target geom), on KitchenIsland -->
-    <geom name="capsule_03" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_04" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_05" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_00" type="ellipsoid" pos="-0.712 -0.754 0.96" size="0.14 0.07 0.06" rgba="0.78 0.55 0.25 1"/>  <!-- Bread #0 (target geom), on KitchenIsland -->
-    <geom name="ellipsoid_01" type="ellipsoid" pos="-0.871 -0.493 0.93" size="0.035 0.05 0.03" rgba="0.62 0.47 0.28 1"/>  <!-- Potato #0 (target geom), on KitchenIsland -->
-    <geom name="ellipsoid_02" type="ellipsoid" pos="-0.338 -0.842 0.9125" size="0.12 0.12 0.0125" rgba="0.95 0.95 0.97 1"/>  <!-- Plate #0 (target geom), on KitchenIsland -->
-    <geom name="ellipsoid_03" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_04" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_05" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_06" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_07" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_08" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_09" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_10" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_11" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_12" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_13" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_00" type="capsule" pos="-0.845 -0.792 0.9323" quat="0.7071 -0.7071 0 0" size="0.0323 0.1897" rgba="0.9111 0.8617 0.7629 1"/>  <!-- Bread #0 (target geom), on KitchenIsland -->
+    <geom name="capsule_01" type="capsule" pos="-2.244 -1.0361 0.9078" quat="0.7071 -0.7071 0 0" size="0.0077 0.031" rgba="0.6216 0.6025 0.5738 1"/>  <!-- Fork #0, on CounterTop -->
+    <geom name="capsule_02" type="capsule" pos="-2.515 -0.536 0.9537" quat="0.7071 0 0 0.7071" size="0.0312 0.0225" rgba="0.977 0.7976 0.648 1"/>  <!-- Cup #0 (target geom), on CounterTop -->
+    <geom name="capsule_03" type="capsule" pos="2.164 -2.4571 0.0829" quat="0.7071 0 0 0.7071" size="0.0309 0.052" rgba="0.1546 0.3535 0.2043 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_04" type="capsule" pos="-0.57 -2.65 1.1968" quat="0.7071 0 0 0.7071" size="0.0543 0.0675" rgba="0.1468 0.3426 0.6851 1"/>  <!-- Vase, on WallShelf -->
+    <geom name="capsule_05" type="capsule" pos="-0.689 -0.807 0.9717" quat="0.7071 0 0 0.7071" size="0.0331 0.0386" rgba="0.8404 0.6876 0.191 1"/>  <!-- SoapBottle, on KitchenIsland -->
+    <geom name="capsule_06" type="capsule" pos="0.042 -0.328 0.9637" quat="0.7071 0 0 0.7071" size="0.0319 0.0317" rgba="0.9091 0.3634 0.2906 1"/>  <!-- Can, on KitchenIsland -->
+    <geom name="capsule_07" type="capsule" pos="-0.265 -0.729 0.9812" quat="0.7071 0 0 0.7071" size="0.0323 0.0489" rgba="0.8384 0.686 0.1905 1"/>  <!-- SoapBottle, on KitchenIsland -->
+    <geom name="capsule_08" type="capsule" pos="-2.65 0.285 1.0183" quat="0.7071 0 0 0.7071" size="0.0323 0.086" rgba="0.8986 0.8986 0.8893 1"/>  <!-- Bottle, on CounterTop -->
+    <geom name="capsule_09" type="capsule" pos="-1.24 -2.643 1.528" quat="0.7071 0 0 0.7071" size="0.0481 0.0249" rgba="0.9809 0.9713 0.9234 1"/>  <!-- Jar, on WallShelf -->
+    <geom name="capsule_10" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_11" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_12" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_13" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_14" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_15" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_16" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_17" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_18" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_19" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_20" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_21" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_22" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_23" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_24" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_25" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_26" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_27" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_28" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_29" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_00" type="ellipsoid" pos="-0.418 -0.68 0.9514" size="0.0393 0.0377 0.0514" rgba="0.8856 0.733 0.2372 1"/>  <!-- Apple #0 (target geom), on KitchenIsland -->
+    <geom name="ellipsoid_01" type="ellipsoid" pos="0.018 -0.527 0.9506" size="0.0447 0.0441 0.0507" rgba="0.1404 0.3277 0.1872 1"/>  <!-- Apple #2 (target geom), on KitchenIsland -->
+    <geom name="ellipsoid_02" type="ellipsoid" pos="-0.139 -0.533 0.9331" size="0.0401 0.0476 0.0331" rgba="0.9508 0.5571 0.1634 1"/>  <!-- Potato #0 (target geom), on KitchenIsland -->
+    <geom name="ellipsoid_03" type="ellipsoid" pos="-2.364 -0.8011 0.9313" size="0.0342 0.039 0.0313" rgba="0.4717 0.0726 0.1089 1"/>  <!-- Potato #1 (target geom), on CounterTop -->
+    <geom name="ellipsoid_04" type="ellipsoid" pos="-2.364 -0.8474 0.9282" size="0.0308 0.0365 0.0282" rgba="0.4481 0.069 0.1035 1"/>  <!-- Potato #1, on CounterTop -->
+    <geom name="ellipsoid_05" type="ellipsoid" pos="2.581 1.454 1.0125" size="0.1156 0.1134 0.0125" rgba="0.9586 0.9586 0.9486 1"/>  <!-- Plate #1 (target geom), on ShelvingUnit -->
+    <geom name="ellipsoid_06" type="ellipsoid" pos="-0.407 -0.393 0.9521" size="0.1175 0.0988 0.0521" rgba="0.9626 0.9626 0.9533 1"/>  <!-- Bowl, on KitchenIsland -->
+    <geom name="ellipsoid_07" type="ellipsoid" pos="-2.376 0.299 0.9524" size="0.1164 0.1033 0.0524" rgba="0.6032 0.1114 0.1392 1"/>  <!-- Bowl, on CounterTop -->
+    <geom name="ellipsoid_08" type="ellipsoid" pos="-0.746 -0.335 0.9446" size="0.096 0.0926 0.0447" rgba="0.7738 0.7143 0.8929 1"/>  <!-- Bowl, on KitchenIsland -->
+    <geom name="ellipsoid_09" type="ellipsoid" pos="2.4529 -1.655 0.0384" size="0.097 0.1001 0.0384" rgba="0.1604 0.1604 0.1702 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_10" type="ellipsoid" pos="-0.92 -2.643 1.1105" size="0.036 0.0498 0.0355" rgba="0.8389 0.4145 0.1777 1"/>  <!-- Fruit, on WallShelf -->
+    <geom name="ellipsoid_11" type="ellipsoid" pos="-0.925 -2.663 1.483" size="0.0388 0.0324 0.028" rgba="0.5653 0.1668 0.2031 1"/>  <!-- Fruit, on WallShelf -->
+    <geom name="ellipsoid_12" type="ellipsoid" pos="2.5966 -1.7825 0.6014" size="0.1534 0.1762 0.2577" rgba="0.2218 0.5623 0.2705 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_13" type="ellipsoid" pos="-2.389 -1.026 0.9288" size="0.0284 0.0481 0.0288" rgba="0.5675 0.1711 0.2071 1"/>  <!-- Fruit, on CounterTop -->
+    <geom name="ellipsoid_14" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_15" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_16" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_17" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_18" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_19" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_20" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_21" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <body name="agent" pos="0 0 0">
       <joint name="agent_x" type="slide" axis="1 0 0"/>
       <joint name="agent_y" type="slide" axis="0 1 0"/>

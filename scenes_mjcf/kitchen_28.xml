@@ -64,59 +64,157 @@
     <geom name="solid_02" class="solid" type="box" pos="0.105 -2.565 0.45" size="0.42 0.31 0.45" rgba="0.88 0.86 0.8 1"/>  <!-- CounterTop, plain -->
     <geom name="solid_03" class="solid" type="box" pos="-0.655 -2.565 0.45" size="0.34 0.31 0.45" rgba="0.88 0.86 0.8 1"/>  <!-- CounterTop, plain -->
     <geom name="solid_04" class="solid" type="box" pos="0.105 -2.698 1.8" size="0.42 0.175 0.35" rgba="0.7 0.55 0.38 1"/>  <!-- Cabinet, on wall -->
-    <geom name="solid_05" class="solid" type="box" pos="1.965 -0.4857 0.225" size="0.16 0.16 0.225" rgba="0.3 0.32 0.3 1"/>  <!-- GarbageCan, against wall -->
-    <geom name="solid_06" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_07" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_08" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_09" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_10" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_11" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_12" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_13" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_14" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_15" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_05" class="solid" type="box" pos="-0.0731 2.715 0.225" size="0.16 0.16 0.225" rgba="0.3 0.32 0.3 1"/>  <!-- GarbageCan, against wall -->
+    <geom name="solid_06" class="solid" type="box" pos="-1.925 -1.5487 0.5" size="0.2 0.5 0.5" rgba="0.6 0.45 0.3 1"/>  <!-- ShelvingUnit, against wall -->
+    <geom name="solid_07" class="solid" type="box" pos="-2.023 -2.075 1.15" size="0.1 0.425 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_08" class="solid" type="box" pos="1.9186 0.1736 0.1589" size="0.1238 0.1047 0.1589" rgba="0.4996 0.5086 0.5268 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_09" class="solid" type="box" pos="2.055 1.362 0.0508" size="0.042 0.0409 0.0508" rgba="0.812 0.2707 0.1985 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_10" class="solid" type="box" pos="1.0466 2.7823 0.0487" size="0.112 0.089 0.0487" rgba="0.4236 0.659 0.2353 1"/>  <!-- StorageBox, against wall -->
+    <geom name="solid_11" class="solid" type="box" pos="-1.9568 -0.3231 0.1553" size="0.1009 0.1196 0.1553" rgba="0.6701 0.4978 0.2872 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_12" class="solid" type="box" pos="-2.0597 2.8059 0.0589" size="0.0387 0.0415 0.0589" rgba="0.2547 0.245 0.2353 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_13" class="solid" type="box" pos="1.957 -1.1794 0.2817" size="0.168 0.1679 0.2817" rgba="0.9383 0.9287 0.8808 1"/>  <!-- Basket, against wall -->
+    <geom name="solid_14" class="solid" type="box" pos="-1.1361 2.6968 0.1448" size="0.1076 0.1069 0.1448" rgba="0.8629 0.8443 0.798 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_15" class="solid" type="box" pos="-1.8851 -2.7407 0.1267" size="0.2191 0.1343 0.1267" rgba="0.5754 0.4362 0.2599 1"/>  <!-- Basket, against wall -->
     <geom name="solid_16" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_17" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_18" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_19" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_20" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_21" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_22" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_23" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_24" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_25" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="box_00" type="box" pos="0.925 -2.545 0.903" size="0.275 0.21 0.003" rgba="0.55 0.57 0.6 1"/>  <!-- CounterTop, sink -->
     <geom name="box_01" type="box" pos="-2.108 0.918 1.025" size="0.015 0.45 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
-    <geom name="box_02" type="box" pos="-0.688 -2.482 1.08" size="0.11 0.14 0.18" rgba="0.12 0.12 0.12 1"/>  <!-- CoffeeMachine, on CounterTop -->
-    <geom name="box_03" type="box" pos="0.211 -2.455 0.99" size="0.08 0.14 0.09" rgba="0.72 0.72 0.74 1"/>  <!-- Toaster, on CounterTop -->
-    <geom name="box_04" type="box" pos="0.023 2.858 1.45" size="0.5 0.015 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #0 (target geom), on wall -->
-    <geom name="box_05" type="box" pos="-0.134 -2.331 0.9075" size="0.13 0.015 0.0075" rgba="0.15 0.15 0.15 1"/>  <!-- Knife #0 (target geom), on CounterTop -->
-    <geom name="box_06" type="box" pos="0.46 -2.56 0.906" size="0.0125 0.09 0.006" rgba="0.75 0.75 0.78 1"/>  <!-- Fork #0 (target geom), on CounterTop -->
-    <geom name="box_07" type="box" pos="-0.393 -2.64 0.906" size="0.0175 0.085 0.006" rgba="0.78 0.78 0.8 1"/>  <!-- Spoon #0 (target geom), on CounterTop -->
-    <geom name="box_08" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_09" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_10" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_11" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_12" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_13" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_14" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_15" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_16" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_17" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_00" type="sphere" pos="0.293 -2.712 0.945" size="0.045" rgba="0.8 0.08 0.08 1"/>  <!-- Apple #0 (target geom), on CounterTop -->
-    <geom name="sphere_01" type="sphere" pos="-0.024 -2.511 0.945" size="0.045" rgba="0.8 0.08 0.08 1"/>  <!-- Apple #1 (target geom), on CounterTop -->
-    <geom name="sphere_02" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_03" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_04" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_05" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_00" type="capsule" pos="-0.828 -2.738 0.965" quat="0.7071 0 0 0.7071" size="0.04 0.025" rgba="0.2 0.55 0.85 1"/>  <!-- Cup #0 (target geom), on CounterTop -->
-    <geom name="capsule_01" type="capsule" pos="-0.099 -2.663 0.965" quat="0.7071 0 0 0.7071" size="0.04 0.025" rgba="0.2 0.55 0.85 1"/>  <!-- Cup #1 (target geom), on CounterTop -->
-    <geom name="capsule_02" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_03" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_04" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_05" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_00" type="ellipsoid" pos="-0.663 -2.732 0.93" size="0.05 0.035 0.03" rgba="0.62 0.47 0.28 1"/>  <!-- Potato #0 (target geom), on CounterTop -->
-    <geom name="ellipsoid_01" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_02" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_03" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_04" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_05" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_02" type="box" pos="0.263 -2.712 1.08" size="0.14 0.11 0.18" rgba="0.12 0.12 0.12 1"/>  <!-- CoffeeMachine, on CounterTop -->
+    <geom name="box_03" type="box" pos="2.1075 0.694 1.45" size="0.0155 0.5322 0.6004" rgba="0.6715 0.7875 0.7681 1"/>  <!-- Window #0 (target geom), on wall -->
+    <geom name="box_04" type="box" pos="2.1035 0.694 1.45" size="0.0155 0.03 0.6004" rgba="0.7376 0.5823 0.4076 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_05" type="box" pos="2.1035 0.694 1.45" size="0.0155 0.5322 0.03" rgba="0.7376 0.5823 0.4076 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_06" type="box" pos="-2.025 -1.873 1.0719" size="0.0213 0.0235 0.005" rgba="0.4758 0.7141 0.2851 1"/>  <!-- Tomato #0, on ShelvingUnit -->
+    <geom name="box_07" type="box" pos="-1.809 -1.4564 1.0047" size="0.0136 0.0819 0.0047" rgba="0.7011 0.7011 0.7011 1"/>  <!-- Knife #0 (target geom), on ShelvingUnit -->
+    <geom name="box_08" type="box" pos="-1.809 -1.5929 1.0093" size="0.0169 0.0546 0.0093" rgba="0.1799 0.1799 0.1896 1"/>  <!-- Knife #0, on ShelvingUnit -->
+    <geom name="box_09" type="box" pos="-0.385 -2.6746 0.9047" size="0.0106 0.061 0.0047" rgba="0.5774 0.5867 0.6146 1"/>  <!-- ButterKnife #0 (target geom), on CounterTop -->
+    <geom name="box_10" type="box" pos="0.238 -2.459 0.9099" size="0.0642 0.0643 0.0099" rgba="0.5918 0.6009 0.619 1"/>  <!-- PaperTowelRoll #0, on CounterTop -->
+    <geom name="box_11" type="box" pos="-0.79 -2.727 0.9567" size="0.1235 0.0865 0.0567" rgba="0.7219 0.6406 0.5143 1"/>  <!-- StorageBox, on CounterTop -->
+    <geom name="box_12" type="box" pos="-0.79 -2.727 1.0233" size="0.1286 0.0901 0.01" rgba="0.6159 0.5969 0.5685 1"/>  <!-- StorageBox, on CounterTop -->
+    <geom name="box_13" type="box" pos="-0.231 -2.408 1.0501" size="0.0161 0.0163 0.0185" rgba="0.8533 0.8349 0.789 1"/>  <!-- SoapBottle, on CounterTop -->
+    <geom name="box_14" type="box" pos="1.0466 2.7823 0.1059" size="0.1167 0.0927 0.0086" rgba="0.5827 0.5919 0.6105 1"/>  <!-- StorageBox, against wall -->
+    <geom name="box_15" type="box" pos="-2.02 -1.907 1.3099" size="0.0215 0.0228 0.018" rgba="0.9811 0.9717 0.9244 1"/>  <!-- Jar, on WallShelf -->
+    <geom name="box_16" type="box" pos="-2.003 -2.173 1.326" size="0.0162 0.0166 0.0194" rgba="0.2177 0.2177 0.2269 1"/>  <!-- SoapBottle, on WallShelf -->
+    <geom name="box_17" type="box" pos="1.6688 -1.073 0.0052" size="0.2261 0.3729 0.0052" rgba="0.0967 0.1934 0.3869 1"/>  <!-- Mat, on floor -->
+    <geom name="box_18" type="box" pos="1.6141 2.298 0.0053" size="0.2659 0.4485 0.0053" rgba="0.9031 0.322 0.2445 1"/>  <!-- Mat, on floor -->
+    <geom name="box_19" type="box" pos="0.058 -2.436 1.0093" size="0.0228 0.0916 0.1093" rgba="0.8194 0.2731 0.2003 1"/>  <!-- Book, on CounterTop -->
+    <geom name="box_20" type="box" pos="-0.21 -2.558 1.0586" size="0.0213 0.0209 0.0192" rgba="0.8765 0.8576 0.8105 1"/>  <!-- Jar, on CounterTop -->
+    <geom name="box_21" type="box" pos="0.721 2.3538 0.0069" size="0.4357 0.2782 0.0069" rgba="0.8017 0.7477 0.9099 1"/>  <!-- Mat, on floor -->
+    <geom name="box_22" type="box" pos="-2.041 -2.404 1.1832" size="0.0364 0.0539 0.0182" rgba="0.9273 0.6819 0.4093 1"/>  <!-- Sponge, on WallShelf -->
+    <geom name="box_23" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_24" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_25" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_26" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_27" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_28" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_29" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_30" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_31" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_32" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_33" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_34" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_35" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_36" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_37" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_38" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_39" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_40" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_41" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_42" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_43" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_44" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_45" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_46" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_47" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_48" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_49" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_50" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_51" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_52" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_53" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_54" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_55" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_56" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_57" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_58" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_59" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_60" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_61" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_62" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_63" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_00" type="sphere" pos="-0.064 -2.474 0.9376" size="0.0377" rgba="0.8772 0.6197 0.3337 1"/>  <!-- Apple #0 (target geom), on CounterTop -->
+    <geom name="sphere_01" type="sphere" pos="-0.684 -2.519 0.9442" size="0.0442" rgba="0.4888 0.0752 0.1128 1"/>  <!-- Apple #1 (target geom), on CounterTop -->
+    <geom name="sphere_02" type="sphere" pos="-0.494 -2.466 0.9404" size="0.0403" rgba="0.5865 0.744 0.4585 1"/>  <!-- Apple #2 (target geom), on CounterTop -->
+    <geom name="sphere_03" type="sphere" pos="-2.025 -1.873 1.0354" size="0.0355" rgba="0.9446 0.8451 0.2983 1"/>  <!-- Tomato #0 (target geom), on ShelvingUnit -->
+    <geom name="sphere_04" type="sphere" pos="-2.001 -1.389 1.0387" size="0.0387" rgba="0.4783 0.7155 0.2886 1"/>  <!-- Tomato #1 (target geom), on ShelvingUnit -->
+    <geom name="sphere_05" type="sphere" pos="-0.902 -2.352 0.9374" size="0.0374" rgba="0.5589 0.4236 0.2524 1"/>  <!-- Potato #1 (target geom), on CounterTop -->
+    <geom name="sphere_06" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_07" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_08" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_09" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_10" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_11" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_12" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_13" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_00" type="capsule" pos="-0.684 -2.519 0.9944" quat="0.7071 0 0 0.7071" size="0.005 0.005" rgba="0.4284 0.6664 0.238 1"/>  <!-- Apple #1, on CounterTop -->
+    <geom name="capsule_01" type="capsule" pos="-0.494 -2.466 0.9867" quat="0.7071 0 0 0.7071" size="0.005 0.005" rgba="0.2145 0.3993 0.2607 1"/>  <!-- Apple #2, on CounterTop -->
+    <geom name="capsule_02" type="capsule" pos="-0.385 -2.773 0.9094" quat="0.7071 -0.7071 0 0" size="0.0095 0.0279" rgba="0.53 0.5396 0.5589 1"/>  <!-- ButterKnife #0, on CounterTop -->
+    <geom name="capsule_03" type="capsule" pos="-2.006 -1.749 1.2209" quat="0.7071 0 0 0.7071" size="0.0363 0.0196" rgba="0.094 0.1879 0.3758 1"/>  <!-- Cup #0 (target geom), on WallShelf -->
+    <geom name="capsule_04" type="capsule" pos="0.238 -2.459 1.0745" quat="0.7071 0 0 0.7071" size="0.0539 0.1009" rgba="0.8567 0.7899 0.6657 1"/>  <!-- PaperTowelRoll #0 (target geom), on CounterTop -->
+    <geom name="capsule_05" type="capsule" pos="-0.069 -2.709 0.9721" quat="0.7071 0 0 0.7071" size="0.0353 0.0368" rgba="0.9164 0.87 0.7771 1"/>  <!-- Candle, on CounterTop -->
+    <geom name="capsule_06" type="capsule" pos="-2.009 -1.684 1.0723" quat="0.7071 0 0 0.7071" size="0.0488 0.0235" rgba="0.4816 0.0741 0.1111 1"/>  <!-- Jar, on ShelvingUnit -->
+    <geom name="capsule_07" type="capsule" pos="-0.231 -2.408 0.9708" quat="0.7071 0 0 0.7071" size="0.0322 0.0386" rgba="0.718 0.8308 0.906 1"/>  <!-- SoapBottle, on CounterTop -->
+    <geom name="capsule_08" type="capsule" pos="-2.02 -1.907 1.2334" quat="0.7071 0 0 0.7071" size="0.043 0.0254" rgba="0.783 0.6054 0.3883 1"/>  <!-- Jar, on WallShelf -->
+    <geom name="capsule_09" type="capsule" pos="-2.003 -2.173 1.2408" quat="0.7071 0 0 0.7071" size="0.0324 0.0434" rgba="0.9305 0.8326 0.2939 1"/>  <!-- SoapBottle, on WallShelf -->
+    <geom name="capsule_10" type="capsule" pos="-1.851 -1.949 1.0711" quat="0.7071 0 0 0.7071" size="0.0324 0.0387" rgba="0.7509 0.0939 0.0939 1"/>  <!-- Candle, on ShelvingUnit -->
+    <geom name="capsule_11" type="capsule" pos="-0.21 -2.558 0.9747" quat="0.7071 0 0 0.7071" size="0.0419 0.0328" rgba="0.9357 0.9173 0.8714 1"/>  <!-- Jar, on CounterTop -->
+    <geom name="capsule_12" type="capsule" pos="-0.583 -2.331 1.005" quat="0.7071 0 0 0.7071" size="0.0143 0.0908" rgba="0.981 0.9241 0.6013 1"/>  <!-- Candle, on CounterTop -->
+    <geom name="capsule_13" type="capsule" pos="1.8214 1.016 0.1539" quat="0.7071 0 0 0.7071" size="0.0326 0.1213" rgba="0.9614 0.9614 0.9517 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_14" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_15" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_16" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_17" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_18" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_19" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_20" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_21" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_22" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_23" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_24" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_25" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_26" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_27" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_28" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_29" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_00" type="ellipsoid" pos="-0.5013 -2.779 0.9288" size="0.0332 0.0321 0.0288" rgba="0.7432 0.5717 0.3621 1"/>  <!-- Potato #0 (target geom), on CounterTop -->
+    <geom name="ellipsoid_01" type="ellipsoid" pos="-0.5408 -2.779 0.9259" size="0.0311 0.0288 0.0259" rgba="0.706 0.5431 0.344 1"/>  <!-- Potato #0, on CounterTop -->
+    <geom name="ellipsoid_02" type="ellipsoid" pos="-1.9465 2.215 0.0441" size="0.0845 0.0823 0.0441" rgba="0.8447 0.6956 0.4969 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_03" type="ellipsoid" pos="1.9186 0.1736 0.5561" size="0.2064 0.1745 0.2383" rgba="0.1984 0.387 0.2456 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_04" type="ellipsoid" pos="0.422 -2.351 0.9365" size="0.0338 0.0444 0.0365" rgba="0.5895 0.7459 0.4624 1"/>  <!-- Fruit, on CounterTop -->
+    <geom name="ellipsoid_05" type="ellipsoid" pos="2.055 1.362 0.1777" size="0.07 0.0681 0.0761" rgba="0.479 0.7158 0.2896 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_06" type="ellipsoid" pos="-1.9568 -0.3231 0.5435" size="0.1681 0.1993 0.2329" rgba="0.2599 0.5837 0.3061 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_07" type="ellipsoid" pos="-2.0597 2.8059 0.2061" size="0.0644 0.0691 0.0883" rgba="0.4791 0.7158 0.2896 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_08" type="ellipsoid" pos="-1.891 -1.183 1.0453" size="0.0881 0.0827 0.0452" rgba="0.7188 0.9063 0.8125 1"/>  <!-- Bowl, on ShelvingUnit -->
+    <geom name="ellipsoid_09" type="ellipsoid" pos="-1.1361 2.6968 0.5067" size="0.1794 0.1782 0.2171" rgba="0.4334 0.6743 0.2408 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_10" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_11" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_12" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_13" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_14" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_15" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_16" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_17" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_18" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_19" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_20" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_21" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <body name="agent" pos="0 0 0">
       <joint name="agent_x" type="slide" axis="1 0 0"/>
       <joint name="agent_y" type="slide" axis="0 1 0"/>

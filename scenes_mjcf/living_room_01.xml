@@ -59,64 +59,162 @@
     <geom name="wall_31" class="solid" type="box" pos="3.55 3.3906 1.3" size="0.05 0.4844 1.3" rgba="0.88 0.85 0.78 1"/>  <!-- wall segment -->
     <geom name="wall_32" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_33" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_00" class="solid" type="box" pos="3.05 1.9994 0.22" size="0.45 0.925 0.22" rgba="0.55 0.2 0.22 1"/>  <!-- Sofa #0 (target geom), against wall -->
-    <geom name="solid_01" class="solid" type="box" pos="3.4 1.9994 0.645" size="0.1 0.925 0.205" rgba="0.44 0.16 0.176 1"/>  <!-- Sofa #0, against wall -->
-    <geom name="solid_02" class="solid" type="box" pos="-3.275 1.2839 0.25" size="0.225 0.78 0.25" rgba="0.3 0.22 0.16 1"/>  <!-- TVStand, against wall -->
-    <geom name="solid_03" class="solid" type="box" pos="0.983 1.277 0.22" size="0.425 0.425 0.22" rgba="0.2 0.45 0.5 1"/>  <!-- ArmChair #0 (target geom), free-standing -->
-    <geom name="solid_04" class="solid" type="box" pos="0.983 1.612 0.67" size="0.425 0.09 0.23" rgba="0.16 0.36 0.4 1"/>  <!-- ArmChair #0, free-standing -->
-    <geom name="solid_05" class="solid" type="box" pos="-1.9829 3.45 0.22" size="0.425 0.425 0.22" rgba="0.2 0.45 0.5 1"/>  <!-- ArmChair #1 (target geom), against wall -->
-    <geom name="solid_06" class="solid" type="box" pos="-1.9829 3.785 0.67" size="0.425 0.09 0.23" rgba="0.16 0.36 0.4 1"/>  <!-- ArmChair #1, against wall -->
-    <geom name="solid_07" class="solid" type="box" pos="0.9431 3.675 0.5" size="0.5 0.2 0.5" rgba="0.6 0.45 0.3 1"/>  <!-- ShelvingUnit, against wall -->
-    <geom name="solid_08" class="solid" type="box" pos="2.2409 -3.715 0.225" size="0.16 0.16 0.225" rgba="0.3 0.32 0.3 1"/>  <!-- GarbageCan, against wall -->
-    <geom name="solid_09" class="solid" type="box" pos="-3.2 -1.354 0.375" size="0.3 0.6 0.375" rgba="0.7 0.55 0.38 1"/>  <!-- Desk, against wall -->
-    <geom name="solid_10" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_11" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_12" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_13" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_14" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_15" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_16" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_17" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_18" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_19" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_20" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_21" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_00" type="box" pos="-3.468 1.284 1.4" size="0.03 0.55 0.325" rgba="0.05 0.05 0.07 1"/>  <!-- Television #0 (target geom), on wall -->
-    <geom name="box_01" type="box" pos="0.462 -3.858 1.025" size="0.45 0.015 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
-    <geom name="box_02" type="box" pos="-0.837 3.858 1.45" size="0.5 0.015 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #0 (target geom), on wall -->
-    <geom name="box_03" type="box" pos="-0.996 -3.858 1.45" size="0.5 0.015 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #1 (target geom), on wall -->
-    <geom name="box_04" type="box" pos="1.249 3.863 1.55" size="0.3 0.01 0.4" rgba="0.85 0.5 0.15 1"/>  <!-- Poster #0 (target geom), on wall -->
-    <geom name="box_05" type="box" pos="2.475 3.863 1.55" size="0.3 0.01 0.4" rgba="0.85 0.5 0.15 1"/>  <!-- Poster #1 (target geom), on wall -->
-    <geom name="box_06" type="box" pos="-3.41 -0.915 0.76" size="0.025 0.085 0.01" rgba="0.08 0.08 0.1 1"/>  <!-- RemoteControl #0 (target geom), on Desk -->
-    <geom name="box_07" type="box" pos="-3.231 0.867 0.51" size="0.025 0.085 0.01" rgba="0.08 0.08 0.1 1"/>  <!-- RemoteControl #1 (target geom), on TVStand -->
-    <geom name="box_08" type="box" pos="-3.298 1.645 0.5075" size="0.15 0.11 0.0075" rgba="0.88 0.88 0.84 1"/>  <!-- Newspaper #0 (target geom), on TVStand -->
-    <geom name="box_09" type="box" pos="0.935 3.637 1.0075" size="0.15 0.11 0.0075" rgba="0.88 0.88 0.84 1"/>  <!-- Newspaper #1 (target geom), on ShelvingUnit -->
-    <geom name="box_10" type="box" pos="-3.203 -1.248 0.76" size="0.17 0.12 0.01" rgba="0.25 0.25 0.28 1"/>  <!-- Laptop #0, on Desk -->
-    <geom name="box_11" type="box" pos="-3.203 -1.362 0.88" size="0.17 0.006 0.11" rgba="0.1 0.1 0.11 1"/>  <!-- Laptop #0 (target geom), on Desk -->
-    <geom name="box_12" type="box" pos="-3.295 0.629 0.55" size="0.12 0.06 0.05" rgba="0.4 0.65 0.9 1"/>  <!-- TissueBox #0 (target geom), on TVStand -->
-    <geom name="box_13" type="box" pos="2.893 1.838 0.59" size="0.2 0.15 0.15" rgba="0.7 0.52 0.3 1"/>  <!-- Box #0 (target geom), on Sofa -->
-    <geom name="box_14" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_15" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_16" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_17" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_00" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_01" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_02" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_03" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="solid_00" class="solid" type="box" pos="3.0717 0.9749 0.2155" size="0.4283 0.925 0.2155" rgba="0.2035 0.552 0.2533 1"/>  <!-- Sofa #0 (target geom), against wall -->
+    <geom name="solid_01" class="solid" type="box" pos="1.8619 0.9749 0.4174" size="0.2814 0.585 0.02" rgba="0.7006 0.7006 0.7006 1"/>  <!-- CoffeeTable #0 (target geom), in front of Sofa -->
+    <geom name="solid_02" class="solid" type="box" pos="3.2601 -0.2501 0.2768" size="0.2399 0.2677 0.2768" rgba="0.8854 0.7228 0.5873 1"/>  <!-- SideTable #0 (target geom), beside Sofa -->
+    <geom name="solid_03" class="solid" type="box" pos="3.2298 2.1999 0.5623" size="0.2702 0.2631 0.02" rgba="0.4521 0.3027 0.1831 1"/>  <!-- SideTable #1 (target geom), beside Sofa -->
+    <geom name="solid_04" class="solid" type="box" pos="-3.275 2.0328 0.25" size="0.225 0.775 0.25" rgba="0.3 0.22 0.16 1"/>  <!-- TVStand, against wall -->
+    <geom name="solid_05" class="solid" type="box" pos="1.28 -1.881 0.2064" size="0.389 0.3958 0.2064" rgba="0.6169 0.7628 0.4983 1"/>  <!-- ArmChair #0 (target geom), free-standing -->
+    <geom name="solid_06" class="solid" type="box" pos="-3.346 3.7269 0.015" size="0.1078 0.1036 0.015" rgba="0.4966 0.3593 0.2494 1"/>  <!-- FloorLamp #0, against wall -->
+    <geom name="solid_07" class="solid" type="box" pos="3.3025 3.7071 0.1594" size="0.1185 0.1007 0.1594" rgba="0.4876 0.3397 0.2116 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_08" class="solid" type="box" pos="-3.34 -0.7633 0.225" size="0.16 0.16 0.225" rgba="0.3 0.32 0.3 1"/>  <!-- GarbageCan, against wall -->
+    <geom name="solid_09" class="solid" type="box" pos="-0.276 1.243 0.7216" size="0.615 0.45 0.02" rgba="0.9637 0.9637 0.9546 1"/>  <!-- DiningTable #0 (target geom), free-standing -->
+    <geom name="solid_10" class="solid" type="box" pos="-0.5835 0.6467 0.44" size="0.2305 0.2263 0.02" rgba="0.1507 0.1507 0.1607 1"/>  <!-- Chair #0 (target geom), at DiningTable -->
+    <geom name="solid_11" class="solid" type="box" pos="0.0315 0.6467 0.44" size="0.2305 0.2263 0.02" rgba="0.1507 0.1507 0.1607 1"/>  <!-- Chair #1 (target geom), at DiningTable -->
+    <geom name="solid_12" class="solid" type="box" pos="-0.5835 1.8393 0.44" size="0.2305 0.2263 0.02" rgba="0.1507 0.1507 0.1607 1"/>  <!-- Chair #2 (target geom), at DiningTable -->
+    <geom name="solid_13" class="solid" type="box" pos="0.4853 1.243 0.44" size="0.2263 0.2305 0.02" rgba="0.1507 0.1507 0.1607 1"/>  <!-- Chair #3 (target geom), at DiningTable -->
+    <geom name="solid_14" class="solid" type="box" pos="-0.256 3.773 1.06" size="0.31 0.1 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_15" class="solid" type="box" pos="-3.3336 -2.2663 0.156" size="0.1664 0.2031 0.156" rgba="0.9011 0.8516 0.7526 1"/>  <!-- Box #1 (target geom), against wall -->
+    <geom name="solid_16" class="solid" type="box" pos="2.2143 -3.782 0.0544" size="0.1357 0.0892 0.0544" rgba="0.981 0.8096 0.6667 1"/>  <!-- StorageBox, against wall -->
+    <geom name="solid_17" class="solid" type="box" pos="3.4213 -2.9686 0.0541" size="0.0472 0.047 0.0541" rgba="0.6607 0.147 0.176 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_18" class="solid" type="box" pos="1.6222 3.7275 0.2692" size="0.1745 0.1474 0.2692" rgba="0.5859 0.5951 0.6135 1"/>  <!-- StorageBox, against wall -->
+    <geom name="solid_19" class="solid" type="box" pos="0.8729 -3.7885 0.0475" size="0.1273 0.083 0.0475" rgba="0.6121 0.5933 0.565 1"/>  <!-- StorageBox, against wall -->
+    <geom name="solid_20" class="solid" type="box" pos="3.3386 -1.8655 0.1716" size="0.1613 0.275 0.1716" rgba="0.6813 0.6631 0.6358 1"/>  <!-- StorageBox, against wall -->
+    <geom name="solid_21" class="solid" type="box" pos="-0.1281 3.8081 0.048" size="0.0371 0.0401 0.048" rgba="0.8944 0.9136 0.9328 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_22" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_23" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_24" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_25" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_00" type="box" pos="3.4143 0.9749 0.6463" size="0.0857 0.925 0.2155" rgba="0.173 0.4692 0.2153 1"/>  <!-- Sofa #0, against wall -->
+    <geom name="box_01" type="box" pos="2.0984 0.4349 0.1987" size="0.025 0.025 0.1987" rgba="0.1079 0.1079 0.1176 1"/>  <!-- CoffeeTable #0, in front of Sofa -->
+    <geom name="box_02" type="box" pos="1.6255 0.4349 0.1987" size="0.025 0.025 0.1987" rgba="0.1079 0.1079 0.1176 1"/>  <!-- CoffeeTable #0, in front of Sofa -->
+    <geom name="box_03" type="box" pos="2.0984 1.5149 0.1987" size="0.025 0.025 0.1987" rgba="0.1079 0.1079 0.1176 1"/>  <!-- CoffeeTable #0, in front of Sofa -->
+    <geom name="box_04" type="box" pos="1.6255 1.5149 0.1987" size="0.025 0.025 0.1987" rgba="0.1079 0.1079 0.1176 1"/>  <!-- CoffeeTable #0, in front of Sofa -->
+    <geom name="box_05" type="box" pos="3.2298 2.1999 0.02" size="0.1316 0.1316 0.02" rgba="0.7529 0.7529 0.7529 1"/>  <!-- SideTable #1, beside Sofa -->
+    <geom name="box_06" type="box" pos="-3.271 1.913 0.9087" size="0.03 0.4644 0.3211" rgba="0.1631 0.1631 0.1729 1"/>  <!-- Television #0 (target geom), on TVStand -->
+    <geom name="box_07" type="box" pos="-3.271 1.913 0.51" size="0.1399 0.1858 0.01" rgba="0.1529 0.1529 0.1621 1"/>  <!-- Television #0, on TVStand -->
+    <geom name="box_08" type="box" pos="-3.271 1.913 0.5538" size="0.02 0.0372 0.0338" rgba="0.1529 0.1529 0.1621 1"/>  <!-- Television #0, on TVStand -->
+    <geom name="box_09" type="box" pos="-0.837 -3.858 1.025" size="0.45 0.015 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
+    <geom name="box_10" type="box" pos="-0.7434 1.243 0.3508" size="0.025 0.36 0.3508" rgba="0.7328 0.7328 0.7328 1"/>  <!-- DiningTable #0, free-standing -->
+    <geom name="box_11" type="box" pos="0.1914 1.243 0.3508" size="0.025 0.36 0.3508" rgba="0.7328 0.7328 0.7328 1"/>  <!-- DiningTable #0, free-standing -->
+    <geom name="box_12" type="box" pos="-0.5835 0.4504 0.6775" size="0.2305 0.03 0.2175" rgba="0.1281 0.1281 0.1366 1"/>  <!-- Chair #0, at DiningTable -->
+    <geom name="box_13" type="box" pos="-0.789 0.4454 0.21" size="0.02 0.02 0.21" rgba="0.1507 0.1507 0.1607 1"/>  <!-- Chair #0, at DiningTable -->
+    <geom name="box_14" type="box" pos="-0.789 0.848 0.21" size="0.02 0.02 0.21" rgba="0.1507 0.1507 0.1607 1"/>  <!-- Chair #0, at DiningTable -->
+    <geom name="box_15" type="box" pos="-0.378 0.4454 0.21" size="0.02 0.02 0.21" rgba="0.1507 0.1507 0.1607 1"/>  <!-- Chair #0, at DiningTable -->
+    <geom name="box_16" type="box" pos="-0.378 0.848 0.21" size="0.02 0.02 0.21" rgba="0.1507 0.1507 0.1607 1"/>  <!-- Chair #0, at DiningTable -->
+    <geom name="box_17" type="box" pos="0.0315 0.4504 0.6775" size="0.2305 0.03 0.2175" rgba="0.1281 0.1281 0.1366 1"/>  <!-- Chair #1, at DiningTable -->
+    <geom name="box_18" type="box" pos="-0.174 0.4454 0.21" size="0.02 0.02 0.21" rgba="0.1507 0.1507 0.1607 1"/>  <!-- Chair #1, at DiningTable -->
+    <geom name="box_19" type="box" pos="-0.174 0.848 0.21" size="0.02 0.02 0.21" rgba="0.1507 0.1507 0.1607 1"/>  <!-- Chair #1, at DiningTable -->
+    <geom name="box_20" type="box" pos="0.237 0.4454 0.21" size="0.02 0.02 0.21" rgba="0.1507 0.1507 0.1607 1"/>  <!-- Chair #1, at DiningTable -->
+    <geom name="box_21" type="box" pos="0.237 0.848 0.21" size="0.02 0.02 0.21" rgba="0.1507 0.1507 0.1607 1"/>  <!-- Chair #1, at DiningTable -->
+    <geom name="box_22" type="box" pos="-0.5835 2.0356 0.6775" size="0.2305 0.03 0.2175" rgba="0.1281 0.1281 0.1366 1"/>  <!-- Chair #2, at DiningTable -->
+    <geom name="box_23" type="box" pos="-0.378 2.0406 0.21" size="0.02 0.02 0.21" rgba="0.1507 0.1507 0.1607 1"/>  <!-- Chair #2, at DiningTable -->
+    <geom name="box_24" type="box" pos="-0.378 1.638 0.21" size="0.02 0.02 0.21" rgba="0.1507 0.1507 0.1607 1"/>  <!-- Chair #2, at DiningTable -->
+    <geom name="box_25" type="box" pos="-0.789 2.0406 0.21" size="0.02 0.02 0.21" rgba="0.1507 0.1507 0.1607 1"/>  <!-- Chair #2, at DiningTable -->
+    <geom name="box_26" type="box" pos="-0.789 1.638 0.21" size="0.02 0.02 0.21" rgba="0.1507 0.1507 0.1607 1"/>  <!-- Chair #2, at DiningTable -->
+    <geom name="box_27" type="box" pos="0.6816 1.243 0.6775" size="0.03 0.2305 0.2175" rgba="0.1281 0.1281 0.1366 1"/>  <!-- Chair #3, at DiningTable -->
+    <geom name="box_28" type="box" pos="0.6866 1.0375 0.21" size="0.02 0.02 0.21" rgba="0.1507 0.1507 0.1607 1"/>  <!-- Chair #3, at DiningTable -->
+    <geom name="box_29" type="box" pos="0.284 1.0375 0.21" size="0.02 0.02 0.21" rgba="0.1507 0.1507 0.1607 1"/>  <!-- Chair #3, at DiningTable -->
+    <geom name="box_30" type="box" pos="0.6866 1.4485 0.21" size="0.02 0.02 0.21" rgba="0.1507 0.1507 0.1607 1"/>  <!-- Chair #3, at DiningTable -->
+    <geom name="box_31" type="box" pos="0.284 1.4485 0.21" size="0.02 0.02 0.21" rgba="0.1507 0.1507 0.1607 1"/>  <!-- Chair #3, at DiningTable -->
+    <geom name="box_32" type="box" pos="1.332 -3.8574 1.45" size="0.5362 0.0156 0.5988" rgba="0.5842 0.5935 0.612 1"/>  <!-- Window #0 (target geom), on wall -->
+    <geom name="box_33" type="box" pos="1.332 -3.8534 1.45" size="0.03 0.0156 0.5988" rgba="0.8621 0.8436 0.7972 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_34" type="box" pos="1.332 -3.8534 1.45" size="0.5362 0.0156 0.03" rgba="0.8621 0.8436 0.7972 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_35" type="box" pos="3.4818 -1.544 1.45" size="0.0162 0.5876 0.4453" rgba="0.7004 0.8202 0.9001 1"/>  <!-- Window #1 (target geom), on wall -->
+    <geom name="box_36" type="box" pos="3.4778 -1.544 0.9747" size="0.0162 0.5876 0.03" rgba="0.7757 0.6261 0.4579 1"/>  <!-- Window #1, on wall -->
+    <geom name="box_37" type="box" pos="3.4778 -1.544 1.9253" size="0.0162 0.5876 0.03" rgba="0.7757 0.6261 0.4579 1"/>  <!-- Window #1, on wall -->
+    <geom name="box_38" type="box" pos="-3.4866 -3.39 1.55" size="0.0114 0.3083 0.426" rgba="0.9818 0.8179 0.6813 1"/>  <!-- Poster #0 (target geom), on wall -->
+    <geom name="box_39" type="box" pos="2.231 3.8619 1.55" size="0.3942 0.0111 0.3407" rgba="0.9535 0.5811 0.2088 1"/>  <!-- Poster #1 (target geom), on wall -->
+    <geom name="box_40" type="box" pos="-0.163 1.347 0.7512" size="0.0239 0.0772 0.0096" rgba="0.6633 0.4145 0.2764 1"/>  <!-- RemoteControl #0 (target geom), on DiningTable -->
+    <geom name="box_41" type="box" pos="2.97 1.069 0.4388" size="0.1415 0.1041 0.0078" rgba="0.1125 0.2111 0.4083 1"/>  <!-- Newspaper #0 (target geom), on Sofa -->
+    <geom name="box_42" type="box" pos="2.9813 1.0628 0.4543" size="0.1189 0.0874 0.0078" rgba="0.8511 0.7817 0.6527 1"/>  <!-- Newspaper #0, on Sofa -->
+    <geom name="box_43" type="box" pos="3.194 -0.263 0.5636" size="0.1215 0.1777 0.01" rgba="0.8777 0.8588 0.8116 1"/>  <!-- Laptop #0 (target geom), on SideTable -->
+    <geom name="box_44" type="box" pos="3.3095 -0.263 0.6986" size="0.006 0.1777 0.125" rgba="0.746 0.73 0.6899 1"/>  <!-- Laptop #0, on SideTable -->
+    <geom name="box_45" type="box" pos="3.1697 -0.263 0.5756" size="0.0607 0.1421 0.002" rgba="0.2072 0.1982 0.1892 1"/>  <!-- Laptop #0, on SideTable -->
+    <geom name="box_46" type="box" pos="3.146 2.09 0.648" size="0.0595 0.067 0.0656" rgba="0.906 0.7153 0.763 1"/>  <!-- TissueBox #0 (target geom), on SideTable -->
+    <geom name="box_47" type="box" pos="1.915 1.018 0.5825" size="0.1681 0.182 0.1451" rgba="0.147 0.343 0.196 1"/>  <!-- Box #0 (target geom), on CoffeeTable -->
+    <geom name="box_48" type="box" pos="-0.6615 1.22 0.7821" size="0.0089 0.0112 0.0184" rgba="0.8692 0.8505 0.8038 1"/>  <!-- Cup #0, on DiningTable -->
+    <geom name="box_49" type="box" pos="2.808 3.5685 0.0964" size="0.058 0.1315 0.0964" rgba="0.7604 0.7604 0.7604 1"/>  <!-- Shoe, on floor -->
+    <geom name="box_50" type="box" pos="2.2143 -3.782 0.1184" size="0.1414 0.093 0.0096" rgba="0.7721 0.7721 0.7721 1"/>  <!-- StorageBox, against wall -->
+    <geom name="box_51" type="box" pos="-3.3015 -3.204 0.2461" size="0.0182 0.0156 0.0268" rgba="0.8034 0.8214 0.8395 1"/>  <!-- Bottle, on floor -->
+    <geom name="box_52" type="box" pos="0.8729 -3.7885 0.1034" size="0.1326 0.0864 0.0084" rgba="0.3625 0.3625 0.3806 1"/>  <!-- StorageBox, against wall -->
+    <geom name="box_53" type="box" pos="-2.113 -3.4686 0.106" size="0.0527 0.1414 0.106" rgba="0.5407 0.5505 0.5701 1"/>  <!-- Shoe, on floor -->
+    <geom name="box_54" type="box" pos="3.056 0.693 0.5839" size="0.1683 0.192 0.153" rgba="0.4527 0.3112 0.1886 1"/>  <!-- Basket, on Sofa -->
+    <geom name="box_55" type="box" pos="2.98 1.555 0.485" size="0.0476 0.0406 0.054" rgba="0.1436 0.1436 0.1532 1"/>  <!-- Plant, on Sofa -->
+    <geom name="box_56" type="box" pos="0.107 1.108 0.9123" size="0.0954 0.1139 0.1707" rgba="0.8167 0.1752 0.1752 1"/>  <!-- Plant, on DiningTable -->
+    <geom name="box_57" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_58" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_59" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_60" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_61" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_62" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_63" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_00" type="sphere" pos="-3.346 3.7269 1.5729" size="0.148" rgba="0.8835 0.7282 0.2235 1"/>  <!-- FloorLamp #0 (target geom), against wall -->
+    <geom name="sphere_01" type="sphere" pos="-3.344 2.575 0.5961" size="0.0961" rgba="0.8515 0.8706 0.8897 1"/>  <!-- Ball, on TVStand -->
+    <geom name="sphere_02" type="sphere" pos="-2.979 -3.5394 0.0393" size="0.0393" rgba="0.918 0.8982 0.8489 1"/>  <!-- Ball, on floor -->
+    <geom name="sphere_03" type="sphere" pos="-0.898 3.5133 0.0406" size="0.0406" rgba="0.9075 0.3528 0.2789 1"/>  <!-- Ball, on floor -->
     <geom name="sphere_04" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_05" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_00" type="capsule" pos="-3.192 -1.491 0.815" quat="0.7071 0 0 0.7071" size="0.04 0.025" rgba="0.2 0.55 0.85 1"/>  <!-- Cup #0 (target geom), on Desk -->
-    <geom name="capsule_01" type="capsule" pos="-3.32 1.289 0.66" quat="0.7071 0 0 0.7071" size="0.012 0.148" rgba="0.1 0.1 0.11 1"/>  <!-- DeskLamp #0, on TVStand -->
-    <geom name="capsule_02" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_03" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_04" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_05" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_00" type="ellipsoid" pos="-3.32 1.289 0.87" size="0.11 0.11 0.08" rgba="0.95 0.85 0.45 1"/>  <!-- DeskLamp #0 (target geom), on TVStand -->
-    <geom name="ellipsoid_01" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_02" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_03" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_04" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_05" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_06" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_07" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_08" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_09" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_10" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_11" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_12" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_13" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_00" type="capsule" pos="3.2298 2.1999 0.2712" quat="0.7071 0 0 0.7071" size="0.0368 0.2344" rgba="0.7529 0.7529 0.7529 1"/>  <!-- SideTable #1, beside Sofa -->
+    <geom name="capsule_01" type="capsule" pos="-3.346 3.7269 0.7374" quat="0.7071 0 0 0.7071" size="0.0139 0.6935" rgba="0.4966 0.3593 0.2494 1"/>  <!-- FloorLamp #0, against wall -->
+    <geom name="capsule_02" type="capsule" pos="-0.28 3.796 1.1304" quat="0.7071 0 0 0.7071" size="0.0299 0.0255" rgba="0.4739 0.0729 0.1094 1"/>  <!-- Can, on WallShelf -->
+    <geom name="capsule_03" type="capsule" pos="-0.024 3.751 1.1353" quat="0.7071 0 0 0.7071" size="0.0324 0.0279" rgba="0.8659 0.8183 0.7232 1"/>  <!-- Candle, on WallShelf -->
+    <geom name="capsule_04" type="capsule" pos="-0.459 3.781 1.1385" quat="0.7071 0 0 0.7071" size="0.0303 0.0332" rgba="0.7294 0.855 0.9517 1"/>  <!-- Candle, on WallShelf -->
+    <geom name="capsule_05" type="capsule" pos="-3.3015 -3.204 0.1146" quat="0.7071 0 0 0.7071" size="0.0312 0.0834" rgba="0.9368 0.9368 0.9271 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_06" type="capsule" pos="0.042 3.6312 0.1315" quat="0.7071 0 0 0.7071" size="0.0318 0.0997" rgba="0.9809 0.9714 0.9237 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_07" type="capsule" pos="-3.124 2.524 0.5968" quat="0.7071 0 0 0.7071" size="0.0134 0.0834" rgba="0.9065 0.8567 0.7571 1"/>  <!-- Candle, on TVStand -->
+    <geom name="capsule_08" type="capsule" pos="3.222 2.326 0.6473" quat="0.7071 0 0 0.7071" size="0.0302 0.0348" rgba="0.5298 0.6759 0.411 1"/>  <!-- Can, on SideTable -->
+    <geom name="capsule_09" type="capsule" pos="3.2511 3.388 0.124" quat="0.7071 0 0 0.7071" size="0.034 0.09" rgba="0.9614 0.9516 0.9025 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_10" type="capsule" pos="3.349 2.045 0.7085" quat="0.7071 0 0 0.7071" size="0.0157 0.1105" rgba="0.5584 0.1536 0.1904 1"/>  <!-- Candle, on SideTable -->
+    <geom name="capsule_11" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_12" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_13" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_14" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_15" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_16" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_17" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_18" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_19" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_20" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_21" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_22" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_23" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_24" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_25" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_26" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_27" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_28" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_29" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_00" type="ellipsoid" pos="1.28 -2.1185 0.4542" size="0.389 0.1583 0.3716" rgba="0.5244 0.6484 0.4236 1"/>  <!-- ArmChair #0, free-standing -->
+    <geom name="ellipsoid_01" type="ellipsoid" pos="1.28 -1.8018 0.4129" size="0.3112 0.2375 0.05" rgba="0.6744 0.7984 0.5736 1"/>  <!-- ArmChair #0, free-standing -->
+    <geom name="ellipsoid_02" type="ellipsoid" pos="3.3025 3.7071 0.5578" size="0.1975 0.1679 0.2391" rgba="0.159 0.3569 0.2085 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_03" type="ellipsoid" pos="-0.6021 1.22 0.7785" size="0.0466 0.0466 0.0369" rgba="0.8692 0.8505 0.8038 1"/>  <!-- Cup #0 (target geom), on DiningTable -->
+    <geom name="ellipsoid_04" type="ellipsoid" pos="-3.317 -3.657 0.0623" size="0.0945 0.108 0.0623" rgba="0.2358 0.5187 0.8016 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_05" type="ellipsoid" pos="-3.0655 -1.618 0.0515" size="0.1374 0.0513 0.0515" rgba="0.6224 0.1149 0.1436 1"/>  <!-- Shoe, on floor -->
+    <geom name="ellipsoid_06" type="ellipsoid" pos="3.4213 -2.9686 0.1893" size="0.0786 0.0784 0.0811" rgba="0.4528 0.7015 0.2538 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_07" type="ellipsoid" pos="-3.1321 -2.988 0.0481" size="0.1439 0.0552 0.0481" rgba="0.0964 0.1929 0.3858 1"/>  <!-- Shoe, on floor -->
+    <geom name="ellipsoid_08" type="ellipsoid" pos="3.1843 -2.128 0.0654" size="0.1177 0.1109 0.0654" rgba="0.2947 0.5768 0.8589 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_09" type="ellipsoid" pos="3.077 -1.187 0.0515" size="0.129 0.0537 0.0515" rgba="0.9024 0.8932 0.8471 1"/>  <!-- Shoe, on floor -->
+    <geom name="ellipsoid_10" type="ellipsoid" pos="2.98 1.555 0.62" size="0.0793 0.0678 0.081" rgba="0.1384 0.3229 0.1845 1"/>  <!-- Plant, on Sofa -->
+    <geom name="ellipsoid_11" type="ellipsoid" pos="0.107 1.108 1.3391" size="0.159 0.1899 0.256" rgba="0.4163 0.6476 0.2313 1"/>  <!-- Plant, on DiningTable -->
+    <geom name="ellipsoid_12" type="ellipsoid" pos="-0.1281 3.8081 0.1679" size="0.0618 0.0669 0.0719" rgba="0.572 0.7298 0.4438 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_13" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_14" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_15" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_16" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_17" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_18" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_19" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_20" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_21" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <body name="agent" pos="0 0 0">
       <joint name="agent_x" type="slide" axis="1 0 0"/>
       <joint name="agent_y" type="slide" axis="0 1 0"/>

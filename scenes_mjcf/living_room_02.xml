@@ -59,19 +59,19 @@
     <geom name="wall_31" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_32" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_33" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_00" class="solid" type="box" pos="-2.925 -1.7547 0.22" size="0.45 0.935 0.22" rgba="0.55 0.2 0.22 1"/>  <!-- Sofa #0 (target geom), against wall -->
-    <geom name="solid_01" class="solid" type="box" pos="-3.275 -1.7547 0.645" size="0.1 0.935 0.205" rgba="0.44 0.16 0.176 1"/>  <!-- Sofa #0, against wall -->
-    <geom name="solid_02" class="solid" type="box" pos="-1.7 -1.7547 0.21" size="0.275 0.475 0.21" rgba="0.4 0.26 0.16 1"/>  <!-- CoffeeTable #0 (target geom), in front of Sofa -->
-    <geom name="solid_03" class="solid" type="box" pos="-3.125 -0.5197 0.3" size="0.25 0.25 0.3" rgba="0.45 0.3 0.2 1"/>  <!-- SideTable #0 (target geom), beside Sofa -->
-    <geom name="solid_04" class="solid" type="box" pos="3.15 -1.9885 0.25" size="0.225 0.735 0.25" rgba="0.3 0.22 0.16 1"/>  <!-- TVStand, against wall -->
-    <geom name="solid_05" class="solid" type="box" pos="-2.95 1.6564 0.22" size="0.425 0.425 0.22" rgba="0.2 0.45 0.5 1"/>  <!-- ArmChair #0 (target geom), against wall -->
-    <geom name="solid_06" class="solid" type="box" pos="-3.285 1.6564 0.67" size="0.09 0.425 0.23" rgba="0.16 0.36 0.4 1"/>  <!-- ArmChair #0, against wall -->
-    <geom name="solid_07" class="solid" type="box" pos="2.95 1.8556 0.22" size="0.425 0.425 0.22" rgba="0.2 0.45 0.5 1"/>  <!-- ArmChair #1 (target geom), against wall -->
-    <geom name="solid_08" class="solid" type="box" pos="3.285 1.8556 0.67" size="0.09 0.425 0.23" rgba="0.16 0.36 0.4 1"/>  <!-- ArmChair #1, against wall -->
-    <geom name="solid_09" class="solid" type="box" pos="-3.215 3.715 0.02" size="0.16 0.16 0.02" rgba="0.1 0.1 0.11 1"/>  <!-- FloorLamp #0, against wall -->
-    <geom name="solid_10" class="solid" type="box" pos="3.205 -3.705 0.2" size="0.17 0.17 0.2" rgba="0.55 0.35 0.25 1"/>  <!-- Plant, against wall -->
-    <geom name="solid_11" class="solid" type="box" pos="-0.8077 3.575 0.375" size="0.6 0.3 0.375" rgba="0.7 0.55 0.38 1"/>  <!-- Desk, against wall -->
-    <geom name="solid_12" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_00" class="solid" type="box" pos="0.7185 -3.4388 0.2063" size="0.935 0.4362 0.2063" rgba="0.2163 0.2069 0.1975 1"/>  <!-- Sofa #0 (target geom), against wall -->
+    <geom name="solid_01" class="solid" type="box" pos="0.7185 -2.2457 0.1983" size="0.55 0.2569 0.1983" rgba="0.418 0.418 0.4374 1"/>  <!-- CoffeeTable #0 (target geom), in front of Sofa -->
+    <geom name="solid_02" class="solid" type="box" pos="-0.5165 -3.6204 0.5401" size="0.2753 0.2546 0.02" rgba="0.8559 0.7118 0.5197 1"/>  <!-- SideTable #0 (target geom), beside Sofa -->
+    <geom name="solid_03" class="solid" type="box" pos="1.4522 3.65 0.25" size="0.675 0.225 0.25" rgba="0.3 0.22 0.16 1"/>  <!-- TVStand, against wall -->
+    <geom name="solid_04" class="solid" type="box" pos="2.9679 -1.9755 0.2203" size="0.4071 0.448 0.2203" rgba="0.8828 0.2943 0.2158 1"/>  <!-- ArmChair #0 (target geom), against wall -->
+    <geom name="solid_05" class="solid" type="box" pos="0.816 1.583 0.2027" size="0.4435 0.426 0.2027" rgba="0.1993 0.1993 0.2087 1"/>  <!-- ArmChair #1 (target geom), free-standing -->
+    <geom name="solid_06" class="solid" type="box" pos="3.075 0.7175 0.375" size="0.3 0.6 0.375" rgba="0.7 0.55 0.38 1"/>  <!-- Desk, against wall -->
+    <geom name="solid_07" class="solid" type="box" pos="-2.452 3.773 1.44" size="0.45 0.1 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_08" class="solid" type="box" pos="-3.3016 2.0877 0.0636" size="0.044 0.0376 0.0636" rgba="0.9607 0.9607 0.9509 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_09" class="solid" type="box" pos="-1.5144 -3.7247 0.1328" size="0.2087 0.1503 0.1328" rgba="0.8174 0.7353 0.6074 1"/>  <!-- Basket, against wall -->
+    <geom name="solid_10" class="solid" type="box" pos="-3.208 0.9947 0.1195" size="0.167 0.2268 0.1195" rgba="0.7556 0.7556 0.7556 1"/>  <!-- Basket, against wall -->
+    <geom name="solid_11" class="solid" type="box" pos="-3.3082 -0.381 0.0559" size="0.0401 0.041 0.0559" rgba="0.6802 0.1959 0.2233 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_12" class="solid" type="box" pos="-1.3716 3.7121 0.1308" size="0.2643 0.1628 0.1308" rgba="0.8863 0.8772 0.832 1"/>  <!-- StorageBox, against wall -->
     <geom name="solid_13" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_14" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_15" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
@@ -81,42 +81,140 @@
     <geom name="solid_19" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_20" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_21" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_00" type="box" pos="-1.725 -1.7547 0.005" size="0.8 1.135 0.005" rgba="0.6 0.3 0.3 1"/>  <!-- Rug, under CoffeeTable -->
-    <geom name="box_01" type="box" pos="3.194 -1.973 0.825" size="0.03 0.55 0.325" rgba="0.05 0.05 0.07 1"/>  <!-- Television #0 (target geom), on TVStand -->
-    <geom name="box_02" type="box" pos="-0.346 -3.858 1.025" size="0.45 0.015 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
-    <geom name="box_03" type="box" pos="3.358 0.41 1.45" size="0.015 0.5 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #0 (target geom), on wall -->
-    <geom name="box_04" type="box" pos="3.363 -1.979 1.55" size="0.01 0.3 0.4" rgba="0.85 0.5 0.15 1"/>  <!-- Poster #0 (target geom), on wall -->
-    <geom name="box_05" type="box" pos="-3.363 -0.198 1.55" size="0.01 0.3 0.4" rgba="0.85 0.5 0.15 1"/>  <!-- Poster #1 (target geom), on wall -->
-    <geom name="box_06" type="box" pos="-1.826 -1.575 0.43" size="0.025 0.085 0.01" rgba="0.08 0.08 0.1 1"/>  <!-- RemoteControl #0 (target geom), on CoffeeTable -->
-    <geom name="box_07" type="box" pos="-0.709 3.633 0.9" size="0.2 0.15 0.15" rgba="0.7 0.52 0.3 1"/>  <!-- Box #0 (target geom), on Desk -->
-    <geom name="box_08" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_09" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_10" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_11" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_12" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_13" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_14" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_15" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_16" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_17" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_00" type="sphere" pos="3.205 -3.705 0.62" size="0.27" rgba="0.2 0.5 0.22 1"/>  <!-- Plant, against wall -->
-    <geom name="sphere_01" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_02" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_03" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="solid_22" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_23" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_24" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_25" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_00" type="box" pos="0.7185 -3.7878 0.6189" size="0.935 0.0872 0.2063" rgba="0.1839 0.1759 0.1679 1"/>  <!-- Sofa #0, against wall -->
+    <geom name="box_01" type="box" pos="0.7185 -2.2388 0.005" size="1.135 0.8 0.005" rgba="0.6 0.3 0.3 1"/>  <!-- Rug, under CoffeeTable -->
+    <geom name="box_02" type="box" pos="-0.7468 -3.83 0.2601" size="0.025 0.025 0.2601" rgba="0.9817 0.9725 0.9266 1"/>  <!-- SideTable #0, beside Sofa -->
+    <geom name="box_03" type="box" pos="-0.7468 -3.4108 0.2601" size="0.025 0.025 0.2601" rgba="0.9817 0.9725 0.9266 1"/>  <!-- SideTable #0, beside Sofa -->
+    <geom name="box_04" type="box" pos="-0.2861 -3.83 0.2601" size="0.025 0.025 0.2601" rgba="0.9817 0.9725 0.9266 1"/>  <!-- SideTable #0, beside Sofa -->
+    <geom name="box_05" type="box" pos="-0.2861 -3.4108 0.2601" size="0.025 0.025 0.2601" rgba="0.9817 0.9725 0.9266 1"/>  <!-- SideTable #0, beside Sofa -->
+    <geom name="box_06" type="box" pos="-0.471 -3.694 0.5751" size="0.0683 0.0789 0.015" rgba="0.1898 0.1898 0.1993 1"/>  <!-- DeskLamp #0, on SideTable -->
+    <geom name="box_07" type="box" pos="1.463 3.65 0.8069" size="0.6133 0.0348 0.3069" rgba="0.932 0.9126 0.864 1"/>  <!-- Television #0 (target geom), on TVStand -->
+    <geom name="box_08" type="box" pos="1.463 3.6192 0.8068" size="0.5642 0.005 0.2639" rgba="0.1 0.1 0.11 1"/>  <!-- Television #0, on TVStand -->
+    <geom name="box_09" type="box" pos="-3.358 -1.865 1.025" size="0.015 0.45 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
+    <geom name="box_10" type="box" pos="3.2936 -1.9755 0.6609" size="0.0814 0.448 0.2203" rgba="0.7504 0.2502 0.1834 1"/>  <!-- ArmChair #0, against wall -->
+    <geom name="box_11" type="box" pos="1.1708 1.583 0.6082" size="0.0887 0.426 0.2027" rgba="0.1694 0.1694 0.1774 1"/>  <!-- ArmChair #1, free-standing -->
+    <geom name="box_12" type="box" pos="0.893 3.858 1.47" size="0.469 0.0149 0.5441" rgba="0.7402 0.8143 0.8513 1"/>  <!-- Window #0 (target geom), on wall -->
+    <geom name="box_13" type="box" pos="0.893 3.838 0.9058" size="0.469 0.035 0.02" rgba="0.1196 0.1196 0.1292 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_14" type="box" pos="2.558 3.8577 1.47" size="0.4654 0.0154 0.5691" rgba="0.7074 0.8244 0.9025 1"/>  <!-- Window #1 (target geom), on wall -->
+    <geom name="box_15" type="box" pos="2.558 3.8377 0.8809" size="0.4654 0.0353 0.02" rgba="0.0768 0.0768 0.0863 1"/>  <!-- Window #1, on wall -->
+    <geom name="box_16" type="box" pos="-3.3635 -2.704 1.55" size="0.0095 0.2564 0.4109" rgba="0.143 0.3338 0.6676 1"/>  <!-- Poster #0 (target geom), on wall -->
+    <geom name="box_17" type="box" pos="0.961 -3.463 0.4226" size="0.0256 0.0909 0.01" rgba="0.1496 0.1496 0.1595 1"/>  <!-- RemoteControl #0 (target geom), on Sofa -->
+    <geom name="box_18" type="box" pos="0.961 -3.4357 0.4352" size="0.0154 0.0454 0.0025" rgba="0.58 0.5893 0.608 1"/>  <!-- RemoteControl #0, on Sofa -->
+    <geom name="box_19" type="box" pos="3.066 0.648 0.7576" size="0.1389 0.1072 0.0076" rgba="0.798 0.7429 0.9082 1"/>  <!-- Newspaper #0 (target geom), on Desk -->
+    <geom name="box_20" type="box" pos="3.0771 0.6416 0.7728" size="0.1167 0.09 0.0076" rgba="0.5312 0.1014 0.1405 1"/>  <!-- Newspaper #0, on Desk -->
+    <geom name="box_21" type="box" pos="0.528 -3.399 0.4234" size="0.1837 0.131 0.0108" rgba="0.9613 0.9613 0.9516 1"/>  <!-- Laptop #0 (target geom), on Sofa -->
+    <geom name="box_22" type="box" pos="0.694 -2.224 0.5415" size="0.187 0.1461 0.1449" rgba="0.1371 0.3199 0.6397 1"/>  <!-- Box #0 (target geom), on CoffeeTable -->
+    <geom name="box_23" type="box" pos="1.175 -3.502 0.4276" size="0.0742 0.0748 0.015" rgba="0.3514 0.2588 0.1939 1"/>  <!-- DeskLamp #1, on Sofa -->
+    <geom name="box_24" type="box" pos="-0.996 3.5114 0.3011" size="0.0169 0.0168 0.0316" rgba="0.6775 0.5646 0.2823 1"/>  <!-- Bottle, on floor -->
+    <geom name="box_25" type="box" pos="0.035 3.5194 0.1851" size="0.2264 0.0655 0.1851" rgba="0.8093 0.7235 0.59 1"/>  <!-- Pillow, on floor -->
+    <geom name="box_26" type="box" pos="-2.095 3.753 1.7208" size="0.0178 0.0162 0.0285" rgba="0.2175 0.2081 0.1986 1"/>  <!-- Bottle, on WallShelf -->
+    <geom name="box_27" type="box" pos="-0.673 -3.493 0.8167" size="0.019 0.018 0.0277" rgba="0.8019 0.8118 0.8317 1"/>  <!-- Bottle, on SideTable -->
+    <geom name="box_28" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_29" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_30" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_31" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_32" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_33" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_34" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_35" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_36" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_37" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_38" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_39" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_40" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_41" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_42" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_43" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_44" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_45" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_46" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_47" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_48" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_49" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_50" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_51" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_52" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_53" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_54" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_55" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_56" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_57" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_58" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_59" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_60" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_61" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_62" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_63" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_00" type="sphere" pos="3.118 1.119 1.0394" size="0.0722" rgba="0.5408 0.69 0.4196 1"/>  <!-- Vase, on Desk -->
+    <geom name="sphere_01" type="sphere" pos="2.694 -3.6511 0.09" size="0.09" rgba="0.9251 0.6722 0.3913 1"/>  <!-- Ball, on floor -->
+    <geom name="sphere_02" type="sphere" pos="-2.484 -3.6265 0.0392" size="0.0392" rgba="0.1195 0.2173 0.413 1"/>  <!-- Ball, on floor -->
+    <geom name="sphere_03" type="sphere" pos="0.173 -3.442 0.503" size="0.0905" rgba="0.5307 0.6772 0.4118 1"/>  <!-- Ball, on Sofa -->
     <geom name="sphere_04" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_05" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_00" type="capsule" pos="-3.108 -0.485 0.76" quat="0.7071 0 0 0.7071" size="0.012 0.148" rgba="0.1 0.1 0.11 1"/>  <!-- DeskLamp #0, on SideTable -->
-    <geom name="capsule_01" type="capsule" pos="-3.215 3.715 0.76" quat="0.7071 0 0 0.7071" size="0.015 0.705" rgba="0.1 0.1 0.11 1"/>  <!-- FloorLamp #0, against wall -->
-    <geom name="capsule_02" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_03" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_04" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_05" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_00" type="ellipsoid" pos="-3.108 -0.485 0.97" size="0.11 0.11 0.08" rgba="0.95 0.85 0.45 1"/>  <!-- DeskLamp #0 (target geom), on SideTable -->
-    <geom name="ellipsoid_01" type="ellipsoid" pos="-3.215 3.715 1.55" size="0.16 0.16 0.15" rgba="0.98 0.92 0.7 1"/>  <!-- FloorLamp #0 (target geom), against wall -->
-    <geom name="ellipsoid_02" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_03" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_04" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_05" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_06" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_07" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_08" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_09" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_10" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_11" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_12" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_13" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_00" type="capsule" pos="-0.1265 -3.4388 0.4666" quat="0.7071 -0.7071 0 0" size="0.09 0.3462" rgba="0.199 0.1903 0.1817 1"/>  <!-- Sofa #0, against wall -->
+    <geom name="capsule_01" type="capsule" pos="1.5635 -3.4388 0.4666" quat="0.7071 -0.7071 0 0" size="0.09 0.3462" rgba="0.199 0.1903 0.1817 1"/>  <!-- Sofa #0, against wall -->
+    <geom name="capsule_02" type="capsule" pos="-0.471 -3.694 0.7374" quat="0.7071 0 0 0.7071" size="0.0101 0.1372" rgba="0.1898 0.1898 0.1993 1"/>  <!-- DeskLamp #0, on SideTable -->
+    <geom name="capsule_03" type="capsule" pos="2.9679 -2.3339 0.4944" quat="0.7071 0 0.7071 0" size="0.0896 0.3175" rgba="0.8122 0.2708 0.1985 1"/>  <!-- ArmChair #0, against wall -->
+    <geom name="capsule_04" type="capsule" pos="2.9679 -1.6172 0.4944" quat="0.7071 0 0.7071 0" size="0.0896 0.3175" rgba="0.8122 0.2708 0.1985 1"/>  <!-- ArmChair #0, against wall -->
+    <geom name="capsule_05" type="capsule" pos="0.816 1.2422 0.4566" quat="0.7071 0 0.7071 0" size="0.0852 0.3583" rgba="0.1834 0.1834 0.192 1"/>  <!-- ArmChair #1, free-standing -->
+    <geom name="capsule_06" type="capsule" pos="0.816 1.9238 0.4566" quat="0.7071 0 0.7071 0" size="0.0852 0.3583" rgba="0.1834 0.1834 0.192 1"/>  <!-- ArmChair #1, free-standing -->
+    <geom name="capsule_07" type="capsule" pos="1.175 -3.502 0.5744" quat="0.7071 0 0 0.7071" size="0.0096 0.1222" rgba="0.3514 0.2588 0.1939 1"/>  <!-- DeskLamp #1, on Sofa -->
+    <geom name="capsule_08" type="capsule" pos="2.984 0.417 0.8049" quat="0.7071 0 0 0.7071" size="0.0308 0.0241" rgba="0.431 0.6704 0.2394 1"/>  <!-- Can, on Desk -->
+    <geom name="capsule_09" type="capsule" pos="-0.996 3.5114 0.1397" quat="0.7071 0 0 0.7071" size="0.0336 0.1061" rgba="0.7161 0.8297 0.9054 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_10" type="capsule" pos="3.291 1.253 0.8531" quat="0.7071 0 0 0.7071" size="0.0129 0.0902" rgba="0.9719 0.7934 0.6446 1"/>  <!-- Candle, on Desk -->
+    <geom name="capsule_11" type="capsule" pos="3.118 1.119 0.8585" quat="0.7071 0 0 0.7071" size="0.0505 0.058" rgba="0.5001 0.0769 0.1154 1"/>  <!-- Vase, on Desk -->
+    <geom name="capsule_12" type="capsule" pos="3.246 0.304 0.8445" quat="0.7071 0 0 0.7071" size="0.0142 0.0803" rgba="0.6915 0.8891 0.7903 1"/>  <!-- Candle, on Desk -->
+    <geom name="capsule_13" type="capsule" pos="2.897 0.237 0.8827" quat="0.7071 0 0 0.7071" size="0.0558 0.0769" rgba="0.5009 0.0771 0.1156 1"/>  <!-- Vase, on Desk -->
+    <geom name="capsule_14" type="capsule" pos="3.207 0.874 0.8091" quat="0.7071 0 0 0.7071" size="0.032 0.0271" rgba="0.1913 0.5262 0.2392 1"/>  <!-- Can, on Desk -->
+    <geom name="capsule_15" type="capsule" pos="1.148 3.782 0.559" quat="0.7071 0 0 0.7071" size="0.0319 0.0271" rgba="0.1376 0.2334 0.425 1"/>  <!-- Can, on TVStand -->
+    <geom name="capsule_16" type="capsule" pos="2.904 1.055 0.8818" quat="0.7071 0 0 0.7071" size="0.0558 0.076" rgba="0.2084 0.1993 0.1902 1"/>  <!-- Vase, on Desk -->
+    <geom name="capsule_17" type="capsule" pos="-2.409 3.772 1.5555" quat="0.7071 0 0 0.7071" size="0.0155 0.0851" rgba="0.6464 0.1193 0.1492 1"/>  <!-- Candle, on WallShelf -->
+    <geom name="capsule_18" type="capsule" pos="-2.095 3.753 1.5786" quat="0.7071 0 0 0.7071" size="0.0324 0.0912" rgba="0.8548 0.874 0.8932 1"/>  <!-- Bottle, on WallShelf -->
+    <geom name="capsule_19" type="capsule" pos="1.152 -2.199 0.4659" quat="0.7071 0 0 0.7071" size="0.0376 0.0317" rgba="0.9022 0.3157 0.2375 1"/>  <!-- Candle, on CoffeeTable -->
+    <geom name="capsule_20" type="capsule" pos="-0.673 -3.493 0.6795" quat="0.7071 0 0 0.7071" size="0.036 0.0834" rgba="0.6421 0.5009 0.3219 1"/>  <!-- Bottle, on SideTable -->
+    <geom name="capsule_21" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_22" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_23" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_24" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_25" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_26" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_27" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_28" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_29" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_00" type="ellipsoid" pos="-0.471 -3.694 0.9503" size="0.0976 0.1128 0.0857" rgba="0.8075 0.7209 0.5862 1"/>  <!-- DeskLamp #0 (target geom), on SideTable -->
+    <geom name="ellipsoid_01" type="ellipsoid" pos="1.175 -3.502 0.7632" size="0.106 0.1069 0.0769" rgba="0.7977 0.708 0.5684 1"/>  <!-- DeskLamp #1 (target geom), on Sofa -->
+    <geom name="ellipsoid_02" type="ellipsoid" pos="2.9611 -0.916 0.0673" size="0.1188 0.113 0.0673" rgba="0.208 0.199 0.19 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_03" type="ellipsoid" pos="2.9865 1.923 0.0456" size="0.1345 0.059 0.0456" rgba="0.6945 0.5159 0.2976 1"/>  <!-- Shoe, on floor -->
+    <geom name="ellipsoid_04" type="ellipsoid" pos="-3.3016 2.0877 0.2225" size="0.0734 0.0628 0.0954" rgba="0.2443 0.5749 0.2916 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_05" type="ellipsoid" pos="-3.3082 -0.381 0.1958" size="0.0668 0.0683 0.0839" rgba="0.1973 0.5425 0.2466 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_06" type="ellipsoid" pos="-1.071 -3.7401 0.0407" size="0.0795 0.1009 0.0407" rgba="0.074 0.074 0.0832 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_07" type="ellipsoid" pos="0.903 -3.226 0.5193" size="0.0796 0.0838 0.1067" rgba="0.1888 0.5193 0.2361 1"/>  <!-- Vase, on Sofa -->
+    <geom name="ellipsoid_08" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_09" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_10" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_11" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_12" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_13" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_14" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_15" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_16" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_17" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_18" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_19" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_20" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_21" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <body name="agent" pos="0 0 0">
       <joint name="agent_x" type="slide" axis="1 0 0"/>
       <joint name="agent_y" type="slide" axis="0 1 0"/>

@@ -59,64 +59,162 @@
     <geom name="wall_31" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_32" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_33" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_00" class="solid" type="box" pos="-2.175 1.8237 0.22" size="0.45 1.05 0.22" rgba="0.55 0.2 0.22 1"/>  <!-- Sofa #0 (target geom), against wall -->
-    <geom name="solid_01" class="solid" type="box" pos="-2.525 1.8237 0.645" size="0.1 1.05 0.205" rgba="0.44 0.16 0.176 1"/>  <!-- Sofa #0, against wall -->
-    <geom name="solid_02" class="solid" type="box" pos="-2.375 0.4737 0.3" size="0.25 0.25 0.3" rgba="0.45 0.3 0.2 1"/>  <!-- SideTable #0 (target geom), beside Sofa -->
-    <geom name="solid_03" class="solid" type="box" pos="2.4 1.3363 0.25" size="0.225 0.69 0.25" rgba="0.3 0.22 0.16 1"/>  <!-- TVStand, against wall -->
-    <geom name="solid_04" class="solid" type="box" pos="0.2118 3.45 0.22" size="0.425 0.425 0.22" rgba="0.2 0.45 0.5 1"/>  <!-- ArmChair #0 (target geom), against wall -->
-    <geom name="solid_05" class="solid" type="box" pos="0.2118 3.785 0.67" size="0.425 0.09 0.23" rgba="0.16 0.36 0.4 1"/>  <!-- ArmChair #0, against wall -->
-    <geom name="solid_06" class="solid" type="box" pos="1.1147 -3.45 0.22" size="0.425 0.425 0.22" rgba="0.2 0.45 0.5 1"/>  <!-- ArmChair #1 (target geom), against wall -->
-    <geom name="solid_07" class="solid" type="box" pos="1.1147 -3.785 0.67" size="0.425 0.09 0.23" rgba="0.16 0.36 0.4 1"/>  <!-- ArmChair #1, against wall -->
-    <geom name="solid_08" class="solid" type="box" pos="0.678 -0.948 0.375" size="0.73 0.495 0.375" rgba="0.5 0.32 0.18 1"/>  <!-- DiningTable #0 (target geom), free-standing -->
-    <geom name="solid_09" class="solid" type="box" pos="0.313 -1.593 0.23" size="0.23 0.23 0.23" rgba="0.55 0.35 0.2 1"/>  <!-- Chair #0 (target geom), at DiningTable -->
-    <geom name="solid_10" class="solid" type="box" pos="0.313 -1.793 0.69" size="0.23 0.03 0.23" rgba="0.4675 0.2975 0.17 1"/>  <!-- Chair #0, at DiningTable -->
-    <geom name="solid_11" class="solid" type="box" pos="1.043 -1.593 0.23" size="0.23 0.23 0.23" rgba="0.55 0.35 0.2 1"/>  <!-- Chair #1 (target geom), at DiningTable -->
-    <geom name="solid_12" class="solid" type="box" pos="1.043 -1.793 0.69" size="0.23 0.03 0.23" rgba="0.4675 0.2975 0.17 1"/>  <!-- Chair #1, at DiningTable -->
-    <geom name="solid_13" class="solid" type="box" pos="1.043 -0.303 0.23" size="0.23 0.23 0.23" rgba="0.55 0.35 0.2 1"/>  <!-- Chair #2 (target geom), at DiningTable -->
-    <geom name="solid_14" class="solid" type="box" pos="1.043 -0.103 0.69" size="0.23 0.03 0.23" rgba="0.4675 0.2975 0.17 1"/>  <!-- Chair #2, at DiningTable -->
-    <geom name="solid_15" class="solid" type="box" pos="1.558 -0.948 0.23" size="0.23 0.23 0.23" rgba="0.55 0.35 0.2 1"/>  <!-- Chair #3 (target geom), at DiningTable -->
-    <geom name="solid_16" class="solid" type="box" pos="1.758 -0.948 0.69" size="0.03 0.23 0.23" rgba="0.4675 0.2975 0.17 1"/>  <!-- Chair #3, at DiningTable -->
+    <geom name="solid_00" class="solid" type="box" pos="0.8043 -3.4352 0.2294" size="1.05 0.4398 0.2294" rgba="0.1492 0.3481 0.6962 1"/>  <!-- Sofa #0 (target geom), against wall -->
+    <geom name="solid_01" class="solid" type="box" pos="0.8043 -2.2199 0.4554" size="0.52 0.2754 0.02" rgba="0.5944 0.6034 0.6214 1"/>  <!-- CoffeeTable #0 (target geom), in front of Sofa -->
+    <geom name="solid_02" class="solid" type="box" pos="-0.5457 -3.6037 0.5953" size="0.2586 0.2713 0.02" rgba="0.897 0.9157 0.9344 1"/>  <!-- SideTable #0 (target geom), beside Sofa -->
+    <geom name="solid_03" class="solid" type="box" pos="0.8881 3.65 0.25" size="0.605 0.225 0.25" rgba="0.3 0.22 0.16 1"/>  <!-- TVStand, against wall -->
+    <geom name="solid_04" class="solid" type="box" pos="-0.093 1.374 0.1943" size="0.3887 0.4314 0.1943" rgba="0.2527 0.5516 0.8505 1"/>  <!-- ArmChair #0 (target geom), free-standing -->
+    <geom name="solid_05" class="solid" type="box" pos="-1.3623 3.675 0.5" size="0.5 0.2 0.5" rgba="0.6 0.45 0.3 1"/>  <!-- ShelvingUnit, against wall -->
+    <geom name="solid_06" class="solid" type="box" pos="2.375 2.3744 0.425" size="0.25 0.6 0.425" rgba="0.62 0.42 0.26 1"/>  <!-- Dresser, against wall -->
+    <geom name="solid_07" class="solid" type="box" pos="-2.4525 -3.6829 0.1539" size="0.1035 0.1153 0.1539" rgba="0.7177 0.5483 0.3413 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_08" class="solid" type="box" pos="-2.35 1.8189 0.268" size="0.275 0.277 0.268" rgba="0.7588 0.7588 0.7588 1"/>  <!-- SideTable #1 (target geom), against wall -->
+    <geom name="solid_09" class="solid" type="box" pos="-2.523 -1.87 1.08" size="0.1 0.415 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_10" class="solid" type="box" pos="1.294 -3.773 1.13" size="0.49 0.1 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_11" class="solid" type="box" pos="-2.4286 0.6887 0.159" size="0.1178 0.117 0.159" rgba="0.7898 0.6178 0.4076 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_12" class="solid" type="box" pos="-1.6074 -3.7092 0.2311" size="0.1749 0.1658 0.2311" rgba="0.6051 0.5865 0.5586 1"/>  <!-- Basket, against wall -->
+    <geom name="solid_13" class="solid" type="box" pos="2.4604 0.6968 0.1305" size="0.1646 0.2233 0.1305" rgba="0.9328 0.9137 0.8657 1"/>  <!-- StorageBox, against wall -->
+    <geom name="solid_14" class="solid" type="box" pos="-2.4258 -0.3782 0.1316" size="0.1992 0.2665 0.1316" rgba="0.9615 0.9615 0.9519 1"/>  <!-- StorageBox, against wall -->
+    <geom name="solid_15" class="solid" type="box" pos="2.4305 -2.2666 0.2235" size="0.1945 0.2054 0.2235" rgba="0.2952 0.1968 0.1279 1"/>  <!-- Basket, against wall -->
+    <geom name="solid_16" class="solid" type="box" pos="-2.4317 -1.7336 0.1559" size="0.116 0.1016 0.1559" rgba="0.9637 0.9637 0.9547 1"/>  <!-- Plant, against wall -->
     <geom name="solid_17" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_18" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_19" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_20" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_21" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_00" type="box" pos="2.593 1.336 1.4" size="0.03 0.55 0.325" rgba="0.05 0.05 0.07 1"/>  <!-- Television #0 (target geom), on wall -->
-    <geom name="box_01" type="box" pos="2.608 2.632 1.025" size="0.015 0.45 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
-    <geom name="box_02" type="box" pos="-2.608 3.207 1.45" size="0.015 0.5 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #0 (target geom), on wall -->
-    <geom name="box_03" type="box" pos="2.541 1.252 0.51" size="0.025 0.085 0.01" rgba="0.08 0.08 0.1 1"/>  <!-- RemoteControl #0 (target geom), on TVStand -->
-    <geom name="box_04" type="box" pos="0.772 -1.144 0.76" size="0.17 0.12 0.01" rgba="0.25 0.25 0.28 1"/>  <!-- Laptop #0, on DiningTable -->
-    <geom name="box_05" type="box" pos="0.772 -1.03 0.88" size="0.17 0.006 0.11" rgba="0.1 0.1 0.11 1"/>  <!-- Laptop #0 (target geom), on DiningTable -->
-    <geom name="box_06" type="box" pos="-1.908 1.094 0.49" size="0.06 0.12 0.05" rgba="0.4 0.65 0.9 1"/>  <!-- TissueBox #0 (target geom), on Sofa -->
-    <geom name="box_07" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_08" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_09" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_10" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_11" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_12" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_13" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_14" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_15" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_16" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_17" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_00" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_01" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_02" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="solid_22" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_23" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_24" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_25" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_00" type="box" pos="0.8043 -3.787 0.6884" size="1.05 0.088 0.2294" rgba="0.1268 0.2959 0.5918 1"/>  <!-- Sofa #0, against wall -->
+    <geom name="box_01" type="box" pos="0.4091 -2.2199 0.2177" size="0.025 0.2204 0.2177" rgba="0.5886 0.4177 0.2563 1"/>  <!-- CoffeeTable #0, in front of Sofa -->
+    <geom name="box_02" type="box" pos="1.1995 -2.2199 0.2177" size="0.025 0.2204 0.2177" rgba="0.5886 0.4177 0.2563 1"/>  <!-- CoffeeTable #0, in front of Sofa -->
+    <geom name="box_03" type="box" pos="-0.7593 -3.83 0.2876" size="0.025 0.025 0.2876" rgba="0.7353 0.6219 0.3383 1"/>  <!-- SideTable #0, beside Sofa -->
+    <geom name="box_04" type="box" pos="-0.7593 -3.3773 0.2876" size="0.025 0.025 0.2876" rgba="0.7353 0.6219 0.3383 1"/>  <!-- SideTable #0, beside Sofa -->
+    <geom name="box_05" type="box" pos="-0.3321 -3.83 0.2876" size="0.025 0.025 0.2876" rgba="0.7353 0.6219 0.3383 1"/>  <!-- SideTable #0, beside Sofa -->
+    <geom name="box_06" type="box" pos="-0.3321 -3.3773 0.2876" size="0.025 0.025 0.2876" rgba="0.7353 0.6219 0.3383 1"/>  <!-- SideTable #0, beside Sofa -->
+    <geom name="box_07" type="box" pos="0.888 3.8432 1.4" size="0.5042 0.0299 0.3723" rgba="0.8221 0.8405 0.859 1"/>  <!-- Television #0 (target geom), on wall -->
+    <geom name="box_08" type="box" pos="0.888 3.8173 1.4" size="0.4639 0.005 0.3202" rgba="0.1 0.1 0.11 1"/>  <!-- Television #0, on wall -->
+    <geom name="box_09" type="box" pos="2.608 -0.61 1.025" size="0.015 0.45 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
+    <geom name="box_10" type="box" pos="2.6084 2.692 1.45" size="0.0146 0.5726 0.4786" rgba="0.3935 0.3935 0.4132 1"/>  <!-- Window #0 (target geom), on wall -->
+    <geom name="box_11" type="box" pos="2.6044 2.692 0.9414" size="0.0146 0.5726 0.03" rgba="0.7364 0.7364 0.7364 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_12" type="box" pos="2.6044 2.692 1.9586" size="0.0146 0.5726 0.03" rgba="0.7364 0.7364 0.7364 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_13" type="box" pos="1.585 -3.863 1.55" size="0.4639 0.01 0.2905" rgba="0.6317 0.6123 0.5831 1"/>  <!-- Poster #0 (target geom), on wall -->
+    <geom name="box_14" type="box" pos="-1.405 -3.8617 1.55" size="0.2846 0.0114 0.3495" rgba="0.5905 0.109 0.1363 1"/>  <!-- Poster #1 (target geom), on wall -->
+    <geom name="box_15" type="box" pos="1.35 -3.345 0.4693" size="0.0253 0.0814 0.0106" rgba="0.9342 0.9154 0.8683 1"/>  <!-- RemoteControl #0 (target geom), on Sofa -->
+    <geom name="box_16" type="box" pos="2.388 2.612 0.86" size="0.1761 0.132 0.01" rgba="0.599 0.1106 0.1382 1"/>  <!-- Laptop #0 (target geom), on Dresser -->
+    <geom name="box_17" type="box" pos="2.388 2.486 0.9902" size="0.1761 0.006 0.1202" rgba="0.5091 0.094 0.1175 1"/>  <!-- Laptop #0, on Dresser -->
+    <geom name="box_18" type="box" pos="2.388 2.6384 0.872" size="0.1409 0.066 0.002" rgba="0.1705 0.1705 0.1796 1"/>  <!-- Laptop #0, on Dresser -->
+    <geom name="box_19" type="box" pos="0.864 3.733 0.6992" size="0.215 0.0613 0.1992" rgba="0.1081 0.2072 0.4054 1"/>  <!-- Pillow, on TVStand -->
+    <geom name="box_20" type="box" pos="0.393 3.533 0.7597" size="0.017 0.016 0.028" rgba="0.8741 0.8741 0.865 1"/>  <!-- Bottle, on TVStand -->
+    <geom name="box_21" type="box" pos="-2.1817 -2.691 0.1093" size="0.1463 0.0573 0.1093" rgba="0.7224 0.5557 0.352 1"/>  <!-- Shoe, on floor -->
+    <geom name="box_22" type="box" pos="1.242 3.654 0.5219" size="0.0839 0.1416 0.0219" rgba="0.7707 0.0963 0.0963 1"/>  <!-- Book, on TVStand -->
+    <geom name="box_23" type="box" pos="1.2487 3.6455 0.5657" size="0.0705 0.1189 0.0219" rgba="0.2216 0.4047 0.2674 1"/>  <!-- Book, on TVStand -->
+    <geom name="box_24" type="box" pos="-2.4249 -1.294 0.1096" size="0.1451 0.0516 0.1096" rgba="0.2254 0.2254 0.2345 1"/>  <!-- Shoe, on floor -->
+    <geom name="box_25" type="box" pos="0.508 3.655 0.6109" size="0.0202 0.0762 0.1109" rgba="0.2952 0.2861 0.2769 1"/>  <!-- Book, on TVStand -->
+    <geom name="box_26" type="box" pos="0.967 -2.234 0.4928" size="0.134 0.0833 0.0174" rgba="0.8418 0.2806 0.2058 1"/>  <!-- Book, on CoffeeTable -->
+    <geom name="box_27" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_28" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_29" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_30" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_31" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_32" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_33" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_34" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_35" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_36" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_37" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_38" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_39" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_40" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_41" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_42" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_43" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_44" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_45" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_46" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_47" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_48" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_49" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_50" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_51" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_52" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_53" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_54" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_55" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_56" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_57" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_58" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_59" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_60" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_61" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_62" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_63" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_00" type="sphere" pos="-2.2677 2.494 0.0984" size="0.0984" rgba="0.2242 0.4068 0.7262 1"/>  <!-- Ball, on floor -->
+    <geom name="sphere_01" type="sphere" pos="-1.381 3.686 1.3166" size="0.06" rgba="0.8177 0.2726 0.1999 1"/>  <!-- Vase, on ShelvingUnit -->
+    <geom name="sphere_02" type="sphere" pos="-2.3451 3.109 0.0937" size="0.0937" rgba="0.8962 0.5189 0.1415 1"/>  <!-- Ball, on floor -->
     <geom name="sphere_03" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_04" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_05" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_00" type="capsule" pos="-2.456 0.548 0.76" quat="0.7071 0 0 0.7071" size="0.012 0.148" rgba="0.1 0.1 0.11 1"/>  <!-- DeskLamp #0, on SideTable -->
-    <geom name="capsule_01" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_02" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_03" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_04" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_05" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_00" type="ellipsoid" pos="-2.456 0.548 0.97" size="0.11 0.11 0.08" rgba="0.95 0.85 0.45 1"/>  <!-- DeskLamp #0 (target geom), on SideTable -->
-    <geom name="ellipsoid_01" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_02" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_03" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_04" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_05" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_06" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_07" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_08" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_09" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_10" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_11" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_12" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_13" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_00" type="capsule" pos="-0.1557 -3.4352 0.5129" quat="0.7071 -0.7071 0 0" size="0.09 0.3498" rgba="0.1373 0.3203 0.6405 1"/>  <!-- Sofa #0, against wall -->
+    <geom name="capsule_01" type="capsule" pos="1.7643 -3.4352 0.5129" quat="0.7071 -0.7071 0 0" size="0.09 0.3498" rgba="0.1373 0.3203 0.6405 1"/>  <!-- Sofa #0, against wall -->
+    <geom name="capsule_02" type="capsule" pos="0.393 3.533 0.6208" quat="0.7071 0 0 0.7071" size="0.032 0.0888" rgba="0.6846 0.7959 0.7774 1"/>  <!-- Bottle, on TVStand -->
+    <geom name="capsule_03" type="capsule" pos="-1.183 3.736 1.0576" quat="0.7071 0 0 0.7071" size="0.0344 0.0232" rgba="0.9434 0.9338 0.8856 1"/>  <!-- Can, on ShelvingUnit -->
+    <geom name="capsule_04" type="capsule" pos="-1.636 3.661 1.1443" quat="0.7071 0 0 0.7071" size="0.0605 0.0839" rgba="0.6008 0.7529 0.4772 1"/>  <!-- Vase, on ShelvingUnit -->
+    <geom name="capsule_05" type="capsule" pos="0.838 3.551 0.6391" quat="0.7071 0 0 0.7071" size="0.0519 0.0872" rgba="0.6563 0.1358 0.1653 1"/>  <!-- Vase, on TVStand -->
+    <geom name="capsule_06" type="capsule" pos="-1.381 3.686 1.113" quat="0.7071 0 0 0.7071" size="0.042 0.071" rgba="0.4404 0.685 0.2446 1"/>  <!-- Vase, on ShelvingUnit -->
+    <geom name="capsule_07" type="capsule" pos="-0.425 -3.658 0.7297" quat="0.7071 0 0 0.7071" size="0.013 0.1013" rgba="0.8293 0.761 0.6341 1"/>  <!-- Candle, on SideTable -->
+    <geom name="capsule_08" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_09" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_10" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_11" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_12" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_13" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_14" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_15" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_16" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_17" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_18" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_19" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_20" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_21" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_22" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_23" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_24" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_25" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_26" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_27" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_28" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_29" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_00" type="ellipsoid" pos="0.1402 1.374 0.4275" size="0.1555 0.4314 0.3497" rgba="0.2148 0.4689 0.7229 1"/>  <!-- ArmChair #0, free-standing -->
+    <geom name="ellipsoid_01" type="ellipsoid" pos="-0.1707 1.374 0.3886" size="0.2332 0.3451 0.05" rgba="0.3648 0.6189 0.8729 1"/>  <!-- ArmChair #0, free-standing -->
+    <geom name="ellipsoid_02" type="ellipsoid" pos="-2.4525 -3.6829 0.5386" size="0.1725 0.1921 0.2308" rgba="0.145 0.3383 0.1933 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_03" type="ellipsoid" pos="2.426 1.886 0.9116" size="0.0648 0.0333 0.0616" rgba="0.1434 0.3345 0.6691 1"/>  <!-- AlarmClock #0 (target geom), on Dresser -->
+    <geom name="ellipsoid_04" type="ellipsoid" pos="-2.4479 1.316 0.0487" size="0.1271 0.0588 0.0487" rgba="0.7922 0.6223 0.4145 1"/>  <!-- Shoe, on floor -->
+    <geom name="ellipsoid_05" type="ellipsoid" pos="-2.4286 0.6887 0.5564" size="0.1964 0.195 0.2384" rgba="0.1857 0.5106 0.2321 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_06" type="ellipsoid" pos="2.361 2.263 0.9132" size="0.1132 0.1161 0.0631" rgba="0.9545 0.8636 0.3635 1"/>  <!-- Bowl, on Dresser -->
+    <geom name="ellipsoid_07" type="ellipsoid" pos="0.004 3.5495 0.0512" size="0.0574 0.1464 0.0512" rgba="0.2515 0.2418 0.2321 1"/>  <!-- Shoe, on floor -->
+    <geom name="ellipsoid_08" type="ellipsoid" pos="-2.171 3.4672 0.0529" size="0.1244 0.1168 0.0529" rgba="0.0975 0.1949 0.3899 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_09" type="ellipsoid" pos="0.576 -2.234 0.5423" size="0.1105 0.1095 0.0669" rgba="0.2144 0.205 0.1957 1"/>  <!-- Bowl, on CoffeeTable -->
+    <geom name="ellipsoid_10" type="ellipsoid" pos="-2.4317 -1.7336 0.5456" size="0.1933 0.1693 0.2338" rgba="0.1895 0.5212 0.2369 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_11" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_12" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_13" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_14" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_15" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_16" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_17" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_18" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_19" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_20" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_21" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <body name="agent" pos="0 0 0">
       <joint name="agent_x" type="slide" axis="1 0 0"/>
       <joint name="agent_y" type="slide" axis="0 1 0"/>

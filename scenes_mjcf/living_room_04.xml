@@ -59,18 +59,18 @@
     <geom name="wall_31" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_32" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_33" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_00" class="solid" type="box" pos="0.0513 -2.3 0.22" size="0.975 0.45 0.22" rgba="0.55 0.2 0.22 1"/>  <!-- Sofa #0 (target geom), against wall -->
-    <geom name="solid_01" class="solid" type="box" pos="0.0513 -2.65 0.645" size="0.975 0.1 0.205" rgba="0.44 0.16 0.176 1"/>  <!-- Sofa #0, against wall -->
-    <geom name="solid_02" class="solid" type="box" pos="0.0513 -1.075 0.21" size="0.49 0.275 0.21" rgba="0.4 0.26 0.16 1"/>  <!-- CoffeeTable #0 (target geom), in front of Sofa -->
-    <geom name="solid_03" class="solid" type="box" pos="0.6501 2.525 0.25" size="0.655 0.225 0.25" rgba="0.3 0.22 0.16 1"/>  <!-- TVStand, against wall -->
-    <geom name="solid_04" class="solid" type="box" pos="0.729 0.848 0.22" size="0.425 0.425 0.22" rgba="0.2 0.45 0.5 1"/>  <!-- ArmChair #0 (target geom), free-standing -->
-    <geom name="solid_05" class="solid" type="box" pos="0.394 0.848 0.67" size="0.09 0.425 0.23" rgba="0.16 0.36 0.4 1"/>  <!-- ArmChair #0, free-standing -->
-    <geom name="solid_06" class="solid" type="box" pos="2.325 -1.0412 0.22" size="0.425 0.425 0.22" rgba="0.2 0.45 0.5 1"/>  <!-- ArmChair #1 (target geom), against wall -->
-    <geom name="solid_07" class="solid" type="box" pos="2.66 -1.0412 0.67" size="0.09 0.425 0.23" rgba="0.16 0.36 0.4 1"/>  <!-- ArmChair #1, against wall -->
-    <geom name="solid_08" class="solid" type="box" pos="2.59 -2.59 0.02" size="0.16 0.16 0.02" rgba="0.1 0.1 0.11 1"/>  <!-- FloorLamp #0, against wall -->
-    <geom name="solid_09" class="solid" type="box" pos="2.55 0.7321 0.5" size="0.2 0.5 0.5" rgba="0.6 0.45 0.3 1"/>  <!-- ShelvingUnit, against wall -->
-    <geom name="solid_10" class="solid" type="box" pos="-2.58 2.58 0.2" size="0.17 0.17 0.2" rgba="0.55 0.35 0.25 1"/>  <!-- Plant, against wall -->
-    <geom name="solid_11" class="solid" type="box" pos="-2.59 1.0563 0.225" size="0.16 0.16 0.225" rgba="0.3 0.32 0.3 1"/>  <!-- GarbageCan, against wall -->
+    <geom name="solid_00" class="solid" type="box" pos="2.3172 0.3646 0.203" size="0.4328 0.975 0.203" rgba="0.8109 0.7258 0.5934 1"/>  <!-- Sofa #0 (target geom), against wall -->
+    <geom name="solid_01" class="solid" type="box" pos="1.1147 0.3646 0.4318" size="0.2697 0.56 0.02" rgba="0.128 0.128 0.1375 1"/>  <!-- CoffeeTable #0 (target geom), in front of Sofa -->
+    <geom name="solid_02" class="solid" type="box" pos="2.4713 1.6396 0.2957" size="0.2787 0.2304 0.2957" rgba="0.2785 0.2691 0.2598 1"/>  <!-- SideTable #0 (target geom), beside Sofa -->
+    <geom name="solid_03" class="solid" type="box" pos="-2.525 0.8028 0.25" size="0.225 0.635 0.25" rgba="0.3 0.22 0.16 1"/>  <!-- TVStand, against wall -->
+    <geom name="solid_04" class="solid" type="box" pos="0.5109 2.3357 0.2043" size="0.4529 0.4143 0.2043" rgba="0.4533 0.3116 0.1889 1"/>  <!-- ArmChair #0 (target geom), against wall -->
+    <geom name="solid_05" class="solid" type="box" pos="-2.5767 -2.5869 0.015" size="0.1213 0.1141 0.015" rgba="0.1005 0.1005 0.1103 1"/>  <!-- FloorLamp #0, against wall -->
+    <geom name="solid_06" class="solid" type="box" pos="-1.0905 -2.5 0.425" size="0.6 0.25 0.425" rgba="0.62 0.42 0.26 1"/>  <!-- Dresser, against wall -->
+    <geom name="solid_07" class="solid" type="box" pos="0.5689 -2.5017 0.3318" size="0.2332 0.2483 0.3318" rgba="0.8932 0.9126 0.932 1"/>  <!-- SideTable #1 (target geom), against wall -->
+    <geom name="solid_08" class="solid" type="box" pos="2.648 2.273 1.02" size="0.1 0.325 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_09" class="solid" type="box" pos="1.838 2.5751 0.1478" size="0.2614 0.1749 0.1478" rgba="0.4991 0.5081 0.5263 1"/>  <!-- StorageBox, against wall -->
+    <geom name="solid_10" class="solid" type="box" pos="-0.7362 2.5493 0.2234" size="0.1957 0.2007 0.2234" rgba="0.8026 0.661 0.4721 1"/>  <!-- Basket, against wall -->
+    <geom name="solid_11" class="solid" type="box" pos="-2.568 -1.2168 0.1477" size="0.1092 0.0993 0.1477" rgba="0.5937 0.1096 0.137 1"/>  <!-- Plant, against wall -->
     <geom name="solid_12" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_13" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_14" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
@@ -81,42 +81,140 @@
     <geom name="solid_19" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_20" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_21" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_00" type="box" pos="0.0513 -1.1 0.005" size="1.175 0.8 0.005" rgba="0.6 0.3 0.3 1"/>  <!-- Rug, under CoffeeTable -->
-    <geom name="box_01" type="box" pos="0.65 2.718 1.4" size="0.55 0.03 0.325" rgba="0.05 0.05 0.07 1"/>  <!-- Television #0 (target geom), on wall -->
-    <geom name="box_02" type="box" pos="-2.733 -0.41 1.025" size="0.015 0.45 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
-    <geom name="box_03" type="box" pos="-2.733 -1.884 1.45" size="0.015 0.5 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #0 (target geom), on wall -->
-    <geom name="box_04" type="box" pos="-0.53 -2.347 0.45" size="0.025 0.085 0.01" rgba="0.08 0.08 0.1 1"/>  <!-- RemoteControl #0 (target geom), on Sofa -->
-    <geom name="box_05" type="box" pos="2.575 0.509 1.0075" size="0.11 0.15 0.0075" rgba="0.88 0.88 0.84 1"/>  <!-- Newspaper #0 (target geom), on ShelvingUnit -->
-    <geom name="box_06" type="box" pos="0.216 2.532 0.5075" size="0.15 0.11 0.0075" rgba="0.88 0.88 0.84 1"/>  <!-- Newspaper #1 (target geom), on TVStand -->
-    <geom name="box_07" type="box" pos="0.296 -1.081 0.43" size="0.17 0.12 0.01" rgba="0.25 0.25 0.28 1"/>  <!-- Laptop #0, on CoffeeTable -->
-    <geom name="box_08" type="box" pos="0.296 -0.967 0.55" size="0.17 0.006 0.11" rgba="0.1 0.1 0.11 1"/>  <!-- Laptop #0 (target geom), on CoffeeTable -->
-    <geom name="box_09" type="box" pos="0.713 2.544 0.55" size="0.06 0.12 0.05" rgba="0.4 0.65 0.9 1"/>  <!-- TissueBox #0 (target geom), on TVStand -->
-    <geom name="box_10" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_11" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_12" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_13" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_14" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_15" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_16" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_17" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_00" type="sphere" pos="-2.58 2.58 0.62" size="0.27" rgba="0.2 0.5 0.22 1"/>  <!-- Plant, against wall -->
-    <geom name="sphere_01" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_02" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="solid_22" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_23" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_24" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_25" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_00" type="box" pos="2.6634 0.3646 0.6091" size="0.0866 0.975 0.203" rgba="0.6893 0.6169 0.5044 1"/>  <!-- Sofa #0, against wall -->
+    <geom name="box_01" type="box" pos="2.3172 -0.5129 0.4954" size="0.4328 0.0975 0.0893" rgba="0.746 0.6677 0.5459 1"/>  <!-- Sofa #0, against wall -->
+    <geom name="box_02" type="box" pos="2.3172 1.2421 0.4954" size="0.4328 0.0975 0.0893" rgba="0.746 0.6677 0.5459 1"/>  <!-- Sofa #0, against wall -->
+    <geom name="box_03" type="box" pos="1.1147 -0.061 0.2059" size="0.2158 0.025 0.2059" rgba="0.1428 0.1428 0.1523 1"/>  <!-- CoffeeTable #0, in front of Sofa -->
+    <geom name="box_04" type="box" pos="1.1147 0.7902 0.2059" size="0.2158 0.025 0.2059" rgba="0.1428 0.1428 0.1523 1"/>  <!-- CoffeeTable #0, in front of Sofa -->
+    <geom name="box_05" type="box" pos="-2.528 0.779 0.9394" size="0.03 0.543 0.3453" rgba="0.136 0.136 0.1451 1"/>  <!-- Television #0 (target geom), on TVStand -->
+    <geom name="box_06" type="box" pos="-2.528 0.779 0.51" size="0.1419 0.2172 0.01" rgba="0.6677 0.6487 0.6203 1"/>  <!-- Television #0, on TVStand -->
+    <geom name="box_07" type="box" pos="-2.528 0.779 0.5571" size="0.02 0.0434 0.0371" rgba="0.6677 0.6487 0.6203 1"/>  <!-- Television #0, on TVStand -->
+    <geom name="box_08" type="box" pos="2.733 -1.46 1.025" size="0.015 0.45 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
+    <geom name="box_09" type="box" pos="0.5109 2.6671 0.6128" size="0.4529 0.0829 0.2043" rgba="0.3853 0.2649 0.1606 1"/>  <!-- ArmChair #0, against wall -->
+    <geom name="box_10" type="box" pos="0.958 2.7336 1.47" size="0.4667 0.0144 0.487" rgba="0.6281 0.6088 0.5798 1"/>  <!-- Window #0 (target geom), on wall -->
+    <geom name="box_11" type="box" pos="0.958 2.7136 0.963" size="0.4667 0.0344 0.02" rgba="0.9671 0.9573 0.9079 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_12" type="box" pos="2.052 0.658 0.4153" size="0.024 0.0838 0.0093" rgba="0.1996 0.1996 0.209 1"/>  <!-- RemoteControl #0 (target geom), on Sofa -->
+    <geom name="box_13" type="box" pos="2.052 0.6831 0.427" size="0.0144 0.0419 0.0023" rgba="0.9702 0.9603 0.9108 1"/>  <!-- RemoteControl #0, on Sofa -->
+    <geom name="box_14" type="box" pos="1.084 -0.086 0.4612" size="0.0785 0.0274 0.0093" rgba="0.5767 0.5861 0.6049 1"/>  <!-- RemoteControl #1 (target geom), on CoffeeTable -->
+    <geom name="box_15" type="box" pos="-1.517 -2.524 0.8575" size="0.1203 0.1457 0.0075" rgba="0.4069 0.4069 0.4267 1"/>  <!-- Newspaper #0 (target geom), on Dresser -->
+    <geom name="box_16" type="box" pos="2.353 0.649 0.5036" size="0.1428 0.1431 0.0976" rgba="0.9638 0.9638 0.9547 1"/>  <!-- Box #0 (target geom), on Sofa -->
+    <geom name="box_17" type="box" pos="2.353 0.649 0.6184" size="0.1487 0.149 0.0172" rgba="0.6455 0.5055 0.3283 1"/>  <!-- Box #0, on Sofa -->
+    <geom name="box_18" type="box" pos="-1.039 -2.572 0.8966" size="0.1324 0.0767 0.0466" rgba="0.9349 0.9163 0.8697 1"/>  <!-- StorageBox, on Dresser -->
+    <geom name="box_19" type="box" pos="-1.039 -2.572 0.9515" size="0.1379 0.0799 0.0082" rgba="0.39 0.39 0.4095 1"/>  <!-- StorageBox, on Dresser -->
+    <geom name="box_20" type="box" pos="2.669 2.433 1.1437" size="0.0227 0.0702 0.1088" rgba="0.453 0.6519 0.8011 1"/>  <!-- Book, on WallShelf -->
+    <geom name="box_21" type="box" pos="-0.204 2.4209 0.1066" size="0.0545 0.1391 0.1066" rgba="0.38 0.38 0.399 1"/>  <!-- Shoe, on floor -->
+    <geom name="box_22" type="box" pos="-2.5467 2.092 0.1032" size="0.1453 0.0531 0.1032" rgba="0.4507 0.3098 0.1878 1"/>  <!-- Shoe, on floor -->
+    <geom name="box_23" type="box" pos="-2.034 2.4763 0.1091" size="0.0602 0.1427 0.1091" rgba="0.5464 0.1306 0.1684 1"/>  <!-- Shoe, on floor -->
+    <geom name="box_24" type="box" pos="1.239 0.308 0.4745" size="0.0815 0.1291 0.0227" rgba="0.0787 0.0787 0.0885 1"/>  <!-- Book, on CoffeeTable -->
+    <geom name="box_25" type="box" pos="1.2455 0.3003 0.5199" size="0.0685 0.1085 0.0227" rgba="0.1747 0.2664 0.4498 1"/>  <!-- Book, on CoffeeTable -->
+    <geom name="box_26" type="box" pos="2.121 0.223 0.4102" size="0.1129 0.1502 0.0042" rgba="0.5885 0.7452 0.4611 1"/>  <!-- Magazine, on Sofa -->
+    <geom name="box_27" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_28" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_29" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_30" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_31" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_32" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_33" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_34" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_35" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_36" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_37" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_38" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_39" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_40" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_41" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_42" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_43" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_44" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_45" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_46" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_47" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_48" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_49" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_50" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_51" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_52" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_53" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_54" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_55" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_56" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_57" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_58" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_59" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_60" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_61" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_62" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_63" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_00" type="sphere" pos="-0.667 -2.58 0.8887" size="0.0387" rgba="0.2602 0.5561 0.852 1"/>  <!-- Ball, on Dresser -->
+    <geom name="sphere_01" type="sphere" pos="2.254 -2.6265 0.0466" size="0.0466" rgba="0.981 0.9239 0.6004 1"/>  <!-- Ball, on floor -->
+    <geom name="sphere_02" type="sphere" pos="-2.4043 -0.889 0.0421" size="0.0421" rgba="0.1442 0.3364 0.1923 1"/>  <!-- Ball, on floor -->
     <geom name="sphere_03" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_04" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_05" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_00" type="capsule" pos="2.59 -2.59 0.76" quat="0.7071 0 0 0.7071" size="0.015 0.705" rgba="0.1 0.1 0.11 1"/>  <!-- FloorLamp #0, against wall -->
-    <geom name="capsule_01" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_02" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_03" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_04" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_05" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_00" type="ellipsoid" pos="2.59 -2.59 1.55" size="0.16 0.16 0.15" rgba="0.98 0.92 0.7 1"/>  <!-- FloorLamp #0 (target geom), against wall -->
-    <geom name="ellipsoid_01" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_02" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_03" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_04" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_05" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_06" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_07" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_08" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_09" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_10" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_11" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_12" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_13" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_00" type="capsule" pos="0.8738 2.3357 0.4626" quat="0.7071 -0.7071 0 0" size="0.09 0.3243" rgba="0.417 0.2867 0.1738 1"/>  <!-- ArmChair #0, against wall -->
+    <geom name="capsule_01" type="capsule" pos="0.148 2.3357 0.4626" quat="0.7071 -0.7071 0 0" size="0.09 0.3243" rgba="0.417 0.2867 0.1738 1"/>  <!-- ArmChair #0, against wall -->
+    <geom name="capsule_02" type="capsule" pos="-2.5767 -2.5869 0.7607" quat="0.7071 0 0 0.7071" size="0.0147 0.716" rgba="0.1005 0.1005 0.1103 1"/>  <!-- FloorLamp #0, against wall -->
+    <geom name="capsule_03" type="capsule" pos="2.617 1.631 0.623" quat="0.7071 -0.7071 0 0" size="0.0316 0.1317" rgba="0.961 0.961 0.9513 1"/>  <!-- Newspaper #1 (target geom), on SideTable -->
+    <geom name="capsule_04" type="capsule" pos="2.66 2.057 1.0969" quat="0.7071 0 0 0.7071" size="0.0319 0.03" rgba="0.674 0.5617 0.2809 1"/>  <!-- Can, on WallShelf -->
+    <geom name="capsule_05" type="capsule" pos="-1.173 -2.402 0.9703" quat="0.7071 0 0 0.7071" size="0.0129 0.1074" rgba="0.8927 0.9122 0.9317 1"/>  <!-- Candle, on Dresser -->
+    <geom name="capsule_06" type="capsule" pos="-0.752 -2.355 0.9263" quat="0.7071 0 0 0.7071" size="0.0313 0.0449" rgba="0.8964 0.9152 0.9341 1"/>  <!-- Candle, on Dresser -->
+    <geom name="capsule_07" type="capsule" pos="1.448 2.5603 0.0763" quat="0.7071 0 0.7071 0" size="0.0763 0.1879" rgba="0.3126 0.5876 0.8625 1"/>  <!-- Pillow, on floor -->
+    <geom name="capsule_08" type="capsule" pos="-2.6321 2.428 0.0819" quat="0.7071 -0.7071 0 0" size="0.0819 0.1785" rgba="0.8907 0.8418 0.7439 1"/>  <!-- Pillow, on floor -->
+    <geom name="capsule_09" type="capsule" pos="-1.285 -2.43 0.9295" quat="0.7071 0 0 0.7071" size="0.0299 0.0496" rgba="0.7573 0.6991 0.8738 1"/>  <!-- Candle, on Dresser -->
+    <geom name="capsule_10" type="capsule" pos="-1.072 -2.334 0.9497" quat="0.7071 0 0 0.7071" size="0.0157 0.0841" rgba="0.7975 0.7422 0.9079 1"/>  <!-- Candle, on Dresser -->
+    <geom name="capsule_11" type="capsule" pos="1.209 -2.3628 0.1234" quat="0.7071 0 0 0.7071" size="0.0328 0.0906" rgba="0.9815 0.9262 0.6125 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_12" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_13" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_14" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_15" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_16" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_17" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_18" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_19" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_20" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_21" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_22" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_23" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_24" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_25" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_26" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_27" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_28" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_29" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_00" type="ellipsoid" pos="-2.5767 -2.5869 1.6214" size="0.1733 0.1631 0.15" rgba="0.8633 0.7995 0.681 1"/>  <!-- FloorLamp #0 (target geom), against wall -->
+    <geom name="ellipsoid_01" type="ellipsoid" pos="-1.992 -2.409 0.0479" size="0.0592 0.153 0.0479" rgba="0.298 0.2889 0.2798 1"/>  <!-- Shoe, on floor -->
+    <geom name="ellipsoid_02" type="ellipsoid" pos="-0.962 2.5045 0.2071" size="0.2151 0.0746 0.2071" rgba="0.8318 0.6805 0.189 1"/>  <!-- Pillow, on floor -->
+    <geom name="ellipsoid_03" type="ellipsoid" pos="-0.36 2.3149 0.0539" size="0.0553 0.1451 0.0539" rgba="0.2192 0.2097 0.2002 1"/>  <!-- Shoe, on floor -->
+    <geom name="ellipsoid_04" type="ellipsoid" pos="-2.568 -1.2168 0.5171" size="0.182 0.1655 0.2216" rgba="0.1877 0.3788 0.2355 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_05" type="ellipsoid" pos="0.513 -2.582 0.7239" size="0.108 0.0957 0.0604" rgba="0.6722 0.6534 0.6253 1"/>  <!-- Bowl, on SideTable -->
+    <geom name="ellipsoid_06" type="ellipsoid" pos="-0.385 2.5888 0.0372" size="0.0946 0.0852 0.0372" rgba="0.2244 0.5638 0.2729 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_07" type="ellipsoid" pos="2.412 -0.098 0.5283" size="0.0899 0.0752 0.1224" rgba="0.8001 0.7456 0.9091 1"/>  <!-- Vase, on Sofa -->
+    <geom name="ellipsoid_08" type="ellipsoid" pos="2.418 1.707 0.6292" size="0.0886 0.0862 0.0378" rgba="0.3985 0.3985 0.4184 1"/>  <!-- Bowl, on SideTable -->
+    <geom name="ellipsoid_09" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_10" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_11" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_12" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_13" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_14" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_15" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_16" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_17" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_18" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_19" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_20" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_21" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <body name="agent" pos="0 0 0">
       <joint name="agent_x" type="slide" axis="1 0 0"/>
       <joint name="agent_y" type="slide" axis="0 1 0"/>

@@ -59,64 +59,162 @@
     <geom name="wall_31" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_32" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_33" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_00" class="solid" type="box" pos="-0.5523 -2.55 0.22" size="0.885 0.45 0.22" rgba="0.55 0.2 0.22 1"/>  <!-- Sofa #0 (target geom), against wall -->
-    <geom name="solid_01" class="solid" type="box" pos="-0.5523 -2.9 0.645" size="0.885 0.1 0.205" rgba="0.44 0.16 0.176 1"/>  <!-- Sofa #0, against wall -->
-    <geom name="solid_02" class="solid" type="box" pos="-1.7373 -2.75 0.3" size="0.25 0.25 0.3" rgba="0.45 0.3 0.2 1"/>  <!-- SideTable #0 (target geom), beside Sofa -->
-    <geom name="solid_03" class="solid" type="box" pos="-1.6881 2.775 0.25" size="0.77 0.225 0.25" rgba="0.3 0.22 0.16 1"/>  <!-- TVStand, against wall -->
-    <geom name="solid_04" class="solid" type="box" pos="1.856 -1.397 0.22" size="0.425 0.425 0.22" rgba="0.2 0.45 0.5 1"/>  <!-- ArmChair #0 (target geom), free-standing -->
-    <geom name="solid_05" class="solid" type="box" pos="1.856 -1.062 0.67" size="0.425 0.09 0.23" rgba="0.16 0.36 0.4 1"/>  <!-- ArmChair #0, free-standing -->
-    <geom name="solid_06" class="solid" type="box" pos="3.59 -2.84 0.02" size="0.16 0.16 0.02" rgba="0.1 0.1 0.11 1"/>  <!-- FloorLamp #0, against wall -->
-    <geom name="solid_07" class="solid" type="box" pos="-0.462 0.546 0.375" size="0.47 0.75 0.375" rgba="0.5 0.32 0.18 1"/>  <!-- DiningTable #0 (target geom), free-standing -->
-    <geom name="solid_08" class="solid" type="box" pos="-1.082 0.171 0.23" size="0.23 0.23 0.23" rgba="0.55 0.35 0.2 1"/>  <!-- Chair #0 (target geom), at DiningTable -->
-    <geom name="solid_09" class="solid" type="box" pos="-1.282 0.171 0.69" size="0.03 0.23 0.23" rgba="0.4675 0.2975 0.17 1"/>  <!-- Chair #0, at DiningTable -->
-    <geom name="solid_10" class="solid" type="box" pos="-0.462 1.446 0.23" size="0.23 0.23 0.23" rgba="0.55 0.35 0.2 1"/>  <!-- Chair #1 (target geom), at DiningTable -->
-    <geom name="solid_11" class="solid" type="box" pos="-0.462 1.646 0.69" size="0.23 0.03 0.23" rgba="0.4675 0.2975 0.17 1"/>  <!-- Chair #1, at DiningTable -->
-    <geom name="solid_12" class="solid" type="box" pos="3.5 -0.8464 0.3" size="0.25 0.25 0.3" rgba="0.45 0.3 0.2 1"/>  <!-- SideTable #1 (target geom), against wall -->
-    <geom name="solid_13" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_14" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_15" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_16" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_00" class="solid" type="box" pos="3.291 -0.8582 0.2269" size="0.459 0.885 0.2269" rgba="0.8018 0.7126 0.5738 1"/>  <!-- Sofa #0 (target geom), against wall -->
+    <geom name="solid_01" class="solid" type="box" pos="3.4947 0.3268 0.5335" size="0.2552 0.2606 0.02" rgba="0.7744 0.6239 0.4547 1"/>  <!-- SideTable #0 (target geom), beside Sofa -->
+    <geom name="solid_02" class="solid" type="box" pos="-3.525 0.6372 0.25" size="0.225 0.61 0.25" rgba="0.3 0.22 0.16 1"/>  <!-- TVStand, against wall -->
+    <geom name="solid_03" class="solid" type="box" pos="-3.3256 -1.3773 0.2074" size="0.4244 0.4475 0.2074" rgba="0.8372 0.8561 0.8749 1"/>  <!-- ArmChair #0 (target geom), against wall -->
+    <geom name="solid_04" class="solid" type="box" pos="-1.0235 2.5582 0.2298" size="0.4587 0.4418 0.2298" rgba="0.202 0.3898 0.7183 1"/>  <!-- ArmChair #1 (target geom), against wall -->
+    <geom name="solid_05" class="solid" type="box" pos="-3.5835 -2.8289 0.015" size="0.1165 0.1197 0.015" rgba="0.8007 0.6594 0.471 1"/>  <!-- FloorLamp #0, against wall -->
+    <geom name="solid_06" class="solid" type="box" pos="-3.5476 2.8208 0.1414" size="0.1214 0.1075 0.1414" rgba="0.1444 0.1444 0.154 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_07" class="solid" type="box" pos="1.6025 2.84 0.225" size="0.16 0.16 0.225" rgba="0.3 0.32 0.3 1"/>  <!-- GarbageCan, against wall -->
+    <geom name="solid_08" class="solid" type="box" pos="-3.648 -1.303 1.01" size="0.1 0.385 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_09" class="solid" type="box" pos="-3.648 -0.189 1.33" size="0.1 0.325 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_10" class="solid" type="box" pos="3.5406 2.859 0.101" size="0.1994 0.1353 0.101" rgba="0.479 0.7158 0.2896 1"/>  <!-- Box #0 (target geom), against wall -->
+    <geom name="solid_11" class="solid" type="box" pos="-2.1987 -2.9092 0.0482" size="0.1141 0.0872 0.0482" rgba="0.1449 0.338 0.1932 1"/>  <!-- StorageBox, against wall -->
+    <geom name="solid_12" class="solid" type="box" pos="2.1734 -2.8318 0.23" size="0.1784 0.1682 0.23" rgba="0.7106 0.5369 0.3247 1"/>  <!-- Basket, against wall -->
+    <geom name="solid_13" class="solid" type="box" pos="0.3902 2.8411 0.3033" size="0.193 0.1588 0.3033" rgba="0.8912 0.8912 0.8819 1"/>  <!-- StorageBox, against wall -->
+    <geom name="solid_14" class="solid" type="box" pos="2.612 2.8455 0.1716" size="0.124 0.0927 0.1716" rgba="0.4808 0.331 0.2012 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_15" class="solid" type="box" pos="-2.2096 2.7961 0.2554" size="0.1858 0.2039 0.2554" rgba="0.5324 0.2614 0.1646 1"/>  <!-- Basket, against wall -->
+    <geom name="solid_16" class="solid" type="box" pos="3.6 1.4406 0.1358" size="0.15 0.212 0.1358" rgba="0.7262 0.5586 0.3538 1"/>  <!-- Basket, against wall -->
     <geom name="solid_17" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_18" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_19" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_20" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_21" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_00" type="box" pos="-1.688 2.968 1.4" size="0.55 0.03 0.325" rgba="0.05 0.05 0.07 1"/>  <!-- Television #0 (target geom), on wall -->
-    <geom name="box_01" type="box" pos="2.797 2.983 1.025" size="0.45 0.015 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
-    <geom name="box_02" type="box" pos="2.127 -2.983 1.45" size="0.5 0.015 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #0 (target geom), on wall -->
-    <geom name="box_03" type="box" pos="-3.733 -2.289 1.45" size="0.015 0.5 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #1 (target geom), on wall -->
-    <geom name="box_04" type="box" pos="-3.738 -0.184 1.55" size="0.01 0.3 0.4" rgba="0.85 0.5 0.15 1"/>  <!-- Poster #0 (target geom), on wall -->
-    <geom name="box_05" type="box" pos="-0.746 0.129 0.76" size="0.025 0.085 0.01" rgba="0.08 0.08 0.1 1"/>  <!-- RemoteControl #0 (target geom), on DiningTable -->
-    <geom name="box_06" type="box" pos="3.557 -0.8 0.61" size="0.085 0.025 0.01" rgba="0.08 0.08 0.1 1"/>  <!-- RemoteControl #1 (target geom), on SideTable -->
-    <geom name="box_07" type="box" pos="-0.121 -2.537 0.4475" size="0.11 0.15 0.0075" rgba="0.88 0.88 0.84 1"/>  <!-- Newspaper #0 (target geom), on Sofa -->
-    <geom name="box_08" type="box" pos="-0.346 1.03 0.76" size="0.17 0.12 0.01" rgba="0.25 0.25 0.28 1"/>  <!-- Laptop #0, on DiningTable -->
-    <geom name="box_09" type="box" pos="-0.346 1.144 0.88" size="0.17 0.006 0.11" rgba="0.1 0.1 0.11 1"/>  <!-- Laptop #0 (target geom), on DiningTable -->
-    <geom name="box_10" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_11" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_12" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_13" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_14" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_15" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_16" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_17" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_00" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_01" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_02" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_03" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_04" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_05" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_00" type="capsule" pos="3.59 -2.84 0.76" quat="0.7071 0 0 0.7071" size="0.015 0.705" rgba="0.1 0.1 0.11 1"/>  <!-- FloorLamp #0, against wall -->
-    <geom name="capsule_01" type="capsule" pos="-2.082 2.865 0.565" quat="0.7071 0 0 0.7071" size="0.04 0.025" rgba="0.2 0.55 0.85 1"/>  <!-- Cup #0 (target geom), on TVStand -->
-    <geom name="capsule_02" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_03" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_04" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_05" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_00" type="ellipsoid" pos="3.59 -2.84 1.55" size="0.16 0.16 0.15" rgba="0.98 0.92 0.7 1"/>  <!-- FloorLamp #0 (target geom), against wall -->
-    <geom name="ellipsoid_01" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_02" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_03" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_04" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_05" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_22" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_23" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_24" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_25" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_00" type="box" pos="3.6582 -0.8582 0.6807" size="0.0918 0.885 0.2269" rgba="0.6815 0.6057 0.4877 1"/>  <!-- Sofa #0, against wall -->
+    <geom name="box_01" type="box" pos="3.291 -1.6547 0.5536" size="0.459 0.0885 0.0998" rgba="0.7377 0.6556 0.5279 1"/>  <!-- Sofa #0, against wall -->
+    <geom name="box_02" type="box" pos="3.291 -0.0617 0.5536" size="0.459 0.0885 0.0998" rgba="0.7377 0.6556 0.5279 1"/>  <!-- Sofa #0, against wall -->
+    <geom name="box_03" type="box" pos="3.4947 0.3268 0.02" size="0.1276 0.1276 0.02" rgba="0.251 0.2413 0.2315 1"/>  <!-- SideTable #0, beside Sofa -->
+    <geom name="box_04" type="box" pos="-3.565 0.601 0.8479" size="0.03 0.4812 0.2734" rgba="0.6534 0.6625 0.6898 1"/>  <!-- Television #0 (target geom), on TVStand -->
+    <geom name="box_05" type="box" pos="-3.565 0.601 0.51" size="0.1325 0.1925 0.01" rgba="0.1673 0.1673 0.1771 1"/>  <!-- Television #0, on TVStand -->
+    <geom name="box_06" type="box" pos="-3.565 0.601 0.5473" size="0.02 0.0385 0.0273" rgba="0.1673 0.1673 0.1771 1"/>  <!-- Television #0, on TVStand -->
+    <geom name="box_07" type="box" pos="0.054 -2.983 1.025" size="0.45 0.015 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
+    <geom name="box_08" type="box" pos="-3.6651 -1.3773 0.6222" size="0.0849 0.4475 0.2074" rgba="0.7116 0.7277 0.7437 1"/>  <!-- ArmChair #0, against wall -->
+    <geom name="box_09" type="box" pos="-1.0235 2.9116 0.6893" size="0.4587 0.0884 0.2298" rgba="0.1717 0.3313 0.6106 1"/>  <!-- ArmChair #1, against wall -->
+    <geom name="box_10" type="box" pos="-0.6148 2.5582 0.5606" size="0.05 0.4418 0.1011" rgba="0.1858 0.3586 0.6608 1"/>  <!-- ArmChair #1, against wall -->
+    <geom name="box_11" type="box" pos="-1.4321 2.5582 0.5606" size="0.05 0.4418 0.1011" rgba="0.1858 0.3586 0.6608 1"/>  <!-- ArmChair #1, against wall -->
+    <geom name="box_12" type="box" pos="-1.539 2.9817 1.45" size="0.5009 0.0163 0.5521" rgba="0.579 0.5884 0.6071 1"/>  <!-- Window #0 (target geom), on wall -->
+    <geom name="box_13" type="box" pos="-1.539 2.9777 1.45" size="0.03 0.0163 0.5521" rgba="0.5496 0.2698 0.1699 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_14" type="box" pos="-1.539 2.9777 1.45" size="0.5009 0.0163 0.03" rgba="0.5496 0.2698 0.1699 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_15" type="box" pos="2.817 -2.9836 1.45" size="0.6191 0.0143 0.4026" rgba="0.5648 0.6966 0.7907 1"/>  <!-- Window #1 (target geom), on wall -->
+    <geom name="box_16" type="box" pos="2.817 -2.9796 1.0174" size="0.6191 0.0143 0.03" rgba="0.8667 0.8862 0.9056 1"/>  <!-- Window #1, on wall -->
+    <geom name="box_17" type="box" pos="2.817 -2.9796 1.8826" size="0.6191 0.0143 0.03" rgba="0.8667 0.8862 0.9056 1"/>  <!-- Window #1, on wall -->
+    <geom name="box_18" type="box" pos="1.32 -2.9872 1.55" size="0.2556 0.0108 0.381" rgba="0.9525 0.7625 0.81 1"/>  <!-- Poster #0 (target geom), on wall -->
+    <geom name="box_19" type="box" pos="3.333 -1.24 0.4643" size="0.1233 0.1678 0.0105" rgba="0.7411 0.7411 0.7411 1"/>  <!-- Laptop #0 (target geom), on Sofa -->
+    <geom name="box_20" type="box" pos="3.383 0.465 0.6226" size="0.0612 0.0709 0.0691" rgba="0.492 0.0757 0.1135 1"/>  <!-- TissueBox #0 (target geom), on SideTable -->
+    <geom name="box_21" type="box" pos="3.4524 0.218 0.5909" size="0.0092 0.0106 0.017" rgba="0.897 0.9157 0.9344 1"/>  <!-- Cup #0, on SideTable -->
+    <geom name="box_22" type="box" pos="3.5406 2.859 0.2198" size="0.2077 0.1409 0.0178" rgba="0.8456 0.8646 0.8836 1"/>  <!-- Box #0, against wall -->
+    <geom name="box_23" type="box" pos="0.784 -2.7107 0.0921" size="0.0511 0.1353 0.0921" rgba="0.5614 0.5711 0.5906 1"/>  <!-- Shoe, on floor -->
+    <geom name="box_24" type="box" pos="-2.1987 -2.9092 0.105" size="0.1189 0.0908 0.0085" rgba="0.9065 0.8973 0.851 1"/>  <!-- StorageBox, against wall -->
+    <geom name="box_25" type="box" pos="-3.63 -1.304 1.2647" size="0.0186 0.0196 0.0263" rgba="0.9328 0.9136 0.8656 1"/>  <!-- Bottle, on WallShelf -->
+    <geom name="box_26" type="box" pos="-3.6373 1.881 0.2486" size="0.0174 0.0165 0.0271" rgba="0.963 0.963 0.9538 1"/>  <!-- Bottle, on floor -->
+    <geom name="box_27" type="box" pos="3.5145 1.312 0.2853" size="0.0177 0.0183 0.0302" rgba="0.8081 0.8177 0.8369 1"/>  <!-- Bottle, on floor -->
+    <geom name="box_28" type="box" pos="-0.228 2.8161 0.1031" size="0.0541 0.152 0.1031" rgba="0.7957 0.6285 0.4242 1"/>  <!-- Shoe, on floor -->
+    <geom name="box_29" type="box" pos="3.199 -0.89 0.4574" size="0.1505 0.096 0.0036" rgba="0.146 0.3407 0.6814 1"/>  <!-- Magazine, on Sofa -->
+    <geom name="box_30" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_31" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_32" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_33" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_34" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_35" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_36" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_37" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_38" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_39" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_40" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_41" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_42" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_43" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_44" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_45" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_46" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_47" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_48" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_49" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_50" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_51" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_52" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_53" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_54" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_55" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_56" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_57" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_58" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_59" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_60" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_61" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_62" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_63" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_00" type="sphere" pos="-3.5835 -2.8289 1.3476" size="0.1664" rgba="0.9804 0.9215 0.5878 1"/>  <!-- FloorLamp #0 (target geom), against wall -->
+    <geom name="sphere_01" type="sphere" pos="-3.657 -0.3568 1.4534" size="0.012" rgba="0.5864 0.5958 0.6242 1"/>  <!-- AlarmClock #0, on WallShelf -->
+    <geom name="sphere_02" type="sphere" pos="-3.657 -0.4292 1.4534" size="0.012" rgba="0.5864 0.5958 0.6242 1"/>  <!-- AlarmClock #0, on WallShelf -->
+    <geom name="sphere_03" type="sphere" pos="-3.656 -1.482 1.0668" size="0.0418" rgba="0.9803 0.9704 0.9212 1"/>  <!-- Ball, on WallShelf -->
+    <geom name="sphere_04" type="sphere" pos="1.762 -2.8055 0.0454" size="0.0454" rgba="0.8643 0.8837 0.9032 1"/>  <!-- Ball, on floor -->
+    <geom name="sphere_05" type="sphere" pos="-3.5746 -0.734 0.0854" size="0.0854" rgba="0.955 0.865 0.3699 1"/>  <!-- Ball, on floor -->
+    <geom name="sphere_06" type="sphere" pos="3.5415 -2.29 0.1085" size="0.1085" rgba="0.5043 0.7296 0.3241 1"/>  <!-- Ball, on floor -->
+    <geom name="sphere_07" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_08" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_09" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_10" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_11" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_12" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_13" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_00" type="capsule" pos="3.4947 0.3268 0.2567" quat="0.7071 0 0 0.7071" size="0.0357 0.221" rgba="0.251 0.2413 0.2315 1"/>  <!-- SideTable #0, beside Sofa -->
+    <geom name="capsule_01" type="capsule" pos="-3.3256 -1.0193 0.4685" quat="0.7071 0 0.7071 0" size="0.0895 0.3349" rgba="0.7702 0.7876 0.8049 1"/>  <!-- ArmChair #0, against wall -->
+    <geom name="capsule_02" type="capsule" pos="-3.3256 -1.7352 0.4685" quat="0.7071 0 0.7071 0" size="0.0895 0.3349" rgba="0.7702 0.7876 0.8049 1"/>  <!-- ArmChair #0, against wall -->
+    <geom name="capsule_03" type="capsule" pos="-3.5835 -2.8289 0.6156" quat="0.7071 0 0 0.7071" size="0.015 0.5706" rgba="0.8007 0.6594 0.471 1"/>  <!-- FloorLamp #0, against wall -->
+    <geom name="capsule_04" type="capsule" pos="3.629 0.433 0.5694" quat="0.7071 -0.7071 0 0" size="0.0158 0.0722" rgba="0.5006 0.6822 0.8184 1"/>  <!-- RemoteControl #0 (target geom), on SideTable -->
+    <geom name="capsule_05" type="capsule" pos="3.04 -1.319 0.4695" quat="0.7071 -0.7071 0 0" size="0.0158 0.0865" rgba="0.5551 0.565 0.5847 1"/>  <!-- RemoteControl #1 (target geom), on Sofa -->
+    <geom name="capsule_06" type="capsule" pos="3.204 -0.657 0.4818" quat="0.7071 0 0.7071 0" size="0.028 0.1276" rgba="0.8771 0.6925 0.7386 1"/>  <!-- Newspaper #0 (target geom), on Sofa -->
+    <geom name="capsule_07" type="capsule" pos="-3.627 -0.113 1.4059" quat="0.7071 0 0 0.7071" size="0.0317 0.0292" rgba="0.0935 0.1869 0.3738 1"/>  <!-- Can, on WallShelf -->
+    <geom name="capsule_08" type="capsule" pos="-3.63 -1.304 1.1367" quat="0.7071 0 0 0.7071" size="0.0371 0.0746" rgba="0.8917 0.8371 0.5278 1"/>  <!-- Bottle, on WallShelf -->
+    <geom name="capsule_09" type="capsule" pos="-3.628 0.057 1.4093" quat="0.7071 0 0 0.7071" size="0.0319 0.0325" rgba="0.817 0.7346 0.6065 1"/>  <!-- Candle, on WallShelf -->
+    <geom name="capsule_10" type="capsule" pos="-3.654 -1.052 1.0805" quat="0.7071 0 0 0.7071" size="0.0319 0.0236" rgba="0.8565 0.8381 0.792 1"/>  <!-- Can, on WallShelf -->
+    <geom name="capsule_11" type="capsule" pos="-3.6373 1.881 0.1158" quat="0.7071 0 0 0.7071" size="0.0331 0.0827" rgba="0.2195 0.4032 0.2654 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_12" type="capsule" pos="-3.642 -1.188 1.1325" quat="0.7071 0 0 0.7071" size="0.014 0.0935" rgba="0.9082 0.3572 0.2837 1"/>  <!-- Candle, on WallShelf -->
+    <geom name="capsule_13" type="capsule" pos="3.5145 1.312 0.1325" quat="0.7071 0 0 0.7071" size="0.0355 0.097" rgba="0.9404 0.8414 0.297 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_14" type="capsule" pos="-3.4472 -2.161 0.1388" quat="0.7071 0 0 0.7071" size="0.037 0.1018" rgba="0.8413 0.8232 0.778 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_15" type="capsule" pos="2.978 -0.343 0.5197" quat="0.7071 0 0 0.7071" size="0.0317 0.0342" rgba="0.4355 0.629 0.7742 1"/>  <!-- Can, on Sofa -->
+    <geom name="capsule_16" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_17" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_18" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_19" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_20" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_21" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_22" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_23" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_24" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_25" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_26" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_27" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_28" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_29" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_00" type="ellipsoid" pos="-3.5476 2.8208 0.4949" size="0.2024 0.1792 0.2121" rgba="0.5356 0.6833 0.4155 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_01" type="ellipsoid" pos="3.3947 0.218 0.5875" size="0.0442 0.0442 0.034" rgba="0.897 0.9157 0.9344 1"/>  <!-- Cup #0 (target geom), on SideTable -->
+    <geom name="ellipsoid_02" type="ellipsoid" pos="-3.657 -0.393 1.3932" size="0.0256 0.0603 0.0482" rgba="0.6941 0.4338 0.2892 1"/>  <!-- AlarmClock #0 (target geom), on WallShelf -->
+    <geom name="ellipsoid_03" type="ellipsoid" pos="2.612 2.8455 0.6007" size="0.2067 0.1545 0.2575" rgba="0.5825 0.7416 0.4533 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_04" type="ellipsoid" pos="-2.123 2.8297 0.1987" size="0.2132 0.0863 0.1987" rgba="0.5855 0.5947 0.6132 1"/>  <!-- Pillow, on floor -->
+    <geom name="ellipsoid_05" type="ellipsoid" pos="-2.61 2.6179 0.0461" size="0.05 0.126 0.0461" rgba="0.2857 0.2764 0.2671 1"/>  <!-- Shoe, on floor -->
+    <geom name="ellipsoid_06" type="ellipsoid" pos="-3.5242 1.748 0.0352" size="0.0818 0.0904 0.0352" rgba="0.8919 0.9116 0.9312 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_07" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_08" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_09" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_10" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_11" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_12" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_13" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_14" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_15" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_16" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_17" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_18" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_19" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_20" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_21" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <body name="agent" pos="0 0 0">
       <joint name="agent_x" type="slide" axis="1 0 0"/>
       <joint name="agent_y" type="slide" axis="0 1 0"/>

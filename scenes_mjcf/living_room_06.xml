@@ -59,20 +59,20 @@
     <geom name="wall_31" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_32" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_33" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_00" class="solid" type="box" pos="-2.55 -0.5424 0.22" size="0.45 0.93 0.22" rgba="0.55 0.2 0.22 1"/>  <!-- Sofa #0 (target geom), against wall -->
-    <geom name="solid_01" class="solid" type="box" pos="-2.9 -0.5424 0.645" size="0.1 0.93 0.205" rgba="0.44 0.16 0.176 1"/>  <!-- Sofa #0, against wall -->
-    <geom name="solid_02" class="solid" type="box" pos="-1.325 -0.5424 0.21" size="0.275 0.48 0.21" rgba="0.4 0.26 0.16 1"/>  <!-- CoffeeTable #0 (target geom), in front of Sofa -->
-    <geom name="solid_03" class="solid" type="box" pos="-2.75 0.6876 0.3" size="0.25 0.25 0.3" rgba="0.45 0.3 0.2 1"/>  <!-- SideTable #0 (target geom), beside Sofa -->
-    <geom name="solid_04" class="solid" type="box" pos="2.775 -0.1356 0.25" size="0.225 0.685 0.25" rgba="0.3 0.22 0.16 1"/>  <!-- TVStand, against wall -->
-    <geom name="solid_05" class="solid" type="box" pos="0.129 -2.325 0.22" size="0.425 0.425 0.22" rgba="0.2 0.45 0.5 1"/>  <!-- ArmChair #0 (target geom), against wall -->
-    <geom name="solid_06" class="solid" type="box" pos="0.129 -2.66 0.67" size="0.425 0.09 0.23" rgba="0.16 0.36 0.4 1"/>  <!-- ArmChair #0, against wall -->
-    <geom name="solid_07" class="solid" type="box" pos="1.7948 -2.55 0.5" size="0.5 0.2 0.5" rgba="0.6 0.45 0.3 1"/>  <!-- ShelvingUnit, against wall -->
-    <geom name="solid_08" class="solid" type="box" pos="-2.83 2.58 0.2" size="0.17 0.17 0.2" rgba="0.55 0.35 0.25 1"/>  <!-- Plant, against wall -->
-    <geom name="solid_09" class="solid" type="box" pos="1.0416 2.5 0.3" size="0.25 0.25 0.3" rgba="0.45 0.3 0.2 1"/>  <!-- SideTable #1 (target geom), against wall -->
-    <geom name="solid_10" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_11" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_12" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_13" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_00" class="solid" type="box" pos="2.5815 -0.1728 0.196" size="0.4185 0.93 0.196" rgba="0.5165 0.5259 0.5447 1"/>  <!-- Sofa #0 (target geom), against wall -->
+    <geom name="solid_01" class="solid" type="box" pos="1.3755 -0.1728 0.437" size="0.2875 0.52 0.02" rgba="0.6192 0.4394 0.2697 1"/>  <!-- CoffeeTable #0 (target geom), in front of Sofa -->
+    <geom name="solid_02" class="solid" type="box" pos="2.7612 -1.4028 0.2828" size="0.2387 0.2642 0.2828" rgba="0.7685 0.7685 0.7685 1"/>  <!-- SideTable #0 (target geom), beside Sofa -->
+    <geom name="solid_03" class="solid" type="box" pos="2.7643 1.0572 0.5601" size="0.2357 0.2417 0.02" rgba="0.9544 0.7718 0.8174 1"/>  <!-- SideTable #1 (target geom), beside Sofa -->
+    <geom name="solid_04" class="solid" type="box" pos="-2.775 -1.3672 0.25" size="0.225 0.62 0.25" rgba="0.3 0.22 0.16 1"/>  <!-- TVStand, against wall -->
+    <geom name="solid_05" class="solid" type="box" pos="-2.5645 0.5182 0.2341" size="0.4355 0.4585 0.2341" rgba="0.8835 0.7905 0.279 1"/>  <!-- ArmChair #0 (target geom), against wall -->
+    <geom name="solid_06" class="solid" type="box" pos="1.4806 2.293 0.2414" size="0.3926 0.457 0.2414" rgba="0.7206 0.0901 0.0901 1"/>  <!-- ArmChair #1 (target geom), against wall -->
+    <geom name="solid_07" class="solid" type="box" pos="0.2324 -2.55 0.5" size="0.5 0.2 0.5" rgba="0.6 0.45 0.3 1"/>  <!-- ShelvingUnit, against wall -->
+    <geom name="solid_08" class="solid" type="box" pos="2.8108 2.5555 0.1493" size="0.1135 0.1167 0.1493" rgba="0.8062 0.128 0.128 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_09" class="solid" type="box" pos="1.8211 -2.59 0.225" size="0.16 0.16 0.225" rgba="0.3 0.32 0.3 1"/>  <!-- GarbageCan, against wall -->
+    <geom name="solid_10" class="solid" type="box" pos="2.898 0.067 1.23" size="0.1 0.39 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_11" class="solid" type="box" pos="-2.717 2.5991 0.158" size="0.2346 0.1509 0.158" rgba="0.8828 0.8828 0.8736 1"/>  <!-- Box #1 (target geom), against wall -->
+    <geom name="solid_12" class="solid" type="box" pos="-1.4867 -2.6671 0.0532" size="0.1298 0.0796 0.0532" rgba="0.4682 0.6616 0.8066 1"/>  <!-- StorageBox, against wall -->
+    <geom name="solid_13" class="solid" type="box" pos="-2.8127 1.6945 0.2369" size="0.1873 0.1923 0.2369" rgba="0.8583 0.7922 0.6694 1"/>  <!-- Basket, against wall -->
     <geom name="solid_14" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_15" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_16" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
@@ -81,42 +81,140 @@
     <geom name="solid_19" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_20" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_21" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_00" type="box" pos="-1.35 -0.5424 0.005" size="0.8 1.13 0.005" rgba="0.6 0.3 0.3 1"/>  <!-- Rug, under CoffeeTable -->
-    <geom name="box_01" type="box" pos="2.903 -0.219 0.825" size="0.03 0.55 0.325" rgba="0.05 0.05 0.07 1"/>  <!-- Television #0 (target geom), on TVStand -->
-    <geom name="box_02" type="box" pos="-0.88 2.733 1.025" size="0.45 0.015 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
-    <geom name="box_03" type="box" pos="-0.268 -2.733 1.45" size="0.5 0.015 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #0 (target geom), on wall -->
-    <geom name="box_04" type="box" pos="2.983 -0.122 1.45" size="0.015 0.5 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #1 (target geom), on wall -->
-    <geom name="box_05" type="box" pos="2.988 1.218 1.55" size="0.01 0.3 0.4" rgba="0.85 0.5 0.15 1"/>  <!-- Poster #0 (target geom), on wall -->
-    <geom name="box_06" type="box" pos="2.753 0.285 0.51" size="0.025 0.085 0.01" rgba="0.08 0.08 0.1 1"/>  <!-- RemoteControl #0 (target geom), on TVStand -->
-    <geom name="box_07" type="box" pos="-1.308 -0.514 0.4275" size="0.15 0.11 0.0075" rgba="0.88 0.88 0.84 1"/>  <!-- Newspaper #0 (target geom), on CoffeeTable -->
-    <geom name="box_08" type="box" pos="-2.766 0.763 0.65" size="0.12 0.06 0.05" rgba="0.4 0.65 0.9 1"/>  <!-- TissueBox #0 (target geom), on SideTable -->
-    <geom name="box_09" type="box" pos="-2.399 -0.988 0.59" size="0.2 0.15 0.15" rgba="0.7 0.52 0.3 1"/>  <!-- Box #0 (target geom), on Sofa -->
-    <geom name="box_10" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_11" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_12" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_13" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_14" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_15" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_16" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_17" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_00" type="sphere" pos="-2.83 2.58 0.62" size="0.27" rgba="0.2 0.5 0.22 1"/>  <!-- Plant, against wall -->
-    <geom name="sphere_01" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_02" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_03" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_04" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_05" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_00" type="capsule" pos="1.668 -2.516 1.16" quat="0.7071 0 0 0.7071" size="0.012 0.148" rgba="0.1 0.1 0.11 1"/>  <!-- DeskLamp #0, on ShelvingUnit -->
-    <geom name="capsule_01" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_02" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_03" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_04" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_05" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_00" type="ellipsoid" pos="1.668 -2.516 1.37" size="0.11 0.11 0.08" rgba="0.95 0.85 0.45 1"/>  <!-- DeskLamp #0 (target geom), on ShelvingUnit -->
-    <geom name="ellipsoid_01" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_02" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_03" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_04" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_05" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_22" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_23" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_24" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_25" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_00" type="box" pos="2.9163 -0.1728 0.5878" size="0.0837 0.93 0.196" rgba="0.439 0.447 0.463 1"/>  <!-- Sofa #0, against wall -->
+    <geom name="box_01" type="box" pos="1.618 -0.6478 0.2085" size="0.025 0.025 0.2085" rgba="0.8188 0.6743 0.4817 1"/>  <!-- CoffeeTable #0, in front of Sofa -->
+    <geom name="box_02" type="box" pos="1.133 -0.6478 0.2085" size="0.025 0.025 0.2085" rgba="0.8188 0.6743 0.4817 1"/>  <!-- CoffeeTable #0, in front of Sofa -->
+    <geom name="box_03" type="box" pos="1.618 0.3022 0.2085" size="0.025 0.025 0.2085" rgba="0.8188 0.6743 0.4817 1"/>  <!-- CoffeeTable #0, in front of Sofa -->
+    <geom name="box_04" type="box" pos="1.133 0.3022 0.2085" size="0.025 0.025 0.2085" rgba="0.8188 0.6743 0.4817 1"/>  <!-- CoffeeTable #0, in front of Sofa -->
+    <geom name="box_05" type="box" pos="1.3815 -0.1728 0.005" size="0.8 1.13 0.005" rgba="0.6 0.3 0.3 1"/>  <!-- Rug, under CoffeeTable -->
+    <geom name="box_06" type="box" pos="2.7643 1.0572 0.02" size="0.1179 0.1179 0.02" rgba="0.5746 0.3099 0.2154 1"/>  <!-- SideTable #1, beside Sofa -->
+    <geom name="box_07" type="box" pos="2.782 1.127 0.5951" size="0.0683 0.0788 0.015" rgba="0.7401 0.4895 0.3503 1"/>  <!-- DeskLamp #0, on SideTable -->
+    <geom name="box_08" type="box" pos="-0.48 2.733 1.025" size="0.45 0.015 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
+    <geom name="box_09" type="box" pos="-2.9129 0.5182 0.7024" size="0.0871 0.4585 0.2341" rgba="0.751 0.6719 0.2372 1"/>  <!-- ArmChair #0, against wall -->
+    <geom name="box_10" type="box" pos="-2.5645 0.9266 0.5713" size="0.4355 0.05 0.103" rgba="0.8128 0.7273 0.2567 1"/>  <!-- ArmChair #0, against wall -->
+    <geom name="box_11" type="box" pos="-2.5645 0.1097 0.5713" size="0.4355 0.05 0.103" rgba="0.8128 0.7273 0.2567 1"/>  <!-- ArmChair #0, against wall -->
+    <geom name="box_12" type="box" pos="1.4806 2.6586 0.7244" size="0.3926 0.0914 0.2414" rgba="0.6125 0.0766 0.0766 1"/>  <!-- ArmChair #1, against wall -->
+    <geom name="box_13" type="box" pos="1.8231 2.293 0.5891" size="0.05 0.457 0.1062" rgba="0.663 0.0829 0.0829 1"/>  <!-- ArmChair #1, against wall -->
+    <geom name="box_14" type="box" pos="1.138 2.293 0.5891" size="0.05 0.457 0.1062" rgba="0.663 0.0829 0.0829 1"/>  <!-- ArmChair #1, against wall -->
+    <geom name="box_15" type="box" pos="2.9841 -1.285 1.45" size="0.0139 0.549 0.4694" rgba="0.6371 0.7641 0.8548 1"/>  <!-- Window #0 (target geom), on wall -->
+    <geom name="box_16" type="box" pos="2.9801 -1.285 0.9506" size="0.0139 0.549 0.03" rgba="0.7756 0.6259 0.4576 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_17" type="box" pos="2.9801 -1.285 1.9494" size="0.0139 0.549 0.03" rgba="0.7756 0.6259 0.4576 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_18" type="box" pos="2.9842 2.045 1.45" size="0.0138 0.5515 0.4749" rgba="0.6256 0.7566 0.8502 1"/>  <!-- Window #1 (target geom), on wall -->
+    <geom name="box_19" type="box" pos="2.9802 2.045 0.945" size="0.0138 0.5515 0.03" rgba="0.9075 0.888 0.8392 1"/>  <!-- Window #1, on wall -->
+    <geom name="box_20" type="box" pos="2.9802 2.045 1.9549" size="0.0138 0.5515 0.03" rgba="0.9075 0.888 0.8392 1"/>  <!-- Window #1, on wall -->
+    <geom name="box_21" type="box" pos="-2.9886 2.035 1.55" size="0.0094 0.3116 0.3627" rgba="0.8615 0.4644 0.2428 1"/>  <!-- Poster #0 (target geom), on wall -->
+    <geom name="box_22" type="box" pos="-1.411 2.7323 1.55" size="0.3634 0.0157 0.4712" rgba="0.9807 0.971 0.9227 1"/>  <!-- Poster #1, on wall -->
+    <geom name="box_23" type="box" pos="-1.411 2.7225 1.55" size="0.3053 0.0078 0.3958" rgba="0.8435 0.2812 0.2062 1"/>  <!-- Poster #1 (target geom), on wall -->
+    <geom name="box_24" type="box" pos="2.91 0.047 1.2541" size="0.0255 0.0892 0.0091" rgba="0.8499 0.2833 0.2077 1"/>  <!-- RemoteControl #0 (target geom), on WallShelf -->
+    <geom name="box_25" type="box" pos="-2.751 -1 0.5081" size="0.1047 0.1506 0.0081" rgba="0.5321 0.1032 0.1422 1"/>  <!-- Newspaper #0 (target geom), on TVStand -->
+    <geom name="box_26" type="box" pos="2.49 0.245 0.402" size="0.1933 0.1144 0.01" rgba="0.2449 0.2351 0.2253 1"/>  <!-- Laptop #0 (target geom), on Sofa -->
+    <geom name="box_27" type="box" pos="2.49 0.3534 0.5223" size="0.1933 0.006 0.1103" rgba="0.2082 0.1998 0.1915 1"/>  <!-- Laptop #0, on Sofa -->
+    <geom name="box_28" type="box" pos="2.49 0.2221 0.414" size="0.1547 0.0572 0.002" rgba="0.2998 0.2907 0.2816 1"/>  <!-- Laptop #0, on Sofa -->
+    <geom name="box_29" type="box" pos="2.513 -0.178 0.5692" size="0.2195 0.1406 0.1771" rgba="0.913 0.8647 0.768 1"/>  <!-- Box #0 (target geom), on Sofa -->
+    <geom name="box_30" type="box" pos="0.419 -2.58 1.0196" size="0.1099 0.0882 0.0196" rgba="0.1421 0.1421 0.1516 1"/>  <!-- Book, on ShelvingUnit -->
+    <geom name="box_31" type="box" pos="-2.727 -1.376 0.6038" size="0.0866 0.0222 0.1038" rgba="0.8888 0.7406 0.2589 1"/>  <!-- Book, on TVStand -->
+    <geom name="box_32" type="box" pos="-1.4867 -2.6671 0.1158" size="0.1352 0.0829 0.0094" rgba="0.3617 0.3617 0.3797 1"/>  <!-- StorageBox, against wall -->
+    <geom name="box_33" type="box" pos="2.464 -0.656 0.5173" size="0.2091 0.1343 0.1253" rgba="0.6037 0.4576 0.2726 1"/>  <!-- Basket, on Sofa -->
+    <geom name="box_34" type="box" pos="2.868 -1.446 0.8567" size="0.0186 0.0158 0.0307" rgba="0.7807 0.7905 0.81 1"/>  <!-- Bottle, on SideTable -->
+    <geom name="box_35" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_36" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_37" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_38" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_39" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_40" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_41" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_42" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_43" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_44" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_45" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_46" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_47" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_48" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_49" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_50" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_51" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_52" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_53" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_54" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_55" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_56" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_57" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_58" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_59" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_60" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_61" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_62" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_63" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_00" type="sphere" pos="-2.88 -1.897 0.5387" size="0.0387" rgba="0.961 0.9022 0.5688 1"/>  <!-- Ball, on TVStand -->
+    <geom name="sphere_01" type="sphere" pos="-2.646 -1.677 0.546" size="0.046" rgba="0.899 0.844 0.5321 1"/>  <!-- Ball, on TVStand -->
+    <geom name="sphere_02" type="sphere" pos="-2.8621 2.173 0.0883" size="0.0883" rgba="0.4841 0.7186 0.2966 1"/>  <!-- Ball, on floor -->
+    <geom name="sphere_03" type="sphere" pos="1.266 -0.235 0.5496" size="0.0926" rgba="0.6397 0.1181 0.1476 1"/>  <!-- Ball, on CoffeeTable -->
+    <geom name="sphere_04" type="sphere" pos="2.71 -1.27 0.8891" size="0.0602" rgba="0.1352 0.3154 0.1802 1"/>  <!-- Vase, on SideTable -->
+    <geom name="sphere_05" type="sphere" pos="1.103 -2.5547 0.0903" size="0.0903" rgba="0.2145 0.3993 0.2607 1"/>  <!-- Ball, on floor -->
+    <geom name="sphere_06" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_07" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_08" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_09" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_10" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_11" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_12" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_13" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_00" type="capsule" pos="2.7643 1.0572 0.27" quat="0.7071 0 0 0.7071" size="0.033 0.237" rgba="0.5746 0.3099 0.2154 1"/>  <!-- SideTable #1, beside Sofa -->
+    <geom name="capsule_01" type="capsule" pos="2.782 1.127 0.7567" quat="0.7071 0 0 0.7071" size="0.0088 0.1378" rgba="0.7401 0.4895 0.3503 1"/>  <!-- DeskLamp #0, on SideTable -->
+    <geom name="capsule_02" type="capsule" pos="-2.782 -1.62 0.5277" quat="0.7071 -0.7071 0 0" size="0.0277 0.1267" rgba="0.9253 0.7305 0.7792 1"/>  <!-- Newspaper #1 (target geom), on TVStand -->
+    <geom name="capsule_03" type="capsule" pos="0.211 -2.583 1.0615" quat="0.7071 0 0 0.7071" size="0.0316 0.0298" rgba="0.959 0.959 0.949 1"/>  <!-- Can, on ShelvingUnit -->
+    <geom name="capsule_04" type="capsule" pos="2.924 0.354 1.3248" quat="0.7071 0 0 0.7071" size="0.0322 0.0477" rgba="0.7981 0.653 0.1814 1"/>  <!-- Candle, on WallShelf -->
+    <geom name="capsule_05" type="capsule" pos="0.514 2.5051 0.1429" quat="0.7071 0 0 0.7071" size="0.032 0.1109" rgba="0.6782 0.7917 0.7728 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_06" type="capsule" pos="-2.644 -1.888 0.5606" quat="0.7071 0 0 0.7071" size="0.0352 0.0254" rgba="0.2309 0.508 0.7852 1"/>  <!-- Can, on TVStand -->
+    <geom name="capsule_07" type="capsule" pos="-2.912 -1.636 0.5566" quat="0.7071 0 0 0.7071" size="0.0301 0.0265" rgba="0.4096 0.6372 0.2276 1"/>  <!-- Can, on TVStand -->
+    <geom name="capsule_08" type="capsule" pos="2.878 -0.237 1.383" quat="0.7071 0 0 0.7071" size="0.0336 0.1045" rgba="0.9804 0.9706 0.9217 1"/>  <!-- Bottle, on WallShelf -->
+    <geom name="capsule_09" type="capsule" pos="0.161 -2.45 1.0583" quat="0.7071 0 0 0.7071" size="0.0314 0.0269" rgba="0.9501 0.8504 0.3019 1"/>  <!-- Can, on ShelvingUnit -->
+    <geom name="capsule_10" type="capsule" pos="-2.913 -1.279 0.5852" quat="0.7071 0 0 0.7071" size="0.0275 0.0577" rgba="0.9625 0.9625 0.9531 1"/>  <!-- Bottle, on TVStand -->
+    <geom name="capsule_11" type="capsule" pos="-2.7168 1.206 0.1445" quat="0.7071 0 0 0.7071" size="0.0321 0.1124" rgba="0.0969 0.1939 0.3877 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_12" type="capsule" pos="2.71 -1.27 0.6807" quat="0.7071 0 0 0.7071" size="0.0421 0.073" rgba="0.5544 0.1459 0.183 1"/>  <!-- Vase, on SideTable -->
+    <geom name="capsule_13" type="capsule" pos="1.443 -0.035 0.518" quat="0.7071 0 0 0.7071" size="0.0307 0.0303" rgba="0.9032 0.3224 0.245 1"/>  <!-- Can, on CoffeeTable -->
+    <geom name="capsule_14" type="capsule" pos="2.868 -1.446 0.7008" quat="0.7071 0 0 0.7071" size="0.0316 0.1036" rgba="0.5241 0.6687 0.4067 1"/>  <!-- Bottle, on SideTable -->
+    <geom name="capsule_15" type="capsule" pos="1.548 -0.482 0.5211" quat="0.7071 0 0 0.7071" size="0.0363 0.0278" rgba="0.9053 0.3371 0.2613 1"/>  <!-- Candle, on CoffeeTable -->
+    <geom name="capsule_16" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_17" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_18" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_19" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_20" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_21" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_22" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_23" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_24" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_25" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_26" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_27" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_28" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_29" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_00" type="ellipsoid" pos="2.782 1.127 0.9685" size="0.0975 0.1125 0.0852" rgba="0.9304 0.8735 0.5507 1"/>  <!-- DeskLamp #0 (target geom), on SideTable -->
+    <geom name="ellipsoid_01" type="ellipsoid" pos="2.8108 2.5555 0.5226" size="0.1892 0.1945 0.224" rgba="0.1924 0.5292 0.2405 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_02" type="ellipsoid" pos="-0.105 -2.599 1.0454" size="0.0795 0.0798 0.0454" rgba="0.1873 0.2776 0.4582 1"/>  <!-- Bowl, on ShelvingUnit -->
+    <geom name="ellipsoid_03" type="ellipsoid" pos="-2.646 -0.174 0.0673" size="0.103 0.1232 0.0673" rgba="0.9805 0.9221 0.5909 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_04" type="ellipsoid" pos="-1.348 2.5076 0.0362" size="0.0948 0.1024 0.0362" rgba="0.9324 0.9324 0.9227 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_05" type="ellipsoid" pos="2.7889 -2.499 0.0616" size="0.1221 0.1095 0.0616" rgba="0.9097 0.8902 0.8413 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_06" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_07" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_08" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_09" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_10" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_11" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_12" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_13" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_14" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_15" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_16" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_17" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_18" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_19" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_20" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_21" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <body name="agent" pos="0 0 0">
       <joint name="agent_x" type="slide" axis="1 0 0"/>
       <joint name="agent_y" type="slide" axis="0 1 0"/>

@@ -59,20 +59,20 @@
     <geom name="wall_31" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_32" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_33" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_00" class="solid" type="box" pos="3.175 -1.4418 0.22" size="0.45 1.005 0.22" rgba="0.55 0.2 0.22 1"/>  <!-- Sofa #0 (target geom), against wall -->
-    <geom name="solid_01" class="solid" type="box" pos="3.525 -1.4418 0.645" size="0.1 1.005 0.205" rgba="0.44 0.16 0.176 1"/>  <!-- Sofa #0, against wall -->
-    <geom name="solid_02" class="solid" type="box" pos="1.95 -1.4418 0.21" size="0.275 0.58 0.21" rgba="0.4 0.26 0.16 1"/>  <!-- CoffeeTable #0 (target geom), in front of Sofa -->
-    <geom name="solid_03" class="solid" type="box" pos="-3.4 0.6551 0.25" size="0.225 0.68 0.25" rgba="0.3 0.22 0.16 1"/>  <!-- TVStand, against wall -->
-    <geom name="solid_04" class="solid" type="box" pos="-1.9121 2.825 0.22" size="0.425 0.425 0.22" rgba="0.2 0.45 0.5 1"/>  <!-- ArmChair #0 (target geom), against wall -->
-    <geom name="solid_05" class="solid" type="box" pos="-1.9121 3.16 0.67" size="0.425 0.09 0.23" rgba="0.16 0.36 0.4 1"/>  <!-- ArmChair #0, against wall -->
-    <geom name="solid_06" class="solid" type="box" pos="3.465 3.09 0.02" size="0.16 0.16 0.02" rgba="0.1 0.1 0.11 1"/>  <!-- FloorLamp #0, against wall -->
-    <geom name="solid_07" class="solid" type="box" pos="1.4273 -3.05 0.5" size="0.5 0.2 0.5" rgba="0.6 0.45 0.3 1"/>  <!-- ShelvingUnit, against wall -->
-    <geom name="solid_08" class="solid" type="box" pos="-3.465 -2.0934 0.225" size="0.16 0.16 0.225" rgba="0.3 0.32 0.3 1"/>  <!-- GarbageCan, against wall -->
-    <geom name="solid_09" class="solid" type="box" pos="-2.2425 -3.1 0.15" size="0.2 0.15 0.15" rgba="0.7 0.52 0.3 1"/>  <!-- Box #1 (target geom), against wall -->
-    <geom name="solid_10" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_11" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_12" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_13" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_00" class="solid" type="box" pos="3.1599 0.4193 0.1881" size="0.4651 1.005 0.1881" rgba="0.9198 0.9198 0.9102 1"/>  <!-- Sofa #0 (target geom), against wall -->
+    <geom name="solid_01" class="solid" type="box" pos="1.9396 0.4193 0.4133" size="0.2551 0.495 0.02" rgba="0.9048 0.8955 0.8494 1"/>  <!-- CoffeeTable #0 (target geom), in front of Sofa -->
+    <geom name="solid_02" class="solid" type="box" pos="3.3555 -0.8857 0.5467" size="0.2695 0.2754 0.02" rgba="0.8558 0.6757 0.7207 1"/>  <!-- SideTable #0 (target geom), beside Sofa -->
+    <geom name="solid_03" class="solid" type="box" pos="-3.4 -1.7909 0.25" size="0.225 0.64 0.25" rgba="0.3 0.22 0.16 1"/>  <!-- TVStand, against wall -->
+    <geom name="solid_04" class="solid" type="box" pos="-3.425 0.4722 0.5" size="0.2 0.5 0.5" rgba="0.6 0.45 0.3 1"/>  <!-- ShelvingUnit, against wall -->
+    <geom name="solid_05" class="solid" type="box" pos="-3.4581 3.0516 0.143" size="0.1001 0.1191 0.143" rgba="0.4736 0.3256 0.1973 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_06" class="solid" type="box" pos="-2.2332 -3.09 0.225" size="0.16 0.16 0.225" rgba="0.3 0.32 0.3 1"/>  <!-- GarbageCan, against wall -->
+    <geom name="solid_07" class="solid" type="box" pos="-0.3773 2.95 0.375" size="0.6 0.3 0.375" rgba="0.7 0.55 0.38 1"/>  <!-- Desk, against wall -->
+    <geom name="solid_08" class="solid" type="box" pos="-0.133 3.148 1.42" size="0.415 0.1 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_09" class="solid" type="box" pos="1.886 -3.148 1.37" size="0.345 0.1 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_10" class="solid" type="box" pos="0.164 -3.0673 0.1438" size="0.1042 0.1096 0.1438" rgba="0.503 0.5121 0.5304 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_11" class="solid" type="box" pos="-1.7282 3.0808 0.2793" size="0.1713 0.1691 0.2793" rgba="0.692 0.817 0.9131 1"/>  <!-- StorageBox, against wall -->
+    <geom name="solid_12" class="solid" type="box" pos="0.9018 3.1731 0.0488" size="0.0458 0.0461 0.0488" rgba="0.9339 0.915 0.8678 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_13" class="solid" type="box" pos="-1.073 -3.1713 0.0478" size="0.1206 0.0756 0.0478" rgba="0.8351 0.8539 0.8726 1"/>  <!-- StorageBox, against wall -->
     <geom name="solid_14" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_15" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_16" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
@@ -81,42 +81,140 @@
     <geom name="solid_19" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_20" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_21" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_00" type="box" pos="-3.462 0.68 0.825" size="0.03 0.55 0.325" rgba="0.05 0.05 0.07 1"/>  <!-- Television #0 (target geom), on TVStand -->
-    <geom name="box_01" type="box" pos="3.608 0.841 1.025" size="0.015 0.45 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
-    <geom name="box_02" type="box" pos="-3.608 1.967 1.45" size="0.015 0.5 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #0 (target geom), on wall -->
-    <geom name="box_03" type="box" pos="1.745 -3.118 1.01" size="0.085 0.025 0.01" rgba="0.08 0.08 0.1 1"/>  <!-- RemoteControl #0 (target geom), on ShelvingUnit -->
-    <geom name="box_04" type="box" pos="1.859 -1.509 0.43" size="0.025 0.085 0.01" rgba="0.08 0.08 0.1 1"/>  <!-- RemoteControl #1 (target geom), on CoffeeTable -->
-    <geom name="box_05" type="box" pos="2.942 -2.136 0.4475" size="0.11 0.15 0.0075" rgba="0.88 0.88 0.84 1"/>  <!-- Newspaper #0 (target geom), on Sofa -->
-    <geom name="box_06" type="box" pos="1.96 -1.08 0.57" size="0.2 0.15 0.15" rgba="0.7 0.52 0.3 1"/>  <!-- Box #0 (target geom), on CoffeeTable -->
-    <geom name="box_07" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_08" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_09" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_10" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_11" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_12" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_13" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_14" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_15" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_16" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_17" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_00" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_01" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_02" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="solid_22" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_23" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_24" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_25" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_00" type="box" pos="3.532 0.4193 0.5644" size="0.093 1.005 0.1881" rgba="0.7818 0.7818 0.7737 1"/>  <!-- Sofa #0, against wall -->
+    <geom name="box_01" type="box" pos="2.1498 -0.0307 0.1967" size="0.025 0.025 0.1967" rgba="0.7683 0.7683 0.7683 1"/>  <!-- CoffeeTable #0, in front of Sofa -->
+    <geom name="box_02" type="box" pos="1.7295 -0.0307 0.1967" size="0.025 0.025 0.1967" rgba="0.7683 0.7683 0.7683 1"/>  <!-- CoffeeTable #0, in front of Sofa -->
+    <geom name="box_03" type="box" pos="2.1498 0.8693 0.1967" size="0.025 0.025 0.1967" rgba="0.7683 0.7683 0.7683 1"/>  <!-- CoffeeTable #0, in front of Sofa -->
+    <geom name="box_04" type="box" pos="1.7295 0.8693 0.1967" size="0.025 0.025 0.1967" rgba="0.7683 0.7683 0.7683 1"/>  <!-- CoffeeTable #0, in front of Sofa -->
+    <geom name="box_05" type="box" pos="1.9599 0.4193 0.005" size="0.8 1.205 0.005" rgba="0.6 0.3 0.3 1"/>  <!-- Rug, under CoffeeTable -->
+    <geom name="box_06" type="box" pos="3.3555 -0.8857 0.02" size="0.1348 0.1348 0.02" rgba="0.122 0.122 0.1316 1"/>  <!-- SideTable #0, beside Sofa -->
+    <geom name="box_07" type="box" pos="2.49 3.233 1.025" size="0.45 0.015 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
+    <geom name="box_08" type="box" pos="-3.6086 2.246 1.45" size="0.0144 0.5121 0.5656" rgba="0.5664 0.6986 0.793 1"/>  <!-- Window #0 (target geom), on wall -->
+    <geom name="box_09" type="box" pos="-3.6046 2.246 1.45" size="0.0144 0.03 0.5656" rgba="0.5799 0.5892 0.6079 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_10" type="box" pos="-3.6046 2.246 1.45" size="0.0144 0.5121 0.03" rgba="0.5799 0.5892 0.6079 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_11" type="box" pos="-2.389 -3.2317 1.45" size="0.6334 0.0163 0.4509" rgba="0.6421 0.7521 0.8255 1"/>  <!-- Window #1 (target geom), on wall -->
+    <geom name="box_12" type="box" pos="-2.389 -3.2277 0.969" size="0.6334 0.0163 0.03" rgba="0.8848 0.8848 0.8756 1"/>  <!-- Window #1, on wall -->
+    <geom name="box_13" type="box" pos="-2.389 -3.2277 1.9309" size="0.6334 0.0163 0.03" rgba="0.8848 0.8848 0.8756 1"/>  <!-- Window #1, on wall -->
+    <geom name="box_14" type="box" pos="2 0.249 0.4429" size="0.0237 0.0905 0.0096" rgba="0.5458 0.1294 0.1672 1"/>  <!-- RemoteControl #0 (target geom), on CoffeeTable -->
+    <geom name="box_15" type="box" pos="2 0.2762 0.4548" size="0.0142 0.0452 0.0024" rgba="0.6308 0.1164 0.1456 1"/>  <!-- RemoteControl #0, on CoffeeTable -->
+    <geom name="box_16" type="box" pos="-3.419 -1.905 0.5081" size="0.1128 0.1359 0.0081" rgba="0.81 0.1449 0.1449 1"/>  <!-- Newspaper #0 (target geom), on TVStand -->
+    <geom name="box_17" type="box" pos="-3.4122 -1.8941 0.5244" size="0.0948 0.1142 0.0081" rgba="0.0958 0.1916 0.3832 1"/>  <!-- Newspaper #0, on TVStand -->
+    <geom name="box_18" type="box" pos="-0.683 2.81 0.7568" size="0.1527 0.104 0.0067" rgba="0.7253 0.8529 0.951 1"/>  <!-- Newspaper #1 (target geom), on Desk -->
+    <geom name="box_19" type="box" pos="-0.6952 2.8162 0.7702" size="0.1283 0.0873 0.0068" rgba="0.7417 0.6582 0.5284 1"/>  <!-- Newspaper #1, on Desk -->
+    <geom name="box_20" type="box" pos="3.485 -0.903 0.6176" size="0.0568 0.1244 0.0509" rgba="0.8749 0.7158 0.1988 1"/>  <!-- TissueBox #0 (target geom), on SideTable -->
+    <geom name="box_21" type="box" pos="-3.441 -1.496 0.6673" size="0.1205 0.183 0.1673" rgba="0.2314 0.4122 0.7287 1"/>  <!-- Box #0 (target geom), on TVStand -->
+    <geom name="box_22" type="box" pos="-3.379 0.591 1.0169" size="0.0774 0.1182 0.0169" rgba="0.9277 0.9182 0.8709 1"/>  <!-- Book, on ShelvingUnit -->
+    <geom name="box_23" type="box" pos="-0.4 3.053 0.7956" size="0.1136 0.0737 0.0456" rgba="0.9162 0.8697 0.7766 1"/>  <!-- StorageBox, on Desk -->
+    <geom name="box_24" type="box" pos="-0.4 3.053 0.8492" size="0.1183 0.0767 0.008" rgba="0.4959 0.5049 0.5229 1"/>  <!-- StorageBox, on Desk -->
+    <geom name="box_25" type="box" pos="-3.5064 2.65 0.2985" size="0.0178 0.016 0.0314" rgba="0.1465 0.1465 0.1557 1"/>  <!-- Bottle, on floor -->
+    <geom name="box_26" type="box" pos="-3.368 -2.228 0.5185" size="0.0945 0.1254 0.0185" rgba="0.9817 0.9725 0.9267 1"/>  <!-- Book, on TVStand -->
+    <geom name="box_27" type="box" pos="-3.3756 -2.2205 0.5554" size="0.0794 0.1053 0.0185" rgba="0.9325 0.9132 0.865 1"/>  <!-- Book, on TVStand -->
+    <geom name="box_28" type="box" pos="1.855 3.0571 0.108" size="0.0558 0.1499 0.108" rgba="0.2534 0.5521 0.8507 1"/>  <!-- Shoe, on floor -->
+    <geom name="box_29" type="box" pos="2.974 0.605 0.38" size="0.1451 0.1105 0.0038" rgba="0.8812 0.7228 0.2081 1"/>  <!-- Magazine, on Sofa -->
+    <geom name="box_30" type="box" pos="3.016 0.179 0.3803" size="0.1105 0.1379 0.0041" rgba="0.8589 0.7685 0.2712 1"/>  <!-- Magazine, on Sofa -->
+    <geom name="box_31" type="box" pos="-1.073 -3.1713 0.104" size="0.1256 0.0787 0.0084" rgba="0.371 0.371 0.3896 1"/>  <!-- StorageBox, against wall -->
+    <geom name="box_32" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_33" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_34" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_35" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_36" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_37" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_38" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_39" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_40" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_41" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_42" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_43" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_44" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_45" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_46" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_47" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_48" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_49" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_50" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_51" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_52" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_53" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_54" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_55" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_56" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_57" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_58" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_59" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_60" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_61" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_62" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_63" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_00" type="sphere" pos="-0.061 3.102 0.7901" size="0.0401" rgba="0.151 0.2453 0.434 1"/>  <!-- Ball, on Desk -->
+    <geom name="sphere_01" type="sphere" pos="2.574 -2.8509 0.0911" size="0.0911" rgba="0.1832 0.5038 0.229 1"/>  <!-- Ball, on floor -->
+    <geom name="sphere_02" type="sphere" pos="3.344 2.8375 0.0918" size="0.0918" rgba="0.9221 0.5339 0.1456 1"/>  <!-- Ball, on floor -->
     <geom name="sphere_03" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_04" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_05" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_00" type="capsule" pos="3.465 3.09 0.76" quat="0.7071 0 0 0.7071" size="0.015 0.705" rgba="0.1 0.1 0.11 1"/>  <!-- FloorLamp #0, against wall -->
-    <geom name="capsule_01" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_02" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_03" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_04" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_05" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_00" type="ellipsoid" pos="3.465 3.09 1.55" size="0.16 0.16 0.15" rgba="0.98 0.92 0.7 1"/>  <!-- FloorLamp #0 (target geom), against wall -->
-    <geom name="ellipsoid_01" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_02" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_03" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_04" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_05" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_06" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_07" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_08" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_09" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_10" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_11" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_12" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_13" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_00" type="capsule" pos="3.3555 -0.8857 0.2633" quat="0.7071 0 0 0.7071" size="0.0377 0.2256" rgba="0.122 0.122 0.1316 1"/>  <!-- SideTable #0, beside Sofa -->
+    <geom name="capsule_01" type="capsule" pos="-0.036 2.731 0.8488" quat="0.7071 0 0 0.7071" size="0.0271 0.0717" rgba="0.1392 0.3248 0.1856 1"/>  <!-- Bottle, on Desk -->
+    <geom name="capsule_02" type="capsule" pos="1.5 -2.8845 0.0775" quat="0.7071 0 0.7071 0" size="0.0775 0.171" rgba="0.4792 0.7159 0.2898 1"/>  <!-- Pillow, on floor -->
+    <geom name="capsule_03" type="capsule" pos="-3.419 0.221 1.0635" quat="0.7071 0 0 0.7071" size="0.0358 0.0277" rgba="0.4908 0.7223 0.3057 1"/>  <!-- Can, on ShelvingUnit -->
+    <geom name="capsule_04" type="capsule" pos="-3.5064 2.65 0.1386" quat="0.7071 0 0 0.7071" size="0.0319 0.1067" rgba="0.8896 0.796 0.2809 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_05" type="capsule" pos="-0.366 2.812 0.8127" quat="0.7071 0 0 0.7071" size="0.0305 0.0323" rgba="0.139 0.3243 0.1853 1"/>  <!-- Can, on Desk -->
+    <geom name="capsule_06" type="capsule" pos="0.135 3.085 0.8157" quat="0.7071 0 0 0.7071" size="0.0331 0.0326" rgba="0.1074 0.2066 0.4049 1"/>  <!-- Can, on Desk -->
+    <geom name="capsule_07" type="capsule" pos="-3.462 0.817 1.0614" quat="0.7071 0 0 0.7071" size="0.0297 0.0317" rgba="0.1799 0.3729 0.2281 1"/>  <!-- Can, on ShelvingUnit -->
+    <geom name="capsule_08" type="capsule" pos="-0.104 2.948 0.8094" quat="0.7071 0 0 0.7071" size="0.0353 0.024" rgba="0.1816 0.3742 0.2298 1"/>  <!-- Can, on Desk -->
+    <geom name="capsule_09" type="capsule" pos="-3.374 0.065 1.1325" quat="0.7071 0 0 0.7071" size="0.0318 0.1008" rgba="0.8487 0.2829 0.2075 1"/>  <!-- Bottle, on ShelvingUnit -->
+    <geom name="capsule_10" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_11" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_12" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_13" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_14" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_15" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_16" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_17" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_18" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_19" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_20" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_21" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_22" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_23" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_24" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_25" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_26" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_27" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_28" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_29" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_00" type="ellipsoid" pos="-3.4581 3.0516 0.5004" size="0.1668 0.1984 0.2145" rgba="0.2278 0.4095 0.2732 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_01" type="ellipsoid" pos="0.164 -3.0673 0.5032" size="0.1736 0.1827 0.2157" rgba="0.6079 0.7573 0.4865 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_02" type="ellipsoid" pos="0.9018 3.1731 0.1707" size="0.0763 0.0769 0.0731" rgba="0.4538 0.7021 0.2551 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_03" type="ellipsoid" pos="-1.312 3.0454 0.0554" size="0.1051 0.1177 0.0554" rgba="0.6589 0.6394 0.6102 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_04" type="ellipsoid" pos="-3.2805 1.99 0.2052" size="0.0896 0.2314 0.2052" rgba="0.6798 0.505 0.2913 1"/>  <!-- Pillow, on floor -->
+    <geom name="ellipsoid_05" type="ellipsoid" pos="3.1968 2.032 0.058" size="0.1241 0.1161 0.058" rgba="0.7351 0.0919 0.0919 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_06" type="ellipsoid" pos="-0.652 -2.8104 0.0469" size="0.0539 0.1336 0.0469" rgba="0.4121 0.4121 0.4317 1"/>  <!-- Shoe, on floor -->
+    <geom name="ellipsoid_07" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_08" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_09" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_10" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_11" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_12" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_13" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_14" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_15" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_16" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_17" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_18" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_19" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_20" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_21" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <body name="agent" pos="0 0 0">
       <joint name="agent_x" type="slide" axis="1 0 0"/>
       <joint name="agent_y" type="slide" axis="0 1 0"/>

@@ -59,64 +59,162 @@
     <geom name="wall_31" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_32" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_33" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_00" class="solid" type="box" pos="0.3244 3.05 0.22" size="1.07 0.45 0.22" rgba="0.55 0.2 0.22 1"/>  <!-- Sofa #0 (target geom), against wall -->
-    <geom name="solid_01" class="solid" type="box" pos="0.3244 3.4 0.645" size="1.07 0.1 0.205" rgba="0.44 0.16 0.176 1"/>  <!-- Sofa #0, against wall -->
-    <geom name="solid_02" class="solid" type="box" pos="-1.0456 3.25 0.3" size="0.25 0.25 0.3" rgba="0.45 0.3 0.2 1"/>  <!-- SideTable #0 (target geom), beside Sofa -->
-    <geom name="solid_03" class="solid" type="box" pos="0.0446 -3.275 0.25" size="0.755 0.225 0.25" rgba="0.3 0.22 0.16 1"/>  <!-- TVStand, against wall -->
-    <geom name="solid_04" class="solid" type="box" pos="-2.075 -0.3448 0.22" size="0.425 0.425 0.22" rgba="0.2 0.45 0.5 1"/>  <!-- ArmChair #0 (target geom), against wall -->
-    <geom name="solid_05" class="solid" type="box" pos="-2.41 -0.3448 0.67" size="0.09 0.425 0.23" rgba="0.16 0.36 0.4 1"/>  <!-- ArmChair #0, against wall -->
-    <geom name="solid_06" class="solid" type="box" pos="2.075 -0.8814 0.22" size="0.425 0.425 0.22" rgba="0.2 0.45 0.5 1"/>  <!-- ArmChair #1 (target geom), against wall -->
-    <geom name="solid_07" class="solid" type="box" pos="2.41 -0.8814 0.67" size="0.09 0.425 0.23" rgba="0.16 0.36 0.4 1"/>  <!-- ArmChair #1, against wall -->
-    <geom name="solid_08" class="solid" type="box" pos="2.34 -3.34 0.02" size="0.16 0.16 0.02" rgba="0.1 0.1 0.11 1"/>  <!-- FloorLamp #0, against wall -->
-    <geom name="solid_09" class="solid" type="box" pos="-2.33 3.33 0.2" size="0.17 0.17 0.2" rgba="0.55 0.35 0.25 1"/>  <!-- Plant, against wall -->
-    <geom name="solid_10" class="solid" type="box" pos="2.2 1.3545 0.375" size="0.3 0.6 0.375" rgba="0.7 0.55 0.38 1"/>  <!-- Desk, against wall -->
-    <geom name="solid_11" class="solid" type="box" pos="-0.087 0.612 0.375" size="0.595 0.42 0.375" rgba="0.5 0.32 0.18 1"/>  <!-- DiningTable #0 (target geom), free-standing -->
-    <geom name="solid_12" class="solid" type="box" pos="-0.3845 0.042 0.23" size="0.23 0.23 0.23" rgba="0.55 0.35 0.2 1"/>  <!-- Chair #0 (target geom), at DiningTable -->
-    <geom name="solid_13" class="solid" type="box" pos="-0.3845 -0.158 0.69" size="0.23 0.03 0.23" rgba="0.4675 0.2975 0.17 1"/>  <!-- Chair #0, at DiningTable -->
-    <geom name="solid_14" class="solid" type="box" pos="-0.3845 1.182 0.23" size="0.23 0.23 0.23" rgba="0.55 0.35 0.2 1"/>  <!-- Chair #1 (target geom), at DiningTable -->
-    <geom name="solid_15" class="solid" type="box" pos="-0.3845 1.382 0.69" size="0.23 0.03 0.23" rgba="0.4675 0.2975 0.17 1"/>  <!-- Chair #1, at DiningTable -->
-    <geom name="solid_16" class="solid" type="box" pos="0.2105 1.182 0.23" size="0.23 0.23 0.23" rgba="0.55 0.35 0.2 1"/>  <!-- Chair #2 (target geom), at DiningTable -->
-    <geom name="solid_17" class="solid" type="box" pos="0.2105 1.382 0.69" size="0.23 0.03 0.23" rgba="0.4675 0.2975 0.17 1"/>  <!-- Chair #2, at DiningTable -->
+    <geom name="solid_00" class="solid" type="box" pos="2.0698 -1.4267 0.2273" size="0.4302 1.07 0.2273" rgba="0.2087 0.1996 0.1906 1"/>  <!-- Sofa #0 (target geom), against wall -->
+    <geom name="solid_01" class="solid" type="box" pos="0.8566 -1.4267 0.2149" size="0.283 0.525 0.2149" rgba="0.4644 0.3183 0.2015 1"/>  <!-- CoffeeTable #0 (target geom), in front of Sofa -->
+    <geom name="solid_02" class="solid" type="box" pos="-2.275 -1.5473 0.25" size="0.225 0.635 0.25" rgba="0.3 0.22 0.16 1"/>  <!-- TVStand, against wall -->
+    <geom name="solid_03" class="solid" type="box" pos="-0.111 1.11 0.2263" size="0.4237 0.3966 0.2263" rgba="0.7449 0.6876 0.8595 1"/>  <!-- ArmChair #0 (target geom), free-standing -->
+    <geom name="solid_04" class="solid" type="box" pos="-1.0153 3.0488 0.2187" size="0.4053 0.4511 0.2187" rgba="0.8199 0.7748 0.6847 1"/>  <!-- ArmChair #1 (target geom), against wall -->
+    <geom name="solid_05" class="solid" type="box" pos="-2.3452 -3.3066 0.1788" size="0.0929 0.116 0.1788" rgba="0.628 0.1159 0.1449 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_06" class="solid" type="box" pos="-1.186 3.398 1.04" size="0.365 0.1 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_07" class="solid" type="box" pos="-1.1203 -3.3275 0.1515" size="0.2863 0.1725 0.1515" rgba="0.8853 0.8763 0.8311 1"/>  <!-- StorageBox, against wall -->
+    <geom name="solid_08" class="solid" type="box" pos="-0.007 -3.3233 0.1291" size="0.2522 0.1767 0.1291" rgba="0.6937 0.8919 0.7928 1"/>  <!-- StorageBox, against wall -->
+    <geom name="solid_09" class="solid" type="box" pos="1.354 -3.3975 0.0499" size="0.1246 0.0984 0.0499" rgba="0.7355 0.7355 0.7355 1"/>  <!-- StorageBox, against wall -->
+    <geom name="solid_10" class="solid" type="box" pos="-2.3705 2.7492 0.1601" size="0.1295 0.2294 0.1601" rgba="0.5118 0.5211 0.5398 1"/>  <!-- Basket, against wall -->
+    <geom name="solid_11" class="solid" type="box" pos="2.4282 3.4289 0.058" size="0.0389 0.0426 0.058" rgba="0.5911 0.1091 0.1364 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_12" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_13" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_14" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_15" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_16" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_17" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_18" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_19" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_20" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_21" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_00" type="box" pos="0.09 -3.167 0.825" size="0.55 0.03 0.325" rgba="0.05 0.05 0.07 1"/>  <!-- Television #0 (target geom), on TVStand -->
-    <geom name="box_01" type="box" pos="-1.641 -3.483 1.025" size="0.45 0.015 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
-    <geom name="box_02" type="box" pos="-2.483 -1.775 1.45" size="0.015 0.5 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #0 (target geom), on wall -->
-    <geom name="box_03" type="box" pos="2.328 1.219 0.76" size="0.025 0.085 0.01" rgba="0.08 0.08 0.1 1"/>  <!-- RemoteControl #0 (target geom), on Desk -->
-    <geom name="box_04" type="box" pos="2.079 1.731 0.76" size="0.025 0.085 0.01" rgba="0.08 0.08 0.1 1"/>  <!-- RemoteControl #1 (target geom), on Desk -->
-    <geom name="box_05" type="box" pos="-1.057 3.188 0.6075" size="0.15 0.11 0.0075" rgba="0.88 0.88 0.84 1"/>  <!-- Newspaper #0 (target geom), on SideTable -->
-    <geom name="box_06" type="box" pos="-0.326 0.773 0.7575" size="0.11 0.15 0.0075" rgba="0.88 0.88 0.84 1"/>  <!-- Newspaper #1 (target geom), on DiningTable -->
-    <geom name="box_07" type="box" pos="0.012 0.441 0.76" size="0.12 0.17 0.01" rgba="0.25 0.25 0.28 1"/>  <!-- Laptop #0, on DiningTable -->
-    <geom name="box_08" type="box" pos="0.126 0.441 0.88" size="0.006 0.17 0.11" rgba="0.1 0.1 0.11 1"/>  <!-- Laptop #0 (target geom), on DiningTable -->
-    <geom name="box_09" type="box" pos="0.25 2.896 0.49" size="0.06 0.12 0.05" rgba="0.4 0.65 0.9 1"/>  <!-- TissueBox #0 (target geom), on Sofa -->
-    <geom name="box_10" type="box" pos="1.044 2.987 0.59" size="0.2 0.15 0.15" rgba="0.7 0.52 0.3 1"/>  <!-- Box #0 (target geom), on Sofa -->
-    <geom name="box_11" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_12" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_13" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_14" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_15" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_16" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_17" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_00" type="sphere" pos="-2.33 3.33 0.62" size="0.27" rgba="0.2 0.5 0.22 1"/>  <!-- Plant, against wall -->
-    <geom name="sphere_01" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_02" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="solid_22" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_23" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_24" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_25" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_00" type="box" pos="2.414 -1.4267 0.6818" size="0.086 1.07 0.2273" rgba="0.1774 0.1697 0.162 1"/>  <!-- Sofa #0, against wall -->
+    <geom name="box_01" type="box" pos="-2.483 1.299 1.025" size="0.015 0.45 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
+    <geom name="box_02" type="box" pos="0.228 1.11 0.679" size="0.0847 0.3966 0.2263" rgba="0.6332 0.5845 0.7306 1"/>  <!-- ArmChair #0, free-standing -->
+    <geom name="box_03" type="box" pos="-0.111 0.7635 0.5523" size="0.4237 0.05 0.0996" rgba="0.6853 0.6326 0.7907 1"/>  <!-- ArmChair #0, free-standing -->
+    <geom name="box_04" type="box" pos="-0.111 1.4566 0.5523" size="0.4237 0.05 0.0996" rgba="0.6853 0.6326 0.7907 1"/>  <!-- ArmChair #0, free-standing -->
+    <geom name="box_05" type="box" pos="-1.0153 3.4098 0.656" size="0.4053 0.0902 0.2187" rgba="0.6969 0.6586 0.582 1"/>  <!-- ArmChair #1, against wall -->
+    <geom name="box_06" type="box" pos="-0.6599 3.0488 0.5336" size="0.05 0.4511 0.0962" rgba="0.7543 0.7128 0.6299 1"/>  <!-- ArmChair #1, against wall -->
+    <geom name="box_07" type="box" pos="-1.3706 3.0488 0.5336" size="0.05 0.4511 0.0962" rgba="0.7543 0.7128 0.6299 1"/>  <!-- ArmChair #1, against wall -->
+    <geom name="box_08" type="box" pos="-2.4823 -0.703 1.45" size="0.0158 0.4713 0.5255" rgba="0.6796 0.6613 0.6338 1"/>  <!-- Window #0 (target geom), on wall -->
+    <geom name="box_09" type="box" pos="-2.4783 -0.703 1.45" size="0.0158 0.03 0.5255" rgba="0.5895 0.5987 0.6169 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_10" type="box" pos="-2.4783 -0.703 1.45" size="0.0158 0.4713 0.03" rgba="0.5895 0.5987 0.6169 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_11" type="box" pos="1.656 3.4819 1.45" size="0.6453 0.016 0.4805" rgba="0.6821 0.7943 0.7756 1"/>  <!-- Window #1 (target geom), on wall -->
+    <geom name="box_12" type="box" pos="1.656 3.4779 0.9395" size="0.6453 0.016 0.03" rgba="0.6463 0.4788 0.3206 1"/>  <!-- Window #1, on wall -->
+    <geom name="box_13" type="box" pos="1.656 3.4779 1.9605" size="0.6453 0.016 0.03" rgba="0.6463 0.4788 0.3206 1"/>  <!-- Window #1, on wall -->
+    <geom name="box_14" type="box" pos="1.741 -3.4825 1.55" size="0.3133 0.0155 0.3962" rgba="0.1924 0.1924 0.2019 1"/>  <!-- Poster #0, on wall -->
+    <geom name="box_15" type="box" pos="1.741 -3.4728 1.55" size="0.2632 0.0077 0.3328" rgba="0.3055 0.5833 0.8611 1"/>  <!-- Poster #0 (target geom), on wall -->
+    <geom name="box_16" type="box" pos="1.825 -0.971 0.4652" size="0.0273 0.0984 0.0106" rgba="0.3836 0.3836 0.4027 1"/>  <!-- RemoteControl #0 (target geom), on Sofa -->
+    <geom name="box_17" type="box" pos="1.825 -1.0005 0.4784" size="0.0164 0.0492 0.0026" rgba="0.9457 0.9457 0.9358 1"/>  <!-- RemoteControl #0, on Sofa -->
+    <geom name="box_18" type="box" pos="-2.218 -1.479 0.51" size="0.1082 0.1699 0.01" rgba="0.8043 0.8223 0.8404 1"/>  <!-- Laptop #0 (target geom), on TVStand -->
+    <geom name="box_19" type="box" pos="-2.1157 -1.479 0.6359" size="0.006 0.1699 0.1159" rgba="0.6837 0.699 0.7143 1"/>  <!-- Laptop #0, on TVStand -->
+    <geom name="box_20" type="box" pos="1.818 -0.716 0.5255" size="0.0663 0.0699 0.071" rgba="0.9038 0.8946 0.8485 1"/>  <!-- TissueBox #0 (target geom), on Sofa -->
+    <geom name="box_21" type="box" pos="-0.915 3.381 1.3216" size="0.0181 0.0188 0.0286" rgba="0.8111 0.8206 0.8395 1"/>  <!-- Bottle, on WallShelf -->
+    <geom name="box_22" type="box" pos="0.04 -3.0473 0.0941" size="0.0587 0.1487 0.0941" rgba="0.1457 0.1457 0.1554 1"/>  <!-- Shoe, on floor -->
+    <geom name="box_23" type="box" pos="0.326 3.3211 0.2261" size="0.2008 0.0659 0.2261" rgba="0.7329 0.6765 0.8457 1"/>  <!-- Pillow, on floor -->
+    <geom name="box_24" type="box" pos="-2.286 -1.758 0.6145" size="0.0914 0.0179 0.1145" rgba="0.9811 0.9243 0.6025 1"/>  <!-- Book, on TVStand -->
+    <geom name="box_25" type="box" pos="1.354 -3.3975 0.1085" size="0.1298 0.1025 0.0088" rgba="0.3958 0.3958 0.4156 1"/>  <!-- StorageBox, against wall -->
+    <geom name="box_26" type="box" pos="-2.228 -2.068 0.7749" size="0.0182 0.0175 0.0293" rgba="0.8187 0.8278 0.8459 1"/>  <!-- Bottle, on TVStand -->
+    <geom name="box_27" type="box" pos="-1.93 3.4249 0.2426" size="0.0162 0.0191 0.0265" rgba="0.9301 0.9102 0.8602 1"/>  <!-- Bottle, on floor -->
+    <geom name="box_28" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_29" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_30" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_31" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_32" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_33" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_34" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_35" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_36" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_37" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_38" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_39" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_40" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_41" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_42" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_43" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_44" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_45" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_46" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_47" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_48" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_49" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_50" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_51" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_52" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_53" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_54" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_55" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_56" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_57" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_58" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_59" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_60" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_61" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_62" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_63" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_00" type="sphere" pos="2.254 -3.21 0.0398" size="0.0398" rgba="0.9161 0.8964 0.8472 1"/>  <!-- Ball, on floor -->
+    <geom name="sphere_01" type="sphere" pos="-2.324 -1.919 0.5406" size="0.0406" rgba="0.889 0.7411 0.2602 1"/>  <!-- Ball, on TVStand -->
+    <geom name="sphere_02" type="sphere" pos="-0.426 -3.2681 0.0889" size="0.0889" rgba="0.9279 0.6845 0.4141 1"/>  <!-- Ball, on floor -->
     <geom name="sphere_03" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_04" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_05" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_00" type="capsule" pos="2.34 -3.34 0.76" quat="0.7071 0 0 0.7071" size="0.015 0.705" rgba="0.1 0.1 0.11 1"/>  <!-- FloorLamp #0, against wall -->
-    <geom name="capsule_01" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_02" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_03" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_04" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_05" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_00" type="ellipsoid" pos="2.34 -3.34 1.55" size="0.16 0.16 0.15" rgba="0.98 0.92 0.7 1"/>  <!-- FloorLamp #0 (target geom), against wall -->
-    <geom name="ellipsoid_01" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_02" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_03" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_04" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_05" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_06" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_07" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_08" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_09" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_10" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_11" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_12" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_13" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_00" type="capsule" pos="2.0698 -2.4067 0.5086" quat="0.7071 0 0.7071 0" size="0.09 0.3402" rgba="0.192 0.1836 0.1754 1"/>  <!-- Sofa #0, against wall -->
+    <geom name="capsule_01" type="capsule" pos="2.0698 -0.4467 0.5086" quat="0.7071 0 0.7071 0" size="0.09 0.3402" rgba="0.192 0.1836 0.1754 1"/>  <!-- Sofa #0, against wall -->
+    <geom name="capsule_02" type="capsule" pos="-0.915 3.381 1.179" quat="0.7071 0 0 0.7071" size="0.0362 0.0878" rgba="0.7957 0.8753 0.915 1"/>  <!-- Bottle, on WallShelf -->
+    <geom name="capsule_03" type="capsule" pos="-1.11 3.432 1.1611" quat="0.7071 0 0 0.7071" size="0.0131 0.093" rgba="0.8405 0.7943 0.7019 1"/>  <!-- Candle, on WallShelf -->
+    <geom name="capsule_04" type="capsule" pos="-2.251 -1.17 0.5595" quat="0.7071 0 0 0.7071" size="0.0332 0.0263" rgba="0.1575 0.3558 0.2071 1"/>  <!-- Can, on TVStand -->
+    <geom name="capsule_05" type="capsule" pos="-1.241 3.413 1.2024" quat="0.7071 0 0 0.7071" size="0.037 0.1104" rgba="0.9804 0.9705 0.9214 1"/>  <!-- Bottle, on WallShelf -->
+    <geom name="capsule_06" type="capsule" pos="-2.425 -1.629 0.6129" quat="0.7071 0 0 0.7071" size="0.0131 0.0998" rgba="0.9031 0.8478 0.5345 1"/>  <!-- Candle, on TVStand -->
+    <geom name="capsule_07" type="capsule" pos="-2.165 -1.025 0.5999" quat="0.7071 0 0 0.7071" size="0.0142 0.0857" rgba="0.9505 0.7523 0.8019 1"/>  <!-- Candle, on TVStand -->
+    <geom name="capsule_08" type="capsule" pos="-2.228 -2.068 0.6278" quat="0.7071 0 0 0.7071" size="0.035 0.0928" rgba="0.9809 0.9234 0.5979 1"/>  <!-- Bottle, on TVStand -->
+    <geom name="capsule_09" type="capsule" pos="-2.395 -1.096 0.6542" quat="0.7071 0 0 0.7071" size="0.0374 0.1168" rgba="0.9113 0.8555 0.5393 1"/>  <!-- Bottle, on TVStand -->
+    <geom name="capsule_10" type="capsule" pos="-1.93 3.4249 0.113" quat="0.7071 0 0 0.7071" size="0.0323 0.0807" rgba="0.8365 0.2788 0.2045 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_11" type="capsule" pos="2.1913 3.02 0.0799" quat="0.7071 0 0 0.7071" size="0.0278 0.0521" rgba="0.8459 0.8649 0.8839 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_12" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_13" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_14" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_15" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_16" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_17" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_18" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_19" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_20" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_21" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_22" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_23" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_24" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_25" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_26" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_27" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_28" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_29" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_00" type="ellipsoid" pos="-2.3452 -3.3066 0.6257" size="0.1548 0.1934 0.2681" rgba="0.5822 0.7413 0.4528 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_01" type="ellipsoid" pos="-0.194 3.185 0.0571" size="0.1168 0.123 0.0571" rgba="0.1696 0.365 0.2184 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_02" type="ellipsoid" pos="2.042 3.2494 0.0529" size="0.0567 0.1527 0.0529" rgba="0.8539 0.8355 0.7896 1"/>  <!-- Shoe, on floor -->
+    <geom name="ellipsoid_03" type="ellipsoid" pos="-2.2986 0.28 0.0652" size="0.1124 0.1085 0.0652" rgba="0.981 0.9716 0.9242 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_04" type="ellipsoid" pos="2.041 -1.389 0.5006" size="0.0861 0.0895 0.0459" rgba="0.7554 0.7554 0.7554 1"/>  <!-- Bowl, on Sofa -->
+    <geom name="ellipsoid_05" type="ellipsoid" pos="2.4282 3.4289 0.2029" size="0.0649 0.0711 0.0869" rgba="0.1388 0.3239 0.1851 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_06" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_07" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_08" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_09" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_10" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_11" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_12" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_13" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_14" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_15" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_16" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_17" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_18" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_19" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_20" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_21" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <body name="agent" pos="0 0 0">
       <joint name="agent_x" type="slide" axis="1 0 0"/>
       <joint name="agent_y" type="slide" axis="0 1 0"/>

@@ -59,19 +59,19 @@
     <geom name="wall_31" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_32" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_33" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_00" class="solid" type="box" pos="-0.3805 2.425 0.22" size="0.925 0.45 0.22" rgba="0.55 0.2 0.22 1"/>  <!-- Sofa #0 (target geom), against wall -->
-    <geom name="solid_01" class="solid" type="box" pos="-0.3805 2.775 0.645" size="0.925 0.1 0.205" rgba="0.44 0.16 0.176 1"/>  <!-- Sofa #0, against wall -->
-    <geom name="solid_02" class="solid" type="box" pos="-0.3805 1.2 0.21" size="0.54 0.275 0.21" rgba="0.4 0.26 0.16 1"/>  <!-- CoffeeTable #0 (target geom), in front of Sofa -->
-    <geom name="solid_03" class="solid" type="box" pos="0.8445 2.625 0.3" size="0.25 0.25 0.3" rgba="0.45 0.3 0.2 1"/>  <!-- SideTable #0 (target geom), beside Sofa -->
-    <geom name="solid_04" class="solid" type="box" pos="0.6355 -2.65 0.25" size="0.685 0.225 0.25" rgba="0.3 0.22 0.16 1"/>  <!-- TVStand, against wall -->
-    <geom name="solid_05" class="solid" type="box" pos="-2.075 -0.7359 0.22" size="0.425 0.425 0.22" rgba="0.2 0.45 0.5 1"/>  <!-- ArmChair #0 (target geom), against wall -->
-    <geom name="solid_06" class="solid" type="box" pos="-2.41 -0.7359 0.67" size="0.09 0.425 0.23" rgba="0.16 0.36 0.4 1"/>  <!-- ArmChair #0, against wall -->
-    <geom name="solid_07" class="solid" type="box" pos="0.702 -0.434 0.22" size="0.425 0.425 0.22" rgba="0.2 0.45 0.5 1"/>  <!-- ArmChair #1 (target geom), free-standing -->
-    <geom name="solid_08" class="solid" type="box" pos="1.037 -0.434 0.67" size="0.09 0.425 0.23" rgba="0.16 0.36 0.4 1"/>  <!-- ArmChair #1, free-standing -->
-    <geom name="solid_09" class="solid" type="box" pos="2.34 -2.715 0.02" size="0.16 0.16 0.02" rgba="0.1 0.1 0.11 1"/>  <!-- FloorLamp #0, against wall -->
-    <geom name="solid_10" class="solid" type="box" pos="2.25 1.0673 0.425" size="0.25 0.6 0.425" rgba="0.62 0.42 0.26 1"/>  <!-- Dresser, against wall -->
-    <geom name="solid_11" class="solid" type="box" pos="2.33 2.705 0.2" size="0.17 0.17 0.2" rgba="0.55 0.35 0.25 1"/>  <!-- Plant, against wall -->
-    <geom name="solid_12" class="solid" type="box" pos="-2.25 1.0739 0.3" size="0.25 0.25 0.3" rgba="0.45 0.3 0.2 1"/>  <!-- SideTable #1 (target geom), against wall -->
+    <geom name="solid_00" class="solid" type="box" pos="-0.1567 -2.4167 0.2031" size="0.925 0.4583 0.2031" rgba="0.7002 0.5203 0.3004 1"/>  <!-- Sofa #0 (target geom), against wall -->
+    <geom name="solid_01" class="solid" type="box" pos="-0.1567 -1.1737 0.1875" size="0.53 0.2847 0.1875" rgba="0.981 0.9715 0.924 1"/>  <!-- CoffeeTable #0 (target geom), in front of Sofa -->
+    <geom name="solid_02" class="solid" type="box" pos="1.0683 -2.6082 0.2787" size="0.241 0.2667 0.2787" rgba="0.5232 0.2569 0.1617 1"/>  <!-- SideTable #0 (target geom), beside Sofa -->
+    <geom name="solid_03" class="solid" type="box" pos="-0.2934 2.65 0.25" size="0.675 0.225 0.25" rgba="0.3 0.22 0.16 1"/>  <!-- TVStand, against wall -->
+    <geom name="solid_04" class="solid" type="box" pos="2.0943 1.4639 0.2029" size="0.4057 0.4755 0.2029" rgba="0.1873 0.2776 0.4582 1"/>  <!-- ArmChair #0 (target geom), against wall -->
+    <geom name="solid_05" class="solid" type="box" pos="-2.3168 -2.7073 0.015" size="0.1282 0.1174 0.015" rgba="0.6987 0.4367 0.2911 1"/>  <!-- FloorLamp #0, against wall -->
+    <geom name="solid_06" class="solid" type="box" pos="-2.3 -1.0383 0.5" size="0.2 0.5 0.5" rgba="0.6 0.45 0.3 1"/>  <!-- ShelvingUnit, against wall -->
+    <geom name="solid_07" class="solid" type="box" pos="1.071 2.773 1.05" size="0.335 0.1 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_08" class="solid" type="box" pos="-2.347 0.4237 0.1289" size="0.1468 0.2016 0.1289" rgba="0.1475 0.3442 0.6883 1"/>  <!-- Box #0 (target geom), against wall -->
+    <geom name="solid_09" class="solid" type="box" pos="2.3986 2.7178 0.0503" size="0.0974 0.1204 0.0503" rgba="0.2465 0.5762 0.2936 1"/>  <!-- StorageBox, against wall -->
+    <geom name="solid_10" class="solid" type="box" pos="2.3216 -0.4608 0.1491" size="0.1071 0.1144 0.1491" rgba="0.4572 0.4572 0.4753 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_11" class="solid" type="box" pos="2.3163 -1.4374 0.2263" size="0.1837 0.2137 0.2263" rgba="0.6145 0.5956 0.5672 1"/>  <!-- Basket, against wall -->
+    <geom name="solid_12" class="solid" type="box" pos="1.2982 2.679 0.1389" size="0.2682 0.196 0.1389" rgba="0.8698 0.6866 0.7324 1"/>  <!-- StorageBox, against wall -->
     <geom name="solid_13" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_14" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_15" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
@@ -81,42 +81,140 @@
     <geom name="solid_19" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_20" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_21" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_00" type="box" pos="-0.3805 1.225 0.005" size="1.125 0.8 0.005" rgba="0.6 0.3 0.3 1"/>  <!-- Rug, under CoffeeTable -->
-    <geom name="box_01" type="box" pos="0.572 -2.593 0.825" size="0.55 0.03 0.325" rgba="0.05 0.05 0.07 1"/>  <!-- Television #0 (target geom), on TVStand -->
-    <geom name="box_02" type="box" pos="-1.141 -2.858 1.025" size="0.45 0.015 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
-    <geom name="box_03" type="box" pos="1.121 -2.858 1.45" size="0.5 0.015 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #0 (target geom), on wall -->
-    <geom name="box_04" type="box" pos="-2.483 1.892 1.45" size="0.015 0.5 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #1 (target geom), on wall -->
-    <geom name="box_05" type="box" pos="-2.488 -1.079 1.55" size="0.01 0.3 0.4" rgba="0.85 0.5 0.15 1"/>  <!-- Poster #0 (target geom), on wall -->
-    <geom name="box_06" type="box" pos="0.999 2.863 1.55" size="0.3 0.01 0.4" rgba="0.85 0.5 0.15 1"/>  <!-- Poster #1 (target geom), on wall -->
-    <geom name="box_07" type="box" pos="-0.563 1.267 0.43" size="0.025 0.085 0.01" rgba="0.08 0.08 0.1 1"/>  <!-- RemoteControl #0 (target geom), on CoffeeTable -->
-    <geom name="box_08" type="box" pos="2.116 1.301 0.86" size="0.025 0.085 0.01" rgba="0.08 0.08 0.1 1"/>  <!-- RemoteControl #1 (target geom), on Dresser -->
-    <geom name="box_09" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_10" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_11" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_12" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_13" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_14" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_15" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_16" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_17" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_00" type="sphere" pos="2.33 2.705 0.62" size="0.27" rgba="0.2 0.5 0.22 1"/>  <!-- Plant, against wall -->
-    <geom name="sphere_01" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="solid_22" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_23" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_24" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_25" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_00" type="box" pos="-0.1567 -2.7833 0.6092" size="0.925 0.0917 0.2031" rgba="0.5952 0.4423 0.2553 1"/>  <!-- Sofa #0, against wall -->
+    <geom name="box_01" type="box" pos="-0.9892 -2.4167 0.4955" size="0.0925 0.4583 0.0894" rgba="0.6442 0.4787 0.2764 1"/>  <!-- Sofa #0, against wall -->
+    <geom name="box_02" type="box" pos="0.6758 -2.4167 0.4955" size="0.0925 0.4583 0.0894" rgba="0.6442 0.4787 0.2764 1"/>  <!-- Sofa #0, against wall -->
+    <geom name="box_03" type="box" pos="-0.1567 -1.2167 0.005" size="1.125 0.8 0.005" rgba="0.6 0.3 0.3 1"/>  <!-- Rug, under CoffeeTable -->
+    <geom name="box_04" type="box" pos="-0.293 2.8356 1.4" size="0.474 0.0374 0.2858" rgba="0.4406 0.4503 0.4792 1"/>  <!-- Television #0 (target geom), on wall -->
+    <geom name="box_05" type="box" pos="-0.293 2.8021 1.4" size="0.4361 0.005 0.2458" rgba="0.1 0.1 0.11 1"/>  <!-- Television #0, on wall -->
+    <geom name="box_06" type="box" pos="-2.483 1.869 1.025" size="0.015 0.45 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
+    <geom name="box_07" type="box" pos="2.4188 1.4639 0.6088" size="0.0811 0.4755 0.2029" rgba="0.1592 0.236 0.3895 1"/>  <!-- ArmChair #0, against wall -->
+    <geom name="box_08" type="box" pos="2.4819 -0.832 1.47" size="0.0162 0.5323 0.5607" rgba="0.3627 0.3627 0.3808 1"/>  <!-- Window #0 (target geom), on wall -->
+    <geom name="box_09" type="box" pos="2.4619 -0.832 0.8893" size="0.0362 0.5323 0.02" rgba="0.0763 0.0763 0.0858 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_10" type="box" pos="0.692 -2.8582 1.55" size="0.3321 0.0149 0.4383" rgba="0.6052 0.5866 0.5586 1"/>  <!-- Poster #0, on wall -->
+    <geom name="box_11" type="box" pos="0.692 -2.8487 1.55" size="0.279 0.0074 0.3682" rgba="0.4482 0.6474 0.7968 1"/>  <!-- Poster #0 (target geom), on wall -->
+    <geom name="box_12" type="box" pos="2.4888 1.338 1.55" size="0.0092 0.4134 0.2696" rgba="0.846 0.865 0.884 1"/>  <!-- Poster #1 (target geom), on wall -->
+    <geom name="box_13" type="box" pos="-0.672 2.643 0.51" size="0.1709 0.1373 0.01" rgba="0.2189 0.2093 0.1998 1"/>  <!-- Laptop #0 (target geom), on TVStand -->
+    <geom name="box_14" type="box" pos="-0.672 2.7743 0.626" size="0.1709 0.006 0.106" rgba="0.1861 0.1779 0.1698 1"/>  <!-- Laptop #0, on TVStand -->
+    <geom name="box_15" type="box" pos="-0.672 2.6155 0.522" size="0.1368 0.0687 0.002" rgba="0.1434 0.1434 0.1527 1"/>  <!-- Laptop #0, on TVStand -->
+    <geom name="box_16" type="box" pos="-2.278 -0.721 1.0747" size="0.0665 0.0695 0.0746" rgba="0.1437 0.3352 0.6704 1"/>  <!-- TissueBox #0 (target geom), on ShelvingUnit -->
+    <geom name="box_17" type="box" pos="-0.433 -2.468 0.4212" size="0.0747 0.0875 0.015" rgba="0.0747 0.0747 0.084 1"/>  <!-- DeskLamp #0, on Sofa -->
+    <geom name="box_18" type="box" pos="-2.347 0.4237 0.2805" size="0.153 0.2099 0.0227" rgba="0.9619 0.9619 0.9524 1"/>  <!-- Box #0, against wall -->
+    <geom name="box_19" type="box" pos="0.112 2.605 0.632" size="0.019 0.0785 0.132" rgba="0.471 0.3238 0.1963 1"/>  <!-- Book, on TVStand -->
+    <geom name="box_20" type="box" pos="-2.267 -1.311 1.0042" size="0.1058 0.1454 0.0042" rgba="0.4206 0.4206 0.44 1"/>  <!-- Magazine, on ShelvingUnit -->
+    <geom name="box_21" type="box" pos="-2.285 -0.991 1.0042" size="0.1343 0.1065 0.0041" rgba="0.1405 0.3279 0.6559 1"/>  <!-- Magazine, on ShelvingUnit -->
+    <geom name="box_22" type="box" pos="-0.231 2.678 0.5532" size="0.0407 0.0482 0.0532" rgba="0.2076 0.1986 0.1896 1"/>  <!-- Plant, on TVStand -->
+    <geom name="box_23" type="box" pos="2.3986 2.7178 0.1095" size="0.1014 0.1254 0.0089" rgba="0.8283 0.8469 0.8655 1"/>  <!-- StorageBox, against wall -->
+    <geom name="box_24" type="box" pos="2.1347 2.252 0.2241" size="0.0543 0.193 0.2241" rgba="0.9533 0.86 0.3465 1"/>  <!-- Pillow, on floor -->
+    <geom name="box_25" type="box" pos="-2.0934 0.134 0.0974" size="0.1526 0.0565 0.0974" rgba="0.6775 0.189 0.2167 1"/>  <!-- Shoe, on floor -->
+    <geom name="box_26" type="box" pos="2.3197 0.483 0.1887" size="0.0664 0.2326 0.1887" rgba="0.5176 0.527 0.5458 1"/>  <!-- Pillow, on floor -->
+    <geom name="box_27" type="box" pos="-0.052 -1.208 0.6792" size="0.1457 0.15 0.3042" rgba="0.0942 0.1883 0.3767 1"/>  <!-- StorageBox, on CoffeeTable -->
+    <geom name="box_28" type="box" pos="-0.396 -2.147 0.4593" size="0.1044 0.0764 0.0531" rgba="0.8165 0.7339 0.6054 1"/>  <!-- StorageBox, on Sofa -->
+    <geom name="box_29" type="box" pos="-0.396 -2.147 0.5218" size="0.1088 0.0795 0.0094" rgba="0.5418 0.5516 0.5713 1"/>  <!-- StorageBox, on Sofa -->
+    <geom name="box_30" type="box" pos="-0.384 -1.146 0.3972" size="0.0785 0.1385 0.0222" rgba="0.6581 0.1403 0.1696 1"/>  <!-- Book, on CoffeeTable -->
+    <geom name="box_31" type="box" pos="-0.3903 -1.1377 0.4416" size="0.066 0.1163 0.0222" rgba="0.8911 0.9109 0.9307 1"/>  <!-- Book, on CoffeeTable -->
+    <geom name="box_32" type="box" pos="2.1729 -0.877 0.1012" size="0.1361 0.0599 0.1012" rgba="0.7532 0.7532 0.7532 1"/>  <!-- Shoe, on floor -->
+    <geom name="box_33" type="box" pos="0.038 -2.15 0.4653" size="0.0457 0.0389 0.0591" rgba="0.207 0.198 0.189 1"/>  <!-- Plant, on Sofa -->
+    <geom name="box_34" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_35" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_36" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_37" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_38" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_39" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_40" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_41" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_42" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_43" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_44" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_45" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_46" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_47" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_48" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_49" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_50" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_51" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_52" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_53" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_54" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_55" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_56" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_57" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_58" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_59" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_60" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_61" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_62" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_63" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_00" type="sphere" pos="-0.041 2.698 0.8517" size="0.0605" rgba="0.9049 0.8495 0.5356 1"/>  <!-- Vase, on TVStand -->
+    <geom name="sphere_01" type="sphere" pos="2.3135 -1.309 0.0916" size="0.0916" rgba="0.5292 0.6751 0.4106 1"/>  <!-- Ball, on floor -->
     <geom name="sphere_02" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_03" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_04" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_05" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_00" type="capsule" pos="0.896 2.611 0.76" quat="0.7071 0 0 0.7071" size="0.012 0.148" rgba="0.1 0.1 0.11 1"/>  <!-- DeskLamp #0, on SideTable -->
-    <geom name="capsule_01" type="capsule" pos="2.34 -2.715 0.76" quat="0.7071 0 0 0.7071" size="0.015 0.705" rgba="0.1 0.1 0.11 1"/>  <!-- FloorLamp #0, against wall -->
-    <geom name="capsule_02" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_03" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_04" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_05" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_00" type="ellipsoid" pos="0.896 2.611 0.97" size="0.11 0.11 0.08" rgba="0.95 0.85 0.45 1"/>  <!-- DeskLamp #0 (target geom), on SideTable -->
-    <geom name="ellipsoid_01" type="ellipsoid" pos="2.34 -2.715 1.55" size="0.16 0.16 0.15" rgba="0.98 0.92 0.7 1"/>  <!-- FloorLamp #0 (target geom), against wall -->
-    <geom name="ellipsoid_02" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_03" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_04" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_05" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_06" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_07" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_08" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_09" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_10" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_11" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_12" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_13" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_00" type="capsule" pos="2.0943 1.0784 0.4598" quat="0.7071 0 0.7071 0" size="0.09 0.3157" rgba="0.1723 0.2554 0.4215 1"/>  <!-- ArmChair #0, against wall -->
+    <geom name="capsule_01" type="capsule" pos="2.0943 1.8494 0.4598" quat="0.7071 0 0.7071 0" size="0.09 0.3157" rgba="0.1723 0.2554 0.4215 1"/>  <!-- ArmChair #0, against wall -->
+    <geom name="capsule_02" type="capsule" pos="-2.3168 -2.7073 0.7224" quat="0.7071 0 0 0.7071" size="0.0165 0.6759" rgba="0.6987 0.4367 0.2911 1"/>  <!-- FloorLamp #0, against wall -->
+    <geom name="capsule_03" type="capsule" pos="-0.179 -2.373 0.4221" quat="0.7071 -0.7071 0 0" size="0.0159 0.0777" rgba="0.8131 0.1589 0.1589 1"/>  <!-- RemoteControl #0 (target geom), on Sofa -->
+    <geom name="capsule_04" type="capsule" pos="0.393 -2.528 0.4623" quat="0.7071 0 0 0.7071" size="0.0318 0.0243" rgba="0.5561 0.5659 0.5857 1"/>  <!-- Cup #0 (target geom), on Sofa -->
+    <geom name="capsule_05" type="capsule" pos="-0.433 -2.468 0.6118" quat="0.7071 0 0 0.7071" size="0.0096 0.1659" rgba="0.0747 0.0747 0.084 1"/>  <!-- DeskLamp #0, on Sofa -->
+    <geom name="capsule_06" type="capsule" pos="-1.444 -2.6847 0.0793" quat="0.7071 0 0.7071 0" size="0.0793 0.143" rgba="0.8198 0.7748 0.6847 1"/>  <!-- Pillow, on floor -->
+    <geom name="capsule_07" type="capsule" pos="0.288 2.699 0.5574" quat="0.7071 0 0 0.7071" size="0.0308 0.0265" rgba="0.1833 0.5041 0.2291 1"/>  <!-- Can, on TVStand -->
+    <geom name="capsule_08" type="capsule" pos="-0.041 2.698 0.6237" quat="0.7071 0 0 0.7071" size="0.0423 0.0814" rgba="0.6661 0.7839 0.7643 1"/>  <!-- Vase, on TVStand -->
+    <geom name="capsule_09" type="capsule" pos="1.024 2.785 1.1305" quat="0.7071 0 0 0.7071" size="0.0333 0.0322" rgba="0.3958 0.4052 0.4335 1"/>  <!-- Can, on WallShelf -->
+    <geom name="capsule_10" type="capsule" pos="-0.046 2.525 0.5631" quat="0.7071 0 0 0.7071" size="0.0302 0.0328" rgba="0.4443 0.6418 0.7899 1"/>  <!-- Can, on TVStand -->
+    <geom name="capsule_11" type="capsule" pos="1.204 2.766 1.2085" quat="0.7071 0 0 0.7071" size="0.0312 0.1122" rgba="0.8868 0.7358 0.2452 1"/>  <!-- Bottle, on WallShelf -->
+    <geom name="capsule_12" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_13" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_14" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_15" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_16" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_17" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_18" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_19" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_20" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_21" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_22" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_23" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_24" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_25" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_26" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_27" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_28" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_29" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_00" type="ellipsoid" pos="-2.3168 -2.7073 1.5447" size="0.1832 0.1676 0.15" rgba="0.9524 0.8572 0.3337 1"/>  <!-- FloorLamp #0 (target geom), against wall -->
+    <geom name="ellipsoid_01" type="ellipsoid" pos="-0.433 -2.468 0.7673" size="0.1066 0.125 0.0314" rgba="0.7581 0.6997 0.8747 1"/>  <!-- DeskLamp #0 (target geom), on Sofa -->
+    <geom name="ellipsoid_02" type="ellipsoid" pos="-0.231 2.678 0.6863" size="0.0679 0.0803 0.0798" rgba="0.5584 0.7125 0.4333 1"/>  <!-- Plant, on TVStand -->
+    <geom name="ellipsoid_03" type="ellipsoid" pos="-2.1158 0.837 0.0585" size="0.1013 0.0945 0.0585" rgba="0.1681 0.2606 0.4454 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_04" type="ellipsoid" pos="2.3216 -0.4608 0.5219" size="0.1784 0.1907 0.2237" rgba="0.1933 0.5316 0.2416 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_05" type="ellipsoid" pos="-1.968 2.6775 0.0546" size="0.0559 0.1265 0.0546" rgba="0.1412 0.3294 0.6588 1"/>  <!-- Shoe, on floor -->
+    <geom name="ellipsoid_06" type="ellipsoid" pos="-1.81 2.7552 0.0343" size="0.0944 0.0887 0.0343" rgba="0.63 0.1163 0.1454 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_07" type="ellipsoid" pos="2.0776 -1.973 0.0527" size="0.1253 0.1252 0.0527" rgba="0.5248 0.0892 0.1288 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_08" type="ellipsoid" pos="0.273 -2.168 0.5198" size="0.0822 0.0764 0.1135" rgba="0.1471 0.3432 0.6863 1"/>  <!-- Vase, on Sofa -->
+    <geom name="ellipsoid_09" type="ellipsoid" pos="0.038 -2.15 0.6131" size="0.0762 0.0649 0.0887" rgba="0.1837 0.5052 0.2297 1"/>  <!-- Plant, on Sofa -->
+    <geom name="ellipsoid_10" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_11" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_12" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_13" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_14" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_15" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_16" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_17" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_18" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_19" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_20" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_21" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <body name="agent" pos="0 0 0">
       <joint name="agent_x" type="slide" axis="1 0 0"/>
       <joint name="agent_y" type="slide" axis="0 1 0"/>

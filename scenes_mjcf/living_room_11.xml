@@ -59,17 +59,17 @@
     <geom name="wall_31" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_32" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_33" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_00" class="solid" type="box" pos="-1.103 3.425 0.22" size="1.11 0.45 0.22" rgba="0.55 0.2 0.22 1"/>  <!-- Sofa #0 (target geom), against wall -->
-    <geom name="solid_01" class="solid" type="box" pos="-1.103 3.775 0.645" size="1.11 0.1 0.205" rgba="0.44 0.16 0.176 1"/>  <!-- Sofa #0, against wall -->
-    <geom name="solid_02" class="solid" type="box" pos="-1.103 2.2 0.21" size="0.565 0.275 0.21" rgba="0.4 0.26 0.16 1"/>  <!-- CoffeeTable #0 (target geom), in front of Sofa -->
-    <geom name="solid_03" class="solid" type="box" pos="0.307 3.625 0.3" size="0.25 0.25 0.3" rgba="0.45 0.3 0.2 1"/>  <!-- SideTable #0 (target geom), beside Sofa -->
-    <geom name="solid_04" class="solid" type="box" pos="-0.8809 -3.65 0.25" size="0.615 0.225 0.25" rgba="0.3 0.22 0.16 1"/>  <!-- TVStand, against wall -->
-    <geom name="solid_05" class="solid" type="box" pos="1.319 0.683 0.22" size="0.425 0.425 0.22" rgba="0.2 0.45 0.5 1"/>  <!-- ArmChair #0 (target geom), free-standing -->
-    <geom name="solid_06" class="solid" type="box" pos="1.319 1.018 0.67" size="0.425 0.09 0.23" rgba="0.16 0.36 0.4 1"/>  <!-- ArmChair #0, free-standing -->
-    <geom name="solid_07" class="solid" type="box" pos="-2.925 -1.1681 0.5" size="0.2 0.5 0.5" rgba="0.6 0.45 0.3 1"/>  <!-- ShelvingUnit, against wall -->
-    <geom name="solid_08" class="solid" type="box" pos="1.1383 -3.625 0.425" size="0.6 0.25 0.425" rgba="0.62 0.42 0.26 1"/>  <!-- Dresser, against wall -->
-    <geom name="solid_09" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_10" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_00" class="solid" type="box" pos="2.9 -0.6255 0.25" size="0.225 0.77 0.25" rgba="0.3 0.22 0.16 1"/>  <!-- TVStand, against wall -->
+    <geom name="solid_01" class="solid" type="box" pos="2.6858 2.6999 0.2155" size="0.4392 0.4218 0.2155" rgba="0.9527 0.8581 0.3377 1"/>  <!-- ArmChair #0 (target geom), against wall -->
+    <geom name="solid_02" class="solid" type="box" pos="-0.351 -2.734 0.1883" size="0.3876 0.3723 0.1883" rgba="0.7343 0.5648 0.3577 1"/>  <!-- ArmChair #1 (target geom), free-standing -->
+    <geom name="solid_03" class="solid" type="box" pos="-2.9306 -3.6703 0.015" size="0.1361 0.1433 0.015" rgba="0.651 0.5425 0.2713 1"/>  <!-- FloorLamp #0, against wall -->
+    <geom name="solid_04" class="solid" type="box" pos="-2.925 0.1017 0.5" size="0.2 0.5 0.5" rgba="0.6 0.45 0.3 1"/>  <!-- ShelvingUnit, against wall -->
+    <geom name="solid_05" class="solid" type="box" pos="-2.875 2.4162 0.425" size="0.25 0.6 0.425" rgba="0.62 0.42 0.26 1"/>  <!-- Dresser, against wall -->
+    <geom name="solid_06" class="solid" type="box" pos="3.023 1.808 1.06" size="0.1 0.395 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_07" class="solid" type="box" pos="-2.9575 -2.5947 0.153" size="0.1675 0.255 0.153" rgba="0.4131 0.6425 0.2295 1"/>  <!-- StorageBox, against wall -->
+    <geom name="solid_08" class="solid" type="box" pos="-2.9705 -1.4956 0.1426" size="0.0927 0.1166 0.1426" rgba="0.6687 0.4967 0.2866 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_09" class="solid" type="box" pos="-0.2656 3.731 0.1424" size="0.2021 0.144 0.1424" rgba="0.691 0.5133 0.2962 1"/>  <!-- Basket, against wall -->
+    <geom name="solid_10" class="solid" type="box" pos="2.9345 1.4221 0.15" size="0.1143 0.1002 0.15" rgba="0.4793 0.3295 0.1997 1"/>  <!-- Plant, against wall -->
     <geom name="solid_11" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_12" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_13" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
@@ -81,42 +81,140 @@
     <geom name="solid_19" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_20" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_21" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_00" type="box" pos="-0.881 -3.552 0.825" size="0.55 0.03 0.325" rgba="0.05 0.05 0.07 1"/>  <!-- Television #0 (target geom), on TVStand -->
-    <geom name="box_01" type="box" pos="3.108 -0.908 1.025" size="0.015 0.45 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
-    <geom name="box_02" type="box" pos="3.108 1.82 1.45" size="0.015 0.5 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #0 (target geom), on wall -->
-    <geom name="box_03" type="box" pos="3.108 -1.974 1.45" size="0.015 0.5 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #1 (target geom), on wall -->
-    <geom name="box_04" type="box" pos="-1.168 3.313 0.45" size="0.085 0.025 0.01" rgba="0.08 0.08 0.1 1"/>  <!-- RemoteControl #0 (target geom), on Sofa -->
-    <geom name="box_05" type="box" pos="0.297 3.631 0.61" size="0.12 0.17 0.01" rgba="0.25 0.25 0.28 1"/>  <!-- Laptop #0, on SideTable -->
-    <geom name="box_06" type="box" pos="0.411 3.631 0.73" size="0.006 0.17 0.11" rgba="0.1 0.1 0.11 1"/>  <!-- Laptop #0 (target geom), on SideTable -->
-    <geom name="box_07" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_08" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_09" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_10" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_11" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_12" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_13" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_14" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_15" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_16" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_17" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_00" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="solid_22" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_23" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_24" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_25" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_00" type="box" pos="2.881 -0.508 0.91" size="0.03 0.4617 0.3222" rgba="0.7623 0.7718 0.7909 1"/>  <!-- Television #0 (target geom), on TVStand -->
+    <geom name="box_01" type="box" pos="2.881 -0.508 0.51" size="0.125 0.1847 0.01" rgba="0.7625 0.7625 0.7625 1"/>  <!-- Television #0, on TVStand -->
+    <geom name="box_02" type="box" pos="2.881 -0.508 0.5539" size="0.02 0.0369 0.0339" rgba="0.7625 0.7625 0.7625 1"/>  <!-- Television #0, on TVStand -->
+    <geom name="box_03" type="box" pos="3.108 -3.055 1.025" size="0.015 0.45 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
+    <geom name="box_04" type="box" pos="3.0372 2.6999 0.6463" size="0.0878 0.4218 0.2155" rgba="0.8098 0.7294 0.287 1"/>  <!-- ArmChair #0, against wall -->
+    <geom name="box_05" type="box" pos="2.6858 2.3282 0.5257" size="0.4392 0.05 0.0948" rgba="0.8765 0.7895 0.3107 1"/>  <!-- ArmChair #0, against wall -->
+    <geom name="box_06" type="box" pos="2.6858 3.0717 0.5257" size="0.4392 0.05 0.0948" rgba="0.8765 0.7895 0.3107 1"/>  <!-- ArmChair #0, against wall -->
+    <geom name="box_07" type="box" pos="-2.25 -3.8573 1.45" size="0.4581 0.0157 0.603" rgba="0.7714 0.8485 0.8871 1"/>  <!-- Window #0 (target geom), on wall -->
+    <geom name="box_08" type="box" pos="-2.25 -3.8533 1.45" size="0.03 0.0157 0.603" rgba="0.8992 0.9176 0.9359 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_09" type="box" pos="-2.25 -3.8533 1.45" size="0.4581 0.0157 0.03" rgba="0.8992 0.9176 0.9359 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_10" type="box" pos="-2.833 2.083 0.8572" size="0.114 0.1352 0.0072" rgba="0.9312 0.9116 0.8624 1"/>  <!-- Newspaper #0 (target geom), on Dresser -->
+    <geom name="box_11" type="box" pos="-2.906 -0.159 1.0106" size="0.1094 0.1807 0.0106" rgba="0.0739 0.0739 0.0831 1"/>  <!-- Laptop #0 (target geom), on ShelvingUnit -->
+    <geom name="box_12" type="box" pos="-2.923 2.448 0.8666" size="0.0705 0.1173 0.0166" rgba="0.8823 0.9022 0.922 1"/>  <!-- Book, on Dresser -->
+    <geom name="box_13" type="box" pos="2.7893 1.177 0.0952" size="0.1337 0.0527 0.0952" rgba="0.5965 0.5782 0.5506 1"/>  <!-- Shoe, on floor -->
+    <geom name="box_14" type="box" pos="0.917 -3.505 0.0922" size="0.05 0.129 0.0922" rgba="0.6431 0.6233 0.5936 1"/>  <!-- Shoe, on floor -->
+    <geom name="box_15" type="box" pos="-2.997 2.775 0.9704" size="0.0186 0.0906 0.1204" rgba="0.8604 0.4604 0.237 1"/>  <!-- Book, on Dresser -->
+    <geom name="box_16" type="box" pos="-2.8937 -3.126 0.098" size="0.1313 0.05 0.098" rgba="0.4845 0.3358 0.2069 1"/>  <!-- Shoe, on floor -->
+    <geom name="box_17" type="box" pos="-0.589 3.4523 0.1056" size="0.05 0.1357 0.1056" rgba="0.7013 0.7013 0.7013 1"/>  <!-- Shoe, on floor -->
+    <geom name="box_18" type="box" pos="-2.594 3.5869 0.0944" size="0.0566 0.1461 0.0944" rgba="0.9003 0.9184 0.9365 1"/>  <!-- Shoe, on floor -->
+    <geom name="box_19" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_20" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_21" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_22" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_23" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_24" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_25" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_26" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_27" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_28" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_29" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_30" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_31" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_32" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_33" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_34" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_35" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_36" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_37" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_38" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_39" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_40" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_41" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_42" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_43" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_44" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_45" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_46" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_47" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_48" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_49" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_50" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_51" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_52" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_53" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_54" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_55" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_56" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_57" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_58" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_59" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_60" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_61" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_62" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_63" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_00" type="sphere" pos="2.9343 1.506 0.0428" size="0.0428" rgba="0.9118 0.5279 0.144 1"/>  <!-- Ball, on floor -->
     <geom name="sphere_01" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_02" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_03" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_04" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_05" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_00" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_01" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_02" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_03" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_04" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_05" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_00" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_01" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_02" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_03" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_04" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_05" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_06" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_07" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_08" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_09" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_10" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_11" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_12" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_13" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_00" type="capsule" pos="-2.9306 -3.6703 0.9014" quat="0.7071 0 0 0.7071" size="0.0175 0.8539" rgba="0.651 0.5425 0.2713 1"/>  <!-- FloorLamp #0, against wall -->
+    <geom name="capsule_01" type="capsule" pos="2.991 1.963 1.0935" quat="0.7071 -0.7071 0 0" size="0.0185 0.0804" rgba="0.8829 0.8739 0.8289 1"/>  <!-- RemoteControl #0 (target geom), on WallShelf -->
+    <geom name="capsule_02" type="capsule" pos="-2.787 2.728 0.8692" quat="0.7071 0 0.7071 0" size="0.0192 0.0837" rgba="0.9055 0.3387 0.2631 1"/>  <!-- RemoteControl #1 (target geom), on Dresser -->
+    <geom name="capsule_03" type="capsule" pos="-2.919 0.298 1.0273" quat="0.7071 -0.7071 0 0" size="0.0273 0.1239" rgba="0.887 0.7364 0.2468 1"/>  <!-- Newspaper #1 (target geom), on ShelvingUnit -->
+    <geom name="capsule_04" type="capsule" pos="2.965 -1.266 0.5614" quat="0.7071 0 0 0.7071" size="0.0304 0.031" rgba="0.98 0.9201 0.5804 1"/>  <!-- Can, on TVStand -->
+    <geom name="capsule_05" type="capsule" pos="-2.827 2.888 0.9122" quat="0.7071 0 0 0.7071" size="0.0309 0.0313" rgba="0.8854 0.8664 0.8188 1"/>  <!-- Can, on Dresser -->
+    <geom name="capsule_06" type="capsule" pos="2.836 -1.238 0.5611" quat="0.7071 0 0 0.7071" size="0.0307 0.0304" rgba="0.8777 0.8974 0.9171 1"/>  <!-- Can, on TVStand -->
+    <geom name="capsule_07" type="capsule" pos="3.038 1.638 1.1355" quat="0.7071 0 0 0.7071" size="0.0331 0.0274" rgba="0.6311 0.8114 0.7212 1"/>  <!-- Candle, on WallShelf -->
+    <geom name="capsule_08" type="capsule" pos="-1.593 3.6802 0.1432" quat="0.7071 0 0 0.7071" size="0.0319 0.1113" rgba="0.95 0.85 0.3001 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_09" type="capsule" pos="3.04 -1.134 0.5792" quat="0.7071 0 0 0.7071" size="0.0326 0.0466" rgba="0.8549 0.7871 0.6613 1"/>  <!-- Candle, on TVStand -->
+    <geom name="capsule_10" type="capsule" pos="2.838 -1.082 0.5653" quat="0.7071 0 0 0.7071" size="0.0334 0.0319" rgba="0.7797 0.7895 0.8089 1"/>  <!-- Can, on TVStand -->
+    <geom name="capsule_11" type="capsule" pos="2.398 3.6681 0.1434" quat="0.7071 0 0 0.7071" size="0.0372 0.1062" rgba="0.9307 0.9109 0.8614 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_12" type="capsule" pos="0.311 3.5736 0.0765" quat="0.7071 0 0.7071 0" size="0.0765 0.1939" rgba="0.8781 0.8299 0.7334 1"/>  <!-- Pillow, on floor -->
+    <geom name="capsule_13" type="capsule" pos="-1.069 -3.6578 0.0986" quat="0.7071 0 0 0.7071" size="0.03 0.0686" rgba="0.8902 0.7439 0.2683 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_14" type="capsule" pos="-2.713 2.599 0.9123" quat="0.7071 0 0 0.7071" size="0.0347 0.0275" rgba="0.4924 0.7231 0.3078 1"/>  <!-- Can, on Dresser -->
+    <geom name="capsule_15" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_16" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_17" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_18" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_19" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_20" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_21" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_22" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_23" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_24" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_25" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_26" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_27" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_28" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_29" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_00" type="ellipsoid" pos="-0.351 -2.5106 0.4143" size="0.3876 0.1489 0.3389" rgba="0.6242 0.4801 0.304 1"/>  <!-- ArmChair #1, free-standing -->
+    <geom name="ellipsoid_01" type="ellipsoid" pos="-0.351 -2.8085 0.3766" size="0.3101 0.2234 0.05" rgba="0.7742 0.6301 0.454 1"/>  <!-- ArmChair #1, free-standing -->
+    <geom name="ellipsoid_02" type="ellipsoid" pos="-2.9306 -3.6703 1.7528" size="0.1944 0.2047 0.05" rgba="0.8837 0.2946 0.216 1"/>  <!-- FloorLamp #0 (target geom), against wall -->
+    <geom name="ellipsoid_03" type="ellipsoid" pos="1.643 3.6166 0.0353" size="0.0912 0.0994 0.0353" rgba="0.1921 0.1921 0.2016 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_04" type="ellipsoid" pos="2.9268 -1.705 0.0517" size="0.1381 0.0588 0.0517" rgba="0.2175 0.208 0.1986 1"/>  <!-- Shoe, on floor -->
+    <geom name="ellipsoid_05" type="ellipsoid" pos="-2.9705 -1.4956 0.4991" size="0.1545 0.1943 0.2139" rgba="0.1848 0.5081 0.231 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_06" type="ellipsoid" pos="2.7621 1.484 0.0367" size="0.0789 0.0927 0.0367" rgba="0.25 0.2403 0.2306 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_07" type="ellipsoid" pos="-2.6793 -1.481 0.061" size="0.1226 0.1053 0.061" rgba="0.2851 0.1901 0.1236 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_08" type="ellipsoid" pos="2.9345 1.4221 0.5251" size="0.1905 0.1671 0.2251" rgba="0.4659 0.7087 0.2716 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_09" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_10" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_11" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_12" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_13" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_14" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_15" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_16" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_17" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_18" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_19" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_20" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_21" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <body name="agent" pos="0 0 0">
       <joint name="agent_x" type="slide" axis="1 0 0"/>
       <joint name="agent_y" type="slide" axis="0 1 0"/>

@@ -59,19 +59,19 @@
     <geom name="wall_31" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_32" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_33" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_00" class="solid" type="box" pos="-1.4115 2.175 0.22" size="0.93 0.45 0.22" rgba="0.55 0.2 0.22 1"/>  <!-- Sofa #0 (target geom), against wall -->
-    <geom name="solid_01" class="solid" type="box" pos="-1.4115 2.525 0.645" size="0.93 0.1 0.205" rgba="0.44 0.16 0.176 1"/>  <!-- Sofa #0, against wall -->
-    <geom name="solid_02" class="solid" type="box" pos="-1.4115 0.95 0.21" size="0.57 0.275 0.21" rgba="0.4 0.26 0.16 1"/>  <!-- CoffeeTable #0 (target geom), in front of Sofa -->
-    <geom name="solid_03" class="solid" type="box" pos="-0.1815 2.375 0.3" size="0.25 0.25 0.3" rgba="0.45 0.3 0.2 1"/>  <!-- SideTable #0 (target geom), beside Sofa -->
-    <geom name="solid_04" class="solid" type="box" pos="-1.0543 -2.4 0.25" size="0.74 0.225 0.25" rgba="0.3 0.22 0.16 1"/>  <!-- TVStand, against wall -->
-    <geom name="solid_05" class="solid" type="box" pos="1.3621 -2.2 0.22" size="0.425 0.425 0.22" rgba="0.2 0.45 0.5 1"/>  <!-- ArmChair #0 (target geom), against wall -->
-    <geom name="solid_06" class="solid" type="box" pos="1.3621 -2.535 0.67" size="0.425 0.09 0.23" rgba="0.16 0.36 0.4 1"/>  <!-- ArmChair #0, against wall -->
-    <geom name="solid_07" class="solid" type="box" pos="1.332 0.194 0.22" size="0.425 0.425 0.22" rgba="0.2 0.45 0.5 1"/>  <!-- ArmChair #1 (target geom), free-standing -->
-    <geom name="solid_08" class="solid" type="box" pos="1.332 0.529 0.67" size="0.425 0.09 0.23" rgba="0.16 0.36 0.4 1"/>  <!-- ArmChair #1, free-standing -->
-    <geom name="solid_09" class="solid" type="box" pos="-3.3 0.7525 0.5" size="0.2 0.5 0.5" rgba="0.6 0.45 0.3 1"/>  <!-- ShelvingUnit, against wall -->
-    <geom name="solid_10" class="solid" type="box" pos="3.33 -2.455 0.2" size="0.17 0.17 0.2" rgba="0.55 0.35 0.25 1"/>  <!-- Plant, against wall -->
-    <geom name="solid_11" class="solid" type="box" pos="3.2 -0.0881 0.375" size="0.3 0.6 0.375" rgba="0.7 0.55 0.38 1"/>  <!-- Desk, against wall -->
-    <geom name="solid_12" class="solid" type="box" pos="-3.35 -1.6932 0.15" size="0.15 0.2 0.15" rgba="0.7 0.52 0.3 1"/>  <!-- Box #1 (target geom), against wall -->
+    <geom name="solid_00" class="solid" type="box" pos="3.0283 0.4114 0.2103" size="0.4717 0.93 0.2103" rgba="0.2489 0.5477 0.8464 1"/>  <!-- Sofa #0 (target geom), against wall -->
+    <geom name="solid_01" class="solid" type="box" pos="1.8016 0.4114 0.4158" size="0.255 0.465 0.02" rgba="0.1867 0.1867 0.1963 1"/>  <!-- CoffeeTable #0 (target geom), in front of Sofa -->
+    <geom name="solid_02" class="solid" type="box" pos="-3.275 0.6869 0.25" size="0.225 0.715 0.25" rgba="0.3 0.22 0.16 1"/>  <!-- TVStand, against wall -->
+    <geom name="solid_03" class="solid" type="box" pos="-1.786 -0.066 0.1916" size="0.3968 0.4078 0.1916" rgba="0.1432 0.2384 0.4288 1"/>  <!-- ArmChair #0 (target geom), free-standing -->
+    <geom name="solid_04" class="solid" type="box" pos="0.6724 2.325 0.375" size="0.6 0.3 0.375" rgba="0.7 0.55 0.38 1"/>  <!-- Desk, against wall -->
+    <geom name="solid_05" class="solid" type="box" pos="2.347 -2.523 1.17" size="0.42 0.1 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_06" class="solid" type="box" pos="0.2437 -2.4882 0.1041" size="0.1867 0.1314 0.1041" rgba="0.9058 0.3407 0.2653 1"/>  <!-- Box #0 (target geom), against wall -->
+    <geom name="solid_07" class="solid" type="box" pos="3.285 2.4426 0.2202" size="0.1938 0.1824 0.2202" rgba="0.6647 0.6455 0.6168 1"/>  <!-- Basket, against wall -->
+    <geom name="solid_08" class="solid" type="box" pos="-0.9929 2.4598 0.1288" size="0.208 0.1652 0.1288" rgba="0.328 0.232 0.1648 1"/>  <!-- Basket, against wall -->
+    <geom name="solid_09" class="solid" type="box" pos="-2.6075 2.43 0.2367" size="0.1751 0.195 0.2367" rgba="0.8644 0.8458 0.7993 1"/>  <!-- Basket, against wall -->
+    <geom name="solid_10" class="solid" type="box" pos="2.3719 -2.5317 0.058" size="0.1346 0.0896 0.058" rgba="0.9613 0.9613 0.9516 1"/>  <!-- StorageBox, against wall -->
+    <geom name="solid_11" class="solid" type="box" pos="-3.4297 2.5198 0.0615" size="0.0422 0.0474 0.0615" rgba="0.8974 0.9161 0.9347 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_12" class="solid" type="box" pos="3.3065 -1.5737 0.1622" size="0.1161 0.1066 0.1622" rgba="0.4719 0.3244 0.1966 1"/>  <!-- Plant, against wall -->
     <geom name="solid_13" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_14" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_15" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
@@ -81,42 +81,140 @@
     <geom name="solid_19" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_20" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_21" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_00" type="box" pos="-1.4115 0.975 0.005" size="1.13 0.8 0.005" rgba="0.6 0.3 0.3 1"/>  <!-- Rug, under CoffeeTable -->
-    <geom name="box_01" type="box" pos="-1.001 -2.526 0.825" size="0.55 0.03 0.325" rgba="0.05 0.05 0.07 1"/>  <!-- Television #0 (target geom), on TVStand -->
-    <geom name="box_02" type="box" pos="1.257 2.608 1.025" size="0.45 0.015 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
-    <geom name="box_03" type="box" pos="-1.009 2.608 1.45" size="0.5 0.015 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #0 (target geom), on wall -->
-    <geom name="box_04" type="box" pos="-0.084 2.613 1.55" size="0.3 0.01 0.4" rgba="0.85 0.5 0.15 1"/>  <!-- Poster #0 (target geom), on wall -->
-    <geom name="box_05" type="box" pos="2.817 -2.613 1.55" size="0.3 0.01 0.4" rgba="0.85 0.5 0.15 1"/>  <!-- Poster #1 (target geom), on wall -->
-    <geom name="box_06" type="box" pos="-1.141 0.932 0.43" size="0.025 0.085 0.01" rgba="0.08 0.08 0.1 1"/>  <!-- RemoteControl #0 (target geom), on CoffeeTable -->
-    <geom name="box_07" type="box" pos="-1.07 2.175 0.4475" size="0.11 0.15 0.0075" rgba="0.88 0.88 0.84 1"/>  <!-- Newspaper #0 (target geom), on Sofa -->
-    <geom name="box_08" type="box" pos="-3.309 0.543 1.01" size="0.12 0.17 0.01" rgba="0.25 0.25 0.28 1"/>  <!-- Laptop #0, on ShelvingUnit -->
-    <geom name="box_09" type="box" pos="-3.423 0.543 1.13" size="0.006 0.17 0.11" rgba="0.1 0.1 0.11 1"/>  <!-- Laptop #0 (target geom), on ShelvingUnit -->
-    <geom name="box_10" type="box" pos="-0.314 2.424 0.65" size="0.06 0.12 0.05" rgba="0.4 0.65 0.9 1"/>  <!-- TissueBox #0 (target geom), on SideTable -->
-    <geom name="box_11" type="box" pos="-1.472 2.033 0.59" size="0.15 0.2 0.15" rgba="0.7 0.52 0.3 1"/>  <!-- Box #0 (target geom), on Sofa -->
-    <geom name="box_12" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_13" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_14" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_15" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_16" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_17" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_00" type="sphere" pos="3.33 -2.455 0.62" size="0.27" rgba="0.2 0.5 0.22 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_22" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_23" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_24" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_25" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_00" type="box" pos="3.4057 0.4114 0.631" size="0.0943 0.93 0.2103" rgba="0.2116 0.4655 0.7194 1"/>  <!-- Sofa #0, against wall -->
+    <geom name="box_01" type="box" pos="3.0283 -0.4256 0.5132" size="0.4717 0.093 0.0925" rgba="0.229 0.5039 0.7787 1"/>  <!-- Sofa #0, against wall -->
+    <geom name="box_02" type="box" pos="3.0283 1.2484 0.5132" size="0.4717 0.093 0.0925" rgba="0.229 0.5039 0.7787 1"/>  <!-- Sofa #0, against wall -->
+    <geom name="box_03" type="box" pos="2.0116 -0.0086 0.1979" size="0.025 0.025 0.1979" rgba="0.7106 0.561 0.3927 1"/>  <!-- CoffeeTable #0, in front of Sofa -->
+    <geom name="box_04" type="box" pos="1.5917 -0.0086 0.1979" size="0.025 0.025 0.1979" rgba="0.7106 0.561 0.3927 1"/>  <!-- CoffeeTable #0, in front of Sofa -->
+    <geom name="box_05" type="box" pos="2.0116 0.8314 0.1979" size="0.025 0.025 0.1979" rgba="0.7106 0.561 0.3927 1"/>  <!-- CoffeeTable #0, in front of Sofa -->
+    <geom name="box_06" type="box" pos="1.5917 0.8314 0.1979" size="0.025 0.025 0.1979" rgba="0.7106 0.561 0.3927 1"/>  <!-- CoffeeTable #0, in front of Sofa -->
+    <geom name="box_07" type="box" pos="-3.262 0.579 0.835" size="0.03 0.4334 0.2633" rgba="0.6245 0.6053 0.5765 1"/>  <!-- Television #0 (target geom), on TVStand -->
+    <geom name="box_08" type="box" pos="-3.262 0.579 0.51" size="0.1386 0.1734 0.01" rgba="0.6332 0.6137 0.5845 1"/>  <!-- Television #0, on TVStand -->
+    <geom name="box_09" type="box" pos="-3.262 0.579 0.5459" size="0.02 0.0347 0.0259" rgba="0.6332 0.6137 0.5845 1"/>  <!-- Television #0, on TVStand -->
+    <geom name="box_10" type="box" pos="-3.483 -1.775 1.025" size="0.015 0.45 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
+    <geom name="box_11" type="box" pos="-3.4834 0.4 1.45" size="0.0146 0.5138 0.5089" rgba="0.5976 0.7062 0.6881 1"/>  <!-- Window #0 (target geom), on wall -->
+    <geom name="box_12" type="box" pos="-3.4794 0.4 1.45" size="0.0146 0.03 0.5089" rgba="0.5993 0.5809 0.5532 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_13" type="box" pos="-3.4794 0.4 1.45" size="0.0146 0.5138 0.03" rgba="0.5993 0.5809 0.5532 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_14" type="box" pos="3.093 0.566 0.4285" size="0.1188 0.152 0.0079" rgba="0.7292 0.7292 0.7292 1"/>  <!-- Newspaper #0 (target geom), on Sofa -->
+    <geom name="box_15" type="box" pos="0.2437 -2.4882 0.2266" size="0.1945 0.1368 0.0184" rgba="0.7813 0.6023 0.3836 1"/>  <!-- Box #0, against wall -->
+    <geom name="box_16" type="box" pos="0.865 2.32 0.754" size="0.0948 0.1262 0.004" rgba="0.6312 0.1165 0.1457 1"/>  <!-- Magazine, on Desk -->
+    <geom name="box_17" type="box" pos="0.538 2.297 0.7539" size="0.1015 0.1269 0.0039" rgba="0.9236 0.6658 0.3793 1"/>  <!-- Magazine, on Desk -->
+    <geom name="box_18" type="box" pos="-1.457 2.4495 0.2561" size="0.0154 0.0168 0.0277" rgba="0.7831 0.7928 0.8124 1"/>  <!-- Bottle, on floor -->
+    <geom name="box_19" type="box" pos="2.3719 -2.5317 0.1263" size="0.1402 0.0933 0.0102" rgba="0.5923 0.6013 0.6194 1"/>  <!-- StorageBox, against wall -->
+    <geom name="box_20" type="box" pos="-3.1613 -0.298 0.2276" size="0.0657 0.2168 0.2276" rgba="0.0984 0.1967 0.3934 1"/>  <!-- Pillow, on floor -->
+    <geom name="box_21" type="box" pos="-1.846 2.3474 0.2251" size="0.2236 0.0597 0.2251" rgba="0.5044 0.3614 0.2375 1"/>  <!-- Pillow, on floor -->
+    <geom name="box_22" type="box" pos="1.474 2.4325 0.0968" size="0.0505 0.1305 0.0968" rgba="0.785 0.6092 0.3942 1"/>  <!-- Shoe, on floor -->
+    <geom name="box_23" type="box" pos="1.83 0.211 0.5653" size="0.1642 0.1804 0.1295" rgba="0.8532 0.8063 0.7126 1"/>  <!-- Basket, on CoffeeTable -->
+    <geom name="box_24" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_25" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_26" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_27" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_28" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_29" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_30" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_31" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_32" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_33" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_34" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_35" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_36" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_37" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_38" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_39" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_40" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_41" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_42" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_43" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_44" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_45" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_46" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_47" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_48" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_49" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_50" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_51" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_52" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_53" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_54" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_55" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_56" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_57" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_58" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_59" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_60" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_61" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_62" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_63" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_00" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_01" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_02" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_03" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_04" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_05" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_00" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_01" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_02" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_03" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_04" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_05" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_00" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_01" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_02" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_03" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_04" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_05" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_06" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_07" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_08" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_09" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_10" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_11" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_12" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_13" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_00" type="capsule" pos="2.778 0.107 0.4388" quat="0.7071 0 0.7071 0" size="0.0182 0.0676" rgba="0.6158 0.1137 0.1421 1"/>  <!-- RemoteControl #0 (target geom), on Sofa -->
+    <geom name="capsule_01" type="capsule" pos="1.932 -2.4522 0.0929" quat="0.7071 0 0 0.7071" size="0.0328 0.0601" rgba="0.9048 0.8854 0.8367 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_02" type="capsule" pos="-1.457 2.4495 0.1192" quat="0.7071 0 0 0.7071" size="0.0308 0.0884" rgba="0.6251 0.4771 0.2896 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_03" type="capsule" pos="0.181 2.429 0.8158" quat="0.7071 0 0 0.7071" size="0.0327 0.0331" rgba="0.7226 0.6038 0.3066 1"/>  <!-- Can, on Desk -->
+    <geom name="capsule_04" type="capsule" pos="-3.3469 2.425 0.0833" quat="0.7071 0 0 0.7071" size="0.0271 0.0562" rgba="0.8285 0.2762 0.2025 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_05" type="capsule" pos="1.69 0.587 0.58" quat="0.7071 0 0 0.7071" size="0.0583 0.0859" rgba="0.6356 0.7631 0.8542 1"/>  <!-- Vase, on CoffeeTable -->
+    <geom name="capsule_06" type="capsule" pos="2.704 0.34 0.485" quat="0.7071 0 0 0.7071" size="0.0304 0.034" rgba="0.9145 0.8183 0.2888 1"/>  <!-- Can, on Sofa -->
+    <geom name="capsule_07" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_08" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_09" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_10" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_11" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_12" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_13" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_14" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_15" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_16" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_17" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_18" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_19" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_20" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_21" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_22" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_23" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_24" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_25" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_26" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_27" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_28" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_29" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_00" type="ellipsoid" pos="-1.786 0.1787 0.4216" size="0.3968 0.1631 0.3449" rgba="0.1217 0.2026 0.3645 1"/>  <!-- ArmChair #0, free-standing -->
+    <geom name="ellipsoid_01" type="ellipsoid" pos="-1.786 -0.1476 0.3832" size="0.3175 0.2447 0.05" rgba="0.2717 0.3526 0.5145 1"/>  <!-- ArmChair #0, free-standing -->
+    <geom name="ellipsoid_02" type="ellipsoid" pos="-3.3511 -0.8 0.045" size="0.0859 0.0825 0.045" rgba="0.1138 0.2123 0.4092 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_03" type="ellipsoid" pos="1.123 2.343 0.9704" size="0.0712 0.225 0.2204" rgba="0.917 0.8708 0.7786 1"/>  <!-- Pillow, on Desk -->
+    <geom name="ellipsoid_04" type="ellipsoid" pos="0.296 2.178 0.8682" size="0.0805 0.0881 0.1182" rgba="0.557 0.6869 0.7798 1"/>  <!-- Vase, on Desk -->
+    <geom name="ellipsoid_05" type="ellipsoid" pos="-3.36 1.226 0.5389" size="0.08 0.0877 0.0389" rgba="0.9367 0.9186 0.8734 1"/>  <!-- Bowl, on TVStand -->
+    <geom name="ellipsoid_06" type="ellipsoid" pos="-3.0581 -0.677 0.0628" size="0.1079 0.1079 0.0628" rgba="0.9438 0.8444 0.298 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_07" type="ellipsoid" pos="1.398 -2.412 0.0586" size="0.1163 0.11 0.0586" rgba="0.8811 0.9009 0.9207 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_08" type="ellipsoid" pos="-0.2 2.4882 0.221" size="0.2328 0.0818 0.221" rgba="0.0731 0.0731 0.0822 1"/>  <!-- Pillow, on floor -->
+    <geom name="ellipsoid_09" type="ellipsoid" pos="-3.4297 2.5198 0.2154" size="0.0703 0.079 0.0923" rgba="0.4252 0.6614 0.2362 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_10" type="ellipsoid" pos="3.3065 -1.5737 0.5678" size="0.1935 0.1777 0.2434" rgba="0.543 0.6927 0.4213 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_11" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_12" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_13" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_14" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_15" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_16" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_17" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_18" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_19" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_20" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_21" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <body name="agent" pos="0 0 0">
       <joint name="agent_x" type="slide" axis="1 0 0"/>
       <joint name="agent_y" type="slide" axis="0 1 0"/>

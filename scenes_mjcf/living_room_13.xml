@@ -59,21 +59,21 @@
     <geom name="wall_31" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_32" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_33" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_00" class="solid" type="box" pos="-2.925 -0.4673 0.22" size="0.45 0.91 0.22" rgba="0.55 0.2 0.22 1"/>  <!-- Sofa #0 (target geom), against wall -->
-    <geom name="solid_01" class="solid" type="box" pos="-3.275 -0.4673 0.645" size="0.1 0.91 0.205" rgba="0.44 0.16 0.176 1"/>  <!-- Sofa #0, against wall -->
-    <geom name="solid_02" class="solid" type="box" pos="-1.7 -0.4673 0.21" size="0.275 0.475 0.21" rgba="0.4 0.26 0.16 1"/>  <!-- CoffeeTable #0 (target geom), in front of Sofa -->
-    <geom name="solid_03" class="solid" type="box" pos="-3.125 0.7427 0.3" size="0.25 0.25 0.3" rgba="0.45 0.3 0.2 1"/>  <!-- SideTable #0 (target geom), beside Sofa -->
-    <geom name="solid_04" class="solid" type="box" pos="3.15 0.2345 0.25" size="0.225 0.765 0.25" rgba="0.3 0.22 0.16 1"/>  <!-- TVStand, against wall -->
-    <geom name="solid_05" class="solid" type="box" pos="0.632 -1.266 0.22" size="0.425 0.425 0.22" rgba="0.2 0.45 0.5 1"/>  <!-- ArmChair #0 (target geom), free-standing -->
-    <geom name="solid_06" class="solid" type="box" pos="0.632 -0.931 0.67" size="0.425 0.09 0.23" rgba="0.16 0.36 0.4 1"/>  <!-- ArmChair #0, free-standing -->
-    <geom name="solid_07" class="solid" type="box" pos="-3.215 2.34 0.02" size="0.16 0.16 0.02" rgba="0.1 0.1 0.11 1"/>  <!-- FloorLamp #0, against wall -->
-    <geom name="solid_08" class="solid" type="box" pos="-0.1594 2.3 0.5" size="0.5 0.2 0.5" rgba="0.6 0.45 0.3 1"/>  <!-- ShelvingUnit, against wall -->
-    <geom name="solid_09" class="solid" type="box" pos="3.205 -2.33 0.2" size="0.17 0.17 0.2" rgba="0.55 0.35 0.25 1"/>  <!-- Plant, against wall -->
-    <geom name="solid_10" class="solid" type="box" pos="-1.9816 2.34 0.225" size="0.16 0.16 0.225" rgba="0.3 0.32 0.3 1"/>  <!-- GarbageCan, against wall -->
-    <geom name="solid_11" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_12" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_13" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_14" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_00" class="solid" type="box" pos="1.3521 2.067 0.201" size="0.91 0.433 0.201" rgba="0.7304 0.8556 0.9519 1"/>  <!-- Sofa #0 (target geom), against wall -->
+    <geom name="solid_01" class="solid" type="box" pos="1.3521 0.8382 0.4066" size="0.57 0.2958 0.02" rgba="0.4375 0.4375 0.4562 1"/>  <!-- CoffeeTable #0 (target geom), in front of Sofa -->
+    <geom name="solid_02" class="solid" type="box" pos="0.1421 2.2667 0.588" size="0.2483 0.2333 0.02" rgba="0.706 0.8335 0.9316 1"/>  <!-- SideTable #0 (target geom), beside Sofa -->
+    <geom name="solid_03" class="solid" type="box" pos="-2.7149 -2.275 0.25" size="0.615 0.225 0.25" rgba="0.3 0.22 0.16 1"/>  <!-- TVStand, against wall -->
+    <geom name="solid_04" class="solid" type="box" pos="2.951 -0.8956 0.2158" size="0.4239 0.3955 0.2158" rgba="0.8163 0.1734 0.1734 1"/>  <!-- ArmChair #0 (target geom), against wall -->
+    <geom name="solid_05" class="solid" type="box" pos="3.1981 2.3279 0.015" size="0.1238 0.1204 0.015" rgba="0.7759 0.7856 0.805 1"/>  <!-- FloorLamp #0, against wall -->
+    <geom name="solid_06" class="solid" type="box" pos="-3.175 0.4625 0.5" size="0.2 0.5 0.5" rgba="0.6 0.45 0.3 1"/>  <!-- ShelvingUnit, against wall -->
+    <geom name="solid_07" class="solid" type="box" pos="-3.1936 2.3455 0.1603" size="0.1088 0.0927 0.1603" rgba="0.9819 0.9729 0.9276 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_08" class="solid" type="box" pos="-1.1642 2.2653 0.587" size="0.2491 0.2347 0.02" rgba="0.7722 0.6359 0.4542 1"/>  <!-- SideTable #1 (target geom), against wall -->
+    <geom name="solid_09" class="solid" type="box" pos="3.273 1.61 1.37" size="0.1 0.46 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_10" class="solid" type="box" pos="-3.273 -0.229 1.41" size="0.1 0.465 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_11" class="solid" type="box" pos="1.9493 -2.397 0.0496" size="0.1134 0.0989 0.0496" rgba="0.7299 0.8553 0.9518 1"/>  <!-- StorageBox, against wall -->
+    <geom name="solid_12" class="solid" type="box" pos="-3.3057 -0.7997 0.0575" size="0.0416 0.0389 0.0575" rgba="0.9814 0.972 0.9254 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_13" class="solid" type="box" pos="-0.8278 -2.2902 0.2576" size="0.1809 0.2098 0.2576" rgba="0.8568 0.7899 0.6658 1"/>  <!-- Basket, against wall -->
+    <geom name="solid_14" class="solid" type="box" pos="3.1945 0.6372 0.1449" size="0.1805 0.2609 0.1449" rgba="0.9001 0.8807 0.8323 1"/>  <!-- StorageBox, against wall -->
     <geom name="solid_15" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_16" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_17" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
@@ -81,42 +81,140 @@
     <geom name="solid_19" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_20" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_21" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_00" type="box" pos="3.203 0.338 0.825" size="0.03 0.55 0.325" rgba="0.05 0.05 0.07 1"/>  <!-- Television #0 (target geom), on TVStand -->
-    <geom name="box_01" type="box" pos="-1.22 -2.483 1.025" size="0.45 0.015 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
-    <geom name="box_02" type="box" pos="1.445 2.483 1.45" size="0.5 0.015 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #0 (target geom), on wall -->
-    <geom name="box_03" type="box" pos="3.358 -0.809 1.45" size="0.015 0.5 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #1 (target geom), on wall -->
-    <geom name="box_04" type="box" pos="-1.739 -0.255 0.43" size="0.085 0.025 0.01" rgba="0.08 0.08 0.1 1"/>  <!-- RemoteControl #0 (target geom), on CoffeeTable -->
-    <geom name="box_05" type="box" pos="-2.997 0.82 0.61" size="0.025 0.085 0.01" rgba="0.08 0.08 0.1 1"/>  <!-- RemoteControl #1 (target geom), on SideTable -->
-    <geom name="box_06" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_07" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_08" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_09" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_10" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_11" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_12" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_13" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_14" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_15" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_16" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_17" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_00" type="sphere" pos="3.205 -2.33 0.62" size="0.27" rgba="0.2 0.5 0.22 1"/>  <!-- Plant, against wall -->
-    <geom name="sphere_01" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_02" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="solid_22" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_23" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_24" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_25" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_00" type="box" pos="1.3521 2.4134 0.6029" size="0.91 0.0866 0.201" rgba="0.6208 0.7273 0.8091 1"/>  <!-- Sofa #0, against wall -->
+    <geom name="box_01" type="box" pos="2.1711 2.067 0.4904" size="0.091 0.433 0.0884" rgba="0.672 0.7872 0.8757 1"/>  <!-- Sofa #0, against wall -->
+    <geom name="box_02" type="box" pos="0.5331 2.067 0.4904" size="0.091 0.433 0.0884" rgba="0.672 0.7872 0.8757 1"/>  <!-- Sofa #0, against wall -->
+    <geom name="box_03" type="box" pos="1.3521 0.8382 0.02" size="0.1479 0.1479 0.02" rgba="0.2146 0.2053 0.1959 1"/>  <!-- CoffeeTable #0, in front of Sofa -->
+    <geom name="box_04" type="box" pos="1.3521 0.867 0.005" size="1.11 0.8 0.005" rgba="0.6 0.3 0.3 1"/>  <!-- Rug, under CoffeeTable -->
+    <geom name="box_05" type="box" pos="0.3454 2.455 0.284" size="0.025 0.025 0.284" rgba="0.7344 0.4783 0.336 1"/>  <!-- SideTable #0, beside Sofa -->
+    <geom name="box_06" type="box" pos="0.3454 2.0784 0.284" size="0.025 0.025 0.284" rgba="0.7344 0.4783 0.336 1"/>  <!-- SideTable #0, beside Sofa -->
+    <geom name="box_07" type="box" pos="-0.0613 2.455 0.284" size="0.025 0.025 0.284" rgba="0.7344 0.4783 0.336 1"/>  <!-- SideTable #0, beside Sofa -->
+    <geom name="box_08" type="box" pos="-0.0613 2.0784 0.284" size="0.025 0.025 0.284" rgba="0.7344 0.4783 0.336 1"/>  <!-- SideTable #0, beside Sofa -->
+    <geom name="box_09" type="box" pos="0.224 2.286 0.623" size="0.0793 0.0938 0.015" rgba="0.1218 0.1218 0.1313 1"/>  <!-- DeskLamp #0, on SideTable -->
+    <geom name="box_10" type="box" pos="-2.715 -2.4644 1.4" size="0.4861 0.0336 0.283" rgba="0.8967 0.8875 0.8418 1"/>  <!-- Television #0 (target geom), on wall -->
+    <geom name="box_11" type="box" pos="0.418 -2.483 1.025" size="0.45 0.015 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
+    <geom name="box_12" type="box" pos="3.2902 -0.8956 0.6475" size="0.0848 0.3955 0.2158" rgba="0.6939 0.1474 0.1474 1"/>  <!-- ArmChair #0, against wall -->
+    <geom name="box_13" type="box" pos="2.951 -1.2411 0.5267" size="0.4239 0.05 0.095" rgba="0.751 0.1595 0.1595 1"/>  <!-- ArmChair #0, against wall -->
+    <geom name="box_14" type="box" pos="2.951 -0.5501 0.5267" size="0.4239 0.05 0.095" rgba="0.751 0.1595 0.1595 1"/>  <!-- ArmChair #0, against wall -->
+    <geom name="box_15" type="box" pos="-1.1642 2.2653 0.02" size="0.1173 0.1173 0.02" rgba="0.1932 0.1932 0.2027 1"/>  <!-- SideTable #1, against wall -->
+    <geom name="box_16" type="box" pos="3.3576 -0.27 1.45" size="0.0154 0.5104 0.518" rgba="0.7413 0.7413 0.7413 1"/>  <!-- Window #0 (target geom), on wall -->
+    <geom name="box_17" type="box" pos="3.3536 -0.27 1.45" size="0.0154 0.03 0.518" rgba="0.6304 0.4553 0.29 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_18" type="box" pos="3.3536 -0.27 1.45" size="0.0154 0.5104 0.03" rgba="0.6304 0.4553 0.29 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_19" type="box" pos="1.889 2.4839 1.45" size="0.6508 0.0141 0.4208" rgba="0.7135 0.8281 0.9045 1"/>  <!-- Window #1 (target geom), on wall -->
+    <geom name="box_20" type="box" pos="1.889 2.4799 0.9991" size="0.6508 0.0141 0.03" rgba="0.0788 0.0788 0.0886 1"/>  <!-- Window #1, on wall -->
+    <geom name="box_21" type="box" pos="1.889 2.4799 1.9008" size="0.6508 0.0141 0.03" rgba="0.0788 0.0788 0.0886 1"/>  <!-- Window #1, on wall -->
+    <geom name="box_22" type="box" pos="-1.403 2.4874 1.55" size="0.2593 0.0106 0.3543" rgba="0.8877 0.6272 0.3377 1"/>  <!-- Poster #0 (target geom), on wall -->
+    <geom name="box_23" type="box" pos="-2.435 -2.236 0.5108" size="0.0244 0.0842 0.0107" rgba="0.7339 0.7431 0.7614 1"/>  <!-- RemoteControl #0 (target geom), on TVStand -->
+    <geom name="box_24" type="box" pos="3.268 1.587 1.4426" size="0.0544 0.131 0.0576" rgba="0.9603 0.9603 0.9503 1"/>  <!-- TissueBox #0 (target geom), on WallShelf -->
+    <geom name="box_25" type="box" pos="1.042 1.979 0.553" size="0.2388 0.189 0.151" rgba="0.1397 0.3259 0.1862 1"/>  <!-- Box #0 (target geom), on Sofa -->
+    <geom name="box_26" type="box" pos="1.042 2.163 0.7417" size="0.2388 0.005 0.0377" rgba="0.1257 0.2933 0.1676 1"/>  <!-- Box #0, on Sofa -->
+    <geom name="box_27" type="box" pos="1.042 1.795 0.7417" size="0.2388 0.005 0.0377" rgba="0.1257 0.2933 0.1676 1"/>  <!-- Box #0, on Sofa -->
+    <geom name="box_28" type="box" pos="-3.191 0.638 1.0191" size="0.1327 0.0867 0.0191" rgba="0.6081 0.1123 0.1403 1"/>  <!-- Book, on ShelvingUnit -->
+    <geom name="box_29" type="box" pos="-2.748 -2.277 0.7946" size="0.1904 0.161 0.2946" rgba="0.9311 0.9216 0.8741 1"/>  <!-- StorageBox, on TVStand -->
+    <geom name="box_30" type="box" pos="-3.178 0.211 1.146" size="0.1306 0.1706 0.146" rgba="0.4818 0.3324 0.2028 1"/>  <!-- Basket, on ShelvingUnit -->
+    <geom name="box_31" type="box" pos="-3.147 -2.14 0.7788" size="0.0192 0.0191 0.0297" rgba="0.8949 0.914 0.9331 1"/>  <!-- Bottle, on TVStand -->
+    <geom name="box_32" type="box" pos="-3.159 0.874 1.1135" size="0.0721 0.0197 0.1135" rgba="0.5477 0.6988 0.425 1"/>  <!-- Book, on ShelvingUnit -->
+    <geom name="box_33" type="box" pos="1.9493 -2.397 0.108" size="0.1181 0.103 0.0088" rgba="0.9813 0.9719 0.9251 1"/>  <!-- StorageBox, against wall -->
+    <geom name="box_34" type="box" pos="-1.273 -2.3135 0.1913" size="0.2303 0.0665 0.1913" rgba="0.481 0.3313 0.2016 1"/>  <!-- Pillow, on floor -->
+    <geom name="box_35" type="box" pos="1.705 2.038 0.4059" size="0.1013 0.1435 0.0039" rgba="0.9801 0.8009 0.6515 1"/>  <!-- Magazine, on Sofa -->
+    <geom name="box_36" type="box" pos="1.024 0.707 0.4729" size="0.1169 0.0849 0.0463" rgba="0.1389 0.3241 0.6481 1"/>  <!-- StorageBox, on CoffeeTable -->
+    <geom name="box_37" type="box" pos="1.024 0.707 0.5274" size="0.1218 0.0884 0.0082" rgba="0.8902 0.9101 0.9301 1"/>  <!-- StorageBox, on CoffeeTable -->
+    <geom name="box_38" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_39" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_40" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_41" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_42" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_43" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_44" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_45" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_46" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_47" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_48" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_49" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_50" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_51" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_52" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_53" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_54" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_55" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_56" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_57" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_58" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_59" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_60" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_61" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_62" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_63" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_00" type="sphere" pos="-3.257 -0.009 1.4633" size="0.0383" rgba="0.9296 0.8727 0.5502 1"/>  <!-- Ball, on WallShelf -->
+    <geom name="sphere_01" type="sphere" pos="-1.622 2.3668 0.0386" size="0.0386" rgba="0.8698 0.2899 0.2126 1"/>  <!-- Ball, on floor -->
+    <geom name="sphere_02" type="sphere" pos="-2.265 -2.354 0.8197" size="0.0742" rgba="0.14 0.3267 0.1867 1"/>  <!-- Vase, on TVStand -->
     <geom name="sphere_03" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_04" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_05" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_00" type="capsule" pos="-3.215 2.34 0.76" quat="0.7071 0 0 0.7071" size="0.015 0.705" rgba="0.1 0.1 0.11 1"/>  <!-- FloorLamp #0, against wall -->
-    <geom name="capsule_01" type="capsule" pos="-2.956 -0.835 0.505" quat="0.7071 0 0 0.7071" size="0.04 0.025" rgba="0.2 0.55 0.85 1"/>  <!-- Cup #0 (target geom), on Sofa -->
-    <geom name="capsule_02" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_03" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_04" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_05" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_00" type="ellipsoid" pos="-3.215 2.34 1.55" size="0.16 0.16 0.15" rgba="0.98 0.92 0.7 1"/>  <!-- FloorLamp #0 (target geom), against wall -->
-    <geom name="ellipsoid_01" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_02" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_03" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_04" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_05" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_06" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_07" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_08" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_09" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_10" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_11" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_12" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_13" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_00" type="capsule" pos="1.3521 0.8382 0.1933" quat="0.7071 0 0 0.7071" size="0.0414 0.1519" rgba="0.2146 0.2053 0.1959 1"/>  <!-- CoffeeTable #0, in front of Sofa -->
+    <geom name="capsule_01" type="capsule" pos="0.224 2.286 0.8277" quat="0.7071 0 0 0.7071" size="0.0102 0.1795" rgba="0.1218 0.1218 0.1313 1"/>  <!-- DeskLamp #0, on SideTable -->
+    <geom name="capsule_02" type="capsule" pos="3.1981 2.3279 0.6895" quat="0.7071 0 0 0.7071" size="0.0155 0.644" rgba="0.7759 0.7856 0.805 1"/>  <!-- FloorLamp #0, against wall -->
+    <geom name="capsule_03" type="capsule" pos="-1.1642 2.2653 0.2835" quat="0.7071 0 0 0.7071" size="0.0329 0.2506" rgba="0.1932 0.1932 0.2027 1"/>  <!-- SideTable #1, against wall -->
+    <geom name="capsule_04" type="capsule" pos="3.295 1.257 1.4486" quat="0.7071 0 0 0.7071" size="0.0316 0.032" rgba="0.8969 0.8776 0.8294 1"/>  <!-- Candle, on WallShelf -->
+    <geom name="capsule_05" type="capsule" pos="-3.252 -0.305 1.5543" quat="0.7071 0 0 0.7071" size="0.0311 0.0982" rgba="0.8757 0.8757 0.8666 1"/>  <!-- Bottle, on WallShelf -->
+    <geom name="capsule_06" type="capsule" pos="-3.147 -2.14 0.6296" quat="0.7071 0 0 0.7071" size="0.0381 0.0915" rgba="0.7799 0.8579 0.8969 1"/>  <!-- Bottle, on TVStand -->
+    <geom name="capsule_07" type="capsule" pos="-2.265 -2.354 0.6182" quat="0.7071 0 0 0.7071" size="0.0519 0.0663" rgba="0.5875 0.7246 0.8225 1"/>  <!-- Vase, on TVStand -->
+    <geom name="capsule_08" type="capsule" pos="-3.162 -2.325 0.6276" quat="0.7071 0 0 0.7071" size="0.0626 0.0649" rgba="0.4157 0.6004 0.739 1"/>  <!-- Vase, on TVStand -->
+    <geom name="capsule_09" type="capsule" pos="3.266 1.9 1.4459" quat="0.7071 0 0 0.7071" size="0.0322 0.0287" rgba="0.9394 0.9394 0.9296 1"/>  <!-- Can, on WallShelf -->
+    <geom name="capsule_10" type="capsule" pos="-3.296 -0.515 1.5003" quat="0.7071 0 0 0.7071" size="0.0319 0.0435" rgba="0.8865 0.7353 0.2436 1"/>  <!-- Candle, on WallShelf -->
+    <geom name="capsule_11" type="capsule" pos="1.655 0.822 0.506" quat="0.7071 0 0 0.7071" size="0.0267 0.0527" rgba="0.0974 0.1948 0.3897 1"/>  <!-- Bottle, on CoffeeTable -->
+    <geom name="capsule_12" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_13" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_14" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_15" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_16" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_17" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_18" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_19" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_20" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_21" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_22" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_23" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_24" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_25" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_26" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_27" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_28" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_29" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_00" type="ellipsoid" pos="0.224 2.286 0.9974" size="0.1133 0.1341 0.0339" rgba="0.711 0.9037 0.8073 1"/>  <!-- DeskLamp #0 (target geom), on SideTable -->
+    <geom name="ellipsoid_01" type="ellipsoid" pos="3.1981 2.3279 1.479" size="0.1769 0.1721 0.15" rgba="0.9519 0.8556 0.3261 1"/>  <!-- FloorLamp #0 (target geom), against wall -->
+    <geom name="ellipsoid_02" type="ellipsoid" pos="-3.1936 2.3455 0.5612" size="0.1814 0.1545 0.2405" rgba="0.1401 0.327 0.1868 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_03" type="ellipsoid" pos="3.268 1.587 1.5001" size="0.0381 0.0393 0.0384" rgba="0.7879 0.7301 0.9036 1"/>  <!-- TissueBox #0, on WallShelf -->
+    <geom name="ellipsoid_04" type="ellipsoid" pos="-3.0092 1.116 0.0644" size="0.1207 0.1109 0.0644" rgba="0.2464 0.2366 0.2268 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_05" type="ellipsoid" pos="-3.3057 -0.7997 0.2012" size="0.0693 0.0649 0.0862" rgba="0.1709 0.366 0.2197 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_06" type="ellipsoid" pos="3.0945 -0.341 0.0675" size="0.1125 0.0947 0.0675" rgba="0.5134 0.5227 0.5414 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_07" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_08" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_09" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_10" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_11" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_12" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_13" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_14" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_15" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_16" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_17" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_18" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_19" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_20" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_21" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <body name="agent" pos="0 0 0">
       <joint name="agent_x" type="slide" axis="1 0 0"/>
       <joint name="agent_y" type="slide" axis="0 1 0"/>

@@ -59,64 +59,162 @@
     <geom name="wall_31" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_32" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_33" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_00" class="solid" type="box" pos="0.9646 3.05 0.22" size="0.94 0.45 0.22" rgba="0.55 0.2 0.22 1"/>  <!-- Sofa #0 (target geom), against wall -->
-    <geom name="solid_01" class="solid" type="box" pos="0.9646 3.4 0.645" size="0.94 0.1 0.205" rgba="0.44 0.16 0.176 1"/>  <!-- Sofa #0, against wall -->
-    <geom name="solid_02" class="solid" type="box" pos="0.9646 1.825 0.21" size="0.56 0.275 0.21" rgba="0.4 0.26 0.16 1"/>  <!-- CoffeeTable #0 (target geom), in front of Sofa -->
-    <geom name="solid_03" class="solid" type="box" pos="-0.2754 3.25 0.3" size="0.25 0.25 0.3" rgba="0.45 0.3 0.2 1"/>  <!-- SideTable #0 (target geom), beside Sofa -->
-    <geom name="solid_04" class="solid" type="box" pos="-0.1343 -3.275 0.25" size="0.72 0.225 0.25" rgba="0.3 0.22 0.16 1"/>  <!-- TVStand, against wall -->
-    <geom name="solid_05" class="solid" type="box" pos="1.75 -0.61 0.22" size="0.425 0.425 0.22" rgba="0.2 0.45 0.5 1"/>  <!-- ArmChair #0 (target geom), free-standing -->
-    <geom name="solid_06" class="solid" type="box" pos="2.085 -0.61 0.67" size="0.09 0.425 0.23" rgba="0.16 0.36 0.4 1"/>  <!-- ArmChair #0, free-standing -->
-    <geom name="solid_07" class="solid" type="box" pos="-2.705 3.33 0.2" size="0.17 0.17 0.2" rgba="0.55 0.35 0.25 1"/>  <!-- Plant, against wall -->
-    <geom name="solid_08" class="solid" type="box" pos="-0.263 -1.047 0.375" size="0.43 0.655 0.375" rgba="0.5 0.32 0.18 1"/>  <!-- DiningTable #0 (target geom), free-standing -->
-    <geom name="solid_09" class="solid" type="box" pos="-0.843 -0.7195 0.23" size="0.23 0.23 0.23" rgba="0.55 0.35 0.2 1"/>  <!-- Chair #0 (target geom), at DiningTable -->
-    <geom name="solid_10" class="solid" type="box" pos="-1.043 -0.7195 0.69" size="0.03 0.23 0.23" rgba="0.4675 0.2975 0.17 1"/>  <!-- Chair #0, at DiningTable -->
-    <geom name="solid_11" class="solid" type="box" pos="-0.843 -1.3745 0.23" size="0.23 0.23 0.23" rgba="0.55 0.35 0.2 1"/>  <!-- Chair #1 (target geom), at DiningTable -->
-    <geom name="solid_12" class="solid" type="box" pos="-1.043 -1.3745 0.69" size="0.03 0.23 0.23" rgba="0.4675 0.2975 0.17 1"/>  <!-- Chair #1, at DiningTable -->
-    <geom name="solid_13" class="solid" type="box" pos="-0.263 -0.242 0.23" size="0.23 0.23 0.23" rgba="0.55 0.35 0.2 1"/>  <!-- Chair #2 (target geom), at DiningTable -->
-    <geom name="solid_14" class="solid" type="box" pos="-0.263 -0.042 0.69" size="0.23 0.03 0.23" rgba="0.4675 0.2975 0.17 1"/>  <!-- Chair #2, at DiningTable -->
-    <geom name="solid_15" class="solid" type="box" pos="-0.263 -1.852 0.23" size="0.23 0.23 0.23" rgba="0.55 0.35 0.2 1"/>  <!-- Chair #3 (target geom), at DiningTable -->
-    <geom name="solid_16" class="solid" type="box" pos="-0.263 -2.052 0.69" size="0.23 0.03 0.23" rgba="0.4675 0.2975 0.17 1"/>  <!-- Chair #3, at DiningTable -->
+    <geom name="solid_00" class="solid" type="box" pos="0.2803 -3.034 0.2184" size="0.94 0.466 0.2184" rgba="0.9077 0.3542 0.2804 1"/>  <!-- Sofa #0 (target geom), against wall -->
+    <geom name="solid_01" class="solid" type="box" pos="1.5203 -3.2394 0.5662" size="0.275 0.2606 0.02" rgba="0.4935 0.3554 0.2449 1"/>  <!-- SideTable #0 (target geom), beside Sofa -->
+    <geom name="solid_02" class="solid" type="box" pos="0.3612 3.275 0.25" size="0.725 0.225 0.25" rgba="0.3 0.22 0.16 1"/>  <!-- TVStand, against wall -->
+    <geom name="solid_03" class="solid" type="box" pos="1.514 -0.537 0.1887" size="0.3895 0.3998 0.1887" rgba="0.0933 0.1866 0.3732 1"/>  <!-- ArmChair #0 (target geom), free-standing -->
+    <geom name="solid_04" class="solid" type="box" pos="-2.625 -0.0748 0.425" size="0.25 0.6 0.425" rgba="0.62 0.42 0.26 1"/>  <!-- Dresser, against wall -->
+    <geom name="solid_05" class="solid" type="box" pos="2.715 -2.0023 0.225" size="0.16 0.16 0.225" rgba="0.3 0.32 0.3 1"/>  <!-- GarbageCan, against wall -->
+    <geom name="solid_06" class="solid" type="box" pos="0.136 3.398 1.33" size="0.375 0.1 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_07" class="solid" type="box" pos="-2.712 -1.7899 0.1767" size="0.163 0.2295 0.1767" rgba="0.0975 0.195 0.39 1"/>  <!-- Box #0 (target geom), against wall -->
+    <geom name="solid_08" class="solid" type="box" pos="-2.655 -3.2983 0.2233" size="0.2107 0.2017 0.2233" rgba="0.3713 0.3713 0.3899 1"/>  <!-- Basket, against wall -->
+    <geom name="solid_09" class="solid" type="box" pos="-1.0998 3.312 0.2863" size="0.1863 0.188 0.2863" rgba="0.2729 0.1819 0.1182 1"/>  <!-- Basket, against wall -->
+    <geom name="solid_10" class="solid" type="box" pos="2.7185 -1.0272 0.1831" size="0.0939 0.1186 0.1831" rgba="0.2283 0.2183 0.2084 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_11" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_12" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_13" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_14" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_15" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_16" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_17" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_18" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_19" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_20" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_21" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_00" type="box" pos="0.9646 1.85 0.005" size="1.14 0.8 0.005" rgba="0.6 0.3 0.3 1"/>  <!-- Rug, under CoffeeTable -->
-    <geom name="box_01" type="box" pos="-0.081 -3.33 0.825" size="0.55 0.03 0.325" rgba="0.05 0.05 0.07 1"/>  <!-- Television #0 (target geom), on TVStand -->
-    <geom name="box_02" type="box" pos="-2.858 -0.778 1.025" size="0.015 0.45 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
-    <geom name="box_03" type="box" pos="2.858 1.567 1.45" size="0.015 0.5 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #0 (target geom), on wall -->
-    <geom name="box_04" type="box" pos="-1.366 -3.483 1.45" size="0.5 0.015 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #1 (target geom), on wall -->
-    <geom name="box_05" type="box" pos="1.081 3.488 1.55" size="0.3 0.01 0.4" rgba="0.85 0.5 0.15 1"/>  <!-- Poster #0 (target geom), on wall -->
-    <geom name="box_06" type="box" pos="1.15 3.02 0.45" size="0.025 0.085 0.01" rgba="0.08 0.08 0.1 1"/>  <!-- RemoteControl #0 (target geom), on Sofa -->
-    <geom name="box_07" type="box" pos="1.295 1.833 0.4275" size="0.11 0.15 0.0075" rgba="0.88 0.88 0.84 1"/>  <!-- Newspaper #0 (target geom), on CoffeeTable -->
-    <geom name="box_08" type="box" pos="-0.264 -1.19 0.7575" size="0.11 0.15 0.0075" rgba="0.88 0.88 0.84 1"/>  <!-- Newspaper #1 (target geom), on DiningTable -->
-    <geom name="box_09" type="box" pos="0.812 2.843 0.45" size="0.17 0.12 0.01" rgba="0.25 0.25 0.28 1"/>  <!-- Laptop #0, on Sofa -->
-    <geom name="box_10" type="box" pos="0.812 2.957 0.57" size="0.17 0.006 0.11" rgba="0.1 0.1 0.11 1"/>  <!-- Laptop #0 (target geom), on Sofa -->
-    <geom name="box_11" type="box" pos="0.78 1.877 0.57" size="0.2 0.15 0.15" rgba="0.7 0.52 0.3 1"/>  <!-- Box #0 (target geom), on CoffeeTable -->
-    <geom name="box_12" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_13" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_14" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_15" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_16" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_17" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_00" type="sphere" pos="-2.705 3.33 0.62" size="0.27" rgba="0.2 0.5 0.22 1"/>  <!-- Plant, against wall -->
-    <geom name="sphere_01" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_02" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="solid_22" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_23" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_24" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_25" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_00" type="box" pos="0.2803 -3.4068 0.6553" size="0.94 0.0932 0.2184" rgba="0.7715 0.3011 0.2383 1"/>  <!-- Sofa #0, against wall -->
+    <geom name="box_01" type="box" pos="-0.5657 -3.034 0.533" size="0.094 0.466 0.0961" rgba="0.8351 0.3259 0.258 1"/>  <!-- Sofa #0, against wall -->
+    <geom name="box_02" type="box" pos="1.1263 -3.034 0.533" size="0.094 0.466 0.0961" rgba="0.8351 0.3259 0.258 1"/>  <!-- Sofa #0, against wall -->
+    <geom name="box_03" type="box" pos="1.2903 -3.455 0.2731" size="0.025 0.025 0.2731" rgba="0.723 0.4558 0.3074 1"/>  <!-- SideTable #0, beside Sofa -->
+    <geom name="box_04" type="box" pos="1.2903 -3.0239 0.2731" size="0.025 0.025 0.2731" rgba="0.723 0.4558 0.3074 1"/>  <!-- SideTable #0, beside Sofa -->
+    <geom name="box_05" type="box" pos="1.7503 -3.455 0.2731" size="0.025 0.025 0.2731" rgba="0.723 0.4558 0.3074 1"/>  <!-- SideTable #0, beside Sofa -->
+    <geom name="box_06" type="box" pos="1.7503 -3.0239 0.2731" size="0.025 0.025 0.2731" rgba="0.723 0.4558 0.3074 1"/>  <!-- SideTable #0, beside Sofa -->
+    <geom name="box_07" type="box" pos="1.494 -3.292 0.6012" size="0.0824 0.0801 0.015" rgba="0.1807 0.1807 0.1904 1"/>  <!-- DeskLamp #0, on SideTable -->
+    <geom name="box_08" type="box" pos="0.237 3.287 0.9177" size="0.455 0.03 0.3282" rgba="0.8994 0.88 0.8317 1"/>  <!-- Television #0 (target geom), on TVStand -->
+    <geom name="box_09" type="box" pos="0.237 3.287 0.51" size="0.182 0.1212 0.01" rgba="0.3659 0.3659 0.3842 1"/>  <!-- Television #0, on TVStand -->
+    <geom name="box_10" type="box" pos="0.237 3.287 0.5548" size="0.0364 0.02 0.0348" rgba="0.3659 0.3659 0.3842 1"/>  <!-- Television #0, on TVStand -->
+    <geom name="box_11" type="box" pos="2.858 2.459 1.025" size="0.015 0.45 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
+    <geom name="box_12" type="box" pos="2.8566 0.004 1.45" size="0.0164 0.6216 0.4048" rgba="0.7349 0.7349 0.7349 1"/>  <!-- Window #0 (target geom), on wall -->
+    <geom name="box_13" type="box" pos="2.8526 0.004 1.0152" size="0.0164 0.6216 0.03" rgba="0.9338 0.9149 0.8676 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_14" type="box" pos="2.8526 0.004 1.8848" size="0.0164 0.6216 0.03" rgba="0.9338 0.9149 0.8676 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_15" type="box" pos="1.621 3.4817 1.45" size="0.6033 0.0163 0.4143" rgba="0.617 0.598 0.5695 1"/>  <!-- Window #1 (target geom), on wall -->
+    <geom name="box_16" type="box" pos="1.621 3.4777 1.0057" size="0.6033 0.0163 0.03" rgba="0.1175 0.1175 0.127 1"/>  <!-- Window #1, on wall -->
+    <geom name="box_17" type="box" pos="1.621 3.4777 1.8943" size="0.6033 0.0163 0.03" rgba="0.1175 0.1175 0.127 1"/>  <!-- Window #1, on wall -->
+    <geom name="box_18" type="box" pos="-2.588 0.076 0.86" size="0.0867 0.0232 0.01" rgba="0.8074 0.8255 0.8437 1"/>  <!-- RemoteControl #0 (target geom), on Dresser -->
+    <geom name="box_19" type="box" pos="-2.562 0.076 0.8724" size="0.0434 0.0139 0.0025" rgba="0.7687 0.7687 0.7687 1"/>  <!-- RemoteControl #0, on Dresser -->
+    <geom name="box_20" type="box" pos="0.618 -2.881 0.4468" size="0.1127 0.1621 0.01" rgba="0.5021 0.5113 0.5295 1"/>  <!-- Laptop #0 (target geom), on Sofa -->
+    <geom name="box_21" type="box" pos="0.5113 -2.881 0.5621" size="0.006 0.1621 0.1052" rgba="0.4268 0.4346 0.4501 1"/>  <!-- Laptop #0, on Sofa -->
+    <geom name="box_22" type="box" pos="0.6405 -2.881 0.4588" size="0.0563 0.1297 0.002" rgba="0.0765 0.0765 0.0861 1"/>  <!-- Laptop #0, on Sofa -->
+    <geom name="box_23" type="box" pos="0.914 3.289 0.5044" size="0.1125 0.1324 0.0044" rgba="0.8595 0.8123 0.7178 1"/>  <!-- Magazine, on TVStand -->
+    <geom name="box_24" type="box" pos="-2.476 -0.156 0.9835" size="0.0213 0.0751 0.1335" rgba="0.2195 0.2195 0.2286 1"/>  <!-- Book, on Dresser -->
+    <geom name="box_25" type="box" pos="2.5905 3.365 0.1048" size="0.1356 0.0508 0.1048" rgba="0.8709 0.8905 0.9101 1"/>  <!-- Shoe, on floor -->
+    <geom name="box_26" type="box" pos="-1.116 -3.2698 0.1094" size="0.0595 0.1401 0.1094" rgba="0.8177 0.1797 0.1797 1"/>  <!-- Shoe, on floor -->
+    <geom name="box_27" type="box" pos="0.329 -2.794 0.5401" size="0.0848 0.0182 0.1033" rgba="0.9191 0.9191 0.9095 1"/>  <!-- Book, on Sofa -->
+    <geom name="box_28" type="box" pos="-0.007 -2.958 0.5528" size="0.0683 0.0177 0.116" rgba="0.9806 0.9224 0.5928 1"/>  <!-- Book, on Sofa -->
+    <geom name="box_29" type="box" pos="-0.276 -2.795 0.4411" size="0.1057 0.1445 0.0043" rgba="0.482 0.6703 0.8116 1"/>  <!-- Magazine, on Sofa -->
+    <geom name="box_30" type="box" pos="2.7064 0.838 0.1084" size="0.1376 0.0529 0.1084" rgba="0.8988 0.9172 0.9356 1"/>  <!-- Shoe, on floor -->
+    <geom name="box_31" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_32" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_33" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_34" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_35" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_36" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_37" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_38" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_39" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_40" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_41" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_42" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_43" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_44" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_45" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_46" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_47" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_48" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_49" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_50" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_51" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_52" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_53" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_54" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_55" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_56" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_57" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_58" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_59" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_60" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_61" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_62" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_63" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_00" type="sphere" pos="-2.78 -0.094 0.8891" size="0.0391" rgba="0.874 0.7151 0.1986 1"/>  <!-- Ball, on Dresser -->
+    <geom name="sphere_01" type="sphere" pos="2.5363 -0.03 0.0457" size="0.0457" rgba="0.9425 0.8433 0.2976 1"/>  <!-- Ball, on floor -->
+    <geom name="sphere_02" type="sphere" pos="1.363 3.2226 0.0394" size="0.0394" rgba="0.4328 0.6252 0.7695 1"/>  <!-- Ball, on floor -->
     <geom name="sphere_03" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_04" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_05" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_00" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_01" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_02" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_03" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_04" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_05" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_00" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_01" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_02" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_03" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_04" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_05" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_06" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_07" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_08" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_09" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_10" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_11" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_12" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_13" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_00" type="capsule" pos="1.494 -3.292 0.8162" quat="0.7071 0 0 0.7071" size="0.0106 0.1894" rgba="0.1807 0.1807 0.1904 1"/>  <!-- DeskLamp #0, on SideTable -->
+    <geom name="capsule_01" type="capsule" pos="-2.624 -0.073 0.9043" quat="0.7071 0 0 0.7071" size="0.0329 0.0215" rgba="0.654 0.13 0.1596 1"/>  <!-- Cup #0 (target geom), on Dresser -->
+    <geom name="capsule_02" type="capsule" pos="0.176 3.369 1.4023" quat="0.7071 0 0 0.7071" size="0.0299 0.0274" rgba="0.7096 0.4435 0.2957 1"/>  <!-- Can, on WallShelf -->
+    <geom name="capsule_03" type="capsule" pos="-2.478 -0.375 0.9052" quat="0.7071 0 0 0.7071" size="0.0299 0.0254" rgba="0.7301 0.7392 0.7575 1"/>  <!-- Can, on Dresser -->
+    <geom name="capsule_04" type="capsule" pos="-1.351 3.3975 0.093" quat="0.7071 0 0 0.7071" size="0.0265 0.0665" rgba="0.638 0.1178 0.1472 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_05" type="capsule" pos="0.336 3.395 1.4108" quat="0.7071 0 0 0.7071" size="0.0336 0.0322" rgba="0.8918 0.9115 0.9312 1"/>  <!-- Can, on WallShelf -->
+    <geom name="capsule_06" type="capsule" pos="-0.15 3.398 1.4704" quat="0.7071 0 0 0.7071" size="0.0146 0.1108" rgba="0.5455 0.1288 0.1667 1"/>  <!-- Candle, on WallShelf -->
+    <geom name="capsule_07" type="capsule" pos="-2.486 -0.501 0.9096" quat="0.7071 0 0 0.7071" size="0.0333 0.0263" rgba="0.9501 0.8502 0.301 1"/>  <!-- Can, on Dresser -->
+    <geom name="capsule_08" type="capsule" pos="-2.475 0.283 0.9487" quat="0.7071 0 0 0.7071" size="0.0271 0.0716" rgba="0.9818 0.9727 0.9272 1"/>  <!-- Bottle, on Dresser -->
+    <geom name="capsule_09" type="capsule" pos="1.313 -3.068 0.6872" quat="0.7071 0 0 0.7071" size="0.0129 0.0881" rgba="0.8944 0.8396 0.5293 1"/>  <!-- Candle, on SideTable -->
+    <geom name="capsule_10" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_11" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_12" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_13" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_14" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_15" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_16" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_17" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_18" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_19" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_20" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_21" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_22" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_23" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_24" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_25" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_26" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_27" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_28" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_29" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_00" type="ellipsoid" pos="1.494 -3.292 0.9962" size="0.1177 0.1144 0.0356" rgba="0.9819 0.9277 0.6203 1"/>  <!-- DeskLamp #0 (target geom), on SideTable -->
+    <geom name="ellipsoid_01" type="ellipsoid" pos="1.7477 -0.537 0.415" size="0.1558 0.3998 0.3396" rgba="0.0793 0.1586 0.3172 1"/>  <!-- ArmChair #0, free-standing -->
+    <geom name="ellipsoid_02" type="ellipsoid" pos="1.4361 -0.537 0.3773" size="0.2337 0.3198 0.05" rgba="0.2293 0.3086 0.4672 1"/>  <!-- ArmChair #0, free-standing -->
+    <geom name="ellipsoid_03" type="ellipsoid" pos="-2.739 -0.354 0.9738" size="0.0818 0.0851 0.1238" rgba="0.9639 0.9639 0.9548 1"/>  <!-- Vase, on Dresser -->
+    <geom name="ellipsoid_04" type="ellipsoid" pos="-2.6044 2.999 0.0447" size="0.0856 0.0862 0.0447" rgba="0.2175 0.5599 0.2665 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_05" type="ellipsoid" pos="-2.655 0.336 0.9557" size="0.0873 0.0898 0.1057" rgba="0.6623 0.7819 0.8739 1"/>  <!-- Vase, on Dresser -->
+    <geom name="ellipsoid_06" type="ellipsoid" pos="-2.187 -3.1994 0.0427" size="0.0863 0.0976 0.0427" rgba="0.8857 0.7334 0.2382 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_07" type="ellipsoid" pos="2.7185 -1.0272 0.6408" size="0.1565 0.1977 0.2746" rgba="0.277 0.5933 0.3222 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_08" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_09" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_10" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_11" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_12" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_13" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_14" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_15" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_16" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_17" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_18" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_19" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_20" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_21" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <body name="agent" pos="0 0 0">
       <joint name="agent_x" type="slide" axis="1 0 0"/>
       <joint name="agent_y" type="slide" axis="0 1 0"/>

@@ -59,19 +59,19 @@
     <geom name="wall_31" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_32" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_33" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_00" class="solid" type="box" pos="-2.05 -0.5794 0.22" size="0.45 0.855 0.22" rgba="0.55 0.2 0.22 1"/>  <!-- Sofa #0 (target geom), against wall -->
-    <geom name="solid_01" class="solid" type="box" pos="-2.4 -0.5794 0.645" size="0.1 0.855 0.205" rgba="0.44 0.16 0.176 1"/>  <!-- Sofa #0, against wall -->
-    <geom name="solid_02" class="solid" type="box" pos="-0.825 -0.5794 0.21" size="0.275 0.55 0.21" rgba="0.4 0.26 0.16 1"/>  <!-- CoffeeTable #0 (target geom), in front of Sofa -->
-    <geom name="solid_03" class="solid" type="box" pos="-2.25 0.5756 0.3" size="0.25 0.25 0.3" rgba="0.45 0.3 0.2 1"/>  <!-- SideTable #0 (target geom), beside Sofa -->
-    <geom name="solid_04" class="solid" type="box" pos="-2.25 -1.7344 0.3" size="0.25 0.25 0.3" rgba="0.45 0.3 0.2 1"/>  <!-- SideTable #1 (target geom), beside Sofa -->
-    <geom name="solid_05" class="solid" type="box" pos="2.275 0.7977 0.25" size="0.225 0.68 0.25" rgba="0.3 0.22 0.16 1"/>  <!-- TVStand, against wall -->
-    <geom name="solid_06" class="solid" type="box" pos="-0.2648 -2.45 0.22" size="0.425 0.425 0.22" rgba="0.2 0.45 0.5 1"/>  <!-- ArmChair #0 (target geom), against wall -->
-    <geom name="solid_07" class="solid" type="box" pos="-0.2648 -2.785 0.67" size="0.425 0.09 0.23" rgba="0.16 0.36 0.4 1"/>  <!-- ArmChair #0, against wall -->
-    <geom name="solid_08" class="solid" type="box" pos="2.34 2.715 0.02" size="0.16 0.16 0.02" rgba="0.1 0.1 0.11 1"/>  <!-- FloorLamp #0, against wall -->
-    <geom name="solid_09" class="solid" type="box" pos="2.25 -1.3277 0.425" size="0.25 0.6 0.425" rgba="0.62 0.42 0.26 1"/>  <!-- Dresser, against wall -->
-    <geom name="solid_10" class="solid" type="box" pos="-2.33 2.705 0.2" size="0.17 0.17 0.2" rgba="0.55 0.35 0.25 1"/>  <!-- Plant, against wall -->
-    <geom name="solid_11" class="solid" type="box" pos="0.8829 2.715 0.225" size="0.16 0.16 0.225" rgba="0.3 0.32 0.3 1"/>  <!-- GarbageCan, against wall -->
-    <geom name="solid_12" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_00" class="solid" type="box" pos="0.478 2.4228 0.1961" size="0.855 0.4521 0.1961" rgba="0.8504 0.7805 0.6509 1"/>  <!-- Sofa #0 (target geom), against wall -->
+    <geom name="solid_01" class="solid" type="box" pos="0.478 1.1737 0.2072" size="0.465 0.297 0.2072" rgba="0.1186 0.1186 0.1282 1"/>  <!-- CoffeeTable #0 (target geom), in front of Sofa -->
+    <geom name="solid_02" class="solid" type="box" pos="-0.677 2.6426 0.5479" size="0.2672 0.2324 0.02" rgba="0.3833 0.3833 0.4025 1"/>  <!-- SideTable #0 (target geom), beside Sofa -->
+    <geom name="solid_03" class="solid" type="box" pos="0.678 -2.65 0.25" size="0.66 0.225 0.25" rgba="0.3 0.22 0.16 1"/>  <!-- TVStand, against wall -->
+    <geom name="solid_04" class="solid" type="box" pos="-1.256 -0.902 0.2097" size="0.4065 0.4319 0.2097" rgba="0.4988 0.7266 0.3166 1"/>  <!-- ArmChair #0 (target geom), free-standing -->
+    <geom name="solid_05" class="solid" type="box" pos="-2.3343 2.71 0.015" size="0.116 0.1155 0.015" rgba="0.269 0.2595 0.25 1"/>  <!-- FloorLamp #0, against wall -->
+    <geom name="solid_06" class="solid" type="box" pos="2.3457 -2.7015 0.1827" size="0.0925 0.1041 0.1827" rgba="0.0791 0.0791 0.089 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_07" class="solid" type="box" pos="-1.1362 -2.715 0.225" size="0.16 0.16 0.225" rgba="0.3 0.32 0.3 1"/>  <!-- GarbageCan, against wall -->
+    <geom name="solid_08" class="solid" type="box" pos="-2.2 1.0475 0.375" size="0.3 0.6 0.375" rgba="0.7 0.55 0.38 1"/>  <!-- Desk, against wall -->
+    <geom name="solid_09" class="solid" type="box" pos="2.398 -2.108 1.24" size="0.1 0.37 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_10" class="solid" type="box" pos="-2.3478 -0.6021 0.1598" size="0.1522 0.2842 0.1598" rgba="0.8527 0.784 0.6564 1"/>  <!-- StorageBox, against wall -->
+    <geom name="solid_11" class="solid" type="box" pos="2.3464 0.6809 0.1729" size="0.0921 0.119 0.1729" rgba="0.5554 0.1478 0.1848 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_12" class="solid" type="box" pos="2.3998 1.5078 0.0442" size="0.0961 0.1172 0.0442" rgba="0.8556 0.8086 0.7145 1"/>  <!-- StorageBox, against wall -->
     <geom name="solid_13" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_14" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_15" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
@@ -81,42 +81,140 @@
     <geom name="solid_19" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_20" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_21" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_00" type="box" pos="-0.85 -0.5794 0.005" size="0.8 1.055 0.005" rgba="0.6 0.3 0.3 1"/>  <!-- Rug, under CoffeeTable -->
-    <geom name="box_01" type="box" pos="2.301 0.834 0.825" size="0.03 0.55 0.325" rgba="0.05 0.05 0.07 1"/>  <!-- Television #0 (target geom), on TVStand -->
-    <geom name="box_02" type="box" pos="-0.52 2.858 1.025" size="0.45 0.015 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
-    <geom name="box_03" type="box" pos="2.483 1.315 1.45" size="0.015 0.5 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #0 (target geom), on wall -->
-    <geom name="box_04" type="box" pos="0.977 2.858 1.45" size="0.5 0.015 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #1 (target geom), on wall -->
-    <geom name="box_05" type="box" pos="2.346 -1.544 0.86" size="0.085 0.025 0.01" rgba="0.08 0.08 0.1 1"/>  <!-- RemoteControl #0 (target geom), on Dresser -->
-    <geom name="box_06" type="box" pos="2.236 -0.988 0.86" size="0.025 0.085 0.01" rgba="0.08 0.08 0.1 1"/>  <!-- RemoteControl #1 (target geom), on Dresser -->
-    <geom name="box_07" type="box" pos="-1.855 -0.492 0.4475" size="0.15 0.11 0.0075" rgba="0.88 0.88 0.84 1"/>  <!-- Newspaper #0 (target geom), on Sofa -->
-    <geom name="box_08" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_09" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_10" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_11" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_12" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_13" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_14" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_15" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_16" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_17" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_00" type="sphere" pos="-2.33 2.705 0.62" size="0.27" rgba="0.2 0.5 0.22 1"/>  <!-- Plant, against wall -->
-    <geom name="sphere_01" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_02" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_03" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_04" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="solid_22" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_23" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_24" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_25" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_00" type="box" pos="0.478 2.7846 0.5883" size="0.855 0.0904 0.1961" rgba="0.7228 0.6634 0.5533 1"/>  <!-- Sofa #0, against wall -->
+    <geom name="box_01" type="box" pos="0.478 1.2228 0.005" size="1.055 0.8 0.005" rgba="0.6 0.3 0.3 1"/>  <!-- Rug, under CoffeeTable -->
+    <geom name="box_02" type="box" pos="-0.4548 2.83 0.2639" size="0.025 0.025 0.2639" rgba="0.8477 0.6981 0.4986 1"/>  <!-- SideTable #0, beside Sofa -->
+    <geom name="box_03" type="box" pos="-0.4548 2.4552 0.2639" size="0.025 0.025 0.2639" rgba="0.8477 0.6981 0.4986 1"/>  <!-- SideTable #0, beside Sofa -->
+    <geom name="box_04" type="box" pos="-0.8993 2.83 0.2639" size="0.025 0.025 0.2639" rgba="0.8477 0.6981 0.4986 1"/>  <!-- SideTable #0, beside Sofa -->
+    <geom name="box_05" type="box" pos="-0.8993 2.4552 0.2639" size="0.025 0.025 0.2639" rgba="0.8477 0.6981 0.4986 1"/>  <!-- SideTable #0, beside Sofa -->
+    <geom name="box_06" type="box" pos="0.707 -2.773 0.8533" size="0.57 0.0279 0.3533" rgba="0.159 0.159 0.1689 1"/>  <!-- Television #0 (target geom), on TVStand -->
+    <geom name="box_07" type="box" pos="2.483 -1.164 1.025" size="0.015 0.45 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
+    <geom name="box_08" type="box" pos="-1.5812 -0.902 0.6292" size="0.0813 0.4319 0.2097" rgba="0.424 0.6176 0.2691 1"/>  <!-- ArmChair #0, free-standing -->
+    <geom name="box_09" type="box" pos="-1.256 -0.5201 0.5117" size="0.4065 0.05 0.0923" rgba="0.4589 0.6685 0.2913 1"/>  <!-- ArmChair #0, free-standing -->
+    <geom name="box_10" type="box" pos="-1.256 -1.2839 0.5117" size="0.4065 0.05 0.0923" rgba="0.4589 0.6685 0.2913 1"/>  <!-- ArmChair #0, free-standing -->
+    <geom name="box_11" type="box" pos="-2.4827 0.31 1.45" size="0.0153 0.6029 0.4024" rgba="0.4031 0.4031 0.423 1"/>  <!-- Window #0 (target geom), on wall -->
+    <geom name="box_12" type="box" pos="-2.4787 0.31 1.0176" size="0.0153 0.6029 0.03" rgba="0.1712 0.1712 0.181 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_13" type="box" pos="-2.4787 0.31 1.8824" size="0.0153 0.6029 0.03" rgba="0.1712 0.1712 0.181 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_14" type="box" pos="-0.9 2.8638 1.55" size="0.4109 0.0092 0.2815" rgba="0.4445 0.642 0.7902 1"/>  <!-- Poster #0 (target geom), on wall -->
+    <geom name="box_15" type="box" pos="0.182 2.338 0.4" size="0.1099 0.1527 0.0078" rgba="0.9753 0.9156 0.5772 1"/>  <!-- Newspaper #0 (target geom), on Sofa -->
+    <geom name="box_16" type="box" pos="0.1886 2.3502 0.4157" size="0.0923 0.1283 0.0078" rgba="0.8515 0.7822 0.6535 1"/>  <!-- Newspaper #0, on Sofa -->
+    <geom name="box_17" type="box" pos="-2.277 1.213 0.76" size="0.131 0.1785 0.01" rgba="0.6223 0.6322 0.6621 1"/>  <!-- Laptop #0 (target geom), on Desk -->
+    <geom name="box_18" type="box" pos="-2.402 1.213 0.8689" size="0.006 0.1785 0.0988" rgba="0.529 0.5374 0.5628 1"/>  <!-- Laptop #0, on Desk -->
+    <geom name="box_19" type="box" pos="-0.568 2.699 0.6247" size="0.0559 0.1119 0.0568" rgba="0.7083 0.8361 0.9345 1"/>  <!-- TissueBox #0 (target geom), on SideTable -->
+    <geom name="box_20" type="box" pos="0.548 2.293 0.5231" size="0.1509 0.1862 0.1308" rgba="0.8936 0.9129 0.9323 1"/>  <!-- Box #0 (target geom), on Sofa -->
+    <geom name="box_21" type="box" pos="-0.794 2.7547 0.6054" size="0.0121 0.0094 0.017" rgba="0.7111 0.9037 0.8074 1"/>  <!-- Cup #0, on SideTable -->
+    <geom name="box_22" type="box" pos="-2.291 0.731 0.765" size="0.0931 0.0765 0.015" rgba="0.1407 0.1407 0.1501 1"/>  <!-- DeskLamp #0, on Desk -->
+    <geom name="box_23" type="box" pos="0.705 -2.656 0.6346" size="0.0851 0.0202 0.1346" rgba="0.2232 0.2134 0.2037 1"/>  <!-- Book, on TVStand -->
+    <geom name="box_24" type="box" pos="-2.026 1.347 0.8649" size="0.0197 0.0731 0.1149" rgba="0.9542 0.8626 0.3586 1"/>  <!-- Book, on Desk -->
+    <geom name="box_25" type="box" pos="2.3998 1.5078 0.0962" size="0.1002 0.1221 0.0078" rgba="0.8487 0.8678 0.8869 1"/>  <!-- StorageBox, against wall -->
+    <geom name="box_26" type="box" pos="-2.353 1.523 0.8005" size="0.0419 0.0375 0.0505" rgba="0.4501 0.3094 0.1875 1"/>  <!-- Plant, on Desk -->
+    <geom name="box_27" type="box" pos="2.0309 -0.263 0.1089" size="0.1521 0.0581 0.1089" rgba="0.6086 0.1123 0.1404 1"/>  <!-- Shoe, on floor -->
+    <geom name="box_28" type="box" pos="0.622 1.085 0.4625" size="0.0464 0.0419 0.0481" rgba="0.9353 0.9169 0.8707 1"/>  <!-- Plant, on CoffeeTable -->
+    <geom name="box_29" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_30" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_31" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_32" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_33" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_34" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_35" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_36" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_37" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_38" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_39" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_40" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_41" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_42" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_43" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_44" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_45" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_46" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_47" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_48" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_49" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_50" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_51" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_52" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_53" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_54" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_55" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_56" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_57" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_58" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_59" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_60" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_61" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_62" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_63" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_00" type="sphere" pos="1.172 -2.571 0.794" size="0.0766" rgba="0.6454 0.1191 0.1489 1"/>  <!-- Vase, on TVStand -->
+    <geom name="sphere_01" type="sphere" pos="2.4212 2.427 0.0396" size="0.0396" rgba="0.9503 0.8508 0.3036 1"/>  <!-- Ball, on floor -->
+    <geom name="sphere_02" type="sphere" pos="2.1776 0.995 0.0477" size="0.0477" rgba="0.0998 0.1996 0.3991 1"/>  <!-- Ball, on floor -->
+    <geom name="sphere_03" type="sphere" pos="2.1159 -2.541 0.0405" size="0.0405" rgba="0.8986 0.2995 0.2197 1"/>  <!-- Ball, on floor -->
+    <geom name="sphere_04" type="sphere" pos="0.336 1.046 0.4573" size="0.0429" rgba="0.2553 0.5811 0.3019 1"/>  <!-- Ball, on CoffeeTable -->
     <geom name="sphere_05" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_00" type="capsule" pos="-2.219 0.617 0.76" quat="0.7071 0 0 0.7071" size="0.012 0.148" rgba="0.1 0.1 0.11 1"/>  <!-- DeskLamp #0, on SideTable -->
-    <geom name="capsule_01" type="capsule" pos="2.34 2.715 0.76" quat="0.7071 0 0 0.7071" size="0.015 0.705" rgba="0.1 0.1 0.11 1"/>  <!-- FloorLamp #0, against wall -->
-    <geom name="capsule_02" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_03" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_04" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_05" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_00" type="ellipsoid" pos="-2.219 0.617 0.97" size="0.11 0.11 0.08" rgba="0.95 0.85 0.45 1"/>  <!-- DeskLamp #0 (target geom), on SideTable -->
-    <geom name="ellipsoid_01" type="ellipsoid" pos="2.34 2.715 1.55" size="0.16 0.16 0.15" rgba="0.98 0.92 0.7 1"/>  <!-- FloorLamp #0 (target geom), against wall -->
-    <geom name="ellipsoid_02" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_03" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_04" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_05" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_06" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_07" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_08" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_09" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_10" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_11" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_12" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_13" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_00" type="capsule" pos="-2.3343 2.71 0.7325" quat="0.7071 0 0 0.7071" size="0.0149 0.6876" rgba="0.269 0.2595 0.25 1"/>  <!-- FloorLamp #0, against wall -->
+    <geom name="capsule_01" type="capsule" pos="0.94 2.31 0.4106" quat="0.7071 0 0.7071 0" size="0.0184 0.0806" rgba="0.9807 0.9711 0.9229 1"/>  <!-- RemoteControl #0 (target geom), on Sofa -->
+    <geom name="capsule_02" type="capsule" pos="-2.291 0.731 0.9777" quat="0.7071 0 0 0.7071" size="0.012 0.1857" rgba="0.1407 0.1407 0.1501 1"/>  <!-- DeskLamp #0, on Desk -->
+    <geom name="capsule_03" type="capsule" pos="-2.082 1.527 0.8606" quat="0.7071 0 0 0.7071" size="0.014 0.0966" rgba="0.6639 0.155 0.1838 1"/>  <!-- Candle, on Desk -->
+    <geom name="capsule_04" type="capsule" pos="-2.1275 2.329 0.0802" quat="0.7071 0 0 0.7071" size="0.0265 0.0537" rgba="0.8879 0.7384 0.2527 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_05" type="capsule" pos="1.172 -2.571 0.6111" quat="0.7071 0 0 0.7071" size="0.0536 0.0575" rgba="0.9808 0.9711 0.923 1"/>  <!-- Vase, on TVStand -->
+    <geom name="capsule_06" type="capsule" pos="1.002 -2.574 0.564" quat="0.7071 0 0 0.7071" size="0.0318 0.0322" rgba="0.2027 0.5515 0.2525 1"/>  <!-- Can, on TVStand -->
+    <geom name="capsule_07" type="capsule" pos="0.178 -2.55 0.5637" quat="0.7071 0 0 0.7071" size="0.0305 0.0333" rgba="0.7221 0.7311 0.7492 1"/>  <!-- Can, on TVStand -->
+    <geom name="capsule_08" type="capsule" pos="-2.035 0.965 0.8088" quat="0.7071 0 0 0.7071" size="0.0304 0.0284" rgba="0.8086 0.8181 0.8373 1"/>  <!-- Can, on Desk -->
+    <geom name="capsule_09" type="capsule" pos="0.319 -2.557 0.5656" quat="0.7071 0 0 0.7071" size="0.0299 0.0357" rgba="0.5554 0.1478 0.1848 1"/>  <!-- Candle, on TVStand -->
+    <geom name="capsule_10" type="capsule" pos="0.175 1.122 0.4689" quat="0.7071 0 0 0.7071" size="0.0306 0.0239" rgba="0.407 0.6331 0.2261 1"/>  <!-- Can, on CoffeeTable -->
+    <geom name="capsule_11" type="capsule" pos="0.369 1.23 0.4929" quat="0.7071 0 0 0.7071" size="0.0326 0.0459" rgba="0.8463 0.7766 0.6472 1"/>  <!-- Candle, on CoffeeTable -->
+    <geom name="capsule_12" type="capsule" pos="0.482 -2.557 0.616" quat="0.7071 0 0 0.7071" size="0.0645 0.0516" rgba="0.6368 0.7639 0.8547 1"/>  <!-- Vase, on TVStand -->
+    <geom name="capsule_13" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_14" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_15" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_16" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_17" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_18" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_19" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_20" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_21" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_22" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_23" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_24" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_25" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_26" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_27" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_28" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_29" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_00" type="ellipsoid" pos="-2.3343 2.71 1.565" size="0.1657 0.165 0.15" rgba="0.9816 0.8161 0.6782 1"/>  <!-- FloorLamp #0 (target geom), against wall -->
+    <geom name="ellipsoid_01" type="ellipsoid" pos="2.3457 -2.7015 0.6396" size="0.1542 0.1735 0.2741" rgba="0.4902 0.722 0.3049 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_02" type="ellipsoid" pos="-0.568 2.699 0.6815" size="0.0391 0.0336 0.0379" rgba="0.8169 0.8353 0.8537 1"/>  <!-- TissueBox #0, on SideTable -->
+    <geom name="ellipsoid_03" type="ellipsoid" pos="-0.794 2.6902 0.602" size="0.0503 0.0503 0.034" rgba="0.7111 0.9037 0.8074 1"/>  <!-- Cup #0 (target geom), on SideTable -->
+    <geom name="ellipsoid_04" type="ellipsoid" pos="-2.291 0.731 1.1554" size="0.133 0.1094 0.0353" rgba="0.8481 0.8299 0.7843 1"/>  <!-- DeskLamp #0 (target geom), on Desk -->
+    <geom name="ellipsoid_05" type="ellipsoid" pos="-2.31 -1.901 0.0462" size="0.128 0.0583 0.0462" rgba="0.8455 0.2818 0.2067 1"/>  <!-- Shoe, on floor -->
+    <geom name="ellipsoid_06" type="ellipsoid" pos="-1.914 -2.5499 0.049" size="0.054 0.128 0.049" rgba="0.6304 0.4844 0.2996 1"/>  <!-- Shoe, on floor -->
+    <geom name="ellipsoid_07" type="ellipsoid" pos="2.3464 0.6809 0.605" size="0.1535 0.1983 0.2593" rgba="0.1934 0.5317 0.2417 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_08" type="ellipsoid" pos="2.3008 1.776 0.0634" size="0.1112 0.1076 0.0634" rgba="0.7631 0.7044 0.8805 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_09" type="ellipsoid" pos="2.325 2.6616 0.0508" size="0.0543 0.1494 0.0508" rgba="0.7164 0.5511 0.349 1"/>  <!-- Shoe, on floor -->
+    <geom name="ellipsoid_10" type="ellipsoid" pos="-2.353 1.523 0.9267" size="0.0699 0.0625 0.0757" rgba="0.4276 0.6652 0.2376 1"/>  <!-- Plant, on Desk -->
+    <geom name="ellipsoid_11" type="ellipsoid" pos="0.622 1.085 0.5829" size="0.0774 0.0698 0.0722" rgba="0.5044 0.7297 0.3242 1"/>  <!-- Plant, on CoffeeTable -->
+    <geom name="ellipsoid_12" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_13" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_14" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_15" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_16" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_17" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_18" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_19" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_20" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_21" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <body name="agent" pos="0 0 0">
       <joint name="agent_x" type="slide" axis="1 0 0"/>
       <joint name="agent_y" type="slide" axis="0 1 0"/>

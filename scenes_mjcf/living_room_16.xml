@@ -59,20 +59,20 @@
     <geom name="wall_31" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_32" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_33" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_00" class="solid" type="box" pos="2.55 -0.0145 0.22" size="0.45 0.925 0.22" rgba="0.55 0.2 0.22 1"/>  <!-- Sofa #0 (target geom), against wall -->
-    <geom name="solid_01" class="solid" type="box" pos="2.9 -0.0145 0.645" size="0.1 0.925 0.205" rgba="0.44 0.16 0.176 1"/>  <!-- Sofa #0, against wall -->
-    <geom name="solid_02" class="solid" type="box" pos="1.325 -0.0145 0.21" size="0.275 0.585 0.21" rgba="0.4 0.26 0.16 1"/>  <!-- CoffeeTable #0 (target geom), in front of Sofa -->
-    <geom name="solid_03" class="solid" type="box" pos="2.75 1.2105 0.3" size="0.25 0.25 0.3" rgba="0.45 0.3 0.2 1"/>  <!-- SideTable #0 (target geom), beside Sofa -->
-    <geom name="solid_04" class="solid" type="box" pos="-2.775 -1.2596 0.25" size="0.225 0.715 0.25" rgba="0.3 0.22 0.16 1"/>  <!-- TVStand, against wall -->
-    <geom name="solid_05" class="solid" type="box" pos="-0.2077 3.325 0.22" size="0.425 0.425 0.22" rgba="0.2 0.45 0.5 1"/>  <!-- ArmChair #0 (target geom), against wall -->
-    <geom name="solid_06" class="solid" type="box" pos="-0.2077 3.66 0.67" size="0.425 0.09 0.23" rgba="0.16 0.36 0.4 1"/>  <!-- ArmChair #0, against wall -->
-    <geom name="solid_07" class="solid" type="box" pos="-1.507 0.706 0.22" size="0.425 0.425 0.22" rgba="0.2 0.45 0.5 1"/>  <!-- ArmChair #1 (target geom), free-standing -->
-    <geom name="solid_08" class="solid" type="box" pos="-1.507 1.041 0.67" size="0.425 0.09 0.23" rgba="0.16 0.36 0.4 1"/>  <!-- ArmChair #1, free-standing -->
-    <geom name="solid_09" class="solid" type="box" pos="-2.84 3.59 0.02" size="0.16 0.16 0.02" rgba="0.1 0.1 0.11 1"/>  <!-- FloorLamp #0, against wall -->
-    <geom name="solid_10" class="solid" type="box" pos="-1.6615 -3.55 0.5" size="0.5 0.2 0.5" rgba="0.6 0.45 0.3 1"/>  <!-- ShelvingUnit, against wall -->
-    <geom name="solid_11" class="solid" type="box" pos="2.83 -3.58 0.2" size="0.17 0.17 0.2" rgba="0.55 0.35 0.25 1"/>  <!-- Plant, against wall -->
-    <geom name="solid_12" class="solid" type="box" pos="1.3145 3.59 0.225" size="0.16 0.16 0.225" rgba="0.3 0.32 0.3 1"/>  <!-- GarbageCan, against wall -->
-    <geom name="solid_13" class="solid" type="box" pos="-2.85 2.1343 0.15" size="0.15 0.2 0.15" rgba="0.7 0.52 0.3 1"/>  <!-- Box #1 (target geom), against wall -->
+    <geom name="solid_00" class="solid" type="box" pos="-0.7823 3.2826 0.2028" size="0.925 0.4674 0.2028" rgba="0.9533 0.86 0.3466 1"/>  <!-- Sofa #0 (target geom), against wall -->
+    <geom name="solid_01" class="solid" type="box" pos="-2.0073 3.4829 0.3145" size="0.2723 0.2671 0.3145" rgba="0.2369 0.5212 0.8056 1"/>  <!-- SideTable #0 (target geom), beside Sofa -->
+    <geom name="solid_02" class="solid" type="box" pos="-0.6628 -3.525 0.25" size="0.6 0.225 0.25" rgba="0.3 0.22 0.16 1"/>  <!-- TVStand, against wall -->
+    <geom name="solid_03" class="solid" type="box" pos="-1.257 -1.292 0.2082" size="0.3925 0.4082 0.2082" rgba="0.6554 0.7737 0.8647 1"/>  <!-- ArmChair #0 (target geom), free-standing -->
+    <geom name="solid_04" class="solid" type="box" pos="2.5596 -3.3262 0.2253" size="0.4132 0.4238 0.2253" rgba="0.5111 0.5203 0.5389 1"/>  <!-- ArmChair #1 (target geom), against wall -->
+    <geom name="solid_05" class="solid" type="box" pos="2.8434 3.5962 0.015" size="0.1097 0.1076 0.015" rgba="0.7348 0.6212 0.3371 1"/>  <!-- FloorLamp #0, against wall -->
+    <geom name="solid_06" class="solid" type="box" pos="2.84 -1.7718 0.225" size="0.16 0.16 0.225" rgba="0.3 0.32 0.3 1"/>  <!-- GarbageCan, against wall -->
+    <geom name="solid_07" class="solid" type="box" pos="-2.7563 -0.4533 0.5425" size="0.2437 0.2746 0.02" rgba="0.2716 0.563 0.8543 1"/>  <!-- SideTable #1 (target geom), against wall -->
+    <geom name="solid_08" class="solid" type="box" pos="1.93 3.648 1.07" size="0.455 0.1 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_09" class="solid" type="box" pos="-2.827 -3.5126 0.1661" size="0.1729 0.2223 0.1661" rgba="0.9546 0.7732 0.8186 1"/>  <!-- StorageBox, against wall -->
+    <geom name="solid_10" class="solid" type="box" pos="2.8144 2.4183 0.1595" size="0.1855 0.2235 0.1595" rgba="0.65 0.63 0.6 1"/>  <!-- StorageBox, against wall -->
+    <geom name="solid_11" class="solid" type="box" pos="1.5362 3.665 0.0482" size="0.1133 0.0816 0.0482" rgba="0.2301 0.4112 0.7283 1"/>  <!-- StorageBox, against wall -->
+    <geom name="solid_12" class="solid" type="box" pos="2.8472 -0.5397 0.2626" size="0.1527 0.1634 0.2626" rgba="0.5734 0.7316 0.4449 1"/>  <!-- StorageBox, against wall -->
+    <geom name="solid_13" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_14" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_15" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_16" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
@@ -81,42 +81,140 @@
     <geom name="solid_19" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_20" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_21" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_00" type="box" pos="-2.881 -1.227 0.825" size="0.03 0.55 0.325" rgba="0.05 0.05 0.07 1"/>  <!-- Television #0 (target geom), on TVStand -->
-    <geom name="box_01" type="box" pos="1.431 -3.733 1.025" size="0.45 0.015 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
-    <geom name="box_02" type="box" pos="-2.983 -1.681 1.45" size="0.015 0.5 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #0 (target geom), on wall -->
-    <geom name="box_03" type="box" pos="-1.77 -3.592 1.01" size="0.085 0.025 0.01" rgba="0.08 0.08 0.1 1"/>  <!-- RemoteControl #0 (target geom), on ShelvingUnit -->
-    <geom name="box_04" type="box" pos="1.281 0.076 0.4275" size="0.15 0.11 0.0075" rgba="0.88 0.88 0.84 1"/>  <!-- Newspaper #0 (target geom), on CoffeeTable -->
-    <geom name="box_05" type="box" pos="2.489 -0.46 0.4475" size="0.15 0.11 0.0075" rgba="0.88 0.88 0.84 1"/>  <!-- Newspaper #1 (target geom), on Sofa -->
-    <geom name="box_06" type="box" pos="1.333 -0.255 0.43" size="0.17 0.12 0.01" rgba="0.25 0.25 0.28 1"/>  <!-- Laptop #0, on CoffeeTable -->
-    <geom name="box_07" type="box" pos="1.333 -0.141 0.55" size="0.17 0.006 0.11" rgba="0.1 0.1 0.11 1"/>  <!-- Laptop #0 (target geom), on CoffeeTable -->
-    <geom name="box_08" type="box" pos="2.516 -0.015 0.59" size="0.2 0.15 0.15" rgba="0.7 0.52 0.3 1"/>  <!-- Box #0 (target geom), on Sofa -->
-    <geom name="box_09" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_10" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_11" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_12" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_13" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_14" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_15" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_16" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_17" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_00" type="sphere" pos="2.83 -3.58 0.62" size="0.27" rgba="0.2 0.5 0.22 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_22" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_23" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_24" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_25" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_00" type="box" pos="-0.7823 3.6565 0.6083" size="0.925 0.0935 0.2028" rgba="0.8103 0.731 0.2946 1"/>  <!-- Sofa #0, against wall -->
+    <geom name="box_01" type="box" pos="-0.694 -3.555 0.8184" size="0.4837 0.0364 0.3184" rgba="0.7194 0.7194 0.7194 1"/>  <!-- Television #0 (target geom), on TVStand -->
+    <geom name="box_02" type="box" pos="-0.694 -3.5226 0.8184" size="0.445 0.005 0.2738" rgba="0.1 0.1 0.11 1"/>  <!-- Television #0, on TVStand -->
+    <geom name="box_03" type="box" pos="2.983 0.74 1.025" size="0.015 0.45 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
+    <geom name="box_04" type="box" pos="-1.257 -1.6185 0.6246" size="0.3925 0.0816 0.2082" rgba="0.5571 0.6576 0.735 1"/>  <!-- ArmChair #0, free-standing -->
+    <geom name="box_05" type="box" pos="-1.5995 -1.292 0.508" size="0.05 0.4082 0.0916" rgba="0.603 0.7118 0.7955 1"/>  <!-- ArmChair #0, free-standing -->
+    <geom name="box_06" type="box" pos="-0.9145 -1.292 0.508" size="0.05 0.4082 0.0916" rgba="0.603 0.7118 0.7955 1"/>  <!-- ArmChair #0, free-standing -->
+    <geom name="box_07" type="box" pos="2.5596 -3.6652 0.6758" size="0.4132 0.0848 0.2253" rgba="0.4344 0.4423 0.4581 1"/>  <!-- ArmChair #1, against wall -->
+    <geom name="box_08" type="box" pos="2.1964 -3.3262 0.5496" size="0.05 0.4238 0.0991" rgba="0.4702 0.4787 0.4958 1"/>  <!-- ArmChair #1, against wall -->
+    <geom name="box_09" type="box" pos="2.9228 -3.3262 0.5496" size="0.05 0.4238 0.0991" rgba="0.4702 0.4787 0.4958 1"/>  <!-- ArmChair #1, against wall -->
+    <geom name="box_10" type="box" pos="-2.955 -0.2237 0.2612" size="0.025 0.025 0.2612" rgba="0.9287 0.9192 0.8718 1"/>  <!-- SideTable #1, against wall -->
+    <geom name="box_11" type="box" pos="-2.5577 -0.2237 0.2612" size="0.025 0.025 0.2612" rgba="0.9287 0.9192 0.8718 1"/>  <!-- SideTable #1, against wall -->
+    <geom name="box_12" type="box" pos="-2.955 -0.6829 0.2612" size="0.025 0.025 0.2612" rgba="0.9287 0.9192 0.8718 1"/>  <!-- SideTable #1, against wall -->
+    <geom name="box_13" type="box" pos="-2.5577 -0.6829 0.2612" size="0.025 0.025 0.2612" rgba="0.9287 0.9192 0.8718 1"/>  <!-- SideTable #1, against wall -->
+    <geom name="box_14" type="box" pos="-2.009 -3.7329 1.47" size="0.4603 0.0152 0.5437" rgba="0.7078 0.8247 0.9026 1"/>  <!-- Window #0 (target geom), on wall -->
+    <geom name="box_15" type="box" pos="-2.009 -3.7128 0.9062" size="0.4603 0.0352 0.02" rgba="0.812 0.6687 0.4777 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_16" type="box" pos="-2.9825 -1.775 1.55" size="0.0155 0.3255 0.497" rgba="0.6371 0.6467 0.6753 1"/>  <!-- Poster #0, on wall -->
+    <geom name="box_17" type="box" pos="-2.9727 -1.775 1.55" size="0.0078 0.2734 0.4175" rgba="0.3645 0.3645 0.3828 1"/>  <!-- Poster #0 (target geom), on wall -->
+    <geom name="box_18" type="box" pos="-0.72 3.164 0.4128" size="0.1439 0.1072 0.0072" rgba="0.8831 0.7272 0.2206 1"/>  <!-- Newspaper #1 (target geom), on Sofa -->
+    <geom name="box_19" type="box" pos="-0.7315 3.1704 0.4272" size="0.1209 0.0901 0.0072" rgba="0.6561 0.6364 0.6069 1"/>  <!-- Newspaper #1, on Sofa -->
+    <geom name="box_20" type="box" pos="2.6691 -1.394 0.1005" size="0.1329 0.0558 0.1005" rgba="0.9046 0.3325 0.2563 1"/>  <!-- Shoe, on floor -->
+    <geom name="box_21" type="box" pos="-2.8739 -2.098 0.1863" size="0.063 0.2077 0.1863" rgba="0.7275 0.854 0.9513 1"/>  <!-- Pillow, on floor -->
+    <geom name="box_22" type="box" pos="1.5362 3.665 0.105" size="0.118 0.0849 0.0085" rgba="0.8902 0.8811 0.8357 1"/>  <!-- StorageBox, against wall -->
+    <geom name="box_23" type="box" pos="2.265 3.6554 0.2205" size="0.2117 0.0636 0.2205" rgba="0.8908 0.7271 0.5908 1"/>  <!-- Pillow, on floor -->
+    <geom name="box_24" type="box" pos="-2.5964 1.428 0.2126" size="0.0616 0.2336 0.2126" rgba="0.4978 0.353 0.2275 1"/>  <!-- Pillow, on floor -->
+    <geom name="box_25" type="box" pos="-2.028 3.442 0.8077" size="0.1153 0.0935 0.1787" rgba="0.2514 0.2417 0.232 1"/>  <!-- Plant, on SideTable -->
+    <geom name="box_26" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_27" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_28" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_29" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_30" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_31" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_32" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_33" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_34" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_35" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_36" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_37" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_38" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_39" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_40" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_41" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_42" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_43" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_44" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_45" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_46" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_47" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_48" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_49" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_50" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_51" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_52" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_53" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_54" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_55" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_56" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_57" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_58" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_59" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_60" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_61" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_62" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_63" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_00" type="sphere" pos="2.8434 3.5962 1.4486" size="0.1537" rgba="0.95 0.8501 0.3002 1"/>  <!-- FloorLamp #0 (target geom), against wall -->
     <geom name="sphere_01" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_02" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_03" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_04" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_05" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_00" type="capsule" pos="2.702 1.149 0.76" quat="0.7071 0 0 0.7071" size="0.012 0.148" rgba="0.1 0.1 0.11 1"/>  <!-- DeskLamp #0, on SideTable -->
-    <geom name="capsule_01" type="capsule" pos="-2.84 3.59 0.76" quat="0.7071 0 0 0.7071" size="0.015 0.705" rgba="0.1 0.1 0.11 1"/>  <!-- FloorLamp #0, against wall -->
-    <geom name="capsule_02" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_03" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_04" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_05" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_00" type="ellipsoid" pos="2.702 1.149 0.97" size="0.11 0.11 0.08" rgba="0.95 0.85 0.45 1"/>  <!-- DeskLamp #0 (target geom), on SideTable -->
-    <geom name="ellipsoid_01" type="ellipsoid" pos="-2.84 3.59 1.55" size="0.16 0.16 0.15" rgba="0.98 0.92 0.7 1"/>  <!-- FloorLamp #0 (target geom), against wall -->
-    <geom name="ellipsoid_02" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_03" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_04" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_05" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_06" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_07" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_08" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_09" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_10" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_11" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_12" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_13" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_00" type="capsule" pos="2.8434 3.5962 0.6724" quat="0.7071 0 0 0.7071" size="0.0141 0.6283" rgba="0.7348 0.6212 0.3371 1"/>  <!-- FloorLamp #0, against wall -->
+    <geom name="capsule_01" type="capsule" pos="-1.007 -3.428 0.5167" quat="0.7071 0 0.7071 0" size="0.0167 0.075" rgba="0.4283 0.6186 0.7614 1"/>  <!-- RemoteControl #0 (target geom), on TVStand -->
+    <geom name="capsule_02" type="capsule" pos="1.677 3.643 1.1015" quat="0.7071 0 0.7071 0" size="0.0164 0.0814" rgba="0.901 0.919 0.937 1"/>  <!-- RemoteControl #1 (target geom), on WallShelf -->
+    <geom name="capsule_03" type="capsule" pos="-2.757 -0.272 0.5926" quat="0.7071 0 0.7071 0" size="0.0301 0.1426" rgba="0.8012 0.7118 0.5726 1"/>  <!-- Newspaper #0 (target geom), on SideTable -->
+    <geom name="capsule_04" type="capsule" pos="2.033 3.629 1.1472" quat="0.7071 0 0 0.7071" size="0.0345 0.0277" rgba="0.2484 0.5464 0.8444 1"/>  <!-- Can, on WallShelf -->
+    <geom name="capsule_05" type="capsule" pos="2.284 3.666 1.1406" quat="0.7071 0 0 0.7071" size="0.0335 0.0221" rgba="0.8506 0.2835 0.2079 1"/>  <!-- Can, on WallShelf -->
+    <geom name="capsule_06" type="capsule" pos="-0.673 -3.421 0.5623" quat="0.7071 0 0 0.7071" size="0.0326 0.0296" rgba="0.3988 0.4083 0.4368 1"/>  <!-- Can, on TVStand -->
+    <geom name="capsule_07" type="capsule" pos="1.531 3.4165 0.1237" quat="0.7071 0 0 0.7071" size="0.0335 0.0902" rgba="0.4923 0.3458 0.2189 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_08" type="capsule" pos="-0.807 -3.387 0.5647" quat="0.7071 0 0 0.7071" size="0.0319 0.0328" rgba="0.9801 0.9702 0.9205 1"/>  <!-- Can, on TVStand -->
+    <geom name="capsule_09" type="capsule" pos="-0.426 -3.423 0.638" quat="0.7071 0 0 0.7071" size="0.0327 0.1052" rgba="0.7083 0.5333 0.3194 1"/>  <!-- Bottle, on TVStand -->
+    <geom name="capsule_10" type="capsule" pos="-0.22 -3.391 0.5745" quat="0.7071 0 0 0.7071" size="0.0365 0.038" rgba="0.9648 0.9549 0.9057 1"/>  <!-- Candle, on TVStand -->
+    <geom name="capsule_11" type="capsule" pos="1.262 3.6114 0.0841" quat="0.7071 0 0 0.7071" size="0.0276 0.0565" rgba="0.6946 0.516 0.2977 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_12" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_13" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_14" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_15" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_16" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_17" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_18" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_19" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_20" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_21" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_22" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_23" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_24" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_25" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_26" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_27" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_28" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_29" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_00" type="ellipsoid" pos="2.425 3.4481 0.0456" size="0.052 0.1349 0.0456" rgba="0.6187 0.5996 0.5711 1"/>  <!-- Shoe, on floor -->
+    <geom name="ellipsoid_01" type="ellipsoid" pos="-2.573 3.469 0.1989" size="0.0859 0.2217 0.1989" rgba="0.9077 0.3537 0.2798 1"/>  <!-- Pillow, on floor -->
+    <geom name="ellipsoid_02" type="ellipsoid" pos="-2.5935 2.391 0.0535" size="0.1026 0.1198 0.0535" rgba="0.5687 0.7256 0.4412 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_03" type="ellipsoid" pos="1.732 -3.5063 0.0554" size="0.1041 0.1047 0.0554" rgba="0.8894 0.835 0.5264 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_04" type="ellipsoid" pos="2.7293 3.346 0.0456" size="0.1396 0.055 0.0456" rgba="0.5677 0.5773 0.5965 1"/>  <!-- Shoe, on floor -->
+    <geom name="ellipsoid_05" type="ellipsoid" pos="2.6479 -2.426 0.0626" size="0.0941 0.0984 0.0626" rgba="0.6307 0.4558 0.2906 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_06" type="ellipsoid" pos="0.513 3.5249 0.036" size="0.084 0.0951 0.036" rgba="0.7603 0.7603 0.7603 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_07" type="ellipsoid" pos="-2.028 3.442 1.2544" size="0.1921 0.1558 0.268" rgba="0.406 0.6315 0.2255 1"/>  <!-- Plant, on SideTable -->
+    <geom name="ellipsoid_08" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_09" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_10" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_11" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_12" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_13" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_14" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_15" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_16" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_17" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_18" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_19" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_20" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_21" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <body name="agent" pos="0 0 0">
       <joint name="agent_x" type="slide" axis="1 0 0"/>
       <joint name="agent_y" type="slide" axis="0 1 0"/>

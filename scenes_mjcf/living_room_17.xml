@@ -59,19 +59,19 @@
     <geom name="wall_31" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_32" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_33" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_00" class="solid" type="box" pos="2.175 0.2509 0.22" size="0.45 1.11 0.22" rgba="0.55 0.2 0.22 1"/>  <!-- Sofa #0 (target geom), against wall -->
-    <geom name="solid_01" class="solid" type="box" pos="2.525 0.2509 0.645" size="0.1 1.11 0.205" rgba="0.44 0.16 0.176 1"/>  <!-- Sofa #0, against wall -->
-    <geom name="solid_02" class="solid" type="box" pos="0.95 0.2509 0.21" size="0.275 0.47 0.21" rgba="0.4 0.26 0.16 1"/>  <!-- CoffeeTable #0 (target geom), in front of Sofa -->
-    <geom name="solid_03" class="solid" type="box" pos="2.375 -1.1591 0.3" size="0.25 0.25 0.3" rgba="0.45 0.3 0.2 1"/>  <!-- SideTable #0 (target geom), beside Sofa -->
-    <geom name="solid_04" class="solid" type="box" pos="2.375 1.6609 0.3" size="0.25 0.25 0.3" rgba="0.45 0.3 0.2 1"/>  <!-- SideTable #1 (target geom), beside Sofa -->
-    <geom name="solid_05" class="solid" type="box" pos="-2.4 0.899 0.25" size="0.225 0.63 0.25" rgba="0.3 0.22 0.16 1"/>  <!-- TVStand, against wall -->
-    <geom name="solid_06" class="solid" type="box" pos="-0.9993 3.2 0.22" size="0.425 0.425 0.22" rgba="0.2 0.45 0.5 1"/>  <!-- ArmChair #0 (target geom), against wall -->
-    <geom name="solid_07" class="solid" type="box" pos="-0.9993 3.535 0.67" size="0.425 0.09 0.23" rgba="0.16 0.36 0.4 1"/>  <!-- ArmChair #0, against wall -->
-    <geom name="solid_08" class="solid" type="box" pos="-0.733 -1.173 0.22" size="0.425 0.425 0.22" rgba="0.2 0.45 0.5 1"/>  <!-- ArmChair #1 (target geom), free-standing -->
-    <geom name="solid_09" class="solid" type="box" pos="-1.068 -1.173 0.67" size="0.09 0.425 0.23" rgba="0.16 0.36 0.4 1"/>  <!-- ArmChair #1, free-standing -->
-    <geom name="solid_10" class="solid" type="box" pos="-2.465 3.465 0.02" size="0.16 0.16 0.02" rgba="0.1 0.1 0.11 1"/>  <!-- FloorLamp #0, against wall -->
-    <geom name="solid_11" class="solid" type="box" pos="-2.425 -1.2846 0.5" size="0.2 0.5 0.5" rgba="0.6 0.45 0.3 1"/>  <!-- ShelvingUnit, against wall -->
-    <geom name="solid_12" class="solid" type="box" pos="0.9895 3.325 0.375" size="0.6 0.3 0.375" rgba="0.7 0.55 0.38 1"/>  <!-- Desk, against wall -->
+    <geom name="solid_00" class="solid" type="box" pos="-0.5034 3.2115 0.1859" size="1.11 0.4135 0.1859" rgba="0.7514 0.578 0.3661 1"/>  <!-- Sofa #0 (target geom), against wall -->
+    <geom name="solid_01" class="solid" type="box" pos="-0.5034 2.015 0.2094" size="0.46 0.2829 0.2094" rgba="0.6556 0.4925 0.3384 1"/>  <!-- CoffeeTable #0 (target geom), in front of Sofa -->
+    <geom name="solid_02" class="solid" type="box" pos="-0.8501 -3.4 0.25" size="0.785 0.225 0.25" rgba="0.3 0.22 0.16 1"/>  <!-- TVStand, against wall -->
+    <geom name="solid_03" class="solid" type="box" pos="2.4312 3.4249 0.015" size="0.1357 0.1401 0.015" rgba="0.4769 0.3342 0.2201 1"/>  <!-- FloorLamp #0, against wall -->
+    <geom name="solid_04" class="solid" type="box" pos="-2.375 -0.6442 0.425" size="0.25 0.6 0.425" rgba="0.62 0.42 0.26 1"/>  <!-- Dresser, against wall -->
+    <geom name="solid_05" class="solid" type="box" pos="2.4493 -3.4505 0.1468" size="0.1054 0.1047 0.1468" rgba="0.2164 0.207 0.1976 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_06" class="solid" type="box" pos="2.325 0.7066 0.375" size="0.3 0.6 0.375" rgba="0.7 0.55 0.38 1"/>  <!-- Desk, against wall -->
+    <geom name="solid_07" class="solid" type="box" pos="-1.62 3.523 1.14" size="0.445 0.1 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_08" class="solid" type="box" pos="0.9056 -3.485 0.1799" size="0.2266 0.14 0.1799" rgba="0.5811 0.7407 0.4514 1"/>  <!-- Box #1 (target geom), against wall -->
+    <geom name="solid_09" class="solid" type="box" pos="-2.4603 -2.7117 0.1461" size="0.1647 0.1762 0.1461" rgba="0.4978 0.3529 0.2274 1"/>  <!-- Basket, against wall -->
+    <geom name="solid_10" class="solid" type="box" pos="2.5555 -1.5232 0.0594" size="0.0417 0.0402 0.0594" rgba="0.0768 0.0768 0.0864 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_11" class="solid" type="box" pos="-2.5604 0.9389 0.0517" size="0.0387 0.0369 0.0517" rgba="0.6502 0.1206 0.1505 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_12" class="solid" type="box" pos="1.4972 3.4549 0.2537" size="0.1676 0.1701 0.2537" rgba="0.4869 0.7201 0.3004 1"/>  <!-- StorageBox, against wall -->
     <geom name="solid_13" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_14" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_15" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
@@ -81,42 +81,140 @@
     <geom name="solid_19" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_20" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_21" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_00" type="box" pos="0.975 0.2509 0.005" size="0.8 1.31 0.005" rgba="0.6 0.3 0.3 1"/>  <!-- Rug, under CoffeeTable -->
-    <geom name="box_01" type="box" pos="-2.364 0.927 0.825" size="0.03 0.55 0.325" rgba="0.05 0.05 0.07 1"/>  <!-- Television #0 (target geom), on TVStand -->
-    <geom name="box_02" type="box" pos="0 -3.608 1.025" size="0.45 0.015 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
-    <geom name="box_03" type="box" pos="2.608 -0.49 1.45" size="0.015 0.5 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #0 (target geom), on wall -->
-    <geom name="box_04" type="box" pos="2.613 2.204 1.55" size="0.01 0.3 0.4" rgba="0.85 0.5 0.15 1"/>  <!-- Poster #0 (target geom), on wall -->
-    <geom name="box_05" type="box" pos="1.321 3.378 0.76" size="0.085 0.025 0.01" rgba="0.08 0.08 0.1 1"/>  <!-- RemoteControl #0 (target geom), on Desk -->
-    <geom name="box_06" type="box" pos="-2.435 -1.175 1.0075" size="0.11 0.15 0.0075" rgba="0.88 0.88 0.84 1"/>  <!-- Newspaper #0 (target geom), on ShelvingUnit -->
-    <geom name="box_07" type="box" pos="1.002 0.343 0.4275" size="0.11 0.15 0.0075" rgba="0.88 0.88 0.84 1"/>  <!-- Newspaper #1 (target geom), on CoffeeTable -->
-    <geom name="box_08" type="box" pos="-2.453 -1.64 1.05" size="0.12 0.06 0.05" rgba="0.4 0.65 0.9 1"/>  <!-- TissueBox #0 (target geom), on ShelvingUnit -->
-    <geom name="box_09" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_10" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_11" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_12" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_13" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_14" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_15" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_16" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_17" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_00" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_01" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_02" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_03" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="solid_22" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_23" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_24" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_25" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_00" type="box" pos="-0.5034 3.5423 0.5578" size="1.11 0.0827 0.1859" rgba="0.6387 0.4913 0.3112 1"/>  <!-- Sofa #0, against wall -->
+    <geom name="box_01" type="box" pos="-0.85 -3.5899 1.4" size="0.5125 0.0331 0.2987" rgba="0.6848 0.428 0.2853 1"/>  <!-- Television #0 (target geom), on wall -->
+    <geom name="box_02" type="box" pos="-2.608 2.52 1.025" size="0.015 0.45 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
+    <geom name="box_03" type="box" pos="-2.6073 -1.8 1.45" size="0.0158 0.5444 0.4651" rgba="0.71 0.826 0.9033 1"/>  <!-- Window #0 (target geom), on wall -->
+    <geom name="box_04" type="box" pos="-2.6033 -1.8 0.9548" size="0.0158 0.5444 0.03" rgba="0.2811 0.1874 0.1218 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_05" type="box" pos="-2.6033 -1.8 1.9451" size="0.0158 0.5444 0.03" rgba="0.2811 0.1874 0.1218 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_06" type="box" pos="2.6121 0.449 1.55" size="0.0109 0.46 0.3135" rgba="0.0928 0.1856 0.3712 1"/>  <!-- Poster #0 (target geom), on wall -->
+    <geom name="box_07" type="box" pos="1.92 -3.6092 1.55" size="0.3496 0.0138 0.4755" rgba="0.7468 0.7468 0.7468 1"/>  <!-- Poster #1, on wall -->
+    <geom name="box_08" type="box" pos="1.92 -3.6003 1.55" size="0.2937 0.0069 0.3994" rgba="0.8283 0.2761 0.2025 1"/>  <!-- Poster #1 (target geom), on wall -->
+    <geom name="box_09" type="box" pos="2.2 0.248 0.7601" size="0.0238 0.0824 0.0101" rgba="0.7345 0.6208 0.3363 1"/>  <!-- RemoteControl #1 (target geom), on Desk -->
+    <geom name="box_10" type="box" pos="2.2 0.2233 0.7727" size="0.0143 0.0412 0.0025" rgba="0.8917 0.9114 0.9311 1"/>  <!-- RemoteControl #1, on Desk -->
+    <geom name="box_11" type="box" pos="-0.997 3.098 0.3788" size="0.1407 0.1133 0.007" rgba="0.9811 0.9717 0.9244 1"/>  <!-- Newspaper #0 (target geom), on Sofa -->
+    <geom name="box_12" type="box" pos="-0.338 3.26 0.3793" size="0.1639 0.1145 0.0075" rgba="0.7162 0.8455 0.945 1"/>  <!-- Newspaper #1 (target geom), on Sofa -->
+    <geom name="box_13" type="box" pos="-0.562 1.887 0.464" size="0.12 0.0612 0.0452" rgba="0.8267 0.6764 0.1879 1"/>  <!-- TissueBox #0 (target geom), on CoffeeTable -->
+    <geom name="box_14" type="box" pos="2.292 0.565 0.9012" size="0.1663 0.1729 0.1512" rgba="0.8146 0.7476 0.623 1"/>  <!-- Box #0 (target geom), on Desk -->
+    <geom name="box_15" type="box" pos="-0.175 -3.4309 0.5507" size="0.0112 0.0135 0.0253" rgba="0.3619 0.3619 0.38 1"/>  <!-- Cup #0, on TVStand -->
+    <geom name="box_16" type="box" pos="-2.373 -0.715 1.0267" size="0.1151 0.0979 0.1767" rgba="0.5857 0.5677 0.5407 1"/>  <!-- Plant, on Dresser -->
+    <geom name="box_17" type="box" pos="1.454 -3.4383 0.2756" size="0.0182 0.0193 0.0294" rgba="0.2257 0.2159 0.2061 1"/>  <!-- Bottle, on floor -->
+    <geom name="box_18" type="box" pos="-2.3899 0.419 0.1081" size="0.1471 0.0544 0.1081" rgba="0.4728 0.3251 0.197 1"/>  <!-- Shoe, on floor -->
+    <geom name="box_19" type="box" pos="-1.736 -3.4455 0.0923" size="0.0502 0.1466 0.0923" rgba="0.4822 0.0742 0.1113 1"/>  <!-- Shoe, on floor -->
+    <geom name="box_20" type="box" pos="-0.35 -3.432 0.555" size="0.0449 0.0446 0.055" rgba="0.5726 0.5821 0.6011 1"/>  <!-- Plant, on TVStand -->
+    <geom name="box_21" type="box" pos="1.633 -3.1501 0.1069" size="0.0542 0.1369 0.1069" rgba="0.1367 0.319 0.638 1"/>  <!-- Shoe, on floor -->
+    <geom name="box_22" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_23" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_24" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_25" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_26" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_27" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_28" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_29" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_30" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_31" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_32" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_33" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_34" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_35" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_36" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_37" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_38" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_39" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_40" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_41" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_42" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_43" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_44" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_45" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_46" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_47" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_48" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_49" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_50" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_51" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_52" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_53" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_54" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_55" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_56" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_57" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_58" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_59" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_60" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_61" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_62" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_63" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_00" type="sphere" pos="-0.587 -3.374 0.5861" size="0.0861" rgba="0.277 0.5933 0.3222 1"/>  <!-- Ball, on TVStand -->
+    <geom name="sphere_01" type="sphere" pos="-2.427 -0.371 0.8897" size="0.0398" rgba="0.9543 0.5884 0.2226 1"/>  <!-- Ball, on Dresser -->
+    <geom name="sphere_02" type="sphere" pos="2.4 0.913 0.8464" size="0.0964" rgba="0.6568 0.1372 0.1666 1"/>  <!-- Ball, on Desk -->
+    <geom name="sphere_03" type="sphere" pos="-2.495 -0.184 1.2204" size="0.0613" rgba="0.1424 0.3324 0.1899 1"/>  <!-- Vase, on Dresser -->
     <geom name="sphere_04" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_05" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_00" type="capsule" pos="2.296 -1.209 0.76" quat="0.7071 0 0 0.7071" size="0.012 0.148" rgba="0.1 0.1 0.11 1"/>  <!-- DeskLamp #0, on SideTable -->
-    <geom name="capsule_01" type="capsule" pos="2.401 1.703 0.76" quat="0.7071 0 0 0.7071" size="0.012 0.148" rgba="0.1 0.1 0.11 1"/>  <!-- DeskLamp #1, on SideTable -->
-    <geom name="capsule_02" type="capsule" pos="-2.465 3.465 0.76" quat="0.7071 0 0 0.7071" size="0.015 0.705" rgba="0.1 0.1 0.11 1"/>  <!-- FloorLamp #0, against wall -->
-    <geom name="capsule_03" type="capsule" pos="0.947 3.295 0.815" quat="0.7071 0 0 0.7071" size="0.04 0.025" rgba="0.2 0.55 0.85 1"/>  <!-- Cup #0 (target geom), on Desk -->
-    <geom name="capsule_04" type="capsule" pos="2.022 0.942 0.6" quat="0.7071 0 0 0.7071" size="0.012 0.148" rgba="0.1 0.1 0.11 1"/>  <!-- DeskLamp #2, on Sofa -->
-    <geom name="capsule_05" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_00" type="ellipsoid" pos="2.296 -1.209 0.97" size="0.11 0.11 0.08" rgba="0.95 0.85 0.45 1"/>  <!-- DeskLamp #0 (target geom), on SideTable -->
-    <geom name="ellipsoid_01" type="ellipsoid" pos="2.401 1.703 0.97" size="0.11 0.11 0.08" rgba="0.95 0.85 0.45 1"/>  <!-- DeskLamp #1 (target geom), on SideTable -->
-    <geom name="ellipsoid_02" type="ellipsoid" pos="-2.465 3.465 1.55" size="0.16 0.16 0.15" rgba="0.98 0.92 0.7 1"/>  <!-- FloorLamp #0 (target geom), against wall -->
-    <geom name="ellipsoid_03" type="ellipsoid" pos="2.022 0.942 0.81" size="0.11 0.11 0.08" rgba="0.95 0.85 0.45 1"/>  <!-- DeskLamp #2 (target geom), on Sofa -->
-    <geom name="ellipsoid_04" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_05" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_06" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_07" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_08" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_09" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_10" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_11" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_12" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_13" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_00" type="capsule" pos="2.4312 3.4249 0.9284" quat="0.7071 0 0 0.7071" size="0.0174 0.881" rgba="0.4769 0.3342 0.2201 1"/>  <!-- FloorLamp #0, against wall -->
+    <geom name="capsule_01" type="capsule" pos="0.01 3.127 0.3881" quat="0.7071 -0.7071 0 0" size="0.0163 0.077" rgba="0.227 0.4995 0.7719 1"/>  <!-- RemoteControl #0 (target geom), on Sofa -->
+    <geom name="capsule_02" type="capsule" pos="-0.175 -3.3669 0.5506" quat="0.7071 0 0 0.7071" size="0.0374 0.0133" rgba="0.3619 0.3619 0.38 1"/>  <!-- Cup #0 (target geom), on TVStand -->
+    <geom name="capsule_03" type="capsule" pos="-1.497 -3.404 0.6317" quat="0.7071 0 0 0.7071" size="0.0321 0.0996" rgba="0.8082 0.8849 0.9233 1"/>  <!-- Bottle, on TVStand -->
+    <geom name="capsule_04" type="capsule" pos="-2.235 -0.398 0.9909" quat="0.7071 0 0 0.7071" size="0.0312 0.1097" rgba="0.4961 0.6794 0.8168 1"/>  <!-- Bottle, on Dresser -->
+    <geom name="capsule_05" type="capsule" pos="1.454 -3.4383 0.1281" quat="0.7071 0 0 0.7071" size="0.0365 0.0916" rgba="0.9515 0.9418 0.8932 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_06" type="capsule" pos="2.173 0.999 0.8901" quat="0.7071 0 0 0.7071" size="0.0574 0.0827" rgba="0.9566 0.9566 0.9466 1"/>  <!-- Vase, on Desk -->
+    <geom name="capsule_07" type="capsule" pos="-1.294 -3.423 0.5772" quat="0.7071 0 0 0.7071" size="0.0399 0.0372" rgba="0.8899 0.7431 0.266 1"/>  <!-- Candle, on TVStand -->
+    <geom name="capsule_08" type="capsule" pos="-2.324 -0.146 0.9183" quat="0.7071 0 0 0.7071" size="0.0326 0.0357" rgba="0.9817 0.9725 0.9268 1"/>  <!-- Candle, on Dresser -->
+    <geom name="capsule_09" type="capsule" pos="-1.069 -3.46 0.5741" quat="0.7071 0 0 0.7071" size="0.0327 0.0414" rgba="0.9039 0.8087 0.2854 1"/>  <!-- Candle, on TVStand -->
+    <geom name="capsule_10" type="capsule" pos="-0.902 -3.452 0.5573" quat="0.7071 0 0 0.7071" size="0.0297 0.0276" rgba="0.6234 0.6333 0.663 1"/>  <!-- Can, on TVStand -->
+    <geom name="capsule_11" type="capsule" pos="-2.495 -0.184 0.9795" quat="0.7071 0 0 0.7071" size="0.0429 0.0866" rgba="0.9248 0.9248 0.9151 1"/>  <!-- Vase, on Dresser -->
+    <geom name="capsule_12" type="capsule" pos="-2.331 -1.021 0.9856" quat="0.7071 0 0 0.7071" size="0.0536 0.082" rgba="0.9609 0.9609 0.9512 1"/>  <!-- Vase, on Dresser -->
+    <geom name="capsule_13" type="capsule" pos="-1.249 3.226 0.4358" quat="0.7071 0 0 0.7071" size="0.0322 0.0318" rgba="0.5882 0.7451 0.4608 1"/>  <!-- Can, on Sofa -->
+    <geom name="capsule_14" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_15" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_16" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_17" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_18" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_19" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_20" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_21" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_22" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_23" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_24" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_25" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_26" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_27" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_28" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_29" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_00" type="ellipsoid" pos="2.4312 3.4249 1.8068" size="0.1938 0.2001 0.05" rgba="0.9048 0.3338 0.2576 1"/>  <!-- FloorLamp #0 (target geom), against wall -->
+    <geom name="ellipsoid_01" type="ellipsoid" pos="2.4493 -3.4505 0.5139" size="0.1757 0.1744 0.2202" rgba="0.1474 0.3439 0.1965 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_02" type="ellipsoid" pos="-2.373 -0.715 1.4683" size="0.1918 0.1631 0.265" rgba="0.1858 0.5109 0.2322 1"/>  <!-- Plant, on Dresser -->
+    <geom name="ellipsoid_03" type="ellipsoid" pos="2.5555 -1.5232 0.208" size="0.0695 0.067 0.0891" rgba="0.6065 0.7564 0.4847 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_04" type="ellipsoid" pos="-2.5604 0.9389 0.1811" size="0.0645 0.0614 0.0776" rgba="0.4903 0.722 0.3049 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_05" type="ellipsoid" pos="1.279 3.3703 0.0551" size="0.1083 0.1107 0.0551" rgba="0.7541 0.5953 0.4167 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_06" type="ellipsoid" pos="-0.35 -3.432 0.6926" size="0.0748 0.0743 0.0826" rgba="0.2298 0.4111 0.2751 1"/>  <!-- Plant, on TVStand -->
+    <geom name="ellipsoid_07" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_08" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_09" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_10" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_11" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_12" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_13" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_14" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_15" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_16" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_17" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_18" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_19" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_20" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_21" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <body name="agent" pos="0 0 0">
       <joint name="agent_x" type="slide" axis="1 0 0"/>
       <joint name="agent_y" type="slide" axis="0 1 0"/>

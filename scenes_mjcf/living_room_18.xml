@@ -59,64 +59,162 @@
     <geom name="wall_31" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_32" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_33" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_00" class="solid" type="box" pos="-3.175 -0.5807 0.22" size="0.45 0.96 0.22" rgba="0.55 0.2 0.22 1"/>  <!-- Sofa #0 (target geom), against wall -->
-    <geom name="solid_01" class="solid" type="box" pos="-3.525 -0.5807 0.645" size="0.1 0.96 0.205" rgba="0.44 0.16 0.176 1"/>  <!-- Sofa #0, against wall -->
-    <geom name="solid_02" class="solid" type="box" pos="-1.95 -0.5807 0.21" size="0.275 0.515 0.21" rgba="0.4 0.26 0.16 1"/>  <!-- CoffeeTable #0 (target geom), in front of Sofa -->
-    <geom name="solid_03" class="solid" type="box" pos="3.4 0.3904 0.25" size="0.225 0.615 0.25" rgba="0.3 0.22 0.16 1"/>  <!-- TVStand, against wall -->
-    <geom name="solid_04" class="solid" type="box" pos="2.4452 -2.075 0.22" size="0.425 0.425 0.22" rgba="0.2 0.45 0.5 1"/>  <!-- ArmChair #0 (target geom), against wall -->
-    <geom name="solid_05" class="solid" type="box" pos="2.4452 -2.41 0.67" size="0.425 0.09 0.23" rgba="0.16 0.36 0.4 1"/>  <!-- ArmChair #0, against wall -->
-    <geom name="solid_06" class="solid" type="box" pos="-3.465 2.34 0.02" size="0.16 0.16 0.02" rgba="0.1 0.1 0.11 1"/>  <!-- FloorLamp #0, against wall -->
-    <geom name="solid_07" class="solid" type="box" pos="0.0996 2.3 0.5" size="0.5 0.2 0.5" rgba="0.6 0.45 0.3 1"/>  <!-- ShelvingUnit, against wall -->
-    <geom name="solid_08" class="solid" type="box" pos="0.2519 -2.2 0.375" size="0.6 0.3 0.375" rgba="0.7 0.55 0.38 1"/>  <!-- Desk, against wall -->
-    <geom name="solid_09" class="solid" type="box" pos="-1.4925 2.25 0.3" size="0.25 0.25 0.3" rgba="0.45 0.3 0.2 1"/>  <!-- SideTable #0 (target geom), against wall -->
-    <geom name="solid_10" class="solid" type="box" pos="-1.7863 -2.35 0.15" size="0.2 0.15 0.15" rgba="0.7 0.52 0.3 1"/>  <!-- Box #1 (target geom), against wall -->
-    <geom name="solid_11" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_12" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_13" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_14" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_15" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_16" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_17" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_00" class="solid" type="box" pos="1.3654 -2.0447 0.1989" size="0.96 0.4553 0.1989" rgba="0.9631 0.9631 0.9538 1"/>  <!-- Sofa #0 (target geom), against wall -->
+    <geom name="solid_01" class="solid" type="box" pos="0.1054 -2.279 0.5702" size="0.2729 0.221 0.02" rgba="0.874 0.8552 0.8082 1"/>  <!-- SideTable #0 (target geom), beside Sofa -->
+    <geom name="solid_02" class="solid" type="box" pos="2.9944 2.275 0.25" size="0.6 0.225 0.25" rgba="0.3 0.22 0.16 1"/>  <!-- TVStand, against wall -->
+    <geom name="solid_03" class="solid" type="box" pos="-2.083 -1.35 0.2049" size="0.4172 0.4206 0.2049" rgba="0.8411 0.6882 0.1912 1"/>  <!-- ArmChair #0 (target geom), free-standing -->
+    <geom name="solid_04" class="solid" type="box" pos="1.274 1.091 0.2094" size="0.3924 0.4369 0.2094" rgba="0.8513 0.8704 0.8896 1"/>  <!-- ArmChair #1 (target geom), free-standing -->
+    <geom name="solid_05" class="solid" type="box" pos="-3.425 -0.3944 0.5" size="0.2 0.5 0.5" rgba="0.6 0.45 0.3 1"/>  <!-- ShelvingUnit, against wall -->
+    <geom name="solid_06" class="solid" type="box" pos="-3.4672 -2.3182 0.1694" size="0.0946 0.109 0.1694" rgba="0.4196 0.4196 0.439 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_07" class="solid" type="box" pos="-0.976 0.589 0.7396" size="0.44 0.77 0.02" rgba="0.5843 0.4146 0.2544 1"/>  <!-- DiningTable #0 (target geom), free-standing -->
+    <geom name="solid_08" class="solid" type="box" pos="-0.3768 0.204 0.23" size="0.2392 0.255 0.23" rgba="0.5753 0.7341 0.4464 1"/>  <!-- Chair #0 (target geom), at DiningTable -->
+    <geom name="solid_09" class="solid" type="box" pos="-1.5752 0.974 0.23" size="0.2392 0.255 0.23" rgba="0.5753 0.7341 0.4464 1"/>  <!-- Chair #1 (target geom), at DiningTable -->
+    <geom name="solid_10" class="solid" type="box" pos="3.523 1.977 1.31" size="0.1 0.32 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_11" class="solid" type="box" pos="-2.048 2.398 1.36" size="0.465 0.1 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_12" class="solid" type="box" pos="1.2851 2.3822 0.1306" size="0.1481 0.1131 0.1306" rgba="0.9216 0.9018 0.8523 1"/>  <!-- Box #0 (target geom), against wall -->
+    <geom name="solid_13" class="solid" type="box" pos="-3.4306 1.5576 0.2556" size="0.1944 0.1709 0.2556" rgba="0.721 0.5537 0.3491 1"/>  <!-- StorageBox, against wall -->
+    <geom name="solid_14" class="solid" type="box" pos="3.4445 1.0122 0.1416" size="0.1083 0.107 0.1416" rgba="0.8175 0.8359 0.8543 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_15" class="solid" type="box" pos="-1.9409 2.3327 0.1784" size="0.1207 0.1004 0.1784" rgba="0.5131 0.5224 0.5411 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_16" class="solid" type="box" pos="-1.5506 -2.4371 0.0605" size="0.0446 0.0377 0.0605" rgba="0.7109 0.7109 0.7109 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_17" class="solid" type="box" pos="-0.4573 2.4331 0.0509" size="0.0359 0.0401 0.0509" rgba="0.9334 0.9144 0.8669 1"/>  <!-- Plant, against wall -->
     <geom name="solid_18" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_19" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_20" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_21" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_00" type="box" pos="3.412 0.384 0.825" size="0.03 0.55 0.325" rgba="0.05 0.05 0.07 1"/>  <!-- Television #0 (target geom), on TVStand -->
-    <geom name="box_01" type="box" pos="3.608 1.888 1.025" size="0.015 0.45 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
-    <geom name="box_02" type="box" pos="-3.608 1.519 1.45" size="0.015 0.5 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #0 (target geom), on wall -->
-    <geom name="box_03" type="box" pos="-2.96 -2.483 1.45" size="0.5 0.015 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #1 (target geom), on wall -->
-    <geom name="box_04" type="box" pos="0.775 -2.282 0.76" size="0.025 0.085 0.01" rgba="0.08 0.08 0.1 1"/>  <!-- RemoteControl #0 (target geom), on Desk -->
-    <geom name="box_05" type="box" pos="-0.004 2.315 1.05" size="0.06 0.12 0.05" rgba="0.4 0.65 0.9 1"/>  <!-- TissueBox #0 (target geom), on ShelvingUnit -->
-    <geom name="box_06" type="box" pos="-1.955 -0.684 0.57" size="0.2 0.15 0.15" rgba="0.7 0.52 0.3 1"/>  <!-- Box #0 (target geom), on CoffeeTable -->
-    <geom name="box_07" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_08" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_09" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_10" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_11" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_12" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_13" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_14" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_15" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_16" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_17" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_00" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="solid_22" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_23" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_24" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_25" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_00" type="box" pos="1.3654 -2.4089 0.5966" size="0.96 0.0911 0.1989" rgba="0.8186 0.8186 0.8107 1"/>  <!-- Sofa #0, against wall -->
+    <geom name="box_01" type="box" pos="0.1054 -2.279 0.02" size="0.1105 0.1105 0.02" rgba="0.4008 0.4008 0.4207 1"/>  <!-- SideTable #0, beside Sofa -->
+    <geom name="box_02" type="box" pos="2.972 2.293 0.8926" size="0.5172 0.03 0.3085" rgba="0.6446 0.654 0.682 1"/>  <!-- Television #0 (target geom), on TVStand -->
+    <geom name="box_03" type="box" pos="2.972 2.293 0.51" size="0.2069 0.1265 0.01" rgba="0.1874 0.1874 0.1969 1"/>  <!-- Television #0, on TVStand -->
+    <geom name="box_04" type="box" pos="2.972 2.293 0.5521" size="0.0414 0.02 0.0321" rgba="0.1874 0.1874 0.1969 1"/>  <!-- Television #0, on TVStand -->
+    <geom name="box_05" type="box" pos="3.608 -0.32 1.025" size="0.015 0.45 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
+    <geom name="box_06" type="box" pos="-2.083 -1.0135 0.6149" size="0.4172 0.0841 0.2049" rgba="0.7149 0.585 0.1625 1"/>  <!-- ArmChair #0, free-standing -->
+    <geom name="box_07" type="box" pos="1.274 1.4405 0.6281" size="0.3924 0.0874 0.2094" rgba="0.7236 0.7398 0.7562 1"/>  <!-- ArmChair #1, free-standing -->
+    <geom name="box_08" type="box" pos="1.6164 1.091 0.5109" size="0.05 0.4369 0.0921" rgba="0.7832 0.8008 0.8184 1"/>  <!-- ArmChair #1, free-standing -->
+    <geom name="box_09" type="box" pos="0.9316 1.091 0.5109" size="0.05 0.4369 0.0921" rgba="0.7832 0.8008 0.8184 1"/>  <!-- ArmChair #1, free-standing -->
+    <geom name="box_10" type="box" pos="-0.976 0.0038 0.3598" size="0.352 0.025 0.3598" rgba="0.655 0.6353 0.6057 1"/>  <!-- DiningTable #0, free-standing -->
+    <geom name="box_11" type="box" pos="-0.976 1.1742 0.3598" size="0.352 0.025 0.3598" rgba="0.655 0.6353 0.6057 1"/>  <!-- DiningTable #0, free-standing -->
+    <geom name="box_12" type="box" pos="-0.1677 0.204 0.7117" size="0.03 0.255 0.2517" rgba="0.489 0.624 0.3794 1"/>  <!-- Chair #0, at DiningTable -->
+    <geom name="box_13" type="box" pos="-1.7843 0.974 0.7117" size="0.03 0.255 0.2517" rgba="0.489 0.624 0.3794 1"/>  <!-- Chair #1, at DiningTable -->
+    <geom name="box_14" type="box" pos="2.991 -2.4822 1.45" size="0.4986 0.0158 0.5483" rgba="0.6715 0.6527 0.6245 1"/>  <!-- Window #0 (target geom), on wall -->
+    <geom name="box_15" type="box" pos="2.991 -2.4782 1.45" size="0.03 0.0158 0.5483" rgba="0.2894 0.2802 0.2709 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_16" type="box" pos="2.991 -2.4782 1.45" size="0.4986 0.0158 0.03" rgba="0.2894 0.2802 0.2709 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_17" type="box" pos="-3.6093 -1.812 1.47" size="0.0137 0.4737 0.5257" rgba="0.7027 0.8216 0.9009 1"/>  <!-- Window #1 (target geom), on wall -->
+    <geom name="box_18" type="box" pos="-3.5893 -1.812 0.9243" size="0.0337 0.4737 0.02" rgba="0.8927 0.9122 0.9317 1"/>  <!-- Window #1, on wall -->
+    <geom name="box_19" type="box" pos="-3.6141 0.069 1.55" size="0.0089 0.3171 0.4024" rgba="0.1959 0.3851 0.2432 1"/>  <!-- Poster #0 (target geom), on wall -->
+    <geom name="box_20" type="box" pos="-0.785 -0.074 0.769" size="0.0904 0.0249 0.0094" rgba="0.226 0.4971 0.7683 1"/>  <!-- RemoteControl #0 (target geom), on DiningTable -->
+    <geom name="box_21" type="box" pos="-0.784 0.45 0.7668" size="0.0993 0.1474 0.0072" rgba="0.9808 0.9713 0.9233 1"/>  <!-- Newspaper #0 (target geom), on DiningTable -->
+    <geom name="box_22" type="box" pos="-1.192 0.709 0.7708" size="0.1096 0.1778 0.0111" rgba="0.2203 0.2107 0.2011 1"/>  <!-- Laptop #0 (target geom), on DiningTable -->
+    <geom name="box_23" type="box" pos="1.958 -1.783 0.4742" size="0.0711 0.0624 0.0764" rgba="0.9804 0.8035 0.6562 1"/>  <!-- TissueBox #0 (target geom), on Sofa -->
+    <geom name="box_24" type="box" pos="1.2851 2.3822 0.2843" size="0.1543 0.1178 0.0231" rgba="0.829 0.8476 0.8662 1"/>  <!-- Box #0, against wall -->
+    <geom name="box_25" type="box" pos="-3.435 -0.472 1.1147" size="0.0813 0.0187 0.1148" rgba="0.9269 0.907 0.8571 1"/>  <!-- Book, on ShelvingUnit -->
+    <geom name="box_26" type="box" pos="-1.975 -2.1938 0.1042" size="0.0557 0.1522 0.1042" rgba="0.2308 0.5078 0.7848 1"/>  <!-- Shoe, on floor -->
+    <geom name="box_27" type="box" pos="-3.2096 -1.812 0.1017" size="0.1414 0.06 0.1017" rgba="0.9031 0.8837 0.8351 1"/>  <!-- Shoe, on floor -->
+    <geom name="box_28" type="box" pos="-2.897 -2.2986 0.2104" size="0.2351 0.0534 0.2104" rgba="0.7118 0.5475 0.3468 1"/>  <!-- Pillow, on floor -->
+    <geom name="box_29" type="box" pos="3.2664 -0.969 0.0977" size="0.1286 0.0547 0.0977" rgba="0.2177 0.4018 0.7239 1"/>  <!-- Shoe, on floor -->
+    <geom name="box_30" type="box" pos="-1.166 0.369 0.819" size="0.044 0.0381 0.0594" rgba="0.9002 0.9183 0.9365 1"/>  <!-- Plant, on DiningTable -->
+    <geom name="box_31" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_32" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_33" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_34" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_35" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_36" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_37" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_38" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_39" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_40" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_41" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_42" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_43" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_44" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_45" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_46" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_47" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_48" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_49" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_50" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_51" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_52" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_53" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_54" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_55" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_56" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_57" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_58" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_59" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_60" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_61" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_62" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_63" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_00" type="sphere" pos="-3.385 -0.681 1.0857" size="0.0857" rgba="0.9815 0.9258 0.6107 1"/>  <!-- Ball, on ShelvingUnit -->
     <geom name="sphere_01" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_02" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_03" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_04" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_05" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_00" type="capsule" pos="-3.465 2.34 0.76" quat="0.7071 0 0 0.7071" size="0.015 0.705" rgba="0.1 0.1 0.11 1"/>  <!-- FloorLamp #0, against wall -->
-    <geom name="capsule_01" type="capsule" pos="-1.593 2.376 0.665" quat="0.7071 0 0 0.7071" size="0.04 0.025" rgba="0.2 0.55 0.85 1"/>  <!-- Cup #0 (target geom), on SideTable -->
-    <geom name="capsule_02" type="capsule" pos="-3.074 -1.167 0.6" quat="0.7071 0 0 0.7071" size="0.012 0.148" rgba="0.1 0.1 0.11 1"/>  <!-- DeskLamp #0, on Sofa -->
-    <geom name="capsule_03" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_04" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_05" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_00" type="ellipsoid" pos="-3.465 2.34 1.55" size="0.16 0.16 0.15" rgba="0.98 0.92 0.7 1"/>  <!-- FloorLamp #0 (target geom), against wall -->
-    <geom name="ellipsoid_01" type="ellipsoid" pos="-3.074 -1.167 0.81" size="0.11 0.11 0.08" rgba="0.95 0.85 0.45 1"/>  <!-- DeskLamp #0 (target geom), on Sofa -->
-    <geom name="ellipsoid_02" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_03" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_04" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_05" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_06" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_07" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_08" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_09" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_10" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_11" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_12" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_13" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_00" type="capsule" pos="0.4954 -2.0447 0.4517" quat="0.7071 -0.7071 0 0" size="0.09 0.3653" rgba="0.8861 0.8861 0.8775 1"/>  <!-- Sofa #0, against wall -->
+    <geom name="capsule_01" type="capsule" pos="2.2354 -2.0447 0.4517" quat="0.7071 -0.7071 0 0" size="0.09 0.3653" rgba="0.8861 0.8861 0.8775 1"/>  <!-- Sofa #0, against wall -->
+    <geom name="capsule_02" type="capsule" pos="0.1054 -2.279 0.2751" quat="0.7071 0 0 0.7071" size="0.0309 0.2442" rgba="0.4008 0.4008 0.4207 1"/>  <!-- SideTable #0, beside Sofa -->
+    <geom name="capsule_03" type="capsule" pos="-1.7492 -1.35 0.46" quat="0.7071 -0.7071 0 0" size="0.0834 0.3372" rgba="0.7738 0.6331 0.1759 1"/>  <!-- ArmChair #0, free-standing -->
+    <geom name="capsule_04" type="capsule" pos="-2.4168 -1.35 0.46" quat="0.7071 -0.7071 0 0" size="0.0834 0.3372" rgba="0.7738 0.6331 0.1759 1"/>  <!-- ArmChair #0, free-standing -->
+    <geom name="capsule_05" type="capsule" pos="1.527 -1.977 0.4148" quat="0.7071 0 0.7071 0" size="0.017 0.085" rgba="0.6248 0.1153 0.1442 1"/>  <!-- RemoteControl #1 (target geom), on Sofa -->
+    <geom name="capsule_06" type="capsule" pos="1.084 -1.893 0.4295" quat="0.7071 -0.7071 0 0" size="0.0318 0.1348" rgba="0.125 0.2222 0.4166 1"/>  <!-- Newspaper #1 (target geom), on Sofa -->
+    <geom name="capsule_07" type="capsule" pos="-3.47 -0.249 1.1441" quat="0.7071 0 0 0.7071" size="0.0568 0.0873" rgba="0.8488 0.2829 0.2075 1"/>  <!-- Vase, on ShelvingUnit -->
+    <geom name="capsule_08" type="capsule" pos="-3.389 -0.024 1.1242" quat="0.7071 0 0 0.7071" size="0.0616 0.0626" rgba="0.0986 0.1972 0.3944 1"/>  <!-- Vase, on ShelvingUnit -->
+    <geom name="capsule_09" type="capsule" pos="-2.168 2.393 1.4866" quat="0.7071 0 0 0.7071" size="0.0524 0.0592" rgba="0.6513 0.7629 0.8373 1"/>  <!-- Vase, on WallShelf -->
+    <geom name="capsule_10" type="capsule" pos="3.519 1.842 1.4562" quat="0.7071 0 0 0.7071" size="0.051 0.0801" rgba="0.9283 0.7329 0.7818 1"/>  <!-- Vase, on WallShelf -->
+    <geom name="capsule_11" type="capsule" pos="-1.914 2.403 1.4746" quat="0.7071 0 0 0.7071" size="0.0146 0.085" rgba="0.9057 0.7393 0.6007 1"/>  <!-- Candle, on WallShelf -->
+    <geom name="capsule_12" type="capsule" pos="3.519 2.093 1.3845" quat="0.7071 0 0 0.7071" size="0.0321 0.0274" rgba="0.9363 0.9182 0.8727 1"/>  <!-- Candle, on WallShelf -->
+    <geom name="capsule_13" type="capsule" pos="1.262 -1.995 0.5087" quat="0.7071 0 0 0.7071" size="0.0608 0.0501" rgba="0.7111 0.8267 0.9037 1"/>  <!-- Vase, on Sofa -->
+    <geom name="capsule_14" type="capsule" pos="-1.258 0.086 0.8231" quat="0.7071 0 0 0.7071" size="0.0335 0.03" rgba="0.5916 0.7472 0.4652 1"/>  <!-- Can, on DiningTable -->
+    <geom name="capsule_15" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_16" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_17" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_18" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_19" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_20" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_21" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_22" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_23" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_24" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_25" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_26" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_27" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_28" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_29" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_00" type="ellipsoid" pos="-3.4672 -2.3182 0.5928" size="0.1578 0.1817 0.2541" rgba="0.1406 0.3281 0.1875 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_01" type="ellipsoid" pos="-1.553 2.0841 0.0645" size="0.1245 0.1239 0.0645" rgba="0.8905 0.7031 0.7499 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_02" type="ellipsoid" pos="-2.697 2.1808 0.0527" size="0.0524 0.1332 0.0527" rgba="0.8021 0.1093 0.1093 1"/>  <!-- Shoe, on floor -->
+    <geom name="ellipsoid_03" type="ellipsoid" pos="3.4445 1.0122 0.4955" size="0.1805 0.1784 0.2124" rgba="0.1956 0.5379 0.2445 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_04" type="ellipsoid" pos="1.85 2.1867 0.0411" size="0.0843 0.1023 0.0411" rgba="0.7512 0.0939 0.0939 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_05" type="ellipsoid" pos="3.224 -2.1241 0.2152" size="0.23 0.0879 0.2152" rgba="0.9189 0.8739 0.7839 1"/>  <!-- Pillow, on floor -->
+    <geom name="ellipsoid_06" type="ellipsoid" pos="-2.287 -2.1156 0.0462" size="0.0525 0.1404 0.0462" rgba="0.703 0.5248 0.307 1"/>  <!-- Shoe, on floor -->
+    <geom name="ellipsoid_07" type="ellipsoid" pos="-1.9409 2.3327 0.6243" size="0.2011 0.1673 0.2676" rgba="0.4106 0.6387 0.2281 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_08" type="ellipsoid" pos="-3.3603 0.935 0.0474" size="0.1507 0.0537 0.0474" rgba="0.8401 0.28 0.2054 1"/>  <!-- Shoe, on floor -->
+    <geom name="ellipsoid_09" type="ellipsoid" pos="-1.5506 -2.4371 0.2117" size="0.0743 0.0629 0.0907" rgba="0.5683 0.725 0.4409 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_10" type="ellipsoid" pos="-0.4573 2.4331 0.1782" size="0.0599 0.0669 0.0764" rgba="0.24 0.5725 0.2875 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_11" type="ellipsoid" pos="-1.166 0.369 0.9675" size="0.0734 0.0635 0.0891" rgba="0.2093 0.5552 0.2587 1"/>  <!-- Plant, on DiningTable -->
+    <geom name="ellipsoid_12" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_13" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_14" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_15" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_16" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_17" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_18" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_19" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_20" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_21" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <body name="agent" pos="0 0 0">
       <joint name="agent_x" type="slide" axis="1 0 0"/>
       <joint name="agent_y" type="slide" axis="0 1 0"/>

@@ -59,64 +59,162 @@
     <geom name="wall_31" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_32" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_33" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_00" class="solid" type="box" pos="3.05 0.09 0.22" size="0.45 0.965 0.22" rgba="0.55 0.2 0.22 1"/>  <!-- Sofa #0 (target geom), against wall -->
-    <geom name="solid_01" class="solid" type="box" pos="3.4 0.09 0.645" size="0.1 0.965 0.205" rgba="0.44 0.16 0.176 1"/>  <!-- Sofa #0, against wall -->
-    <geom name="solid_02" class="solid" type="box" pos="1.825 0.09 0.21" size="0.275 0.505 0.21" rgba="0.4 0.26 0.16 1"/>  <!-- CoffeeTable #0 (target geom), in front of Sofa -->
-    <geom name="solid_03" class="solid" type="box" pos="3.25 -1.175 0.3" size="0.25 0.25 0.3" rgba="0.45 0.3 0.2 1"/>  <!-- SideTable #0 (target geom), beside Sofa -->
-    <geom name="solid_04" class="solid" type="box" pos="-3.275 -0.133 0.25" size="0.225 0.705 0.25" rgba="0.3 0.22 0.16 1"/>  <!-- TVStand, against wall -->
-    <geom name="solid_05" class="solid" type="box" pos="-1.447 1.177 0.22" size="0.425 0.425 0.22" rgba="0.2 0.45 0.5 1"/>  <!-- ArmChair #0 (target geom), free-standing -->
-    <geom name="solid_06" class="solid" type="box" pos="-1.447 0.842 0.67" size="0.425 0.09 0.23" rgba="0.16 0.36 0.4 1"/>  <!-- ArmChair #0, free-standing -->
-    <geom name="solid_07" class="solid" type="box" pos="-3.34 -2.59 0.02" size="0.16 0.16 0.02" rgba="0.1 0.1 0.11 1"/>  <!-- FloorLamp #0, against wall -->
-    <geom name="solid_08" class="solid" type="box" pos="-1.7899 2.55 0.5" size="0.5 0.2 0.5" rgba="0.6 0.45 0.3 1"/>  <!-- ShelvingUnit, against wall -->
-    <geom name="solid_09" class="solid" type="box" pos="1.9041 -2.5 0.425" size="0.6 0.25 0.425" rgba="0.62 0.42 0.26 1"/>  <!-- Dresser, against wall -->
-    <geom name="solid_10" class="solid" type="box" pos="-0.6484 -2.6 0.15" size="0.2 0.15 0.15" rgba="0.7 0.52 0.3 1"/>  <!-- Box #1 (target geom), against wall -->
-    <geom name="solid_11" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_12" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_13" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_14" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_15" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_00" class="solid" type="box" pos="-3.0698 0.034 0.2054" size="0.4302 0.965 0.2054" rgba="0.7638 0.6778 0.5442 1"/>  <!-- Sofa #0 (target geom), against wall -->
+    <geom name="solid_01" class="solid" type="box" pos="-1.8302 0.034 0.3641" size="0.3094 0.46 0.02" rgba="0.9452 0.9452 0.9353 1"/>  <!-- CoffeeTable #0 (target geom), in front of Sofa -->
+    <geom name="solid_02" class="solid" type="box" pos="-3.2283 1.299 0.5576" size="0.2717 0.2317 0.02" rgba="0.8894 0.7022 0.749 1"/>  <!-- SideTable #0 (target geom), beside Sofa -->
+    <geom name="solid_03" class="solid" type="box" pos="-3.2765 -1.231 0.2817" size="0.2235 0.2321 0.2817" rgba="0.5795 0.5889 0.6076 1"/>  <!-- SideTable #1 (target geom), beside Sofa -->
+    <geom name="solid_04" class="solid" type="box" pos="3.275 -0.0348 0.25" size="0.225 0.755 0.25" rgba="0.3 0.22 0.16 1"/>  <!-- TVStand, against wall -->
+    <geom name="solid_05" class="solid" type="box" pos="-1.23 -2.3344 0.1916" size="0.4112 0.4156 0.1916" rgba="0.1809 0.4976 0.2262 1"/>  <!-- ArmChair #0 (target geom), against wall -->
+    <geom name="solid_06" class="solid" type="box" pos="1.563 0.107 0.7076" size="0.41 0.72 0.02" rgba="0.667 0.648 0.6195 1"/>  <!-- DiningTable #0 (target geom), free-standing -->
+    <geom name="solid_07" class="solid" type="box" pos="1.0168 -0.253 0.44" size="0.2162 0.2175 0.02" rgba="0.862 0.8814 0.9007 1"/>  <!-- Chair #0 (target geom), at DiningTable -->
+    <geom name="solid_08" class="solid" type="box" pos="2.1092 0.467 0.44" size="0.2162 0.2175 0.02" rgba="0.862 0.8814 0.9007 1"/>  <!-- Chair #1 (target geom), at DiningTable -->
+    <geom name="solid_09" class="solid" type="box" pos="1.563 -0.7493 0.44" size="0.2175 0.2162 0.02" rgba="0.862 0.8814 0.9007 1"/>  <!-- Chair #2 (target geom), at DiningTable -->
+    <geom name="solid_10" class="solid" type="box" pos="3.398 2.284 1.22" size="0.1 0.325 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_11" class="solid" type="box" pos="-3.398 -0.41 1.23" size="0.1 0.45 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_12" class="solid" type="box" pos="2.5268 2.6662 0.0501" size="0.134 0.0804 0.0501" rgba="0.9747 0.7957 0.6465 1"/>  <!-- StorageBox, against wall -->
+    <geom name="solid_13" class="solid" type="box" pos="-0.7837 2.5918 0.2471" size="0.187 0.1582 0.2471" rgba="0.4677 0.3215 0.1949 1"/>  <!-- StorageBox, against wall -->
+    <geom name="solid_14" class="solid" type="box" pos="3.3203 1.9999 0.2223" size="0.1797 0.1646 0.2223" rgba="0.9055 0.8963 0.8501 1"/>  <!-- Basket, against wall -->
+    <geom name="solid_15" class="solid" type="box" pos="-2.6779 -2.6075 0.1399" size="0.179 0.1424 0.1399" rgba="0.414 0.414 0.4335 1"/>  <!-- Basket, against wall -->
     <geom name="solid_16" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_17" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_18" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_19" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_20" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_21" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_00" type="box" pos="-3.399 -0.157 0.825" size="0.03 0.55 0.325" rgba="0.05 0.05 0.07 1"/>  <!-- Television #0 (target geom), on TVStand -->
-    <geom name="box_01" type="box" pos="0.797 2.733 1.025" size="0.45 0.015 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
-    <geom name="box_02" type="box" pos="3.483 -2.066 1.45" size="0.015 0.5 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #0 (target geom), on wall -->
-    <geom name="box_03" type="box" pos="-3.483 -1.228 1.45" size="0.015 0.5 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #1 (target geom), on wall -->
-    <geom name="box_04" type="box" pos="1.661 -2.599 0.86" size="0.085 0.025 0.01" rgba="0.08 0.08 0.1 1"/>  <!-- RemoteControl #0 (target geom), on Dresser -->
-    <geom name="box_05" type="box" pos="-2.12 2.49 1.01" size="0.025 0.085 0.01" rgba="0.08 0.08 0.1 1"/>  <!-- RemoteControl #1 (target geom), on ShelvingUnit -->
-    <geom name="box_06" type="box" pos="2.826 -0.601 0.4475" size="0.11 0.15 0.0075" rgba="0.88 0.88 0.84 1"/>  <!-- Newspaper #0 (target geom), on Sofa -->
-    <geom name="box_07" type="box" pos="1.735 -0.027 0.4275" size="0.11 0.15 0.0075" rgba="0.88 0.88 0.84 1"/>  <!-- Newspaper #1 (target geom), on CoffeeTable -->
-    <geom name="box_08" type="box" pos="3.058 0.427 0.45" size="0.17 0.12 0.01" rgba="0.25 0.25 0.28 1"/>  <!-- Laptop #0, on Sofa -->
-    <geom name="box_09" type="box" pos="3.058 0.541 0.57" size="0.17 0.006 0.11" rgba="0.1 0.1 0.11 1"/>  <!-- Laptop #0 (target geom), on Sofa -->
-    <geom name="box_10" type="box" pos="2.143 -2.529 1" size="0.2 0.15 0.15" rgba="0.7 0.52 0.3 1"/>  <!-- Box #0 (target geom), on Dresser -->
-    <geom name="box_11" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_12" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_13" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_14" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_15" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_16" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_17" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_00" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_01" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_02" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="solid_22" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_23" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_24" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_25" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_00" type="box" pos="-3.414 0.034 0.616" size="0.086 0.965 0.2054" rgba="0.6492 0.5761 0.4626 1"/>  <!-- Sofa #0, against wall -->
+    <geom name="box_01" type="box" pos="-1.8302 0.034 0.02" size="0.1547 0.1547 0.02" rgba="0.9637 0.9637 0.9546 1"/>  <!-- CoffeeTable #0, in front of Sofa -->
+    <geom name="box_02" type="box" pos="-3.455 1.4857 0.2688" size="0.025 0.025 0.2688" rgba="0.8388 0.8208 0.7757 1"/>  <!-- SideTable #0, beside Sofa -->
+    <geom name="box_03" type="box" pos="-3.0016 1.4857 0.2688" size="0.025 0.025 0.2688" rgba="0.8388 0.8208 0.7757 1"/>  <!-- SideTable #0, beside Sofa -->
+    <geom name="box_04" type="box" pos="-3.455 1.1123 0.2688" size="0.025 0.025 0.2688" rgba="0.8388 0.8208 0.7757 1"/>  <!-- SideTable #0, beside Sofa -->
+    <geom name="box_05" type="box" pos="-3.0016 1.1123 0.2688" size="0.025 0.025 0.2688" rgba="0.8388 0.8208 0.7757 1"/>  <!-- SideTable #0, beside Sofa -->
+    <geom name="box_06" type="box" pos="3.4675 -0.035 1.4" size="0.0305 0.4707 0.3018" rgba="0.9615 0.9517 0.9026 1"/>  <!-- Television #0 (target geom), on wall -->
+    <geom name="box_07" type="box" pos="3.441 -0.035 1.4" size="0.005 0.433 0.2595" rgba="0.1 0.1 0.11 1"/>  <!-- Television #0, on wall -->
+    <geom name="box_08" type="box" pos="1.455 -2.733 1.025" size="0.45 0.015 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
+    <geom name="box_09" type="box" pos="1.563 0.6542 0.3438" size="0.328 0.025 0.3438" rgba="0.3873 0.3873 0.4066 1"/>  <!-- DiningTable #0, free-standing -->
+    <geom name="box_10" type="box" pos="1.563 -0.4402 0.3438" size="0.328 0.025 0.3438" rgba="0.3873 0.3873 0.4066 1"/>  <!-- DiningTable #0, free-standing -->
+    <geom name="box_11" type="box" pos="0.8305 -0.253 0.6878" size="0.03 0.2175 0.2278" rgba="0.7327 0.7492 0.7656 1"/>  <!-- Chair #0, at DiningTable -->
+    <geom name="box_12" type="box" pos="0.8255 -0.0605 0.21" size="0.02 0.02 0.21" rgba="0.862 0.8814 0.9007 1"/>  <!-- Chair #0, at DiningTable -->
+    <geom name="box_13" type="box" pos="1.208 -0.0605 0.21" size="0.02 0.02 0.21" rgba="0.862 0.8814 0.9007 1"/>  <!-- Chair #0, at DiningTable -->
+    <geom name="box_14" type="box" pos="0.8255 -0.4455 0.21" size="0.02 0.02 0.21" rgba="0.862 0.8814 0.9007 1"/>  <!-- Chair #0, at DiningTable -->
+    <geom name="box_15" type="box" pos="1.208 -0.4455 0.21" size="0.02 0.02 0.21" rgba="0.862 0.8814 0.9007 1"/>  <!-- Chair #0, at DiningTable -->
+    <geom name="box_16" type="box" pos="2.2955 0.467 0.6878" size="0.03 0.2175 0.2278" rgba="0.7327 0.7492 0.7656 1"/>  <!-- Chair #1, at DiningTable -->
+    <geom name="box_17" type="box" pos="2.3005 0.2745 0.21" size="0.02 0.02 0.21" rgba="0.862 0.8814 0.9007 1"/>  <!-- Chair #1, at DiningTable -->
+    <geom name="box_18" type="box" pos="1.918 0.2745 0.21" size="0.02 0.02 0.21" rgba="0.862 0.8814 0.9007 1"/>  <!-- Chair #1, at DiningTable -->
+    <geom name="box_19" type="box" pos="2.3005 0.6595 0.21" size="0.02 0.02 0.21" rgba="0.862 0.8814 0.9007 1"/>  <!-- Chair #1, at DiningTable -->
+    <geom name="box_20" type="box" pos="1.918 0.6595 0.21" size="0.02 0.02 0.21" rgba="0.862 0.8814 0.9007 1"/>  <!-- Chair #1, at DiningTable -->
+    <geom name="box_21" type="box" pos="1.563 -0.9355 0.6878" size="0.2175 0.03 0.2278" rgba="0.7327 0.7492 0.7656 1"/>  <!-- Chair #2, at DiningTable -->
+    <geom name="box_22" type="box" pos="1.3705 -0.9405 0.21" size="0.02 0.02 0.21" rgba="0.862 0.8814 0.9007 1"/>  <!-- Chair #2, at DiningTable -->
+    <geom name="box_23" type="box" pos="1.3705 -0.558 0.21" size="0.02 0.02 0.21" rgba="0.862 0.8814 0.9007 1"/>  <!-- Chair #2, at DiningTable -->
+    <geom name="box_24" type="box" pos="1.7555 -0.9405 0.21" size="0.02 0.02 0.21" rgba="0.862 0.8814 0.9007 1"/>  <!-- Chair #2, at DiningTable -->
+    <geom name="box_25" type="box" pos="1.7555 -0.558 0.21" size="0.02 0.02 0.21" rgba="0.862 0.8814 0.9007 1"/>  <!-- Chair #2, at DiningTable -->
+    <geom name="box_26" type="box" pos="-0.815 2.7342 1.45" size="0.5985 0.0138 0.4378" rgba="0.7187 0.8312 0.9062 1"/>  <!-- Window #0 (target geom), on wall -->
+    <geom name="box_27" type="box" pos="-0.815 2.7302 0.9821" size="0.5985 0.0138 0.03" rgba="0.4061 0.4061 0.4259 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_28" type="box" pos="-0.815 2.7302 1.9178" size="0.5985 0.0138 0.03" rgba="0.4061 0.4061 0.4259 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_29" type="box" pos="-0.063 -2.733 1.47" size="0.4864 0.015 0.4957" rgba="0.7689 0.7689 0.7689 1"/>  <!-- Window #1 (target geom), on wall -->
+    <geom name="box_30" type="box" pos="-0.063 -2.713 0.9542" size="0.4864 0.035 0.02" rgba="0.3845 0.3845 0.4037 1"/>  <!-- Window #1, on wall -->
+    <geom name="box_31" type="box" pos="3.4889 0.926 1.55" size="0.0091 0.2727 0.4404" rgba="0.8158 0.8341 0.8525 1"/>  <!-- Poster #0 (target geom), on wall -->
+    <geom name="box_32" type="box" pos="2.291 2.7393 1.55" size="0.3308 0.0088 0.3781" rgba="0.4374 0.6804 0.243 1"/>  <!-- Poster #1 (target geom), on wall -->
+    <geom name="box_33" type="box" pos="-3.184 0.553 0.4214" size="0.0244 0.0896 0.0106" rgba="0.9602 0.9602 0.9502 1"/>  <!-- RemoteControl #0 (target geom), on Sofa -->
+    <geom name="box_34" type="box" pos="-3.184 0.5799 0.4346" size="0.0146 0.0448 0.0027" rgba="0.1469 0.1469 0.1567 1"/>  <!-- RemoteControl #0, on Sofa -->
+    <geom name="box_35" type="box" pos="-3.095 -0.193 0.4208" size="0.1172 0.1766 0.01" rgba="0.7394 0.4881 0.3484 1"/>  <!-- Laptop #0 (target geom), on Sofa -->
+    <geom name="box_36" type="box" pos="-2.9838 -0.193 0.5442" size="0.006 0.1766 0.1133" rgba="0.6285 0.4149 0.2961 1"/>  <!-- Laptop #0, on Sofa -->
+    <geom name="box_37" type="box" pos="2.759 -2.519 0.0982" size="0.0578 0.1421 0.0982" rgba="0.9019 0.3132 0.2347 1"/>  <!-- Shoe, on floor -->
+    <geom name="box_38" type="box" pos="2.5268 2.6662 0.109" size="0.1396 0.0838 0.0088" rgba="0.9376 0.9376 0.9279 1"/>  <!-- StorageBox, against wall -->
+    <geom name="box_39" type="box" pos="3.166 0.233 0.6027" size="0.0171 0.0843 0.1027" rgba="0.9539 0.5853 0.2167 1"/>  <!-- Book, on TVStand -->
+    <geom name="box_40" type="box" pos="3.2291 2.229 0.1087" size="0.1439 0.0502 0.1087" rgba="0.5665 0.4294 0.2558 1"/>  <!-- Shoe, on floor -->
+    <geom name="box_41" type="box" pos="3.276 -0.431 0.6272" size="0.1447 0.188 0.1272" rgba="0.7173 0.7173 0.7173 1"/>  <!-- Basket, on TVStand -->
+    <geom name="box_42" type="box" pos="-2.343 -2.6741 0.2996" size="0.0185 0.0164 0.0315" rgba="0.2107 0.2107 0.22 1"/>  <!-- Bottle, on floor -->
+    <geom name="box_43" type="box" pos="1.506 0.479 1.0136" size="0.1896 0.1729 0.286" rgba="0.6661 0.6471 0.6184 1"/>  <!-- StorageBox, on DiningTable -->
+    <geom name="box_44" type="box" pos="1.418 -0.037 1.0059" size="0.1692 0.1878 0.2783" rgba="0.6608 0.4909 0.2832 1"/>  <!-- Basket, on DiningTable -->
+    <geom name="box_45" type="box" pos="1.943 2.5512 0.1057" size="0.0522 0.1328 0.1057" rgba="0.6164 0.5974 0.569 1"/>  <!-- Shoe, on floor -->
+    <geom name="box_46" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_47" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_48" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_49" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_50" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_51" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_52" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_53" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_54" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_55" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_56" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_57" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_58" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_59" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_60" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_61" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_62" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_63" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_00" type="sphere" pos="3.303 -0.116 0.8347" size="0.0654" rgba="0.8234 0.2745 0.2013 1"/>  <!-- Vase, on TVStand -->
+    <geom name="sphere_01" type="sphere" pos="-3.405 -0.186 1.2842" size="0.0393" rgba="0.5362 0.6841 0.416 1"/>  <!-- Ball, on WallShelf -->
+    <geom name="sphere_02" type="sphere" pos="-2.758 -0.086 0.4536" size="0.0428" rgba="0.9684 0.9586 0.9091 1"/>  <!-- Ball, on Sofa -->
     <geom name="sphere_03" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_04" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_05" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_00" type="capsule" pos="-3.34 -2.59 0.76" quat="0.7071 0 0 0.7071" size="0.015 0.705" rgba="0.1 0.1 0.11 1"/>  <!-- FloorLamp #0, against wall -->
-    <geom name="capsule_01" type="capsule" pos="3.121 -1.173 0.665" quat="0.7071 0 0 0.7071" size="0.04 0.025" rgba="0.2 0.55 0.85 1"/>  <!-- Cup #0 (target geom), on SideTable -->
-    <geom name="capsule_02" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_03" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_04" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_05" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_00" type="ellipsoid" pos="-3.34 -2.59 1.55" size="0.16 0.16 0.15" rgba="0.98 0.92 0.7 1"/>  <!-- FloorLamp #0 (target geom), against wall -->
-    <geom name="ellipsoid_01" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_02" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_03" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_04" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_05" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_06" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_07" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_08" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_09" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_10" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_11" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_12" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_13" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_00" type="capsule" pos="-1.8302 0.034 0.1721" quat="0.7071 0 0 0.7071" size="0.0433 0.1288" rgba="0.9637 0.9637 0.9546 1"/>  <!-- CoffeeTable #0, in front of Sofa -->
+    <geom name="capsule_01" type="capsule" pos="1.052 2.4313 0.0727" quat="0.7071 0 0.7071 0" size="0.0727 0.1476" rgba="0.7348 0.6521 0.5235 1"/>  <!-- Pillow, on floor -->
+    <geom name="capsule_02" type="capsule" pos="-3.38 -0.548 1.3047" quat="0.7071 0 0 0.7071" size="0.0307 0.029" rgba="0.1466 0.3421 0.6842 1"/>  <!-- Can, on WallShelf -->
+    <geom name="capsule_03" type="capsule" pos="-2.219 2.6679 0.0797" quat="0.7071 0 0 0.7071" size="0.0271 0.0526" rgba="0.9115 0.9115 0.902 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_04" type="capsule" pos="3.303 -0.116 0.62" quat="0.7071 0 0 0.7071" size="0.0458 0.0742" rgba="0.2288 0.2189 0.2089 1"/>  <!-- Vase, on TVStand -->
+    <geom name="capsule_05" type="capsule" pos="-3.365 -0.756 1.3649" quat="0.7071 0 0 0.7071" size="0.0157 0.1043" rgba="0.7703 0.711 0.8888 1"/>  <!-- Candle, on WallShelf -->
+    <geom name="capsule_06" type="capsule" pos="-3.405 -0.349 1.2994" quat="0.7071 0 0 0.7071" size="0.0317 0.0227" rgba="0.9808 0.9713 0.9234 1"/>  <!-- Can, on WallShelf -->
+    <geom name="capsule_07" type="capsule" pos="3.398 2.222 1.2949" quat="0.7071 0 0 0.7071" size="0.0328 0.0271" rgba="0.7377 0.4848 0.3443 1"/>  <!-- Can, on WallShelf -->
+    <geom name="capsule_08" type="capsule" pos="-2.343 -2.6741 0.1391" quat="0.7071 0 0 0.7071" size="0.0329 0.1062" rgba="0.6041 0.4579 0.2728 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_09" type="capsule" pos="-2.836 0.452 0.4654" quat="0.7071 0 0 0.7071" size="0.0347 0.0199" rgba="0.9062 0.3435 0.2685 1"/>  <!-- Can, on Sofa -->
+    <geom name="capsule_10" type="capsule" pos="-1.662 0.186 0.4412" quat="0.7071 0 0 0.7071" size="0.0336 0.0235" rgba="0.66 0.145 0.1742 1"/>  <!-- Can, on CoffeeTable -->
+    <geom name="capsule_11" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_12" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_13" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_14" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_15" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_16" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_17" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_18" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_19" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_20" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_21" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_22" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_23" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_24" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_25" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_26" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_27" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_28" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_29" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_00" type="ellipsoid" pos="-1.23 -2.5838 0.4216" size="0.4112 0.1662 0.345" rgba="0.1538 0.423 0.1923 1"/>  <!-- ArmChair #0, against wall -->
+    <geom name="ellipsoid_01" type="ellipsoid" pos="-1.23 -2.2513 0.3833" size="0.3289 0.2494 0.05" rgba="0.3038 0.573 0.3423 1"/>  <!-- ArmChair #0, against wall -->
+    <geom name="ellipsoid_02" type="ellipsoid" pos="0.327 2.4562 0.2194" size="0.2181 0.0759 0.2194" rgba="0.6968 0.8226 0.9194 1"/>  <!-- Pillow, on floor -->
+    <geom name="ellipsoid_03" type="ellipsoid" pos="3.339 0.134 0.5967" size="0.0915 0.0742 0.0967" rgba="0.079 0.079 0.0889 1"/>  <!-- Vase, on TVStand -->
+    <geom name="ellipsoid_04" type="ellipsoid" pos="3.225 0.519 0.6176" size="0.0721 0.0709 0.1176" rgba="0.5803 0.7157 0.8124 1"/>  <!-- Vase, on TVStand -->
+    <geom name="ellipsoid_05" type="ellipsoid" pos="2.956 -2.3215 0.0428" size="0.0916 0.0835 0.0428" rgba="0.9366 0.9184 0.8731 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_06" type="ellipsoid" pos="-1.782 -0.207 0.5059" size="0.0871 0.0784 0.1217" rgba="0.6586 0.7716 0.8468 1"/>  <!-- Vase, on CoffeeTable -->
+    <geom name="ellipsoid_07" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_08" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_09" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_10" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_11" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_12" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_13" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_14" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_15" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_16" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_17" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_18" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_19" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_20" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_21" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <body name="agent" pos="0 0 0">
       <joint name="agent_x" type="slide" axis="1 0 0"/>
       <joint name="agent_y" type="slide" axis="0 1 0"/>

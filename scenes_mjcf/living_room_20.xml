@@ -59,21 +59,21 @@
     <geom name="wall_31" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_32" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_33" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_00" class="solid" type="box" pos="2.175 -0.032 0.22" size="0.45 0.97 0.22" rgba="0.55 0.2 0.22 1"/>  <!-- Sofa #0 (target geom), against wall -->
-    <geom name="solid_01" class="solid" type="box" pos="2.525 -0.032 0.645" size="0.1 0.97 0.205" rgba="0.44 0.16 0.176 1"/>  <!-- Sofa #0, against wall -->
-    <geom name="solid_02" class="solid" type="box" pos="0.95 -0.032 0.21" size="0.275 0.55 0.21" rgba="0.4 0.26 0.16 1"/>  <!-- CoffeeTable #0 (target geom), in front of Sofa -->
-    <geom name="solid_03" class="solid" type="box" pos="-2.4 0.0062 0.25" size="0.225 0.76 0.25" rgba="0.3 0.22 0.16 1"/>  <!-- TVStand, against wall -->
-    <geom name="solid_04" class="solid" type="box" pos="2.2 -2.3099 0.22" size="0.425 0.425 0.22" rgba="0.2 0.45 0.5 1"/>  <!-- ArmChair #0 (target geom), against wall -->
-    <geom name="solid_05" class="solid" type="box" pos="2.535 -2.3099 0.67" size="0.09 0.425 0.23" rgba="0.16 0.36 0.4 1"/>  <!-- ArmChair #0, against wall -->
-    <geom name="solid_06" class="solid" type="box" pos="-2.465 -3.34 0.02" size="0.16 0.16 0.02" rgba="0.1 0.1 0.11 1"/>  <!-- FloorLamp #0, against wall -->
-    <geom name="solid_07" class="solid" type="box" pos="-2.475 1.9438 0.15" size="0.15 0.2 0.15" rgba="0.7 0.52 0.3 1"/>  <!-- Box #0 (target geom), against wall -->
-    <geom name="solid_08" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_09" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_10" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_11" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_12" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_13" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_14" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_00" class="solid" type="box" pos="2.1756 1.1828 0.218" size="0.4494 0.97 0.218" rgba="0.1469 0.1469 0.1567 1"/>  <!-- Sofa #0 (target geom), against wall -->
+    <geom name="solid_01" class="solid" type="box" pos="0.9308 1.1828 0.2046" size="0.2954 0.525 0.2046" rgba="0.8847 0.8657 0.8181 1"/>  <!-- CoffeeTable #0 (target geom), in front of Sofa -->
+    <geom name="solid_02" class="solid" type="box" pos="2.3655 -0.0872 0.6457" size="0.2595 0.2356 0.02" rgba="0.8393 0.8581 0.877 1"/>  <!-- SideTable #0 (target geom), beside Sofa -->
+    <geom name="solid_03" class="solid" type="box" pos="2.3846 2.4528 0.6715" size="0.2404 0.2608 0.02" rgba="0.5806 0.5899 0.6086 1"/>  <!-- SideTable #1 (target geom), beside Sofa -->
+    <geom name="solid_04" class="solid" type="box" pos="-2.4 -0.8948 0.25" size="0.225 0.63 0.25" rgba="0.3 0.22 0.16 1"/>  <!-- TVStand, against wall -->
+    <geom name="solid_05" class="solid" type="box" pos="-0.546 0.163 0.2089" size="0.4759 0.4172 0.2089" rgba="0.5705 0.7278 0.4426 1"/>  <!-- ArmChair #0 (target geom), free-standing -->
+    <geom name="solid_06" class="solid" type="box" pos="2.4329 -3.31 0.1411" size="0.1153 0.114 0.1411" rgba="0.4583 0.3151 0.191 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_07" class="solid" type="box" pos="-0.2181 -3.2 0.375" size="0.6 0.3 0.375" rgba="0.7 0.55 0.38 1"/>  <!-- Desk, against wall -->
+    <geom name="solid_08" class="solid" type="box" pos="-2.3847 1.6744 0.2646" size="0.2403 0.2402 0.2646" rgba="0.5851 0.327 0.2348 1"/>  <!-- SideTable #2 (target geom), against wall -->
+    <geom name="solid_09" class="solid" type="box" pos="-2.523 -0.991 1.03" size="0.1 0.465 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_10" class="solid" type="box" pos="-1.883 3.398 1.43" size="0.355 0.1 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_11" class="solid" type="box" pos="-1.4959 3.3506 0.1491" size="0.1683 0.1494 0.1491" rgba="0.0946 0.1892 0.3783 1"/>  <!-- Box #1 (target geom), against wall -->
+    <geom name="solid_12" class="solid" type="box" pos="2.5301 -1.4466 0.058" size="0.0911 0.1149 0.058" rgba="0.5943 0.7488 0.4687 1"/>  <!-- StorageBox, against wall -->
+    <geom name="solid_13" class="solid" type="box" pos="-1.5923 -3.3084 0.1295" size="0.271 0.1916 0.1295" rgba="0.8257 0.7803 0.6896 1"/>  <!-- StorageBox, against wall -->
+    <geom name="solid_14" class="solid" type="box" pos="1.3856 3.4331 0.0488" size="0.0361 0.0401 0.0488" rgba="0.2631 0.2535 0.2439 1"/>  <!-- Plant, against wall -->
     <geom name="solid_15" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_16" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_17" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
@@ -81,42 +81,140 @@
     <geom name="solid_19" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_20" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_21" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_00" type="box" pos="0.975 -0.032 0.005" size="0.8 1.17 0.005" rgba="0.6 0.3 0.3 1"/>  <!-- Rug, under CoffeeTable -->
-    <geom name="box_01" type="box" pos="-2.366 -0.077 0.825" size="0.03 0.55 0.325" rgba="0.05 0.05 0.07 1"/>  <!-- Television #0 (target geom), on TVStand -->
-    <geom name="box_02" type="box" pos="0.211 3.483 1.025" size="0.45 0.015 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
-    <geom name="box_03" type="box" pos="2.608 -0.8 1.45" size="0.015 0.5 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #0 (target geom), on wall -->
-    <geom name="box_04" type="box" pos="1.94 -0.305 0.45" size="0.085 0.025 0.01" rgba="0.08 0.08 0.1 1"/>  <!-- RemoteControl #0 (target geom), on Sofa -->
-    <geom name="box_05" type="box" pos="0.948 0.19 0.4275" size="0.11 0.15 0.0075" rgba="0.88 0.88 0.84 1"/>  <!-- Newspaper #0 (target geom), on CoffeeTable -->
-    <geom name="box_06" type="box" pos="2.169 0.658 0.4475" size="0.15 0.11 0.0075" rgba="0.88 0.88 0.84 1"/>  <!-- Newspaper #1 (target geom), on Sofa -->
-    <geom name="box_07" type="box" pos="2.063 -0.8 0.45" size="0.17 0.12 0.01" rgba="0.25 0.25 0.28 1"/>  <!-- Laptop #0, on Sofa -->
-    <geom name="box_08" type="box" pos="2.063 -0.914 0.57" size="0.17 0.006 0.11" rgba="0.1 0.1 0.11 1"/>  <!-- Laptop #0 (target geom), on Sofa -->
-    <geom name="box_09" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_10" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_11" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_12" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_13" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_14" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_15" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_16" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_17" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_00" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_01" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_02" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="solid_22" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_23" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_24" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_25" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_00" type="box" pos="2.5351 1.1828 0.654" size="0.0899 0.97 0.218" rgba="0.1249 0.1249 0.1332 1"/>  <!-- Sofa #0, against wall -->
+    <geom name="box_01" type="box" pos="2.1756 0.3098 0.5319" size="0.4494 0.097 0.0959" rgba="0.1351 0.1351 0.1442 1"/>  <!-- Sofa #0, against wall -->
+    <geom name="box_02" type="box" pos="2.1756 2.0558 0.5319" size="0.4494 0.097 0.0959" rgba="0.1351 0.1351 0.1442 1"/>  <!-- Sofa #0, against wall -->
+    <geom name="box_03" type="box" pos="0.9756 1.1828 0.005" size="0.8 1.17 0.005" rgba="0.6 0.3 0.3 1"/>  <!-- Rug, under CoffeeTable -->
+    <geom name="box_04" type="box" pos="2.3655 -0.0872 0.02" size="0.1178 0.1178 0.02" rgba="0.0789 0.0789 0.0888 1"/>  <!-- SideTable #0, beside Sofa -->
+    <geom name="box_05" type="box" pos="2.342 -0.014 0.6807" size="0.0637 0.0555 0.015" rgba="0.6406 0.4704 0.3096 1"/>  <!-- DeskLamp #0, on SideTable -->
+    <geom name="box_06" type="box" pos="2.3846 2.4528 0.02" size="0.1202 0.1202 0.02" rgba="0.2779 0.1853 0.1204 1"/>  <!-- SideTable #1, beside Sofa -->
+    <geom name="box_07" type="box" pos="-2.437 -0.893 0.9321" size="0.03 0.4983 0.3395" rgba="0.8996 0.9179 0.9361 1"/>  <!-- Television #0 (target geom), on TVStand -->
+    <geom name="box_08" type="box" pos="-2.437 -0.893 0.51" size="0.1372 0.1993 0.01" rgba="0.2224 0.2224 0.2315 1"/>  <!-- Television #0, on TVStand -->
+    <geom name="box_09" type="box" pos="-2.437 -0.893 0.5563" size="0.02 0.0399 0.0363" rgba="0.2224 0.2224 0.2315 1"/>  <!-- Television #0, on TVStand -->
+    <geom name="box_10" type="box" pos="0.319 3.483 1.025" size="0.45 0.015 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
+    <geom name="box_11" type="box" pos="-0.546 0.4967 0.6266" size="0.4759 0.0834 0.2089" rgba="0.4849 0.6186 0.3762 1"/>  <!-- ArmChair #0, free-standing -->
+    <geom name="box_12" type="box" pos="2.6088 2.674 1.45" size="0.0142 0.4545 0.5328" rgba="0.7135 0.8281 0.9045 1"/>  <!-- Window #0 (target geom), on wall -->
+    <geom name="box_13" type="box" pos="2.6048 2.674 1.45" size="0.0142 0.03 0.5328" rgba="0.8983 0.8983 0.889 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_14" type="box" pos="2.6048 2.674 1.45" size="0.0142 0.4545 0.03" rgba="0.8983 0.8983 0.889 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_15" type="box" pos="2.6083 -2.138 1.45" size="0.0147 0.4919 0.5218" rgba="0.6596 0.6402 0.611 1"/>  <!-- Window #1 (target geom), on wall -->
+    <geom name="box_16" type="box" pos="2.6043 -2.138 1.45" size="0.0147 0.03 0.5218" rgba="0.0885 0.0885 0.0984 1"/>  <!-- Window #1, on wall -->
+    <geom name="box_17" type="box" pos="2.6043 -2.138 1.45" size="0.0147 0.4919 0.03" rgba="0.0885 0.0885 0.0984 1"/>  <!-- Window #1, on wall -->
+    <geom name="box_18" type="box" pos="0.115 -3.4868 1.55" size="0.5137 0.0112 0.3221" rgba="0.0782 0.0782 0.088 1"/>  <!-- Poster #0 (target geom), on wall -->
+    <geom name="box_19" type="box" pos="2.095 0.734 0.4474" size="0.1147 0.1588 0.0113" rgba="0.485 0.0746 0.1119 1"/>  <!-- Laptop #0 (target geom), on Sofa -->
+    <geom name="box_20" type="box" pos="2.142 1.576 0.6128" size="0.1235 0.2162 0.1767" rgba="0.5317 0.1024 0.1414 1"/>  <!-- Box #0 (target geom), on Sofa -->
+    <geom name="box_21" type="box" pos="0.89 1.117 0.4242" size="0.0797 0.0781 0.015" rgba="0.856 0.7121 0.5202 1"/>  <!-- DeskLamp #1, on CoffeeTable -->
+    <geom name="box_22" type="box" pos="-1.4959 3.495 0.3354" size="0.1683 0.005 0.0373" rgba="0.0851 0.1703 0.3405 1"/>  <!-- Box #1, against wall -->
+    <geom name="box_23" type="box" pos="-1.4959 3.2063 0.3354" size="0.1683 0.005 0.0373" rgba="0.0851 0.1703 0.3405 1"/>  <!-- Box #1, against wall -->
+    <geom name="box_24" type="box" pos="2.5301 -1.4466 0.1262" size="0.0949 0.1197 0.0102" rgba="0.8893 0.9092 0.9292 1"/>  <!-- StorageBox, against wall -->
+    <geom name="box_25" type="box" pos="-1.829 -3.1251 0.0917" size="0.0501 0.1268 0.0917" rgba="0.6324 0.6129 0.5838 1"/>  <!-- Shoe, on floor -->
+    <geom name="box_26" type="box" pos="1.703 3.129 0.0956" size="0.051 0.152 0.0956" rgba="0.307 0.298 0.289 1"/>  <!-- Shoe, on floor -->
+    <geom name="box_27" type="box" pos="-0.38 3.2502 0.2945" size="0.0182 0.0159 0.031" rgba="0.7374 0.6248 0.3435 1"/>  <!-- Bottle, on floor -->
+    <geom name="box_28" type="box" pos="0.313 -3.274 0.8647" size="0.0192 0.0757 0.1147" rgba="0.6261 0.1156 0.1445 1"/>  <!-- Book, on Desk -->
+    <geom name="box_29" type="box" pos="1.791 -3.1996 0.106" size="0.0511 0.1344 0.106" rgba="0.4821 0.3327 0.2033 1"/>  <!-- Shoe, on floor -->
+    <geom name="box_30" type="box" pos="2.335 2.565 0.7076" size="0.1252 0.0736 0.0161" rgba="0.9529 0.9432 0.8946 1"/>  <!-- Book, on SideTable -->
+    <geom name="box_31" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_32" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_33" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_34" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_35" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_36" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_37" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_38" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_39" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_40" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_41" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_42" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_43" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_44" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_45" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_46" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_47" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_48" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_49" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_50" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_51" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_52" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_53" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_54" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_55" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_56" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_57" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_58" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_59" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_60" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_61" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_62" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_63" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_00" type="sphere" pos="2.342 -0.014 0.945" size="0.0794" rgba="0.4972 0.0765 0.1147 1"/>  <!-- DeskLamp #0 (target geom), on SideTable -->
+    <geom name="sphere_01" type="sphere" pos="0.047 -3.128 0.7961" size="0.0461" rgba="0.955 0.595 0.2349 1"/>  <!-- Ball, on Desk -->
+    <geom name="sphere_02" type="sphere" pos="2.457 3.3541 0.0466" size="0.0466" rgba="0.4816 0.0741 0.1111 1"/>  <!-- Ball, on floor -->
     <geom name="sphere_03" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_04" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_05" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_00" type="capsule" pos="-2.465 -3.34 0.76" quat="0.7071 0 0 0.7071" size="0.015 0.705" rgba="0.1 0.1 0.11 1"/>  <!-- FloorLamp #0, against wall -->
-    <geom name="capsule_01" type="capsule" pos="0.991 -0.132 0.58" quat="0.7071 0 0 0.7071" size="0.012 0.148" rgba="0.1 0.1 0.11 1"/>  <!-- DeskLamp #0, on CoffeeTable -->
-    <geom name="capsule_02" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_03" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_04" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_05" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_00" type="ellipsoid" pos="-2.465 -3.34 1.55" size="0.16 0.16 0.15" rgba="0.98 0.92 0.7 1"/>  <!-- FloorLamp #0 (target geom), against wall -->
-    <geom name="ellipsoid_01" type="ellipsoid" pos="0.991 -0.132 0.79" size="0.11 0.11 0.08" rgba="0.95 0.85 0.45 1"/>  <!-- DeskLamp #0 (target geom), on CoffeeTable -->
-    <geom name="ellipsoid_02" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_03" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_04" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_05" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_06" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_07" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_08" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_09" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_10" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_11" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_12" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_13" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_00" type="capsule" pos="2.3655 -0.0872 0.3128" quat="0.7071 0 0 0.7071" size="0.033 0.2798" rgba="0.0789 0.0789 0.0888 1"/>  <!-- SideTable #0, beside Sofa -->
+    <geom name="capsule_01" type="capsule" pos="2.342 -0.014 0.7907" quat="0.7071 0 0 0.7071" size="0.008 0.087" rgba="0.6406 0.4704 0.3096 1"/>  <!-- DeskLamp #0, on SideTable -->
+    <geom name="capsule_02" type="capsule" pos="2.3846 2.4528 0.3257" quat="0.7071 0 0 0.7071" size="0.0337 0.292" rgba="0.2779 0.1853 0.1204 1"/>  <!-- SideTable #1, beside Sofa -->
+    <geom name="capsule_03" type="capsule" pos="-0.1601 0.163 0.4717" quat="0.7071 -0.7071 0 0" size="0.09 0.3272" rgba="0.5249 0.6696 0.4072 1"/>  <!-- ArmChair #0, free-standing -->
+    <geom name="capsule_04" type="capsule" pos="-0.9319 0.163 0.4717" quat="0.7071 -0.7071 0 0" size="0.09 0.3272" rgba="0.5249 0.6696 0.4072 1"/>  <!-- ArmChair #0, free-standing -->
+    <geom name="capsule_05" type="capsule" pos="-0.534 -3.191 0.7662" quat="0.7071 -0.7071 0 0" size="0.0162 0.0732" rgba="0.6109 0.1128 0.141 1"/>  <!-- RemoteControl #0 (target geom), on Desk -->
+    <geom name="capsule_06" type="capsule" pos="0.011 -3.266 0.7692" quat="0.7071 0 0.7071 0" size="0.0192 0.0768" rgba="0.1351 0.1351 0.1441 1"/>  <!-- RemoteControl #1 (target geom), on Desk -->
+    <geom name="capsule_07" type="capsule" pos="2.139 1.151 0.4661" quat="0.7071 0 0.7071 0" size="0.0301 0.1373" rgba="0.9535 0.8604 0.3484 1"/>  <!-- Newspaper #0 (target geom), on Sofa -->
+    <geom name="capsule_08" type="capsule" pos="0.89 1.117 0.6377" quat="0.7071 0 0 0.7071" size="0.0102 0.1883" rgba="0.856 0.7121 0.5202 1"/>  <!-- DeskLamp #1, on CoffeeTable -->
+    <geom name="capsule_09" type="capsule" pos="0.058 -3.403 0.8046" quat="0.7071 0 0 0.7071" size="0.0342 0.0204" rgba="0.9292 0.8723 0.55 1"/>  <!-- Can, on Desk -->
+    <geom name="capsule_10" type="capsule" pos="-2.506 -0.611 1.115" quat="0.7071 0 0 0.7071" size="0.0364 0.0336" rgba="0.8633 0.7063 0.1962 1"/>  <!-- Candle, on WallShelf -->
+    <geom name="capsule_11" type="capsule" pos="-2.523 -0.826 1.1009" quat="0.7071 0 0 0.7071" size="0.0345 0.0214" rgba="0.6618 0.1498 0.1787 1"/>  <!-- Can, on WallShelf -->
+    <geom name="capsule_12" type="capsule" pos="-0.38 3.2502 0.1367" quat="0.7071 0 0 0.7071" size="0.0318 0.1049" rgba="0.9819 0.9277 0.6206 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_13" type="capsule" pos="-2.3267 -2.573 0.1431" quat="0.7071 0 0 0.7071" size="0.0348 0.1083" rgba="0.9083 0.8127 0.2868 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_14" type="capsule" pos="2.3064 -1.283 0.0726" quat="0.7071 -0.7071 0 0" size="0.0726 0.1951" rgba="0.9546 0.8638 0.3646 1"/>  <!-- Pillow, on floor -->
+    <geom name="capsule_15" type="capsule" pos="0.21 -3.021 0.8139" quat="0.7071 0 0 0.7071" size="0.0326 0.0314" rgba="0.799 0.7441 0.9086 1"/>  <!-- Candle, on Desk -->
+    <geom name="capsule_16" type="capsule" pos="0.887 1.567 0.4729" quat="0.7071 0 0 0.7071" size="0.03 0.0337" rgba="0.1684 0.364 0.2173 1"/>  <!-- Can, on CoffeeTable -->
+    <geom name="capsule_17" type="capsule" pos="2.462 2.363 0.7551" quat="0.7071 0 0 0.7071" size="0.0321 0.0315" rgba="0.9055 0.8102 0.286 1"/>  <!-- Can, on SideTable -->
+    <geom name="capsule_18" type="capsule" pos="-2.515 -1.079 1.101" quat="0.7071 0 0 0.7071" size="0.0319 0.0242" rgba="0.14 0.3268 0.1867 1"/>  <!-- Can, on WallShelf -->
+    <geom name="capsule_19" type="capsule" pos="-1.755 3.428 1.5633" quat="0.7071 0 0 0.7071" size="0.0131 0.1052" rgba="0.9503 0.9406 0.8922 1"/>  <!-- Candle, on WallShelf -->
+    <geom name="capsule_20" type="capsule" pos="-0.523 -3.408 0.8117" quat="0.7071 0 0 0.7071" size="0.0353 0.0264" rgba="0.9223 0.9129 0.8658 1"/>  <!-- Can, on Desk -->
+    <geom name="capsule_21" type="capsule" pos="2.356 1.631 0.5608" quat="0.7071 0 0 0.7071" size="0.0143 0.1105" rgba="0.7348 0.8579 0.9526 1"/>  <!-- Candle, on Sofa -->
+    <geom name="capsule_22" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_23" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_24" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_25" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_26" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_27" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_28" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_29" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_00" type="ellipsoid" pos="2.4329 -3.31 0.4938" size="0.1921 0.19 0.2116" rgba="0.1698 0.3652 0.2186 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_01" type="ellipsoid" pos="0.89 1.117 0.8162" size="0.1138 0.1115 0.0354" rgba="0.861 0.7962 0.6757 1"/>  <!-- DeskLamp #1 (target geom), on CoffeeTable -->
+    <geom name="ellipsoid_02" type="ellipsoid" pos="-0.34 -3.184 0.9449" size="0.0863 0.2315 0.1949" rgba="0.7536 0.5797 0.3672 1"/>  <!-- Pillow, on Desk -->
+    <geom name="ellipsoid_03" type="ellipsoid" pos="1.3856 3.4331 0.1708" size="0.0602 0.0669 0.0732" rgba="0.5646 0.7203 0.438 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_04" type="ellipsoid" pos="-1.02 -3.2415 0.0348" size="0.0867 0.1025 0.0348" rgba="0.5196 0.5291 0.548 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_05" type="ellipsoid" pos="1.961 3.2826 0.0413" size="0.0867 0.0804 0.0413" rgba="0.8276 0.6816 0.4868 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_06" type="ellipsoid" pos="2.259 -0.69 0.0544" size="0.1459 0.0536 0.0544" rgba="0.7981 0.0998 0.0998 1"/>  <!-- Shoe, on floor -->
+    <geom name="ellipsoid_07" type="ellipsoid" pos="-2.488 1.672 0.6382" size="0.0828 0.0755 0.109" rgba="0.9037 0.8843 0.8357 1"/>  <!-- Vase, on SideTable -->
+    <geom name="ellipsoid_08" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_09" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_10" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_11" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_12" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_13" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_14" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_15" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_16" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_17" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_18" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_19" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_20" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_21" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <body name="agent" pos="0 0 0">
       <joint name="agent_x" type="slide" axis="1 0 0"/>
       <joint name="agent_y" type="slide" axis="0 1 0"/>

@@ -59,64 +59,162 @@
     <geom name="wall_31" class="solid" type="box" pos="3.675 3.2812 1.3" size="0.05 0.4688 1.3" rgba="0.88 0.85 0.78 1"/>  <!-- wall segment -->
     <geom name="wall_32" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_33" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_00" class="solid" type="box" pos="-0.1214 -3.3 0.22" size="0.935 0.45 0.22" rgba="0.55 0.2 0.22 1"/>  <!-- Sofa #0 (target geom), against wall -->
-    <geom name="solid_01" class="solid" type="box" pos="-0.1214 -3.65 0.645" size="0.935 0.1 0.205" rgba="0.44 0.16 0.176 1"/>  <!-- Sofa #0, against wall -->
-    <geom name="solid_02" class="solid" type="box" pos="-0.1214 -2.075 0.21" size="0.58 0.275 0.21" rgba="0.4 0.26 0.16 1"/>  <!-- CoffeeTable #0 (target geom), in front of Sofa -->
-    <geom name="solid_03" class="solid" type="box" pos="-1.3564 -3.5 0.3" size="0.25 0.25 0.3" rgba="0.45 0.3 0.2 1"/>  <!-- SideTable #0 (target geom), beside Sofa -->
-    <geom name="solid_04" class="solid" type="box" pos="1.1136 -3.5 0.3" size="0.25 0.25 0.3" rgba="0.45 0.3 0.2 1"/>  <!-- SideTable #1 (target geom), beside Sofa -->
-    <geom name="solid_05" class="solid" type="box" pos="1.2399 3.525 0.25" size="0.73 0.225 0.25" rgba="0.3 0.22 0.16 1"/>  <!-- TVStand, against wall -->
-    <geom name="solid_06" class="solid" type="box" pos="-1.5642 3.325 0.22" size="0.425 0.425 0.22" rgba="0.2 0.45 0.5 1"/>  <!-- ArmChair #0 (target geom), against wall -->
-    <geom name="solid_07" class="solid" type="box" pos="-1.5642 3.66 0.67" size="0.425 0.09 0.23" rgba="0.16 0.36 0.4 1"/>  <!-- ArmChair #0, against wall -->
-    <geom name="solid_08" class="solid" type="box" pos="3.425 -1.2636 0.5" size="0.2 0.5 0.5" rgba="0.6 0.45 0.3 1"/>  <!-- ShelvingUnit, against wall -->
-    <geom name="solid_09" class="solid" type="box" pos="-3.375 0.7481 0.425" size="0.25 0.6 0.425" rgba="0.62 0.42 0.26 1"/>  <!-- Dresser, against wall -->
-    <geom name="solid_10" class="solid" type="box" pos="-3.325 -1.1978 0.375" size="0.3 0.6 0.375" rgba="0.7 0.55 0.38 1"/>  <!-- Desk, against wall -->
-    <geom name="solid_11" class="solid" type="box" pos="3.475 2.269 0.15" size="0.15 0.2 0.15" rgba="0.7 0.52 0.3 1"/>  <!-- Box #1 (target geom), against wall -->
-    <geom name="solid_12" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_13" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_14" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_15" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_16" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_17" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_00" class="solid" type="box" pos="-0.0312 3.2731 0.2161" size="0.935 0.4769 0.2161" rgba="0.9246 0.868 0.5472 1"/>  <!-- Sofa #0 (target geom), against wall -->
+    <geom name="solid_01" class="solid" type="box" pos="-0.0312 1.9867 0.4059" size="0.485 0.3094 0.02" rgba="0.7817 0.6438 0.4598 1"/>  <!-- CoffeeTable #0 (target geom), in front of Sofa -->
+    <geom name="solid_02" class="solid" type="box" pos="1.2038 3.5256 0.6627" size="0.2561 0.2244 0.02" rgba="0.5923 0.6014 0.6195 1"/>  <!-- SideTable #0 (target geom), beside Sofa -->
+    <geom name="solid_03" class="solid" type="box" pos="-1.2662 3.4953 0.55" size="0.2504 0.2547 0.02" rgba="0.9357 0.9174 0.8714 1"/>  <!-- SideTable #1 (target geom), beside Sofa -->
+    <geom name="solid_04" class="solid" type="box" pos="-0.4315 -3.525 0.25" size="0.775 0.225 0.25" rgba="0.3 0.22 0.16 1"/>  <!-- TVStand, against wall -->
+    <geom name="solid_05" class="solid" type="box" pos="3.1772 -2.3719 0.204" size="0.4477 0.4199 0.204" rgba="0.5851 0.4435 0.2642 1"/>  <!-- ArmChair #0 (target geom), against wall -->
+    <geom name="solid_06" class="solid" type="box" pos="0.528 -1.55 0.2232" size="0.4262 0.4178 0.2232" rgba="0.7205 0.5528 0.3478 1"/>  <!-- ArmChair #1 (target geom), free-standing -->
+    <geom name="solid_07" class="solid" type="box" pos="-3.4171 3.5394 0.015" size="0.1455 0.1474 0.015" rgba="0.4365 0.291 0.1746 1"/>  <!-- FloorLamp #0, against wall -->
+    <geom name="solid_08" class="solid" type="box" pos="3.425 2.1141 0.5" size="0.2 0.5 0.5" rgba="0.6 0.45 0.3 1"/>  <!-- ShelvingUnit, against wall -->
+    <geom name="solid_09" class="solid" type="box" pos="3.375 0.1833 0.425" size="0.25 0.6 0.425" rgba="0.62 0.42 0.26 1"/>  <!-- Dresser, against wall -->
+    <geom name="solid_10" class="solid" type="box" pos="-3.325 -1.2968 0.375" size="0.3 0.6 0.375" rgba="0.7 0.55 0.38 1"/>  <!-- Desk, against wall -->
+    <geom name="solid_11" class="solid" type="box" pos="1.031 -3.648 1.26" size="0.47 0.1 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_12" class="solid" type="box" pos="3.523 1.734 1.05" size="0.1 0.43 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_13" class="solid" type="box" pos="1.3231 -3.5843 0.1434" size="0.2105 0.1657 0.1434" rgba="0.9264 0.917 0.8697 1"/>  <!-- Box #1 (target geom), against wall -->
+    <geom name="solid_14" class="solid" type="box" pos="-2.2743 -3.6008 0.2928" size="0.1679 0.1492 0.2928" rgba="0.1584 0.3564 0.2079 1"/>  <!-- StorageBox, against wall -->
+    <geom name="solid_15" class="solid" type="box" pos="2.6015 -3.6807 0.0526" size="0.0382 0.0416 0.0526" rgba="0.707 0.5312 0.3164 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_16" class="solid" type="box" pos="-2.5637 3.5547 0.2705" size="0.1939 0.1953 0.2705" rgba="0.7473 0.6632 0.5324 1"/>  <!-- Basket, against wall -->
+    <geom name="solid_17" class="solid" type="box" pos="2.3611 3.5816 0.1607" size="0.2193 0.1683 0.1607" rgba="0.8593 0.7936 0.6717 1"/>  <!-- Basket, against wall -->
     <geom name="solid_18" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_19" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_20" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_21" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_00" type="box" pos="1.258 3.55 0.825" size="0.55 0.03 0.325" rgba="0.05 0.05 0.07 1"/>  <!-- Television #0 (target geom), on TVStand -->
-    <geom name="box_01" type="box" pos="3.608 0.647 1.025" size="0.015 0.45 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
-    <geom name="box_02" type="box" pos="-3.608 -1.861 1.45" size="0.015 0.5 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #0 (target geom), on wall -->
-    <geom name="box_03" type="box" pos="3.608 -2.66 1.45" size="0.015 0.5 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #1 (target geom), on wall -->
-    <geom name="box_04" type="box" pos="3.613 1.652 1.55" size="0.01 0.3 0.4" rgba="0.85 0.5 0.15 1"/>  <!-- Poster #0 (target geom), on wall -->
-    <geom name="box_05" type="box" pos="3.613 2.599 1.55" size="0.01 0.3 0.4" rgba="0.85 0.5 0.15 1"/>  <!-- Poster #1 (target geom), on wall -->
-    <geom name="box_06" type="box" pos="-3.425 -0.934 0.76" size="0.085 0.025 0.01" rgba="0.08 0.08 0.1 1"/>  <!-- RemoteControl #0 (target geom), on Desk -->
-    <geom name="box_07" type="box" pos="-0.489 -1.973 0.47" size="0.12 0.06 0.05" rgba="0.4 0.65 0.9 1"/>  <!-- TissueBox #0 (target geom), on CoffeeTable -->
-    <geom name="box_08" type="box" pos="-0.39 -3.214 0.59" size="0.2 0.15 0.15" rgba="0.7 0.52 0.3 1"/>  <!-- Box #0 (target geom), on Sofa -->
-    <geom name="box_09" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_10" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_11" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_12" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_13" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_14" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_15" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_16" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_17" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_00" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_01" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="solid_22" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_23" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_24" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_25" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_00" type="box" pos="-0.0312 3.6546 0.6484" size="0.935 0.0954 0.2161" rgba="0.7859 0.7378 0.4651 1"/>  <!-- Sofa #0, against wall -->
+    <geom name="box_01" type="box" pos="0.8103 3.2731 0.5273" size="0.0935 0.4769 0.0951" rgba="0.8506 0.7986 0.5034 1"/>  <!-- Sofa #0, against wall -->
+    <geom name="box_02" type="box" pos="-0.8727 3.2731 0.5273" size="0.0935 0.4769 0.0951" rgba="0.8506 0.7986 0.5034 1"/>  <!-- Sofa #0, against wall -->
+    <geom name="box_03" type="box" pos="-0.0312 1.9867 0.02" size="0.1547 0.1547 0.02" rgba="0.1393 0.1393 0.1486 1"/>  <!-- CoffeeTable #0, in front of Sofa -->
+    <geom name="box_04" type="box" pos="-0.0312 2.0731 0.005" size="1.135 0.8 0.005" rgba="0.6 0.3 0.3 1"/>  <!-- Rug, under CoffeeTable -->
+    <geom name="box_05" type="box" pos="1.2038 3.5256 0.02" size="0.1122 0.1122 0.02" rgba="0.9615 0.9615 0.9519 1"/>  <!-- SideTable #0, beside Sofa -->
+    <geom name="box_06" type="box" pos="1.176 3.542 0.6977" size="0.0917 0.0806 0.015" rgba="0.1132 0.1132 0.1228 1"/>  <!-- DeskLamp #0, on SideTable -->
+    <geom name="box_07" type="box" pos="-1.2662 3.4953 0.02" size="0.1252 0.1252 0.02" rgba="0.7787 0.6311 0.4651 1"/>  <!-- SideTable #1, beside Sofa -->
+    <geom name="box_08" type="box" pos="-0.431 -3.717 1.4" size="0.5457 0.0311 0.3337" rgba="0.2075 0.1985 0.1895 1"/>  <!-- Television #0 (target geom), on wall -->
+    <geom name="box_09" type="box" pos="-3.608 0.999 1.025" size="0.015 0.45 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
+    <geom name="box_10" type="box" pos="3.5354 -2.3719 0.6119" size="0.0896 0.4199 0.204" rgba="0.4973 0.377 0.2246 1"/>  <!-- ArmChair #0, against wall -->
+    <geom name="box_11" type="box" pos="0.869 -1.55 0.6695" size="0.0852 0.4178 0.2232" rgba="0.6124 0.4699 0.2956 1"/>  <!-- ArmChair #1, free-standing -->
+    <geom name="box_12" type="box" pos="3.6094 -0.911 1.45" size="0.0137 0.4946 0.5969" rgba="0.6205 0.7333 0.7145 1"/>  <!-- Window #0 (target geom), on wall -->
+    <geom name="box_13" type="box" pos="3.6054 -0.911 1.45" size="0.0137 0.03 0.5969" rgba="0.2819 0.1879 0.1222 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_14" type="box" pos="3.6054 -0.911 1.45" size="0.0137 0.4946 0.03" rgba="0.2819 0.1879 0.1222 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_15" type="box" pos="0.203 1.995 0.4359" size="0.1352 0.1913 0.01" rgba="0.7258 0.6083 0.3145 1"/>  <!-- Laptop #0 (target geom), on CoffeeTable -->
+    <geom name="box_16" type="box" pos="0.3322 1.995 0.5646" size="0.006 0.1913 0.1187" rgba="0.6169 0.5171 0.2673 1"/>  <!-- Laptop #0, on CoffeeTable -->
+    <geom name="box_17" type="box" pos="0.176 1.995 0.4479" size="0.0676 0.153 0.002" rgba="0.7502 0.7502 0.7502 1"/>  <!-- Laptop #0, on CoffeeTable -->
+    <geom name="box_18" type="box" pos="-0.579 3.321 0.5063" size="0.0644 0.0653 0.0742" rgba="0.9027 0.8531 0.7539 1"/>  <!-- TissueBox #0 (target geom), on Sofa -->
+    <geom name="box_19" type="box" pos="-3.271 -1.264 0.847" size="0.1078 0.158 0.097" rgba="0.9055 0.3387 0.2631 1"/>  <!-- Box #0 (target geom), on Desk -->
+    <geom name="box_20" type="box" pos="-3.271 -1.264 0.9612" size="0.1123 0.1646 0.0171" rgba="0.8575 0.8391 0.793 1"/>  <!-- Box #0, on Desk -->
+    <geom name="box_21" type="box" pos="3.4505 2.068 1.0582" size="0.0124 0.0123 0.0291" rgba="0.2644 0.5586 0.8529 1"/>  <!-- Cup #0, on ShelvingUnit -->
+    <geom name="box_22" type="box" pos="-3.204 -1.684 0.7687" size="0.1197 0.0902 0.0186" rgba="0.9268 0.87 0.5485 1"/>  <!-- Book, on Desk -->
+    <geom name="box_23" type="box" pos="-0.226 -3.582 0.6947" size="0.2158 0.0663 0.1947" rgba="0.8943 0.9135 0.9327 1"/>  <!-- Pillow, on TVStand -->
+    <geom name="box_24" type="box" pos="3.2815 -0.555 0.0914" size="0.1275 0.0558 0.0914" rgba="0.9114 0.8918 0.8428 1"/>  <!-- Shoe, on floor -->
+    <geom name="box_25" type="box" pos="-3.3175 2.993 0.1969" size="0.0575 0.2339 0.1969" rgba="0.221 0.2114 0.2018 1"/>  <!-- Pillow, on floor -->
+    <geom name="box_26" type="box" pos="3.436 0.18 0.854" size="0.0969 0.1445 0.004" rgba="0.9816 0.9263 0.6131 1"/>  <!-- Magazine, on Dresser -->
+    <geom name="box_27" type="box" pos="1.625 3.5336 0.2526" size="0.0191 0.0172 0.0274" rgba="0.9621 0.9621 0.9526 1"/>  <!-- Bottle, on floor -->
+    <geom name="box_28" type="box" pos="0.253 3.169 0.566" size="0.1902 0.2288 0.1338" rgba="0.7523 0.6944 0.868 1"/>  <!-- StorageBox, on Sofa -->
+    <geom name="box_29" type="box" pos="3.4051 -1.7 0.1098" size="0.1389 0.0495 0.1098" rgba="0.2305 0.2205 0.2105 1"/>  <!-- Shoe, on floor -->
+    <geom name="box_30" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_31" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_32" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_33" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_34" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_35" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_36" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_37" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_38" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_39" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_40" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_41" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_42" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_43" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_44" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_45" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_46" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_47" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_48" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_49" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_50" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_51" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_52" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_53" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_54" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_55" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_56" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_57" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_58" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_59" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_60" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_61" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_62" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_63" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_00" type="sphere" pos="-0.952 -3.636 0.8929" size="0.0627" rgba="0.9079 0.3553 0.2817 1"/>  <!-- Vase, on TVStand -->
+    <geom name="sphere_01" type="sphere" pos="3.477 2.438 1.2938" size="0.0752" rgba="0.5589 0.1545 0.1913 1"/>  <!-- Vase, on ShelvingUnit -->
     <geom name="sphere_02" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_03" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_04" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_05" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_00" type="capsule" pos="-1.307 -3.501 0.76" quat="0.7071 0 0 0.7071" size="0.012 0.148" rgba="0.1 0.1 0.11 1"/>  <!-- DeskLamp #0, on SideTable -->
-    <geom name="capsule_01" type="capsule" pos="1.142 -3.487 0.76" quat="0.7071 0 0 0.7071" size="0.012 0.148" rgba="0.1 0.1 0.11 1"/>  <!-- DeskLamp #1, on SideTable -->
-    <geom name="capsule_02" type="capsule" pos="-3.26 -1.461 0.91" quat="0.7071 0 0 0.7071" size="0.012 0.148" rgba="0.1 0.1 0.11 1"/>  <!-- DeskLamp #2, on Desk -->
-    <geom name="capsule_03" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_04" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_05" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_00" type="ellipsoid" pos="-1.307 -3.501 0.97" size="0.11 0.11 0.08" rgba="0.95 0.85 0.45 1"/>  <!-- DeskLamp #0 (target geom), on SideTable -->
-    <geom name="ellipsoid_01" type="ellipsoid" pos="1.142 -3.487 0.97" size="0.11 0.11 0.08" rgba="0.95 0.85 0.45 1"/>  <!-- DeskLamp #1 (target geom), on SideTable -->
-    <geom name="ellipsoid_02" type="ellipsoid" pos="-3.26 -1.461 1.12" size="0.11 0.11 0.08" rgba="0.95 0.85 0.45 1"/>  <!-- DeskLamp #2 (target geom), on Desk -->
-    <geom name="ellipsoid_03" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_04" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_05" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_06" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_07" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_08" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_09" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_10" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_11" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_12" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_13" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_00" type="capsule" pos="-0.0312 1.9867 0.193" quat="0.7071 0 0 0.7071" size="0.0433 0.1497" rgba="0.1393 0.1393 0.1486 1"/>  <!-- CoffeeTable #0, in front of Sofa -->
+    <geom name="capsule_01" type="capsule" pos="1.2038 3.5256 0.3213" quat="0.7071 0 0 0.7071" size="0.0314 0.2899" rgba="0.9615 0.9615 0.9519 1"/>  <!-- SideTable #0, beside Sofa -->
+    <geom name="capsule_02" type="capsule" pos="1.176 3.542 0.9025" quat="0.7071 0 0 0.7071" size="0.0104 0.1794" rgba="0.1132 0.1132 0.1228 1"/>  <!-- DeskLamp #0, on SideTable -->
+    <geom name="capsule_03" type="capsule" pos="-1.2662 3.4953 0.265" quat="0.7071 0 0 0.7071" size="0.035 0.23" rgba="0.7787 0.6311 0.4651 1"/>  <!-- SideTable #1, beside Sofa -->
+    <geom name="capsule_04" type="capsule" pos="3.1772 -2.7078 0.4583" quat="0.7071 0 0.7071 0" size="0.084 0.3637" rgba="0.5383 0.408 0.2431 1"/>  <!-- ArmChair #0, against wall -->
+    <geom name="capsule_05" type="capsule" pos="3.1772 -2.036 0.4583" quat="0.7071 0 0.7071 0" size="0.084 0.3637" rgba="0.5383 0.408 0.2431 1"/>  <!-- ArmChair #0, against wall -->
+    <geom name="capsule_06" type="capsule" pos="0.528 -1.8842 0.4965" quat="0.7071 0 0.7071 0" size="0.0836 0.3426" rgba="0.6629 0.5086 0.32 1"/>  <!-- ArmChair #1, free-standing -->
+    <geom name="capsule_07" type="capsule" pos="0.528 -1.2158 0.4965" quat="0.7071 0 0.7071 0" size="0.0836 0.3426" rgba="0.6629 0.5086 0.32 1"/>  <!-- ArmChair #1, free-standing -->
+    <geom name="capsule_08" type="capsule" pos="-3.4171 3.5394 0.9293" quat="0.7071 0 0 0.7071" size="0.0189 0.8804" rgba="0.4365 0.291 0.1746 1"/>  <!-- FloorLamp #0, against wall -->
+    <geom name="capsule_09" type="capsule" pos="3.335 1.892 1.0177" quat="0.7071 -0.7071 0 0" size="0.0177 0.0716" rgba="0.9634 0.9634 0.9542 1"/>  <!-- RemoteControl #0 (target geom), on ShelvingUnit -->
+    <geom name="capsule_10" type="capsule" pos="3.374 0.515 0.8672" quat="0.7071 -0.7071 0 0" size="0.0173 0.0845" rgba="0.8136 0.8319 0.8502 1"/>  <!-- RemoteControl #1 (target geom), on Dresser -->
+    <geom name="capsule_11" type="capsule" pos="3.23 0.012 0.8778" quat="0.7071 -0.7071 0 0" size="0.0278 0.141" rgba="0.8398 0.7706 0.6422 1"/>  <!-- Newspaper #0 (target geom), on Dresser -->
+    <geom name="capsule_12" type="capsule" pos="-0.683 -3.524 0.5284" quat="0.7071 -0.7071 0 0" size="0.0284 0.141" rgba="0.8849 0.7315 0.2329 1"/>  <!-- Newspaper #1 (target geom), on TVStand -->
+    <geom name="capsule_13" type="capsule" pos="3.5149 2.068 1.0582" quat="0.7071 0 0 0.7071" size="0.0411 0.0171" rgba="0.2644 0.5586 0.8529 1"/>  <!-- Cup #0 (target geom), on ShelvingUnit -->
+    <geom name="capsule_14" type="capsule" pos="-0.952 -3.636 0.6367" quat="0.7071 0 0 0.7071" size="0.0439 0.0928" rgba="0.0726 0.0726 0.0817 1"/>  <!-- Vase, on TVStand -->
+    <geom name="capsule_15" type="capsule" pos="-1.541 -3.5982 0.1311" quat="0.7071 0 0 0.7071" size="0.0338 0.0973" rgba="0.5573 0.1514 0.1883 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_16" type="capsule" pos="3.498 1.742 1.0655" quat="0.7071 0 0 0.7071" size="0.031 0.0345" rgba="0.7097 0.6551 0.8188 1"/>  <!-- Candle, on ShelvingUnit -->
+    <geom name="capsule_17" type="capsule" pos="1.403 -3.672 1.3438" quat="0.7071 0 0 0.7071" size="0.0331 0.0357" rgba="0.8703 0.8516 0.8048 1"/>  <!-- Candle, on WallShelf -->
+    <geom name="capsule_18" type="capsule" pos="1.625 3.5336 0.1176" quat="0.7071 0 0 0.7071" size="0.0344 0.0832" rgba="0.5411 0.6673 0.7575 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_19" type="capsule" pos="3.43 2.238 1.1001" quat="0.7071 0 0 0.7071" size="0.0279 0.0723" rgba="0.4462 0.3067 0.1859 1"/>  <!-- Bottle, on ShelvingUnit -->
+    <geom name="capsule_20" type="capsule" pos="3.477 2.438 1.1107" quat="0.7071 0 0 0.7071" size="0.0526 0.0581" rgba="0.9016 0.3115 0.2328 1"/>  <!-- Vase, on ShelvingUnit -->
+    <geom name="capsule_21" type="capsule" pos="3.213 0.681 0.9148" quat="0.7071 0 0 0.7071" size="0.0334 0.0314" rgba="0.4089 0.636 0.2271 1"/>  <!-- Can, on Dresser -->
+    <geom name="capsule_22" type="capsule" pos="-0.447 3.128 0.5729" quat="0.7071 0 0 0.7071" size="0.0664 0.0743" rgba="0.6648 0.7788 0.8548 1"/>  <!-- Vase, on Sofa -->
+    <geom name="capsule_23" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_24" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_25" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_26" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_27" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_28" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_29" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_00" type="ellipsoid" pos="1.176 3.542 1.0722" size="0.131 0.1151 0.0339" rgba="0.5427 0.6924 0.4211 1"/>  <!-- DeskLamp #0 (target geom), on SideTable -->
+    <geom name="ellipsoid_01" type="ellipsoid" pos="-3.4171 3.5394 1.8086" size="0.2079 0.2105 0.05" rgba="0.9505 0.7527 0.8021 1"/>  <!-- FloorLamp #0 (target geom), against wall -->
+    <geom name="ellipsoid_02" type="ellipsoid" pos="0.203 -3.474 0.6236" size="0.0789 0.0867 0.1236" rgba="0.5596 0.7139 0.4342 1"/>  <!-- Vase, on TVStand -->
+    <geom name="ellipsoid_03" type="ellipsoid" pos="2.6015 -3.6807 0.184" size="0.0637 0.0693 0.0788" rgba="0.1846 0.3765 0.2326 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_04" type="ellipsoid" pos="-3.34 -0.894 0.9535" size="0.222 0.0878 0.2034" rgba="0.8035 0.715 0.5774 1"/>  <!-- Pillow, on Desk -->
+    <geom name="ellipsoid_05" type="ellipsoid" pos="-3.2163 -3.456 0.0527" size="0.1477 0.0592 0.0527" rgba="0.1472 0.1472 0.1571 1"/>  <!-- Shoe, on floor -->
+    <geom name="ellipsoid_06" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_07" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_08" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_09" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_10" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_11" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_12" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_13" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_14" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_15" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_16" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_17" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_18" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_19" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_20" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_21" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <body name="agent" pos="0 0 0">
       <joint name="agent_x" type="slide" axis="1 0 0"/>
       <joint name="agent_y" type="slide" axis="0 1 0"/>

@@ -59,19 +59,19 @@
     <geom name="wall_31" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_32" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_33" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_00" class="solid" type="box" pos="2.05 1.1427 0.22" size="0.45 0.99 0.22" rgba="0.55 0.2 0.22 1"/>  <!-- Sofa #0 (target geom), against wall -->
-    <geom name="solid_01" class="solid" type="box" pos="2.4 1.1427 0.645" size="0.1 0.99 0.205" rgba="0.44 0.16 0.176 1"/>  <!-- Sofa #0, against wall -->
-    <geom name="solid_02" class="solid" type="box" pos="0.825 1.1427 0.21" size="0.275 0.455 0.21" rgba="0.4 0.26 0.16 1"/>  <!-- CoffeeTable #0 (target geom), in front of Sofa -->
-    <geom name="solid_03" class="solid" type="box" pos="2.25 -0.1473 0.3" size="0.25 0.25 0.3" rgba="0.45 0.3 0.2 1"/>  <!-- SideTable #0 (target geom), beside Sofa -->
-    <geom name="solid_04" class="solid" type="box" pos="-2.275 -1.3869 0.25" size="0.225 0.755 0.25" rgba="0.3 0.22 0.16 1"/>  <!-- TVStand, against wall -->
-    <geom name="solid_05" class="solid" type="box" pos="-0.4714 2.7 0.22" size="0.425 0.425 0.22" rgba="0.2 0.45 0.5 1"/>  <!-- ArmChair #0 (target geom), against wall -->
-    <geom name="solid_06" class="solid" type="box" pos="-0.4714 3.035 0.67" size="0.425 0.09 0.23" rgba="0.16 0.36 0.4 1"/>  <!-- ArmChair #0, against wall -->
-    <geom name="solid_07" class="solid" type="box" pos="2.34 -2.965 0.02" size="0.16 0.16 0.02" rgba="0.1 0.1 0.11 1"/>  <!-- FloorLamp #0, against wall -->
-    <geom name="solid_08" class="solid" type="box" pos="-2.33 2.955 0.2" size="0.17 0.17 0.2" rgba="0.55 0.35 0.25 1"/>  <!-- Plant, against wall -->
-    <geom name="solid_09" class="solid" type="box" pos="-2.2 1.4184 0.375" size="0.3 0.6 0.375" rgba="0.7 0.55 0.38 1"/>  <!-- Desk, against wall -->
-    <geom name="solid_10" class="solid" type="box" pos="2.25 -1.7688 0.3" size="0.25 0.25 0.3" rgba="0.45 0.3 0.2 1"/>  <!-- SideTable #1 (target geom), against wall -->
-    <geom name="solid_11" class="solid" type="box" pos="1.2095 2.975 0.15" size="0.2 0.15 0.15" rgba="0.7 0.52 0.3 1"/>  <!-- Box #0 (target geom), against wall -->
-    <geom name="solid_12" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_00" class="solid" type="box" pos="-0.1469 -2.7169 0.2026" size="0.99 0.4081 0.2026" rgba="0.8414 0.2805 0.2057 1"/>  <!-- Sofa #0 (target geom), against wall -->
+    <geom name="solid_01" class="solid" type="box" pos="-0.1469 -1.5382 0.4337" size="0.515 0.2706 0.02" rgba="0.144 0.144 0.1536 1"/>  <!-- CoffeeTable #0 (target geom), in front of Sofa -->
+    <geom name="solid_02" class="solid" type="box" pos="1.1431 -2.867 0.2882" size="0.2478 0.258 0.2882" rgba="0.414 0.276 0.1656 1"/>  <!-- SideTable #0 (target geom), beside Sofa -->
+    <geom name="solid_03" class="solid" type="box" pos="-0.9721 2.9 0.25" size="0.62 0.225 0.25" rgba="0.3 0.22 0.16 1"/>  <!-- TVStand, against wall -->
+    <geom name="solid_04" class="solid" type="box" pos="2.0847 0.9387 0.2058" size="0.4153 0.4289 0.2058" rgba="0.792 0.7029 0.5643 1"/>  <!-- ArmChair #0 (target geom), against wall -->
+    <geom name="solid_05" class="solid" type="box" pos="2.3117 -2.9289 0.015" size="0.1318 0.1372 0.015" rgba="0.8767 0.8579 0.8107 1"/>  <!-- FloorLamp #0, against wall -->
+    <geom name="solid_06" class="solid" type="box" pos="2.34 -1.5955 0.225" size="0.16 0.16 0.225" rgba="0.3 0.32 0.3 1"/>  <!-- GarbageCan, against wall -->
+    <geom name="solid_07" class="solid" type="box" pos="-2.2 -0.3687 0.375" size="0.3 0.6 0.375" rgba="0.7 0.55 0.38 1"/>  <!-- Desk, against wall -->
+    <geom name="solid_08" class="solid" type="box" pos="-1.965 -3.023 1.15" size="0.31 0.1 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_09" class="solid" type="box" pos="-2.398 -2.117 1.43" size="0.1 0.43 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_10" class="solid" type="box" pos="2.434 -0.6675 0.0574" size="0.0396 0.0381 0.0574" rgba="0.7575 0.0947 0.0947 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_11" class="solid" type="box" pos="-2.3276 2.0905 0.1319" size="0.1724 0.2266 0.1319" rgba="0.8653 0.8653 0.8563 1"/>  <!-- Basket, against wall -->
+    <geom name="solid_12" class="solid" type="box" pos="1.7342 2.9602 0.1587" size="0.2311 0.1648 0.1587" rgba="0.382 0.382 0.4011 1"/>  <!-- StorageBox, against wall -->
     <geom name="solid_13" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_14" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_15" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
@@ -81,42 +81,140 @@
     <geom name="solid_19" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_20" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_21" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_00" type="box" pos="0.85 1.1427 0.005" size="0.8 1.19 0.005" rgba="0.6 0.3 0.3 1"/>  <!-- Rug, under CoffeeTable -->
-    <geom name="box_01" type="box" pos="-2.244 -1.449 0.825" size="0.03 0.55 0.325" rgba="0.05 0.05 0.07 1"/>  <!-- Television #0 (target geom), on TVStand -->
-    <geom name="box_02" type="box" pos="-0.013 -3.108 1.025" size="0.45 0.015 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
-    <geom name="box_03" type="box" pos="2.483 2.199 1.45" size="0.015 0.5 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #0 (target geom), on wall -->
-    <geom name="box_04" type="box" pos="-1.457 3.108 1.45" size="0.5 0.015 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #1 (target geom), on wall -->
-    <geom name="box_05" type="box" pos="-2.488 -2.309 1.55" size="0.01 0.3 0.4" rgba="0.85 0.5 0.15 1"/>  <!-- Poster #0 (target geom), on wall -->
-    <geom name="box_06" type="box" pos="2.102 -0.215 0.61" size="0.025 0.085 0.01" rgba="0.08 0.08 0.1 1"/>  <!-- RemoteControl #0 (target geom), on SideTable -->
-    <geom name="box_07" type="box" pos="-2.225 1.068 0.7575" size="0.15 0.11 0.0075" rgba="0.88 0.88 0.84 1"/>  <!-- Newspaper #0 (target geom), on Desk -->
-    <geom name="box_08" type="box" pos="1.828 0.776 0.4475" size="0.11 0.15 0.0075" rgba="0.88 0.88 0.84 1"/>  <!-- Newspaper #1 (target geom), on Sofa -->
-    <geom name="box_09" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_10" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_11" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_12" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_13" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_14" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_15" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_16" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_17" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_00" type="sphere" pos="-2.33 2.955 0.62" size="0.27" rgba="0.2 0.5 0.22 1"/>  <!-- Plant, against wall -->
-    <geom name="sphere_01" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_02" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="solid_22" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_23" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_24" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_25" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_00" type="box" pos="-0.1469 -3.0434 0.6077" size="0.99 0.0816 0.2026" rgba="0.7152 0.2384 0.1748 1"/>  <!-- Sofa #0, against wall -->
+    <geom name="box_01" type="box" pos="-0.5383 -1.5382 0.2069" size="0.025 0.2165 0.2069" rgba="0.0799 0.0799 0.0899 1"/>  <!-- CoffeeTable #0, in front of Sofa -->
+    <geom name="box_02" type="box" pos="0.2445 -1.5382 0.2069" size="0.025 0.2165 0.2069" rgba="0.0799 0.0799 0.0899 1"/>  <!-- CoffeeTable #0, in front of Sofa -->
+    <geom name="box_03" type="box" pos="1.166 -2.942 0.5914" size="0.0844 0.0896 0.015" rgba="0.286 0.1907 0.1239 1"/>  <!-- DeskLamp #0, on SideTable -->
+    <geom name="box_04" type="box" pos="0.413 3.108 1.025" size="0.45 0.015 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
+    <geom name="box_05" type="box" pos="2.4169 0.9387 0.6174" size="0.0831 0.4289 0.2058" rgba="0.6732 0.5975 0.4797 1"/>  <!-- ArmChair #0, against wall -->
+    <geom name="box_06" type="box" pos="-2.4823 -0.855 1.47" size="0.0158 0.5045 0.5767" rgba="0.4368 0.4368 0.4555 1"/>  <!-- Window #0 (target geom), on wall -->
+    <geom name="box_07" type="box" pos="-2.4623 -0.855 0.8732" size="0.0358 0.5045 0.02" rgba="0.6501 0.6301 0.6001 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_08" type="box" pos="2.4823 2.443 1.45" size="0.0157 0.5518 0.4432" rgba="0.6728 0.7883 0.769 1"/>  <!-- Window #1 (target geom), on wall -->
+    <geom name="box_09" type="box" pos="2.4783 2.443 0.9768" size="0.0157 0.5518 0.03" rgba="0.664 0.6448 0.616 1"/>  <!-- Window #1, on wall -->
+    <geom name="box_10" type="box" pos="2.4783 2.443 1.9232" size="0.0157 0.5518 0.03" rgba="0.664 0.6448 0.616 1"/>  <!-- Window #1, on wall -->
+    <geom name="box_11" type="box" pos="-0.876 3.1142 1.55" size="0.328 0.0088 0.4523" rgba="0.6993 0.8991 0.7992 1"/>  <!-- Poster #0 (target geom), on wall -->
+    <geom name="box_12" type="box" pos="1.483 3.1069 1.55" size="0.304 0.0162 0.4042" rgba="0.0722 0.0722 0.0812 1"/>  <!-- Poster #1, on wall -->
+    <geom name="box_13" type="box" pos="1.483 3.0968 1.55" size="0.2554 0.0081 0.3395" rgba="0.6896 0.8141 0.9099 1"/>  <!-- Poster #1 (target geom), on wall -->
+    <geom name="box_14" type="box" pos="-2.246 -0.429 0.7596" size="0.0244 0.0776 0.0096" rgba="0.7086 0.5905 0.2953 1"/>  <!-- RemoteControl #0 (target geom), on Desk -->
+    <geom name="box_15" type="box" pos="-0.837 2.957 0.508" size="0.1484 0.1156 0.008" rgba="0.1123 0.2109 0.4082 1"/>  <!-- Newspaper #0 (target geom), on TVStand -->
+    <geom name="box_16" type="box" pos="-0.8489 2.9639 0.5239" size="0.1246 0.0971 0.008" rgba="0.7056 0.833 0.931 1"/>  <!-- Newspaper #0, on TVStand -->
+    <geom name="box_17" type="box" pos="-0.276 -1.6827 0.5066" size="0.0121 0.0125 0.0265" rgba="0.7879 0.73 0.9036 1"/>  <!-- Cup #0, on CoffeeTable -->
+    <geom name="box_18" type="box" pos="-0.241 -2.552 0.4202" size="0.0845 0.0901 0.015" rgba="0.9804 0.9706 0.9216 1"/>  <!-- DeskLamp #1, on Sofa -->
+    <geom name="box_19" type="box" pos="-1.842 2.7861 0.0966" size="0.054 0.132 0.0966" rgba="0.5964 0.1101 0.1376 1"/>  <!-- Shoe, on floor -->
+    <geom name="box_20" type="box" pos="1.745 -2.6882 0.1074" size="0.0596 0.1508 0.1074" rgba="0.3755 0.3755 0.3942 1"/>  <!-- Shoe, on floor -->
+    <geom name="box_21" type="box" pos="-2.1113 -2.755 0.1046" size="0.1386 0.0544 0.1046" rgba="0.2959 0.2868 0.2776 1"/>  <!-- Shoe, on floor -->
+    <geom name="box_22" type="box" pos="2.0803 2.92 0.109" size="0.1386 0.0551 0.109" rgba="0.4691 0.0722 0.1082 1"/>  <!-- Shoe, on floor -->
+    <geom name="box_23" type="box" pos="-2.342 -0.7 0.8605" size="0.08 0.0209 0.1105" rgba="0.1434 0.3346 0.6692 1"/>  <!-- Book, on Desk -->
+    <geom name="box_24" type="box" pos="1.041 2.9227 0.2497" size="0.0192 0.0171 0.0272" rgba="0.1432 0.1432 0.1527 1"/>  <!-- Bottle, on floor -->
+    <geom name="box_25" type="box" pos="-2.035 -0.727 0.7653" size="0.0837 0.1273 0.0153" rgba="0.2769 0.2675 0.2581 1"/>  <!-- Book, on Desk -->
+    <geom name="box_26" type="box" pos="-1.271 2.931 0.5037" size="0.1145 0.127 0.0037" rgba="0.499 0.7267 0.3168 1"/>  <!-- Magazine, on TVStand -->
+    <geom name="box_27" type="box" pos="0.282 -1.661 0.5665" size="0.0212 0.0818 0.1128" rgba="0.4388 0.6826 0.2438 1"/>  <!-- Book, on CoffeeTable -->
+    <geom name="box_28" type="box" pos="-0.714 -2.734 0.4094" size="0.1402 0.1134 0.0042" rgba="0.9814 0.9722 0.9258 1"/>  <!-- Magazine, on Sofa -->
+    <geom name="box_29" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_30" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_31" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_32" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_33" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_34" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_35" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_36" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_37" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_38" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_39" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_40" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_41" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_42" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_43" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_44" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_45" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_46" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_47" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_48" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_49" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_50" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_51" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_52" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_53" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_54" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_55" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_56" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_57" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_58" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_59" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_60" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_61" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_62" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_63" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_00" type="sphere" pos="-2.026 -0.394 1.1016" size="0.06" rgba="0.1951 0.5365 0.2439 1"/>  <!-- Vase, on Desk -->
+    <geom name="sphere_01" type="sphere" pos="-2.006 -3.003 1.2047" size="0.0397" rgba="0.9122 0.8564 0.5399 1"/>  <!-- Ball, on WallShelf -->
+    <geom name="sphere_02" type="sphere" pos="0.284 -2.553 0.7083" size="0.0621" rgba="0.2153 0.5586 0.2644 1"/>  <!-- Vase, on Sofa -->
     <geom name="sphere_03" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_04" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_05" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_00" type="capsule" pos="2.334 -0.162 0.76" quat="0.7071 0 0 0.7071" size="0.012 0.148" rgba="0.1 0.1 0.11 1"/>  <!-- DeskLamp #0, on SideTable -->
-    <geom name="capsule_01" type="capsule" pos="2.34 -2.965 0.76" quat="0.7071 0 0 0.7071" size="0.015 0.705" rgba="0.1 0.1 0.11 1"/>  <!-- FloorLamp #0, against wall -->
-    <geom name="capsule_02" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_03" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_04" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_05" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_00" type="ellipsoid" pos="2.334 -0.162 0.97" size="0.11 0.11 0.08" rgba="0.95 0.85 0.45 1"/>  <!-- DeskLamp #0 (target geom), on SideTable -->
-    <geom name="ellipsoid_01" type="ellipsoid" pos="2.34 -2.965 1.55" size="0.16 0.16 0.15" rgba="0.98 0.92 0.7 1"/>  <!-- FloorLamp #0 (target geom), against wall -->
-    <geom name="ellipsoid_02" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_03" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_04" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_05" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_06" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_07" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_08" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_09" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_10" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_11" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_12" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_13" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_00" type="capsule" pos="1.166 -2.942 0.8076" quat="0.7071 0 0 0.7071" size="0.0108 0.1904" rgba="0.286 0.1907 0.1239 1"/>  <!-- DeskLamp #0, on SideTable -->
+    <geom name="capsule_01" type="capsule" pos="2.0847 0.5956 0.4631" quat="0.7071 0 0.7071 0" size="0.0858 0.3295" rgba="0.7286 0.6467 0.5192 1"/>  <!-- ArmChair #0, against wall -->
+    <geom name="capsule_02" type="capsule" pos="2.0847 1.2817 0.4631" quat="0.7071 0 0.7071 0" size="0.0858 0.3295" rgba="0.7286 0.6467 0.5192 1"/>  <!-- ArmChair #0, against wall -->
+    <geom name="capsule_03" type="capsule" pos="2.3117 -2.9289 0.8192" quat="0.7071 0 0 0.7071" size="0.0169 0.7723" rgba="0.8767 0.8579 0.8107 1"/>  <!-- FloorLamp #0, against wall -->
+    <geom name="capsule_04" type="capsule" pos="-0.276 -1.6189 0.5066" quat="0.7071 0 0 0.7071" size="0.0402 0.0127" rgba="0.7879 0.73 0.9036 1"/>  <!-- Cup #0 (target geom), on CoffeeTable -->
+    <geom name="capsule_05" type="capsule" pos="-0.241 -2.552 0.6234" quat="0.7071 0 0 0.7071" size="0.0109 0.1773" rgba="0.9804 0.9706 0.9216 1"/>  <!-- DeskLamp #1, on Sofa -->
+    <geom name="capsule_06" type="capsule" pos="-2.223 -0.839 0.8057" quat="0.7071 0 0 0.7071" size="0.0302 0.0255" rgba="0.4694 0.0722 0.1083 1"/>  <!-- Can, on Desk -->
+    <geom name="capsule_07" type="capsule" pos="1.477 -2.9965 0.127" quat="0.7071 0 0 0.7071" size="0.0315 0.0955" rgba="0.8133 0.16 0.16 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_08" type="capsule" pos="-2.417 -2.506 0.1511" quat="0.7071 0 0 0.7071" size="0.0314 0.1197" rgba="0.1825 0.3749 0.2306 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_09" type="capsule" pos="-0.559 2.948 0.5643" quat="0.7071 0 0 0.7071" size="0.031 0.0333" rgba="0.6495 0.5413 0.2706 1"/>  <!-- Can, on TVStand -->
+    <geom name="capsule_10" type="capsule" pos="1.041 2.9227 0.1163" quat="0.7071 0 0 0.7071" size="0.0343 0.082" rgba="0.8368 0.6846 0.1902 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_11" type="capsule" pos="-2.026 -0.394 0.8735" quat="0.7071 0 0 0.7071" size="0.042 0.0815" rgba="0.244 0.5368 0.8296 1"/>  <!-- Vase, on Desk -->
+    <geom name="capsule_12" type="capsule" pos="-2.399 -2.241 1.5572" quat="0.7071 0 0 0.7071" size="0.0513 0.061" rgba="0.7178 0.8307 0.9059 1"/>  <!-- Vase, on WallShelf -->
+    <geom name="capsule_13" type="capsule" pos="0.284 -2.553 0.5148" quat="0.7071 0 0 0.7071" size="0.0435 0.0661" rgba="0.9413 0.7431 0.7927 1"/>  <!-- Vase, on Sofa -->
+    <geom name="capsule_14" type="capsule" pos="0.158 -1.478 0.5343" quat="0.7071 0 0 0.7071" size="0.0273 0.0533" rgba="0.5034 0.7291 0.3228 1"/>  <!-- Bottle, on CoffeeTable -->
+    <geom name="capsule_15" type="capsule" pos="0.093 -2.612 0.4605" quat="0.7071 0 0 0.7071" size="0.0321 0.0232" rgba="0.8918 0.7476 0.279 1"/>  <!-- Can, on Sofa -->
+    <geom name="capsule_16" type="capsule" pos="-2.414 -0.568 0.8125" quat="0.7071 0 0 0.7071" size="0.0319 0.0305" rgba="0.742 0.6585 0.5287 1"/>  <!-- Candle, on Desk -->
+    <geom name="capsule_17" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_18" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_19" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_20" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_21" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_22" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_23" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_24" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_25" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_26" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_27" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_28" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_29" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_00" type="ellipsoid" pos="1.166 -2.942 0.9888" size="0.1206 0.128 0.0359" rgba="0.9145 0.8948 0.8457 1"/>  <!-- DeskLamp #0 (target geom), on SideTable -->
+    <geom name="ellipsoid_01" type="ellipsoid" pos="2.3117 -2.9289 1.5884" size="0.1883 0.1961 0.05" rgba="0.4826 0.0742 0.1114 1"/>  <!-- FloorLamp #0 (target geom), against wall -->
+    <geom name="ellipsoid_02" type="ellipsoid" pos="-0.241 -2.552 0.7916" size="0.1207 0.1286 0.0336" rgba="0.4199 0.6532 0.2333 1"/>  <!-- DeskLamp #1 (target geom), on Sofa -->
+    <geom name="ellipsoid_03" type="ellipsoid" pos="2.434 -0.6675 0.2009" size="0.066 0.0635 0.0861" rgba="0.4644 0.7078 0.2696 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_04" type="ellipsoid" pos="-2.209 0.049 0.9405" size="0.2313 0.0848 0.1905" rgba="0.1371 0.32 0.6399 1"/>  <!-- Pillow, on Desk -->
+    <geom name="ellipsoid_05" type="ellipsoid" pos="-2.215 1.144 0.1784" size="0.076 0.2358 0.1784" rgba="0.6588 0.4894 0.2823 1"/>  <!-- Pillow, on floor -->
+    <geom name="ellipsoid_06" type="ellipsoid" pos="-2.3125 -2.966 0.0455" size="0.0896 0.0921 0.0455" rgba="0.8318 0.6805 0.189 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_07" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_08" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_09" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_10" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_11" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_12" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_13" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_14" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_15" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_16" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_17" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_18" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_19" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_20" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_21" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <body name="agent" pos="0 0 0">
       <joint name="agent_x" type="slide" axis="1 0 0"/>
       <joint name="agent_y" type="slide" axis="0 1 0"/>

@@ -59,64 +59,162 @@
     <geom name="wall_31" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_32" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_33" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_00" class="solid" type="box" pos="3.3 -0.2394 0.22" size="0.45 0.88 0.22" rgba="0.55 0.2 0.22 1"/>  <!-- Sofa #0 (target geom), against wall -->
-    <geom name="solid_01" class="solid" type="box" pos="3.65 -0.2394 0.645" size="0.1 0.88 0.205" rgba="0.44 0.16 0.176 1"/>  <!-- Sofa #0, against wall -->
-    <geom name="solid_02" class="solid" type="box" pos="2.075 -0.2394 0.21" size="0.275 0.49 0.21" rgba="0.4 0.26 0.16 1"/>  <!-- CoffeeTable #0 (target geom), in front of Sofa -->
-    <geom name="solid_03" class="solid" type="box" pos="3.5 0.9406 0.3" size="0.25 0.25 0.3" rgba="0.45 0.3 0.2 1"/>  <!-- SideTable #0 (target geom), beside Sofa -->
-    <geom name="solid_04" class="solid" type="box" pos="-3.525 -0.7463 0.25" size="0.225 0.68 0.25" rgba="0.3 0.22 0.16 1"/>  <!-- TVStand, against wall -->
-    <geom name="solid_05" class="solid" type="box" pos="-0.609 -2.302 0.22" size="0.425 0.425 0.22" rgba="0.2 0.45 0.5 1"/>  <!-- ArmChair #0 (target geom), free-standing -->
-    <geom name="solid_06" class="solid" type="box" pos="-0.274 -2.302 0.67" size="0.09 0.425 0.23" rgba="0.16 0.36 0.4 1"/>  <!-- ArmChair #0, free-standing -->
-    <geom name="solid_07" class="solid" type="box" pos="1.8071 3.075 0.22" size="0.425 0.425 0.22" rgba="0.2 0.45 0.5 1"/>  <!-- ArmChair #1 (target geom), against wall -->
-    <geom name="solid_08" class="solid" type="box" pos="1.8071 3.41 0.67" size="0.425 0.09 0.23" rgba="0.16 0.36 0.4 1"/>  <!-- ArmChair #1, against wall -->
-    <geom name="solid_09" class="solid" type="box" pos="-3.59 3.34 0.02" size="0.16 0.16 0.02" rgba="0.1 0.1 0.11 1"/>  <!-- FloorLamp #0, against wall -->
-    <geom name="solid_10" class="solid" type="box" pos="-3.5 1.743 0.425" size="0.25 0.6 0.425" rgba="0.62 0.42 0.26 1"/>  <!-- Dresser, against wall -->
-    <geom name="solid_11" class="solid" type="box" pos="-3.58 -3.33 0.2" size="0.17 0.17 0.2" rgba="0.55 0.35 0.25 1"/>  <!-- Plant, against wall -->
-    <geom name="solid_12" class="solid" type="box" pos="3.6 2.4788 0.15" size="0.15 0.2 0.15" rgba="0.7 0.52 0.3 1"/>  <!-- Box #1 (target geom), against wall -->
-    <geom name="solid_13" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_14" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_15" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_16" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_17" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_18" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_19" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_00" class="solid" type="box" pos="3.3253 -0.4478 0.1915" size="0.4247 0.88 0.1915" rgba="0.1952 0.3846 0.2425 1"/>  <!-- Sofa #0 (target geom), against wall -->
+    <geom name="solid_01" class="solid" type="box" pos="2.101 -0.4478 0.1966" size="0.2998 0.505 0.1966" rgba="0.2247 0.2149 0.2051 1"/>  <!-- CoffeeTable #0 (target geom), in front of Sofa -->
+    <geom name="solid_02" class="solid" type="box" pos="3.5037 -1.6278 0.6156" size="0.2462 0.2663 0.02" rgba="0.2342 0.5152 0.7962 1"/>  <!-- SideTable #0 (target geom), beside Sofa -->
+    <geom name="solid_03" class="solid" type="box" pos="3.5037 0.7322 0.5503" size="0.2462 0.2457 0.02" rgba="0.8912 0.9109 0.9307 1"/>  <!-- SideTable #1 (target geom), beside Sofa -->
+    <geom name="solid_04" class="solid" type="box" pos="-3.525 -0.0908 0.25" size="0.225 0.73 0.25" rgba="0.3 0.22 0.16 1"/>  <!-- TVStand, against wall -->
+    <geom name="solid_05" class="solid" type="box" pos="0.149 1.007 0.208" size="0.4506 0.4587 0.208" rgba="0.5655 0.5752 0.5945 1"/>  <!-- ArmChair #0 (target geom), free-standing -->
+    <geom name="solid_06" class="solid" type="box" pos="0.687 -2.039 0.1895" size="0.3906 0.4143 0.1895" rgba="0.2171 0.2077 0.1982 1"/>  <!-- ArmChair #1 (target geom), free-standing -->
+    <geom name="solid_07" class="solid" type="box" pos="3.5589 -3.2999 0.015" size="0.1338 0.14 0.015" rgba="0.961 0.961 0.9513 1"/>  <!-- FloorLamp #0, against wall -->
+    <geom name="solid_08" class="solid" type="box" pos="1.897 -3.3 0.5" size="0.5 0.2 0.5" rgba="0.6 0.45 0.3 1"/>  <!-- ShelvingUnit, against wall -->
+    <geom name="solid_09" class="solid" type="box" pos="3.59 2.5092 0.225" size="0.16 0.16 0.225" rgba="0.3 0.32 0.3 1"/>  <!-- GarbageCan, against wall -->
+    <geom name="solid_10" class="solid" type="box" pos="-1.609 -1.163 0.7427" size="0.455 0.64 0.02" rgba="0.8899 0.8899 0.8807 1"/>  <!-- DiningTable #0 (target geom), free-standing -->
+    <geom name="solid_11" class="solid" type="box" pos="-0.9983 -0.843 0.23" size="0.2357 0.2466 0.23" rgba="0.5316 0.6783 0.4125 1"/>  <!-- Chair #0 (target geom), at DiningTable -->
+    <geom name="solid_12" class="solid" type="box" pos="-2.2197 -1.483 0.23" size="0.2357 0.2466 0.23" rgba="0.5316 0.6783 0.4125 1"/>  <!-- Chair #1 (target geom), at DiningTable -->
+    <geom name="solid_13" class="solid" type="box" pos="-2.2197 -0.843 0.23" size="0.2357 0.2466 0.23" rgba="0.5316 0.6783 0.4125 1"/>  <!-- Chair #2 (target geom), at DiningTable -->
+    <geom name="solid_14" class="solid" type="box" pos="-1.609 -1.9587 0.23" size="0.2466 0.2357 0.23" rgba="0.5316 0.6783 0.4125 1"/>  <!-- Chair #3 (target geom), at DiningTable -->
+    <geom name="solid_15" class="solid" type="box" pos="-2.877 -3.398 1.32" size="0.495 0.1 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_16" class="solid" type="box" pos="-3.648 -1.374 1.12" size="0.1 0.35 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_17" class="solid" type="box" pos="0.6338 3.3704 0.148" size="0.2135 0.1295 0.148" rgba="0.861 0.722 0.5366 1"/>  <!-- Basket, against wall -->
+    <geom name="solid_18" class="solid" type="box" pos="-2.0479 -3.3281 0.1568" size="0.2124 0.1719 0.1568" rgba="0.2903 0.1936 0.1258 1"/>  <!-- Basket, against wall -->
+    <geom name="solid_19" class="solid" type="box" pos="-0.94 -3.4205 0.0551" size="0.0418 0.0477 0.0551" rgba="0.5527 0.5626 0.5825 1"/>  <!-- Plant, against wall -->
     <geom name="solid_20" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_21" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_00" type="box" pos="2.1 -0.2394 0.005" size="0.8 1.08 0.005" rgba="0.6 0.3 0.3 1"/>  <!-- Rug, under CoffeeTable -->
-    <geom name="box_01" type="box" pos="-3.718 -0.746 1.4" size="0.03 0.55 0.325" rgba="0.05 0.05 0.07 1"/>  <!-- Television #0 (target geom), on wall -->
-    <geom name="box_02" type="box" pos="-0.528 3.483 1.025" size="0.45 0.015 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
-    <geom name="box_03" type="box" pos="1.212 -3.483 1.45" size="0.5 0.015 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #0 (target geom), on wall -->
-    <geom name="box_04" type="box" pos="-1.808 -3.483 1.45" size="0.5 0.015 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #1 (target geom), on wall -->
-    <geom name="box_05" type="box" pos="3.252 -0.004 0.45" size="0.085 0.025 0.01" rgba="0.08 0.08 0.1 1"/>  <!-- RemoteControl #0 (target geom), on Sofa -->
-    <geom name="box_06" type="box" pos="-3.513 -1.215 0.5075" size="0.15 0.11 0.0075" rgba="0.88 0.88 0.84 1"/>  <!-- Newspaper #0 (target geom), on TVStand -->
-    <geom name="box_07" type="box" pos="2.094 -0.332 0.43" size="0.17 0.12 0.01" rgba="0.25 0.25 0.28 1"/>  <!-- Laptop #0, on CoffeeTable -->
-    <geom name="box_08" type="box" pos="2.094 -0.446 0.55" size="0.17 0.006 0.11" rgba="0.1 0.1 0.11 1"/>  <!-- Laptop #0 (target geom), on CoffeeTable -->
-    <geom name="box_09" type="box" pos="-3.48 1.866 1" size="0.15 0.2 0.15" rgba="0.7 0.52 0.3 1"/>  <!-- Box #0 (target geom), on Dresser -->
-    <geom name="box_10" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_11" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_12" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_13" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_14" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_15" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_16" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_17" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_00" type="sphere" pos="-3.58 -3.33 0.62" size="0.27" rgba="0.2 0.5 0.22 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_22" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_23" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_24" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_25" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_00" type="box" pos="3.6651 -0.4478 0.5746" size="0.0849 0.88 0.1915" rgba="0.1659 0.3269 0.2061 1"/>  <!-- Sofa #0, against wall -->
+    <geom name="box_01" type="box" pos="2.1254 -0.4478 0.005" size="0.8 1.08 0.005" rgba="0.6 0.3 0.3 1"/>  <!-- Rug, under CoffeeTable -->
+    <geom name="box_02" type="box" pos="3.705 -1.8491 0.2978" size="0.025 0.025 0.2978" rgba="0.7501 0.7501 0.7501 1"/>  <!-- SideTable #0, beside Sofa -->
+    <geom name="box_03" type="box" pos="3.3025 -1.8491 0.2978" size="0.025 0.025 0.2978" rgba="0.7501 0.7501 0.7501 1"/>  <!-- SideTable #0, beside Sofa -->
+    <geom name="box_04" type="box" pos="3.705 -1.4065 0.2978" size="0.025 0.025 0.2978" rgba="0.7501 0.7501 0.7501 1"/>  <!-- SideTable #0, beside Sofa -->
+    <geom name="box_05" type="box" pos="3.3025 -1.4065 0.2978" size="0.025 0.025 0.2978" rgba="0.7501 0.7501 0.7501 1"/>  <!-- SideTable #0, beside Sofa -->
+    <geom name="box_06" type="box" pos="3.705 0.5315 0.2651" size="0.025 0.025 0.2651" rgba="0.1154 0.1154 0.125 1"/>  <!-- SideTable #1, beside Sofa -->
+    <geom name="box_07" type="box" pos="3.3025 0.5315 0.2651" size="0.025 0.025 0.2651" rgba="0.1154 0.1154 0.125 1"/>  <!-- SideTable #1, beside Sofa -->
+    <geom name="box_08" type="box" pos="3.705 0.933 0.2651" size="0.025 0.025 0.2651" rgba="0.1154 0.1154 0.125 1"/>  <!-- SideTable #1, beside Sofa -->
+    <geom name="box_09" type="box" pos="3.3025 0.933 0.2651" size="0.025 0.025 0.2651" rgba="0.1154 0.1154 0.125 1"/>  <!-- SideTable #1, beside Sofa -->
+    <geom name="box_10" type="box" pos="3.526 0.754 0.5853" size="0.0762 0.0782 0.015" rgba="0.0784 0.0784 0.0882 1"/>  <!-- DeskLamp #0, on SideTable -->
+    <geom name="box_11" type="box" pos="-3.7161 -0.091 1.4" size="0.0319 0.4867 0.3104" rgba="0.1786 0.1786 0.1883 1"/>  <!-- Television #0 (target geom), on wall -->
+    <geom name="box_12" type="box" pos="-3.733 1.637 1.025" size="0.015 0.45 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
+    <geom name="box_13" type="box" pos="-0.2114 1.007 0.6241" size="0.0901 0.4587 0.208" rgba="0.4807 0.4889 0.5053 1"/>  <!-- ArmChair #0, free-standing -->
+    <geom name="box_14" type="box" pos="0.149 1.4156 0.5076" size="0.4506 0.05 0.0915" rgba="0.5203 0.5292 0.5469 1"/>  <!-- ArmChair #0, free-standing -->
+    <geom name="box_15" type="box" pos="0.149 0.5983 0.5076" size="0.4506 0.05 0.0915" rgba="0.5203 0.5292 0.5469 1"/>  <!-- ArmChair #0, free-standing -->
+    <geom name="box_16" type="box" pos="-1.609 -1.6494 0.3614" size="0.364 0.025 0.3614" rgba="0.6329 0.6134 0.5842 1"/>  <!-- DiningTable #0, free-standing -->
+    <geom name="box_17" type="box" pos="-1.609 -0.6766 0.3614" size="0.364 0.025 0.3614" rgba="0.6329 0.6134 0.5842 1"/>  <!-- DiningTable #0, free-standing -->
+    <geom name="box_18" type="box" pos="-0.7926 -0.843 0.6888" size="0.03 0.2466 0.2288" rgba="0.4519 0.5766 0.3506 1"/>  <!-- Chair #0, at DiningTable -->
+    <geom name="box_19" type="box" pos="-2.4254 -1.483 0.6888" size="0.03 0.2466 0.2288" rgba="0.4519 0.5766 0.3506 1"/>  <!-- Chair #1, at DiningTable -->
+    <geom name="box_20" type="box" pos="-2.4254 -0.843 0.6888" size="0.03 0.2466 0.2288" rgba="0.4519 0.5766 0.3506 1"/>  <!-- Chair #2, at DiningTable -->
+    <geom name="box_21" type="box" pos="-1.609 -2.1644 0.6888" size="0.2466 0.03 0.2288" rgba="0.4519 0.5766 0.3506 1"/>  <!-- Chair #3, at DiningTable -->
+    <geom name="box_22" type="box" pos="3.7317 -1.366 1.47" size="0.0163 0.5101 0.5367" rgba="0.5693 0.5788 0.598 1"/>  <!-- Window #0 (target geom), on wall -->
+    <geom name="box_23" type="box" pos="3.7117 -1.366 0.9133" size="0.0363 0.5101 0.02" rgba="0.2737 0.2643 0.2548 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_24" type="box" pos="3.7323 2.605 1.45" size="0.0157 0.6047 0.4092" rgba="0.5449 0.5549 0.5747 1"/>  <!-- Window #1 (target geom), on wall -->
+    <geom name="box_25" type="box" pos="3.7283 2.605 1.0108" size="0.0157 0.6047 0.03" rgba="0.1517 0.1517 0.1617 1"/>  <!-- Window #1, on wall -->
+    <geom name="box_26" type="box" pos="3.7283 2.605 1.8892" size="0.0157 0.6047 0.03" rgba="0.1517 0.1517 0.1617 1"/>  <!-- Window #1, on wall -->
+    <geom name="box_27" type="box" pos="3.7365 1.117 1.55" size="0.0115 0.3043 0.3506" rgba="0.6232 0.115 0.1438 1"/>  <!-- Poster #0 (target geom), on wall -->
+    <geom name="box_28" type="box" pos="-3.609 -0.392 0.5099" size="0.0252 0.0852 0.0099" rgba="0.5781 0.5874 0.6062 1"/>  <!-- RemoteControl #0 (target geom), on TVStand -->
+    <geom name="box_29" type="box" pos="-3.609 -0.4175 0.5223" size="0.0151 0.0426 0.0025" rgba="0.6876 0.6876 0.6876 1"/>  <!-- RemoteControl #0, on TVStand -->
+    <geom name="box_30" type="box" pos="3.185 -0.456 0.3904" size="0.103 0.144 0.0074" rgba="0.7284 0.7284 0.7284 1"/>  <!-- Newspaper #0 (target geom), on Sofa -->
+    <geom name="box_31" type="box" pos="2.073 -0.342 0.4013" size="0.1618 0.1152 0.0081" rgba="0.8323 0.7866 0.6951 1"/>  <!-- Newspaper #1 (target geom), on CoffeeTable -->
+    <geom name="box_32" type="box" pos="2.0859 -0.3489 0.4174" size="0.1359 0.0968 0.0081" rgba="0.8942 0.8451 0.7468 1"/>  <!-- Newspaper #1, on CoffeeTable -->
+    <geom name="box_33" type="box" pos="-1.668 -0.826 0.7727" size="0.109 0.1827 0.01" rgba="0.9333 0.9143 0.8666 1"/>  <!-- Laptop #0 (target geom), on DiningTable -->
+    <geom name="box_34" type="box" pos="-1.565 -0.826 0.8864" size="0.006 0.1827 0.1037" rgba="0.7933 0.7772 0.7366 1"/>  <!-- Laptop #0, on DiningTable -->
+    <geom name="box_35" type="box" pos="-3.521 -0.0773 0.5385" size="0.0113 0.0097 0.0175" rgba="0.5719 0.5814 0.6004 1"/>  <!-- Cup #0, on TVStand -->
+    <geom name="box_36" type="box" pos="2.536 -3.1972 0.1027" size="0.0524 0.1298 0.1027" rgba="0.0967 0.0967 0.1065 1"/>  <!-- Shoe, on floor -->
+    <geom name="box_37" type="box" pos="1.551 -3.285 1.0173" size="0.0706 0.1047 0.0173" rgba="0.5113 0.3703 0.2482 1"/>  <!-- Book, on ShelvingUnit -->
+    <geom name="box_38" type="box" pos="-3.451 -0.496 0.6366" size="0.0171 0.0692 0.1366" rgba="0.2219 0.2123 0.2026 1"/>  <!-- Book, on TVStand -->
+    <geom name="box_39" type="box" pos="2.23 -3.305 1.0446" size="0.0963 0.1375 0.0446" rgba="0.7818 0.6032 0.385 1"/>  <!-- StorageBox, on ShelvingUnit -->
+    <geom name="box_40" type="box" pos="2.23 -3.305 1.0971" size="0.1003 0.1432 0.0079" rgba="0.9624 0.9624 0.953 1"/>  <!-- StorageBox, on ShelvingUnit -->
+    <geom name="box_41" type="box" pos="-3.4945 -3.01 0.1002" size="0.1404 0.0521 0.1002" rgba="0.3748 0.3748 0.3936 1"/>  <!-- Shoe, on floor -->
+    <geom name="box_42" type="box" pos="-3.618 -1.388 1.2456" size="0.0217 0.0887 0.1106" rgba="0.9604 0.9604 0.9505 1"/>  <!-- Book, on WallShelf -->
+    <geom name="box_43" type="box" pos="2.687 -3.2226 0.0983" size="0.0549 0.1533 0.0983" rgba="0.6513 0.6314 0.6015 1"/>  <!-- Shoe, on floor -->
+    <geom name="box_44" type="box" pos="3.5281 3.216 0.2431" size="0.0194 0.0188 0.0266" rgba="0.8755 0.8567 0.8096 1"/>  <!-- Bottle, on floor -->
+    <geom name="box_45" type="box" pos="-1.658 -1.241 0.7668" size="0.1386 0.1066 0.004" rgba="0.7672 0.7081 0.8852 1"/>  <!-- Magazine, on DiningTable -->
+    <geom name="box_46" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_47" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_48" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_49" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_50" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_51" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_52" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_53" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_54" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_55" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_56" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_57" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_58" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_59" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_60" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_61" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_62" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_63" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_00" type="sphere" pos="3.539 2.047 0.0449" size="0.0449" rgba="0.8803 0.7206 0.2018 1"/>  <!-- Ball, on floor -->
     <geom name="sphere_01" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_02" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_03" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_04" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_05" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_00" type="capsule" pos="3.411 0.935 0.76" quat="0.7071 0 0 0.7071" size="0.012 0.148" rgba="0.1 0.1 0.11 1"/>  <!-- DeskLamp #0, on SideTable -->
-    <geom name="capsule_01" type="capsule" pos="-3.59 3.34 0.76" quat="0.7071 0 0 0.7071" size="0.015 0.705" rgba="0.1 0.1 0.11 1"/>  <!-- FloorLamp #0, against wall -->
-    <geom name="capsule_02" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_03" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_04" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_05" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_00" type="ellipsoid" pos="3.411 0.935 0.97" size="0.11 0.11 0.08" rgba="0.95 0.85 0.45 1"/>  <!-- DeskLamp #0 (target geom), on SideTable -->
-    <geom name="ellipsoid_01" type="ellipsoid" pos="-3.59 3.34 1.55" size="0.16 0.16 0.15" rgba="0.98 0.92 0.7 1"/>  <!-- FloorLamp #0 (target geom), against wall -->
-    <geom name="ellipsoid_02" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_03" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_04" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_05" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_06" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_07" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_08" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_09" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_10" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_11" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_12" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_13" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_00" type="capsule" pos="3.526 0.754 0.8025" quat="0.7071 0 0 0.7071" size="0.0101 0.1921" rgba="0.0784 0.0784 0.0882 1"/>  <!-- DeskLamp #0, on SideTable -->
+    <geom name="capsule_01" type="capsule" pos="3.5589 -3.2999 0.8783" quat="0.7071 0 0 0.7071" size="0.0172 0.8311" rgba="0.961 0.961 0.9513 1"/>  <!-- FloorLamp #0, against wall -->
+    <geom name="capsule_02" type="capsule" pos="-3.566 -0.649 0.6487" quat="0.7071 0 0 0.7071" size="0.0374 0.1113" rgba="0.8984 0.8791 0.8308 1"/>  <!-- Bottle, on TVStand -->
+    <geom name="capsule_03" type="capsule" pos="1.97 -3.225 1.0727" quat="0.7071 0 0 0.7071" size="0.0299 0.0428" rgba="0.7815 0.7219 0.9007 1"/>  <!-- Candle, on ShelvingUnit -->
+    <geom name="capsule_04" type="capsule" pos="-3.144 3.2473 0.0978" quat="0.7071 0 0 0.7071" size="0.0326 0.0652" rgba="0.5484 0.6997 0.4255 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_05" type="capsule" pos="1.084 3.2054 0.0793" quat="0.7071 0 0 0.7071" size="0.028 0.0513" rgba="0.3204 0.5923 0.8641 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_06" type="capsule" pos="1.759 -3.368 1.1363" quat="0.7071 0 0 0.7071" size="0.0587 0.0776" rgba="0.2253 0.4957 0.766 1"/>  <!-- Vase, on ShelvingUnit -->
+    <geom name="capsule_07" type="capsule" pos="3.5281 3.216 0.1133" quat="0.7071 0 0 0.7071" size="0.0376 0.0757" rgba="0.1614 0.3587 0.704 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_08" type="capsule" pos="-2.77 -3.376 1.4464" quat="0.7071 0 0 0.7071" size="0.0129 0.0985" rgba="0.9541 0.8622 0.3568 1"/>  <!-- Candle, on WallShelf -->
+    <geom name="capsule_09" type="capsule" pos="-3.597 3.013 0.1427" quat="0.7071 0 0 0.7071" size="0.031 0.1117" rgba="0.1464 0.3416 0.6832 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_10" type="capsule" pos="-2.967 -3.1479 0.0831" quat="0.7071 0 0 0.7071" size="0.0272 0.0559" rgba="0.1882 0.3792 0.7135 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_11" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_12" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_13" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_14" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_15" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_16" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_17" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_18" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_19" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_20" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_21" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_22" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_23" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_24" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_25" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_26" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_27" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_28" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_29" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_00" type="ellipsoid" pos="3.526 0.754 0.9847" size="0.1088 0.1118 0.036" rgba="0.9546 0.8637 0.3641 1"/>  <!-- DeskLamp #0 (target geom), on SideTable -->
+    <geom name="ellipsoid_01" type="ellipsoid" pos="0.687 -2.2876 0.417" size="0.3906 0.1657 0.3412" rgba="0.1845 0.1765 0.1685 1"/>  <!-- ArmChair #1, free-standing -->
+    <geom name="ellipsoid_02" type="ellipsoid" pos="0.687 -1.9561 0.3791" size="0.3125 0.2486 0.05" rgba="0.3345 0.3265 0.3185 1"/>  <!-- ArmChair #1, free-standing -->
+    <geom name="ellipsoid_03" type="ellipsoid" pos="3.5589 -3.2999 1.7066" size="0.1911 0.2001 0.05" rgba="0.9801 0.9203 0.5817 1"/>  <!-- FloorLamp #0 (target geom), against wall -->
+    <geom name="ellipsoid_04" type="ellipsoid" pos="-3.521 -0.1395 0.535" size="0.047 0.047 0.035" rgba="0.5719 0.5814 0.6004 1"/>  <!-- Cup #0 (target geom), on TVStand -->
+    <geom name="ellipsoid_05" type="ellipsoid" pos="-3.461 0.23 0.5637" size="0.0994 0.1096 0.0637" rgba="0.7629 0.6048 0.427 1"/>  <!-- Bowl, on TVStand -->
+    <geom name="ellipsoid_06" type="ellipsoid" pos="-3.579 0.501 0.607" size="0.0904 0.0809 0.107" rgba="0.7191 0.8315 0.9064 1"/>  <!-- Vase, on TVStand -->
+    <geom name="ellipsoid_07" type="ellipsoid" pos="3.3908 3.006 0.0372" size="0.0813 0.0811 0.0372" rgba="0.5635 0.2919 0.1949 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_08" type="ellipsoid" pos="-0.94 -3.4205 0.1928" size="0.0697 0.0795 0.0826" rgba="0.1377 0.3213 0.1836 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_09" type="ellipsoid" pos="2.884 -3.2586 0.0415" size="0.0813 0.0884 0.0415" rgba="0.8917 0.7978 0.2816 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_10" type="ellipsoid" pos="-2.004 3.1696 0.2048" size="0.2377 0.0714 0.2048" rgba="0.6074 0.5887 0.5607 1"/>  <!-- Pillow, on floor -->
+    <geom name="ellipsoid_11" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_12" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_13" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_14" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_15" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_16" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_17" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_18" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_19" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_20" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_21" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <body name="agent" pos="0 0 0">
       <joint name="agent_x" type="slide" axis="1 0 0"/>
       <joint name="agent_y" type="slide" axis="0 1 0"/>

@@ -59,64 +59,162 @@
     <geom name="wall_31" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_32" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_33" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_00" class="solid" type="box" pos="-1.579 -3.55 0.22" size="0.905 0.45 0.22" rgba="0.55 0.2 0.22 1"/>  <!-- Sofa #0 (target geom), against wall -->
-    <geom name="solid_01" class="solid" type="box" pos="-1.579 -3.9 0.645" size="0.905 0.1 0.205" rgba="0.44 0.16 0.176 1"/>  <!-- Sofa #0, against wall -->
-    <geom name="solid_02" class="solid" type="box" pos="-1.579 -2.325 0.21" size="0.52 0.275 0.21" rgba="0.4 0.26 0.16 1"/>  <!-- CoffeeTable #0 (target geom), in front of Sofa -->
-    <geom name="solid_03" class="solid" type="box" pos="-0.374 -3.75 0.3" size="0.25 0.25 0.3" rgba="0.45 0.3 0.2 1"/>  <!-- SideTable #0 (target geom), beside Sofa -->
-    <geom name="solid_04" class="solid" type="box" pos="0.572 3.775 0.25" size="0.775 0.225 0.25" rgba="0.3 0.22 0.16 1"/>  <!-- TVStand, against wall -->
-    <geom name="solid_05" class="solid" type="box" pos="-2.825 0.9513 0.22" size="0.425 0.425 0.22" rgba="0.2 0.45 0.5 1"/>  <!-- ArmChair #0 (target geom), against wall -->
-    <geom name="solid_06" class="solid" type="box" pos="-3.16 0.9513 0.67" size="0.09 0.425 0.23" rgba="0.16 0.36 0.4 1"/>  <!-- ArmChair #0, against wall -->
-    <geom name="solid_07" class="solid" type="box" pos="3.05 2.622 0.5" size="0.2 0.5 0.5" rgba="0.6 0.45 0.3 1"/>  <!-- ShelvingUnit, against wall -->
-    <geom name="solid_08" class="solid" type="box" pos="-0.57 -0.226 0.375" size="0.455 0.685 0.375" rgba="0.5 0.32 0.18 1"/>  <!-- DiningTable #0 (target geom), free-standing -->
-    <geom name="solid_09" class="solid" type="box" pos="-1.175 -0.5685 0.23" size="0.23 0.23 0.23" rgba="0.55 0.35 0.2 1"/>  <!-- Chair #0 (target geom), at DiningTable -->
-    <geom name="solid_10" class="solid" type="box" pos="-1.375 -0.5685 0.69" size="0.03 0.23 0.23" rgba="0.4675 0.2975 0.17 1"/>  <!-- Chair #0, at DiningTable -->
-    <geom name="solid_11" class="solid" type="box" pos="0.035 -0.5685 0.23" size="0.23 0.23 0.23" rgba="0.55 0.35 0.2 1"/>  <!-- Chair #1 (target geom), at DiningTable -->
-    <geom name="solid_12" class="solid" type="box" pos="0.235 -0.5685 0.69" size="0.03 0.23 0.23" rgba="0.4675 0.2975 0.17 1"/>  <!-- Chair #1, at DiningTable -->
-    <geom name="solid_13" class="solid" type="box" pos="-0.57 0.609 0.23" size="0.23 0.23 0.23" rgba="0.55 0.35 0.2 1"/>  <!-- Chair #2 (target geom), at DiningTable -->
-    <geom name="solid_14" class="solid" type="box" pos="-0.57 0.809 0.69" size="0.23 0.03 0.23" rgba="0.4675 0.2975 0.17 1"/>  <!-- Chair #2, at DiningTable -->
-    <geom name="solid_15" class="solid" type="box" pos="-0.57 -1.061 0.23" size="0.23 0.23 0.23" rgba="0.55 0.35 0.2 1"/>  <!-- Chair #3 (target geom), at DiningTable -->
-    <geom name="solid_16" class="solid" type="box" pos="-0.57 -1.261 0.69" size="0.23 0.03 0.23" rgba="0.4675 0.2975 0.17 1"/>  <!-- Chair #3, at DiningTable -->
-    <geom name="solid_17" class="solid" type="box" pos="3.1 -2.519 0.15" size="0.15 0.2 0.15" rgba="0.7 0.52 0.3 1"/>  <!-- Box #1 (target geom), against wall -->
+    <geom name="solid_00" class="solid" type="box" pos="0.3604 3.5533 0.2048" size="0.905 0.4467 0.2048" rgba="0.6334 0.4705 0.2715 1"/>  <!-- Sofa #0 (target geom), against wall -->
+    <geom name="solid_01" class="solid" type="box" pos="0.3604 2.3252 0.4169" size="0.575 0.2813 0.02" rgba="0.2708 0.2614 0.2519 1"/>  <!-- CoffeeTable #0 (target geom), in front of Sofa -->
+    <geom name="solid_02" class="solid" type="box" pos="1.5654 3.7293 0.5785" size="0.2292 0.2707 0.02" rgba="0.6585 0.7774 0.8689 1"/>  <!-- SideTable #0 (target geom), beside Sofa -->
+    <geom name="solid_03" class="solid" type="box" pos="-0.8205 -3.775 0.25" size="0.745 0.225 0.25" rgba="0.3 0.22 0.16 1"/>  <!-- TVStand, against wall -->
+    <geom name="solid_04" class="solid" type="box" pos="2.0847 -3.5569 0.2225" size="0.442 0.4431 0.2225" rgba="0.8346 0.2782 0.204 1"/>  <!-- ArmChair #0 (target geom), against wall -->
+    <geom name="solid_05" class="solid" type="box" pos="-3.0837 3.8481 0.015" size="0.1164 0.1063 0.015" rgba="0.809 0.8272 0.8454 1"/>  <!-- FloorLamp #0, against wall -->
+    <geom name="solid_06" class="solid" type="box" pos="-3.05 1.5375 0.5" size="0.2 0.5 0.5" rgba="0.6 0.45 0.3 1"/>  <!-- ShelvingUnit, against wall -->
+    <geom name="solid_07" class="solid" type="box" pos="-3.0571 -3.8225 0.1544" size="0.1157 0.1065 0.1544" rgba="0.9801 0.9702 0.9204 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_08" class="solid" type="box" pos="2.95 -1.5469 0.375" size="0.3 0.6 0.375" rgba="0.7 0.55 0.38 1"/>  <!-- Desk, against wall -->
+    <geom name="solid_09" class="solid" type="box" pos="-3.148 -2.181 1.43" size="0.1 0.385 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_10" class="solid" type="box" pos="3.096 0.0423 0.1403" size="0.0924 0.0968 0.1403" rgba="0.6677 0.6487 0.6202 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_11" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_12" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_13" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_14" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_15" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_16" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_17" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_18" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_19" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_20" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_21" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_00" type="box" pos="-1.579 -2.35 0.005" size="1.105 0.8 0.005" rgba="0.6 0.3 0.3 1"/>  <!-- Rug, under CoffeeTable -->
-    <geom name="box_01" type="box" pos="0.518 3.818 0.825" size="0.55 0.03 0.325" rgba="0.05 0.05 0.07 1"/>  <!-- Television #0 (target geom), on TVStand -->
-    <geom name="box_02" type="box" pos="3.233 0.026 1.025" size="0.015 0.45 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
-    <geom name="box_03" type="box" pos="1.104 3.983 1.45" size="0.5 0.015 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #0 (target geom), on wall -->
-    <geom name="box_04" type="box" pos="-1.927 3.983 1.45" size="0.5 0.015 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #1 (target geom), on wall -->
-    <geom name="box_05" type="box" pos="-1.113 -3.988 1.55" size="0.3 0.01 0.4" rgba="0.85 0.5 0.15 1"/>  <!-- Poster #0 (target geom), on wall -->
-    <geom name="box_06" type="box" pos="-1.219 -2.443 0.43" size="0.025 0.085 0.01" rgba="0.08 0.08 0.1 1"/>  <!-- RemoteControl #0 (target geom), on CoffeeTable -->
-    <geom name="box_07" type="box" pos="3.05 2.334 1.0075" size="0.11 0.15 0.0075" rgba="0.88 0.88 0.84 1"/>  <!-- Newspaper #0 (target geom), on ShelvingUnit -->
-    <geom name="box_08" type="box" pos="3.078 2.661 1.05" size="0.12 0.06 0.05" rgba="0.4 0.65 0.9 1"/>  <!-- TissueBox #0 (target geom), on ShelvingUnit -->
-    <geom name="box_09" type="box" pos="-0.489 0.1 0.9" size="0.2 0.15 0.15" rgba="0.7 0.52 0.3 1"/>  <!-- Box #0 (target geom), on DiningTable -->
-    <geom name="box_10" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_11" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_12" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_13" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_14" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_15" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_16" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_17" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_00" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_01" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_02" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="solid_22" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_23" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_24" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_25" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_00" type="box" pos="0.3604 3.9107 0.6145" size="0.905 0.0893 0.2048" rgba="0.5384 0.3999 0.2308 1"/>  <!-- Sofa #0, against wall -->
+    <geom name="box_01" type="box" pos="1.1749 3.5533 0.4998" size="0.0905 0.4467 0.0901" rgba="0.5827 0.4329 0.2498 1"/>  <!-- Sofa #0, against wall -->
+    <geom name="box_02" type="box" pos="-0.4541 3.5533 0.4998" size="0.0905 0.4467 0.0901" rgba="0.5827 0.4329 0.2498 1"/>  <!-- Sofa #0, against wall -->
+    <geom name="box_03" type="box" pos="0.7974 2.3252 0.1985" size="0.025 0.2251 0.1985" rgba="0.7574 0.7574 0.7574 1"/>  <!-- CoffeeTable #0, in front of Sofa -->
+    <geom name="box_04" type="box" pos="-0.0766 2.3252 0.1985" size="0.025 0.2251 0.1985" rgba="0.7574 0.7574 0.7574 1"/>  <!-- CoffeeTable #0, in front of Sofa -->
+    <geom name="box_05" type="box" pos="0.3604 2.3533 0.005" size="1.105 0.8 0.005" rgba="0.6 0.3 0.3 1"/>  <!-- Rug, under CoffeeTable -->
+    <geom name="box_06" type="box" pos="1.7496 3.955 0.2792" size="0.025 0.025 0.2792" rgba="0.6672 0.6482 0.6197 1"/>  <!-- SideTable #0, beside Sofa -->
+    <geom name="box_07" type="box" pos="1.7496 3.5035 0.2792" size="0.025 0.025 0.2792" rgba="0.6672 0.6482 0.6197 1"/>  <!-- SideTable #0, beside Sofa -->
+    <geom name="box_08" type="box" pos="1.3812 3.955 0.2792" size="0.025 0.025 0.2792" rgba="0.6672 0.6482 0.6197 1"/>  <!-- SideTable #0, beside Sofa -->
+    <geom name="box_09" type="box" pos="1.3812 3.5035 0.2792" size="0.025 0.025 0.2792" rgba="0.6672 0.6482 0.6197 1"/>  <!-- SideTable #0, beside Sofa -->
+    <geom name="box_10" type="box" pos="-0.82 -3.971 1.4" size="0.5552 0.027 0.3024" rgba="0.6503 0.4065 0.271 1"/>  <!-- Television #0 (target geom), on wall -->
+    <geom name="box_11" type="box" pos="3.233 1.263 1.025" size="0.015 0.45 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
+    <geom name="box_12" type="box" pos="2.0847 -3.9114 0.6676" size="0.442 0.0886 0.2225" rgba="0.7094 0.2365 0.1734 1"/>  <!-- ArmChair #0, against wall -->
+    <geom name="box_13" type="box" pos="1.6927 -3.5569 0.543" size="0.05 0.4431 0.0979" rgba="0.7678 0.2559 0.1877 1"/>  <!-- ArmChair #0, against wall -->
+    <geom name="box_14" type="box" pos="2.4767 -3.5569 0.543" size="0.05 0.4431 0.0979" rgba="0.7678 0.2559 0.1877 1"/>  <!-- ArmChair #0, against wall -->
+    <geom name="box_15" type="box" pos="-2.106 3.9816 1.45" size="0.4933 0.0164 0.5663" rgba="0.5857 0.5949 0.6133 1"/>  <!-- Window #0 (target geom), on wall -->
+    <geom name="box_16" type="box" pos="-2.106 3.9776 1.45" size="0.03 0.0164 0.5663" rgba="0.8138 0.6702 0.4787 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_17" type="box" pos="-2.106 3.9776 1.45" size="0.4933 0.0164 0.03" rgba="0.8138 0.6702 0.4787 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_18" type="box" pos="-3.2342 1.238 1.55" size="0.0138 0.3865 0.4534" rgba="0.6952 0.6952 0.6952 1"/>  <!-- Poster #0, on wall -->
+    <geom name="box_19" type="box" pos="-3.2254 1.238 1.55" size="0.0069 0.3247 0.3809" rgba="0.9065 0.74 0.6013 1"/>  <!-- Poster #0 (target geom), on wall -->
+    <geom name="box_20" type="box" pos="1.597 3.791 0.6075" size="0.0894 0.026 0.009" rgba="0.7462 0.6374 0.3655 1"/>  <!-- RemoteControl #0 (target geom), on SideTable -->
+    <geom name="box_21" type="box" pos="1.6238 3.791 0.6188" size="0.0447 0.0156 0.0023" rgba="0.8041 0.1186 0.1186 1"/>  <!-- RemoteControl #0, on SideTable -->
+    <geom name="box_22" type="box" pos="0.133 3.261 0.4761" size="0.0642 0.0679 0.0665" rgba="0.8467 0.6928 0.1924 1"/>  <!-- TissueBox #0 (target geom), on Sofa -->
+    <geom name="box_23" type="box" pos="-0.056 3.2553 0.4493" size="0.0121 0.0064 0.018" rgba="0.8149 0.1672 0.1672 1"/>  <!-- Cup #0, on Sofa -->
+    <geom name="box_24" type="box" pos="0.629 2.356 0.4519" size="0.0931 0.094 0.015" rgba="0.4621 0.3154 0.1981 1"/>  <!-- DeskLamp #0, on CoffeeTable -->
+    <geom name="box_25" type="box" pos="2.969 -1.882 0.7711" size="0.1202 0.0833 0.0211" rgba="0.1476 0.1476 0.1575 1"/>  <!-- Book, on Desk -->
+    <geom name="box_26" type="box" pos="2.9762 -1.8753 0.8134" size="0.101 0.0699 0.0211" rgba="0.4698 0.7108 0.277 1"/>  <!-- Book, on Desk -->
+    <geom name="box_27" type="box" pos="-0.949 -3.783 0.6455" size="0.1212 0.0941 0.1455" rgba="0.6825 0.507 0.2925 1"/>  <!-- Plant, on TVStand -->
+    <geom name="box_28" type="box" pos="-1.326 -3.763 0.5219" size="0.0998 0.1427 0.0219" rgba="0.8974 0.9161 0.9347 1"/>  <!-- Book, on TVStand -->
+    <geom name="box_29" type="box" pos="-1.318 -3.7716 0.5657" size="0.0838 0.1199 0.0219" rgba="0.19 0.5224 0.2375 1"/>  <!-- Book, on TVStand -->
+    <geom name="box_30" type="box" pos="-0.564 -3.848 0.5489" size="0.1029 0.0782 0.0489" rgba="0.8307 0.7623 0.6353 1"/>  <!-- StorageBox, on TVStand -->
+    <geom name="box_31" type="box" pos="-0.564 -3.848 0.6065" size="0.1072 0.0815 0.0086" rgba="0.853 0.8346 0.7888 1"/>  <!-- StorageBox, on TVStand -->
+    <geom name="box_32" type="box" pos="2.876 -1.615 0.8054" size="0.0402 0.037 0.0554" rgba="0.596 0.5777 0.5502 1"/>  <!-- Plant, on Desk -->
+    <geom name="box_33" type="box" pos="2.728 3.7681 0.2453" size="0.0159 0.0185 0.0268" rgba="0.6508 0.66 0.6876 1"/>  <!-- Bottle, on floor -->
+    <geom name="box_34" type="box" pos="0.425 3.383 0.4651" size="0.0799 0.1075 0.0555" rgba="0.2098 0.3958 0.7211 1"/>  <!-- StorageBox, on Sofa -->
+    <geom name="box_35" type="box" pos="0.425 3.383 0.5304" size="0.0832 0.1119 0.0098" rgba="0.8806 0.8806 0.8714 1"/>  <!-- StorageBox, on Sofa -->
+    <geom name="box_36" type="box" pos="0.133 2.42 0.4409" size="0.1436 0.1063 0.004" rgba="0.4125 0.6417 0.2292 1"/>  <!-- Magazine, on CoffeeTable -->
+    <geom name="box_37" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_38" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_39" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_40" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_41" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_42" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_43" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_44" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_45" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_46" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_47" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_48" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_49" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_50" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_51" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_52" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_53" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_54" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_55" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_56" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_57" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_58" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_59" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_60" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_61" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_62" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_63" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_00" type="sphere" pos="-3.0837 3.8481 1.4398" size="0.1519" rgba="0.8952 0.9142 0.9333 1"/>  <!-- FloorLamp #0 (target geom), against wall -->
+    <geom name="sphere_01" type="sphere" pos="-0.247 -3.722 0.5997" size="0.0997" rgba="0.9042 0.3297 0.2531 1"/>  <!-- Ball, on TVStand -->
+    <geom name="sphere_02" type="sphere" pos="-2.203 -3.7251 0.0949" size="0.0949" rgba="0.8375 0.6852 0.1903 1"/>  <!-- Ball, on floor -->
     <geom name="sphere_03" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_04" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_05" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_00" type="capsule" pos="-0.355 -3.692 0.76" quat="0.7071 0 0 0.7071" size="0.012 0.148" rgba="0.1 0.1 0.11 1"/>  <!-- DeskLamp #0, on SideTable -->
-    <geom name="capsule_01" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_02" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_03" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_04" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_05" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_00" type="ellipsoid" pos="-0.355 -3.692 0.97" size="0.11 0.11 0.08" rgba="0.95 0.85 0.45 1"/>  <!-- DeskLamp #0 (target geom), on SideTable -->
-    <geom name="ellipsoid_01" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_02" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_03" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_04" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_05" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_06" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_07" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_08" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_09" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_10" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_11" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_12" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_13" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_00" type="capsule" pos="-3.0837 3.8481 0.6689" quat="0.7071 0 0 0.7071" size="0.0137 0.6252" rgba="0.809 0.8272 0.8454 1"/>  <!-- FloorLamp #0, against wall -->
+    <geom name="capsule_01" type="capsule" pos="0.629 2.356 0.6616" quat="0.7071 0 0 0.7071" size="0.012 0.1827" rgba="0.4621 0.3154 0.1981 1"/>  <!-- DeskLamp #0, on CoffeeTable -->
+    <geom name="capsule_02" type="capsule" pos="3.106 -1.141 0.8176" quat="0.7071 0 0 0.7071" size="0.0309 0.0368" rgba="0.8119 0.2706 0.1985 1"/>  <!-- Candle, on Desk -->
+    <geom name="capsule_03" type="capsule" pos="-2.951 1.202 1.0619" quat="0.7071 0 0 0.7071" size="0.0301 0.0318" rgba="0.1847 0.3765 0.2327 1"/>  <!-- Can, on ShelvingUnit -->
+    <geom name="capsule_04" type="capsule" pos="2.728 3.7681 0.1143" quat="0.7071 0 0 0.7071" size="0.0318 0.0825" rgba="0.5602 0.4247 0.253 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_05" type="capsule" pos="2.9 -1.24 0.8068" quat="0.7071 0 0 0.7071" size="0.032 0.0248" rgba="0.818 0.8271 0.8453 1"/>  <!-- Can, on Desk -->
+    <geom name="capsule_06" type="capsule" pos="-0.6 -3.666 0.6074" quat="0.7071 0 0 0.7071" size="0.0158 0.0916" rgba="0.7192 0.9064 0.8128 1"/>  <!-- Candle, on TVStand -->
+    <geom name="capsule_07" type="capsule" pos="2.8 -1.066 0.8123" quat="0.7071 0 0 0.7071" size="0.0345 0.0278" rgba="0.9615 0.9615 0.9519 1"/>  <!-- Can, on Desk -->
+    <geom name="capsule_08" type="capsule" pos="2.733 -1.216 0.8606" quat="0.7071 0 0 0.7071" size="0.0146 0.096" rgba="0.9501 0.7504 0.8003 1"/>  <!-- Candle, on Desk -->
+    <geom name="capsule_09" type="capsule" pos="-0.204 3.442 0.4842" quat="0.7071 0 0 0.7071" size="0.0301 0.0445" rgba="0.8585 0.8114 0.717 1"/>  <!-- Candle, on Sofa -->
+    <geom name="capsule_10" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_11" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_12" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_13" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_14" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_15" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_16" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_17" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_18" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_19" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_20" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_21" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_22" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_23" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_24" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_25" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_26" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_27" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_28" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_29" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_00" type="ellipsoid" pos="-3.0571 -3.8225 0.5405" size="0.1929 0.1775 0.2316" rgba="0.5616 0.7165 0.4357 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_01" type="ellipsoid" pos="-0.056 3.3108 0.4456" size="0.0503 0.0503 0.036" rgba="0.8149 0.1672 0.1672 1"/>  <!-- Cup #0 (target geom), on Sofa -->
+    <geom name="ellipsoid_02" type="ellipsoid" pos="0.629 2.356 0.8364" size="0.133 0.1343 0.0347" rgba="0.8003 0.1013 0.1013 1"/>  <!-- DeskLamp #0 (target geom), on CoffeeTable -->
+    <geom name="ellipsoid_03" type="ellipsoid" pos="2.974 -1.41 0.8503" size="0.0824 0.073 0.1003" rgba="0.8123 0.1554 0.1554 1"/>  <!-- Vase, on Desk -->
+    <geom name="ellipsoid_04" type="ellipsoid" pos="3.096 0.0423 0.491" size="0.154 0.1614 0.2104" rgba="0.5505 0.7023 0.4271 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_05" type="ellipsoid" pos="-0.949 -3.783 1.0092" size="0.202 0.1569 0.2182" rgba="0.4177 0.6497 0.232 1"/>  <!-- Plant, on TVStand -->
+    <geom name="ellipsoid_06" type="ellipsoid" pos="-3.029 1.807 1.0525" size="0.1169 0.1155 0.0525" rgba="0.5515 0.2724 0.1727 1"/>  <!-- Bowl, on ShelvingUnit -->
+    <geom name="ellipsoid_07" type="ellipsoid" pos="-3.065 1.408 1.1167" size="0.0684 0.0772 0.1167" rgba="0.4112 0.5939 0.731 1"/>  <!-- Vase, on ShelvingUnit -->
+    <geom name="ellipsoid_08" type="ellipsoid" pos="2.876 -1.615 0.944" size="0.0669 0.0617 0.0832" rgba="0.5959 0.7499 0.4708 1"/>  <!-- Plant, on Desk -->
+    <geom name="ellipsoid_09" type="ellipsoid" pos="-2.561 -3.7934 0.0353" size="0.0795 0.0816 0.0353" rgba="0.2149 0.3996 0.2611 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_10" type="ellipsoid" pos="-2.833 3.569 0.042" size="0.0979 0.083 0.042" rgba="0.4633 0.7073 0.2681 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_11" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_12" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_13" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_14" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_15" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_16" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_17" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_18" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_19" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_20" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_21" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <body name="agent" pos="0 0 0">
       <joint name="agent_x" type="slide" axis="1 0 0"/>
       <joint name="agent_y" type="slide" axis="0 1 0"/>

@@ -59,21 +59,21 @@
     <geom name="wall_31" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_32" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_33" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_00" class="solid" type="box" pos="2.8 1.8886 0.22" size="0.45 1.075 0.22" rgba="0.55 0.2 0.22 1"/>  <!-- Sofa #0 (target geom), against wall -->
-    <geom name="solid_01" class="solid" type="box" pos="3.15 1.8886 0.645" size="0.1 1.075 0.205" rgba="0.44 0.16 0.176 1"/>  <!-- Sofa #0, against wall -->
-    <geom name="solid_02" class="solid" type="box" pos="3 0.5136 0.3" size="0.25 0.25 0.3" rgba="0.45 0.3 0.2 1"/>  <!-- SideTable #0 (target geom), beside Sofa -->
-    <geom name="solid_03" class="solid" type="box" pos="-3.025 0.3197 0.25" size="0.225 0.635 0.25" rgba="0.3 0.22 0.16 1"/>  <!-- TVStand, against wall -->
-    <geom name="solid_04" class="solid" type="box" pos="0.097 -1.59 0.22" size="0.425 0.425 0.22" rgba="0.2 0.45 0.5 1"/>  <!-- ArmChair #0 (target geom), free-standing -->
-    <geom name="solid_05" class="solid" type="box" pos="0.432 -1.59 0.67" size="0.09 0.425 0.23" rgba="0.16 0.36 0.4 1"/>  <!-- ArmChair #0, free-standing -->
-    <geom name="solid_06" class="solid" type="box" pos="0.747 1.103 0.22" size="0.425 0.425 0.22" rgba="0.2 0.45 0.5 1"/>  <!-- ArmChair #1 (target geom), free-standing -->
-    <geom name="solid_07" class="solid" type="box" pos="0.412 1.103 0.67" size="0.09 0.425 0.23" rgba="0.16 0.36 0.4 1"/>  <!-- ArmChair #1, free-standing -->
-    <geom name="solid_08" class="solid" type="box" pos="-3.09 3.715 0.02" size="0.16 0.16 0.02" rgba="0.1 0.1 0.11 1"/>  <!-- FloorLamp #0, against wall -->
-    <geom name="solid_09" class="solid" type="box" pos="1.2363 -3.675 0.5" size="0.5 0.2 0.5" rgba="0.6 0.45 0.3 1"/>  <!-- ShelvingUnit, against wall -->
-    <geom name="solid_10" class="solid" type="box" pos="-3.08 -3.705 0.2" size="0.17 0.17 0.2" rgba="0.55 0.35 0.25 1"/>  <!-- Plant, against wall -->
-    <geom name="solid_11" class="solid" type="box" pos="-2.95 -2.2337 0.375" size="0.3 0.6 0.375" rgba="0.7 0.55 0.38 1"/>  <!-- Desk, against wall -->
-    <geom name="solid_12" class="solid" type="box" pos="-1.0411 -3.625 0.3" size="0.25 0.25 0.3" rgba="0.45 0.3 0.2 1"/>  <!-- SideTable #1 (target geom), against wall -->
-    <geom name="solid_13" class="solid" type="box" pos="3.1 -2.0382 0.15" size="0.15 0.2 0.15" rgba="0.7 0.52 0.3 1"/>  <!-- Box #0 (target geom), against wall -->
-    <geom name="solid_14" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_00" class="solid" type="box" pos="-0.2249 3.4059 0.2149" size="1.075 0.4691 0.2149" rgba="0.2173 0.2078 0.1984 1"/>  <!-- Sofa #0 (target geom), against wall -->
+    <geom name="solid_01" class="solid" type="box" pos="-0.2249 2.1088 0.3791" size="0.475 0.328 0.02" rgba="0.1577 0.1577 0.1676 1"/>  <!-- CoffeeTable #0 (target geom), in front of Sofa -->
+    <geom name="solid_02" class="solid" type="box" pos="1.1501 3.6143 0.3325" size="0.2326 0.2606 0.3325" rgba="0.2609 0.2513 0.2417 1"/>  <!-- SideTable #0 (target geom), beside Sofa -->
+    <geom name="solid_03" class="solid" type="box" pos="-1.5999 3.6098 0.6423" size="0.2258 0.2651 0.02" rgba="0.4171 0.278 0.1668 1"/>  <!-- SideTable #1 (target geom), beside Sofa -->
+    <geom name="solid_04" class="solid" type="box" pos="-0.2869 -3.65 0.25" size="0.7 0.225 0.25" rgba="0.3 0.22 0.16 1"/>  <!-- TVStand, against wall -->
+    <geom name="solid_05" class="solid" type="box" pos="-1.976 -1.446 0.1925" size="0.3757 0.4103 0.1925" rgba="0.8401 0.8221 0.7769 1"/>  <!-- ArmChair #0 (target geom), free-standing -->
+    <geom name="solid_06" class="solid" type="box" pos="2.8435 -1.5761 0.2006" size="0.4065 0.4258 0.2006" rgba="0.2332 0.513 0.7928 1"/>  <!-- ArmChair #1 (target geom), against wall -->
+    <geom name="solid_07" class="solid" type="box" pos="3.05 2.2618 0.5" size="0.2 0.5 0.5" rgba="0.6 0.45 0.3 1"/>  <!-- ShelvingUnit, against wall -->
+    <geom name="solid_08" class="solid" type="box" pos="2.0974 -3.715 0.225" size="0.16 0.16 0.225" rgba="0.3 0.32 0.3 1"/>  <!-- GarbageCan, against wall -->
+    <geom name="solid_09" class="solid" type="box" pos="0.381 -0.573 0.7195" size="0.75 0.46 0.02" rgba="0.7919 0.6522 0.4658 1"/>  <!-- DiningTable #0 (target geom), free-standing -->
+    <geom name="solid_10" class="solid" type="box" pos="1.2958 -0.573 0.23" size="0.2448 0.2417 0.23" rgba="0.305 0.296 0.287 1"/>  <!-- Chair #0 (target geom), at DiningTable -->
+    <geom name="solid_11" class="solid" type="box" pos="-0.5338 -0.573 0.23" size="0.2448 0.2417 0.23" rgba="0.305 0.296 0.287 1"/>  <!-- Chair #1 (target geom), at DiningTable -->
+    <geom name="solid_12" class="solid" type="box" pos="0.306 3.773 1.33" size="0.335 0.1 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_13" class="solid" type="box" pos="2.673 -3.773 1.1" size="0.34 0.1 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_14" class="solid" type="box" pos="-3.0903 1.4539 0.179" size="0.0958 0.0963 0.179" rgba="0.8971 0.299 0.2193 1"/>  <!-- Plant, against wall -->
     <geom name="solid_15" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_16" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_17" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
@@ -81,42 +81,140 @@
     <geom name="solid_19" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_20" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_21" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_00" type="box" pos="-3.218 0.32 1.4" size="0.03 0.55 0.325" rgba="0.05 0.05 0.07 1"/>  <!-- Television #0 (target geom), on wall -->
-    <geom name="box_01" type="box" pos="0.239 3.858 1.025" size="0.45 0.015 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
-    <geom name="box_02" type="box" pos="1.92 3.858 1.45" size="0.5 0.015 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #0 (target geom), on wall -->
-    <geom name="box_03" type="box" pos="-3.238 2.96 1.55" size="0.01 0.3 0.4" rgba="0.85 0.5 0.15 1"/>  <!-- Poster #0 (target geom), on wall -->
-    <geom name="box_04" type="box" pos="2.633 2.231 0.45" size="0.025 0.085 0.01" rgba="0.08 0.08 0.1 1"/>  <!-- RemoteControl #0 (target geom), on Sofa -->
-    <geom name="box_05" type="box" pos="3.065 0.664 0.61" size="0.085 0.025 0.01" rgba="0.08 0.08 0.1 1"/>  <!-- RemoteControl #1 (target geom), on SideTable -->
-    <geom name="box_06" type="box" pos="-3.008 -2.521 0.7575" size="0.15 0.11 0.0075" rgba="0.88 0.88 0.84 1"/>  <!-- Newspaper #0 (target geom), on Desk -->
-    <geom name="box_07" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_08" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_09" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_10" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_11" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_12" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_13" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_14" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_15" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_16" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_17" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_00" type="sphere" pos="-3.08 -3.705 0.62" size="0.27" rgba="0.2 0.5 0.22 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_22" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_23" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_24" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_25" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_00" type="box" pos="-0.2249 3.7812 0.6446" size="1.075 0.0938 0.2149" rgba="0.1847 0.1766 0.1686 1"/>  <!-- Sofa #0, against wall -->
+    <geom name="box_01" type="box" pos="-0.2249 2.1088 0.02" size="0.164 0.164 0.02" rgba="0.678 0.6596 0.632 1"/>  <!-- CoffeeTable #0, in front of Sofa -->
+    <geom name="box_02" type="box" pos="-0.2249 2.2059 0.005" size="1.275 0.8 0.005" rgba="0.6 0.3 0.3 1"/>  <!-- Rug, under CoffeeTable -->
+    <geom name="box_03" type="box" pos="1.213 3.606 0.68" size="0.0812 0.0859 0.015" rgba="0.9806 0.9708 0.9222 1"/>  <!-- DeskLamp #0, on SideTable -->
+    <geom name="box_04" type="box" pos="-1.5999 3.6098 0.02" size="0.1129 0.1129 0.02" rgba="0.7216 0.7216 0.7216 1"/>  <!-- SideTable #1, beside Sofa -->
+    <geom name="box_05" type="box" pos="-0.308 -3.578 0.8001" size="0.5115 0.0372 0.3001" rgba="0.7353 0.4801 0.3384 1"/>  <!-- Television #0 (target geom), on TVStand -->
+    <geom name="box_06" type="box" pos="-0.308 -3.6112 0.8001" size="0.4706 0.005 0.2581" rgba="0.1 0.1 0.11 1"/>  <!-- Television #0, on TVStand -->
+    <geom name="box_07" type="box" pos="-2.394 -3.858 1.025" size="0.45 0.015 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
+    <geom name="box_08" type="box" pos="0.381 -0.573 0.02" size="0.23 0.23 0.02" rgba="0.9246 0.9151 0.868 1"/>  <!-- DiningTable #0, free-standing -->
+    <geom name="box_09" type="box" pos="1.5106 -0.573 0.6978" size="0.03 0.2417 0.2378" rgba="0.2592 0.2516 0.2439 1"/>  <!-- Chair #0, at DiningTable -->
+    <geom name="box_10" type="box" pos="-0.7486 -0.573 0.6978" size="0.03 0.2417 0.2378" rgba="0.2592 0.2516 0.2439 1"/>  <!-- Chair #1, at DiningTable -->
+    <geom name="box_11" type="box" pos="3.232 0.789 1.45" size="0.016 0.4875 0.602" rgba="0.8137 0.8882 0.9255 1"/>  <!-- Window #0 (target geom), on wall -->
+    <geom name="box_12" type="box" pos="3.228 0.789 1.45" size="0.016 0.03 0.602" rgba="0.8562 0.7123 0.5205 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_13" type="box" pos="3.228 0.789 1.45" size="0.016 0.4875 0.03" rgba="0.8562 0.7123 0.5205 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_14" type="box" pos="3.239 -0.294 1.55" size="0.009 0.3878 0.3029" rgba="0.0902 0.1804 0.3607 1"/>  <!-- Poster #0 (target geom), on wall -->
+    <geom name="box_15" type="box" pos="-3.2381 2.032 1.55" size="0.0099 0.3342 0.4179" rgba="0.6671 0.1629 0.1915 1"/>  <!-- Poster #1 (target geom), on wall -->
+    <geom name="box_16" type="box" pos="-0.914 3.313 0.4407" size="0.0873 0.0262 0.0109" rgba="0.9103 0.9103 0.9009 1"/>  <!-- RemoteControl #0 (target geom), on Sofa -->
+    <geom name="box_17" type="box" pos="0.836 -0.489 0.7512" size="0.1088 0.1803 0.0117" rgba="0.2081 0.2081 0.2175 1"/>  <!-- Laptop #0 (target geom), on DiningTable -->
+    <geom name="box_18" type="box" pos="2.9565 -3.31 0.1022" size="0.1436 0.0579 0.1022" rgba="0.47 0.6627 0.8073 1"/>  <!-- Shoe, on floor -->
+    <geom name="box_19" type="box" pos="-0.274 -3.741 0.7425" size="0.0166 0.0192 0.0265" rgba="0.43 0.4399 0.4694 1"/>  <!-- Bottle, on TVStand -->
+    <geom name="box_20" type="box" pos="2.7799 -0.438 0.0973" size="0.1502 0.0554 0.0973" rgba="0.7917 0.099 0.099 1"/>  <!-- Shoe, on floor -->
+    <geom name="box_21" type="box" pos="0.314 -3.574 0.6243" size="0.0191 0.0818 0.1243" rgba="0.634 0.471 0.2717 1"/>  <!-- Book, on TVStand -->
+    <geom name="box_22" type="box" pos="2.54 -3.778 1.2305" size="0.0761 0.0213 0.1155" rgba="0.9812 0.9249 0.6057 1"/>  <!-- Book, on WallShelf -->
+    <geom name="box_23" type="box" pos="0.534 -3.5307 0.0917" size="0.0537 0.1383 0.0917" rgba="0.6814 0.1989 0.2262 1"/>  <!-- Shoe, on floor -->
+    <geom name="box_24" type="box" pos="0.15 -0.39 0.9972" size="0.1841 0.1681 0.2577" rgba="0.7134 0.9045 0.8089 1"/>  <!-- StorageBox, on DiningTable -->
+    <geom name="box_25" type="box" pos="-0.032 3.356 0.4491" size="0.1263 0.0787 0.0193" rgba="0.8316 0.6804 0.189 1"/>  <!-- Book, on Sofa -->
+    <geom name="box_26" type="box" pos="-0.0396 3.3497 0.4876" size="0.1061 0.0661 0.0193" rgba="0.5569 0.7105 0.4321 1"/>  <!-- Book, on Sofa -->
+    <geom name="box_27" type="box" pos="-0.4 3.311 0.5641" size="0.1665 0.2661 0.1343" rgba="0.7006 0.521 0.3014 1"/>  <!-- StorageBox, on Sofa -->
+    <geom name="box_28" type="box" pos="-0.314 2.18 0.5165" size="0.0192 0.0911 0.1174" rgba="0.9805 0.9707 0.9219 1"/>  <!-- Book, on CoffeeTable -->
+    <geom name="box_29" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_30" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_31" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_32" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_33" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_34" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_35" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_36" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_37" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_38" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_39" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_40" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_41" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_42" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_43" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_44" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_45" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_46" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_47" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_48" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_49" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_50" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_51" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_52" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_53" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_54" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_55" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_56" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_57" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_58" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_59" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_60" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_61" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_62" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_63" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_00" type="sphere" pos="3.144 2.658 1.0387" size="0.0387" rgba="0.508 0.0782 0.1172 1"/>  <!-- Ball, on ShelvingUnit -->
     <geom name="sphere_01" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_02" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_03" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_04" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_05" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_00" type="capsule" pos="2.988 0.436 0.76" quat="0.7071 0 0 0.7071" size="0.012 0.148" rgba="0.1 0.1 0.11 1"/>  <!-- DeskLamp #0, on SideTable -->
-    <geom name="capsule_01" type="capsule" pos="-3.09 3.715 0.76" quat="0.7071 0 0 0.7071" size="0.015 0.705" rgba="0.1 0.1 0.11 1"/>  <!-- FloorLamp #0, against wall -->
-    <geom name="capsule_02" type="capsule" pos="1.297 -3.699 1.16" quat="0.7071 0 0 0.7071" size="0.012 0.148" rgba="0.1 0.1 0.11 1"/>  <!-- DeskLamp #1, on ShelvingUnit -->
-    <geom name="capsule_03" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_04" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_05" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_00" type="ellipsoid" pos="2.988 0.436 0.97" size="0.11 0.11 0.08" rgba="0.95 0.85 0.45 1"/>  <!-- DeskLamp #0 (target geom), on SideTable -->
-    <geom name="ellipsoid_01" type="ellipsoid" pos="-3.09 3.715 1.55" size="0.16 0.16 0.15" rgba="0.98 0.92 0.7 1"/>  <!-- FloorLamp #0 (target geom), against wall -->
-    <geom name="ellipsoid_02" type="ellipsoid" pos="1.297 -3.699 1.37" size="0.11 0.11 0.08" rgba="0.95 0.85 0.45 1"/>  <!-- DeskLamp #1 (target geom), on ShelvingUnit -->
-    <geom name="ellipsoid_03" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_04" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_05" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_06" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_07" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_08" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_09" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_10" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_11" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_12" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_13" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_00" type="capsule" pos="-0.2249 2.1088 0.1796" quat="0.7071 0 0 0.7071" size="0.0459 0.1337" rgba="0.678 0.6596 0.632 1"/>  <!-- CoffeeTable #0, in front of Sofa -->
+    <geom name="capsule_01" type="capsule" pos="1.213 3.606 0.8259" quat="0.7071 0 0 0.7071" size="0.0104 0.1205" rgba="0.9806 0.9708 0.9222 1"/>  <!-- DeskLamp #0, on SideTable -->
+    <geom name="capsule_02" type="capsule" pos="-1.5999 3.6098 0.3111" quat="0.7071 0 0 0.7071" size="0.0316 0.2795" rgba="0.7216 0.7216 0.7216 1"/>  <!-- SideTable #1, beside Sofa -->
+    <geom name="capsule_03" type="capsule" pos="0.381 -0.573 0.3498" quat="0.7071 0 0 0.7071" size="0.0644 0.2854" rgba="0.9246 0.9151 0.868 1"/>  <!-- DiningTable #0, free-standing -->
+    <geom name="capsule_04" type="capsule" pos="-0.492 -3.72 0.609" quat="0.7071 0 0 0.7071" size="0.0135 0.0955" rgba="0.8945 0.8454 0.7471 1"/>  <!-- Candle, on TVStand -->
+    <geom name="capsule_05" type="capsule" pos="3.042 2.048 1.1243" quat="0.7071 0 0 0.7071" size="0.0534 0.071" rgba="0.4135 0.6433 0.2297 1"/>  <!-- Vase, on ShelvingUnit -->
+    <geom name="capsule_06" type="capsule" pos="-0.842 -3.768 0.6035" quat="0.7071 0 0 0.7071" size="0.0135 0.09" rgba="0.76 0.095 0.095 1"/>  <!-- Candle, on TVStand -->
+    <geom name="capsule_07" type="capsule" pos="-0.274 -3.741 0.613" quat="0.7071 0 0 0.7071" size="0.0332 0.0798" rgba="0.8858 0.7335 0.2385 1"/>  <!-- Bottle, on TVStand -->
+    <geom name="capsule_08" type="capsule" pos="2.877 -3.768 1.1861" quat="0.7071 0 0 0.7071" size="0.0314 0.0397" rgba="0.8028 0.6568 0.1825 1"/>  <!-- Candle, on WallShelf -->
+    <geom name="capsule_09" type="capsule" pos="-3.1288 0.602 0.0777" quat="0.7071 -0.7071 0 0" size="0.0777 0.1524" rgba="0.6485 0.4817 0.2779 1"/>  <!-- Pillow, on floor -->
+    <geom name="capsule_10" type="capsule" pos="0.351 3.773 1.4106" quat="0.7071 0 0 0.7071" size="0.0313 0.0344" rgba="0.9105 0.9012 0.8547 1"/>  <!-- Can, on WallShelf -->
+    <geom name="capsule_11" type="capsule" pos="2.946 2.215 1.075" quat="0.7071 0 0 0.7071" size="0.0376 0.0374" rgba="0.8912 0.7461 0.2747 1"/>  <!-- Candle, on ShelvingUnit -->
+    <geom name="capsule_12" type="capsule" pos="-0.168 2.228 0.5332" quat="0.7071 0 0 0.7071" size="0.0353 0.0988" rgba="0.8976 0.9162 0.9349 1"/>  <!-- Bottle, on CoffeeTable -->
+    <geom name="capsule_13" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_14" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_15" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_16" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_17" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_18" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_19" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_20" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_21" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_22" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_23" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_24" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_25" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_26" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_27" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_28" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_29" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_00" type="ellipsoid" pos="1.213 3.606 1.0133" size="0.1159 0.1226 0.0764" rgba="0.801 0.7114 0.5721 1"/>  <!-- DeskLamp #0 (target geom), on SideTable -->
+    <geom name="ellipsoid_01" type="ellipsoid" pos="-1.976 -1.1999 0.4234" size="0.3757 0.1641 0.3465" rgba="0.7141 0.6988 0.6604 1"/>  <!-- ArmChair #0, free-standing -->
+    <geom name="ellipsoid_02" type="ellipsoid" pos="-1.976 -1.528 0.385" size="0.3006 0.2461 0.05" rgba="0.8641 0.8488 0.8104 1"/>  <!-- ArmChair #0, free-standing -->
+    <geom name="ellipsoid_03" type="ellipsoid" pos="3.0874 -1.5761 0.4414" size="0.1626 0.4258 0.3612" rgba="0.1982 0.436 0.6739 1"/>  <!-- ArmChair #1, against wall -->
+    <geom name="ellipsoid_04" type="ellipsoid" pos="2.7622 -1.5761 0.4013" size="0.2439 0.3406 0.05" rgba="0.3482 0.586 0.8239 1"/>  <!-- ArmChair #1, against wall -->
+    <geom name="ellipsoid_05" type="ellipsoid" pos="3.039 2.454 1.0404" size="0.0949 0.0893 0.0404" rgba="0.2736 0.5642 0.8547 1"/>  <!-- Bowl, on ShelvingUnit -->
+    <geom name="ellipsoid_06" type="ellipsoid" pos="1.679 -3.4146 0.0609" size="0.1097 0.1173 0.0609" rgba="0.7375 0.8594 0.9531 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_07" type="ellipsoid" pos="2.63 3.5897 0.2106" size="0.2119 0.0742 0.2106" rgba="0.8211 0.776 0.6858 1"/>  <!-- Pillow, on floor -->
+    <geom name="ellipsoid_08" type="ellipsoid" pos="-2.8904 -1.246 0.053" size="0.1135 0.1174 0.053" rgba="0.8562 0.2854 0.2093 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_09" type="ellipsoid" pos="-3.0255 2.447 0.0527" size="0.1425 0.0575 0.0527" rgba="0.5988 0.1105 0.1382 1"/>  <!-- Shoe, on floor -->
+    <geom name="ellipsoid_10" type="ellipsoid" pos="-3.0903 1.4539 0.6266" size="0.1596 0.1605 0.2686" rgba="0.2292 0.5664 0.2774 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_11" type="ellipsoid" pos="0.344 3.226 0.494" size="0.1076 0.1211 0.0641" rgba="0.7552 0.7552 0.7552 1"/>  <!-- Bowl, on Sofa -->
+    <geom name="ellipsoid_12" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_13" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_14" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_15" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_16" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_17" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_18" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_19" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_20" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_21" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <body name="agent" pos="0 0 0">
       <joint name="agent_x" type="slide" axis="1 0 0"/>
       <joint name="agent_y" type="slide" axis="0 1 0"/>

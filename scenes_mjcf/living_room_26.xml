@@ -59,64 +59,162 @@
     <geom name="wall_31" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_32" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_33" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_00" class="solid" type="box" pos="3.55 0.0782 0.22" size="0.45 0.865 0.22" rgba="0.55 0.2 0.22 1"/>  <!-- Sofa #0 (target geom), against wall -->
-    <geom name="solid_01" class="solid" type="box" pos="3.9 0.0782 0.645" size="0.1 0.865 0.205" rgba="0.44 0.16 0.176 1"/>  <!-- Sofa #0, against wall -->
-    <geom name="solid_02" class="solid" type="box" pos="2.325 0.0782 0.21" size="0.275 0.46 0.21" rgba="0.4 0.26 0.16 1"/>  <!-- CoffeeTable #0 (target geom), in front of Sofa -->
-    <geom name="solid_03" class="solid" type="box" pos="3.75 -1.0868 0.3" size="0.25 0.25 0.3" rgba="0.45 0.3 0.2 1"/>  <!-- SideTable #0 (target geom), beside Sofa -->
-    <geom name="solid_04" class="solid" type="box" pos="3.75 1.2432 0.3" size="0.25 0.25 0.3" rgba="0.45 0.3 0.2 1"/>  <!-- SideTable #1 (target geom), beside Sofa -->
-    <geom name="solid_05" class="solid" type="box" pos="-3.775 0.4719 0.25" size="0.225 0.69 0.25" rgba="0.3 0.22 0.16 1"/>  <!-- TVStand, against wall -->
-    <geom name="solid_06" class="solid" type="box" pos="-2.6103 2.2 0.22" size="0.425 0.425 0.22" rgba="0.2 0.45 0.5 1"/>  <!-- ArmChair #0 (target geom), against wall -->
-    <geom name="solid_07" class="solid" type="box" pos="-2.6103 2.535 0.67" size="0.425 0.09 0.23" rgba="0.16 0.36 0.4 1"/>  <!-- ArmChair #0, against wall -->
-    <geom name="solid_08" class="solid" type="box" pos="3.84 -2.465 0.02" size="0.16 0.16 0.02" rgba="0.1 0.1 0.11 1"/>  <!-- FloorLamp #0, against wall -->
-    <geom name="solid_09" class="solid" type="box" pos="2.2514 -2.425 0.5" size="0.5 0.2 0.5" rgba="0.6 0.45 0.3 1"/>  <!-- ShelvingUnit, against wall -->
-    <geom name="solid_10" class="solid" type="box" pos="-3.83 -2.455 0.2" size="0.17 0.17 0.2" rgba="0.55 0.35 0.25 1"/>  <!-- Plant, against wall -->
-    <geom name="solid_11" class="solid" type="box" pos="-1.9409 -2.325 0.375" size="0.6 0.3 0.375" rgba="0.7 0.55 0.38 1"/>  <!-- Desk, against wall -->
-    <geom name="solid_12" class="solid" type="box" pos="1.9642 2.375 0.3" size="0.25 0.25 0.3" rgba="0.45 0.3 0.2 1"/>  <!-- SideTable #2 (target geom), against wall -->
-    <geom name="solid_13" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_14" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_15" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_00" class="solid" type="box" pos="1.922 -2.4 0.25" size="0.68 0.225 0.25" rgba="0.3 0.22 0.16 1"/>  <!-- TVStand, against wall -->
+    <geom name="solid_01" class="solid" type="box" pos="-0.395 -0.47 0.2253" size="0.4583 0.4167 0.2253" rgba="0.2691 0.5889 0.3148 1"/>  <!-- ArmChair #0 (target geom), free-standing -->
+    <geom name="solid_02" class="solid" type="box" pos="-3.8186 -2.4663 0.015" size="0.127 0.1111 0.015" rgba="0.1942 0.1942 0.2036 1"/>  <!-- FloorLamp #0, against wall -->
+    <geom name="solid_03" class="solid" type="box" pos="1.8333 2.425 0.5" size="0.5 0.2 0.5" rgba="0.6 0.45 0.3 1"/>  <!-- ShelvingUnit, against wall -->
+    <geom name="solid_04" class="solid" type="box" pos="-3.75 1.2417 0.425" size="0.25 0.6 0.425" rgba="0.62 0.42 0.26 1"/>  <!-- Dresser, against wall -->
+    <geom name="solid_05" class="solid" type="box" pos="-0.234 -2.325 0.375" size="0.6 0.3 0.375" rgba="0.7 0.55 0.38 1"/>  <!-- Desk, against wall -->
+    <geom name="solid_06" class="solid" type="box" pos="1.772 -0.349 0.7219" size="0.49 0.68 0.02" rgba="0.0746 0.0746 0.084 1"/>  <!-- DiningTable #0 (target geom), free-standing -->
+    <geom name="solid_07" class="solid" type="box" pos="1.1142 -0.689 0.23" size="0.2477 0.2599 0.23" rgba="0.1755 0.2671 0.4503 1"/>  <!-- Chair #0 (target geom), at DiningTable -->
+    <geom name="solid_08" class="solid" type="box" pos="2.4298 -0.009 0.23" size="0.2477 0.2599 0.23" rgba="0.1755 0.2671 0.4503 1"/>  <!-- Chair #1 (target geom), at DiningTable -->
+    <geom name="solid_09" class="solid" type="box" pos="2.4298 -0.689 0.23" size="0.2477 0.2599 0.23" rgba="0.1755 0.2671 0.4503 1"/>  <!-- Chair #2 (target geom), at DiningTable -->
+    <geom name="solid_10" class="solid" type="box" pos="3.7633 0.5112 0.5743" size="0.2367 0.2695 0.02" rgba="0.3969 0.3969 0.4168 1"/>  <!-- SideTable #0 (target geom), against wall -->
+    <geom name="solid_11" class="solid" type="box" pos="1.813 -2.523 1.03" size="0.49 0.1 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_12" class="solid" type="box" pos="3.9034 -1.1963 0.0449" size="0.0927 0.1265 0.0449" rgba="0.5999 0.7523 0.476 1"/>  <!-- StorageBox, against wall -->
+    <geom name="solid_13" class="solid" type="box" pos="-3.8195 -0.274 0.2336" size="0.1805 0.2042 0.2336" rgba="0.9603 0.9603 0.9503 1"/>  <!-- Basket, against wall -->
+    <geom name="solid_14" class="solid" type="box" pos="3.8028 1.6494 0.1623" size="0.1183 0.0924 0.1623" rgba="0.4383 0.3014 0.1826 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_15" class="solid" type="box" pos="3.9223 -1.9927 0.0582" size="0.0466 0.0378 0.0582" rgba="0.902 0.3138 0.2353 1"/>  <!-- Plant, against wall -->
     <geom name="solid_16" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_17" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_18" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_19" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_20" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_21" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_00" type="box" pos="2.35 0.0782 0.005" size="0.8 1.065 0.005" rgba="0.6 0.3 0.3 1"/>  <!-- Rug, under CoffeeTable -->
-    <geom name="box_01" type="box" pos="-3.817 0.449 0.825" size="0.03 0.55 0.325" rgba="0.05 0.05 0.07 1"/>  <!-- Television #0 (target geom), on TVStand -->
-    <geom name="box_02" type="box" pos="-0.504 2.608 1.025" size="0.45 0.015 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
-    <geom name="box_03" type="box" pos="-3.983 -1.532 1.45" size="0.015 0.5 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #0 (target geom), on wall -->
-    <geom name="box_04" type="box" pos="-2.01 -2.499 0.76" size="0.085 0.025 0.01" rgba="0.08 0.08 0.1 1"/>  <!-- RemoteControl #0 (target geom), on Desk -->
-    <geom name="box_05" type="box" pos="1.869 -2.425 1.01" size="0.025 0.085 0.01" rgba="0.08 0.08 0.1 1"/>  <!-- RemoteControl #1 (target geom), on ShelvingUnit -->
-    <geom name="box_06" type="box" pos="3.267 0.443 0.49" size="0.06 0.12 0.05" rgba="0.4 0.65 0.9 1"/>  <!-- TissueBox #0 (target geom), on Sofa -->
-    <geom name="box_07" type="box" pos="2.332 0.225 0.57" size="0.2 0.15 0.15" rgba="0.7 0.52 0.3 1"/>  <!-- Box #0 (target geom), on CoffeeTable -->
-    <geom name="box_08" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_09" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_10" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_11" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_12" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_13" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_14" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_15" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_16" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_17" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_00" type="sphere" pos="-3.83 -2.455 0.62" size="0.27" rgba="0.2 0.5 0.22 1"/>  <!-- Plant, against wall -->
-    <geom name="sphere_01" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_02" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_03" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="solid_22" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_23" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_24" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_25" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_00" type="box" pos="2.028 -2.421 0.8483" size="0.4996 0.03 0.2737" rgba="0.7686 0.7686 0.7686 1"/>  <!-- Television #0 (target geom), on TVStand -->
+    <geom name="box_01" type="box" pos="2.028 -2.421 0.51" size="0.1998 0.1416 0.01" rgba="0.7255 0.7255 0.7255 1"/>  <!-- Television #0, on TVStand -->
+    <geom name="box_02" type="box" pos="2.028 -2.421 0.5473" size="0.04 0.02 0.0273" rgba="0.7255 0.7255 0.7255 1"/>  <!-- Television #0, on TVStand -->
+    <geom name="box_03" type="box" pos="-0.193 2.608 1.025" size="0.45 0.015 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
+    <geom name="box_04" type="box" pos="-0.395 -0.1367 0.6758" size="0.4583 0.0833 0.2253" rgba="0.2287 0.5006 0.2676 1"/>  <!-- ArmChair #0, free-standing -->
+    <geom name="box_05" type="box" pos="1.332 0.281 0.3509" size="0.03 0.03 0.3509" rgba="0.6024 0.5838 0.556 1"/>  <!-- DiningTable #0, free-standing -->
+    <geom name="box_06" type="box" pos="2.212 0.281 0.3509" size="0.03 0.03 0.3509" rgba="0.6024 0.5838 0.556 1"/>  <!-- DiningTable #0, free-standing -->
+    <geom name="box_07" type="box" pos="1.332 -0.979 0.3509" size="0.03 0.03 0.3509" rgba="0.6024 0.5838 0.556 1"/>  <!-- DiningTable #0, free-standing -->
+    <geom name="box_08" type="box" pos="2.212 -0.979 0.3509" size="0.03 0.03 0.3509" rgba="0.6024 0.5838 0.556 1"/>  <!-- DiningTable #0, free-standing -->
+    <geom name="box_09" type="box" pos="0.8965 -0.689 0.6816" size="0.03 0.2599 0.2216" rgba="0.1492 0.227 0.3828 1"/>  <!-- Chair #0, at DiningTable -->
+    <geom name="box_10" type="box" pos="2.6475 -0.009 0.6816" size="0.03 0.2599 0.2216" rgba="0.1492 0.227 0.3828 1"/>  <!-- Chair #1, at DiningTable -->
+    <geom name="box_11" type="box" pos="2.6475 -0.689 0.6816" size="0.03 0.2599 0.2216" rgba="0.1492 0.227 0.3828 1"/>  <!-- Chair #2, at DiningTable -->
+    <geom name="box_12" type="box" pos="3.7633 0.5112 0.02" size="0.1183 0.1183 0.02" rgba="0.9241 0.9146 0.8675 1"/>  <!-- SideTable #0, against wall -->
+    <geom name="box_13" type="box" pos="-3.9824 0.763 1.45" size="0.0156 0.5744 0.41" rgba="0.5498 0.5598 0.5798 1"/>  <!-- Window #0 (target geom), on wall -->
+    <geom name="box_14" type="box" pos="-3.9784 0.763 1.01" size="0.0156 0.5744 0.03" rgba="0.5685 0.5781 0.5973 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_15" type="box" pos="-3.9784 0.763 1.89" size="0.0156 0.5744 0.03" rgba="0.5685 0.5781 0.5973 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_16" type="box" pos="3.987 -0.82 1.55" size="0.0111 0.2635 0.4009" rgba="0.683 0.6649 0.6377 1"/>  <!-- Poster #0 (target geom), on wall -->
+    <geom name="box_17" type="box" pos="-3.139 -2.6145 1.55" size="0.2606 0.0086 0.3754" rgba="0.1481 0.2428 0.4321 1"/>  <!-- Poster #1 (target geom), on wall -->
+    <geom name="box_18" type="box" pos="1.642 2.317 1.0103" size="0.0881 0.0239 0.0103" rgba="0.0975 0.1949 0.3898 1"/>  <!-- RemoteControl #1 (target geom), on ShelvingUnit -->
+    <geom name="box_19" type="box" pos="1.6684 2.317 1.0232" size="0.044 0.0143 0.0026" rgba="0.964 0.964 0.955 1"/>  <!-- RemoteControl #1, on ShelvingUnit -->
+    <geom name="box_20" type="box" pos="1.749 -0.702 0.7497" size="0.1626 0.1122 0.0078" rgba="0.7504 0.0938 0.0938 1"/>  <!-- Newspaper #0 (target geom), on DiningTable -->
+    <geom name="box_21" type="box" pos="1.736 -0.6953 0.7654" size="0.1366 0.0942 0.0078" rgba="0.98 0.9201 0.5803 1"/>  <!-- Newspaper #0, on DiningTable -->
+    <geom name="box_22" type="box" pos="-0.234 -2.282 0.76" size="0.197 0.1152 0.01" rgba="0.7373 0.6247 0.3432 1"/>  <!-- Laptop #0 (target geom), on Desk -->
+    <geom name="box_23" type="box" pos="-0.234 -2.3912 0.8791" size="0.197 0.006 0.1091" rgba="0.6267 0.531 0.2917 1"/>  <!-- Laptop #0, on Desk -->
+    <geom name="box_24" type="box" pos="-0.234 -2.259 0.772" size="0.1576 0.0576 0.002" rgba="0.3042 0.2952 0.2861 1"/>  <!-- Laptop #0, on Desk -->
+    <geom name="box_25" type="box" pos="3.9034 -1.1963 0.0978" size="0.0965 0.1318 0.0079" rgba="0.7479 0.7479 0.7479 1"/>  <!-- StorageBox, against wall -->
+    <geom name="box_26" type="box" pos="-3.815 0.86 0.8996" size="0.0414 0.0451 0.0496" rgba="0.5062 0.0779 0.1168 1"/>  <!-- Plant, on Dresser -->
+    <geom name="box_27" type="box" pos="1.896 -2.541 1.3103" size="0.0191 0.0189 0.0285" rgba="0.4758 0.4849 0.512 1"/>  <!-- Bottle, on WallShelf -->
+    <geom name="box_28" type="box" pos="1.673 -0.298 0.7462" size="0.1282 0.1034 0.0043" rgba="0.2273 0.5654 0.2756 1"/>  <!-- Magazine, on DiningTable -->
+    <geom name="box_29" type="box" pos="-3.6484 -2.128 0.1013" size="0.1496 0.0558 0.1013" rgba="0.7456 0.5735 0.3632 1"/>  <!-- Shoe, on floor -->
+    <geom name="box_30" type="box" pos="3.78 0.544 0.7447" size="0.0999 0.1121 0.1504" rgba="0.5083 0.5176 0.536 1"/>  <!-- Plant, on SideTable -->
+    <geom name="box_31" type="box" pos="1.555 0.144 0.7463" size="0.1333 0.099 0.0044" rgba="0.6087 0.59 0.5619 1"/>  <!-- Magazine, on DiningTable -->
+    <geom name="box_32" type="box" pos="2.022 -0.923 0.9812" size="0.0183 0.0175 0.0262" rgba="0.9557 0.9459 0.8972 1"/>  <!-- Bottle, on DiningTable -->
+    <geom name="box_33" type="box" pos="1.997 -0.336 0.7455" size="0.1331 0.0954 0.0036" rgba="0.9507 0.8522 0.3103 1"/>  <!-- Magazine, on DiningTable -->
+    <geom name="box_34" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_35" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_36" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_37" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_38" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_39" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_40" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_41" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_42" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_43" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_44" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_45" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_46" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_47" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_48" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_49" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_50" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_51" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_52" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_53" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_54" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_55" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_56" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_57" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_58" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_59" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_60" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_61" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_62" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_63" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_00" type="sphere" pos="-3.698 1.309 0.8892" size="0.0393" rgba="0.9123 0.8162 0.2881 1"/>  <!-- Ball, on Dresser -->
+    <geom name="sphere_01" type="sphere" pos="2.999 -2.4333 0.039" size="0.039" rgba="0.6659 0.1601 0.1887 1"/>  <!-- Ball, on floor -->
+    <geom name="sphere_02" type="sphere" pos="1.911 2.415 1.1049" size="0.1049" rgba="0.2173 0.4015 0.7238 1"/>  <!-- Ball, on ShelvingUnit -->
+    <geom name="sphere_03" type="sphere" pos="-0.57 -2.314 0.7889" size="0.0389" rgba="0.6126 0.7602 0.4927 1"/>  <!-- Ball, on Desk -->
     <geom name="sphere_04" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_05" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_00" type="capsule" pos="3.732 -1.001 0.76" quat="0.7071 0 0 0.7071" size="0.012 0.148" rgba="0.1 0.1 0.11 1"/>  <!-- DeskLamp #0, on SideTable -->
-    <geom name="capsule_01" type="capsule" pos="3.84 -2.465 0.76" quat="0.7071 0 0 0.7071" size="0.015 0.705" rgba="0.1 0.1 0.11 1"/>  <!-- FloorLamp #0, against wall -->
-    <geom name="capsule_02" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_03" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_04" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_05" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_00" type="ellipsoid" pos="3.732 -1.001 0.97" size="0.11 0.11 0.08" rgba="0.95 0.85 0.45 1"/>  <!-- DeskLamp #0 (target geom), on SideTable -->
-    <geom name="ellipsoid_01" type="ellipsoid" pos="3.84 -2.465 1.55" size="0.16 0.16 0.15" rgba="0.98 0.92 0.7 1"/>  <!-- FloorLamp #0 (target geom), against wall -->
-    <geom name="ellipsoid_02" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_03" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_04" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_05" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_06" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_07" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_08" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_09" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_10" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_11" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_12" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_13" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_00" type="capsule" pos="-0.0267 -0.47 0.5046" quat="0.7071 -0.7071 0 0" size="0.09 0.3267" rgba="0.2476 0.5418 0.2896 1"/>  <!-- ArmChair #0, free-standing -->
+    <geom name="capsule_01" type="capsule" pos="-0.7633 -0.47 0.5046" quat="0.7071 -0.7071 0 0" size="0.09 0.3267" rgba="0.2476 0.5418 0.2896 1"/>  <!-- ArmChair #0, free-standing -->
+    <geom name="capsule_02" type="capsule" pos="-3.8186 -2.4663 0.7595" quat="0.7071 0 0 0.7071" size="0.0143 0.7152" rgba="0.1942 0.1942 0.2036 1"/>  <!-- FloorLamp #0, against wall -->
+    <geom name="capsule_03" type="capsule" pos="3.7633 0.5112 0.2772" quat="0.7071 0 0 0.7071" size="0.0331 0.2441" rgba="0.9241 0.9146 0.8675 1"/>  <!-- SideTable #0, against wall -->
+    <geom name="capsule_04" type="capsule" pos="2.08 -0.022 0.7603" quat="0.7071 -0.7071 0 0" size="0.0184 0.0749" rgba="0.3971 0.4066 0.4349 1"/>  <!-- RemoteControl #0 (target geom), on DiningTable -->
+    <geom name="capsule_05" type="capsule" pos="1.353 -2.456 0.653" quat="0.7071 0 0 0.7071" size="0.035 0.118" rgba="0.2598 0.5559 0.852 1"/>  <!-- Bottle, on TVStand -->
+    <geom name="capsule_06" type="capsule" pos="0.189 -2.339 0.8048" quat="0.7071 0 0 0.7071" size="0.03 0.0248" rgba="0.5474 0.6984 0.4247 1"/>  <!-- Can, on Desk -->
+    <geom name="capsule_07" type="capsule" pos="-3.879 1.239 0.9291" quat="0.7071 0 0 0.7071" size="0.0321 0.047" rgba="0.8573 0.7907 0.667 1"/>  <!-- Candle, on Dresser -->
+    <geom name="capsule_08" type="capsule" pos="0.171 -2.171 0.804" quat="0.7071 0 0 0.7071" size="0.0305 0.0235" rgba="0.8807 0.7216 0.2046 1"/>  <!-- Can, on Desk -->
+    <geom name="capsule_09" type="capsule" pos="1.896 -2.541 1.1684" quat="0.7071 0 0 0.7071" size="0.0379 0.0855" rgba="0.5582 0.1531 0.19 1"/>  <!-- Bottle, on WallShelf -->
+    <geom name="capsule_10" type="capsule" pos="-0.046 -2.518 0.8623" quat="0.7071 0 0 0.7071" size="0.0562 0.0562" rgba="0.0772 0.0772 0.0869 1"/>  <!-- Vase, on Desk -->
+    <geom name="capsule_11" type="capsule" pos="-3.658 1.043 0.9135" quat="0.7071 0 0 0.7071" size="0.033 0.0305" rgba="0.9506 0.8519 0.3088 1"/>  <!-- Can, on Dresser -->
+    <geom name="capsule_12" type="capsule" pos="1.549 -2.481 1.1429" quat="0.7071 0 0 0.7071" size="0.015 0.0829" rgba="0.9546 0.8638 0.3645 1"/>  <!-- Candle, on WallShelf -->
+    <geom name="capsule_13" type="capsule" pos="2.022 -0.923 0.8534" quat="0.7071 0 0 0.7071" size="0.0349 0.0766" rgba="0.9809 0.9237 0.5997 1"/>  <!-- Bottle, on DiningTable -->
+    <geom name="capsule_14" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_15" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_16" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_17" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_18" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_19" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_20" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_21" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_22" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_23" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_24" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_25" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_26" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_27" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_28" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_29" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_00" type="ellipsoid" pos="-3.8186 -2.4663 1.619" size="0.1814 0.1587 0.15" rgba="0.157 0.157 0.1669 1"/>  <!-- FloorLamp #0 (target geom), against wall -->
+    <geom name="ellipsoid_01" type="ellipsoid" pos="-3.815 0.86 1.0237" size="0.0691 0.0751 0.0744" rgba="0.5295 0.6756 0.4108 1"/>  <!-- Plant, on Dresser -->
+    <geom name="ellipsoid_02" type="ellipsoid" pos="-2.098 -2.29 0.0508" size="0.0581 0.137 0.0508" rgba="0.1156 0.1156 0.1252 1"/>  <!-- Shoe, on floor -->
+    <geom name="ellipsoid_03" type="ellipsoid" pos="3.7115 1.965 0.2051" size="0.0825 0.2132 0.2051" rgba="0.5849 0.4434 0.2642 1"/>  <!-- Pillow, on floor -->
+    <geom name="ellipsoid_04" type="ellipsoid" pos="3.8028 1.6494 0.568" size="0.1971 0.154 0.2434" rgba="0.1434 0.3346 0.1912 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_05" type="ellipsoid" pos="3.9223 -1.9927 0.2038" size="0.0777 0.063 0.0873" rgba="0.1843 0.5068 0.2304 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_06" type="ellipsoid" pos="2.196 2.454 1.1145" size="0.0717 0.0764 0.1145" rgba="0.2295 0.2195 0.2095 1"/>  <!-- Vase, on ShelvingUnit -->
+    <geom name="ellipsoid_07" type="ellipsoid" pos="-3.675 1.662 0.8876" size="0.093 0.0994 0.0377" rgba="0.1516 0.3512 0.7006 1"/>  <!-- Bowl, on Dresser -->
+    <geom name="ellipsoid_08" type="ellipsoid" pos="3.78 0.544 1.1207" size="0.1665 0.1868 0.2256" rgba="0.1806 0.3734 0.2288 1"/>  <!-- Plant, on SideTable -->
+    <geom name="ellipsoid_09" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_10" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_11" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_12" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_13" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_14" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_15" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_16" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_17" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_18" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_19" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_20" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_21" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <body name="agent" pos="0 0 0">
       <joint name="agent_x" type="slide" axis="1 0 0"/>
       <joint name="agent_y" type="slide" axis="0 1 0"/>

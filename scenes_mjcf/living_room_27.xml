@@ -59,64 +59,162 @@
     <geom name="wall_31" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_32" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_33" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_00" class="solid" type="box" pos="2.925 1.0627 0.22" size="0.45 1.045 0.22" rgba="0.55 0.2 0.22 1"/>  <!-- Sofa #0 (target geom), against wall -->
-    <geom name="solid_01" class="solid" type="box" pos="3.275 1.0627 0.645" size="0.1 1.045 0.205" rgba="0.44 0.16 0.176 1"/>  <!-- Sofa #0, against wall -->
-    <geom name="solid_02" class="solid" type="box" pos="1.7 1.0627 0.21" size="0.275 0.47 0.21" rgba="0.4 0.26 0.16 1"/>  <!-- CoffeeTable #0 (target geom), in front of Sofa -->
-    <geom name="solid_03" class="solid" type="box" pos="3.125 -0.2823 0.3" size="0.25 0.25 0.3" rgba="0.45 0.3 0.2 1"/>  <!-- SideTable #0 (target geom), beside Sofa -->
-    <geom name="solid_04" class="solid" type="box" pos="3.125 2.4077 0.3" size="0.25 0.25 0.3" rgba="0.45 0.3 0.2 1"/>  <!-- SideTable #1 (target geom), beside Sofa -->
-    <geom name="solid_05" class="solid" type="box" pos="-3.15 0.2354 0.25" size="0.225 0.65 0.25" rgba="0.3 0.22 0.16 1"/>  <!-- TVStand, against wall -->
-    <geom name="solid_06" class="solid" type="box" pos="-0.2352 3.575 0.22" size="0.425 0.425 0.22" rgba="0.2 0.45 0.5 1"/>  <!-- ArmChair #0 (target geom), against wall -->
-    <geom name="solid_07" class="solid" type="box" pos="-0.2352 3.91 0.67" size="0.425 0.09 0.23" rgba="0.16 0.36 0.4 1"/>  <!-- ArmChair #0, against wall -->
-    <geom name="solid_08" class="solid" type="box" pos="-0.9528 -3.575 0.22" size="0.425 0.425 0.22" rgba="0.2 0.45 0.5 1"/>  <!-- ArmChair #1 (target geom), against wall -->
-    <geom name="solid_09" class="solid" type="box" pos="-0.9528 -3.91 0.67" size="0.425 0.09 0.23" rgba="0.16 0.36 0.4 1"/>  <!-- ArmChair #1, against wall -->
-    <geom name="solid_10" class="solid" type="box" pos="1.9228 3.75 0.425" size="0.6 0.25 0.425" rgba="0.62 0.42 0.26 1"/>  <!-- Dresser, against wall -->
-    <geom name="solid_11" class="solid" type="box" pos="-3.205 3.83 0.2" size="0.17 0.17 0.2" rgba="0.55 0.35 0.25 1"/>  <!-- Plant, against wall -->
-    <geom name="solid_12" class="solid" type="box" pos="-0.643 1.273 0.375" size="0.405 0.785 0.375" rgba="0.5 0.32 0.18 1"/>  <!-- DiningTable #0 (target geom), free-standing -->
-    <geom name="solid_13" class="solid" type="box" pos="-1.198 1.6655 0.23" size="0.23 0.23 0.23" rgba="0.55 0.35 0.2 1"/>  <!-- Chair #0 (target geom), at DiningTable -->
-    <geom name="solid_14" class="solid" type="box" pos="-1.398 1.6655 0.69" size="0.03 0.23 0.23" rgba="0.4675 0.2975 0.17 1"/>  <!-- Chair #0, at DiningTable -->
-    <geom name="solid_15" class="solid" type="box" pos="-0.088 1.6655 0.23" size="0.23 0.23 0.23" rgba="0.55 0.35 0.2 1"/>  <!-- Chair #1 (target geom), at DiningTable -->
-    <geom name="solid_16" class="solid" type="box" pos="0.112 1.6655 0.69" size="0.03 0.23 0.23" rgba="0.4675 0.2975 0.17 1"/>  <!-- Chair #1, at DiningTable -->
-    <geom name="solid_17" class="solid" type="box" pos="-0.643 2.208 0.23" size="0.23 0.23 0.23" rgba="0.55 0.35 0.2 1"/>  <!-- Chair #2 (target geom), at DiningTable -->
-    <geom name="solid_18" class="solid" type="box" pos="-0.643 2.408 0.69" size="0.23 0.03 0.23" rgba="0.4675 0.2975 0.17 1"/>  <!-- Chair #2, at DiningTable -->
-    <geom name="solid_19" class="solid" type="box" pos="-0.643 0.338 0.23" size="0.23 0.23 0.23" rgba="0.55 0.35 0.2 1"/>  <!-- Chair #3 (target geom), at DiningTable -->
-    <geom name="solid_20" class="solid" type="box" pos="-0.643 0.138 0.69" size="0.23 0.03 0.23" rgba="0.4675 0.2975 0.17 1"/>  <!-- Chair #3, at DiningTable -->
-    <geom name="solid_21" class="solid" type="box" pos="-3.125 -2.4094 0.3" size="0.25 0.25 0.3" rgba="0.45 0.3 0.2 1"/>  <!-- SideTable #2 (target geom), against wall -->
-    <geom name="box_00" type="box" pos="1.725 1.0627 0.005" size="0.8 1.245 0.005" rgba="0.6 0.3 0.3 1"/>  <!-- Rug, under CoffeeTable -->
-    <geom name="box_01" type="box" pos="-3.029 0.211 0.825" size="0.03 0.55 0.325" rgba="0.05 0.05 0.07 1"/>  <!-- Television #0 (target geom), on TVStand -->
-    <geom name="box_02" type="box" pos="0.712 -3.983 1.025" size="0.45 0.015 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
-    <geom name="box_03" type="box" pos="-3.358 -1.406 1.45" size="0.015 0.5 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #0 (target geom), on wall -->
-    <geom name="box_04" type="box" pos="2.435 3.983 1.45" size="0.5 0.015 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #1 (target geom), on wall -->
-    <geom name="box_05" type="box" pos="1.533 3.988 1.55" size="0.3 0.01 0.4" rgba="0.85 0.5 0.15 1"/>  <!-- Poster #0 (target geom), on wall -->
-    <geom name="box_06" type="box" pos="2.864 0.42 0.45" size="0.025 0.085 0.01" rgba="0.08 0.08 0.1 1"/>  <!-- RemoteControl #0 (target geom), on Sofa -->
-    <geom name="box_07" type="box" pos="2.148 3.763 0.86" size="0.025 0.085 0.01" rgba="0.08 0.08 0.1 1"/>  <!-- RemoteControl #1 (target geom), on Dresser -->
-    <geom name="box_08" type="box" pos="1.802 1.291 0.4275" size="0.11 0.15 0.0075" rgba="0.88 0.88 0.84 1"/>  <!-- Newspaper #0 (target geom), on CoffeeTable -->
-    <geom name="box_09" type="box" pos="3.145 2.382 0.6075" size="0.11 0.15 0.0075" rgba="0.88 0.88 0.84 1"/>  <!-- Newspaper #1 (target geom), on SideTable -->
-    <geom name="box_10" type="box" pos="2.755 1.135 0.45" size="0.17 0.12 0.01" rgba="0.25 0.25 0.28 1"/>  <!-- Laptop #0, on Sofa -->
-    <geom name="box_11" type="box" pos="2.755 1.021 0.57" size="0.17 0.006 0.11" rgba="0.1 0.1 0.11 1"/>  <!-- Laptop #0 (target geom), on Sofa -->
-    <geom name="box_12" type="box" pos="1.742 0.861 0.57" size="0.15 0.2 0.15" rgba="0.7 0.52 0.3 1"/>  <!-- Box #0 (target geom), on CoffeeTable -->
-    <geom name="box_13" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_14" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_15" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_16" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_17" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_00" type="sphere" pos="-3.205 3.83 0.62" size="0.27" rgba="0.2 0.5 0.22 1"/>  <!-- Plant, against wall -->
-    <geom name="sphere_01" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_02" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="solid_00" class="solid" type="box" pos="-0.841 -3.5852 0.2068" size="1.045 0.4148 0.2068" rgba="0.2013 0.5507 0.2512 1"/>  <!-- Sofa #0 (target geom), against wall -->
+    <geom name="solid_01" class="solid" type="box" pos="-0.841 -2.4195 0.2014" size="0.45 0.2509 0.2014" rgba="0.3651 0.3651 0.3834 1"/>  <!-- CoffeeTable #0 (target geom), in front of Sofa -->
+    <geom name="solid_02" class="solid" type="box" pos="-2.186 -3.7508 0.6699" size="0.2476 0.2492 0.02" rgba="0.731 0.8559 0.952 1"/>  <!-- SideTable #0 (target geom), beside Sofa -->
+    <geom name="solid_03" class="solid" type="box" pos="0.504 -3.7553 0.6644" size="0.2327 0.2447 0.02" rgba="0.9807 0.8073 0.6627 1"/>  <!-- SideTable #1 (target geom), beside Sofa -->
+    <geom name="solid_04" class="solid" type="box" pos="-0.9578 3.775 0.25" size="0.715 0.225 0.25" rgba="0.3 0.22 0.16 1"/>  <!-- TVStand, against wall -->
+    <geom name="solid_05" class="solid" type="box" pos="2.9724 -0.4049 0.2041" size="0.4026 0.3719 0.2041" rgba="0.7422 0.6587 0.5288 1"/>  <!-- ArmChair #0 (target geom), against wall -->
+    <geom name="solid_06" class="solid" type="box" pos="-3.215 -1.8667 0.225" size="0.16 0.16 0.225" rgba="0.3 0.32 0.3 1"/>  <!-- GarbageCan, against wall -->
+    <geom name="solid_07" class="solid" type="box" pos="2.0995 -3.7504 0.5327" size="0.2705 0.2496 0.02" rgba="0.4372 0.6316 0.7773 1"/>  <!-- SideTable #2 (target geom), against wall -->
+    <geom name="solid_08" class="solid" type="box" pos="1.694 -3.898 1.01" size="0.45 0.1 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_09" class="solid" type="box" pos="0.61 3.898 1.37" size="0.39 0.1 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_10" class="solid" type="box" pos="3.2163 -2.291 0.0986" size="0.1524 0.1769 0.0986" rgba="0.9297 0.9202 0.8728 1"/>  <!-- Box #1 (target geom), against wall -->
+    <geom name="solid_11" class="solid" type="box" pos="-3.2893 -3.3723 0.0571" size="0.0822 0.1167 0.0571" rgba="0.601 0.753 0.4776 1"/>  <!-- StorageBox, against wall -->
+    <geom name="solid_12" class="solid" type="box" pos="1.0282 3.8266 0.27" size="0.1787 0.1734 0.27" rgba="0.9417 0.9321 0.8841 1"/>  <!-- Basket, against wall -->
+    <geom name="solid_13" class="solid" type="box" pos="-2.5325 3.8326 0.1334" size="0.2645 0.1674 0.1334" rgba="0.7249 0.6434 0.5165 1"/>  <!-- StorageBox, against wall -->
+    <geom name="solid_14" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_15" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_16" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_17" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_18" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_19" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_20" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_21" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_22" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_23" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_24" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_25" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_00" type="box" pos="-0.841 -3.917 0.6205" size="1.045 0.083 0.2068" rgba="0.1711 0.4681 0.2135 1"/>  <!-- Sofa #0, against wall -->
+    <geom name="box_01" type="box" pos="-0.841 -2.3852 0.005" size="1.245 0.8 0.005" rgba="0.6 0.3 0.3 1"/>  <!-- Rug, under CoffeeTable -->
+    <geom name="box_02" type="box" pos="-2.186 -3.7508 0.02" size="0.1238 0.1238 0.02" rgba="0.9316 0.912 0.8632 1"/>  <!-- SideTable #0, beside Sofa -->
+    <geom name="box_03" type="box" pos="-2.188 -3.684 0.7049" size="0.074 0.0853 0.015" rgba="0.4089 0.4187 0.4479 1"/>  <!-- DeskLamp #0, on SideTable -->
+    <geom name="box_04" type="box" pos="0.504 -3.7553 0.02" size="0.1163 0.1163 0.02" rgba="0.8516 0.7032 0.5054 1"/>  <!-- SideTable #1, beside Sofa -->
+    <geom name="box_05" type="box" pos="-0.999 3.883 0.8767" size="0.5672 0.0382 0.3767" rgba="0.962 0.962 0.9525 1"/>  <!-- Television #0 (target geom), on TVStand -->
+    <geom name="box_06" type="box" pos="-0.999 3.9171 0.8768" size="0.5218 0.005 0.324" rgba="0.1 0.1 0.11 1"/>  <!-- Television #0, on TVStand -->
+    <geom name="box_07" type="box" pos="-3.358 0.878 1.025" size="0.015 0.45 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
+    <geom name="box_08" type="box" pos="2.0995 -3.7504 0.02" size="0.1248 0.1248 0.02" rgba="0.6123 0.5935 0.5652 1"/>  <!-- SideTable #2, against wall -->
+    <geom name="box_09" type="box" pos="0.256 -3.9834 1.45" size="0.6301 0.0146 0.4403" rgba="0.437 0.437 0.4558 1"/>  <!-- Window #0 (target geom), on wall -->
+    <geom name="box_10" type="box" pos="0.256 -3.9794 0.9796" size="0.6301 0.0146 0.03" rgba="0.1256 0.1256 0.1351 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_11" type="box" pos="0.256 -3.9794 1.9203" size="0.6301 0.0146 0.03" rgba="0.1256 0.1256 0.1351 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_12" type="box" pos="-1.249 -3.9836 1.45" size="0.5128 0.0144 0.5956" rgba="0.8132 0.8879 0.9253 1"/>  <!-- Window #1 (target geom), on wall -->
+    <geom name="box_13" type="box" pos="-1.249 -3.9796 1.45" size="0.03 0.0144 0.5956" rgba="0.7697 0.7697 0.7697 1"/>  <!-- Window #1, on wall -->
+    <geom name="box_14" type="box" pos="-1.249 -3.9796 1.45" size="0.5128 0.0144 0.03" rgba="0.7697 0.7697 0.7697 1"/>  <!-- Window #1, on wall -->
+    <geom name="box_15" type="box" pos="3.3645 0.196 1.55" size="0.0086 0.338 0.3633" rgba="0.1992 0.5477 0.249 1"/>  <!-- Poster #0 (target geom), on wall -->
+    <geom name="box_16" type="box" pos="-1.448 -3.498 0.4236" size="0.1531 0.114 0.01" rgba="0.363 0.363 0.3811 1"/>  <!-- Laptop #0 (target geom), on Sofa -->
+    <geom name="box_17" type="box" pos="-1.448 -3.39 0.5462" size="0.1531 0.006 0.1126" rgba="0.3085 0.3085 0.3239 1"/>  <!-- Laptop #0, on Sofa -->
+    <geom name="box_18" type="box" pos="-0.959 -2.429 0.4523" size="0.0613 0.1193 0.0495" rgba="0.2585 0.5551 0.8517 1"/>  <!-- TissueBox #0 (target geom), on CoffeeTable -->
+    <geom name="box_19" type="box" pos="-0.736 -3.425 0.5385" size="0.1843 0.1561 0.1249" rgba="0.8058 0.8239 0.842 1"/>  <!-- Box #0 (target geom), on Sofa -->
+    <geom name="box_20" type="box" pos="-0.736 -3.425 0.6855" size="0.192 0.1626 0.022" rgba="0.4402 0.3026 0.1834 1"/>  <!-- Box #0, on Sofa -->
+    <geom name="box_21" type="box" pos="3.2163 -2.291 0.2145" size="0.1587 0.1843 0.0174" rgba="0.961 0.961 0.9513 1"/>  <!-- Box #1, against wall -->
+    <geom name="box_22" type="box" pos="-3.2893 -3.3723 0.1242" size="0.0857 0.1216 0.0101" rgba="0.9622 0.9622 0.9528 1"/>  <!-- StorageBox, against wall -->
+    <geom name="box_23" type="box" pos="-2.9039 3.196 0.0992" size="0.1301 0.0502 0.0992" rgba="0.7449 0.573 0.3629 1"/>  <!-- Shoe, on floor -->
+    <geom name="box_24" type="box" pos="-1.986 3.5732 0.0919" size="0.0592 0.1308 0.0919" rgba="0.7016 0.5226 0.3037 1"/>  <!-- Shoe, on floor -->
+    <geom name="box_25" type="box" pos="3.182 -1.799 0.1092" size="0.15 0.0554 0.1092" rgba="0.2346 0.5162 0.7978 1"/>  <!-- Shoe, on floor -->
+    <geom name="box_26" type="box" pos="-3.0021 2.221 0.2683" size="0.0154 0.0155 0.0288" rgba="0.977 0.967 0.9172 1"/>  <!-- Bottle, on floor -->
+    <geom name="box_27" type="box" pos="0.252 3.8052 0.0931" size="0.0515 0.1409 0.0931" rgba="0.4975 0.5066 0.5247 1"/>  <!-- Shoe, on floor -->
+    <geom name="box_28" type="box" pos="-0.349 -3.398 0.5454" size="0.0789 0.0207 0.1318" rgba="0.9336 0.9336 0.9239 1"/>  <!-- Book, on Sofa -->
+    <geom name="box_29" type="box" pos="0.428 -3.796 0.6882" size="0.1002 0.1506 0.0037" rgba="0.8961 0.915 0.9339 1"/>  <!-- Magazine, on SideTable -->
+    <geom name="box_30" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_31" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_32" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_33" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_34" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_35" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_36" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_37" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_38" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_39" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_40" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_41" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_42" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_43" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_44" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_45" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_46" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_47" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_48" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_49" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_50" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_51" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_52" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_53" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_54" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_55" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_56" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_57" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_58" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_59" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_60" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_61" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_62" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_63" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_00" type="sphere" pos="-0.541 3.685 0.7843" size="0.0649" rgba="0.9545 0.8636 0.3637 1"/>  <!-- Vase, on TVStand -->
+    <geom name="sphere_01" type="sphere" pos="1.68 -3.908 1.0637" size="0.0387" rgba="0.9521 0.8562 0.3291 1"/>  <!-- Ball, on WallShelf -->
+    <geom name="sphere_02" type="sphere" pos="2.154 3.8276 0.0424" size="0.0424" rgba="0.9263 0.6776 0.4013 1"/>  <!-- Ball, on floor -->
     <geom name="sphere_03" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_04" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_05" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_00" type="capsule" pos="3.056 -0.326 0.76" quat="0.7071 0 0 0.7071" size="0.012 0.148" rgba="0.1 0.1 0.11 1"/>  <!-- DeskLamp #0, on SideTable -->
-    <geom name="capsule_01" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_02" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_03" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_04" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_05" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_00" type="ellipsoid" pos="3.056 -0.326 0.97" size="0.11 0.11 0.08" rgba="0.95 0.85 0.45 1"/>  <!-- DeskLamp #0 (target geom), on SideTable -->
-    <geom name="ellipsoid_01" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_02" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_03" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_04" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_06" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_07" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_08" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_09" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_10" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_11" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_12" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_13" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_00" type="capsule" pos="-2.186 -3.7508 0.3249" quat="0.7071 0 0 0.7071" size="0.0347 0.2902" rgba="0.9316 0.912 0.8632 1"/>  <!-- SideTable #0, beside Sofa -->
+    <geom name="capsule_01" type="capsule" pos="-2.188 -3.684 0.8669" quat="0.7071 0 0 0.7071" size="0.0095 0.1375" rgba="0.4089 0.4187 0.4479 1"/>  <!-- DeskLamp #0, on SideTable -->
+    <geom name="capsule_02" type="capsule" pos="0.504 -3.7553 0.3222" quat="0.7071 0 0 0.7071" size="0.0326 0.2896" rgba="0.8516 0.7032 0.5054 1"/>  <!-- SideTable #1, beside Sofa -->
+    <geom name="capsule_03" type="capsule" pos="2.0995 -3.7504 0.2563" quat="0.7071 0 0 0.7071" size="0.0349 0.2214" rgba="0.6123 0.5935 0.5652 1"/>  <!-- SideTable #2, against wall -->
+    <geom name="capsule_04" type="capsule" pos="2.18 -3.748 0.5691" quat="0.7071 -0.7071 0 0" size="0.0164 0.0795" rgba="0.5498 0.5598 0.5798 1"/>  <!-- RemoteControl #0 (target geom), on SideTable -->
+    <geom name="capsule_05" type="capsule" pos="-0.541 3.685 0.6048" quat="0.7071 0 0 0.7071" size="0.0454 0.0594" rgba="0.8125 0.1561 0.1561 1"/>  <!-- Vase, on TVStand -->
+    <geom name="capsule_06" type="capsule" pos="-1.426 3.692 0.5583" quat="0.7071 0 0 0.7071" size="0.0313 0.027" rgba="0.1947 0.5355 0.2434 1"/>  <!-- Can, on TVStand -->
+    <geom name="capsule_07" type="capsule" pos="-1.115 3.721 0.6245" quat="0.7071 0 0 0.7071" size="0.0596 0.0649" rgba="0.5871 0.1084 0.1355 1"/>  <!-- Vase, on TVStand -->
+    <geom name="capsule_08" type="capsule" pos="0.927 3.874 1.4808" quat="0.7071 0 0 0.7071" size="0.0286 0.0673" rgba="0.5874 0.4453 0.2653 1"/>  <!-- Bottle, on WallShelf -->
+    <geom name="capsule_09" type="capsule" pos="0.613 3.901 1.5171" quat="0.7071 0 0 0.7071" size="0.0542 0.0779" rgba="0.7065 0.9022 0.8043 1"/>  <!-- Vase, on WallShelf -->
+    <geom name="capsule_10" type="capsule" pos="-0.748 3.672 0.621" quat="0.7071 0 0 0.7071" size="0.0589 0.0621" rgba="0.4394 0.6347 0.7811 1"/>  <!-- Vase, on TVStand -->
+    <geom name="capsule_11" type="capsule" pos="1.915 -3.908 1.1005" quat="0.7071 0 0 0.7071" size="0.033 0.0426" rgba="0.7254 0.9085 0.8169 1"/>  <!-- Candle, on WallShelf -->
+    <geom name="capsule_12" type="capsule" pos="1.4 -3.933 1.1377" quat="0.7071 0 0 0.7071" size="0.0144 0.0983" rgba="0.8776 0.8294 0.733 1"/>  <!-- Candle, on WallShelf -->
+    <geom name="capsule_13" type="capsule" pos="-3.0021 2.221 0.1248" quat="0.7071 0 0 0.7071" size="0.0308 0.094" rgba="0.7513 0.8264 0.864 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_14" type="capsule" pos="0.316 3.873 1.4504" quat="0.7071 0 0 0.7071" size="0.0302 0.0352" rgba="0.8883 0.8339 0.5257 1"/>  <!-- Can, on WallShelf -->
+    <geom name="capsule_15" type="capsule" pos="-0.541 -2.501 0.5201" quat="0.7071 0 0 0.7071" size="0.0135 0.1037" rgba="0.9805 0.9221 0.5909 1"/>  <!-- Candle, on CoffeeTable -->
+    <geom name="capsule_16" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_17" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_18" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_19" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_20" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_21" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_22" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_23" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_24" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_25" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_26" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_27" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_28" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_29" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_00" type="ellipsoid" pos="-2.188 -3.684 1.0795" size="0.1057 0.1219 0.0855" rgba="0.6161 0.7623 0.4972 1"/>  <!-- DeskLamp #0 (target geom), on SideTable -->
+    <geom name="ellipsoid_01" type="ellipsoid" pos="3.214 -0.4049 0.4489" size="0.161 0.3719 0.3673" rgba="0.6309 0.5599 0.4495 1"/>  <!-- ArmChair #0, against wall -->
+    <geom name="ellipsoid_02" type="ellipsoid" pos="2.8919 -0.4049 0.4081" size="0.2415 0.2975 0.05" rgba="0.7809 0.7099 0.5995 1"/>  <!-- ArmChair #0, against wall -->
+    <geom name="ellipsoid_03" type="ellipsoid" pos="3.185 0.873 0.0476" size="0.128 0.0505 0.0476" rgba="0.4716 0.0726 0.1088 1"/>  <!-- Shoe, on floor -->
+    <geom name="ellipsoid_04" type="ellipsoid" pos="0.41 3.7039 0.0548" size="0.0512 0.1451 0.0548" rgba="0.9636 0.9636 0.9545 1"/>  <!-- Shoe, on floor -->
     <geom name="ellipsoid_05" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_06" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_07" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_08" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_09" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_10" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_11" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_12" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_13" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_14" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_15" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_16" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_17" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_18" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_19" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_20" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_21" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <body name="agent" pos="0 0 0">
       <joint name="agent_x" type="slide" axis="1 0 0"/>
       <joint name="agent_y" type="slide" axis="0 1 0"/>

@@ -59,64 +59,162 @@
     <geom name="wall_31" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_32" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_33" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_00" class="solid" type="box" pos="3.3 -0.9201 0.22" size="0.45 1.115 0.22" rgba="0.55 0.2 0.22 1"/>  <!-- Sofa #0 (target geom), against wall -->
-    <geom name="solid_01" class="solid" type="box" pos="3.65 -0.9201 0.645" size="0.1 1.115 0.205" rgba="0.44 0.16 0.176 1"/>  <!-- Sofa #0, against wall -->
-    <geom name="solid_02" class="solid" type="box" pos="2.075 -0.9201 0.21" size="0.275 0.49 0.21" rgba="0.4 0.26 0.16 1"/>  <!-- CoffeeTable #0 (target geom), in front of Sofa -->
-    <geom name="solid_03" class="solid" type="box" pos="3.5 0.4949 0.3" size="0.25 0.25 0.3" rgba="0.45 0.3 0.2 1"/>  <!-- SideTable #0 (target geom), beside Sofa -->
-    <geom name="solid_04" class="solid" type="box" pos="-3.525 1.806 0.25" size="0.225 0.725 0.25" rgba="0.3 0.22 0.16 1"/>  <!-- TVStand, against wall -->
-    <geom name="solid_05" class="solid" type="box" pos="-2.1602 -2.95 0.22" size="0.425 0.425 0.22" rgba="0.2 0.45 0.5 1"/>  <!-- ArmChair #0 (target geom), against wall -->
-    <geom name="solid_06" class="solid" type="box" pos="-2.1602 -3.285 0.67" size="0.425 0.09 0.23" rgba="0.16 0.36 0.4 1"/>  <!-- ArmChair #0, against wall -->
-    <geom name="solid_07" class="solid" type="box" pos="-0.269 1.7 0.22" size="0.425 0.425 0.22" rgba="0.2 0.45 0.5 1"/>  <!-- ArmChair #1 (target geom), free-standing -->
-    <geom name="solid_08" class="solid" type="box" pos="0.066 1.7 0.67" size="0.09 0.425 0.23" rgba="0.16 0.36 0.4 1"/>  <!-- ArmChair #1, free-standing -->
-    <geom name="solid_09" class="solid" type="box" pos="0.9341 3.175 0.5" size="0.5 0.2 0.5" rgba="0.6 0.45 0.3 1"/>  <!-- ShelvingUnit, against wall -->
-    <geom name="solid_10" class="solid" type="box" pos="-1.4471 3.125 0.425" size="0.6 0.25 0.425" rgba="0.62 0.42 0.26 1"/>  <!-- Dresser, against wall -->
-    <geom name="solid_11" class="solid" type="box" pos="2.2348 -3.215 0.225" size="0.16 0.16 0.225" rgba="0.3 0.32 0.3 1"/>  <!-- GarbageCan, against wall -->
-    <geom name="solid_12" class="solid" type="box" pos="-0.7115 -3.125 0.3" size="0.25 0.25 0.3" rgba="0.45 0.3 0.2 1"/>  <!-- SideTable #1 (target geom), against wall -->
-    <geom name="solid_13" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_14" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_15" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_16" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_00" class="solid" type="box" pos="0.4594 2.9522 0.2085" size="1.115 0.4228 0.2085" rgba="0.9146 0.8671 0.7722 1"/>  <!-- Sofa #0 (target geom), against wall -->
+    <geom name="solid_01" class="solid" type="box" pos="0.4594 1.7713 0.1999" size="0.585 0.2581 0.1999" rgba="0.1358 0.1358 0.1449 1"/>  <!-- CoffeeTable #0 (target geom), in front of Sofa -->
+    <geom name="solid_02" class="solid" type="box" pos="1.8744 3.1227 0.5517" size="0.2294 0.2522 0.02" rgba="0.7126 0.8413 0.9403 1"/>  <!-- SideTable #0 (target geom), beside Sofa -->
+    <geom name="solid_03" class="solid" type="box" pos="-0.9556 3.1351 0.2743" size="0.221 0.2399 0.2743" rgba="0.1783 0.1783 0.188 1"/>  <!-- SideTable #1 (target geom), beside Sofa -->
+    <geom name="solid_04" class="solid" type="box" pos="1.7157 -3.15 0.25" size="0.655 0.225 0.25" rgba="0.3 0.22 0.16 1"/>  <!-- TVStand, against wall -->
+    <geom name="solid_05" class="solid" type="box" pos="3.3801 -1.2761 0.1842" size="0.3699 0.4098 0.1842" rgba="0.7328 0.8568 0.9523 1"/>  <!-- ArmChair #0 (target geom), against wall -->
+    <geom name="solid_06" class="solid" type="box" pos="-1.7653 -2.9259 0.2343" size="0.4282 0.4491 0.2343" rgba="0.6022 0.7537 0.4791 1"/>  <!-- ArmChair #1 (target geom), against wall -->
+    <geom name="solid_07" class="solid" type="box" pos="3.5623 3.1623 0.015" size="0.1314 0.1489 0.015" rgba="0.6696 0.4185 0.279 1"/>  <!-- FloorLamp #0, against wall -->
+    <geom name="solid_08" class="solid" type="box" pos="3.5 1.3883 0.425" size="0.25 0.6 0.425" rgba="0.62 0.42 0.26 1"/>  <!-- Dresser, against wall -->
+    <geom name="solid_09" class="solid" type="box" pos="-3.59 -1.0885 0.225" size="0.16 0.16 0.225" rgba="0.3 0.32 0.3 1"/>  <!-- GarbageCan, against wall -->
+    <geom name="solid_10" class="solid" type="box" pos="-2.4696 3.1042 0.5819" size="0.2389 0.2708 0.02" rgba="0.0914 0.1828 0.3656 1"/>  <!-- SideTable #2 (target geom), against wall -->
+    <geom name="solid_11" class="solid" type="box" pos="-1.841 -3.273 1.14" size="0.48 0.1 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_12" class="solid" type="box" pos="3.648 0.566 1.27" size="0.1 0.405 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_13" class="solid" type="box" pos="-0.1212 -3.2286 0.0994" size="0.1988 0.1405 0.0994" rgba="0.237 0.5214 0.8058 1"/>  <!-- Box #0 (target geom), against wall -->
+    <geom name="solid_14" class="solid" type="box" pos="-3.5867 -2.2899 0.143" size="0.0979 0.1196 0.143" rgba="0.1392 0.1392 0.1485 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_15" class="solid" type="box" pos="-3.5968 2.001 0.2757" size="0.1532 0.1671 0.2757" rgba="0.138 0.322 0.6441 1"/>  <!-- StorageBox, against wall -->
+    <geom name="solid_16" class="solid" type="box" pos="-3.6734 -3.2954 0.0615" size="0.046 0.0433 0.0615" rgba="0.2608 0.2512 0.2416 1"/>  <!-- Plant, against wall -->
     <geom name="solid_17" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_18" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_19" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_20" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_21" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_00" type="box" pos="2.1 -0.9201 0.005" size="0.8 1.315 0.005" rgba="0.6 0.3 0.3 1"/>  <!-- Rug, under CoffeeTable -->
-    <geom name="box_01" type="box" pos="-3.662 1.889 0.825" size="0.03 0.55 0.325" rgba="0.05 0.05 0.07 1"/>  <!-- Television #0 (target geom), on TVStand -->
-    <geom name="box_02" type="box" pos="-3.733 -0.289 1.025" size="0.015 0.45 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
-    <geom name="box_03" type="box" pos="3.733 -1.233 1.45" size="0.015 0.5 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #0 (target geom), on wall -->
-    <geom name="box_04" type="box" pos="-0.828 -3.363 1.55" size="0.3 0.01 0.4" rgba="0.85 0.5 0.15 1"/>  <!-- Poster #0 (target geom), on wall -->
-    <geom name="box_05" type="box" pos="2.14 -0.869 0.43" size="0.025 0.085 0.01" rgba="0.08 0.08 0.1 1"/>  <!-- RemoteControl #0 (target geom), on CoffeeTable -->
-    <geom name="box_06" type="box" pos="3.058 -1.517 0.45" size="0.025 0.085 0.01" rgba="0.08 0.08 0.1 1"/>  <!-- RemoteControl #1 (target geom), on Sofa -->
-    <geom name="box_07" type="box" pos="3.322 -0.552 0.4475" size="0.15 0.11 0.0075" rgba="0.88 0.88 0.84 1"/>  <!-- Newspaper #0 (target geom), on Sofa -->
-    <geom name="box_08" type="box" pos="1.208 3.202 1.0075" size="0.15 0.11 0.0075" rgba="0.88 0.88 0.84 1"/>  <!-- Newspaper #1 (target geom), on ShelvingUnit -->
-    <geom name="box_09" type="box" pos="0.717 3.196 1.01" size="0.17 0.12 0.01" rgba="0.25 0.25 0.28 1"/>  <!-- Laptop #0, on ShelvingUnit -->
-    <geom name="box_10" type="box" pos="0.717 3.082 1.13" size="0.17 0.006 0.11" rgba="0.1 0.1 0.11 1"/>  <!-- Laptop #0 (target geom), on ShelvingUnit -->
-    <geom name="box_11" type="box" pos="-0.745 -3.235 0.65" size="0.12 0.06 0.05" rgba="0.4 0.65 0.9 1"/>  <!-- TissueBox #0 (target geom), on SideTable -->
-    <geom name="box_12" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_13" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_14" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_15" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_16" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_17" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_00" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_01" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_02" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_03" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_04" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="solid_22" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_23" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_24" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_25" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_00" type="box" pos="0.4594 3.2904 0.6255" size="1.115 0.0846 0.2085" rgba="0.7774 0.737 0.6564 1"/>  <!-- Sofa #0, against wall -->
+    <geom name="box_01" type="box" pos="0.4594 1.7522 0.005" size="1.315 0.8 0.005" rgba="0.6 0.3 0.3 1"/>  <!-- Rug, under CoffeeTable -->
+    <geom name="box_02" type="box" pos="1.8744 3.1227 0.02" size="0.1147 0.1147 0.02" rgba="0.5942 0.4217 0.2588 1"/>  <!-- SideTable #0, beside Sofa -->
+    <geom name="box_03" type="box" pos="-0.969 3.18 0.5636" size="0.0744 0.0843 0.015" rgba="0.8616 0.8431 0.7967 1"/>  <!-- DeskLamp #0, on SideTable -->
+    <geom name="box_04" type="box" pos="-3.733 0.538 1.025" size="0.015 0.45 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
+    <geom name="box_05" type="box" pos="-1.7653 -3.2852 0.7027" size="0.4282 0.0898 0.2343" rgba="0.5119 0.6406 0.4072 1"/>  <!-- ArmChair #1, against wall -->
+    <geom name="box_06" type="box" pos="-2.1435 -2.9259 0.5716" size="0.05 0.4491 0.1031" rgba="0.554 0.6934 0.4408 1"/>  <!-- ArmChair #1, against wall -->
+    <geom name="box_07" type="box" pos="-1.3871 -2.9259 0.5716" size="0.05 0.4491 0.1031" rgba="0.554 0.6934 0.4408 1"/>  <!-- ArmChair #1, against wall -->
+    <geom name="box_08" type="box" pos="-2.4696 3.1042 0.02" size="0.1195 0.1195 0.02" rgba="0.5643 0.574 0.5933 1"/>  <!-- SideTable #2, against wall -->
+    <geom name="box_09" type="box" pos="-0.15 -3.3586 1.45" size="0.5256 0.0144 0.5531" rgba="0.5015 0.5106 0.5289 1"/>  <!-- Window #0 (target geom), on wall -->
+    <geom name="box_10" type="box" pos="-0.15 -3.3546 1.45" size="0.03 0.0144 0.5531" rgba="0.6269 0.4502 0.2833 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_11" type="box" pos="-0.15 -3.3546 1.45" size="0.5256 0.0144 0.03" rgba="0.6269 0.4502 0.2833 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_12" type="box" pos="3.522 1.078 0.8592" size="0.0815 0.0259 0.0092" rgba="0.3813 0.3904 0.4176 1"/>  <!-- RemoteControl #0 (target geom), on Dresser -->
+    <geom name="box_13" type="box" pos="-2.416 2.913 0.6125" size="0.0929 0.0256 0.0106" rgba="0.0729 0.0729 0.082 1"/>  <!-- RemoteControl #1 (target geom), on SideTable -->
+    <geom name="box_14" type="box" pos="-2.3881 2.913 0.6258" size="0.0464 0.0154 0.0027" rgba="0.8116 0.1524 0.1524 1"/>  <!-- RemoteControl #1, on SideTable -->
+    <geom name="box_15" type="box" pos="3.543 1.394 0.8582" size="0.1532 0.1115 0.0082" rgba="0.9543 0.7714 0.8171 1"/>  <!-- Newspaper #0 (target geom), on Dresser -->
+    <geom name="box_16" type="box" pos="1.858 3.154 0.5785" size="0.1552 0.1192 0.0068" rgba="0.7657 0.7026 0.5855 1"/>  <!-- Newspaper #1 (target geom), on SideTable -->
+    <geom name="box_17" type="box" pos="-0.1212 -3.2286 0.2163" size="0.2071 0.1464 0.0175" rgba="0.9026 0.9026 0.8932 1"/>  <!-- Box #0, against wall -->
+    <geom name="box_18" type="box" pos="1.545 -3.108 0.5219" size="0.108 0.0839 0.0219" rgba="0.5653 0.1669 0.2031 1"/>  <!-- Book, on TVStand -->
+    <geom name="box_19" type="box" pos="1.5515 -3.1013 0.5658" size="0.0908 0.0705 0.0219" rgba="0.6626 0.1518 0.1807 1"/>  <!-- Book, on TVStand -->
+    <geom name="box_20" type="box" pos="3.505 1.745 0.87" size="0.1032 0.0705 0.02" rgba="0.8199 0.6708 0.1863 1"/>  <!-- Book, on Dresser -->
+    <geom name="box_21" type="box" pos="1.994 -3.21 0.6095" size="0.0184 0.0726 0.1095" rgba="0.7281 0.5601 0.3547 1"/>  <!-- Book, on TVStand -->
+    <geom name="box_22" type="box" pos="-1.053 -3.2245 0.1983" size="0.2339 0.0645 0.1983" rgba="0.1489 0.1489 0.1588 1"/>  <!-- Pillow, on floor -->
+    <geom name="box_23" type="box" pos="0.468 -2.9455 0.0998" size="0.0587 0.1405 0.0998" rgba="0.531 0.101 0.1401 1"/>  <!-- Shoe, on floor -->
+    <geom name="box_24" type="box" pos="2.172 -3.196 0.5225" size="0.0824 0.119 0.0225" rgba="0.961 0.9512 0.9021 1"/>  <!-- Book, on TVStand -->
+    <geom name="box_25" type="box" pos="2.1654 -3.1889 0.5675" size="0.0692 0.0999 0.0225" rgba="0.1384 0.3229 0.1845 1"/>  <!-- Book, on TVStand -->
+    <geom name="box_26" type="box" pos="-1.557 -3.299 1.2902" size="0.0761 0.0187 0.1352" rgba="0.1454 0.1454 0.155 1"/>  <!-- Book, on WallShelf -->
+    <geom name="box_27" type="box" pos="3.656 0.294 1.3968" size="0.0176 0.0733 0.1118" rgba="0.7551 0.0944 0.0944 1"/>  <!-- Book, on WallShelf -->
+    <geom name="box_28" type="box" pos="0.172 -3.1575 0.0987" size="0.0513 0.1265 0.0987" rgba="0.6736 0.5004 0.2887 1"/>  <!-- Shoe, on floor -->
+    <geom name="box_29" type="box" pos="3.4995 -3.134 0.1026" size="0.1285 0.0578 0.1026" rgba="0.2282 0.5019 0.7757 1"/>  <!-- Shoe, on floor -->
+    <geom name="box_30" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_31" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_32" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_33" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_34" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_35" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_36" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_37" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_38" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_39" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_40" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_41" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_42" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_43" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_44" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_45" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_46" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_47" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_48" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_49" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_50" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_51" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_52" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_53" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_54" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_55" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_56" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_57" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_58" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_59" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_60" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_61" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_62" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_63" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_00" type="sphere" pos="1.194 -3.24 0.7856" size="0.0706" rgba="0.7433 0.0929 0.0929 1"/>  <!-- Vase, on TVStand -->
+    <geom name="sphere_01" type="sphere" pos="-3.5121 -1.373 0.0442" size="0.0442" rgba="0.8646 0.4763 0.2595 1"/>  <!-- Ball, on floor -->
+    <geom name="sphere_02" type="sphere" pos="1.82 -3.212 0.5395" size="0.0396" rgba="0.1441 0.3362 0.1921 1"/>  <!-- Ball, on TVStand -->
+    <geom name="sphere_03" type="sphere" pos="2.532 -3.0747 0.1023" size="0.1023" rgba="0.9047 0.3328 0.2565 1"/>  <!-- Ball, on floor -->
+    <geom name="sphere_04" type="sphere" pos="0.503 2.756 0.7522" size="0.066" rgba="0.4985 0.7265 0.3161 1"/>  <!-- Vase, on Sofa -->
     <geom name="sphere_05" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_00" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_01" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_02" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_03" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_04" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_05" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_00" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_01" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_02" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_03" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_04" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_05" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_06" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_07" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_08" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_09" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_10" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_11" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_12" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_13" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_00" type="capsule" pos="1.8744 3.1227 0.2658" quat="0.7071 0 0 0.7071" size="0.0321 0.2337" rgba="0.5942 0.4217 0.2588 1"/>  <!-- SideTable #0, beside Sofa -->
+    <geom name="capsule_01" type="capsule" pos="-0.969 3.18 0.7284" quat="0.7071 0 0 0.7071" size="0.0096 0.1402" rgba="0.8616 0.8431 0.7967 1"/>  <!-- DeskLamp #0, on SideTable -->
+    <geom name="capsule_02" type="capsule" pos="3.5623 3.1623 0.9313" quat="0.7071 0 0 0.7071" size="0.0191 0.8822" rgba="0.6696 0.4185 0.279 1"/>  <!-- FloorLamp #0, against wall -->
+    <geom name="capsule_03" type="capsule" pos="-2.4696 3.1042 0.2809" quat="0.7071 0 0 0.7071" size="0.0335 0.2474" rgba="0.5643 0.574 0.5933 1"/>  <!-- SideTable #2, against wall -->
+    <geom name="capsule_04" type="capsule" pos="1.194 -3.24 0.6068" quat="0.7071 0 0 0.7071" size="0.0494 0.0574" rgba="0.8132 0.8879 0.9253 1"/>  <!-- Vase, on TVStand -->
+    <geom name="capsule_05" type="capsule" pos="2.692 3.3113 0.09" quat="0.7071 0 0 0.7071" size="0.0287 0.0613" rgba="0.6462 0.48 0.2769 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_06" type="capsule" pos="-2.174 -3.292 1.2247" quat="0.7071 0 0 0.7071" size="0.037 0.0328" rgba="0.9094 0.8137 0.2872 1"/>  <!-- Candle, on WallShelf -->
+    <geom name="capsule_07" type="capsule" pos="3.674 0.582 1.3457" quat="0.7071 0 0 0.7071" size="0.0326 0.0281" rgba="0.9772 0.9174 0.5784 1"/>  <!-- Can, on WallShelf -->
+    <geom name="capsule_08" type="capsule" pos="-3.3627 -1.816 0.0813" quat="0.7071 -0.7071 0 0" size="0.0813 0.1801" rgba="0.8088 0.7422 0.6185 1"/>  <!-- Pillow, on floor -->
+    <geom name="capsule_09" type="capsule" pos="-0.318 2.981 0.4792" quat="0.7071 0 0 0.7071" size="0.0339 0.0283" rgba="0.9818 0.927 0.6168 1"/>  <!-- Can, on Sofa -->
+    <geom name="capsule_10" type="capsule" pos="0.359 1.782 0.4793" quat="0.7071 0 0 0.7071" size="0.0383 0.0412" rgba="0.5584 0.1537 0.1905 1"/>  <!-- Candle, on CoffeeTable -->
+    <geom name="capsule_11" type="capsule" pos="0.503 2.756 0.5374" quat="0.7071 0 0 0.7071" size="0.0462 0.0742" rgba="0.142 0.3312 0.1893 1"/>  <!-- Vase, on Sofa -->
+    <geom name="capsule_12" type="capsule" pos="1.201 2.964 0.4729" quat="0.7071 0 0 0.7071" size="0.0326 0.0233" rgba="0.475 0.4841 0.5112 1"/>  <!-- Can, on Sofa -->
+    <geom name="capsule_13" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_14" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_15" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_16" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_17" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_18" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_19" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_20" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_21" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_22" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_23" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_24" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_25" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_26" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_27" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_28" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_29" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_00" type="ellipsoid" pos="-0.969 3.18 0.9452" size="0.1063 0.1205 0.087" rgba="0.5822 0.7414 0.4529 1"/>  <!-- DeskLamp #0 (target geom), on SideTable -->
+    <geom name="ellipsoid_01" type="ellipsoid" pos="3.602 -1.2761 0.4054" size="0.148 0.4098 0.3317" rgba="0.6229 0.7283 0.8095 1"/>  <!-- ArmChair #0, against wall -->
+    <geom name="ellipsoid_02" type="ellipsoid" pos="3.3061 -1.2761 0.3685" size="0.2219 0.3278 0.05" rgba="0.7729 0.8783 0.9595 1"/>  <!-- ArmChair #0, against wall -->
+    <geom name="ellipsoid_03" type="ellipsoid" pos="3.5623 3.1623 1.8126" size="0.1877 0.2127 0.05" rgba="0.8144 0.1649 0.1649 1"/>  <!-- FloorLamp #0 (target geom), against wall -->
+    <geom name="ellipsoid_04" type="ellipsoid" pos="-3.5867 -2.2899 0.5006" size="0.1633 0.1993 0.2145" rgba="0.6107 0.759 0.4903 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_05" type="ellipsoid" pos="-3.5242 -0.562 0.063" size="0.0938 0.1135 0.063" rgba="0.9483 0.9483 0.9384 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_06" type="ellipsoid" pos="-3.5391 1.499 0.0452" size="0.1028 0.0818 0.0452" rgba="0.9003 0.9184 0.9365 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_07" type="ellipsoid" pos="-3.6734 -3.2954 0.2153" size="0.0766 0.0722 0.0923" rgba="0.4247 0.6607 0.236 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_08" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_09" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_10" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_11" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_12" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_13" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_14" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_15" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_16" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_17" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_18" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_19" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_20" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_21" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <body name="agent" pos="0 0 0">
       <joint name="agent_x" type="slide" axis="1 0 0"/>
       <joint name="agent_y" type="slide" axis="0 1 0"/>

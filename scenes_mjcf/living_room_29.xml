@@ -59,64 +59,162 @@
     <geom name="wall_31" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_32" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_33" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_00" class="solid" type="box" pos="-2.55 -0.7404 0.22" size="0.45 1.055 0.22" rgba="0.55 0.2 0.22 1"/>  <!-- Sofa #0 (target geom), against wall -->
-    <geom name="solid_01" class="solid" type="box" pos="-2.9 -0.7404 0.645" size="0.1 1.055 0.205" rgba="0.44 0.16 0.176 1"/>  <!-- Sofa #0, against wall -->
-    <geom name="solid_02" class="solid" type="box" pos="-1.325 -0.7404 0.21" size="0.275 0.46 0.21" rgba="0.4 0.26 0.16 1"/>  <!-- CoffeeTable #0 (target geom), in front of Sofa -->
-    <geom name="solid_03" class="solid" type="box" pos="-2.75 0.6146 0.3" size="0.25 0.25 0.3" rgba="0.45 0.3 0.2 1"/>  <!-- SideTable #0 (target geom), beside Sofa -->
-    <geom name="solid_04" class="solid" type="box" pos="2.775 -0.7512 0.25" size="0.225 0.75 0.25" rgba="0.3 0.22 0.16 1"/>  <!-- TVStand, against wall -->
-    <geom name="solid_05" class="solid" type="box" pos="-0.651 0.933 0.22" size="0.425 0.425 0.22" rgba="0.2 0.45 0.5 1"/>  <!-- ArmChair #0 (target geom), free-standing -->
-    <geom name="solid_06" class="solid" type="box" pos="-0.651 1.268 0.67" size="0.425 0.09 0.23" rgba="0.16 0.36 0.4 1"/>  <!-- ArmChair #0, free-standing -->
-    <geom name="solid_07" class="solid" type="box" pos="2.575 1.5866 0.22" size="0.425 0.425 0.22" rgba="0.2 0.45 0.5 1"/>  <!-- ArmChair #1 (target geom), against wall -->
-    <geom name="solid_08" class="solid" type="box" pos="2.91 1.5866 0.67" size="0.09 0.425 0.23" rgba="0.16 0.36 0.4 1"/>  <!-- ArmChair #1, against wall -->
-    <geom name="solid_09" class="solid" type="box" pos="0.954 -1.073 0.375" size="0.465 0.65 0.375" rgba="0.5 0.32 0.18 1"/>  <!-- DiningTable #0 (target geom), free-standing -->
-    <geom name="solid_10" class="solid" type="box" pos="1.569 -1.398 0.23" size="0.23 0.23 0.23" rgba="0.55 0.35 0.2 1"/>  <!-- Chair #0 (target geom), at DiningTable -->
-    <geom name="solid_11" class="solid" type="box" pos="1.769 -1.398 0.69" size="0.03 0.23 0.23" rgba="0.4675 0.2975 0.17 1"/>  <!-- Chair #0, at DiningTable -->
-    <geom name="solid_12" class="solid" type="box" pos="1.569 -0.748 0.23" size="0.23 0.23 0.23" rgba="0.55 0.35 0.2 1"/>  <!-- Chair #1 (target geom), at DiningTable -->
-    <geom name="solid_13" class="solid" type="box" pos="1.769 -0.748 0.69" size="0.03 0.23 0.23" rgba="0.4675 0.2975 0.17 1"/>  <!-- Chair #1, at DiningTable -->
-    <geom name="solid_14" class="solid" type="box" pos="0.954 -0.273 0.23" size="0.23 0.23 0.23" rgba="0.55 0.35 0.2 1"/>  <!-- Chair #2 (target geom), at DiningTable -->
-    <geom name="solid_15" class="solid" type="box" pos="0.954 -0.073 0.69" size="0.23 0.03 0.23" rgba="0.4675 0.2975 0.17 1"/>  <!-- Chair #2, at DiningTable -->
-    <geom name="solid_16" class="solid" type="box" pos="1.8575 3.5 0.3" size="0.25 0.25 0.3" rgba="0.45 0.3 0.2 1"/>  <!-- SideTable #1 (target geom), against wall -->
-    <geom name="solid_17" class="solid" type="box" pos="-0.7887 -3.6 0.15" size="0.2 0.15 0.15" rgba="0.7 0.52 0.3 1"/>  <!-- Box #1 (target geom), against wall -->
+    <geom name="solid_00" class="solid" type="box" pos="-2.5712 1.0965 0.2043" size="0.4288 1.055 0.2043" rgba="0.7331 0.0916 0.0916 1"/>  <!-- Sofa #0 (target geom), against wall -->
+    <geom name="solid_01" class="solid" type="box" pos="-1.3865 1.0965 0.4396" size="0.2559 0.505 0.02" rgba="0.2222 0.2126 0.2029 1"/>  <!-- CoffeeTable #0 (target geom), in front of Sofa -->
+    <geom name="solid_02" class="solid" type="box" pos="-2.7439 2.4515 0.6272" size="0.2561 0.2751 0.02" rgba="0.806 0.8241 0.8422 1"/>  <!-- SideTable #0 (target geom), beside Sofa -->
+    <geom name="solid_03" class="solid" type="box" pos="2.775 -0.0186 0.25" size="0.225 0.795 0.25" rgba="0.3 0.22 0.16 1"/>  <!-- TVStand, against wall -->
+    <geom name="solid_04" class="solid" type="box" pos="0.7005 3.3561 0.2272" size="0.4781 0.3939 0.2272" rgba="0.9361 0.9178 0.8721 1"/>  <!-- ArmChair #0 (target geom), against wall -->
+    <geom name="solid_05" class="solid" type="box" pos="1.173 -2.251 0.2137" size="0.4028 0.3861 0.2137" rgba="0.1639 0.1639 0.173 1"/>  <!-- ArmChair #1 (target geom), free-standing -->
+    <geom name="solid_06" class="solid" type="box" pos="2.8 2.1767 0.5" size="0.2 0.5 0.5" rgba="0.6 0.45 0.3 1"/>  <!-- ShelvingUnit, against wall -->
+    <geom name="solid_07" class="solid" type="box" pos="2.8176 -3.5726 0.1372" size="0.1094 0.1064 0.1372" rgba="0.5562 0.5661 0.5858 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_08" class="solid" type="box" pos="2.898 0.643 1.18" size="0.1 0.435 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_09" class="solid" type="box" pos="2.898 0.033 1.36" size="0.1 0.41 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_10" class="solid" type="box" pos="2.9322 -2.3724 0.0594" size="0.0406 0.0479 0.0594" rgba="0.5985 0.4537 0.2703 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_11" class="solid" type="box" pos="1.0724 -3.6865 0.0509" size="0.0375 0.0381 0.0509" rgba="0.6572 0.5218 0.3504 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_12" class="solid" type="box" pos="-1.9845 -3.652 0.057" size="0.1134 0.0941 0.057" rgba="0.5846 0.5938 0.6123 1"/>  <!-- StorageBox, against wall -->
+    <geom name="solid_13" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_14" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_15" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_16" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_17" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_18" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_19" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_20" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_21" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_00" type="box" pos="2.968 -0.751 1.4" size="0.03 0.55 0.325" rgba="0.05 0.05 0.07 1"/>  <!-- Television #0 (target geom), on wall -->
-    <geom name="box_01" type="box" pos="0.947 -3.733 1.025" size="0.45 0.015 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
-    <geom name="box_02" type="box" pos="-2.983 2.752 1.45" size="0.015 0.5 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #0 (target geom), on wall -->
-    <geom name="box_03" type="box" pos="-1.911 3.733 1.45" size="0.5 0.015 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #1 (target geom), on wall -->
-    <geom name="box_04" type="box" pos="-1.256 -0.417 0.43" size="0.085 0.025 0.01" rgba="0.08 0.08 0.1 1"/>  <!-- RemoteControl #0 (target geom), on CoffeeTable -->
-    <geom name="box_05" type="box" pos="1.862 3.577 0.6075" size="0.15 0.11 0.0075" rgba="0.88 0.88 0.84 1"/>  <!-- Newspaper #0 (target geom), on SideTable -->
-    <geom name="box_06" type="box" pos="1.205 -0.874 0.8" size="0.12 0.06 0.05" rgba="0.4 0.65 0.9 1"/>  <!-- TissueBox #0 (target geom), on DiningTable -->
-    <geom name="box_07" type="box" pos="2.754 -0.377 0.65" size="0.15 0.2 0.15" rgba="0.7 0.52 0.3 1"/>  <!-- Box #0 (target geom), on TVStand -->
-    <geom name="box_08" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_09" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_10" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_11" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_12" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_13" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_14" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_15" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_16" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_17" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_00" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_01" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_02" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="solid_22" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_23" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_24" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_25" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_00" type="box" pos="-2.9142 1.0965 0.6128" size="0.0858 1.055 0.2043" rgba="0.6231 0.0779 0.0779 1"/>  <!-- Sofa #0, against wall -->
+    <geom name="box_01" type="box" pos="-1.3865 1.4803 0.2098" size="0.2047 0.025 0.2098" rgba="0.8034 0.8215 0.8395 1"/>  <!-- CoffeeTable #0, in front of Sofa -->
+    <geom name="box_02" type="box" pos="-1.3865 0.7127 0.2098" size="0.2047 0.025 0.2098" rgba="0.8034 0.8215 0.8395 1"/>  <!-- CoffeeTable #0, in front of Sofa -->
+    <geom name="box_03" type="box" pos="-1.3712 1.0965 0.005" size="0.8 1.255 0.005" rgba="0.6 0.3 0.3 1"/>  <!-- Rug, under CoffeeTable -->
+    <geom name="box_04" type="box" pos="-2.955 2.6815 0.3036" size="0.025 0.025 0.3036" rgba="0.7542 0.7637 0.7825 1"/>  <!-- SideTable #0, beside Sofa -->
+    <geom name="box_05" type="box" pos="-2.5327 2.6815 0.3036" size="0.025 0.025 0.3036" rgba="0.7542 0.7637 0.7825 1"/>  <!-- SideTable #0, beside Sofa -->
+    <geom name="box_06" type="box" pos="-2.955 2.2214 0.3036" size="0.025 0.025 0.3036" rgba="0.7542 0.7637 0.7825 1"/>  <!-- SideTable #0, beside Sofa -->
+    <geom name="box_07" type="box" pos="-2.5327 2.2214 0.3036" size="0.025 0.025 0.3036" rgba="0.7542 0.7637 0.7825 1"/>  <!-- SideTable #0, beside Sofa -->
+    <geom name="box_08" type="box" pos="-2.677 2.51 0.6622" size="0.0657 0.0588 0.015" rgba="0.6381 0.4667 0.3048 1"/>  <!-- DeskLamp #0, on SideTable -->
+    <geom name="box_09" type="box" pos="2.82 0.128 0.8202" size="0.0313 0.5774 0.3202" rgba="0.77 0.77 0.77 1"/>  <!-- Television #0 (target geom), on TVStand -->
+    <geom name="box_10" type="box" pos="2.8473 0.128 0.8202" size="0.005 0.5312 0.2754" rgba="0.1 0.1 0.11 1"/>  <!-- Television #0, on TVStand -->
+    <geom name="box_11" type="box" pos="-1.911 3.733 1.025" size="0.45 0.015 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
+    <geom name="box_12" type="box" pos="0.7005 3.6712 0.6817" size="0.4781 0.0788 0.2272" rgba="0.7957 0.7801 0.7413 1"/>  <!-- ArmChair #0, against wall -->
+    <geom name="box_13" type="box" pos="-1.644 -3.7336 1.45" size="0.5339 0.0144 0.5212" rgba="0.7103 0.8262 0.9034 1"/>  <!-- Window #0 (target geom), on wall -->
+    <geom name="box_14" type="box" pos="-1.644 -3.7296 1.45" size="0.03 0.0144 0.5212" rgba="0.1523 0.1523 0.1615 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_15" type="box" pos="-1.644 -3.7296 1.45" size="0.5339 0.0144 0.03" rgba="0.1523 0.1523 0.1615 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_16" type="box" pos="2.775 2.03 1.0093" size="0.0921 0.0267 0.0093" rgba="0.2145 0.2145 0.2237 1"/>  <!-- RemoteControl #0 (target geom), on ShelvingUnit -->
+    <geom name="box_17" type="box" pos="-1.386 1.103 0.4696" size="0.1253 0.1757 0.01" rgba="0.8077 0.1346 0.1346 1"/>  <!-- Laptop #0 (target geom), on CoffeeTable -->
+    <geom name="box_18" type="box" pos="-1.5053 1.103 0.5791" size="0.006 0.1757 0.0994" rgba="0.6865 0.1144 0.1144 1"/>  <!-- Laptop #0, on CoffeeTable -->
+    <geom name="box_19" type="box" pos="-2.566 0.707 0.5747" size="0.1676 0.1711 0.1661" rgba="0.517 0.0795 0.1193 1"/>  <!-- Box #0 (target geom), on Sofa -->
+    <geom name="box_20" type="box" pos="-2.647 1.124 0.4236" size="0.0719 0.0847 0.015" rgba="0.2567 0.247 0.2374 1"/>  <!-- DeskLamp #1, on Sofa -->
+    <geom name="box_21" type="box" pos="2.777 2.441 1.0513" size="0.0374 0.0424 0.0513" rgba="0.555 0.1471 0.1842 1"/>  <!-- Plant, on ShelvingUnit -->
+    <geom name="box_22" type="box" pos="2.811 -0.653 0.5156" size="0.1368 0.0878 0.0156" rgba="0.2327 0.512 0.7912 1"/>  <!-- Book, on TVStand -->
+    <geom name="box_23" type="box" pos="0.058 -3.4254 0.2141" size="0.2047 0.0576 0.2141" rgba="0.5565 0.71 0.4317 1"/>  <!-- Pillow, on floor -->
+    <geom name="box_24" type="box" pos="-2.8613 -1.348 0.2866" size="0.0188 0.0158 0.0304" rgba="0.8824 0.9022 0.9221 1"/>  <!-- Bottle, on floor -->
+    <geom name="box_25" type="box" pos="2.6886 0.908 0.2829" size="0.0192 0.0189 0.03" rgba="0.6293 0.6391 0.6684 1"/>  <!-- Bottle, on floor -->
+    <geom name="box_26" type="box" pos="-1.884 -3.4487 0.1072" size="0.0581 0.1384 0.1072" rgba="0.8649 0.2883 0.2114 1"/>  <!-- Shoe, on floor -->
+    <geom name="box_27" type="box" pos="2.864 -0.059 1.513" size="0.0203 0.0804 0.138" rgba="0.4743 0.3261 0.1976 1"/>  <!-- Book, on WallShelf -->
+    <geom name="box_28" type="box" pos="-1.9845 -3.652 0.1241" size="0.1182 0.098 0.0101" rgba="0.9004 0.9185 0.9366 1"/>  <!-- StorageBox, against wall -->
+    <geom name="box_29" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_30" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_31" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_32" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_33" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_34" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_35" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_36" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_37" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_38" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_39" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_40" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_41" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_42" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_43" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_44" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_45" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_46" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_47" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_48" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_49" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_50" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_51" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_52" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_53" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_54" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_55" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_56" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_57" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_58" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_59" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_60" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_61" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_62" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_63" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_00" type="sphere" pos="-2.677 2.51 0.9729" size="0.0839" rgba="0.9052 0.8498 0.5357 1"/>  <!-- DeskLamp #0 (target geom), on SideTable -->
+    <geom name="sphere_01" type="sphere" pos="2.891 0.911 1.2381" size="0.0432" rgba="0.1383 0.3228 0.6456 1"/>  <!-- Ball, on WallShelf -->
+    <geom name="sphere_02" type="sphere" pos="-2.402 1.234 0.6995" size="0.0644" rgba="0.5494 0.7009 0.4262 1"/>  <!-- Vase, on Sofa -->
     <geom name="sphere_03" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_04" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_05" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_00" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_01" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_02" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_03" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_04" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_05" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_00" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_01" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_02" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_03" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_04" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_05" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_06" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_07" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_08" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_09" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_10" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_11" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_12" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_13" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_00" type="capsule" pos="-2.5712 2.0615 0.4626" quat="0.7071 0 0.7071 0" size="0.09 0.3388" rgba="0.6745 0.0843 0.0843 1"/>  <!-- Sofa #0, against wall -->
+    <geom name="capsule_01" type="capsule" pos="-2.5712 0.1315 0.4626" quat="0.7071 0 0.7071 0" size="0.09 0.3388" rgba="0.6745 0.0843 0.0843 1"/>  <!-- Sofa #0, against wall -->
+    <geom name="capsule_02" type="capsule" pos="-2.677 2.51 0.7931" quat="0.7071 0 0 0.7071" size="0.0084 0.1075" rgba="0.6381 0.4667 0.3048 1"/>  <!-- DeskLamp #0, on SideTable -->
+    <geom name="capsule_03" type="capsule" pos="1.0886 3.3561 0.5085" quat="0.7071 -0.7071 0 0" size="0.09 0.3039" rgba="0.8612 0.8444 0.8023 1"/>  <!-- ArmChair #0, against wall -->
+    <geom name="capsule_04" type="capsule" pos="0.3124 3.3561 0.5085" quat="0.7071 -0.7071 0 0" size="0.09 0.3039" rgba="0.8612 0.8444 0.8023 1"/>  <!-- ArmChair #0, against wall -->
+    <geom name="capsule_05" type="capsule" pos="-2.412 1.741 0.4358" quat="0.7071 0 0.7071 0" size="0.0272 0.1419" rgba="0.4917 0.6765 0.8152 1"/>  <!-- Newspaper #0 (target geom), on Sofa -->
+    <geom name="capsule_06" type="capsule" pos="-2.647 1.124 0.5813" quat="0.7071 0 0 0.7071" size="0.0109 0.1318" rgba="0.2567 0.247 0.2374 1"/>  <!-- DeskLamp #1, on Sofa -->
+    <geom name="capsule_07" type="capsule" pos="2.897 0.165 1.51" quat="0.7071 0 0 0.7071" size="0.0541 0.0809" rgba="0.4271 0.6169 0.7593 1"/>  <!-- Vase, on WallShelf -->
+    <geom name="capsule_08" type="capsule" pos="2.652 0.274 0.5571" quat="0.7071 0 0 0.7071" size="0.0299 0.0272" rgba="0.1358 0.3168 0.6335 1"/>  <!-- Can, on TVStand -->
+    <geom name="capsule_09" type="capsule" pos="2.676 0.549 0.6454" quat="0.7071 0 0 0.7071" size="0.0372 0.1082" rgba="0.4974 0.6802 0.8172 1"/>  <!-- Bottle, on TVStand -->
+    <geom name="capsule_10" type="capsule" pos="2.716 1.913 1.0579" quat="0.7071 0 0 0.7071" size="0.03 0.028" rgba="0.4307 0.6221 0.7657 1"/>  <!-- Can, on ShelvingUnit -->
+    <geom name="capsule_11" type="capsule" pos="-2.8613 -1.348 0.1331" quat="0.7071 0 0 0.7071" size="0.0315 0.1016" rgba="0.4433 0.6896 0.2463 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_12" type="capsule" pos="2.6886 0.908 0.1314" quat="0.7071 0 0 0.7071" size="0.0379 0.0935" rgba="0.6305 0.4846 0.2999 1"/>  <!-- Bottle, on floor -->
+    <geom name="capsule_13" type="capsule" pos="2.901 1.843 1.0756" quat="0.7071 0 0 0.7071" size="0.0323 0.0433" rgba="0.8503 0.6957 0.1933 1"/>  <!-- Candle, on ShelvingUnit -->
+    <geom name="capsule_14" type="capsule" pos="2.763 2.204 1.1316" quat="0.7071 0 0 0.7071" size="0.0536 0.078" rgba="0.7353 0.8088 0.8456 1"/>  <!-- Vase, on ShelvingUnit -->
+    <geom name="capsule_15" type="capsule" pos="-2.402 1.234 0.5152" quat="0.7071 0 0 0.7071" size="0.0451 0.0615" rgba="0.89 0.89 0.8808 1"/>  <!-- Vase, on Sofa -->
+    <geom name="capsule_16" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_17" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_18" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_19" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_20" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_21" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_22" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_23" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_24" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_25" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_26" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_27" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_28" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_29" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_00" type="ellipsoid" pos="0.9313 -2.251 0.4701" size="0.1611 0.3861 0.3846" rgba="0.1393 0.1393 0.147 1"/>  <!-- ArmChair #1, free-standing -->
+    <geom name="ellipsoid_01" type="ellipsoid" pos="1.2536 -2.251 0.4274" size="0.2417 0.3089 0.05" rgba="0.2893 0.2893 0.297 1"/>  <!-- ArmChair #1, free-standing -->
+    <geom name="ellipsoid_02" type="ellipsoid" pos="2.8176 -3.5726 0.4801" size="0.1824 0.1774 0.2057" rgba="0.4328 0.6732 0.2404 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_03" type="ellipsoid" pos="-2.647 1.124 0.7871" size="0.1027 0.1211 0.0831" rgba="0.8704 0.89 0.9096 1"/>  <!-- DeskLamp #1 (target geom), on Sofa -->
+    <geom name="ellipsoid_04" type="ellipsoid" pos="2.777 2.441 1.1794" size="0.0623 0.0707 0.0769" rgba="0.1859 0.5111 0.2323 1"/>  <!-- Plant, on ShelvingUnit -->
+    <geom name="ellipsoid_05" type="ellipsoid" pos="1.644 3.3759 0.0401" size="0.0777 0.0911 0.0401" rgba="0.5489 0.1354 0.173 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_06" type="ellipsoid" pos="-2.5122 -0.676 0.0454" size="0.1429 0.0544 0.0454" rgba="0.0931 0.0931 0.103 1"/>  <!-- Shoe, on floor -->
+    <geom name="ellipsoid_07" type="ellipsoid" pos="-2.6584 3.011 0.0625" size="0.1076 0.0956 0.0625" rgba="0.4804 0.0739 0.1109 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_08" type="ellipsoid" pos="-1.599 -3.4969 0.0515" size="0.0599 0.1441 0.0515" rgba="0.5519 0.5619 0.5818 1"/>  <!-- Shoe, on floor -->
+    <geom name="ellipsoid_09" type="ellipsoid" pos="2.9322 -2.3724 0.208" size="0.0678 0.0799 0.0892" rgba="0.5535 0.7062 0.4294 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_10" type="ellipsoid" pos="1.0724 -3.6865 0.1782" size="0.0625 0.0635 0.0764" rgba="0.4747 0.7135 0.2837 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_11" type="ellipsoid" pos="-1.487 1.422 0.5043" size="0.0847 0.0767 0.0447" rgba="0.9817 0.9268 0.6157 1"/>  <!-- Bowl, on CoffeeTable -->
+    <geom name="ellipsoid_12" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_13" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_14" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_15" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_16" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_17" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_18" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_19" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_20" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_21" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <body name="agent" pos="0 0 0">
       <joint name="agent_x" type="slide" axis="1 0 0"/>
       <joint name="agent_y" type="slide" axis="0 1 0"/>

@@ -59,18 +59,18 @@
     <geom name="wall_31" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_32" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="wall_33" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="solid_00" class="solid" type="box" pos="0.7286 -2.925 0.22" size="0.875 0.45 0.22" rgba="0.55 0.2 0.22 1"/>  <!-- Sofa #0 (target geom), against wall -->
-    <geom name="solid_01" class="solid" type="box" pos="0.7286 -3.275 0.645" size="0.875 0.1 0.205" rgba="0.44 0.16 0.176 1"/>  <!-- Sofa #0, against wall -->
-    <geom name="solid_02" class="solid" type="box" pos="0.7286 -1.7 0.21" size="0.54 0.275 0.21" rgba="0.4 0.26 0.16 1"/>  <!-- CoffeeTable #0 (target geom), in front of Sofa -->
-    <geom name="solid_03" class="solid" type="box" pos="-0.2696 3.15 0.25" size="0.735 0.225 0.25" rgba="0.3 0.22 0.16 1"/>  <!-- TVStand, against wall -->
-    <geom name="solid_04" class="solid" type="box" pos="-2.075 0.8791 0.22" size="0.425 0.425 0.22" rgba="0.2 0.45 0.5 1"/>  <!-- ArmChair #0 (target geom), against wall -->
-    <geom name="solid_05" class="solid" type="box" pos="-2.41 0.8791 0.67" size="0.09 0.425 0.23" rgba="0.16 0.36 0.4 1"/>  <!-- ArmChair #0, against wall -->
-    <geom name="solid_06" class="solid" type="box" pos="-2.075 -1.7179 0.22" size="0.425 0.425 0.22" rgba="0.2 0.45 0.5 1"/>  <!-- ArmChair #1 (target geom), against wall -->
-    <geom name="solid_07" class="solid" type="box" pos="-2.41 -1.7179 0.67" size="0.09 0.425 0.23" rgba="0.16 0.36 0.4 1"/>  <!-- ArmChair #1, against wall -->
-    <geom name="solid_08" class="solid" type="box" pos="2.34 3.215 0.02" size="0.16 0.16 0.02" rgba="0.1 0.1 0.11 1"/>  <!-- FloorLamp #0, against wall -->
-    <geom name="solid_09" class="solid" type="box" pos="-2.33 -3.205 0.2" size="0.17 0.17 0.2" rgba="0.55 0.35 0.25 1"/>  <!-- Plant, against wall -->
-    <geom name="solid_10" class="solid" type="box" pos="2.25 0.816 0.3" size="0.25 0.25 0.3" rgba="0.45 0.3 0.2 1"/>  <!-- SideTable #0 (target geom), against wall -->
-    <geom name="solid_11" class="solid" type="box" pos="2.35 -1.7911 0.15" size="0.15 0.2 0.15" rgba="0.7 0.52 0.3 1"/>  <!-- Box #1 (target geom), against wall -->
+    <geom name="solid_00" class="solid" type="box" pos="-0.1565 -2.9189 0.2119" size="0.875 0.4561 0.2119" rgba="0.8845 0.7304 0.2298 1"/>  <!-- Sofa #0 (target geom), against wall -->
+    <geom name="solid_01" class="solid" type="box" pos="-0.1565 -1.6631 0.4356" size="0.47 0.2997 0.02" rgba="0.0725 0.0725 0.0816 1"/>  <!-- CoffeeTable #0 (target geom), in front of Sofa -->
+    <geom name="solid_02" class="solid" type="box" pos="-1.3315 -3.1307 0.6104" size="0.2442 0.2443 0.02" rgba="0.1414 0.33 0.66 1"/>  <!-- SideTable #0 (target geom), beside Sofa -->
+    <geom name="solid_03" class="solid" type="box" pos="-0.6176 3.15 0.25" size="0.735 0.225 0.25" rgba="0.3 0.22 0.16 1"/>  <!-- TVStand, against wall -->
+    <geom name="solid_04" class="solid" type="box" pos="-1.274 1.101 0.2199" size="0.3926 0.4834 0.2199" rgba="0.0755 0.0755 0.085 1"/>  <!-- ArmChair #0 (target geom), free-standing -->
+    <geom name="solid_05" class="solid" type="box" pos="-2.3 -1.8075 0.5" size="0.2 0.5 0.5" rgba="0.6 0.45 0.3 1"/>  <!-- ShelvingUnit, against wall -->
+    <geom name="solid_06" class="solid" type="box" pos="2.3408 -3.2081 0.162" size="0.0955 0.1002 0.162" rgba="0.6711 0.6523 0.6241 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_07" class="solid" type="box" pos="-2.398 -0.838 1.42" size="0.1 0.305 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_08" class="solid" type="box" pos="2.398 -2.5 1.09" size="0.1 0.49 0.015" rgba="0.62 0.46 0.3 1"/>  <!-- WallShelf, on wall -->
+    <geom name="solid_09" class="solid" type="box" pos="2.3169 2.3414 0.1098" size="0.183 0.2108 0.1098" rgba="0.5852 0.5944 0.6128 1"/>  <!-- Box #0 (target geom), against wall -->
+    <geom name="solid_10" class="solid" type="box" pos="2.3212 1.1921 0.1367" size="0.1073 0.1242 0.1367" rgba="0.2362 0.2263 0.2164 1"/>  <!-- Plant, against wall -->
+    <geom name="solid_11" class="solid" type="box" pos="2.3243 -2.1763 0.2376" size="0.1757 0.1862 0.2376" rgba="0.2392 0.5263 0.8133 1"/>  <!-- StorageBox, against wall -->
     <geom name="solid_12" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_13" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_14" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
@@ -81,42 +81,140 @@
     <geom name="solid_19" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_20" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <geom name="solid_21" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_00" type="box" pos="0.7286 -1.725 0.005" size="1.075 0.8 0.005" rgba="0.6 0.3 0.3 1"/>  <!-- Rug, under CoffeeTable -->
-    <geom name="box_01" type="box" pos="-0.155 3.178 0.825" size="0.55 0.03 0.325" rgba="0.05 0.05 0.07 1"/>  <!-- Television #0 (target geom), on TVStand -->
-    <geom name="box_02" type="box" pos="-1.784 3.358 1.025" size="0.45 0.015 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
-    <geom name="box_03" type="box" pos="-0.078 3.358 1.45" size="0.5 0.015 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #0 (target geom), on wall -->
-    <geom name="box_04" type="box" pos="1.551 3.358 1.45" size="0.5 0.015 0.55" rgba="0.6 0.8 0.95 1"/>  <!-- Window #1 (target geom), on wall -->
-    <geom name="box_05" type="box" pos="2.184 0.898 0.61" size="0.025 0.085 0.01" rgba="0.08 0.08 0.1 1"/>  <!-- RemoteControl #0 (target geom), on SideTable -->
-    <geom name="box_06" type="box" pos="0.613 -1.651 0.4275" size="0.15 0.11 0.0075" rgba="0.88 0.88 0.84 1"/>  <!-- Newspaper #0 (target geom), on CoffeeTable -->
-    <geom name="box_07" type="box" pos="1.008 -1.748 0.4275" size="0.11 0.15 0.0075" rgba="0.88 0.88 0.84 1"/>  <!-- Newspaper #1 (target geom), on CoffeeTable -->
-    <geom name="box_08" type="box" pos="1.022 -2.872 0.45" size="0.17 0.12 0.01" rgba="0.25 0.25 0.28 1"/>  <!-- Laptop #0, on Sofa -->
-    <geom name="box_09" type="box" pos="1.022 -2.758 0.57" size="0.17 0.006 0.11" rgba="0.1 0.1 0.11 1"/>  <!-- Laptop #0 (target geom), on Sofa -->
-    <geom name="box_10" type="box" pos="0.421 -2.765 0.59" size="0.2 0.15 0.15" rgba="0.7 0.52 0.3 1"/>  <!-- Box #0 (target geom), on Sofa -->
-    <geom name="box_11" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_12" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_13" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_14" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_15" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_16" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="box_17" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_00" type="sphere" pos="-2.33 -3.205 0.62" size="0.27" rgba="0.2 0.5 0.22 1"/>  <!-- Plant, against wall -->
-    <geom name="sphere_01" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_02" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="sphere_03" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="solid_22" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_23" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_24" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="solid_25" class="solid" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_00" type="box" pos="-0.1565 -3.2838 0.6356" size="0.875 0.0912 0.2119" rgba="0.7518 0.6208 0.1953 1"/>  <!-- Sofa #0, against wall -->
+    <geom name="box_01" type="box" pos="-0.944 -2.9189 0.517" size="0.0875 0.4561 0.0932" rgba="0.8137 0.672 0.2114 1"/>  <!-- Sofa #0, against wall -->
+    <geom name="box_02" type="box" pos="0.631 -2.9189 0.517" size="0.0875 0.4561 0.0932" rgba="0.8137 0.672 0.2114 1"/>  <!-- Sofa #0, against wall -->
+    <geom name="box_03" type="box" pos="-0.1565 -1.6631 0.02" size="0.1498 0.1498 0.02" rgba="0.5923 0.574 0.5467 1"/>  <!-- CoffeeTable #0, in front of Sofa -->
+    <geom name="box_04" type="box" pos="-0.1565 -1.7189 0.005" size="1.075 0.8 0.005" rgba="0.6 0.3 0.3 1"/>  <!-- Rug, under CoffeeTable -->
+    <geom name="box_05" type="box" pos="-1.3315 -3.1307 0.02" size="0.1221 0.1221 0.02" rgba="0.9803 0.9705 0.9212 1"/>  <!-- SideTable #0, beside Sofa -->
+    <geom name="box_06" type="box" pos="-1.32 -3.12 0.6454" size="0.0778 0.0767 0.015" rgba="0.1381 0.1381 0.1473 1"/>  <!-- DeskLamp #0, on SideTable -->
+    <geom name="box_07" type="box" pos="-0.618 3.3457 1.4" size="0.5576 0.0273 0.3657" rgba="0.9315 0.912 0.8631 1"/>  <!-- Television #0 (target geom), on wall -->
+    <geom name="box_08" type="box" pos="2.483 -0.054 1.025" size="0.015 0.45 1.025" rgba="0.52 0.36 0.22 1"/>  <!-- Door, on wall -->
+    <geom name="box_09" type="box" pos="-0.9599 1.101 0.6597" size="0.0785 0.4834 0.2199" rgba="0.0642 0.0642 0.0723 1"/>  <!-- ArmChair #0, free-standing -->
+    <geom name="box_10" type="box" pos="-2.484 0.181 1.45" size="0.014 0.5416 0.5854" rgba="0.5028 0.5119 0.5302 1"/>  <!-- Window #0 (target geom), on wall -->
+    <geom name="box_11" type="box" pos="-2.48 0.181 1.45" size="0.014 0.03 0.5854" rgba="0.1371 0.1371 0.1462 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_12" type="box" pos="-2.48 0.181 1.45" size="0.014 0.5416 0.03" rgba="0.1371 0.1371 0.1462 1"/>  <!-- Window #0, on wall -->
+    <geom name="box_13" type="box" pos="2.4817 2.439 1.45" size="0.0163 0.5756 0.4424" rgba="0.81 0.886 0.924 1"/>  <!-- Window #1 (target geom), on wall -->
+    <geom name="box_14" type="box" pos="2.4777 2.439 0.9776" size="0.0163 0.5756 0.03" rgba="0.6622 0.6429 0.614 1"/>  <!-- Window #1, on wall -->
+    <geom name="box_15" type="box" pos="2.4777 2.439 1.9224" size="0.0163 0.5756 0.03" rgba="0.6622 0.6429 0.614 1"/>  <!-- Window #1, on wall -->
+    <geom name="box_16" type="box" pos="0.366 -2.609 0.4334" size="0.0825 0.0226 0.0096" rgba="0.9801 0.9702 0.9206 1"/>  <!-- RemoteControl #0 (target geom), on Sofa -->
+    <geom name="box_17" type="box" pos="0.3907 -2.609 0.4455" size="0.0413 0.0136 0.0024" rgba="0.0723 0.0723 0.0814 1"/>  <!-- RemoteControl #0, on Sofa -->
+    <geom name="box_18" type="box" pos="-2.306 -1.802 1.0109" size="0.0254 0.0979 0.0109" rgba="0.5398 0.5496 0.5692 1"/>  <!-- RemoteControl #1 (target geom), on ShelvingUnit -->
+    <geom name="box_19" type="box" pos="-2.306 -1.8314 1.0246" size="0.0152 0.049 0.0027" rgba="0.8938 0.8846 0.839 1"/>  <!-- RemoteControl #1, on ShelvingUnit -->
+    <geom name="box_20" type="box" pos="-2.3152 -2.181 1.0539" size="0.0129 0.0127 0.027" rgba="0.4827 0.6708 0.8119 1"/>  <!-- Cup #0, on ShelvingUnit -->
+    <geom name="box_21" type="box" pos="2.495 2.3414 0.2471" size="0.005 0.2108 0.0275" rgba="0.5267 0.535 0.5515 1"/>  <!-- Box #0, against wall -->
+    <geom name="box_22" type="box" pos="2.1389 2.3414 0.2471" size="0.005 0.2108 0.0275" rgba="0.5267 0.535 0.5515 1"/>  <!-- Box #0, against wall -->
+    <geom name="box_23" type="box" pos="1.221 -3.0091 0.1006" size="0.0529 0.1379 0.1006" rgba="0.5623 0.5721 0.5915 1"/>  <!-- Shoe, on floor -->
+    <geom name="box_24" type="box" pos="-0.415 3.116 0.5042" size="0.1037 0.1293 0.0042" rgba="0.9509 0.7543 0.8034 1"/>  <!-- Magazine, on TVStand -->
+    <geom name="box_25" type="box" pos="-0.638 3.018 0.7937" size="0.0194 0.0165 0.031" rgba="0.9326 0.9133 0.8651 1"/>  <!-- Bottle, on TVStand -->
+    <geom name="box_26" type="box" pos="-2.1764 1.405 0.185" size="0.0586 0.2006 0.185" rgba="0.9158 0.869 0.7754 1"/>  <!-- Pillow, on floor -->
+    <geom name="box_27" type="box" pos="-2.315 -1.492 1.0201" size="0.108 0.093 0.0201" rgba="0.7908 0.6196 0.4103 1"/>  <!-- Book, on ShelvingUnit -->
+    <geom name="box_28" type="box" pos="-2.3215 -1.4994 1.0602" size="0.0908 0.0781 0.0201" rgba="0.7799 0.0975 0.0975 1"/>  <!-- Book, on ShelvingUnit -->
+    <geom name="box_29" type="box" pos="2.3248 -2.066 0.1039" size="0.1373 0.0603 0.1039" rgba="0.4555 0.6535 0.802 1"/>  <!-- Shoe, on floor -->
+    <geom name="box_30" type="box" pos="-2.374 -0.911 1.7153" size="0.0157 0.0178 0.0298" rgba="0.0751 0.0751 0.0845 1"/>  <!-- Bottle, on WallShelf -->
+    <geom name="box_31" type="box" pos="0.013 3.231 0.622" size="0.0187 0.0755 0.122" rgba="0.4158 0.6468 0.231 1"/>  <!-- Book, on TVStand -->
+    <geom name="box_32" type="box" pos="2.2607 1.757 0.0909" size="0.1472 0.053 0.0909" rgba="0.1622 0.1622 0.1721 1"/>  <!-- Shoe, on floor -->
+    <geom name="box_33" type="box" pos="-0.068 -2.861 0.642" size="0.0664 0.2192 0.2182" rgba="0.6681 0.6492 0.6207 1"/>  <!-- Pillow, on Sofa -->
+    <geom name="box_34" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_35" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_36" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_37" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_38" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_39" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_40" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_41" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_42" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_43" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_44" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_45" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_46" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_47" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_48" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_49" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_50" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_51" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_52" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_53" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_54" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_55" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_56" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_57" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_58" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_59" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_60" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_61" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_62" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="box_63" type="box" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_00" type="sphere" pos="-0.794 3.185 0.8209" size="0.0631" rgba="0.1595 0.3573 0.2089 1"/>  <!-- Vase, on TVStand -->
+    <geom name="sphere_01" type="sphere" pos="2.2342 0.884 0.0974" size="0.0974" rgba="0.919 0.8223 0.2902 1"/>  <!-- Ball, on floor -->
+    <geom name="sphere_02" type="sphere" pos="-1.542 3.1378 0.0387" size="0.0387" rgba="0.9509 0.5583 0.1657 1"/>  <!-- Ball, on floor -->
+    <geom name="sphere_03" type="sphere" pos="-1.976 -3.0145 0.0452" size="0.0452" rgba="0.9813 0.9253 0.6077 1"/>  <!-- Ball, on floor -->
     <geom name="sphere_04" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
     <geom name="sphere_05" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_00" type="capsule" pos="2.34 3.215 0.76" quat="0.7071 0 0 0.7071" size="0.015 0.705" rgba="0.1 0.1 0.11 1"/>  <!-- FloorLamp #0, against wall -->
-    <geom name="capsule_01" type="capsule" pos="2.319 0.726 0.665" quat="0.7071 0 0 0.7071" size="0.04 0.025" rgba="0.2 0.55 0.85 1"/>  <!-- Cup #0 (target geom), on SideTable -->
-    <geom name="capsule_02" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_03" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_04" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="capsule_05" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_00" type="ellipsoid" pos="2.34 3.215 1.55" size="0.16 0.16 0.15" rgba="0.98 0.92 0.7 1"/>  <!-- FloorLamp #0 (target geom), against wall -->
-    <geom name="ellipsoid_01" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_02" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_03" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
-    <geom name="ellipsoid_04" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_06" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_07" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_08" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_09" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_10" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_11" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_12" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="sphere_13" type="sphere" pos="0 0 -50" size="0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_00" type="capsule" pos="-0.1565 -1.6631 0.2078" quat="0.7071 0 0 0.7071" size="0.042 0.1658" rgba="0.5923 0.574 0.5467 1"/>  <!-- CoffeeTable #0, in front of Sofa -->
+    <geom name="capsule_01" type="capsule" pos="-1.3315 -3.1307 0.2952" quat="0.7071 0 0 0.7071" size="0.0342 0.261" rgba="0.9803 0.9705 0.9212 1"/>  <!-- SideTable #0, beside Sofa -->
+    <geom name="capsule_02" type="capsule" pos="-1.32 -3.12 0.8046" quat="0.7071 0 0 0.7071" size="0.0099 0.1343" rgba="0.1381 0.1381 0.1473 1"/>  <!-- DeskLamp #0, on SideTable -->
+    <geom name="capsule_03" type="capsule" pos="-1.274 0.7077 0.4938" quat="0.7071 0 0.7071 0" size="0.09 0.3026" rgba="0.0695 0.0695 0.0782 1"/>  <!-- ArmChair #0, free-standing -->
+    <geom name="capsule_04" type="capsule" pos="-1.274 1.4943 0.4938" quat="0.7071 0 0.7071 0" size="0.09 0.3026" rgba="0.0695 0.0695 0.0782 1"/>  <!-- ArmChair #0, free-standing -->
+    <geom name="capsule_05" type="capsule" pos="-2.2481 -2.181 1.0539" quat="0.7071 0 0 0.7071" size="0.0423 0.0116" rgba="0.4827 0.6708 0.8119 1"/>  <!-- Cup #0 (target geom), on ShelvingUnit -->
+    <geom name="capsule_06" type="capsule" pos="2.378 -2.167 1.2011" quat="0.7071 0 0 0.7071" size="0.0157 0.0804" rgba="0.981 0.8104 0.6681 1"/>  <!-- Candle, on WallShelf -->
+    <geom name="capsule_07" type="capsule" pos="-1.085 3.135 0.5715" quat="0.7071 0 0 0.7071" size="0.0382 0.0333" rgba="0.9609 0.9609 0.9512 1"/>  <!-- Candle, on TVStand -->
+    <geom name="capsule_08" type="capsule" pos="-0.15 3.154 0.6318" quat="0.7071 0 0 0.7071" size="0.0527 0.0791" rgba="0.801 0.7467 0.9095 1"/>  <!-- Vase, on TVStand -->
+    <geom name="capsule_09" type="capsule" pos="-0.638 3.018 0.6364" quat="0.7071 0 0 0.7071" size="0.033 0.1034" rgba="0.9197 0.9103 0.8634 1"/>  <!-- Bottle, on TVStand -->
+    <geom name="capsule_10" type="capsule" pos="-1.25 3.017 0.6013" quat="0.7071 0 0 0.7071" size="0.0132 0.0881" rgba="0.6683 0.8593 0.7638 1"/>  <!-- Candle, on TVStand -->
+    <geom name="capsule_11" type="capsule" pos="-0.794 3.185 0.6152" quat="0.7071 0 0 0.7071" size="0.0442 0.071" rgba="0.2108 0.3965 0.7215 1"/>  <!-- Vase, on TVStand -->
+    <geom name="capsule_12" type="capsule" pos="2.372 -2.903 1.1755" quat="0.7071 0 0 0.7071" size="0.0312 0.0393" rgba="0.7722 0.7086 0.5905 1"/>  <!-- Candle, on WallShelf -->
+    <geom name="capsule_13" type="capsule" pos="2.396 -2.649 1.2433" quat="0.7071 0 0 0.7071" size="0.0539 0.0844" rgba="0.1368 0.3192 0.6384 1"/>  <!-- Vase, on WallShelf -->
+    <geom name="capsule_14" type="capsule" pos="-2.374 -0.911 1.5652" quat="0.7071 0 0 0.7071" size="0.0314 0.0988" rgba="0.5386 0.1157 0.1541 1"/>  <!-- Bottle, on WallShelf -->
+    <geom name="capsule_15" type="capsule" pos="-0.036 -1.731 0.5273" quat="0.7071 0 0 0.7071" size="0.03 0.0417" rgba="0.9215 0.9215 0.9119 1"/>  <!-- Candle, on CoffeeTable -->
+    <geom name="capsule_16" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_17" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_18" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_19" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_20" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_21" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_22" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_23" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_24" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_25" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_26" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_27" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_28" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="capsule_29" type="capsule" pos="0 0 -50" quat="0.7071 0 0 0.7071" size="0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_00" type="ellipsoid" pos="-1.32 -3.12 1.0126" size="0.1111 0.1096 0.0839" rgba="0.89 0.91 0.93 1"/>  <!-- DeskLamp #0 (target geom), on SideTable -->
+    <geom name="ellipsoid_01" type="ellipsoid" pos="2.3408 -3.2081 0.567" size="0.1592 0.1669 0.243" rgba="0.1406 0.328 0.1874 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_02" type="ellipsoid" pos="2.3212 1.1921 0.4784" size="0.1788 0.2069 0.205" rgba="0.5913 0.747 0.4647 1"/>  <!-- Plant, against wall -->
+    <geom name="ellipsoid_03" type="ellipsoid" pos="2.1942 -1.086 0.0666" size="0.1217 0.108 0.0666" rgba="0.956 0.7804 0.634 1"/>  <!-- Bowl, on floor -->
+    <geom name="ellipsoid_04" type="ellipsoid" pos="-0.355 -2.746 0.4767" size="0.1042 0.1018 0.0529" rgba="0.9814 0.814 0.6744 1"/>  <!-- Bowl, on Sofa -->
     <geom name="ellipsoid_05" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_06" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_07" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_08" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_09" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_10" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_11" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_12" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_13" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_14" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_15" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_16" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_17" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_18" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_19" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_20" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
+    <geom name="ellipsoid_21" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01" rgba="0 0 0 0"/>
     <body name="agent" pos="0 0 0">
       <joint name="agent_x" type="slide" axis="1 0 0"/>
       <joint name="agent_y" type="slide" axis="0 1 0"/>

@@ -7,16 +7,16 @@ from collections import Counter
 import mujoco
 import numpy as np
 import pytest
-from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import dijkstra
 
 from gesjax import SCENES_DIR
 from gesjax.scenes import (CATEGORIES, CELL_SIZE, ROOM_TYPES, SPLITS, UNREACHABLE, SceneError,
                            load_scenes)
+from gesjax.scenes import navfile, sight
 from gesjax.scenes.build import MANIFEST, all_scene_names, build_all
 from gesjax.scenes.catalog import SUCCESS_DISTANCE
 from gesjax.scenes.loader import world_boxes
 from gesjax.scenes.mjcf import PARK_Z
+from gesjax.scenes.starts import MIN_START_GEODESIC
 
 
 @pytest.fixture(scope="module")
@@ -104,10 +104,11 @@ def test_success_sets_nonempty_and_reachable_from_every_start(batch):
         for k in np.flatnonzero(batch.target_valid[s]):
             succ = batch.success_mask[s, k]
             geo = batch.geodesic[s, k]
-            assert (succ & start).any(), (batch.names[s], k)
             assert (succ <= batch.navigable[s]).all()
             assert (geo[start] < UNREACHABLE).all()
             assert (geo[succ] == 0).all() and (geo[batch.navigable[s] & ~succ] > 0).all()
+            # every instance can host an honest episode (gesjax.scenes.starts)
+            assert (geo[start] >= MIN_START_GEODESIC).any(), (batch.names[s], k)
 
 
 def test_success_cells_are_near_and_targets_within_reach_heights(batch):
@@ -123,41 +124,22 @@ def test_success_cells_are_near_and_targets_within_reach_heights(batch):
             assert (d <= SUCCESS_DISTANCE + 1e-5).all()
 
 
-def _scipy_geodesic(navigable, success):
-    gh, gw = navigable.shape
-    idx = np.arange(gh * gw).reshape(gh, gw)
-    rows, cols, w = [], [], []
-    for i in range(gh):
-        for j in range(gw):
-            if not navigable[i, j]:
-                continue
-            for di in (-1, 0, 1):
-                for dj in (-1, 0, 1):
-                    a, b = i + di, j + dj
-                    if (di, dj) == (0, 0) or not (0 <= a < gh and 0 <= b < gw):
-                        continue
-                    if not navigable[a, b]:
-                        continue
-                    if di and dj and not (navigable[i, b] and navigable[a, j]):
-                        continue
-                    rows.append(idx[i, j])
-                    cols.append(idx[a, b])
-                    w.append(CELL_SIZE * (np.sqrt(2) if di and dj else 1.0))
-    graph = csr_matrix((w, (rows, cols)), shape=(gh * gw, gh * gw))
-    src = idx[success]
-    d = dijkstra(graph, directed=True, indices=src, min_only=True)
-    d = np.where(np.isfinite(d), d, UNREACHABLE).reshape(gh, gw)
-    return np.where(navigable, d, UNREACHABLE)
-
-
-@pytest.mark.parametrize("name", ["kitchen_04", "living_room_17", "bathroom_28"])
-def test_geodesic_equals_scipy_shortest_paths(batch, name):
-    s = batch.names.index(name)
-    for k in np.flatnonzero(batch.target_valid[s]):
-        ref = _scipy_geodesic(batch.navigable[s], batch.success_mask[s, k])
-        np.testing.assert_allclose(batch.geodesic[s, k], ref, rtol=1e-6, atol=1e-5)
-    # the grid has obstacles, so some paths bend around them (not just straight lines)
-    assert not batch.navigable[s][2:-2, 2:-2].all()
+def test_any_angle_geodesics_follow_straight_lines_and_bend_round_walls():
+    """On an open fine grid the geodesic from one node is the straight-line distance within
+    the steps' 0.8% (never shorter); a wall in the way makes it longer than the line."""
+    free = np.ones((81, 81), bool)
+    src = np.zeros((1, 81, 81), bool)
+    src[0, 40, 40] = True
+    d = sight.geodesic_nodes(free, src)[0]
+    a, b = np.meshgrid(np.arange(81), np.arange(81), indexing="ij")
+    line = sight.NODE * np.hypot(a - 40, b - 40)
+    assert (d >= line - 1e-4).all() and (d <= line * 1.008 + 1e-4).all()
+    assert np.abs(d - line).max() > 1e-3          # not exact everywhere: directions are finite
+    wall = free.copy()
+    wall[20, 10:71] = False                       # a wall between the source and row 0
+    dw = sight.geodesic_nodes(wall, src)[0]
+    assert dw[0, 40] > line[0, 40] + 0.3 and (dw[~wall] == UNREACHABLE).all()
+    assert dw[0, 40] < line[0, 40] + 2 * sight.NODE * 40
 
 
 def test_navigable_cells_clear_every_solid_geom(batch):
@@ -221,18 +203,94 @@ def test_scene_files_have_the_template_and_shared_structure(batch):
     assert sizes.max() <= 0.5 + 1e-6
 
 
+def _same_set(built, names):
+    """Assert the scene files, sidecars and manifest entries of ``names`` in ``built`` are the
+    committed ones, byte for byte."""
+    for n in names:
+        assert (built / f"{n}.xml").read_bytes() == (SCENES_DIR / f"{n}.xml").read_bytes(), n
+        assert (navfile.sidecar_path(built, n).read_bytes()
+                == navfile.sidecar_path(SCENES_DIR, n).read_bytes()), n
+    committed = {e["name"]: e for e in json.loads((SCENES_DIR / MANIFEST).read_text())["scenes"]}
+    for e in json.loads((built / MANIFEST).read_text())["scenes"]:
+        assert e == committed[e["name"]], e["name"]
+
+
+def test_regeneration_of_one_scene_per_room_type_is_byte_identical(tmp_path):
+    names = ("kitchen_07", "living_room_22", "bedroom_28", "bathroom_13")
+    for n in names:
+        rt, number = n.rsplit("_", 1)
+        build_all(tmp_path / n, seed=0, room_types=(rt,), numbers=(int(number),))
+        _same_set(tmp_path / n, [n])
+
+
+@pytest.mark.slow
 def test_regeneration_is_byte_identical(tmp_path):
     """`python -m gesjax.scenes build` rebuilds every committed file byte for byte."""
     from gesjax.scenes.__main__ import main
-    assert main(["build", "--out", str(tmp_path), "--seed", "0", "-q"]) == 0
-    committed = sorted(p.name for p in SCENES_DIR.iterdir() if p.suffix in (".xml", ".json"))
-    assert sorted(p.name for p in tmp_path.iterdir()) == committed
-    for name in committed:
-        assert (tmp_path / name).read_bytes() == (SCENES_DIR / name).read_bytes(), name
+    out = tmp_path / "set"
+    assert main(["build", "--out", str(out), "--seed", "0", "-q"]) == 0
+    assert sorted(p.name for p in out.iterdir()) == sorted(p.name for p in SCENES_DIR.iterdir())
+    assert (out / MANIFEST).read_bytes() == (SCENES_DIR / MANIFEST).read_bytes()
+    _same_set(out, all_scene_names())
     other = build_all(tmp_path / "seed1", seed=1, room_types=("bathroom",), numbers=(2,))
     assert (tmp_path / "seed1" / "bathroom_02.xml").read_bytes() != (
         SCENES_DIR / "bathroom_02.xml").read_bytes()
     assert other["seed"] == 1 and len(other["scenes"]) == 1
+
+
+def test_sidecars_hold_what_the_loader_would_compute(tmp_path):
+    names = ["kitchen_03", "bathroom_24"]
+    d = _copy_scenes(tmp_path, names)
+    assert not (d / navfile.NAVIGATION_DIR).exists()
+    computed = load_scenes(names=names, scenes_dir=d)
+    stored = load_scenes(names=names)
+    for field in ("navigable", "start_mask", "success_mask", "geodesic", "start_weight"):
+        np.testing.assert_array_equal(getattr(computed, field), getattr(stored, field), field)
+    # a sidecar of other MJCF text is ignored
+    (d / navfile.NAVIGATION_DIR).mkdir()
+    shutil.copy(navfile.sidecar_path(SCENES_DIR, "kitchen_04"), navfile.sidecar_path(d, "kitchen_03"))
+    assert navfile.read_sidecar(navfile.sidecar_path(d, "kitchen_03"),
+                                (d / "kitchen_03.xml").read_bytes()) is None
+
+
+def test_build_refuses_to_damage_what_is_there(tmp_path, monkeypatch, capsys):
+    from gesjax.scenes import build
+    from gesjax.scenes.__main__ import main
+    target = tmp_path / "set"
+    build_all(target, seed=0, room_types=("bathroom",), numbers=(2,))
+    before = {p.relative_to(target): p.read_bytes() for p in target.rglob("*") if p.is_file()}
+
+    def unchanged():
+        return {p.relative_to(target): p.read_bytes() for p in target.rglob("*")
+                if p.is_file()} == before
+
+    # another seed over a scene set: refused in one line, nothing touched
+    assert main(["build", "--out", str(target), "--seed", "3", "-q"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "seed 0" in err and "--force" in err and len(err.splitlines()) == 1 and unchanged()
+    # a build that fails half way leaves the target as it was, and no temporary folder
+    calls = []
+
+    def failing(*a):
+        calls.append(a)
+        if len(calls) == 2:
+            raise RuntimeError("generator failed")
+        return real(*a)
+
+    real = build.build_scene
+    monkeypatch.setattr(build, "build_scene", failing)
+    with pytest.raises(RuntimeError, match="generator failed"):
+        build_all(target, seed=0, room_types=("bathroom",), numbers=(2, 3))
+    assert unchanged() and sorted(p.name for p in tmp_path.iterdir()) == ["set"]
+    monkeypatch.undo()
+    # a folder that holds other files is refused
+    (tmp_path / "notes").mkdir()
+    (tmp_path / "notes" / "todo.txt").write_text("keep me")
+    assert main(["build", "--out", str(tmp_path / "notes"), "-q"]) == 2
+    assert "todo.txt" in capsys.readouterr().err
+    # --force replaces a set of another seed, whole
+    build_all(target, seed=5, room_types=("bathroom",), numbers=(2,), force=True)
+    assert json.loads((target / MANIFEST).read_text())["seed"] == 5 and not unchanged()
 
 
 def _copy_scenes(tmp_path, names):

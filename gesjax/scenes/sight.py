@@ -222,7 +222,8 @@ def navigation(model: mujoco.MjModel, width: float, depth: float, lo, hi, solid,
         main = labels == ids[np.argmax(counts)]
     else:
         main = navigable.copy()
-    reachable = ((geodesic < UNREACHABLE) & main[None]).reshape(n_instances, -1).any(axis=1)
+    reachable = ((geodesic < UNREACHABLE) & main[None]).reshape(n_instances, -1).any(axis=1) \
+        if n_instances else np.zeros(0, bool)
     start = navigable & (geodesic < UNREACHABLE).all(axis=0)
     return nav.NavResult(origin, navigable, success, geodesic.astype(np.float32), start, main,
                          reachable)
