@@ -60,8 +60,9 @@ def env_fns(split: bool) -> EnvFns:
 
 
 def make(split: bool, **cfg):
+    # 4 updates: two chunks of two, every update inside the run's num_updates.
     cfg = PPOConfig(num_envs=NUM_ENVS, num_steps=NUM_STEPS, total_steps=NUM_ENVS * NUM_STEPS * 4,
-                    num_minibatches=2, num_epochs=2, **cfg)
+                    num_minibatches=2, num_epochs=2, **{"num_updates_per_chunk": 2, **cfg})
     policy = make_mlp_policy(1 + CODE, 2, hidden=(8,), gru_size=8, head_hidden=0)
     return make_trainer(env_fns(split), policy, cfg, donate=False)
 
