@@ -26,19 +26,19 @@ from gesjax.sim.eval_sets import load_eval_set, path_for
 from gesjax.sim.metrics import summary as episode_summary
 
 
+def per_scene_counts(episodes) -> np.ndarray:
+    """int[S'] episodes of each scene of a saved set."""
+    return np.unique(np.asarray(episodes.scene), return_counts=True)[1]
+
+
 def first_per_scene(episodes, k: int):
-    """The first ``k`` episodes of every scene of a saved set (order kept); a UserError when
-    a scene holds fewer (the numbers would be recorded as ``k`` a scene, and were not)."""
+    """The first ``k`` episodes of every scene of a saved set (order kept), or all of a
+    scene's when it holds fewer (the train sample holds 25 a scene, val and test 250)."""
     scene = np.asarray(episodes.scene)
     rank = np.zeros(len(scene), np.int64)
-    counts = []
     for s in np.unique(scene):
         idx = np.nonzero(scene == s)[0]
         rank[idx] = np.arange(len(idx))
-        counts.append(len(idx))
-    if counts and k > min(counts):
-        raise UserError(f"--episodes-per-scene {k}: the saved set holds only {min(counts)} episodes "
-                        f"of some scene; give at most {min(counts)}")
     keep = rank < k
     if not keep.any():
         raise ValueError(f"no evaluation episodes left with {k} per scene")
@@ -210,8 +210,17 @@ class SplitsEvaluator:
         self.env = GesThorEnv(dataclasses.replace(env_config(cfg, split=self.splits[0], batch_methods=several),
                                                   num_envs=1, scene_names=names, persona_split="all"))
         parts, labels = [], []
+        saved = {split: load_eval_set(path_for(split), self.env.scenes) for split in self.splits}
+        most = max(int(per_scene_counts(e).min()) for e in saved.values())
+        if episodes_per_scene > most:
+            raise UserError(f"--episodes-per-scene {episodes_per_scene}: the saved sets of "
+                            f"{', '.join(self.splits)} hold at most {most} episodes a scene; "
+                            f"give at most {most}")
+        #: Episodes a scene each split evaluates (fewer than asked where its set holds fewer).
+        self.episodes_per_scene = {split: min(episodes_per_scene, int(per_scene_counts(e).min()))
+                                   for split, e in saved.items()}
         for split in self.splits:
-            episodes = first_per_scene(load_eval_set(path_for(split), self.env.scenes), episodes_per_scene)
+            episodes = first_per_scene(saved[split], episodes_per_scene)
             parts.append(episodes._replace(persona=jnp.asarray(split_indices(split))[episodes.persona]))
             labels.append(np.full(int(np.shape(episodes.scene)[0]), split))
         self.run = EpisodeEvaluator(self.env, policy, jax.tree.map(lambda *x: jnp.concatenate(x), *parts),

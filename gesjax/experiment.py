@@ -25,6 +25,8 @@ from gesjax.ppo import PPOConfig, make_trainer
 from gesjax.ppo.env import EnvFns, quantize_obs
 from gesjax.ppo.seeds import check_seeds
 from gesjax.scenes import ROOM_TYPES, SPLITS
+from gesjax.scenes.build import MANIFEST_VERSION
+from gesjax.scenes.loader import read_manifest
 from gesjax.sim import METHODS, EnvConfig, GesThorEnv
 from gesjax.sim import methods as sim_methods
 from gesjax.sim.camera import MAX_RESOLUTION, MIN_RESOLUTION
@@ -98,6 +100,9 @@ class TrainConfig:
         "help": "mirror half of the training episodes left-right for the learner, as the original "
                 "trained (images, RotateLeft/RotateRight, the gesture and the human's pose); "
                 "evaluation never flips. --no-flip trains on the episodes as they are"})
+    scene_version: int = field(default=MANIFEST_VERSION, metadata={
+        "help": "the scene set version the run trains on; it must be that of scenes_mjcf/ "
+                "(recorded so that runs and results of another version are refused, never mixed)"})
     cnn_impl: str = field(default="auto", metadata={
         "help": f"how the CNNs' strided layers compute, one of {CNN_IMPLS}: the same function "
                 "each way; auto = space_to_depth on a GPU (faster there), direct elsewhere"})
@@ -136,6 +141,7 @@ def resolve_defaults(cfg: TrainConfig) -> TrainConfig:
 
 def validate(cfg: TrainConfig) -> None:
     """Clear errors for flag values the components would reject later, or obscurely."""
+    check_scene_version(cfg)
     choices = (("room_type", (*ROOM_TYPES, "all")), ("method", METHODS), ("physics", PHYSICS),
                ("gesture_encoder", GESTURE_ENCODERS), ("image_encoder", IMAGE_ENCODERS),
                ("cnn_impl", CNN_IMPLS), ("compute_dtype", tuple(COMPUTE_DTYPES)),
@@ -153,14 +159,14 @@ def validate(cfg: TrainConfig) -> None:
                  "updates_per_chunk", "checkpoint_every", "gru_size"):
         if getattr(cfg, name) < 1:
             raise UserError(f"--{name.replace('_', '-')} must be >= 1, got {getattr(cfg, name)}")
-    if not (math.isfinite(cfg.lr) and cfg.lr > 0):
-        raise UserError(f"--lr must be a finite number > 0, got {cfg.lr}")
-    if cfg.num_devices < 0:
-        raise UserError(f"--num-devices must be >= 0 (0: all local devices), got {cfg.num_devices}")
     batch = cfg.num_envs * cfg.num_steps
     if cfg.total_steps < batch:
         raise UserError(f"--total-steps {cfg.total_steps} is less than one update's batch: --num-envs "
                         f"{cfg.num_envs} x --num-steps {cfg.num_steps} = {batch} env steps")
+    if not (math.isfinite(cfg.lr) and cfg.lr > 0):
+        raise UserError(f"--lr must be a finite number > 0, got {cfg.lr}")
+    if cfg.num_devices < 0:
+        raise UserError(f"--num-devices must be >= 0 (0: all local devices), got {cfg.num_devices}")
     if cfg.num_envs % cfg.num_minibatches:
         raise UserError(f"--num-envs ({cfg.num_envs}) must be divisible by --num-minibatches "
                          f"({cfg.num_minibatches})")
@@ -307,7 +313,7 @@ LEGACY_PHYSICS = "mjx"
 #: What a run whose config.json or results.json lacks one of these keys ran: each flag's
 #: value before the flag existed (or, for ``centre_gestures``, before its default changed).
 LEGACY_VALUES = {"physics": LEGACY_PHYSICS, "gesture_encoder": "flatten", "centre_gestures": False,
-                 "image_encoder": "separate", "flip": False}
+                 "image_encoder": "separate", "flip": False, "scene_version": 1}
 
 
 def run_config_record(cfg: TrainConfig) -> dict:
@@ -325,7 +331,19 @@ def run_config_record(cfg: TrainConfig) -> dict:
         record["image_encoder"] = cfg.image_encoder
     if cfg.flip:  # likewise, only when on
         record["flip"] = True
+    if cfg.scene_version != LEGACY_VALUES["scene_version"]:  # likewise
+        record["scene_version"] = cfg.scene_version
     return record
+
+
+def check_scene_version(cfg: TrainConfig, source: str = "--scene-version") -> None:
+    """A UserError unless ``cfg`` is for the scene set in scenes_mjcf/ (a run of another
+    version would train, resume or evaluate on rooms it was not made for)."""
+    have = read_manifest().get("version", 1)
+    if cfg.scene_version != have:
+        raise UserError(f"{source}: the run is for scene set version {cfg.scene_version}, but "
+                        f"scenes_mjcf/ holds version {have}; runs and results of version 1 are "
+                        "kept in results/v1/ (train again to compare on this version)")
 
 
 def config_from_dict(stored: dict, source: str = "config.json") -> TrainConfig:
@@ -340,7 +358,9 @@ def config_from_dict(stored: dict, source: str = "config.json") -> TrainConfig:
         kinds = STORED_TYPES.get(fields[name])
         if kinds is not None and not _stored_as(value, kinds):
             raise UserError(f"{source}: {name} is {value!r}; expected {fields[name]}")
-    return TrainConfig(**{**LEGACY_VALUES, **values})
+    cfg = TrainConfig(**{**LEGACY_VALUES, **values})
+    check_scene_version(cfg, source)
+    return cfg
 
 
 #: The JSON values a config.json may hold for a TrainConfig field of each annotated type.

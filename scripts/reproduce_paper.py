@@ -103,7 +103,8 @@ def setup_flags(setup: dict) -> str:
     return (f"--physics {setup['physics']} --gesture-encoder {setup['gesture_encoder']}"
             + (" --centre-gestures" if setup["centre_gestures"] else " --no-centre-gestures")
             + f" --image-encoder {setup['image_encoder']}"
-            + (" --flip" if setup["flip"] else " --no-flip"))
+            + (" --flip" if setup["flip"] else " --no-flip")
+            + f" --scene-version {setup['scene_version']}")
 
 
 def evaluated(results: Path, room: str, method: str, seed: int, setup: dict) -> bool:

@@ -25,6 +25,12 @@ def main(argv=None) -> int:
     b.add_argument("-q", "--quiet", action="store_true")
     v = sub.add_parser("navigate", help="write the navigation sidecars a scene set lacks")
     v.add_argument("--scenes-dir", type=Path, default=SCENES_DIR)
+    st = sub.add_parser("stats", help="how scene sets read: colour-classifier accuracy, "
+                        "clutter, start distances (markdown)")
+    st.add_argument("--scenes-dirs", type=Path, nargs="+", default=[SCENES_DIR])
+    st.add_argument("--episodes", type=Path, nargs="*", default=None,
+                    help="a fixed episode set per scene set, for its start distances")
+    st.add_argument("--out", type=Path, default=None, help="markdown file to write")
     s = sub.add_parser("show", help="draw a top-down map of one scene")
     s.add_argument("name", help="scene name, e.g. kitchen_03")
     s.add_argument("--out", type=Path, required=True, help="PNG file to write")
@@ -44,6 +50,8 @@ def main(argv=None) -> int:
             print(f"wrote {len(m['scenes'])} scenes to {args.out} in "
                   f"{time.perf_counter() - t:.1f} s")
             return 0
+        if args.cmd == "stats":
+            return _stats(args)
         if args.cmd == "navigate":
             from .loader import write_sidecars
             print(f"wrote {write_sidecars(args.scenes_dir)} navigation sidecars in "
@@ -57,6 +65,24 @@ def main(argv=None) -> int:
     except OSError as e:
         print(f"error: {e.filename or args.out}: {e.strerror}", file=sys.stderr)
         return 2
+    print(f"wrote {args.out}")
+    return 0
+
+
+def _stats(args) -> int:
+    from .build import BuildError
+    from .stats import scene_set_summary, summary_markdown
+    episodes = args.episodes or [None] * len(args.scenes_dirs)
+    if len(episodes) != len(args.scenes_dirs):
+        raise BuildError(f"--episodes: {len(episodes)} sets for {len(args.scenes_dirs)} "
+                         "--scenes-dirs (one each, or none)")
+    summaries = {str(d): scene_set_summary(d, e) for d, e in zip(args.scenes_dirs, episodes)}
+    text = summary_markdown(summaries)
+    if args.out is None:
+        print(text, end="")
+        return 0
+    from gesjax.runs import write_text_atomic
+    write_text_atomic(args.out, text)
     print(f"wrote {args.out}")
     return 0
 

@@ -59,6 +59,7 @@ def scene_files(room: Room, split: str, res: NavResult | None = None) -> tuple[s
             "category_id": o.category,
             "geom": obj_slots[i][o.main],
             "geoms": obj_slots[i],
+            "variant": o.variant,
             "position": [float(fmt(v)) for v in (lo + hi) / 2],
             "extents": [float(fmt(v)) for v in (hi - lo) / 2],
             "note": o.note,
@@ -71,6 +72,7 @@ def scene_files(room: Room, split: str, res: NavResult | None = None) -> tuple[s
         "size": [room.width, room.depth],
         "seed": list(room.seed),
         "targets": targets,
+        "clutter": len(room.clutter),
     }
     if res is not None:
         entry["start_geodesic"] = start_summary(res)
