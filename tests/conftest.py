@@ -32,6 +32,34 @@ from gesjax.experiment import enable_compilation_cache  # noqa: E402
 enable_compilation_cache()
 
 
+#: Committed data no test may change: hashed when the session starts and checked at its end.
+_GUARDED = ("scenes_mjcf", "episodes")
+_guarded_at_start: dict = {}
+
+
+def _guarded_hashes() -> dict:
+    import hashlib
+    from gesjax import REPO_ROOT
+    return {str(p.relative_to(REPO_ROOT)): hashlib.sha256(p.read_bytes()).hexdigest()
+            for d in _GUARDED for p in sorted((REPO_ROOT / d).rglob("*")) if p.is_file()}
+
+
+def pytest_sessionstart(session):
+    if not hasattr(session.config, "workerinput"):      # the controller (or a plain run)
+        _guarded_at_start.update(_guarded_hashes())
+
+
+def pytest_sessionfinish(session, exitstatus):
+    if hasattr(session.config, "workerinput") or not _guarded_at_start:
+        return
+    now = _guarded_hashes()
+    changed = sorted(k for k in set(now) | set(_guarded_at_start)
+                     if now.get(k) != _guarded_at_start.get(k))
+    if changed:
+        print(f"\nerror: the tests changed committed data: {', '.join(changed[:5])}")
+        session.exitstatus = 1
+
+
 def _has_gpu() -> bool:
     try:
         return any(d.platform == "gpu" for d in jax.devices())

@@ -21,12 +21,14 @@ import jax
 import numpy as np
 import pytest
 
-from gesjax import GESTURES_DIR, REPO_ROOT, errors, evaluate, train
+from gesjax import GESTURES_DIR, REPO_ROOT, SCENES_DIR, errors, evaluate, train
 from gesjax.analysis import __main__ as analysis
 from gesjax.analysis.export import export_params
 from gesjax.experiment import CHECKPOINT_NAME, config_from_dict, policy_config, resolve_defaults
 from gesjax.gestures import __main__ as gestures
 from gesjax.nn.policy import make_policy
+from gesjax.scenes import __main__ as scenes
+from gesjax.scenes.build import build_all
 
 BENCHMARKS = REPO_ROOT / "benchmarks"
 sys.path.insert(0, str(BENCHMARKS))  # the benchmarks import each other by module name
@@ -37,7 +39,7 @@ TINY = ["--room-type", "kitchen", "--method", "referencing", "--total-steps", "1
 README = REPO_ROOT / "README.md"
 BANK = GESTURES_DIR / "gesthor_sample.npz"
 #: Repository folders no bad input may touch, hashed beside the workspace.
-WATCHED = (BENCHMARKS / "results", GESTURES_DIR)
+WATCHED = (BENCHMARKS / "results", GESTURES_DIR, SCENES_DIR, REPO_ROOT / "episodes")
 
 
 def snapshot(*roots: Path) -> dict:
@@ -106,6 +108,11 @@ def ws(tmp_path_factory):
     (root / "foreign").mkdir()
     (root / "foreign" / "notes.txt").write_text("someone's notes")
     (root / "cwd").mkdir()
+    build_all(root / "scene_set", seed=0, room_types=("bathroom",), numbers=(2,))
+    shutil.copytree(root / "scene_set", root / "cyl_set")
+    xml = root / "cyl_set" / "bathroom_02.xml"
+    xml.write_text(xml.read_text().replace('name="wall_00" class="solid" type="box"',
+                                           'name="wall_00" class="solid" type="cylinder"', 1))
     ro_ok = read_only(root / "readonly")
     copy_run(run, root / "ro_ckpt")
     ro_ok = read_only(root / "ro_ckpt" / "checkpoints") and ro_ok
@@ -121,6 +128,32 @@ def bench(name: str):
 
 # (id, the command's main, argv with {ws} for the workspace, what the one line must say)
 CASES = [
+    # ----- gesjax.scenes
+    ("scenes-other-seed", scenes.main, ["build", "--out", "{ws}/scene_set", "--seed", "3", "-q"],
+     "holds the scene set of seed 0; building seed 3 there would replace it"),
+    ("scenes-foreign-out", scenes.main, ["build", "--out", "{ws}/foreign", "-q"],
+     "holds files that are not part of a scene set .notes.txt"),
+    ("scenes-out-is-file", scenes.main, ["build", "--out", "{ws}/a_file", "-q"], "a_file: exists and is not a folder"),
+    ("scenes-out-nowhere", scenes.main, ["build", "--out", "{ws}/none/deeper/set", "-q"], "no such folder"),
+    ("scenes-build-read-only", scenes.main, ["build", "--out", "{ws}/readonly/set", "-q"],
+     "readonly: cannot write the scene set beside it"),
+    ("scenes-show-read-only", scenes.main, ["show", "bathroom_02", "--out", "{ws}/readonly/m.png", "--scenes-dir",
+                                            "{ws}/scene_set"], "readonly/m.png: (Permission denied|Operation not permitted)"),
+    ("scenes-jobs-0", scenes.main, ["build", "--out", "{ws}/new_set", "--jobs", "0"], "--jobs must be >= 1, got 0"),
+    ("scenes-seed-text", scenes.main, ["build", "--seed", "seven"], "invalid int value: 'seven'"),
+    ("scenes-unknown-command", scenes.main, ["rebuild"], "invalid choice: 'rebuild'"),
+    ("scenes-show-unknown", scenes.main, ["show", "kitchen_99", "--out", "{ws}/m.png", "--scenes-dir",
+                                          "{ws}/scene_set"], r"unknown scene\(s\) \['kitchen_99'\]"),
+    ("scenes-show-no-manifest", scenes.main, ["show", "bathroom_02", "--out", "{ws}/m.png", "--scenes-dir",
+                                              "{ws}/empty"], "scene manifest not found"),
+    ("scenes-show-cylinder", scenes.main, ["show", "bathroom_02", "--out", "{ws}/m.png", "--scenes-dir",
+                                           "{ws}/cyl_set"], "geom 'wall_00' is a cylinder"),
+    ("scenes-navigate-no-manifest", scenes.main, ["navigate", "--scenes-dir", "{ws}/foreign"],
+     "scene manifest not found"),
+    ("scenes-stats-episodes", scenes.main, ["stats", "--scenes-dirs", "{ws}/scene_set", "--episodes",
+                                            "{ws}/a.npz", "{ws}/b.npz"], "--episodes: 2 sets for 1"),
+    ("scenes-stats-no-episodes", scenes.main, ["stats", "--scenes-dirs", "{ws}/scene_set", "--episodes",
+                                               "{ws}/none.npz"], "none.npz: no such episode set"),
     # ----- gesjax.train: flags
     ("train-method", train.main, ["--method", "pointing"], "--method: unknown value 'pointing'"),
     ("train-room", train.main, ["--room-type", "garage"], "--room-type: unknown value 'garage'"),

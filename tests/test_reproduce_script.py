@@ -17,6 +17,10 @@ TINY_TRAIN = ["--", "--num-envs", "4", "--num-steps", "16", "--num-minibatches",
               "--updates-per-chunk", "1", "--resolution", "32", "--gru-size", "32"]
 
 
+#: The setup of the committed version-1 results used as fixtures here: scene set version 1,
+#: no flipping.
+V1 = ["--no-flip", "--scene-version", "1"]
+
 def _script():
     spec = importlib.util.spec_from_file_location("reproduce_paper", REPO_ROOT / "scripts" / "reproduce_paper.py")
     module = importlib.util.module_from_spec(spec)
@@ -122,7 +126,7 @@ def test_tables_never_mix_physics(tmp_path, capsys):
     legacy = REPO_ROOT / "results" / "v1" / "mjx" / "kitchen__baseline__1"
     shutil.copytree(legacy, tmp_path / "kitchen__baseline__1")
     assert "physics" not in json.loads((legacy / "results.json").read_text())
-    mjx, planar = (script.requested_setup(physics, ["--no-flip"]) for physics in ("mjx", "planar"))
+    mjx, planar = (script.requested_setup(physics, V1) for physics in ("mjx", "planar"))
     assert script.evaluated(tmp_path, "kitchen", "baseline", 1, mjx)
     assert not script.evaluated(tmp_path, "kitchen", "baseline", 1, planar)
     script.aggregate(tmp_path, planar)
@@ -149,7 +153,10 @@ def test_tables_list_methods_in_the_papers_order(tmp_path):
     for method in ("referencing-intervention", "intervention", "referencing", "baseline"):
         name = f"kitchen__{method}__1"
         shutil.copytree(REPO_ROOT / "results" / "v1" / name, tmp_path / name)
-    script.aggregate(tmp_path, script.requested_setup("planar", ["--no-flip"]))  # v1 never flipped
+    # results of scene set version 1 are left out of the current version's tables
+    assert not script.evaluated(tmp_path, "kitchen", "baseline", 1, script.requested_setup(
+        "planar", ["--no-flip"]))
+    script.aggregate(tmp_path, script.requested_setup("planar", V1))
     table1 = (tmp_path / "table1.md").read_text()
     headings = [line[3:] for line in table1.splitlines() if line.startswith("## ")]
     assert headings == list(script.METHODS)
@@ -178,7 +185,7 @@ def test_tables_of_several_rooms_keep_each_room_and_average_common_seeds(tmp_pat
                                   for lim, c in summary.pop("kitchen").items()}
     (tmp_path / "living_room__baseline__1").mkdir()
     (tmp_path / "living_room__baseline__1" / "results.json").write_text(json.dumps(record))
-    script.aggregate(tmp_path, script.requested_setup("planar", ["--no-flip"]))  # v1 never flipped
+    script.aggregate(tmp_path, script.requested_setup("planar", V1))
     kitchen = [json.loads((tmp_path / f"kitchen__baseline__{s}" / "results.json").read_text())
                ["splits"]["test"]["summary"]["kitchen"]["1"] for s in (1, 2, 3)]
     living = record["splits"]["test"]["summary"]["living_room"]["1"]
@@ -203,13 +210,13 @@ def test_centred_or_temporal_gesture_runs_are_a_setup_of_their_own(tmp_path, cap
     for method in ("baseline", "referencing"):
         name = f"kitchen__{method}__1"
         shutil.copytree(REPO_ROOT / "results" / "v1" / "raw" / name, tmp_path / name)
-    raw = script.requested_setup("planar", ["--no-centre-gestures", "--no-flip"])
-    centred = script.requested_setup("planar", ["--eval-every", "0", "--no-flip"])  # centring is the default
-    temporal = script.requested_setup("planar", ["--gesture-encoder", "temporal", "--no-flip"])
-    rgbd = script.requested_setup("planar", ["--image-encoder", "rgbd", "--no-flip"])
-    flipped = script.requested_setup("planar", ["--no-centre-gestures"])    # flipping is the default
+    raw = script.requested_setup("planar", ["--no-centre-gestures"] + V1)
+    centred = script.requested_setup("planar", ["--eval-every", "0"] + V1)  # centring is the default
+    temporal = script.requested_setup("planar", ["--gesture-encoder", "temporal"] + V1)
+    rgbd = script.requested_setup("planar", ["--image-encoder", "rgbd"] + V1)
+    flipped = script.requested_setup("planar", ["--no-centre-gestures", "--scene-version", "1"])
     assert raw == {"physics": "planar", "gesture_encoder": "flatten", "centre_gestures": False,
-                   "image_encoder": "separate", "flip": False}
+                   "image_encoder": "separate", "flip": False, "scene_version": 1}
     assert flipped == {**raw, "flip": True}
     assert not script.evaluated(tmp_path, "kitchen", "referencing", 1, flipped)
     assert not script.evaluated(tmp_path, "kitchen", "baseline", 1, flipped)

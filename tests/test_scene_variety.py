@@ -9,7 +9,8 @@ import pytest
 from gesjax.scenes import nav
 from gesjax.scenes.catalog import (CATEGORIES, CATEGORY_ID, CLUTTER, FURNITURE, PALETTES,
                                    ROOM_TYPES, TARGETS)
-from gesjax.scenes.layout import Frame, SceneBuildError
+from gesjax.scenes.errors import SceneBuildError
+from gesjax.scenes.layout import Frame
 from gesjax.scenes.mjcf import POOLS, assign_slots
 from gesjax.scenes.parts import TEMPLATES, draw_look, object_parts
 from gesjax.scenes.placement import RoomBuilder

@@ -254,6 +254,7 @@ def test_sidecars_hold_what_the_loader_would_compute(tmp_path):
 
 
 def test_build_refuses_to_damage_what_is_there(tmp_path, monkeypatch, capsys):
+    from gesjax.errors import run
     from gesjax.scenes import build
     from gesjax.scenes.__main__ import main
     target = tmp_path / "set"
@@ -265,7 +266,7 @@ def test_build_refuses_to_damage_what_is_there(tmp_path, monkeypatch, capsys):
                 if p.is_file()} == before
 
     # another seed over a scene set: refused in one line, nothing touched
-    assert main(["build", "--out", str(target), "--seed", "3", "-q"]) == 2
+    assert run(main, ["build", "--out", str(target), "--seed", "3", "-q"]) == 2
     err = capsys.readouterr().err.strip()
     assert "seed 0" in err and "--force" in err and len(err.splitlines()) == 1 and unchanged()
     # a build that fails half way leaves the target as it was, and no temporary folder
@@ -286,7 +287,7 @@ def test_build_refuses_to_damage_what_is_there(tmp_path, monkeypatch, capsys):
     # a folder that holds other files is refused
     (tmp_path / "notes").mkdir()
     (tmp_path / "notes" / "todo.txt").write_text("keep me")
-    assert main(["build", "--out", str(tmp_path / "notes"), "-q"]) == 2
+    assert run(main, ["build", "--out", str(tmp_path / "notes"), "-q"]) == 2
     assert "todo.txt" in capsys.readouterr().err
     # --force replaces a set of another seed, whole
     build_all(target, seed=5, room_types=("bathroom",), numbers=(2,), force=True)
@@ -323,7 +324,13 @@ def test_missing_corrupt_or_mismatched_files_name_the_file(tmp_path):
         'name="sphere_05" type="ellipsoid" pos="0 0 -50" size="0.01 0.01 0.01"')
     assert broken != text
     (d / "kitchen_02.xml").write_text(broken)
-    with pytest.raises(SceneError, match=r"kitchen_02\.xml.*geom_type"):
+    with pytest.raises(SceneError, match=r"kitchen_02\.xml: world geom \d+ is 'sphere_05' "
+                       r"\(ellipsoid\); the slot structure has 'sphere_05' \(sphere\)"):
+        load_scenes(names=["kitchen_01", "kitchen_02"], scenes_dir=d)
+    # a slot that collides differently from the first scene's
+    (d / "kitchen_02.xml").write_text(text.replace('<geom name="sphere_05" type="sphere"',
+                                                   '<geom name="sphere_05" contype="1" type="sphere"', 1))
+    with pytest.raises(SceneError, match=r"kitchen_02\.xml: model field '\w+' differs from kitchen_01"):
         load_scenes(names=["kitchen_01", "kitchen_02"], scenes_dir=d)
     # corrupt MJCF
     (d / "kitchen_02.xml").write_text(text[: len(text) // 2])
@@ -346,6 +353,21 @@ def test_missing_corrupt_or_mismatched_files_name_the_file(tmp_path):
         load_scenes(names=["kitchen_01"], scenes_dir=tmp_path / "nowhere")
 
 
+def test_a_scene_that_breaks_the_catalog_slots_is_named_even_alone(tmp_path):
+    d = _copy_scenes(tmp_path, ["bathroom_02"])
+    text = (d / "bathroom_02.xml").read_text()
+    wall = text.replace('name="wall_00" class="solid" type="box"',
+                        'name="wall_00" class="solid" type="cylinder"', 1)
+    assert wall != text
+    (d / "bathroom_02.xml").write_text(wall)
+    with pytest.raises(SceneError, match=r"bathroom_02\.xml: geom 'wall_00' is a cylinder"):
+        load_scenes(names=["bathroom_02"], scenes_dir=d)
+    renamed = text.replace('name="solid_00"', 'name="solid_x"', 1)
+    (d / "bathroom_02.xml").write_text(renamed)
+    with pytest.raises(SceneError, match=r"bathroom_02\.xml: world geom \d+ is 'solid_x'.*'solid_00'"):
+        load_scenes(names=["bathroom_02"], scenes_dir=d)
+
+
 def test_scene_without_template_body_is_rejected(tmp_path):
     d = _copy_scenes(tmp_path, ["bedroom_05"])
     text = (d / "bedroom_05.xml").read_text()
@@ -359,7 +381,8 @@ def test_show_draws_a_map(tmp_path):
     out = tmp_path / "k.png"
     assert main(["show", "kitchen_03", "--out", str(out)]) == 0
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and out.stat().st_size > 20_000
-    assert main(["show", "kitchen_77", "--out", str(out)]) == 2
+    from gesjax.errors import run
+    assert run(main, ["show", "kitchen_77", "--out", str(out)]) == 2
 
 
 ISSUE_ORDER = """AlarmClock Apple ArmChair Bed Box Bread ButterKnife Chair CoffeeTable Cup DeskLamp

@@ -21,7 +21,7 @@ from gesjax.ppo.trainer import NonFiniteLossError, without_episode_inputs
 from gesjax.runs import MetricsLog
 from gesjax.sim import METHODS, culling
 
-TINY = ["--room-type", "kitchen", "--method", "referencing", "--total-steps", "128",
+TINY = ["--room-type", "kitchen", "--total-steps", "128",
         "--num-envs", "4", "--num-steps", "16", "--num-minibatches", "2",
         "--updates-per-chunk", "1", "--resolution", "32", "--gru-size", "32",
         "--eval-episodes-per-scene", "0", "--checkpoint-every", "1"]

@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from . import navfile
+from .errors import BuildError
 from .catalog import CATEGORIES, ROOM_TYPES, SCENES_PER_ROOM, SPLIT_SCENES
 from .generator import generate_scene, scene_name
 from .layout import Room
@@ -24,10 +25,6 @@ MANIFEST = "manifest.json"
 #: 2: shape variants, palettes and clutter; success sets and geodesics from the run-time
 #: success test (``sight``); honest starts (``starts``).
 MANIFEST_VERSION = 2
-
-
-class BuildError(ValueError):
-    """A build that would damage what is there, or cannot write where it is asked to."""
 
 
 def split_of(number: int) -> str:

@@ -19,6 +19,7 @@ import numpy as np
 
 from . import nav, sight
 from .catalog import ROOM_TYPES
+from .errors import GenerationError
 from .layout import Obj, Room
 from .mjcf import room_mjcf
 from .placement import RoomBuilder
@@ -30,10 +31,6 @@ from .starts import far_start_share, honest_starts
 FAR_SHARE = {"kitchen": 0.85, "living_room": 0.85, "bedroom": 0.85, "bathroom": 0.0}
 MIN_CATEGORIES = 4
 ATTEMPTS = 60
-
-
-class GenerationError(RuntimeError):
-    """No room meeting the generator's requirements came out of the attempts allowed."""
 
 
 def scene_name(room_type: str, number: int) -> str:

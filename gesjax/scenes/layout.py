@@ -54,10 +54,6 @@ class Part:
         return tuple(c + h for c, h in zip(self.center, self.half))
 
 
-class SceneBuildError(ValueError):
-    """A scene cannot be built from its catalog: it names the scene, the object, the fault."""
-
-
 @dataclass
 class Obj:
     """A placed object: a target instance (``category >= 0``), furniture or clutter (-1).

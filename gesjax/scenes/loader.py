@@ -16,8 +16,10 @@ import numpy as np
 
 from .. import SCENES_DIR
 from . import nav, navfile, sight, starts
+from .errors import SceneError
 from .build import MANIFEST
 from .catalog import CATEGORIES, CATEGORY_ID, ROOM_TYPES, SPLITS, UNREACHABLE
+from .mjcf import POOLS, slot_names
 from .sight import world_boxes
 
 #: Model fields that may differ between scenes (stacked with a leading scene axis).
@@ -29,10 +31,6 @@ TEMPLATE_NAMES = {
     mujoco.mjtObj.mjOBJ_GEOM: ("agent_geom", "floor"),
     mujoco.mjtObj.mjOBJ_ACTUATOR: ("agent_vx", "agent_vy", "agent_wz"),
 }
-
-
-class SceneError(ValueError):
-    """A scene file, the manifest or a request for scenes is bad; the message names it."""
 
 
 @dataclass
@@ -127,7 +125,37 @@ def compile_scene(path: Path) -> mujoco.MjModel:
         for name in names:
             if mujoco.mj_name2id(m, objtype, name) < 0:
                 raise SceneError(f"{path}: template {objtype.name[6:].lower()} {name!r} missing")
+    check_slots(m, path)
     return m
+
+
+#: The geom types a scene may use: MJX ray casts miss cylinders and height fields.
+CASTABLE = {mujoco.mjtGeom.mjGEOM_BOX: "box", mujoco.mjtGeom.mjGEOM_SPHERE: "sphere",
+            mujoco.mjtGeom.mjGEOM_CAPSULE: "capsule", mujoco.mjtGeom.mjGEOM_ELLIPSOID: "ellipsoid"}
+
+
+def check_slots(m: mujoco.MjModel, path) -> None:
+    """Raise a SceneError naming the file and the geom unless every geom is a box, sphere,
+    capsule or ellipsoid and the world geoms are the catalog's slots (``mjcf.POOLS``): their
+    names in order, each of its pool's shape."""
+    for g in range(m.ngeom):
+        if int(m.geom_type[g]) not in CASTABLE:
+            name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, g) or f"#{g}"
+            kind = mujoco.mjtGeom(int(m.geom_type[g])).name[7:].lower()
+            raise SceneError(f"{path}: geom {name!r} is a {kind}; scenes use only "
+                             f"{', '.join(CASTABLE.values())} (MJX ray casts miss the rest)")
+    world = [g for g in range(m.ngeom) if m.geom_bodyid[g] == 0]
+    want = [(name, shape) for (_pool, shape, _solid, n), names in
+            ((p, slot_names([p])) for p in POOLS) for name in names]
+    if len(world) != len(want):
+        raise SceneError(f"{path}: {len(world)} world geoms, but the slot structure of every "
+                         f"scene has {len(want)} (gesjax.scenes.mjcf.POOLS)")
+    for g, (name, shape) in zip(world, want):
+        got = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, g)
+        if got != name or CASTABLE[int(m.geom_type[g])] != shape:
+            raise SceneError(f"{path}: world geom {g} is {got!r} "
+                             f"({CASTABLE[int(m.geom_type[g])]}); the slot structure has "
+                             f"{name!r} ({shape}) there")
 
 
 def _model_values(m: mujoco.MjModel):

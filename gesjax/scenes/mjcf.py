@@ -97,10 +97,10 @@ def mj_size(part: Part) -> tuple[float, ...]:
     return (r, max(length - r, 1e-4))
 
 
-def slot_names() -> list[str]:
-    """Names of all world geom slots, in geom order."""
+def slot_names(pools=POOLS) -> list[str]:
+    """Names of the world geom slots of ``pools`` (all of them by default), in geom order."""
     out = []
-    for pool, _shape, _solid, n in POOLS:
+    for pool, _shape, _solid, n in pools:
         if n == 1:
             out.append(pool)
         else:

@@ -17,7 +17,8 @@ import numpy as np
 
 from .catalog import (CATEGORY_ID, CEILING_RGBA, CELL_SIZE, CLUTTER, FURNITURE, FLOOR_RGBA,
                       ROOM_SIDES, TARGETS, WALL_HEIGHT, WALL_RGBA, WALL_THICKNESS, spec_of)
-from .layout import Frame, Obj, Part, Room, SceneBuildError
+from .errors import SceneBuildError
+from .layout import Frame, Obj, Part, Room
 from .mjcf import POOLS, SlotOverflow, pool_of
 from .parts import Look, draw_look, furniture_parts, object_parts
 
