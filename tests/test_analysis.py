@@ -24,6 +24,8 @@ from gesjax.ppo.checkpoint import CheckpointError, save_checkpoint
 from gesjax.sim.methods import gesture_spec
 from gesjax.sim.physics import heading_angle
 
+pytestmark = pytest.mark.slow  # trains, exports and evaluates tiny runs
+
 EPISODES_PER_SCENE = 2          # kitchen test: 5 scenes -> 10 episodes
 BATCH = 256
 

@@ -11,6 +11,8 @@ from gesjax import nn
 from gesjax.nn import PolicyConfig, init_policy
 from gesjax.nn import policy as policy_mod
 
+pytestmark = pytest.mark.slow  # compiles both CNN forms and their gradients
+
 
 def _pair(h, w, c, kernel, stride, seed=0):
     p = nn.conv2d_init(jax.random.PRNGKey(seed), c, 5, kernel)

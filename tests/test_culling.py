@@ -7,6 +7,8 @@ import pytest
 
 from gesjax.sim import EnvConfig, GesThorEnv, camera, culling, physics
 
+pytestmark = pytest.mark.slow  # compiles culled and full casters
+
 N = 16
 RES = 50          # not a multiple of the strip width: the last strip is padded and cropped
 

@@ -152,6 +152,7 @@ def _oracle_actions(env, state, can_succeed):
     return jnp.asarray(acts)
 
 
+@pytest.mark.slow
 def test_oracle_reaches_every_target_with_high_spl(env, fns, val_episodes):
     obs, state = fns["reset_to"](val_episodes)
     done = np.zeros(N, bool)

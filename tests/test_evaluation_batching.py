@@ -15,6 +15,8 @@ from gesjax.evaluation import SplitsEvaluator
 from gesjax.experiment import TrainConfig, policy_config, resolve_defaults
 from gesjax.nn.policy import make_policy
 
+pytestmark = pytest.mark.slow  # compiles evaluators
+
 CFG = resolve_defaults(TrainConfig(room_type="bathroom", method="referencing", resolution=32,
                                    gru_size=16, num_envs=4, num_steps=4, num_minibatches=2))
 VARYING = ("path_length", "steps", "collisions", "stops", "final_geodesic")

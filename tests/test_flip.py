@@ -109,6 +109,7 @@ def _greedy(env):
     return act
 
 
+@pytest.mark.slow
 def test_mirrored_episode_replayed_with_mirrored_actions_is_the_same_episode(envs):
     """One episode played twice by the flipping env, unflipped and flipped, the flipped one
     with RotateLeft and RotateRight swapped: the world goes through the same poses, rewards,
@@ -163,6 +164,7 @@ PLAIN_OBS_KEYS = {"rgb", "depth", "target", "gesture_spec", "human_pose", "colli
 PLAIN_SPEC_KEYS = {"kind", "visible", "persona", "key", "target", "gesture_id"}
 
 
+@pytest.mark.slow
 def test_an_env_that_does_not_flip_is_unchanged(envs):
     """With ``flip`` off (the default, and every evaluation env) the states keep exactly their
     leaves (so checkpoints and saved states load as before), the observations their keys, and
@@ -211,6 +213,7 @@ def test_an_env_that_does_not_flip_is_unchanged(envs):
         np.testing.assert_array_equal(spec[k], obs["gesture_spec"][k])
 
 
+@pytest.mark.slow
 def test_about_half_of_the_episodes_flip(envs):
     """Fresh episodes (reset, batch_reset and auto-reset all start through ``start_sampled``)
     flip with probability 1/2, independently of the episode drawn: 4,000 draws land within
@@ -235,6 +238,7 @@ def test_about_half_of_the_episodes_flip(envs):
     assert batch.flipped.shape == (2,) and batch.flipped.dtype == jnp.bool_
 
 
+@pytest.mark.slow
 def test_the_centring_mean_of_a_flipping_env_is_mirror_symmetric(envs):
     """Half of a flipping env's shown gestures are mirrored, so the mean it centres them by is
     the plain mean averaged with its mirror image."""

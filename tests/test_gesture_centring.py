@@ -19,6 +19,8 @@ from gesjax.nn.layers import dense, dense_init
 from gesjax.nn.policy import PolicyConfig, _gesture, _init_gesture
 from gesjax.ppo.adam import adam_init, adam_update
 
+pytestmark = pytest.mark.slow  # trains and compiles real policies
+
 SMALL = dict(gesture_dim=64)
 
 

@@ -14,6 +14,7 @@ agents: its env holds both methods (``EnvConfig.batch_methods``) and each agent'
 under its own; each agent is then evaluated under its own method.
 """
 
+import dataclasses
 import time
 
 import jax
@@ -29,6 +30,8 @@ from gesjax.scenes import load_scenes
 from gesjax.scenes.tiny import TWIN_SCENE_NAME, write_twin_scene
 from gesjax.sim import METHODS, EnvConfig, GesThorEnv, physics
 from gesjax.sim.episodes import Episode, geodesic_at
+
+pytestmark = pytest.mark.slow  # trains until the gesture is learned
 
 RES = 32
 MAX_STEPS = 3
@@ -188,3 +191,11 @@ def assert_gesture_learned(result):
 @pytest.mark.slow
 def test_referencing_beats_baseline_by_20_points_in_the_twin_room(scenes, setup):
     assert_gesture_learned(trained_sr1(scenes, setup))
+
+
+@pytest.mark.slow
+def test_one_rgbd_cnn_learns_the_gesture_as_well(scenes):
+    """``image_encoder="rgbd"`` (one CNN over the stacked RGB-D channels) passes the same check
+    (seed 0): the CPU suite's only check that this encoder learns what a gesture means."""
+    assert_gesture_learned(trained_sr1(scenes, build(scenes, dataclasses.replace(
+        POLICY_CFG, image_encoder="rgbd"))))

@@ -15,6 +15,8 @@ from gesjax.scenes.mjcf import AGENT_CONAFFINITY, AGENT_CONTYPE, HUMAN_CONAFFINI
 from gesjax.sim import EnvConfig, GesThorEnv, human, physics, planar
 from tiny_room import WALL_X, room_xml
 
+pytestmark = pytest.mark.slow  # MJX and planar envs compiled side by side
+
 SUBSTEPS = EnvConfig().physics_substeps
 MAX_ACTIONS = 10
 FIELDS = ("geom_pos", "geom_quat", "geom_size", "geom_rbound")

@@ -12,6 +12,8 @@ from cartpole import make_env
 from gesjax.nn import make_mlp_policy
 from gesjax.ppo import CheckpointError, NonFiniteLossError, PPOConfig, make_trainer
 
+pytestmark = pytest.mark.slow  # trains to convergence
+
 CFG = PPOConfig(num_envs=32, num_steps=128, total_steps=80 * 32 * 128, num_updates_per_chunk=10,
                 num_minibatches=8, lr=2.5e-3, clip_eps=0.2, clip_value_loss=False, ent_coef=0.0)
 POLICY = make_mlp_policy(4, 2, hidden=(64,), gru_size=64, head_hidden=64)

@@ -12,6 +12,8 @@ from gesjax.ppo import EnvFns, PPOConfig, make_trainer
 from gesjax.ppo.rollout import encoded_sequence, encodes_per_episode, expand_sequence
 from test_ppo_episode_inputs import NUM_ENVS, NUM_STEPS, _reset_one, _step_one, assert_same_training
 
+pytestmark = pytest.mark.slow  # compiles trainers both ways
+
 CODE, WIDTH = 3, 5
 
 

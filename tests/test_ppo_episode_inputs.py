@@ -11,6 +11,8 @@ from gesjax.nn import make_mlp_policy
 from gesjax.ppo import EnvFns, PPOConfig, make_trainer, quantize_obs
 from gesjax.ppo.rollout import expand_sequence
 
+pytestmark = pytest.mark.slow  # compiles trainers both ways
+
 NUM_ENVS, NUM_STEPS = 6, 13
 CODE = 3  # width of the per-episode code
 

@@ -11,6 +11,8 @@ import pytest
 from gesjax.sim import EnvConfig, GesThorEnv, physics
 from gesjax.sim.ray_kernel import BatchKernel
 
+pytestmark = pytest.mark.slow  # the Pallas kernel runs interpreted on the CPU
+
 N = 6
 RES = 40          # not a multiple of the tile: padded pixels are cropped
 

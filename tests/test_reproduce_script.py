@@ -13,6 +13,8 @@ import pytest
 from gesjax import REPO_ROOT, errors
 from gesjax.errors import UserError
 
+pytestmark = pytest.mark.slow  # drives training and evaluation end to end
+
 TINY_TRAIN = ["--", "--num-envs", "4", "--num-steps", "16", "--num-minibatches", "2",
               "--updates-per-chunk", "1", "--resolution", "32", "--gru-size", "32"]
 

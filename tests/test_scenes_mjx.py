@@ -11,6 +11,8 @@ from gesjax.mjx_import import mjx
 from gesjax.scenes import UNREACHABLE, load_scenes
 from gesjax.scenes import nav
 
+pytestmark = pytest.mark.slow  # steps MJX physics
+
 NAMES = ["kitchen_03", "bathroom_11", "living_room_30", "bedroom_22"]
 
 

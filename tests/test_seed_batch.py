@@ -21,6 +21,8 @@ from gesjax.ppo.trainer import NonFiniteLossError, without_episode_inputs
 from gesjax.runs import MetricsLog
 from gesjax.sim import METHODS, culling
 
+pytestmark = pytest.mark.slow  # compiles batched trainers
+
 TINY = ["--room-type", "kitchen", "--total-steps", "128",
         "--num-envs", "4", "--num-steps", "16", "--num-minibatches", "2",
         "--updates-per-chunk", "1", "--resolution", "32", "--gru-size", "32",

@@ -11,6 +11,8 @@ from gesjax.mjx_import import mjx
 from gesjax.sim import EnvConfig, physics
 from tiny_room import WALL_X, room_xml
 
+pytestmark = pytest.mark.slow  # steps MJX physics
+
 ROOM_XML = room_xml(
     "tiny_room",
     head="""<option timestep="0.05" integrator="implicitfast"/>

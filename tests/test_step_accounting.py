@@ -9,6 +9,8 @@ from cartpole import make_env
 from gesjax.nn import make_mlp_policy
 from gesjax.ppo import PPOConfig, make_trainer
 
+pytestmark = pytest.mark.slow  # compiles tiny trainers
+
 POLICY = make_mlp_policy(4, 2, hidden=(16,), gru_size=16, head_hidden=16)
 
 

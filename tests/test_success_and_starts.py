@@ -36,6 +36,7 @@ def _succeeds_somehow(env, state):
     return jax.vmap(lambda h: env.would_succeed(state._replace(heading=h)))(HEADINGS).any()
 
 
+@pytest.mark.slow
 def test_success_cells_are_where_the_run_time_test_succeeds(env):
     rng = np.random.default_rng(0)
     scenes = env.scenes

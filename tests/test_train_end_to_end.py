@@ -12,6 +12,8 @@ from gesjax import evaluate, train
 from gesjax.errors import UserError
 from gesjax.runs import MetricsLog
 
+pytestmark = pytest.mark.slow  # trains and evaluates tiny runs
+
 TINY = ["--room-type", "kitchen", "--method", "referencing", "--total-steps", "128",
         "--num-envs", "4", "--num-steps", "16", "--num-minibatches", "2",
         "--updates-per-chunk", "1", "--resolution", "32", "--gru-size", "32",
