@@ -6,7 +6,6 @@ from collections import Counter, defaultdict
 import numpy as np
 import pytest
 
-from gesjax.scenes import nav
 from gesjax.scenes.catalog import (CATEGORIES, CATEGORY_ID, CLUTTER, FURNITURE, PALETTES,
                                    ROOM_TYPES, TARGETS)
 from gesjax.scenes.errors import SceneBuildError
@@ -140,7 +139,7 @@ def test_pool_sizes_stay_within_the_kernels_budget():
     assert CAPACITY["solid"] <= 40
 
 
-def _check_room(r, navigation: bool):
+def _check_room(r):
     assign_slots(r)
     usage = pool_usage(r)
     assert all(usage[k] <= CAPACITY[k] for k in CAPACITY), (r.name, r.seed, usage)
@@ -150,30 +149,44 @@ def _check_room(r, navigation: bool):
             assert o.variant in TARGETS[o.name].variants and o.category == CATEGORY_ID[o.name]
         elif o.clutter:
             assert o.variant in CLUTTER[o.name].variants
-    if navigation:
-        res = nav.room_navigation(r)
-        reachable = res.reachable.mean() if len(res.reachable) else 1.0
-        assert reachable >= 0.8, (r.name, r.seed, reachable)
 
 
 @pytest.mark.parametrize("room_type", ROOM_TYPES)
 def test_every_new_seed_builds(room_type):
-    """25 seeds never used for the committed set, three scene numbers each."""
+    """25 seeds never used for the committed set, three scene numbers each: the plans fit the
+    slot pools and the catalog."""
     for seed in range(1001, 1026):
         for number in (1 + seed % 10, 11 + seed % 10, 21 + seed % 10):
-            _check_room(build(room_type, number, seed), navigation=number <= 10)
+            _check_room(build(room_type, number, seed))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("room_type", ROOM_TYPES)
+def test_every_new_seed_generates_a_scene_with_the_committed_sets_invariants(room_type):
+    """The whole generator (pruning and the run-time success test) for 25 new seeds: every
+    target has a reachable success set and an honest start, every start reaches every target,
+    and the room fits the slot structure."""
+    from gesjax.scenes.generator import generate_scene
+    from gesjax.scenes.starts import honest_starts
+    for seed in range(1001, 1026):
+        room, res = generate_scene(room_type, 1 + seed % 20, seed)
+        _check_room(room)
+        assert len({o.category for o in room.targets}) >= 4
+        assert res.reachable.all() and res.start.sum() >= 10, (room.name, seed)
+        assert honest_starts(res.start, res.geodesic).reshape(len(room.targets), -1).any(1).all()
+        assert (res.geodesic[:, res.start] < 1e5).all(), (room.name, seed)
 
 
 def test_seed_7_living_room_29_builds():
     """The room whose pools once overflowed (`scenes build --seed 7`)."""
-    _check_room(build("living_room", 29, 7), navigation=True)
+    _check_room(build("living_room", 29, 7))
 
 
 def test_generated_rooms_keep_their_invariants_after_pruning():
     from gesjax.scenes.generator import generate_room
     for k, rt in enumerate(ROOM_TYPES):
         r = generate_room(rt, 29, seed=7 + k)
-        _check_room(r, navigation=False)
+        _check_room(r)
         assert len({o.category for o in r.targets}) >= 4
 
 
