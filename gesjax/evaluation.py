@@ -216,9 +216,6 @@ class SplitsEvaluator:
             raise UserError(f"--episodes-per-scene {episodes_per_scene}: the saved sets of "
                             f"{', '.join(self.splits)} hold at most {most} episodes a scene; "
                             f"give at most {most}")
-        #: Episodes a scene each split evaluates (fewer than asked where its set holds fewer).
-        self.episodes_per_scene = {split: min(episodes_per_scene, int(per_scene_counts(e).min()))
-                                   for split, e in saved.items()}
         for split in self.splits:
             episodes = first_per_scene(saved[split], episodes_per_scene)
             parts.append(episodes._replace(persona=jnp.asarray(split_indices(split))[episodes.persona]))
