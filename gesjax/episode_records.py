@@ -22,10 +22,10 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
-from gesjax.analysis.conditions import paired_difference
 from gesjax.evaluation import stop_limit_arrays
 from gesjax.report import STOP_LIMITS, summarize
-from gesjax.runs import write_npz_atomic
+from gesjax.files import write_npz_atomic
+from gesjax.statistics import paired_difference
 
 FILE_NAME = "episodes.npz"
 LENGTHS = ("shortest_path", "path_length", "final_geodesic")

@@ -18,19 +18,16 @@ import argparse
 import sys
 from pathlib import Path
 
-from gesjax.analysis.loading import EXPORT_NAME, RunLoadError, checkpoint_of, read_params
-from gesjax import episode_records
 from gesjax import errors
 from gesjax.errors import UserError
-from gesjax.evaluation import SplitsEvaluator, check_episode_flags
-from gesjax.experiment import (CHECKPOINT_DIR, CHECKPOINT_NAME, config_from_dict, enable_compilation_cache,
-                               policy_config, run_config_record)
-from gesjax.nn.policy import make_policy
-from gesjax.ppo.checkpoint import CheckpointError
-from gesjax.report import STOP_LIMITS, table1, table2, to_csv, to_markdown
-from gesjax.runs import read_config, write_json_atomic
+from gesjax.evaluation import check_episode_flags
+from gesjax.experiment import enable_compilation_cache
+from gesjax.report import STOP_LIMITS
+from gesjax.runs.layout import CHECKPOINT_DIR, CHECKPOINT_NAME, EXPORT_NAME, RunLoadError, checkpoint_of
+from gesjax.runs.policies import load_runs
+from gesjax.runs.tables import evaluate_runs
 from gesjax.scenes import SPLITS
-from gesjax.staging import check_target, staged
+from gesjax.staging import check_target
 
 
 def parse_args(argv=None) -> argparse.Namespace:
@@ -81,34 +78,6 @@ def resolve_source(args) -> list[tuple[Path, Path]]:
     return sources
 
 
-def load_runs(sources):
-    """([config], policy, [params]) of runs that share one config apart from the seed and the
-    method, so that one compiled evaluator serves them all."""
-    configs = []
-    for run_dir, ckpt in sources:
-        try:
-            configs.append(config_from_dict(read_config(run_dir)))
-        except (FileNotFoundError, ValueError) as e:
-            raise UserError(f"{ckpt}: {e}")
-    shared = lambda cfg: {k: v for k, v in run_config_record(cfg).items() if k != "method"}
-    first = shared(configs[0])
-    for (run_dir, _), cfg in zip(sources[1:], configs[1:]):
-        if shared(cfg) != first:
-            other = shared(cfg)
-            diff = {k: (first.get(k), other.get(k)) for k in set(first) | set(other)
-                    if first.get(k) != other.get(k)}
-            raise UserError(f"--run-dir {run_dir}: its config differs from {sources[0][0]}'s "
-                             f"{diff}; evaluate runs of one config together (seeds and methods may differ)")
-    policy = make_policy(policy_config(configs[0]))
-    params = []
-    for (_, ckpt), cfg in zip(sources, configs):
-        try:  # validates the run's own config and every array
-            params.append(read_params(ckpt, cfg, policy))
-        except CheckpointError as e:
-            raise UserError(f"cannot evaluate: {e}")
-    return configs, policy, params
-
-
 def splits_of(text: str) -> list[str]:
     splits = [s.strip() for s in text.split(",") if s.strip()]
     bad = [s for s in splits if s not in SPLITS]
@@ -129,15 +98,10 @@ def main(argv=None) -> int:
     if args.out and len(sources) > 1:
         raise UserError("--out takes one run; with several --run-dir each run writes RUN_DIR/eval "
                          "(or use --out-root)")
-    configs, policy, all_params = load_runs(sources)
+    loaded = load_runs(sources)  # every run readable before any output dir is made
     outs = output_dirs(args, [run_dir for run_dir, _ in sources])
-    evaluate = SplitsEvaluator(configs[0], policy, splits, args.episodes_per_scene, seed=args.seed,
-                                batch_size=args.batch_size, methods=[c.method for c in configs])
-    for (run_dir, ckpt), cfg, params, out in zip(sources, configs, all_params, outs):
-        metrics = evaluate.episode_metrics(params, cfg.method)
-        records = episode_records.from_metrics(metrics, evaluate.env.scenes.names)
-        summaries = evaluate.summaries(metrics)
-        write_tables(out, summaries, records, splits, limits, cfg, ckpt, args)
+    evaluate_runs(sources, outs, splits, args.episodes_per_scene, seed=args.seed, batch_size=args.batch_size,
+                  limits=limits, loaded=loaded)
     return 0
 
 
@@ -149,40 +113,6 @@ def output_dirs(args, run_dirs: list[Path]) -> list[tuple[Path, str]]:
     if args.out_root:
         return [(check_target(Path(args.out_root) / d.name, "--out-root"), "--out-root") for d in run_dirs]
     return [(check_target(d / "eval", "--run-dir"), "--run-dir") for d in run_dirs]
-
-
-def write_tables(out: tuple[Path, str], summaries: dict, records: dict, splits, limits, cfg, ckpt, args) -> None:
-    """table1/table2 (md, csv), results.json and episodes.npz of one run's per-split
-    summaries and per-episode records, into ``out`` (a directory and the flag naming it),
-    all of them or none (``staged``)."""
-    target, flag = out
-    results = {split: {"summary": summaries[split], "episodes": summaries[split]["average"]["1"]["episodes"],
-                       "per_scene": episode_records.per_scene(records, split)}
-               for split in splits}
-    for split in splits:
-        print(f"{ckpt} {split} ({results[split]['episodes']:,d} episodes): "
-              + "  ".join(f"SR@{lim} {summaries[split]['average'][lim]['SR']:.1f}%" for lim in limits), flush=True)
-    t1, t2 = table1(summaries), table2(summaries[splits[-1]])
-    title = f"{cfg.method} on {cfg.room_type} ({ckpt})"
-    with staged(target, flag) as out:
-        (out / "table1.md").write_text(f"# Table 1 layout: {title}\n\n" + to_markdown(t1))
-        (out / "table2.md").write_text(f"# Table 2 layout ({splits[-1]}): {title}\n\n" + to_markdown(t2))
-        (out / "table1.csv").write_text(to_csv(t1))
-        (out / "table2.csv").write_text(to_csv(t2))
-        write_json_atomic(out / "results.json", {"checkpoint": str(ckpt), "method": cfg.method,
-                                                 "room_type": cfg.room_type, "physics": cfg.physics,
-                                                 "gesture_encoder": cfg.gesture_encoder,
-                                                 "image_encoder": cfg.image_encoder,
-                                                 "centre_gestures": cfg.centre_gestures,
-                                                 "flip": cfg.flip,
-                                                 "scene_version": cfg.scene_version,
-                                                 "seed": args.seed,
-                                                 "train_seed": cfg.seed,
-                                                 "episodes_per_scene": args.episodes_per_scene,
-                                                 "splits": results})
-        episode_records.write(out / episode_records.FILE_NAME, records)
-    print(to_markdown(t2), end="")
-    print(f"tables written to {target}")
 
 
 if __name__ == "__main__":

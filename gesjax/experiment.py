@@ -8,6 +8,7 @@ the structure that wrote it.
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
 import math
 import os
@@ -18,12 +19,12 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from gesjax.errors import UserError
+from gesjax.errors import ArgumentParser, UserError
 from gesjax.nn.policy import CNN_IMPLS, GESTURE_ENCODERS, IMAGE_ENCODERS, PolicyConfig, make_policy
 from gesjax.nn.precision import COMPUTE_DTYPES
 from gesjax.ppo import PPOConfig, make_trainer
 from gesjax.ppo.env import EnvFns, quantize_obs
-from gesjax.ppo.seeds import check_seeds
+from gesjax.ppo.batch import check_seeds
 from gesjax.scenes import ROOM_TYPES, SPLITS
 from gesjax.scenes.build import MANIFEST_VERSION
 from gesjax.scenes.loader import read_manifest
@@ -32,17 +33,6 @@ from gesjax.sim import methods as sim_methods
 from gesjax.sim.camera import MAX_RESOLUTION, MIN_RESOLUTION
 from gesjax.sim.config import PHYSICS, RAY_KERNELS
 from gesjax.sim.recorded import load_recorded
-
-#: Where a run dir keeps its checkpoints (and an export its parameters).
-CHECKPOINT_DIR = "checkpoints"
-CHECKPOINT_NAME = f"{CHECKPOINT_DIR}/latest.npz"
-
-
-def stopped_before_first_checkpoint(run_dir: Path) -> bool:
-    """True for a run dir that was started (config.json) but holds no checkpoint: it cannot be
-    resumed (a run stopped during compile or before its first checkpoint)."""
-    return (run_dir / "config.json").is_file() and not (run_dir / CHECKPOINT_NAME).is_file()
-
 
 @dataclass
 class TrainConfig:
@@ -122,6 +112,50 @@ class TrainConfig:
                 "(continue with --resume); 0: run to --total-steps"})
     num_devices: int = field(default=0, metadata={"help": "devices to split envs over (0: all local devices)"})
     distributed: bool = field(default=False, metadata={"help": "call jax.distributed.initialize() (multi-host)"})
+
+
+#: What ``python -m gesjax.train --help`` says it does.
+TRAIN_DESCRIPTION = "``python -m gesjax.train``: train a gesture-guided navigation agent with recurrent PPO."
+
+
+def train_parser(defaults: bool = True) -> argparse.ArgumentParser:
+    """The flags of TrainConfig; ``defaults=False``: a parser that returns only those given."""
+    parser = ArgumentParser(prog="python -m gesjax.train", description=TRAIN_DESCRIPTION,
+                            formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    for f in dataclasses.fields(TrainConfig):
+        flag = "--" + f.name.replace("_", "-")
+        default = f.default if defaults else argparse.SUPPRESS
+        if f.type in ("bool", bool):  # --flag / --no-flag
+            parser.add_argument(flag, action=argparse.BooleanOptionalAction, default=default,
+                                help=f.metadata["help"])
+            continue
+        kind = {"int | None": int, "int": int, "float": float}.get(str(f.type), str)
+        parser.add_argument(flag, type=kind, default=default, help=f.metadata["help"])
+    return parser
+
+
+def parse_train_args(argv=None) -> TrainConfig:
+    """The TrainConfig of a ``gesjax.train`` command line (``None`` where a default is the machine's)."""
+    return TrainConfig(**vars(train_parser().parse_args(argv)))
+
+
+def given_train_flags(argv=None) -> dict:
+    """{field: value} of the flags the command line names (not those left at their defaults)."""
+    return vars(train_parser(defaults=False).parse_args(argv))
+
+
+def flag(name: str) -> str:
+    """A TrainConfig field as its flag: ``num_envs`` -> ``--num-envs``."""
+    return "--" + name.replace("_", "-")
+
+
+def refuse_both_forms(given: dict) -> None:
+    """--seed with --seeds (or --method with --methods): the list replaces the single value,
+    so giving both would drop one without a word."""
+    for one, several in (("seed", "seeds"), ("method", "methods")):
+        if one in given and given.get(several):
+            raise UserError(f"{flag(one)} {given[one]} and {flag(several)} {given[several]}: give one of them "
+                            f"({flag(several)} replaces {flag(one)})")
 
 
 def on_gpu() -> bool:

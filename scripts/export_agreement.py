@@ -14,7 +14,7 @@ import sys
 
 import numpy as np
 
-from gesjax.analysis.loading import load_policy
+from gesjax.runs.policies import load_policy
 from gesjax import errors
 from gesjax.errors import UserError
 from gesjax.evaluation import SplitsEvaluator, stop_limit_arrays

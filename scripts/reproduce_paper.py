@@ -195,7 +195,8 @@ def train_members(runs: Path, room: str, members: list[tuple[str, int]], args,
 
 def export_first_seed(runs: Path, room: str, done: list[tuple[str, int]], seed: int, out: Path) -> None:
     """Compact float16 exports of the finished runs of ``seed``: ``out/{room}/{method}``."""
-    from gesjax.analysis.export import export_run, file_size_mb
+    from gesjax.runs.export import file_size_mb
+    from gesjax.runs.policies import export_run
 
     for method, s in done:
         if s == seed:

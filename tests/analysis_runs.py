@@ -23,7 +23,8 @@ from pathlib import Path
 import jax
 
 from gesjax import train
-from gesjax.analysis.export import export_params, export_run
+from gesjax.runs.export import export_params
+from gesjax.runs.policies import export_run
 from gesjax.experiment import config_from_dict, policy_config
 from gesjax.nn.policy import make_policy
 from test_train_end_to_end import TINY

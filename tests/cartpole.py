@@ -1,4 +1,4 @@
-"""CartPole-v1 in JAX with gym's dynamics, for the learner's tests.
+"""CartPole-v1 in JAX with gym's dynamics, and a small MLP policy, for the learner's tests.
 
 Euler integration (tau 0.02), force +-10 N, termination when |x| > 2.4 or |theta| > 12 deg,
 reward 1 on every step (the terminating one included), truncation at 500 steps, start state
@@ -12,7 +12,10 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from gesjax.ppo.env import vmap_env
+from gesjax.nn.layers import dense, dense_init
+from gesjax.nn.precision import compute_dtype
+from gesjax.nn.recurrent import RecurrentPolicy
+from gesjax.ppo.env import EnvFns, identity
 
 GRAVITY, MASS_CART, MASS_POLE, HALF_LENGTH, FORCE, TAU = 9.8, 1.0, 0.1, 0.5, 10.0, 0.02
 TOTAL_MASS = MASS_CART + MASS_POLE
@@ -60,3 +63,37 @@ def step(key, state: CartPoleState, action):
 def make_env(num_envs: int):
     """Batched CartPole-v1 EnvFns with num_envs copies."""
     return vmap_env(reset, step, num_envs)
+
+
+def vmap_env(reset_one, step_one, num_envs: int, expand_obs=identity) -> EnvFns:
+    """Batch single-env functions reset_one(key) / step_one(key, state, action) over num_envs,
+    splitting each key into one key per env."""
+    batched_reset, batched_step = jax.vmap(reset_one), jax.vmap(step_one)
+
+    def reset(key):
+        return batched_reset(jax.random.split(key, num_envs))
+
+    def step(key, state, action):
+        return batched_step(jax.random.split(key, num_envs), state, action)
+
+    return EnvFns(reset, step, expand_obs)
+
+
+def make_mlp_policy(obs_dim: int, num_actions: int, hidden: tuple[int, ...] = (64,),
+                    gru_size: int = 64, head_hidden: int = 64, dtype: str = "float32") -> RecurrentPolicy:
+    """MLP (tanh) encoder of a float[N, obs_dim] observation, then GRU and heads
+    (each with a ReLU layer of head_hidden units when > 0)."""
+    dt = compute_dtype(dtype)
+    sizes = (obs_dim,) + tuple(hidden)
+
+    def init_encoder(key):
+        keys = jax.random.split(key, len(hidden))
+        return [dense_init(k, i, o) for k, i, o in zip(keys, sizes[:-1], sizes[1:])]
+
+    def encode(params, obs):
+        x = jnp.asarray(obs, jnp.float32)
+        for layer in params:
+            x = jnp.tanh(dense(layer, x, dt))
+        return x
+
+    return RecurrentPolicy(init_encoder, encode, sizes[-1], gru_size, num_actions, dt, head_hidden)

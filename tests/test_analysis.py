@@ -11,15 +11,17 @@ import pytest
 
 from analysis_runs import export_set, trained_referencing
 from gesjax.analysis import __main__ as cli
-from gesjax.analysis.conditions import CONDITIONS, ConditionRunner, paired_difference, roll_block, shuffle_batch_size
+from gesjax.analysis.conditions import CONDITIONS, ConditionRunner, roll_block, shuffle_batch_size
+from gesjax.statistics import paired_difference
 from gesjax.analysis.embedding import bearing_r2, pca_2d
-from gesjax.analysis.export import STORAGE_DTYPE, export_record, to_storage
-from gesjax.analysis.loading import EXPORT_NAME, RunLoadError, eval_episodes, load_policy, load_run
+from gesjax.runs.export import STORAGE_DTYPE, export_record, to_storage
+from gesjax.runs.layout import CHECKPOINT_NAME, EXPORT_NAME, RunLoadError
+from gesjax.runs.policies import eval_episodes, load_policy, load_run
 from gesjax.analysis.probe import bearing_labels, probe_accuracy, relative_bearing
 from gesjax.analysis.intervention import answered, away_degrees, showcase_episode, turn_response
 from gesjax.analysis.trajectories import Trajectories, render_frames
 from gesjax.errors import UserError
-from gesjax.experiment import CHECKPOINT_NAME, config_from_dict
+from gesjax.experiment import config_from_dict
 from gesjax.ppo.checkpoint import CheckpointError, save_checkpoint
 from gesjax.sim.methods import gesture_spec
 from gesjax.sim.physics import heading_angle
@@ -135,7 +137,7 @@ def test_int8_export_is_within_half_a_step_per_column_and_acts_like_the_float_po
     """int8: each matrix within half a quantization step of its column's scale (vectors as
     float16), a quarter of the float32 size or less, and the policy's logits and values on
     real observations barely move; the quantizer's own arithmetic on a hand-made matrix."""
-    from gesjax.analysis.export import dequantize, quantize_int8
+    from gesjax.runs.export import dequantize, quantize_int8
     w = np.array([[0.5, -2.0, 0.0], [-1.0, 1.0, 0.0]], np.float32)
     q = quantize_int8(w)
     assert q["q"].dtype == np.int8 and q["q"][:, 1].tolist() == [-127, 64]  # -2 -> -127, 1 -> 63.5 -> 64

@@ -23,8 +23,9 @@ import pytest
 
 from gesjax import GESTURES_DIR, REPO_ROOT, SCENES_DIR, errors, evaluate, train
 from gesjax.analysis import __main__ as analysis
-from gesjax.analysis.export import export_params
-from gesjax.experiment import CHECKPOINT_NAME, config_from_dict, policy_config, resolve_defaults
+from gesjax.runs.export import export_params
+from gesjax.experiment import config_from_dict, parse_train_args, policy_config, resolve_defaults
+from gesjax.runs.layout import CHECKPOINT_NAME
 from gesjax.gestures import __main__ as gestures
 from gesjax.nn.policy import make_policy
 from gesjax.scenes import __main__ as scenes
@@ -80,7 +81,7 @@ def ws(tmp_path_factory):
     damaged config.json or checkpoint, an export, damaged npz files, a file in the way, a
     read-only dir and a dir of someone else's files."""
     root = tmp_path_factory.mktemp("bad_input")
-    cfg = resolve_defaults(train.parse_args(TINY + ["--run-dir", str(root / "run")]))
+    cfg = resolve_defaults(parse_train_args(TINY + ["--run-dir", str(root / "run")]))
     config = dataclasses.asdict(cfg)
     run = root / "run"
     (run / "checkpoints").mkdir(parents=True)

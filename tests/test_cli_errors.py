@@ -9,7 +9,7 @@ import pytest
 
 from gesjax import GESTURES_DIR, errors, evaluate, train
 from gesjax.errors import UserError
-from gesjax.experiment import resolve_defaults
+from gesjax.experiment import parse_train_args, resolve_defaults
 
 README = Path(__file__).resolve().parents[1] / "README.md"
 SMALL = ["--total-steps", "64", "--num-envs", "4", "--num-steps", "16"]  # one update
@@ -80,7 +80,7 @@ def test_train_refuses_to_overwrite_a_run(tmp_path):
 def an_export(out: Path) -> Path:
     """An export of untrained parameters of a small run's config."""
     from analysis_runs import untrained_export
-    cfg = resolve_defaults(train.parse_args(SMALL + ["--run-dir", str(out)]))
+    cfg = resolve_defaults(parse_train_args(SMALL + ["--run-dir", str(out)]))
     return untrained_export(dataclasses.asdict(cfg), "baseline", out)
 
 

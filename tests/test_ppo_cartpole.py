@@ -8,8 +8,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from cartpole import make_env
-from gesjax.nn import make_mlp_policy
+from cartpole import make_env, make_mlp_policy
 from gesjax.ppo import CheckpointError, NonFiniteLossError, PPOConfig, make_trainer
 
 pytestmark = pytest.mark.slow  # trains to convergence

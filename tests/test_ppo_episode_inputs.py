@@ -7,7 +7,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from gesjax.nn import make_mlp_policy
+from cartpole import make_mlp_policy
 from gesjax.ppo import EnvFns, PPOConfig, make_trainer, quantize_obs
 from gesjax.ppo.rollout import expand_sequence
 

@@ -10,8 +10,9 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
+from cartpole import vmap_env
 from gesjax.nn import PolicyConfig, make_policy
-from gesjax.ppo import PPOConfig, make_trainer, vmap_env
+from gesjax.ppo import PPOConfig, make_trainer
 
 RES = 16
 MAX_STEPS = 3

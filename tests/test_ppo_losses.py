@@ -59,19 +59,6 @@ def test_defaults_are_the_original_config_and_bad_values_are_named():
         PPOConfig(gamma=1.5)
 
 
-def test_expand_gesture_replaces_the_spec_by_the_vmapped_gesture():
-    import jax.numpy as jnp
-
-    from gesjax.ppo import expand_gesture
-
-    expand = expand_gesture(lambda spec: jnp.full((100, 95), spec["side"], jnp.float32))
-    out = expand({"target": jnp.arange(3), "gesture_spec": {"side": jnp.array([1.0, -1.0, 0.0])}})
-    assert sorted(out) == ["gesture", "target"] and out["gesture"].shape == (3, 100, 95)
-    np.testing.assert_array_equal(np.asarray(out["gesture"][:, 50, 7]), [1.0, -1.0, 0.0])
-    with pytest.raises(KeyError, match="lacks 'gesture_spec'"):
-        expand({"target": jnp.arange(3)})
-
-
 def test_quantize_obs_stores_integers_and_restores_floats():
     import jax
     import jax.numpy as jnp

@@ -5,8 +5,8 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from gesjax.nn import make_mlp_policy
-from gesjax.ppo import PPOConfig, make_trainer, vmap_env
+from cartpole import make_mlp_policy, vmap_env
+from gesjax.ppo import PPOConfig, make_trainer
 
 EPISODE_LEN = 3
 GAMMA = 0.9
@@ -86,23 +86,6 @@ def test_env_batch_that_does_not_match_num_envs_is_named():
     trainer = make_trainer(vmap_env(_reset, _step, 4), policy, cfg)
     with pytest.raises(ValueError, match=r"shape \(4, 2\).*leading axis of num_envs = 6"):
         trainer.init(jax.random.PRNGKey(0))
-
-
-def test_make_act_is_greedy_or_sampled_and_resets_hidden(setup):
-    from gesjax.ppo import make_act
-
-    policy, ts, buf = setup
-    greedy = jax.jit(make_act(policy))
-    h0 = policy.initial_hidden(6)
-    h, action, value = greedy(ts.params, h0, buf.obs[0], buf.resets[0])
-    _, logits, v_ref = policy.apply_step(ts.params, h0, buf.obs[0], buf.resets[0])
-    np.testing.assert_array_equal(action, np.argmax(np.asarray(logits), -1))
-    np.testing.assert_allclose(value, v_ref, rtol=1e-6)
-    sample = make_act(policy, greedy=False)
-    actions = [np.asarray(sample(ts.params, h0, buf.obs[0], buf.resets[0], jax.random.PRNGKey(i))[1]) for i in range(20)]
-    assert len({a.tobytes() for a in actions}) > 1  # near-uniform initial policy: samples differ
-    with pytest.raises(ValueError, match="needs a PRNG key"):
-        sample(ts.params, h0, buf.obs[0], buf.resets[0])
 
 
 @pytest.mark.parametrize("capacity", [1, 3, 6])

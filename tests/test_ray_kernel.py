@@ -139,7 +139,7 @@ def test_a_run_casts_through_the_kernel_only_on_one_device(monkeypatch):
     """--ray-kernel auto leaves the env its backend's default on one device and asks for the
     XLA caster over several devices or hosts (a program sharded by envs cannot split the
     kernel's custom call); a named kernel is passed on as it is."""
-    from gesjax import train
+    from gesjax.runs import training
     from gesjax.experiment import TrainConfig, env_config, resolve_defaults
 
     run = resolve_defaults(TrainConfig(room_type="kitchen"))
@@ -151,4 +151,4 @@ def test_a_run_casts_through_the_kernel_only_on_one_device(monkeypatch):
     for kernel in ("xla", "pallas"):
         named = dataclasses.replace(run, ray_kernel=kernel, num_devices=2)
         assert env_config(named).ray_kernel == kernel
-        assert f"images by the {kernel} ray kernel" in train.where(named)   # its first line
+        assert f"images by the {kernel} ray kernel" in training.where(named)   # its first line

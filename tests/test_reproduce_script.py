@@ -64,7 +64,7 @@ def test_reproduce_paper_tiny(tmp_path, monkeypatch):
         assert results["method"] == method and results["splits"]["test"]["episodes"] == 5
         summaries[method] = results["splits"]["train"]["summary"]
     # The notebook's layout: one compact policy per method, loading as its own method.
-    from gesjax.analysis.loading import load_policy
+    from gesjax.runs.policies import load_policy
     for method in ("baseline", "referencing"):
         cfg, _, params, ckpt = load_policy(tmp_path / "exports" / "kitchen" / method)
         assert cfg.method == method and ckpt.name == "params.npz"

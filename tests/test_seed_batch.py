@@ -14,11 +14,12 @@ import pytest
 
 from gesjax import train
 from gesjax.errors import UserError
-from gesjax.experiment import CHECKPOINT_NAME, build_trainer, config_from_dict
+from gesjax.experiment import build_trainer, config_from_dict, parse_train_args
 from gesjax.ppo.checkpoint import read_config as read_checkpoint_config
-from gesjax.ppo.seeds import SeedBatch, check_seeds
+from gesjax.ppo.batch import RunBatch, check_seeds, fit
 from gesjax.ppo.trainer import NonFiniteLossError, without_episode_inputs
-from gesjax.runs import MetricsLog
+from gesjax.runs.layout import CHECKPOINT_NAME, MetricsLog
+from gesjax.runs.prepare import Run, batch_engine
 from gesjax.sim import METHODS, culling
 
 pytestmark = pytest.mark.slow  # compiles batched trainers
@@ -50,8 +51,8 @@ def runs(tmp_path_factory):
     shutil.copytree(trained_referencing(), root / "single3")  # TINY + --seed 3, trained alone
     assert train.main(["--resume", str(root / "single4")]) == 0
     dirs = [root / "split" / f"{m}-seed{s}" for m, s in MEMBERS]
-    runs = [train.Run(config_from_dict(json.loads((d / "config.json").read_text())), d) for d in dirs]
-    _, _, batch = train.batch_engine(runs)
+    runs = [Run(config_from_dict(json.loads((d / "config.json").read_text())), d) for d in dirs]
+    _, _, batch = batch_engine(runs)
     ts, history = batch.train(batch.init())
     return root, batch, jax.device_get(ts), history
 
@@ -213,9 +214,9 @@ def _lowered_batch(methods, env_methods="", abstract=False):
     init to compile and run; the same text)."""
     import dataclasses
     from gesjax.experiment import resolve_defaults
-    cfg = resolve_defaults(train.parse_args(TINY + (["--env-methods", env_methods] if env_methods else [])))
-    runs = [train.Run(dataclasses.replace(cfg, method=m), Path(f"unused-{m}")) for m in methods]
-    _, _, batch = train.batch_engine(runs)
+    cfg = resolve_defaults(parse_train_args(TINY + (["--env-methods", env_methods] if env_methods else [])))
+    runs = [Run(dataclasses.replace(cfg, method=m), Path(f"unused-{m}")) for m in methods]
+    _, _, batch = batch_engine(runs)
     return batch._chunk.lower(jax.eval_shape(batch.init) if abstract else batch.init()).as_text()
 
 

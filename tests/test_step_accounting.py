@@ -5,8 +5,7 @@ import jax
 import numpy as np
 import pytest
 
-from cartpole import make_env
-from gesjax.nn import make_mlp_policy
+from cartpole import make_env, make_mlp_policy
 from gesjax.ppo import PPOConfig, make_trainer
 
 pytestmark = pytest.mark.slow  # compiles tiny trainers

@@ -109,7 +109,7 @@ def test_evaluation_is_repeatable_and_checks_the_config(runs, evaluated):
 def test_evaluate_takes_a_compact_export_of_either_precision(runs, evaluated):
     """An export (float16 or int8) evaluates like its run: the same tables' layout, the
     export named as the checkpoint, and the same val outcomes as the full checkpoint here."""
-    from gesjax.analysis.export import export_run
+    from gesjax.runs.policies import export_run
     root, straight, _, _ = runs
     args = EVAL_ARGS
     full = json.loads((evaluated / "results.json").read_text())["splits"]["val"]["summary"]

@@ -2,10 +2,9 @@
 
 Modules, one job each:
 
-- ``loading``: a run dir or an export -> config, env, policy, parameters; the saved episodes;
-- ``export``: compact float16 exports of the policy parameters (``python -m gesjax.analysis export``);
 - ``trajectories``: a policy on fixed episodes with every step recorded, first-person frames;
-- ``conditions``: SR/SPL under shuffled gestures or other personas, paired differences;
+- ``conditions``: SR/SPL under shuffled gestures or other personas, paired differences
+  (``gesjax.statistics``);
 - ``intervention``: the agent's turning with and without the rejective gesture;
 - ``probe``: linear probes of the GRU state for the target's bearing (numpy);
 - ``embedding``: PCA of the gesture encoder's output over pointed bearings (numpy SVD);
@@ -16,6 +15,8 @@ Modules, one job each:
 - ``plots``: matplotlib figures (trajectories over the map, gesture response, frames,
   SR/SPL against stops, embedding, probe).
 
+Runs and exports are read back by ``gesjax.runs.policies`` (``load_run``, ``eval_episodes``)
+and exported by ``gesjax.runs.policies.export_run`` (``python -m gesjax.analysis export``).
 ``python -m gesjax.analysis --help`` lists the command-line tools; ``notebooks/analysis.ipynb``
 shows the figures for one run per method.
 """

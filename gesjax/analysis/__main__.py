@@ -20,8 +20,9 @@ import numpy as np
 
 from gesjax.analysis.evidence import (MARKDOWN, check_same_task, embedding_evidence, persona_evidence,
                                       probe_evidence, run_conditions, shuffle_evidence)
-from gesjax.analysis.export import export_run, file_size_mb
-from gesjax.analysis.loading import eval_episodes, load_run
+from gesjax.runs.export import file_size_mb
+from gesjax.runs.policies import export_run
+from gesjax.runs.policies import eval_episodes, load_run
 from gesjax import errors
 from gesjax.errors import UserError
 from gesjax.evaluation import check_episode_flags

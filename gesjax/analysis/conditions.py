@@ -9,6 +9,7 @@ import numpy as np
 
 from gesjax.evaluation import EpisodeEvaluator, summarize_metrics
 from gesjax.report import STOP_LIMITS
+from gesjax.statistics import paired_difference
 
 
 def shuffle_batch_size(num_episodes: int, requested: int) -> int:
@@ -25,16 +26,6 @@ def shuffle_batch_size(num_episodes: int, requested: int) -> int:
 def average(metrics: dict[str, np.ndarray], room_of_scene) -> dict:
     """``{limit: {"SR", "SPL", "episodes"}}`` averaged over room types (the paper's average)."""
     return summarize_metrics(metrics, room_of_scene)["average"]
-
-
-def paired_difference(a, b, seed: int = 0, resamples: int = 2000) -> dict:
-    """Mean of ``a - b`` over paired episodes (in percentage points for 0/1 or SPL values)
-    with a 95% bootstrap interval."""
-    diff = 100.0 * (np.asarray(a, np.float64) - np.asarray(b, np.float64))
-    rng = np.random.default_rng(seed)
-    means = diff[rng.integers(0, len(diff), (resamples, len(diff)))].mean(axis=1)
-    lo, hi = np.percentile(means, [2.5, 97.5])
-    return {"mean": float(diff.mean()), "ci95": [float(lo), float(hi)], "episodes": int(len(diff))}
 
 
 def compare(conditions: dict[str, dict[str, np.ndarray]], room_of_scene, reference: str,
@@ -129,13 +120,9 @@ class ConditionRunner:
         return out
 
 
-
-
 def stop_limits_table(summary_by_name: dict) -> list[list[str]]:
     """Rows name × SR/SPL at each stop limit (percent) for a markdown table."""
     rows = [["condition"] + [f"{m}@{lim}" for lim in STOP_LIMITS for m in ("SR", "SPL")]]
     for name, avg in summary_by_name.items():
         rows.append([name] + [f"{avg[lim][m]:.1f}" for lim in STOP_LIMITS for m in ("SR", "SPL")])
     return rows
-
-

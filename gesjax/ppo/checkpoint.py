@@ -37,7 +37,7 @@ def _canonical(config: dict) -> dict:
     return json.loads(json.dumps(config, sort_keys=True, default=str))
 
 
-def _host_array(leaf) -> np.ndarray:
+def host_array(leaf) -> np.ndarray:
     """The full value of a (possibly multi-host sharded) array on this host."""
     if jax.process_count() > 1 and isinstance(leaf, jax.Array) and not leaf.is_fully_addressable:
         from jax.experimental import multihost_utils
@@ -55,7 +55,7 @@ def save_checkpoint(path: str, state, config: dict, compress: bool = False) -> N
         if _is_key(leaf):
             arrays[KEY_IMPL_PREFIX + name] = np.frombuffer(str(jax.random.key_impl(leaf)).encode(), np.uint8)
             leaf = jax.random.key_data(leaf)
-        arrays[name] = _host_array(leaf)
+        arrays[name] = host_array(leaf)
     if jax.process_index() != 0:
         return
     arrays[CONFIG_KEY] = np.frombuffer(json.dumps(_canonical(config), sort_keys=True).encode(), np.uint8)

@@ -52,38 +52,6 @@ class EnvFns(NamedTuple):
         return self.expand_obs(obs) if self.expand_with is None else self.expand_with(obs, inputs)
 
 
-def vmap_env(reset_one, step_one, num_envs: int, expand_obs=identity) -> EnvFns:
-    """Batch single-env functions reset_one(key) / step_one(key, state, action) over num_envs,
-    splitting each key into one key per env."""
-
-    batched_reset = jax.vmap(reset_one)
-    batched_step = jax.vmap(step_one)
-
-    def reset(key):
-        return batched_reset(jax.random.split(key, num_envs))
-
-    def step(key, state, action):
-        return batched_step(jax.random.split(key, num_envs), state, action)
-
-    return EnvFns(reset, step, expand_obs)
-
-
-def expand_gesture(gesture_fn, spec_key: str = "gesture_spec", out_key: str = "gesture"):
-    """An expand_obs hook that replaces obs[spec_key] (a per-env pytree of arrays) by
-    obs[out_key] = vmap(gesture_fn)(spec), e.g. GesThorEnv.gesture -> float32[M, 100, 95].
-    Other observation entries pass through unchanged."""
-    batched = jax.vmap(gesture_fn)
-
-    def expand_obs(obs):
-        if spec_key not in obs:
-            raise KeyError(f"expand_gesture: observation lacks {spec_key!r} (has {sorted(obs)})")
-        out = {k: v for k, v in obs.items() if k != spec_key}
-        out[out_key] = batched(obs[spec_key])
-        return out
-
-    return expand_obs
-
-
 def quantize_obs(env: EnvFns, fields: dict) -> EnvFns:
     """Store observation fields in [0, 1] as unsigned integers, e.g.
     {"rgb": jnp.uint8, "depth": jnp.uint16}: reset/step (and info["final_obs"]) return

@@ -1,11 +1,9 @@
 """The recurrent PPO trainer: rollout + GAE + minibatch epochs as nested lax.scans in one jit."""
 
-import time
-from typing import Any, Callable, NamedTuple
+from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
-import numpy as np
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
 from gesjax.ppo.adam import AdamState, adam_init, adam_update, global_norm, linear_schedule
@@ -52,14 +50,9 @@ class Trainer:
             raise ValueError(f"PPOConfig.num_envs ({cfg.num_envs}) must be divisible by the "
                              f"number of devices in the mesh ({mesh.size})")
         self.schedule = linear_schedule(cfg.lr, 0.0, cfg.optimizer_steps if cfg.anneal_lr else 0)
-        shardings = self._state_shardings() if mesh is not None else None
-        metric_sharding = NamedSharding(mesh, PartitionSpec()) if mesh is not None else None
-        self._init = jax.jit(self._init_state, out_shardings=shardings)
-        self._chunk = jax.jit(self._run_chunk, donate_argnums=(0,) if donate else (),
-                              in_shardings=(shardings,) if mesh is not None else None,
-                              out_shardings=(shardings, metric_sharding) if mesh is not None else None)
+        self.donate = donate
+        self._init = jax.jit(self._init_state, out_shardings=self.state_shardings() if mesh is not None else None)
         self._rollout = jax.jit(self._collect_only)
-        self._compiled = None
 
     # ----- state -----------------------------------------------------------------------
     def _init_state(self, key, env_args=None) -> TrainState:
@@ -76,7 +69,9 @@ class Trainer:
         runner = with_stale_inputs(self.env, runner)
         return TrainState(params, adam_init(params), k_train, runner, jnp.zeros((), jnp.int32))
 
-    def _state_shardings(self):
+    def state_shardings(self) -> TrainState:
+        """Where each leaf of a TrainState lives on the mesh: the per-env leaves split over its
+        axis, everything else replicated."""
         shapes = jax.eval_shape(self._init_state, jax.random.PRNGKey(0))
         replicated = NamedSharding(self.mesh, PartitionSpec())
         batched = NamedSharding(self.mesh, PartitionSpec(self.mesh.axis_names[0]))
@@ -152,7 +147,11 @@ class Trainer:
         skip = lambda ts: (ts, *jax.tree.map(lambda s: jnp.zeros(s.shape, s.dtype), shapes))  # noqa: E731
         return jax.lax.cond(ts.update < self.cfg.num_updates, update, skip, ts)
 
-    def _run_chunk(self, ts: TrainState):
+    def run_chunk(self, ts: TrainState):
+        """num_updates_per_chunk PPO updates of one run (traced; ``RunBatch`` jits it over a
+        batch of runs). Returns (ts', metrics): losses/* (means over the chunk's updates),
+        charts/* (means over the episodes that ended in the chunk; NaN when none did) and
+        params_finite."""
         def body(ts, _):
             ts, metrics, sums = self._guarded_update(ts)
             return ts, (metrics, sums)
@@ -182,29 +181,6 @@ class Trainer:
         return ts._replace(key=key, runner=runner), buf
 
     # ----- host side -------------------------------------------------------------------
-    def compile(self, ts: TrainState) -> float:
-        """Ahead-of-time compile run_chunk for ts's shapes; returns the seconds it took."""
-        start = time.perf_counter()
-        self._compiled = self._chunk.lower(ts).compile()
-        return time.perf_counter() - start
-
-    def run_chunk(self, ts: TrainState) -> tuple[TrainState, dict]:
-        """num_updates_per_chunk PPO updates in one jitted call (fewer where the run ends:
-        ``_guarded_update``). Returns (ts', metrics) with
-        float metrics: losses/*, charts/* (means over the episodes that ended in the chunk;
-        NaN when none did), charts/SPS, update and env_steps."""
-        fn = self._compiled or self._chunk
-        before = int(ts.update)  # read now: the call donates ts
-        start = time.perf_counter()
-        ts, metrics = fn(ts)
-        metrics = {k: float(v) for k, v in jax.device_get(metrics).items()}
-        seconds = time.perf_counter() - start
-        update = int(ts.update)
-        metrics["update"] = update
-        metrics["env_steps"] = update * self.cfg.steps_per_update
-        metrics["charts/SPS"] = (update - before) * self.cfg.steps_per_update / seconds
-        return ts, metrics
-
     def rollout(self, ts: TrainState) -> tuple[TrainState, Rollout]:
         """One rollout without an update (jitted): (ts with advanced envs/key, the [T, N] buffer)."""
         return self._rollout(ts)
@@ -220,41 +196,17 @@ class Trainer:
         template = jax.eval_shape(self._init_state, jax.random.PRNGKey(0))
         if self.mesh is not None:
             template = jax.tree.map(lambda s, sh: jax.ShapeDtypeStruct(s.shape, s.dtype, sharding=sh),
-                                    template, self._state_shardings())
+                                    template, self.state_shardings())
         # A resumed run may be given a new length (its schedule follows): total_steps may differ.
         stored = load_checkpoint(path, without_episode_inputs(template), self._record(run_config),
                                  may_differ=("ppo.total_steps",))
         ts = stored._replace(runner=with_stale_inputs(self.env, stored.runner))
-        return ts if self.mesh is None else jax.device_put(ts, self._state_shardings())
+        return ts if self.mesh is None else jax.device_put(ts, self.state_shardings())
 
     def _record(self, run_config: dict | None) -> dict:
         """What a checkpoint stores and must match: the PPO config and the run's record
         (``run_config`` replaces the trainer's own, e.g. for a member of a method batch)."""
         return self.run_config if run_config is None else {"ppo": self.cfg.to_dict(), **run_config}
-
-    def train(self, ts: TrainState, num_chunks: int | None = None, checkpoint_path: str | None = None,
-              checkpoint_every: int = 1, log: Callable[[dict], None] | None = None):
-        """Host loop: run chunks until cfg.num_updates are done (or num_chunks more), log each
-        chunk's metrics and checkpoint every `checkpoint_every` chunks and at the end.
-
-        Raises NonFiniteLossError when a chunk's loss or parameters are NaN/Inf; the state of
-        that chunk is not saved, so the last good checkpoint stays on disk.
-        Returns (ts, list of metrics dicts)."""
-        num_chunks = self.cfg.chunks_left(int(ts.update)) if num_chunks is None else num_chunks
-        history = []
-        for i in range(num_chunks):
-            ts, metrics = self.run_chunk(ts)
-            if not (np.isfinite(metrics["losses/loss"]) and metrics["params_finite"] == 1.0):
-                kept = f"; last good checkpoint kept at {checkpoint_path}" if checkpoint_path else ""
-                raise NonFiniteLossError(
-                    f"training stopped: loss is {metrics['losses/loss']} (params finite: "
-                    f"{bool(metrics['params_finite'])}) after update {metrics['update']}{kept}")
-            history.append(metrics)
-            if log is not None:
-                log(metrics)
-            if checkpoint_path and ((i + 1) % checkpoint_every == 0 or i + 1 == num_chunks):
-                self.save(checkpoint_path, ts)
-        return ts, history
 
 
 def without_episode_inputs(ts: TrainState) -> TrainState:

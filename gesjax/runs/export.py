@@ -20,7 +20,9 @@ import numpy as np
 
 from gesjax.experiment import TrainConfig, config_from_dict, run_config_record
 from gesjax.ppo.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
-from gesjax.runs import read_config, write_json_atomic
+from gesjax.ppo.checkpoint import read_config as read_checkpoint_config
+from gesjax.files import write_json_atomic
+from gesjax.runs.layout import EXPORT_NAME
 from gesjax.staging import check_target, refuse_foreign, staged
 
 #: Stored in the export's config so that a full checkpoint is never mistaken for one.
@@ -81,8 +83,6 @@ def to_storage(params, source: str = "params", precision: str = "float16"):
 def check_export_dir(out_dir: Path | str, flag: str = "--out") -> Path:
     """``out_dir`` if an export may be written there: new, empty or an earlier export (never
     a training run or anything else), and writable."""
-    from gesjax.analysis.loading import EXPORT_NAME
-
     refuse_foreign(out_dir, {"config.json", EXPORT_NAME}, "an export", flag)
     return check_target(out_dir, flag)
 
@@ -92,8 +92,6 @@ def export_params(config: dict, params, out_dir: Path | str, precision: str = "f
     """Writes ``out_dir/config.json`` (``config``, a run's config.json dict) and
     ``out_dir/checkpoints/params.npz`` (``params`` at ``precision``), both or neither
     (``staged``); ``out_dir`` must pass ``check_export_dir`` (``flag`` names it)."""
-    from gesjax.analysis.loading import EXPORT_NAME
-
     out_dir = check_export_dir(out_dir, flag)
     cfg = config_from_dict(config)
     stored = to_storage(params, precision=precision)
@@ -102,15 +100,6 @@ def export_params(config: dict, params, out_dir: Path | str, precision: str = "f
                         compress=precision == "int8")
         write_json_atomic(staging / "config.json", config)
     return out_dir / EXPORT_NAME
-
-
-def export_run(run_dir: Path | str, out_dir: Path | str, precision: str = "float16", flag: str = "--out") -> Path:
-    """Exports a run directory's (or another export's) policy to ``out_dir`` (``export_params``)."""
-    from gesjax.analysis.loading import load_policy
-
-    check_export_dir(out_dir, flag)
-    _, _, params, _ = load_policy(run_dir)
-    return export_params(read_config(Path(run_dir)), params, out_dir, precision, flag)
 
 
 def stored_template(template, precision: str):
@@ -126,8 +115,6 @@ def stored_template(template, precision: str):
 def read_exported_params(path: Path | str, cfg: TrainConfig, policy):
     """float32 parameters of an export (either precision), checked against ``cfg`` and the
     policy's shapes."""
-    from gesjax.ppo.checkpoint import read_config as read_checkpoint_config
-
     stored_format = read_checkpoint_config(str(path)).get("format")
     precision = next((p for p, f in FORMATS.items() if f == stored_format), None)
     if precision is None:

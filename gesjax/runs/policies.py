@@ -1,9 +1,10 @@
-"""A trained policy read back from a run directory or from a compact export.
+"""Trained policies read back from run directories or compact exports, and exported.
 
 A run directory of ``python -m gesjax.train`` holds ``config.json`` and
-``checkpoints/latest.npz`` (the whole training state); an export of
-``python -m gesjax.analysis export`` holds ``config.json`` and ``checkpoints/params.npz``
-(only the policy parameters, float16). ``load_run`` accepts either.
+``checkpoints/latest.npz`` (the whole training state); an export (``gesjax.runs.export``)
+holds ``config.json`` and ``checkpoints/params.npz`` (only the policy parameters).
+``load_policy`` and ``load_run`` accept either; ``load_runs`` reads several runs of one
+config under one policy (what ``gesjax.evaluate`` evaluates with one compile).
 """
 
 from __future__ import annotations
@@ -18,22 +19,16 @@ import jax
 
 from gesjax.errors import UserError
 from gesjax.evaluation import first_per_scene
-from gesjax.experiment import (CHECKPOINT_DIR, CHECKPOINT_NAME, TrainConfig, config_from_dict, env_config,
-                               policy_config, run_config_record)
+from gesjax.experiment import TrainConfig, config_from_dict, env_config, policy_config, run_config_record
 from gesjax.nn.policy import make_policy
 from gesjax.nn.recurrent import RecurrentPolicy
 from gesjax.ppo.checkpoint import CheckpointError, config_diff, load_checkpoint
 from gesjax.ppo.checkpoint import read_config as read_checkpoint_config
 from gesjax.ppo.trainer import TrainState
-from gesjax.runs import read_config
+from gesjax.runs.export import check_export_dir, export_params, read_exported_params
+from gesjax.runs.layout import EXPORT_NAME, RunLoadError, checkpoint_of, read_config
 from gesjax.sim import GesThorEnv
 from gesjax.sim.eval_sets import load_eval_set, path_for
-
-EXPORT_NAME = f"{CHECKPOINT_DIR}/params.npz"
-
-
-class RunLoadError(ValueError, UserError):
-    """A run directory or export that cannot be read (the message names the file)."""
 
 
 @dataclass
@@ -52,16 +47,6 @@ def make_env(cfg: TrainConfig, split: str = "test", persona_split: str | None = 
     vmaps it over episodes); ``persona_split`` picks who gestures (None: the split's own)."""
     return GesThorEnv(dataclasses.replace(env_config(cfg, split=split), num_envs=1,
                                           persona_split=persona_split))
-
-
-def checkpoint_of(run_dir: Path) -> Path:
-    """The run's full checkpoint if it has one, else its exported parameters."""
-    run_dir = Path(run_dir)
-    for name in (CHECKPOINT_NAME, EXPORT_NAME):
-        if (run_dir / name).is_file():
-            return run_dir / name
-    raise RunLoadError(f"{run_dir}: neither {CHECKPOINT_NAME} (a training run) nor {EXPORT_NAME} "
-                       "(an export) is there")
 
 
 def load_policy(run_dir: Path | str) -> tuple[TrainConfig, RecurrentPolicy, Any, Path]:
@@ -85,8 +70,6 @@ def load_policy(run_dir: Path | str) -> tuple[TrainConfig, RecurrentPolicy, Any,
 def read_params(ckpt: Path, cfg: TrainConfig, policy: RecurrentPolicy):
     """float32 policy parameters of a full training checkpoint or an export (by its name),
     checked against ``cfg`` and the policy's shapes (CheckpointError otherwise)."""
-    from gesjax.analysis.export import read_exported_params
-
     if Path(ckpt).name == Path(EXPORT_NAME).name:
         return read_exported_params(ckpt, cfg, policy)
     return read_checkpoint_params(ckpt, cfg, policy)
@@ -120,3 +103,39 @@ def eval_episodes(env: GesThorEnv, episodes_per_scene: int):
     if episodes_per_scene < 1:
         raise ValueError(f"episodes_per_scene must be >= 1, got {episodes_per_scene}")
     return first_per_scene(load_eval_set(path_for(env.cfg.split), env.scenes), episodes_per_scene)
+
+
+def export_run(run_dir: Path | str, out_dir: Path | str, precision: str = "float16", flag: str = "--out") -> Path:
+    """Exports a run directory's (or another export's) policy to ``out_dir`` (``export_params``)."""
+    check_export_dir(out_dir, flag)
+    _, _, params, _ = load_policy(run_dir)
+    return export_params(read_config(Path(run_dir)), params, out_dir, precision, flag)
+
+
+def load_runs(sources: list[tuple[Path, Path]]):
+    """([config], policy, [params]) of runs (``sources``: (run dir, checkpoint path)) that
+    share one config apart from the seed and the method, so that one compiled evaluator
+    serves them all; a UserError names the run that differs or cannot be read."""
+    configs = []
+    for run_dir, ckpt in sources:
+        try:
+            configs.append(config_from_dict(read_config(run_dir)))
+        except (FileNotFoundError, ValueError) as e:
+            raise UserError(f"{ckpt}: {e}")
+    shared = lambda cfg: {k: v for k, v in run_config_record(cfg).items() if k != "method"}  # noqa: E731
+    first = shared(configs[0])
+    for (run_dir, _), cfg in zip(sources[1:], configs[1:]):
+        if shared(cfg) != first:
+            other = shared(cfg)
+            diff = {k: (first.get(k), other.get(k)) for k in set(first) | set(other)
+                    if first.get(k) != other.get(k)}
+            raise UserError(f"--run-dir {run_dir}: its config differs from {sources[0][0]}'s "
+                             f"{diff}; evaluate runs of one config together (seeds and methods may differ)")
+    policy = make_policy(policy_config(configs[0]))
+    params = []
+    for (_, ckpt), cfg in zip(sources, configs):
+        try:  # validates the run's own config and every array
+            params.append(read_params(ckpt, cfg, policy))
+        except CheckpointError as e:
+            raise UserError(f"cannot evaluate: {e}")
+    return configs, policy, params

@@ -1,4 +1,5 @@
-"""Run directories: naming, ``config.json``, and the ``metrics.jsonl`` / ``metrics.csv`` logs.
+"""The run-directory layout: naming, ``config.json``, checkpoints, the ``metrics.jsonl`` /
+``metrics.csv`` logs, and atomic writes of the files in it.
 
 A run directory holds everything one training run writes::
 
@@ -6,8 +7,11 @@ A run directory holds everything one training run writes::
         config.json        the full configuration, written once
         metrics.jsonl      one JSON object per logged chunk (the complete record)
         metrics.csv        the same rows with the first row's columns
-        checkpoints/       written atomically by ``gesjax.ppo.checkpoint``
+        checkpoints/latest.npz  the whole training state (``gesjax.ppo.checkpoint``, atomic)
         eval/              the final evaluation tables
+
+An export (``gesjax.runs.export``) holds ``config.json`` and ``checkpoints/params.npz``
+(only the policy parameters).
 
 Metric names follow CleanRL's ``charts/...``, ``losses/...`` convention.
 """
@@ -15,18 +19,39 @@ Metric names follow CleanRL's ``charts/...``, ``losses/...`` convention.
 from __future__ import annotations
 
 import csv
-import dataclasses
 import json
 import math
-import os
-import tempfile
 import time
 from pathlib import Path
 from typing import Any, Mapping
 
-import numpy as np
+from gesjax.errors import UserError
+from gesjax.files import jsonable
 
-from gesjax.errors import OutputError
+#: Where a run dir keeps its checkpoints (and an export its parameters).
+CHECKPOINT_DIR = "checkpoints"
+CHECKPOINT_NAME = f"{CHECKPOINT_DIR}/latest.npz"
+EXPORT_NAME = f"{CHECKPOINT_DIR}/params.npz"
+
+
+class RunLoadError(ValueError, UserError):
+    """A run directory or export that cannot be read (the message names the file)."""
+
+
+def stopped_before_first_checkpoint(run_dir: Path) -> bool:
+    """True for a run dir that was started (config.json) but holds no checkpoint: it cannot be
+    resumed (a run stopped during compile or before its first checkpoint)."""
+    return (run_dir / "config.json").is_file() and not (run_dir / CHECKPOINT_NAME).is_file()
+
+
+def checkpoint_of(run_dir: Path) -> Path:
+    """The run's full checkpoint if it has one, else its exported parameters."""
+    run_dir = Path(run_dir)
+    for name in (CHECKPOINT_NAME, EXPORT_NAME):
+        if (run_dir / name).is_file():
+            return run_dir / name
+    raise RunLoadError(f"{run_dir}: neither {CHECKPOINT_NAME} (a training run) nor {EXPORT_NAME} "
+                       "(an export) is there")
 
 
 def method_slug(method: str) -> str:
@@ -38,76 +63,6 @@ def run_name(room_type: str, method: str, seed: int, when: float | None = None) 
     """``{room_type}__{method}__{seed}__{time}`` (the method as ``method_slug``)."""
     stamp = time.strftime("%Y%m%d-%H%M%S", time.localtime(when if when is not None else time.time()))
     return f"{room_type}__{method_slug(method)}__{seed}__{stamp}"
-
-
-def _jsonable(value: Any) -> Any:
-    if dataclasses.is_dataclass(value) and not isinstance(value, type):
-        return {k: _jsonable(v) for k, v in dataclasses.asdict(value).items()}
-    if isinstance(value, Mapping):
-        return {str(k): _jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_jsonable(v) for v in value]
-    if hasattr(value, "item") and callable(value.item):  # numpy / jax scalars
-        return value.item()
-    if isinstance(value, float) and not math.isfinite(value):
-        return str(value)
-    return value
-
-
-def _write_atomic(path: Path, write) -> None:
-    """Call ``write(file)`` on a temporary file beside ``path``, then ``os.replace`` it there:
-    a reader never sees half a file, and a failed write leaves the old one."""
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    try:
-        with open(tmp, "wb") as f:
-            write(f)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
-
-
-def write_json_atomic(path: Path, obj: Any) -> None:
-    """Write JSON to ``path`` atomically (``_write_atomic``)."""
-    write_text_atomic(path, json.dumps(_jsonable(obj), indent=2, sort_keys=True) + "\n")
-
-
-def write_text_atomic(path: Path, text: str) -> None:
-    """Write text to ``path`` atomically (``_write_atomic``)."""
-    _write_atomic(path, lambda f: f.write(text.encode()))
-
-
-def write_npz_atomic(path: Path, arrays: Mapping[str, np.ndarray]) -> None:
-    """Write a compressed npz of ``arrays`` to ``path`` atomically (``_write_atomic``)."""
-    _write_atomic(path, lambda f: np.savez_compressed(f, **arrays))
-
-
-def make_output_dir(path: Path | str, flag: str) -> Path:
-    """Creates ``path`` (and its parents) now, so that a path that cannot be a writable
-    directory (a file in the way, no permission) fails naming ``flag`` before any work rather
-    than after."""
-    path = Path(path)
-    try:
-        path.mkdir(parents=True, exist_ok=True)
-    except OSError as e:
-        raise OutputError(f"{flag} {path}: cannot create it ({e.strerror}: {e.filename})") from None
-    check_writable(path, flag)
-    return path
-
-
-def check_writable(directory: Path | str, flag: str, target: Path | str | None = None) -> None:
-    """An OutputError naming ``flag`` (and ``target``, a path to be made in ``directory``)
-    unless a file can be created in ``directory``: tried (and removed), since permission bits
-    do not tell (a read-only mount, root, ACLs)."""
-    try:
-        with tempfile.TemporaryFile(dir=directory):
-            pass
-    except OSError as e:
-        where = "" if target is None else f" in {directory}"
-        raise OutputError(f"{flag} {target or directory}: cannot write there ({e.strerror}{where})") from None
 
 
 def read_config(run_dir: Path) -> dict:
@@ -155,7 +110,7 @@ class MetricsLog:
             self.append(row)
 
     def append(self, row: Mapping[str, Any]) -> None:
-        row = {k: _jsonable(v) for k, v in row.items()}
+        row = {k: jsonable(v) for k, v in row.items()}
         with open(self.jsonl_path, "a") as f:
             f.write(json.dumps(row, sort_keys=True) + "\n")
         new_file = self._columns is None

@@ -1,0 +1,172 @@
+"""Training the runs of a ``gesjax.train`` command line: prepare them (``prepare``), load or
+start their states, compile, ``gesjax.ppo.fit`` them with their metrics logged and printed
+after every chunk and validation evaluations every ``--eval-every`` chunks, then evaluate
+each finished run on ``--eval-split``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import json
+import sys
+import time
+
+import jax
+
+from gesjax.errors import ResumeError
+from gesjax.evaluation import split_evaluator
+from gesjax.experiment import TrainConfig, check_one_device, env_ray_kernel, refuse_both_forms
+from gesjax.files import write_json_atomic, write_text_atomic
+from gesjax.ppo.batch import RunBatch, fit
+from gesjax.ppo.trainer import NonFiniteLossError
+from gesjax.report import table2, to_markdown
+from gesjax.runs.layout import format_duration
+from gesjax.runs.prepare import Run, apply_resume_changes, batch_engine, prepare_runs, resume_hint, run_methods
+from gesjax.sim import ray_kernel
+
+
+def progress_line(m: dict, total_steps: int, elapsed: float) -> str:
+    """One chunk's line: steps, rate, time left, success, return and losses."""
+    steps = m["env_steps"]
+    eta = elapsed / max(steps, 1) * max(total_steps - steps, 0)
+
+    def f(name, fmt="{:.3f}"):
+        v = m.get(name, float("nan"))
+        return "–" if v != v else fmt.format(v)
+
+    return (f"steps {steps:>10,d}/{total_steps:,d}  SPS {m['charts/SPS']:>9,.0f}  "
+            f"ETA {format_duration(eta):>6}  SR {f('charts/success', '{:.2f}')}  "
+            f"SPL {f('charts/spl', '{:.2f}')}  return {f('charts/episodic_return')}  "
+            f"pg {f('losses/policy_loss')}  v {f('losses/value_loss')}  "
+            f"ent {f('losses/entropy')}  kl {f('losses/approx_kl', '{:.4f}')}")
+
+
+def write_final_eval(run: Run, summary: dict) -> None:
+    """The final evaluation of a run, as ``eval/{split}.json`` and ``.md``, and its line."""
+    cfg, run_dir = run.cfg, run.dir
+    out = run_dir / "eval"
+    out.mkdir(parents=True, exist_ok=True)
+    write_json_atomic(out / f"{cfg.eval_split}.json", {"summary": summary})
+    write_text_atomic(out / f"{cfg.eval_split}.md", f"# {cfg.method} on {cfg.room_type}, {cfg.eval_split}\n\n"
+                      + to_markdown(table2(summary)))
+    avg = summary["average"]
+    print(f"final evaluation on {cfg.eval_split}: SR@1 {avg['1']['SR']:.1f}%  "
+          f"SPL@1 {avg['1']['SPL']:.1f}%  SR@inf {avg['inf']['SR']:.1f}%  "
+          f"({avg['1']['episodes']} episodes) -> {run_dir / 'eval'}")
+
+
+def where(cfg: TrainConfig) -> str:
+    """The head of the first line: backend, devices and the ray kernel that casts the images."""
+    kernel = ray_kernel.kernel_of(env_ray_kernel(cfg), None)
+    return (f"gesjax.train on {jax.default_backend()} ({jax.device_count()} device(s), "
+            f"images by the {kernel} ray kernel)")
+
+
+def train_runs(cfg: TrainConfig, given: dict) -> int:
+    """Train the runs of ``cfg`` (a parsed ``gesjax.train`` command line; ``given``: the flags it
+    names) to their end or ``--max-chunks``; 0 when they stopped well, 1 on a NaN/Inf loss."""
+    refuse_both_forms(given)
+    check_one_device(cfg)
+    if cfg.distributed:  # before anything asks JAX for its devices
+        jax.distributed.initialize()
+    runs, resuming, batched = prepare_runs(cfg, given)
+    announce(runs, batched)
+    policy, trainer, batch = batch_engine(runs, batched)
+    several_methods = len(run_methods(runs)) > 1
+    labels = [f"{r.cfg.method} seed {r.cfg.seed}: " if several_methods else f"seed {r.cfg.seed}: " if batched else ""
+              for r in runs]
+    state = resumed_state(batch, runs, labels) if resuming else batch.init()
+    head, ppo = runs[0].cfg, trainer.cfg
+    total = ppo.num_updates * ppo.steps_per_update
+    if head.total_steps % ppo.steps_per_update:
+        print(f"--total-steps {head.total_steps:,d} is not a multiple of one update's {ppo.steps_per_update:,d} "
+              f"env steps: the run trains {total:,d}")
+    compile_s = batch.compile(state)
+    print(f"compile time: {compile_s:.1f} s")
+    evaluators = make_evaluators(runs, policy)
+    remaining = ppo.chunks_left(batch.done_updates(state))
+    chunks = min(cfg.max_chunks, remaining) if cfg.max_chunks else remaining
+    log = functools.partial(log_chunk, runs, labels, compile_s, total, time.perf_counter())
+    evaluate = None if evaluators is None else functools.partial(log_eval, runs, labels, evaluators)
+    try:
+        state, _ = fit(batch, state, chunks, [r.checkpoint for r in runs], head.checkpoint_every,
+                       on_chunk=log, eval_every=head.eval_every, on_eval=evaluate)
+    except NonFiniteLossError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 1
+    if chunks < remaining:
+        print(f"stopped after --max-chunks {cfg.max_chunks} at step "
+              f"{batch.done_updates(state) * ppo.steps_per_update:,d}; continue with: "
+              f"python -m gesjax.train --resume {resume_hint(cfg, runs)}")
+        return 0
+    if evaluators is not None:
+        for r, label, evaluate_run, one in zip(runs, labels, evaluators, batch.split(state)):
+            print(label, end="")
+            write_final_eval(r, evaluate_run(one.params))
+    for r in runs:
+        print(f"done: {r.dir}")
+    return 0
+
+
+def announce(runs: list[Run], batched: bool) -> None:
+    """The first lines: where the runs train, their dirs and their config."""
+    if not batched:
+        print(f"{where(runs[0].cfg)}; run dir {runs[0].dir}")
+        print(json.dumps(dataclasses.asdict(runs[0].cfg), indent=2))
+        return
+    print(f"{where(runs[0].cfg)}; {len(runs)} runs batched in one jit; run dirs {', '.join(str(r.dir) for r in runs)}")
+    print(json.dumps({**dataclasses.asdict(runs[0].cfg), "method": [r.cfg.method for r in runs],
+                      "seed": [r.cfg.seed for r in runs], "run_dir": [str(r.dir) for r in runs]}, indent=2))
+
+
+def resumed_state(batch: RunBatch, runs: list[Run], labels: list[str]):
+    """The runs' stacked state from their checkpoints, their logs cut back to it and the
+    config changes of this resume applied (``apply_resume_changes``)."""
+    try:
+        state = batch.load([r.checkpoint for r in runs])
+    except ValueError as e:  # CheckpointError, or a batch's checkpoints at different steps
+        raise ResumeError(f"--resume: {e}") from None
+    ppo = batch.trainer.cfg
+    done = batch.done_updates(state)
+    done_steps = done * ppo.steps_per_update
+    if done > ppo.num_updates:
+        raise ResumeError(f"--total-steps {runs[0].cfg.total_steps:,d}: the run has already trained {done_steps:,d} "
+                          "steps; give at least as many to resume it")
+    for r, label in zip(runs, labels):
+        apply_resume_changes(r, done, ppo)
+        r.log.truncate_after(done_steps)
+        print(f"{label}resumed from {r.checkpoint} at step {done_steps:,d}")
+    return state
+
+
+def make_evaluators(runs: list[Run], policy):
+    """One validation evaluator per run (None with --eval-episodes-per-scene 0), all of one
+    compile, each under its run's method; actions sampled with evaluate's default seed 0, so
+    the numbers equal ``python -m gesjax.evaluate`` on the same split."""
+    head = runs[0].cfg
+    if not head.eval_episodes_per_scene:
+        return None
+    evaluate_split = split_evaluator(head, policy, head.eval_split, head.eval_episodes_per_scene,
+                                     methods=run_methods(runs))
+    return [functools.partial(evaluate_split, method=r.cfg.method) for r in runs]
+
+
+def log_chunk(runs: list[Run], labels: list[str], compile_s: float, total: int, start: float,
+              step: int, rows: list[dict]) -> None:
+    """``fit``'s on_chunk: each run's metrics row appended to its log and printed."""
+    for r, label, m in zip(runs, labels, rows):
+        r.log.append({"step": m["env_steps"], "time/compile_s": compile_s, **m})
+        print(label + progress_line(m, total, time.perf_counter() - start), flush=True)
+    if len(rows) > 1:  # the runs share the device: their rates add up
+        print(f"batch of {len(rows)} runs: {sum(m['charts/SPS'] for m in rows):,.0f} env steps/s together",
+              flush=True)
+
+
+def log_eval(runs: list[Run], labels: list[str], evaluators, step: int, states) -> None:
+    """``fit``'s on_eval: each run's SR@1 and SPL@1 on --eval-split, logged and printed."""
+    split = runs[0].cfg.eval_split
+    for r, label, evaluate_run, one in zip(runs, labels, evaluators, states):
+        s = evaluate_run(one.params)["average"]["1"]
+        r.log.append({"step": step, f"eval/{split}_SR@1": s["SR"], f"eval/{split}_SPL@1": s["SPL"]})
+        print(f"{label}eval on {split} at step {step:,d}: SR@1 {s['SR']:.1f}%  SPL@1 {s['SPL']:.1f}%", flush=True)
