@@ -67,7 +67,7 @@ def measure(args) -> dict:
     key = jax.random.PRNGKey(0)
     init_lowered = trainer._init.lower(key)
     init, init_cpu = compiled(init_lowered)
-    chunk_lowered = trainer._chunk.lower(init(key))
+    chunk_lowered = jax.jit(trainer.run_chunk, donate_argnums=0).lower(init(key))
     chunk, chunk_cpu = compiled(chunk_lowered)
     return {"init_stablehlo_ops": stablehlo_ops(init_lowered.as_text()),
             "init_hlo_instructions": hlo_instructions(init.as_text()),

@@ -65,7 +65,7 @@ def count_sources(jaxpr, by: str = "file") -> collections.Counter:
 def chunk_jaxpr(args):
     trainer = program_trainer(args)
     state = jax.eval_shape(trainer._init, jax.random.PRNGKey(0))
-    return jax.make_jaxpr(trainer._chunk)(state).jaxpr
+    return jax.make_jaxpr(trainer.run_chunk)(state).jaxpr
 
 
 def markdown(counts: collections.Counter, args) -> str:

@@ -33,7 +33,7 @@ from gesjax.runs import write_text_atomic
 from gesjax.experiment import env_fns
 from gesjax.nn.policy import CNN_IMPLS, IMAGE_ENCODERS, PolicyConfig, make_policy
 from gesjax.ppo import PPOConfig, make_trainer
-from gesjax.ppo.seeds import SeedBatch
+from gesjax.ppo.batch import RunBatch, split_states
 from gesjax.sim import METHODS, EnvConfig, GesThorEnv
 from gesjax.sim.config import RAY_KERNELS
 from gesjax.sim.ray_kernel import default_kernel
@@ -84,31 +84,31 @@ def measure(num_envs: int, resolution: int, num_steps: int, chunks: int, updates
             cnn_impl: str = "direct", image_encoder: str = "separate", gesture_encoding: str = "episode",
             ray_kernel: str | None = None) -> dict:
     """One row; with ``batch_methods`` the runs of those methods train as one batch
-    (``SeedBatch``, one program) and ``sps_*`` count all of their env steps together.
+    (``RunBatch``, one program) and ``sps_*`` count all of their env steps together.
     ``ray_kernel`` None: the backend's default, as the CLI and ``EnvConfig`` take it."""
     ray_kernel = ray_kernel or default_kernel()
     cfg, trainer = build(num_envs, resolution, num_steps, updates_per_chunk,
                          batch_methods[0] if batch_methods else method, room_type, gru_size,
                          compute_dtype, num_minibatches, batch_methods, cnn_impl, image_encoder, gesture_encoding,
                          ray_kernel)
-    engine = trainer if not batch_methods else SeedBatch(
+    engine = RunBatch(trainer, [0]) if not batch_methods else RunBatch(
         trainer, [0] * len(batch_methods), env_args=[{"method": METHODS.index(m)} for m in batch_methods],
         labels=list(batch_methods))
     runs = len(batch_methods) if batch_methods else 1
     t0 = time.perf_counter()
-    ts = engine.init(jax.random.PRNGKey(0)) if engine is trainer else engine.init()
+    ts = engine.init()
     jax.block_until_ready(ts)
     init_s = time.perf_counter() - t0
     compile_s = engine.compile(ts)
     ts, _ = engine.run_chunk(ts)  # warm-up (first execution)
     sps = []
     for _ in range(chunks):
-        ts, m = engine.run_chunk(ts)
-        sps.append(float(np.sum(m["charts/SPS"])))  # a batch: every run's rate, added up
+        ts, rows = engine.run_chunk(ts)
+        sps.append(sum(m["charts/SPS"] for m in rows))  # a batch: every run's rate, added up
     row = {}
-    if breakdown and engine is trainer:
+    if breakdown and not batch_methods:
         # Rollout alone vs the whole update: the rest of a chunk is GAE + the PPO epochs.
-        t_roll = rollout_seconds(trainer, ts)
+        t_roll = rollout_seconds(trainer, jax.device_put(split_states(ts)[0]))
         t_update = cfg.steps_per_update / float(np.median(sps))
         row = {"rollout_sps": cfg.steps_per_update / t_roll, "rollout_s": t_roll,
                "learn_s": max(t_update - t_roll, 0.0)}

@@ -28,16 +28,16 @@ DRIVER = """
 import os, signal, sys
 import numpy as np
 from gesjax import errors, train
-from gesjax.ppo.trainer import Trainer
+from gesjax.ppo.batch import RunBatch, done_updates
 update, phase = os.environ["KILL_AT"].split(":")
 update = int(update)
 die = lambda: os.kill(os.getpid(), signal.SIGKILL)
-run_chunk, savez = Trainer.run_chunk, np.savez
+run_chunk, savez = RunBatch.run_chunk, np.savez
 def chunk(self, ts):
-    if phase == "before" and int(ts.update) == update:
+    if phase == "before" and done_updates(ts) == update:
         die()
     ts, metrics = run_chunk(self, ts)
-    if phase == "after" and int(ts.update) == update:
+    if phase == "after" and done_updates(ts) == update:
         die()
     return ts, metrics
 def save(f, **arrays):
@@ -45,7 +45,7 @@ def save(f, **arrays):
     if phase == "save" and int(arrays[".update"]) == update:
         f.flush()
         die()
-Trainer.run_chunk, np.savez = chunk, save
+RunBatch.run_chunk, np.savez = chunk, save
 sys.exit(errors.run(train.main, sys.argv[1:]))
 """
 ORDER = {"after": 0, "save": 1, "before": 2}

@@ -25,7 +25,8 @@ import pytest
 from gesjax.evaluation import EpisodeEvaluator
 from gesjax.experiment import env_fns
 from gesjax.nn import PolicyConfig, make_policy
-from gesjax.ppo import PPOConfig, make_trainer
+from gesjax.ppo import PPOConfig, RunBatch, fit, make_trainer
+from gesjax.ppo.batch import split_states, stack_states
 from gesjax.scenes import load_scenes
 from gesjax.scenes.tiny import TWIN_SCENE_NAME, write_twin_scene
 from gesjax.sim import METHODS, EnvConfig, GesThorEnv, physics
@@ -169,13 +170,15 @@ def trained_sr1(scenes, setup) -> dict:
     """{agent: eval SR@1} after training each agent of ``setup`` (see ``build``) from its start."""
     _, policy, trainer, starts = setup
     t0 = time.perf_counter()
-    compile_s = trainer.compile(starts["referencing"])
+    batch = RunBatch(trainer, [0])
+    compile_s = batch.compile(stack_states([starts["referencing"]]))
     evaluate_sr1 = sr1_evaluator(scenes, policy, seed=0)
     result = {}
     for method, ts in starts.items():
         t = time.perf_counter()
-        ts, history = trainer.train(ts)
-        result[method] = evaluate_sr1(ts.params, method)
+        state, history = fit(batch, stack_states([ts]))
+        history = [rows[0] for rows in history]
+        result[method] = evaluate_sr1(split_states(state)[0].params, method)
         print(f"{method}: {time.perf_counter() - t:.0f}s, training SR@1 per chunk",
               [round(h["charts/success_1"], 2) for h in history], f"eval SR@1 {result[method]:.3f}")
     print(f"compile {compile_s:.0f}s, total {time.perf_counter() - t0:.0f}s; SR@1 referencing "

@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from cartpole import make_env, make_mlp_policy
-from gesjax.ppo import CheckpointError, NonFiniteLossError, PPOConfig, make_trainer
+from gesjax.ppo import CheckpointError, NonFiniteLossError, PPOConfig, RunBatch, fit, make_trainer
+from gesjax.ppo.batch import split_states, stack_states
 
 pytestmark = pytest.mark.slow  # trains to convergence
 
@@ -24,10 +25,23 @@ def trainer():
 
 
 @pytest.fixture(scope="module")
-def learned(trainer):
-    ts = trainer.init(jax.random.PRNGKey(0))
-    ts, history = trainer.train(ts)
-    return ts, history
+def batch(trainer):
+    """A batch of one run; every test starts its own state (``start``), one compile serves all."""
+    return RunBatch(trainer, [0])
+
+
+def start(trainer, seed: int):
+    return stack_states([trainer.init(jax.random.PRNGKey(seed))])
+
+
+def one_run(state, history):
+    """The single run's TrainState and metrics of a batch of one."""
+    return split_states(state)[0], [rows[0] for rows in history]
+
+
+@pytest.fixture(scope="module")
+def learned(batch):
+    return one_run(*fit(batch, batch.init()))
 
 
 @pytest.mark.slow
@@ -46,32 +60,30 @@ def _strip_timing(metrics):
     return {k: v for k, v in metrics.items() if k != "charts/SPS"}
 
 
-def test_resume_matches_uninterrupted_run_exactly(trainer, tmp_path):
-    key = jax.random.PRNGKey(7)
-    ts, straight = trainer.train(trainer.init(key), num_chunks=3)
-    straight_params = jax.device_get(ts.params)
+def test_resume_matches_uninterrupted_run_exactly(trainer, batch, tmp_path):
+    ts, straight = one_run(*fit(batch, start(trainer, 7), num_chunks=3))
+    straight_params = ts.params
 
     path = str(tmp_path / "ckpt.npz")
-    ts, first_half = trainer.train(trainer.init(key), num_chunks=2, checkpoint_path=path)
-    del ts
-    resumed = trainer.load(path)
-    assert int(resumed.update) == 2 * CFG.num_updates_per_chunk
-    resumed, second_half = trainer.train(resumed, num_chunks=1)
+    _, first_half = one_run(*fit(batch, start(trainer, 7), num_chunks=2, checkpoint_paths=[path]))
+    resumed = batch.load([path])
+    assert batch.done_updates(resumed) == 2 * CFG.num_updates_per_chunk
+    resumed, second_half = one_run(*fit(batch, resumed, num_chunks=1))
 
     assert [_strip_timing(m) for m in first_half + second_half] == [_strip_timing(m) for m in straight]
-    for a, b in zip(jax.tree.leaves(jax.device_get(resumed.params)), jax.tree.leaves(straight_params)):
+    for a, b in zip(jax.tree.leaves(resumed.params), jax.tree.leaves(straight_params)):
         np.testing.assert_array_equal(a, b)
     assert not any(f.startswith(".tmp_ckpt_") for f in os.listdir(tmp_path))
 
 
-def test_nan_loss_stops_and_keeps_last_good_checkpoint(trainer, tmp_path):
+def test_nan_loss_stops_and_keeps_last_good_checkpoint(trainer, batch, tmp_path):
     path = str(tmp_path / "ckpt.npz")
-    ts, _ = trainer.train(trainer.init(jax.random.PRNGKey(3)), num_chunks=1, checkpoint_path=path)
-    good_update = int(ts.update)
-    physics = ts.runner.env_state.physics.at[0].set(jnp.nan)
+    ts, _ = fit(batch, start(trainer, 3), num_chunks=1, checkpoint_paths=[path])
+    good_update = batch.done_updates(ts)
+    physics = ts.runner.env_state.physics.at[0, 0].set(jnp.nan)
     ts = ts._replace(runner=ts.runner._replace(env_state=ts.runner.env_state._replace(physics=physics)))
-    with pytest.raises(NonFiniteLossError, match=r"training stopped: loss is nan.*last good checkpoint kept at .*ckpt.npz"):
-        trainer.train(ts, num_chunks=2, checkpoint_path=path)
+    with pytest.raises(NonFiniteLossError, match=r"training stopped: non-finite seed 0 \(loss nan.*last good checkpoints kept at .*ckpt.npz"):
+        fit(batch, ts, num_chunks=2, checkpoint_paths=[path])
     kept = trainer.load(path)
     assert int(kept.update) == good_update
 

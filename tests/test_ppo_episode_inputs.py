@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from cartpole import make_mlp_policy
-from gesjax.ppo import EnvFns, PPOConfig, make_trainer, quantize_obs
+from gesjax.ppo import EnvFns, PPOConfig, RunBatch, make_trainer, quantize_obs
+from gesjax.ppo.batch import split_states
 from gesjax.ppo.rollout import expand_sequence
 
 pytestmark = pytest.mark.slow  # compiles trainers both ways
@@ -114,10 +115,11 @@ def assert_same_training(one, other):
     with the same parameters and loss."""
     results = []
     for trainer in (one, other):
-        ts = trainer.init(jax.random.PRNGKey(5))
+        batch = RunBatch(trainer, [5])
+        ts = batch.init()
         for _ in range(2):
-            ts, metrics = trainer.run_chunk(ts)
-        results.append((ts.params, metrics))
+            ts, (metrics,) = batch.run_chunk(ts)
+        results.append((split_states(ts)[0].params, metrics))
     (p_a, m_a), (p_b, m_b) = results
     jax.tree.map(lambda a, b: np.testing.assert_allclose(a, b, rtol=2e-5, atol=1e-6), p_a, p_b)
     assert m_a["losses/loss"] == pytest.approx(m_b["losses/loss"], rel=1e-4, abs=1e-6)
@@ -128,14 +130,14 @@ def test_training_with_episode_inputs_matches_expanding_every_step():
 
 
 def test_checkpoint_leaves_the_inputs_out_and_load_remakes_them(tmp_path):
-    trainer = make(True)
-    ts, _ = trainer.run_chunk(trainer.init(jax.random.PRNGKey(7)))
+    batch = RunBatch(make(True), [7])
+    ts, _ = batch.run_chunk(batch.init())
     path = str(tmp_path / "ckpt.npz")
-    trainer.save(path, ts)
+    batch.save([path], ts)
     assert not [k for k in np.load(path).files if "episode_inputs" in k]
-    loaded = trainer.load(path)
+    loaded = batch.load([path])
     assert np.asarray(loaded.runner.inputs_stale).all()   # remade from the observations next step
-    (_, m_a), (_, m_b) = trainer.run_chunk(ts), trainer.run_chunk(loaded)
+    (_, (m_a,)), (_, (m_b,)) = batch.run_chunk(ts), batch.run_chunk(loaded)
     timing = {"charts/SPS"}
     assert {k: v for k, v in m_a.items() if k not in timing} == {k: v for k, v in m_b.items() if k not in timing}
 

@@ -12,7 +12,8 @@ import pytest
 
 from cartpole import vmap_env
 from gesjax.nn import PolicyConfig, make_policy
-from gesjax.ppo import PPOConfig, make_trainer
+from gesjax.ppo import PPOConfig, RunBatch, fit, make_trainer
+from gesjax.ppo.batch import stack_states
 
 RES = 16
 MAX_STEPS = 3
@@ -106,7 +107,8 @@ def _as_baseline(ts):
 
 
 def _final_success(trainer, ts):
-    ts, history = trainer.train(ts)
+    _, history = fit(RunBatch(trainer, [0]), stack_states([ts]))
+    history = [rows[0] for rows in history]
     return history[-1]["charts/success"], history
 
 

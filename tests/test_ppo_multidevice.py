@@ -16,30 +16,31 @@ SCRIPT = textwrap.dedent("""
     import json, sys
     sys.path.insert(0, {tests!r})
     import jax, numpy as np
-    from gesjax.ppo import PPOConfig, data_mesh, make_trainer
+    from jax.sharding import Mesh
+    from gesjax.ppo import PPOConfig, RunBatch, fit, make_trainer
 
     assert jax.device_count() == 4, jax.devices()
     cfg = PPOConfig(num_envs=8, num_steps=32, total_steps=8 * 32 * 8, num_updates_per_chunk=2, num_minibatches=2,
                     lr=1e-3, clip_eps=0.2)
     if {case!r} == "cartpole":
         from cartpole import make_env
-        from gesjax.nn import make_mlp_policy
+        from cartpole import make_mlp_policy
         env, policy = make_env(cfg.num_envs), make_mlp_policy(4, 2, hidden=(16,), gru_size=16, head_hidden=16)
     else:
         import test_ppo_episode_encoding as case
         env, policy = case.env_fns(num_envs=cfg.num_envs), case.policy()
     out = {{}}
-    for name, mesh in (("single", None), ("sharded", data_mesh())):
-        trainer = make_trainer(env, policy, cfg, mesh=mesh)
-        ts = trainer.init(jax.random.PRNGKey(0))
+    for name, mesh in (("single", None), ("sharded", Mesh(np.asarray(jax.devices()), ("envs",)))):
+        batch = RunBatch(make_trainer(env, policy, cfg, mesh=mesh), [0])
+        ts = batch.init()
         if mesh is not None:
             shards = ts.runner.hidden.addressable_shards
             out["hidden_shards"] = [list(s.data.shape) for s in shards]
             out["params_devices"] = len(ts.params["gru"]["w_h"].sharding.device_set)
-        ts, history = trainer.train(ts, num_chunks=2)
+        ts, history = fit(batch, ts, num_chunks=2)
         if mesh is not None:
             out["hidden_devices_after"] = len(ts.runner.hidden.sharding.device_set)
-        out[name] = {{"metrics": [{{k: v for k, v in m.items() if k != "charts/SPS"}} for m in history],
+        out[name] = {{"metrics": [{{k: v for k, v in rows[0].items() if k != "charts/SPS"}} for rows in history],
                      "params": [np.asarray(x).ravel().tolist() for x in jax.tree.leaves(jax.device_get(ts.params))]}}
     print("RESULT" + json.dumps(out))
 """)
@@ -55,7 +56,7 @@ def test_four_devices_match_one_device(case, hidden):
     assert proc.returncode == 0, proc.stderr[-3000:]
     line = next(l for l in proc.stdout.splitlines() if l.startswith("RESULT"))
     out = json.loads(line[len("RESULT"):])
-    assert out["hidden_shards"] == [[2, hidden]] * 4  # envs split over the 4 devices
+    assert out["hidden_shards"] == [[1, 2, hidden]] * 4  # a batch of one run, its envs split over the 4 devices
     assert out["params_devices"] == 4 and out["hidden_devices_after"] == 4
     single, sharded = out["single"], out["sharded"]
     assert len(single["metrics"]) == len(sharded["metrics"]) == 2

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from cartpole import make_mlp_policy, vmap_env
-from gesjax.ppo import PPOConfig, make_trainer
+from gesjax.ppo import PPOConfig, RunBatch, make_trainer
 
 EPISODE_LEN = 3
 GAMMA = 0.9
@@ -121,9 +121,10 @@ def test_chunk_episode_statistics_count_every_episode_that_ended():
                     num_updates_per_chunk=2, num_minibatches=2, gamma=GAMMA)
     policy = make_mlp_policy(2, 3, hidden=(8,), gru_size=8, head_hidden=0)
     trainer = make_trainer(vmap_env(_reset, step, num_envs), policy, cfg, donate=False)
-    ts = trainer.init(jax.random.PRNGKey(0))
+    batch = RunBatch(trainer, [0])
+    ts = batch.init()
     for _ in range(chunks):
-        ts, m = trainer.run_chunk(ts)
+        ts, (m,) = batch.run_chunk(ts)
         assert m["charts/episodes"] == 7 * num_envs
         assert (m["charts/episodic_return"], m["charts/episodic_length"], m["charts/ended_at"]) == (3.0, 3.0, 3.0)
         # Some of the 42 ended episodes terminated and some were truncated: a mean over them.

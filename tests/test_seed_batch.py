@@ -41,7 +41,7 @@ def runs(tmp_path_factory):
     """CLI: a batch of baseline and referencing × seeds 3, 4 stopped after one chunk and
     resumed by its base dir; referencing seed 3 trained alone (a copy of analysis_runs' run of
     these flags); baseline seed 4's dir of the stopped batch resumed alone. In process: the
-    same batch uninterrupted (a SeedBatch, reused by the NaN test)."""
+    same batch uninterrupted (a RunBatch, reused by the NaN test)."""
     from analysis_runs import trained_referencing
     root = tmp_path_factory.mktemp("seeds")
     assert train.main(TINY + ["--methods", "baseline,referencing", "--seeds", "3,4",
@@ -53,7 +53,7 @@ def runs(tmp_path_factory):
     dirs = [root / "split" / f"{m}-seed{s}" for m, s in MEMBERS]
     runs = [Run(config_from_dict(json.loads((d / "config.json").read_text())), d) for d in dirs]
     _, _, batch = batch_engine(runs)
-    ts, history = batch.train(batch.init())
+    ts, history = fit(batch, batch.init())
     return root, batch, jax.device_get(ts), history
 
 
@@ -148,7 +148,7 @@ def test_a_nan_seed_stops_the_batch_and_keeps_the_checkpoints(runs, tmp_path):
     leaves = jax.tree.leaves(ts.params)
     bad = jax.tree.unflatten(jax.tree.structure(ts.params), [leaves[0].at[1].set(jnp.nan)] + leaves[1:])
     with pytest.raises(NonFiniteLossError, match=r"non-finite baseline seed 4 .*last good checkpoints kept at"):
-        batch.train(ts._replace(params=bad), num_chunks=1, checkpoint_paths=paths)
+        fit(batch, ts._replace(params=bad), num_chunks=1, checkpoint_paths=paths)
     assert [open(p, "rb").read() for p in paths] == before
 
 
@@ -183,13 +183,14 @@ def test_seed_batch_rejects_bad_seeds_and_a_mesh(runs):
     cfg = config_from_dict(json.loads((root / "single3" / "config.json").read_text()))
     mesh = jax.sharding.Mesh(np.array(jax.devices()[:1]), ("envs",))
     _, _, trainer = build_trainer(cfg, mesh=mesh)
-    with pytest.raises(ValueError, match="cannot batch seeds of a Trainer with a mesh"):
-        SeedBatch(trainer, [1, 2])
+    with pytest.raises(ValueError, match="cannot batch runs of a Trainer with a mesh"):
+        RunBatch(trainer, [1, 2])
+    assert RunBatch(trainer, [1]).size == 1  # one run may be sharded
     plain = runs[1].trainer
     with pytest.raises(ValueError, match=r"1 env_args for 2 seeds \[1, 2\]"):
-        SeedBatch(plain, [1, 2], env_args=[{"method": 0}])
+        RunBatch(plain, [1, 2], env_args=[{"method": 0}])
     with pytest.raises(ValueError, match="members of a seed batch must be distinct"):
-        SeedBatch(plain, [1, 1], env_args=[{"method": 0}] * 2)
+        RunBatch(plain, [1, 1], env_args=[{"method": 0}] * 2)
 
 
 @pytest.mark.slow
