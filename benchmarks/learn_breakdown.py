@@ -80,7 +80,7 @@ def minibatch(env_cfg: EnvConfig, num_steps: int, batch: int, key, policy) -> tu
     steps. ``expand(stored) -> obs [T, B, ...]`` is the learner's ``expand_sequence``, which makes
     the gestures only at the episode starts (the rest of the cost does not depend on the
     values); ``encoded(params, stored)`` its ``encoded_sequence``, which also encodes them there."""
-    fns = env_fns(GesThorEnv(env_cfg))
+    fns = env_fns(GesThorEnv(env_cfg), policy)
     obs, _ = jax.jit(fns.reset)(key)
     flat = jax.tree.map(lambda x: jnp.tile(x, (num_steps,) + (1,) * (x.ndim - 1)), obs)
     resets = jnp.broadcast_to((jnp.arange(num_steps) % EPISODE_STEPS == 0)[:, None], (num_steps, batch))
@@ -92,7 +92,7 @@ def minibatch(env_cfg: EnvConfig, num_steps: int, batch: int, key, policy) -> tu
         return expand_sequence(fns, unflat(stored), resets)
 
     def encoded(params, stored):
-        return encoded_sequence(policy, fns, params, unflat(stored), resets)
+        return encoded_sequence(fns, params, unflat(stored), resets)
 
     return expand, encoded, flat, resets
 

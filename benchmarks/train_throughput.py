@@ -75,7 +75,7 @@ def build(num_envs, resolution, num_steps, updates_per_chunk, method, room_type,
     cfg = PPOConfig(num_envs=num_envs, num_steps=num_steps, num_updates_per_chunk=updates_per_chunk,
                     num_minibatches=num_minibatches, total_steps=10_000_000,
                     encode_per_episode=gesture_encoding == "episode")
-    return cfg, make_trainer(env_fns(env), policy, cfg)
+    return cfg, make_trainer(env_fns(env, policy), policy, cfg)
 
 
 def measure(num_envs: int, resolution: int, num_steps: int, chunks: int, updates_per_chunk: int,

@@ -23,7 +23,7 @@ from gesjax.errors import ArgumentParser, UserError
 from gesjax.nn.policy import CNN_IMPLS, GESTURE_ENCODERS, IMAGE_ENCODERS, PolicyConfig, make_policy
 from gesjax.nn.precision import COMPUTE_DTYPES
 from gesjax.ppo import PPOConfig, make_trainer
-from gesjax.ppo.env import EnvFns, quantize_obs
+from gesjax.ppo.env import EnvFns, EpisodeInputs, quantize_obs
 from gesjax.ppo.batch import check_seeds
 from gesjax.scenes import ROOM_TYPES, SPLITS
 from gesjax.scenes.build import MANIFEST_VERSION
@@ -316,15 +316,16 @@ def ppo_config(cfg: TrainConfig) -> PPOConfig:
 IMAGE_STORAGE = {"rgb": jnp.uint8, "depth": jnp.uint16}
 
 
-def env_fns(env: GesThorEnv) -> EnvFns:
+def env_fns(env: GesThorEnv, policy) -> EnvFns:
     """The batched env as the learner is handed it: images stored as integers, the gesture
     stored as its spec; the learner makes each episode's gestures once (its episode inputs)
-    and shows them inside the network's forward pass, or (``input_choice``) encodes them once
-    and shows their encodings."""
+    and shows them inside the network's forward pass, or encodes them once with ``policy``'s
+    own gesture encoder (``encode_input``, on its ``params["encoder"]``) and shows their
+    encodings."""
+    episode = EpisodeInputs(make=env.episode_inputs, show=env.expand_with, choice=env.input_choice,
+                            encoder=lambda params: params["encoder"], encode=policy.encode_input)
     return quantize_obs(EnvFns(reset=env.batch_reset, step=env.batch_step, expand_obs=env.expand_obs,
-                               episode_inputs=env.episode_inputs, expand_with=env.expand_with,
-                               input_choice=env.input_choice),
-                        IMAGE_STORAGE)
+                               episode=episode), IMAGE_STORAGE)
 
 
 def device_mesh(cfg: TrainConfig):
@@ -427,6 +428,6 @@ def build_trainer(cfg: TrainConfig, mesh=None, batch_methods=None):
     # The same mean for every seed and method of a batch: a property of the gestures shown.
     mean = env.mean_shown_gesture(jax.random.PRNGKey(0)) if cfg.centre_gestures else None
     policy = make_policy(policy_config(cfg), gesture_mean=mean)
-    trainer = make_trainer(env_fns(env), policy, ppo_config(cfg), mesh=mesh,
+    trainer = make_trainer(env_fns(env, policy), policy, ppo_config(cfg), mesh=mesh,
                            run_config=run_config_record(cfg))
     return env, policy, trainer

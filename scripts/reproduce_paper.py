@@ -36,13 +36,18 @@ import sys
 import time
 from pathlib import Path
 
-from gesjax import episode_records, errors, evaluate, train
+from gesjax import episode_records, errors
 from gesjax.errors import UserError
 from gesjax.analysis import episode_factors
-from gesjax.experiment import LEGACY_VALUES, TrainConfig, resolve_defaults, stopped_before_first_checkpoint, validate
+from gesjax.experiment import (LEGACY_VALUES, TrainConfig, enable_compilation_cache, given_train_flags, parse_train_args,
+                               resolve_defaults, validate)
 from gesjax.report import (STOP_LIMITS, aggregate_seeds, average_label, mean_pm, room_label, in_room_order,
                            paper_comparison_table, per_scene_table, to_markdown)
-from gesjax.runs import MetricsLog, method_slug, read_config, write_text_atomic
+from gesjax.files import write_text_atomic
+from gesjax.runs.layout import MetricsLog, checkpoint_of, method_slug, read_config, stopped_before_first_checkpoint
+from gesjax.runs.tables import evaluate_runs
+from gesjax.runs.training import train_runs
+from gesjax.staging import check_target
 from gesjax.sim.config import METHODS, PHYSICS
 
 ROOMS = ("kitchen", "living_room", "bedroom", "bathroom")
@@ -87,13 +92,13 @@ def same_setup(method: str, record: dict, setup: dict) -> bool:
 
 def requested_setup(physics: str, train_args: list[str]) -> dict:
     """The setup the runs of this call get: ``--physics`` and the gesjax.train flags."""
-    return run_setup(dataclasses.asdict(train.parse_args(list(train_args) + ["--physics", physics])))
+    return run_setup(dataclasses.asdict(parse_train_args(list(train_args) + ["--physics", physics])))
 
 
 def check_train_flags(args) -> None:
     """The gesjax.train flags of this call's runs, checked as gesjax.train checks them, before
     any directory is made."""
-    validate(resolve_defaults(train.parse_args(
+    validate(resolve_defaults(parse_train_args(
         ["--room-type", args.rooms[0], "--total-steps", str(args.total_steps), "--physics", args.physics]
         + args.train_args)))
 
@@ -187,16 +192,29 @@ def train_members(runs: Path, room: str, members: list[tuple[str, int]], args,
         for call in calls:
             if time.time() >= deadline:
                 break
-            train.main(call)
+            train_call(call)
         if not args.chunks_per_call:
             break
     return finished()
 
 
+def train_call(argv: list[str]) -> int:
+    """Train the runs of one ``gesjax.train`` command line (``gesjax.runs.training``)."""
+    return train_runs(parse_train_args(argv), given_train_flags(argv))
+
+
+def evaluate_finished(run_dirs: list[Path], results: Path, args) -> None:
+    """Evaluate finished runs of one room on every split with one compiled evaluator, each
+    into ``results/{run dir name}`` (as ``gesjax.evaluate --out-root`` writes)."""
+    sources = [(d, checkpoint_of(d)) for d in run_dirs]
+    outs = [(check_target(results / d.name, "--out-root"), "--out-root") for d in run_dirs]
+    evaluate_runs(sources, outs, SPLITS, args.episodes_per_scene, batch_size=args.eval_batch_size)
+
+
 def export_first_seed(runs: Path, room: str, done: list[tuple[str, int]], seed: int, out: Path) -> None:
     """Compact float16 exports of the finished runs of ``seed``: ``out/{room}/{method}``."""
     from gesjax.runs.export import file_size_mb
-    from gesjax.runs.policies import export_run
+    from gesjax.runs.policies import export_run  # reads parameters with JAX: only when exporting
 
     for method, s in done:
         if s == seed:
@@ -269,7 +287,8 @@ def aggregate(results_dir: Path, setup: dict) -> None:
 def scene_reports(results_dir: Path, kept: list[tuple[Path, dict]], note: str) -> None:
     """per_scene.md (val and test SR@1 of every scene, mean ± std over seeds, per method)
     and paired.md (each method's paired difference from the baseline on the same episodes,
-    over the seeds both have) from the results that hold them (evaluated since session 10)."""
+    over the seeds both have) from the results that hold them (results.json files with
+    per-scene numbers and an episodes.npz beside them)."""
     scene_rows, paired_rows, factor_rows = [], [], []
     test_records: dict[str, dict[tuple[str, int], dict]] = {}
     for room in in_room_order(r["room_type"] for _, r in kept):
@@ -455,6 +474,7 @@ def main(argv=None) -> int:
     results.mkdir(parents=True, exist_ok=True)
     deadline = time.time() + args.budget_seconds
     if not args.aggregate_only:
+        enable_compilation_cache()
         for room in args.rooms:
             for method_group in batches(list(args.methods), args.method_batch):
                 for seed_group in batches(list(args.seeds), args.seed_batch):
@@ -468,11 +488,7 @@ def main(argv=None) -> int:
                         return 0
                     done = train_members(runs, room, todo, args, deadline)
                     if done:  # every finished run by one compiled evaluator
-                        evaluate.main(["--run-dir", ",".join(str(runs / run_name(room, *ms)) for ms in done),
-                                       "--split", ",".join(SPLITS),
-                                       "--episodes-per-scene", str(args.episodes_per_scene),
-                                       "--batch-size", str(args.eval_batch_size),
-                                       "--out-root", str(results)])
+                        evaluate_finished([runs / run_name(room, *ms) for ms in done], results, args)
                         if args.export_dir:
                             export_first_seed(runs, room, done, min(args.seeds), Path(args.export_dir))
     aggregate(results, args.setup)

@@ -98,8 +98,8 @@ def scenes(tmp_path_factory):
 def build(scenes, policy_cfg):
     """(fns, policy, trainer, {agent: initial state}): one env of both methods; both agents
     start from the same parameters and episodes, each under its own method."""
-    fns = env_fns(make_env(scenes, "referencing", NUM_ENVS, batch_methods=AGENTS))
     policy = make_policy(policy_cfg)
+    fns = env_fns(make_env(scenes, "referencing", NUM_ENVS, batch_methods=AGENTS), policy)
     trainer = make_trainer(fns, policy, PPO_CFG, donate=False)
     starts = {m: trainer.init(jax.random.PRNGKey(0), {"method": METHODS.index(m)}) for m in AGENTS}
     return fns, policy, trainer, starts

@@ -1,4 +1,4 @@
-"""Episode inputs encoded once (EnvFns.input_choice + a policy's encode_input): the update's
+"""Episode inputs encoded once (EpisodeInputs.choice + the policy's encoding hooks): the update's
 network sees, and differentiates, exactly what it would encoding the shown input every step."""
 
 import jax
@@ -8,7 +8,7 @@ import pytest
 
 from gesjax.nn.layers import dense, dense_init
 from gesjax.nn.recurrent import RecurrentPolicy
-from gesjax.ppo import EnvFns, PPOConfig, make_trainer
+from gesjax.ppo import EnvFns, EpisodeInputs, PPOConfig, make_trainer
 from gesjax.ppo.rollout import encoded_sequence, encodes_per_episode, expand_sequence
 from test_ppo_episode_inputs import NUM_ENVS, NUM_STEPS, _reset_one, _step_one, assert_same_training
 
@@ -34,19 +34,25 @@ def show(obs, inputs):
     return {"time": obs[:, :1] / 5.0, "code": jnp.where(choice[:, None] >= 0, picked, 0.0)}
 
 
-def env_fns(choice: bool = True, num_envs: int = NUM_ENVS) -> EnvFns:
+def encode_code(params, x):
+    return jnp.tanh(dense(params["code"], x))      # tanh(b) for an absent (zero) code
+
+
+def encode_input(params, name, x):
+    assert name == "code"
+    return encode_code(params, x)
+
+
+def env_fns(choice: bool = True, num_envs: int = NUM_ENVS, encode: bool = True) -> EnvFns:
     def reset(key):
         return jax.vmap(_reset_one)(jax.random.split(key, num_envs))
 
     def step(key, state, action):
         return jax.vmap(_step_one)(jax.random.split(key, num_envs), state, action)
 
-    return EnvFns(reset, step, lambda obs: show(obs, episode_codes(obs)), episode_codes, show,
-                  choice_of if choice else None)
-
-
-def encode_code(params, x):
-    return jnp.tanh(dense(params["code"], x))      # tanh(b) for an absent (zero) code
+    episode = EpisodeInputs(episode_codes, show, choice_of if choice else None,
+                            encoder=lambda params: params["encoder"], encode=encode_input if encode else None)
+    return EnvFns(reset, step, lambda obs: show(obs, episode_codes(obs)), episode)
 
 
 def policy() -> RecurrentPolicy:
@@ -54,12 +60,8 @@ def policy() -> RecurrentPolicy:
         code = obs["encoded"]["code"] if "code" in obs.get("encoded", {}) else encode_code(params, obs["code"])
         return jnp.concatenate([obs["time"], code], axis=-1)
 
-    def encode_input(params, name, x):
-        assert name == "code"
-        return encode_code(params, x)
-
     return RecurrentPolicy(lambda key: {"code": dense_init(key, CODE, WIDTH)}, encode, 1 + WIDTH,
-                           gru_size=8, num_actions=2, encode_input=encode_input)
+                           gru_size=8, num_actions=2)
 
 
 def make(encode_per_episode: bool):
@@ -78,7 +80,7 @@ def rollout():
 def _heads(trainer, params, buf, encoded: bool):
     net = trainer.policy
     if encoded:
-        obs = encoded_sequence(net, trainer.env, params, buf.obs, buf.resets)
+        obs = encoded_sequence(trainer.env, params, buf.obs, buf.resets)
     else:
         obs = expand_sequence(trainer.env, buf.obs, buf.resets)
     _, logits, values = net.apply_sequence(params, buf.hidden0, obs, buf.resets)
@@ -124,8 +126,6 @@ def test_training_with_per_episode_encoding_matches_encoding_every_step():
 
 
 def test_it_applies_only_with_both_hooks():
-    assert encodes_per_episode(policy(), env_fns())
-    assert not encodes_per_episode(policy(), env_fns(choice=False))
-    plain = policy()
-    assert not encodes_per_episode(RecurrentPolicy(plain.init_encoder, plain.encode, plain.feature_dim, 8, 2),
-                                   env_fns())
+    assert encodes_per_episode(env_fns())
+    assert not encodes_per_episode(env_fns(choice=False))
+    assert not encodes_per_episode(env_fns(encode=False))

@@ -1,4 +1,4 @@
-"""Episode inputs (EnvFns.episode_inputs / expand_with): made once per episode by the learner,
+"""Episode inputs (EnvFns.episode: EpisodeInputs.make / show): made once per episode by the learner,
 they must give exactly what expand_obs gives every step, in the rollout, the update and a
 resumed run."""
 
@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from cartpole import make_mlp_policy
-from gesjax.ppo import EnvFns, PPOConfig, RunBatch, make_trainer, quantize_obs
+from gesjax.ppo import EnvFns, EpisodeInputs, PPOConfig, RunBatch, make_trainer, quantize_obs
 from gesjax.ppo.batch import split_states
 from gesjax.ppo.rollout import expand_sequence
 
@@ -59,7 +59,7 @@ def env_fns(split: bool) -> EnvFns:
     def expand_obs(obs):
         return show(obs, episode_code(obs))
 
-    return EnvFns(reset, step, expand_obs, *((episode_code, show) if split else ()))
+    return EnvFns(reset, step, expand_obs, EpisodeInputs(episode_code, show) if split else None)
 
 
 def make(split: bool, **cfg):
@@ -149,10 +149,11 @@ def test_quantize_obs_passes_the_split_on_with_fields_decoded():
     def code(obs):
         return obs["rgb"] * obs["ep"][:, None]
 
-    env = quantize_obs(EnvFns(reset, None, lambda o: code(o), code, lambda o, i: i + 1.0), {"rgb": jnp.uint8})
+    env = quantize_obs(EnvFns(reset, None, lambda o: code(o), EpisodeInputs(code, lambda o, i: i + 1.0)),
+                       {"rgb": jnp.uint8})
     obs, _ = env.reset(None)
     assert obs["rgb"].dtype == jnp.uint8
     np.testing.assert_allclose(env.inputs_of(obs), [[128 / 255], [256 / 255]], rtol=1e-6)
     np.testing.assert_allclose(env.expand(obs, env.inputs_of(obs)), [[1 + 128 / 255], [1 + 256 / 255]], rtol=1e-6)
     plain = quantize_obs(EnvFns(reset, None, code), {"rgb": jnp.uint8})
-    assert plain.episode_inputs is None and plain.inputs_of(obs) == ()
+    assert plain.episode is None and plain.inputs_of(obs) == ()

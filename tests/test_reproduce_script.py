@@ -34,13 +34,13 @@ def _script():
 def test_reproduce_paper_tiny(tmp_path, monkeypatch):
     script = _script()
     calls, evaluated = [], []
-    real_train, real_evaluate = script.train.main, script.evaluate.main
-    monkeypatch.setattr(script.train, "main", lambda argv: calls.append(argv) or real_train(argv))
+    real_train, real_evaluate = script.train_call, script.evaluate_finished
+    monkeypatch.setattr(script, "train_call", lambda argv: calls.append(argv) or real_train(argv))
 
-    def evaluate(argv):  # one call evaluates every finished seed (one compiled evaluator)
-        evaluated.append(argv[argv.index("--run-dir") + 1])
-        return real_evaluate(argv)
-    monkeypatch.setattr(script.evaluate, "main", evaluate)
+    def evaluate(run_dirs, results, args):  # one call evaluates every finished seed (one compiled evaluator)
+        evaluated.append(",".join(map(str, run_dirs)))
+        return real_evaluate(run_dirs, results, args)
+    monkeypatch.setattr(script, "evaluate_finished", evaluate)
     common = ["--rooms", "kitchen", "--methods", "baseline", "referencing", "--method-batch", "0",
               "--seeds", "1", "--total-steps", "128", "--episodes-per-scene", "1",
               "--runs-dir", str(tmp_path / "runs"), "--results-dir", str(tmp_path / "results")]
@@ -109,7 +109,7 @@ def test_batches_and_commands(tmp_path):
     # Every batch carries all four methods, so batches of one size are one program.
     assert {tuple(c[c.index("--env-methods") + 1].split(",")) for c in (one, two, mixed)} == {script.METHODS}
     # The pattern names each run as run_name does ('+' becomes '-').
-    from gesjax.train import batch_run_dirs
+    from gesjax.runs.prepare import batch_run_dirs
     from gesjax.experiment import TrainConfig
     dirs = batch_run_dirs(TrainConfig(run_dir=str(tmp_path / "kitchen__{method}__{seed}")),
                           [("baseline", 3), ("referencing+intervention", 3)])
@@ -245,7 +245,7 @@ def test_a_run_stopped_before_its_first_checkpoint_starts_afresh(tmp_path, monke
     must not fail on '--resume ... no checkpoint' forever, nor delete what is there."""
     script = _script()
     calls = []
-    monkeypatch.setattr(script.train, "main", calls.append)
+    monkeypatch.setattr(script, "train_call", calls.append)
     stale = tmp_path / "kitchen__baseline__1"
     (stale / "checkpoints").mkdir(parents=True)
     (stale / "config.json").write_text(json.dumps({"method": "baseline", "seed": 1}))

@@ -28,14 +28,14 @@ metrics>}, params_finite, update, env_steps. `trainer.rollout(ts)` returns one [
 buffer of one run (compact observations: expand_obs runs inside the network forward only).
 
 For Ges-THOR, `expand_obs` turns obs["gesture_spec"] into obs["gesture"] float32[N, 100, 95].
-Since a gesture is fixed through its episode, the env also splits that in two,
-`EnvFns(..., episode_inputs=env.episode_inputs, expand_with=env.expand_with)`: the learner
-then synthesizes each episode's gestures once, at its first step (kept per env in the
-Runner, remade after a checkpoint load), and in the update once per episode start of a
-minibatch, instead of at every step. With `input_choice=env.input_choice` too (which of
-them a step shows, -1 for none) and a policy with `encode_input`, the update also encodes
-them once per episode start and gives each step its episode's encoding
-(`rollout.encoded_sequence`; `PPOConfig.encode_per_episode=False` encodes every step's).
+Since a gesture is fixed through its episode, the env's `EnvFns.episode` hooks
+(`EpisodeInputs(make, show, choice, encoder, encode)`, supplied by `gesjax.experiment.env_fns`)
+split that in two: the learner then synthesizes each episode's gestures once, at its first
+step (kept per env in the Runner, remade after a checkpoint load), and in the update once per
+episode start of a minibatch, instead of at every step. With `choice` (which of them a step
+shows, -1 for none) and the policy's `encoder` / `encode`, the update also encodes them once
+per episode start and gives each step its episode's encoding (`rollout.encoded_sequence`;
+`PPOConfig.encode_per_episode=False` encodes every step's).
 `quantize_obs(env, {"rgb": jnp.uint8, "depth": jnp.uint16})` keeps images as integers in
 the rollout buffer. `RunBatch.run_chunk` donates its input state (pass donate=False to
 make_trainer to keep it usable). With a mesh, num_envs must be divisible by the number of
@@ -45,7 +45,7 @@ Checkpoints store {"ppo": PPOConfig fields, **run_config}; load rejects any diff
 (total_steps aside: it sets the LR decay, and a resumed run may be given a new length),
 naming the differing fields.
 
-Modules: config (PPOConfig), env (EnvFns, quantize_obs), adam, gae, losses, rollout
+Modules: config (PPOConfig), env (EnvFns, EpisodeInputs, quantize_obs), adam, gae, losses, rollout
 (collect, Runner, Rollout), trainer (Trainer, TrainState, make_trainer, NonFiniteLossError),
 batch (RunBatch, fit), checkpoint (save/load, CheckpointError).
 """
@@ -53,7 +53,7 @@ batch (RunBatch, fit), checkpoint (save/load, CheckpointError).
 from gesjax.ppo.adam import AdamState, adam_init, adam_update, clip_by_global_norm, global_norm, linear_schedule
 from gesjax.ppo.checkpoint import CheckpointError, load_checkpoint, read_config, save_checkpoint
 from gesjax.ppo.config import PPOConfig
-from gesjax.ppo.env import EnvFns, identity, quantize_obs
+from gesjax.ppo.env import EnvFns, EpisodeInputs, identity, quantize_obs
 from gesjax.ppo.gae import gae
 from gesjax.ppo.losses import ppo_loss
 from gesjax.ppo.rollout import Rollout, Runner, collect

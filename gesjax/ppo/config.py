@@ -26,7 +26,7 @@ class PPOConfig:
     max_grad_norm: float = 0.5         # global-norm gradient clip
     norm_adv: bool = True              # normalise advantages per minibatch
     # Envs per gathered group for the per-step work done only on some envs: V(final_obs) of the
-    # truncated ones, and the episode inputs (EnvFns.episode_inputs) of those starting an
+    # truncated ones, and the episode inputs (EnvFns.episode) of those starting an
     # episode (0: num_envs // 8).
     final_value_capacity: int = 0
     # The update encodes each episode's inputs once (rollout.encoded_sequence) where the env and

@@ -17,7 +17,7 @@ class Runner(NamedTuple):
     reset: jax.Array        # bool[N]: obs is the first of an episode
     ep_return: jax.Array    # f32[N] running undiscounted return of the current episode
     ep_length: jax.Array    # i32[N]
-    episode_inputs: Any = ()  # the current episodes' inputs (EnvFns.episode_inputs), where not stale
+    episode_inputs: Any = ()  # the current episodes' inputs (EnvFns.episode), where not stale
     inputs_stale: Any = ()    # bool[N]: episode_inputs must be made from obs before it is used
 
 
@@ -50,7 +50,7 @@ def group_size(num_rows: int, capacity: int = 0) -> int:
 def renew_inputs(env, inputs, renew, obs, capacity: int = 0):
     """``inputs`` (episode inputs [N, ...]) with the rows where ``renew`` made afresh from
     ``obs`` (the first observations of new episodes), a group of ``capacity`` rows at a time."""
-    if env.episode_inputs is None:
+    if env.episode is None:
         return inputs
     return map_selected(env.inputs_of, renew, group_size(renew.shape[0], capacity), inputs, obs)
 
@@ -63,7 +63,7 @@ def collect(policy, env, gamma: float, num_steps: int, params, runner: Runner, k
     gets gamma * V(final_obs), V computed with the pre-reset hidden state, while a terminated
     one gets no bootstrap. V(final_obs) is computed only for the truncated envs, up to
     `final_value_capacity` of them per step (0: num_envs // 8, at least 1), or for every env
-    when more truncate together; so are the env's episode inputs (``EnvFns.episode_inputs``),
+    when more truncate together; so are the env's episode inputs (``EnvFns.episode``),
     for the envs whose inputs are stale (a new episode's first observation), kept in the
     runner. The scan runs one iteration more than num_steps, whose forward pass gives
     V(obs_T) and whose env step is discarded: so the network (and the episode inputs) is
@@ -118,7 +118,7 @@ def collect(policy, env, gamma: float, num_steps: int, params, runner: Runner, k
 def stale_after(env, done):
     """The runner's ``inputs_stale`` after a step: the envs that start an episode (() for an
     env without episode inputs)."""
-    return () if env.episode_inputs is None else done
+    return () if env.episode is None else done
 
 
 def _episode_sources(resets):
@@ -147,55 +147,56 @@ def expand_sequence(env, obs, resets):
     last start at or before it in its column)."""
     t, b = resets.shape
     flat = _flatten(obs, t, b)
-    if env.episode_inputs is None:
+    if env.episode is None:
         expanded = env.expand_obs(flat)
     else:
         starts, source = _episode_sources(resets)
         table = map_selected(env.inputs_of, starts, b, empty_inputs(env, flat), flat)
-        expanded = env.expand_with(flat, jax.tree.map(lambda x: x[source], table))
+        expanded = env.episode.show(flat, jax.tree.map(lambda x: x[source], table))
     return _unflatten(expanded, t, b)
 
 
-def encodes_per_episode(policy, env) -> bool:
-    """Whether ``encoded_sequence`` applies: the env names the input each step shows
-    (``EnvFns.input_choice``) and the policy encodes inputs apart (``encode_input``)."""
-    return env.input_choice is not None and getattr(policy, "encode_input", None) is not None
+def encodes_per_episode(env) -> bool:
+    """Whether ``encoded_sequence`` applies: the env's episode hooks name the input each step
+    shows and how the policy encodes it (``EpisodeInputs.encodes``)."""
+    return env.episode is not None and env.episode.encodes
 
 
-def encoded_sequence(policy, env, params, obs, resets):
+def encoded_sequence(env, params, obs, resets):
     """``expand_sequence``'s network observations, but with each episode input encoded once:
     at step 0 and each episode start after it (B rows at a time, differentiably, see
     ``map_selected_differentiable``), each episode's inputs are made and every alternative
-    encoded (``policy.encode_input``); each step then takes its episode's encoding of the
-    alternative it shows (``env.input_choice``; the encoding of zeros where it shows none) as
-    obs["encoded"][name], in place of the input itself. Needs ``encodes_per_episode``."""
+    encoded (``EpisodeInputs.encode``); each step then takes its episode's encoding of the
+    alternative it shows (``EpisodeInputs.choice``; the encoding of zeros where it shows none)
+    as obs["encoded"][name], in place of the input itself. Needs ``encodes_per_episode``."""
     t, b = resets.shape
     flat = _flatten(obs, t, b)
     starts, source = _episode_sources(resets)
-    enc = params["encoder"]
+    hooks = env.episode
+    enc = hooks.encoder(params)
     # The inputs are made outside the differentiated map (no gradient flows into them), so its
     # backward pass recomputes only the encodings, from this table.
     inputs = map_selected(env.inputs_of, starts, b, empty_inputs(env, flat), flat)
 
     def encode_episodes(p, rows):
-        return {name: _encode_rows(policy, p, name, x) for name, x in rows.items()}
+        return {name: _encode_rows(hooks.encode, p, name, x) for name, x in rows.items()}
 
     table = map_selected_differentiable(encode_episodes, starts, b, enc, inputs)
-    choice = env.input_choice(flat)
-    expanded = env.expand_with(flat, inputs)   # its entries of the inputs are replaced below
+    choice = hooks.choice(flat)
+    expanded = hooks.show(flat, inputs)   # its entries of the inputs are replaced below
     encoded = {}
     for name, rows in table.items():
-        absent = policy.encode_input(enc, name, jnp.zeros((1,) + inputs[name].shape[2:], inputs[name].dtype))
+        absent = hooks.encode(enc, name, jnp.zeros((1,) + inputs[name].shape[2:], inputs[name].dtype))
         picked = rows[source, jnp.maximum(choice, 0)]
         encoded[name] = jnp.where((choice >= 0)[:, None], picked, absent)
     net_obs = {k: v for k, v in expanded.items() if k not in table}
     return _unflatten({**net_obs, "encoded": {**net_obs.get("encoded", {}), **encoded}}, t, b)
 
 
-def _encode_rows(policy, params, name, x):
-    """float32[M, K, d]: ``policy.encode_input`` of each of the K alternatives x[M, K, ...]."""
+def _encode_rows(encode, params, name, x):
+    """float32[M, K, d]: ``encode`` of each of the K alternatives x[M, K, ...]."""
     m, k = x.shape[:2]
-    return policy.encode_input(params, name, x.reshape((m * k,) + x.shape[2:])).reshape(m, k, -1)
+    return encode(params, name, x.reshape((m * k,) + x.shape[2:])).reshape(m, k, -1)
 
 
 def empty_inputs(env, obs):

@@ -1,4 +1,5 @@
-"""The recurrent PPO trainer: rollout + GAE + minibatch epochs as nested lax.scans in one jit."""
+"""The recurrent PPO trainer of one run: rollout + GAE + minibatch epochs as nested lax.scans,
+traced into the one chunk program that ``gesjax.ppo.batch.RunBatch`` compiles for K runs."""
 
 from typing import Any, NamedTuple
 
@@ -39,7 +40,10 @@ class Trainer:
     The policy needs init(key), initial_hidden(batch), apply_step(params, h, obs, reset) and
     apply_sequence(params, h, obs_seq, resets) (see gesjax.nn.recurrent). With a `mesh`, the
     per-env state is sharded over its first axis and parameters are replicated; XLA then
-    averages gradients across devices (the loss is a mean over all envs).
+    averages gradients across devices (the loss is a mean over all envs). It holds the pieces
+    of one run (``init``, ``run_chunk``, ``rollout``, ``save``, ``load``); ``RunBatch`` and
+    ``fit`` train runs with them, and ``donate`` says whether their chunk reuses its input's
+    buffers.
     """
 
     def __init__(self, env: EnvFns, policy, cfg: PPOConfig, mesh: Mesh | None = None,
@@ -94,8 +98,8 @@ class Trainer:
     # ----- one update ------------------------------------------------------------------
     def _minibatch_loss(self, params, batch):
         buf, adv, ret = batch
-        if self.cfg.encode_per_episode and encodes_per_episode(self.policy, self.env):
-            obs = encoded_sequence(self.policy, self.env, params, buf.obs, buf.resets)
+        if self.cfg.encode_per_episode and encodes_per_episode(self.env):
+            obs = encoded_sequence(self.env, params, buf.obs, buf.resets)
         else:
             obs = expand_sequence(self.env, buf.obs, buf.resets)
         _, logits, values = self.policy.apply_sequence(params, buf.hidden0, obs, buf.resets)
@@ -218,7 +222,7 @@ def without_episode_inputs(ts: TrainState) -> TrainState:
 
 def with_stale_inputs(env: EnvFns, runner: Runner) -> Runner:
     """``runner`` with zero episode inputs, every env's marked stale (made at its next step)."""
-    if env.episode_inputs is None:
+    if env.episode is None:
         return runner
     n = runner.reset.shape[0]
     return runner._replace(episode_inputs=empty_inputs(env, runner.obs),
