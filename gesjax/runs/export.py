@@ -2,8 +2,8 @@
 the policy parameters (a full checkpoint also holds Adam moments and env states), as float16
 (``precision="float16"``, the default) or, half that size again, as int8 (``"int8"``: every
 matrix and kernel as symmetric int8 with one float32 scale per output column, deflated;
-vectors stay float16). The paper-size kitchen policy is 15.3 MiB as float16 and 6.9 MiB as
-int8. Reading an export gives float32 parameters either way.
+vectors stay float16). Reading an export gives float32 parameters either way; the policy is
+read back and exported from run dirs by ``gesjax.runs.policies``.
 
 The npz is written by ``gesjax.ppo.checkpoint.save_checkpoint`` (atomic, each array under its
 pytree path, the config under ``__config__``) and read back by ``load_checkpoint``, which
