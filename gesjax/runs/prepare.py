@@ -146,6 +146,7 @@ def batch_run_dirs(cfg: TrainConfig, members: list[tuple[str, int]]) -> list[Pat
 
 
 def group_resume_dirs(resume: str) -> list[Path]:
+    """The run dirs of a group ``--resume``: DIR1,DIR2,... as given, or a base dir's runs by name."""
     if "," in resume:
         return [Path(p) for p in resume.split(",") if p]
     base = Path(resume)
@@ -222,6 +223,8 @@ def batch_engine(runs: list[Run], batched: bool = True):
 
 
 def resume_hint(cfg: TrainConfig, runs: list[Run]) -> str:
+    """What ``--resume`` takes to continue these runs: the run dir, the batch's base dir, or the
+    run dirs joined by commas."""
     if not (cfg.seeds or cfg.methods) and not (cfg.resume and is_seed_group(cfg.resume)):
         return str(runs[0].dir)
     base = {r.dir.parent for r in runs}
