@@ -5,8 +5,8 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from gesjax.nn import make_mlp_policy
-from gesjax.ppo import PPOConfig, make_trainer, vmap_env
+from cartpole import make_mlp_policy, vmap_env
+from gesjax.ppo import PPOConfig, RunBatch, make_trainer
 
 EPISODE_LEN = 3
 GAMMA = 0.9
@@ -88,23 +88,6 @@ def test_env_batch_that_does_not_match_num_envs_is_named():
         trainer.init(jax.random.PRNGKey(0))
 
 
-def test_make_act_is_greedy_or_sampled_and_resets_hidden(setup):
-    from gesjax.ppo import make_act
-
-    policy, ts, buf = setup
-    greedy = jax.jit(make_act(policy))
-    h0 = policy.initial_hidden(6)
-    h, action, value = greedy(ts.params, h0, buf.obs[0], buf.resets[0])
-    _, logits, v_ref = policy.apply_step(ts.params, h0, buf.obs[0], buf.resets[0])
-    np.testing.assert_array_equal(action, np.argmax(np.asarray(logits), -1))
-    np.testing.assert_allclose(value, v_ref, rtol=1e-6)
-    sample = make_act(policy, greedy=False)
-    actions = [np.asarray(sample(ts.params, h0, buf.obs[0], buf.resets[0], jax.random.PRNGKey(i))[1]) for i in range(20)]
-    assert len({a.tobytes() for a in actions}) > 1  # near-uniform initial policy: samples differ
-    with pytest.raises(ValueError, match="needs a PRNG key"):
-        sample(ts.params, h0, buf.obs[0], buf.resets[0])
-
-
 @pytest.mark.parametrize("capacity", [1, 3, 6])
 def test_gathered_truncation_values_equal_the_full_forward(setup, capacity):
     """V(final_obs) computed on the gathered truncated envs only (capacity 3 or 6: 3 of the 6
@@ -138,9 +121,10 @@ def test_chunk_episode_statistics_count_every_episode_that_ended():
                     num_updates_per_chunk=2, num_minibatches=2, gamma=GAMMA)
     policy = make_mlp_policy(2, 3, hidden=(8,), gru_size=8, head_hidden=0)
     trainer = make_trainer(vmap_env(_reset, step, num_envs), policy, cfg, donate=False)
-    ts = trainer.init(jax.random.PRNGKey(0))
+    batch = RunBatch(trainer, [0])
+    ts = batch.init()
     for _ in range(chunks):
-        ts, m = trainer.run_chunk(ts)
+        ts, (m,) = batch.run_chunk(ts)
         assert m["charts/episodes"] == 7 * num_envs
         assert (m["charts/episodic_return"], m["charts/episodic_length"], m["charts/ended_at"]) == (3.0, 3.0, 3.0)
         # Some of the 42 ended episodes terminated and some were truncated: a mean over them.

@@ -14,11 +14,12 @@ import pytest
 
 from gesjax import train
 from gesjax.errors import UserError
-from gesjax.experiment import CHECKPOINT_NAME, build_trainer, config_from_dict
+from gesjax.experiment import build_trainer, config_from_dict, parse_train_args
 from gesjax.ppo.checkpoint import read_config as read_checkpoint_config
-from gesjax.ppo.seeds import SeedBatch, check_seeds
+from gesjax.ppo.batch import RunBatch, check_seeds, fit
 from gesjax.ppo.trainer import NonFiniteLossError, without_episode_inputs
-from gesjax.runs import MetricsLog
+from gesjax.runs.layout import CHECKPOINT_NAME, MetricsLog
+from gesjax.runs.prepare import Run, batch_engine
 from gesjax.sim import METHODS, culling
 
 pytestmark = pytest.mark.slow  # compiles batched trainers
@@ -40,7 +41,7 @@ def runs(tmp_path_factory):
     """CLI: a batch of baseline and referencing × seeds 3, 4 stopped after one chunk and
     resumed by its base dir; referencing seed 3 trained alone (a copy of analysis_runs' run of
     these flags); baseline seed 4's dir of the stopped batch resumed alone. In process: the
-    same batch uninterrupted (a SeedBatch, reused by the NaN test)."""
+    same batch uninterrupted (a RunBatch, reused by the NaN test)."""
     from analysis_runs import trained_referencing
     root = tmp_path_factory.mktemp("seeds")
     assert train.main(TINY + ["--methods", "baseline,referencing", "--seeds", "3,4",
@@ -50,9 +51,9 @@ def runs(tmp_path_factory):
     shutil.copytree(trained_referencing(), root / "single3")  # TINY + --seed 3, trained alone
     assert train.main(["--resume", str(root / "single4")]) == 0
     dirs = [root / "split" / f"{m}-seed{s}" for m, s in MEMBERS]
-    runs = [train.Run(config_from_dict(json.loads((d / "config.json").read_text())), d) for d in dirs]
-    _, _, batch = train.batch_engine(runs)
-    ts, history = batch.train(batch.init())
+    runs = [Run(config_from_dict(json.loads((d / "config.json").read_text())), d) for d in dirs]
+    _, _, batch = batch_engine(runs)
+    ts, history = fit(batch, batch.init())
     return root, batch, jax.device_get(ts), history
 
 
@@ -147,7 +148,7 @@ def test_a_nan_seed_stops_the_batch_and_keeps_the_checkpoints(runs, tmp_path):
     leaves = jax.tree.leaves(ts.params)
     bad = jax.tree.unflatten(jax.tree.structure(ts.params), [leaves[0].at[1].set(jnp.nan)] + leaves[1:])
     with pytest.raises(NonFiniteLossError, match=r"non-finite baseline seed 4 .*last good checkpoints kept at"):
-        batch.train(ts._replace(params=bad), num_chunks=1, checkpoint_paths=paths)
+        fit(batch, ts._replace(params=bad), num_chunks=1, checkpoint_paths=paths)
     assert [open(p, "rb").read() for p in paths] == before
 
 
@@ -182,13 +183,14 @@ def test_seed_batch_rejects_bad_seeds_and_a_mesh(runs):
     cfg = config_from_dict(json.loads((root / "single3" / "config.json").read_text()))
     mesh = jax.sharding.Mesh(np.array(jax.devices()[:1]), ("envs",))
     _, _, trainer = build_trainer(cfg, mesh=mesh)
-    with pytest.raises(ValueError, match="cannot batch seeds of a Trainer with a mesh"):
-        SeedBatch(trainer, [1, 2])
+    with pytest.raises(ValueError, match="cannot batch runs of a Trainer with a mesh"):
+        RunBatch(trainer, [1, 2])
+    assert RunBatch(trainer, [1]).size == 1  # one run may be sharded
     plain = runs[1].trainer
     with pytest.raises(ValueError, match=r"1 env_args for 2 seeds \[1, 2\]"):
-        SeedBatch(plain, [1, 2], env_args=[{"method": 0}])
+        RunBatch(plain, [1, 2], env_args=[{"method": 0}])
     with pytest.raises(ValueError, match="members of a seed batch must be distinct"):
-        SeedBatch(plain, [1, 1], env_args=[{"method": 0}] * 2)
+        RunBatch(plain, [1, 1], env_args=[{"method": 0}] * 2)
 
 
 @pytest.mark.slow
@@ -213,9 +215,9 @@ def _lowered_batch(methods, env_methods="", abstract=False):
     init to compile and run; the same text)."""
     import dataclasses
     from gesjax.experiment import resolve_defaults
-    cfg = resolve_defaults(train.parse_args(TINY + (["--env-methods", env_methods] if env_methods else [])))
-    runs = [train.Run(dataclasses.replace(cfg, method=m), Path(f"unused-{m}")) for m in methods]
-    _, _, batch = train.batch_engine(runs)
+    cfg = resolve_defaults(parse_train_args(TINY + (["--env-methods", env_methods] if env_methods else [])))
+    runs = [Run(dataclasses.replace(cfg, method=m), Path(f"unused-{m}")) for m in methods]
+    _, _, batch = batch_engine(runs)
     return batch._chunk.lower(jax.eval_shape(batch.init) if abstract else batch.init()).as_text()
 
 
