@@ -13,12 +13,15 @@ each configuration runs under each and the planar/mjx ratio is reported). Side b
 the same run and on the same scenes (with the first ``--physics``):
 
 - ``mjx_ray``: the same env with its images rendered the generic way (``mjx.ray`` vmapped
-  over pixels, flat colours), for ``--peer-envs`` envs;
+  over pixels of the posed scene, flat colours: ``MjxRayRenderer``), for ``--peer-envs`` envs;
 - ``mjx_kinematics_posing``: the same env with its geom poses from ``mjx.kinematics`` of the
   whole model (the generic path that ``gesjax.sim.posing.GeomPoser`` replaces), for
   ``--peer-envs`` envs;
 - ``cpu_mujoco``: the classic loop, one env at a time on the CPU: plain MuJoCo ``mj_step``
   (the same substeps and settings) + ``mj_multiRay`` for the R×R camera rays.
+
+Every row names the ray kernel and cull fraction it cast with, as ``gesjax.machine.ray_setup``
+resolves the flags; the default row casts as ``gesjax.train`` does at the same resolution.
 
 Writes ``env_throughput.json`` and ``env_throughput.md`` (naming the device) to ``--out-dir``,
 rewritten after every configuration so a cut-off run keeps what it measured.
@@ -38,38 +41,43 @@ import jax.numpy as jnp  # noqa: E402
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
-from gesjax import errors, flags
+from gesjax import errors, flags, machine
 from gesjax.runs import write_text_atomic
 from gesjax.mjx_import import mjx  # noqa: E402
 from gesjax.sim import EnvConfig, GesThorEnv, camera, physics  # noqa: E402
-from gesjax.sim.culling import default_fraction  # noqa: E402
 from gesjax.sim.config import PHYSICS, RAY_KERNELS  # noqa: E402
 from gesjax.sim.raycast import mjx_reference_cast  # noqa: E402
 from gesjax.sim.render import MAX_DEPTH  # noqa: E402
+from gesjax.sim.renderer import Renderer  # noqa: E402
 
 DEFAULT_ENVS = (256, 1024, 4096, 16384)
 DEFAULT_RES = (32, 64, 128, 224)
 PEERS = ("mjx_ray", "mjx_kinematics_posing", "cpu_mujoco")
 
 
-class MjxRayEnv(GesThorEnv):
-    """GesThorEnv whose images come from ``mjx.ray`` vmapped over pixels (flat colours)."""
+class MjxRayRenderer(Renderer):
+    """Images from ``mjx.ray`` vmapped over the pixels of each view's posed scene (flat
+    colours), every batch view by view; made from the env it renders for."""
 
-    def __init__(self, cfg, scenes=None, personas=None):
-        super().__init__(cfg, scenes, personas)
-        self.batch_caster = None      # every batch through _images below
+    def __init__(self, env):
+        super().__init__(env.caster, env.cfg.resolution)
+        self.env = env
 
-    def _images(self, state):
-        scene = state.episode.scene
-        m = self.scene_model(scene)
-        d = mjx.kinematics(m, self._data(state))
-        t, gid = mjx_reference_cast(m, d, state.xy[0], state.xy[1],
-                                    physics.heading_angle(state.heading), self.cfg.resolution,
-                                    bodyexclude=self.layout.body)
+    def one(self, view):
+        env = self.env
+        m = env.scene_model(view.scene)
+        d = env.data0.replace(geom_xpos=view.geom.xpos, geom_xmat=view.geom.xmat.reshape(-1, 3, 3))
+        t, gid = mjx_reference_cast(m, d, view.x, view.y, view.yaw, self.resolution,
+                                    bodyexclude=env.layout.body)
         hit = gid >= 0
-        rgb = jnp.where(hit[..., None], m.geom_rgba[jnp.maximum(gid, 0), :3], 0.0)
+        rgb = jnp.where(hit[..., None], view.geom.rgba[jnp.maximum(gid, 0), :3], 0.0)
         depth = jnp.where(hit, jnp.clip(t, 0.0, MAX_DEPTH) / MAX_DEPTH, 1.0)
         return {"rgb": rgb.astype(jnp.float32), "depth": depth[..., None].astype(jnp.float32)}
+
+
+def mjx_ray_env(cfg, scenes=None):
+    """The env whose images come from ``MjxRayRenderer``."""
+    return GesThorEnv(cfg, scenes, renderer=MjxRayRenderer)
 
 
 class KinematicsPosedEnv(GesThorEnv):
@@ -112,7 +120,7 @@ def breakdown(cfg, steps, scenes):
     _, state = jax.jit(env.batch_reset)(jax.random.PRNGKey(0))
     n = cfg.num_envs
     observe = env.batch_observe
-    geom, plan = jax.jit(jax.vmap(env._view))(state)
+    views = jax.jit(jax.vmap(env.view))(state)
 
     def phys(state, key):
         def body(s, k):
@@ -131,8 +139,7 @@ def breakdown(cfg, steps, scenes):
 
     def draw(state, key):
         def body(total, k):
-            yaw = physics.heading_angle(headings(k))
-            images = env.images_of_views(geom, plan, state.xy[:, 0], state.xy[:, 1], yaw)
+            images = env.renderer.batch(views._replace(yaw=physics.heading_angle(headings(k))))
             return total + images["depth"].mean(), None
         return jax.lax.scan(body, jnp.zeros(()), jax.random.split(key, steps))[0]
 
@@ -379,20 +386,21 @@ def main(argv=None):
     results["kernel_ratio"] = []
     ours = {}
 
-    def fractions_at(res):  # the first is the configuration that counts as ours
-        return a.cull_fractions or [default_fraction(res)]
-
     def variants_at(res):
-        """(cull fraction, ray kernel) pairs to measure; the first counts as ours. The Pallas
-        kernel does not cull, so it runs once, unculled."""
+        """(cull fraction, ray kernel) pairs to measure, as ``machine.ray_setup`` resolves each
+        pair of flags (what gesjax.train casts with for the same flags); the first counts as
+        ours. The Pallas kernel does not cull, so it runs once, unculled."""
         out = []
         for kernel in a.ray_kernels or [None]:
-            out += [(0.0, kernel)] if kernel == "pallas" else [(f, kernel) for f in fractions_at(res)]
+            for fraction in a.cull_fractions or [None]:
+                resolved, frac = machine.ray_setup(res, kernel, fraction)
+                if (frac, resolved) not in out:
+                    out.append((frac, resolved))
         return out
 
     for res in a.resolutions:
-        fractions = fractions_at(res)
         variants = variants_at(res)
+        fractions = [f for f, k in variants if k != "pallas"]
         for n in a.num_envs:
             row = {}
             for phys in a.physics:
@@ -418,9 +426,9 @@ def main(argv=None):
                     print(json.dumps(r), flush=True)
                     write(results, a.out_dir)
                 xla_kernel = [k for f, k in variants if k != "pallas"]
-                if 0 in fractions and len(fractions) > 1 and xla_kernel:
+                if 0 in fractions and len(fractions) > 1 and (phys, 0.0, "xla") in row:
                     culled = [f for f in fractions if f][0]
-                    full, cut = row[phys, 0, xla_kernel[0]], row[phys, culled, xla_kernel[0]]
+                    full, cut = row[phys, 0.0, "xla"], row[phys, culled, "xla"]
                     results["cull_ratio"].append(
                         {"num_envs": n, "resolution": res, "physics": phys, "cull_fraction": culled,
                          "full_steps_per_s": full["steps_per_s"],
@@ -429,7 +437,7 @@ def main(argv=None):
                     print(json.dumps(results["cull_ratio"][-1]), flush=True)
                     write(results, a.out_dir)
                 if (phys, 0.0, "pallas") in row and xla_kernel:
-                    xla = row[phys, fractions[0], xla_kernel[0]]
+                    xla = row[phys, fractions[0], "xla"]
                     pallas = row[phys, 0.0, "pallas"]
                     results["kernel_ratio"].append(
                         {"num_envs": n, "resolution": res, "physics": phys,
@@ -451,7 +459,7 @@ def main(argv=None):
                 print(json.dumps(ratio), flush=True)
                 write(results, a.out_dir)
     peers = [] if a.no_peers else a.peers
-    for name, peer_cls in (("mjx_ray", MjxRayEnv), ("mjx_kinematics_posing", KinematicsPosedEnv)):
+    for name, peer_cls in (("mjx_ray", mjx_ray_env), ("mjx_kinematics_posing", KinematicsPosedEnv)):
         if name in peers:
             for res in a.peer_resolutions:
                 cfg = EnvConfig(**{**base.__dict__, "num_envs": a.peer_envs, "resolution": res,

@@ -34,7 +34,7 @@ from gesjax.sim.ray_kernel import BatchKernel  # noqa: E402
 def views(env):
     """(geom, plan, x, y, yaw) of a freshly reset batch of ``env``."""
     _, state = jax.jit(env.batch_reset)(jax.random.PRNGKey(0))
-    geom, plan = jax.jit(jax.vmap(env._view))(state)
+    geom, plan = jax.jit(jax.vmap(env.view))(state)[:2]
     return geom, plan, state.xy[:, 0], state.xy[:, 1], physics.heading_angle(state.heading)
 
 

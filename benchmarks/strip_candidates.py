@@ -35,10 +35,10 @@ def strip_counts(env, episodes: int, seed: int) -> dict:
     from gesjax.sim import physics
     from gesjax.sim.culling import StripCuller
 
-    culler = (env.batch_caster if isinstance(env.batch_caster, StripCuller)
-              else StripCuller(env.caster, env.plan, 1.0))
+    keys = env.renderer.keys
+    culler = keys if isinstance(keys, StripCuller) else StripCuller(env.caster, env.plan, 1.0)
     _, states = jax.jit(jax.vmap(env.reset))(jax.random.split(jax.random.PRNGKey(seed), episodes))
-    geom, plan = jax.jit(jax.vmap(env._view))(states)
+    geom, plan = jax.jit(jax.vmap(env.view))(states)[:2]
     yaw = physics.heading_angle(states.heading)
     counts = jax.jit(jax.vmap(culler.candidate_counts, in_axes=(0, 0, 0, 0, None, 0)),
                      static_argnums=4)(geom, states.xy[:, 0], states.xy[:, 1], yaw,

@@ -28,7 +28,7 @@ from pathlib import Path
 import jax
 import numpy as np
 
-from gesjax import errors, flags
+from gesjax import errors, flags, machine
 from gesjax.runs import write_text_atomic
 from gesjax.experiment import env_fns
 from gesjax.nn.policy import CNN_IMPLS, IMAGE_ENCODERS, PolicyConfig, make_policy
@@ -36,7 +36,6 @@ from gesjax.ppo import PPOConfig, make_trainer
 from gesjax.ppo.seeds import SeedBatch
 from gesjax.sim import METHODS, EnvConfig, GesThorEnv
 from gesjax.sim.config import RAY_KERNELS
-from gesjax.sim.ray_kernel import default_kernel
 
 RESULTS = Path(__file__).resolve().parent / "results"
 
@@ -86,7 +85,7 @@ def measure(num_envs: int, resolution: int, num_steps: int, chunks: int, updates
     """One row; with ``batch_methods`` the runs of those methods train as one batch
     (``SeedBatch``, one program) and ``sps_*`` count all of their env steps together.
     ``ray_kernel`` None: the backend's default, as the CLI and ``EnvConfig`` take it."""
-    ray_kernel = ray_kernel or default_kernel()
+    ray_kernel = ray_kernel or machine.default("ray_kernel")
     cfg, trainer = build(num_envs, resolution, num_steps, updates_per_chunk,
                          batch_methods[0] if batch_methods else method, room_type, gru_size,
                          compute_dtype, num_minibatches, batch_methods, cnn_impl, image_encoder, gesture_encoding,
@@ -142,7 +141,7 @@ def main(argv=None) -> None:
     p.add_argument("--image-encoder", nargs="+", default=["separate"], choices=IMAGE_ENCODERS,
                    help="image encoder(s): separate RGB and depth CNNs (the original's) and/or one "
                         "RGB-D CNN (one row each)")
-    p.add_argument("--ray-kernel", nargs="+", default=[default_kernel()], choices=RAY_KERNELS,
+    p.add_argument("--ray-kernel", nargs="+", default=[machine.default("ray_kernel")], choices=RAY_KERNELS,
                    help="EnvConfig.ray_kernel value(s): the XLA caster and/or the Pallas kernel "
                         "(gesjax/sim/ray_kernel.py; with both, the pallas/xla ratio is reported; "
                         "default: the backend's)")

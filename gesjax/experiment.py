@@ -18,6 +18,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from gesjax import machine as machine_defaults
 from gesjax.errors import UserError
 from gesjax.nn.policy import CNN_IMPLS, GESTURE_ENCODERS, IMAGE_ENCODERS, PolicyConfig, make_policy
 from gesjax.nn.precision import COMPUTE_DTYPES
@@ -124,17 +125,9 @@ class TrainConfig:
     distributed: bool = field(default=False, metadata={"help": "call jax.distributed.initialize() (multi-host)"})
 
 
-def on_gpu() -> bool:
-    return jax.default_backend() == "gpu"
-
-
 def resolve_defaults(cfg: TrainConfig) -> TrainConfig:
     """Fill the machine-dependent defaults (``None`` fields)."""
-    gpu = on_gpu()
-    machine = dict(total_steps=10_000_000 if gpu else 6_144, num_envs=1024 if gpu else 16,
-                   num_steps=128 if gpu else 32, resolution=64 if gpu else 32,
-                   gru_size=512 if gpu else 128, updates_per_chunk=4 if gpu else 2,
-                   eval_episodes_per_scene=250 if gpu else 4)
+    machine = {k: machine_defaults.default(k) for k in machine_defaults.TRAINING_SIZES}
     filled = {k: (machine[k] if getattr(cfg, k) is None else getattr(cfg, k)) for k in machine}
     return dataclasses.replace(cfg, **filled)
 
@@ -262,7 +255,7 @@ def env_ray_kernel(cfg: TrainConfig) -> str | None:
     if cfg.ray_kernel != "auto":
         return cfg.ray_kernel
     several = cfg.distributed or (cfg.num_devices or len(jax.devices())) > 1
-    return "xla" if several else None
+    return machine_defaults.default("sharded_ray_kernel") if several else None
 
 
 def policy_config(cfg: TrainConfig) -> PolicyConfig:

@@ -5,6 +5,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
+from gesjax import machine
 from gesjax.sim import EnvConfig, GesThorEnv, camera, culling, physics
 
 pytestmark = pytest.mark.slow  # compiles culled and full casters
@@ -63,7 +64,7 @@ def test_sphere_on_any_ray_of_a_strip_is_kept_and_one_behind_is_culled():
 def full_cast(env, states):
     """(geom, x, y, yaw, plan) of the states' views and their unculled keys (the reference
     of both budgets, cast once)."""
-    geom, plan = jax.jit(jax.vmap(env._view))(states)
+    geom, plan = jax.jit(jax.vmap(env.view))(states)[:2]
     yaw = physics.heading_angle(states.heading)
     x, y = states.xy[:, 0], states.xy[:, 1]
     full = jax.jit(jax.vmap(lambda g, x, y, yaw, p: env.caster.nearest_keys(g, x, y, yaw, RES, p)))(
@@ -128,13 +129,13 @@ def test_candidate_counts_say_which_strips_overflow(env, full_cast):
 
 def test_default_fraction_culls_on_a_cpu_and_on_an_accelerator_only_at_224(monkeypatch):
     """EnvConfig.cull_fraction None: a CPU culls at every resolution; an accelerator only at
-    224x224 (1.24x there on an H100, 1.00-1.03x at 64x64): an env built on one to cast with the
-    XLA caster at 64x64 gets no culler, and one at 224x224 the budgets of fraction 0.35."""
-    assert [culling.default_fraction(r) for r in (32, 64, 224)] == [culling.CPU_CULL_FRACTION] * 3
+    224x224 (gesjax.machine.DEFAULTS): an env built on one to cast with the XLA caster at 64x64
+    renders without a culler, and one at 224x224 with the budgets of fraction 0.35."""
+    assert [machine.cull_fraction(r) for r in (32, 64, 224)] == [0.5] * 3
     monkeypatch.setattr(jax, "default_backend", lambda: "gpu")
-    assert [culling.default_fraction(r) for r in (32, 64, 128, 223)] == [0.0] * 4
-    assert culling.default_fraction(224) == culling.ACCELERATOR_CULL_FRACTION == 0.35
+    assert [machine.cull_fraction(r) for r in (32, 64, 128, 223)] == [0.0] * 4
+    assert machine.cull_fraction(224) == 0.35
     xla = dict(room_type="kitchen", num_envs=2, ray_kernel="xla")
-    assert GesThorEnv(EnvConfig(resolution=64, **xla)).batch_caster is None
+    assert GesThorEnv(EnvConfig(resolution=64, **xla)).renderer.keys is None
     at_224 = GesThorEnv(EnvConfig(resolution=224, **xla))
-    assert at_224.batch_caster.budget == culling.StripCuller(at_224.caster, at_224.plan, 0.35).budget
+    assert at_224.renderer.keys.budget == culling.StripCuller(at_224.caster, at_224.plan, 0.35).budget

@@ -183,7 +183,7 @@ def test_an_env_that_does_not_flip_is_unchanged(envs):
     assert plain.cfg.flip is False and EnvConfig().flip is False
     def parts(one, spec):
         """The unmirrored parts of one state's observation, from the env's pieces."""
-        geom, plan = plain._view(one)
+        geom, plan = plain.view(one)[:2]
         yaw = physics.heading_angle(one.heading)
         ep = one.episode
         persona = persona_at(plain.personas, spec["persona"])

@@ -8,6 +8,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
+from gesjax import machine
 from gesjax.sim import EnvConfig, GesThorEnv, physics
 from gesjax.sim.ray_kernel import BatchKernel
 
@@ -45,7 +46,7 @@ def test_kernel_keys_match_the_xla_caster(env, states, tile, cull_tiles, cull_im
     2^-16 here; the tolerance is 4 steps), for tiles that split the image and that pad it,
     with each image and tile skipping the geoms its rays cannot hit and without; humans,
     targets and walls all show."""
-    geom, plan = jax.jit(jax.vmap(env._view))(states)
+    geom, plan = jax.jit(jax.vmap(env.view))(states)[:2]
     x, y = states.xy[:, 0], states.xy[:, 1]
     yaw = physics.heading_angle(states.heading)
     xla = jax.jit(jax.vmap(lambda g, a, b, c, p: env.caster.nearest_keys(g, a, b, c, RES, p)))(
@@ -66,7 +67,7 @@ def test_kernel_keys_match_the_xla_caster(env, states, tile, cull_tiles, cull_im
 def test_kernel_under_vmap_gives_each_batch_its_own_keys(env, states):
     """Runs batched in one program (``--seeds``, ``--methods``) vmap the env, so the kernel
     is vmapped over a leading axis of batches: each batch's keys are those it gets alone."""
-    geom, plan = jax.jit(jax.vmap(env._view))(states)
+    geom, plan = jax.jit(jax.vmap(env.view))(states)[:2]
     yaw = physics.heading_angle(states.heading)
     args = (geom, states.xy[:, 0], states.xy[:, 1], yaw, plan)
     kernel = BatchKernel(env.caster)
@@ -84,7 +85,7 @@ def test_env_with_the_kernel_steps_and_observes_the_same_images(env, states):
     pallas_env = GesThorEnv(EnvConfig(room_type="all", split="val", resolution=RES, num_envs=N,
                                       segmentation=True, ray_kernel="pallas"),
                             scenes=env.scenes, personas=env.personas)
-    assert isinstance(pallas_env.batch_caster, BatchKernel)
+    assert isinstance(pallas_env.renderer.keys, BatchKernel)
     last = states._replace(t=jnp.full((N,), env.cfg.max_steps - 1, jnp.int32))
     action = jnp.array([physics.STOP, 0, 1, 2, physics.STOP, 0])
     obs, out, _, terminated, truncated, info = jax.jit(pallas_env.batch_step)(
@@ -109,30 +110,28 @@ def test_bad_kernel_settings_are_named():
 
 def test_which_kernel_an_env_config_gets(monkeypatch):
     """A named kernel is kept; None is "xla" when a cull fraction asks for strip culling,
-    else the backend's default."""
-    from gesjax.sim import ray_kernel
-
-    assert ray_kernel.kernel_of("pallas", None) == "pallas"
-    assert ray_kernel.kernel_of("xla", 0.0) == "xla"
-    monkeypatch.setattr(ray_kernel, "default_kernel", lambda: "pallas")
-    assert ray_kernel.kernel_of(None, 0.35) == "xla"
-    assert ray_kernel.kernel_of(None, None) == ray_kernel.kernel_of(None, 0.0) == "pallas"
+    else the backend's default; the Pallas kernel never culls."""
+    assert machine.ray_kernel_of("pallas", None) == "pallas"
+    assert machine.ray_kernel_of("xla", 0.0) == "xla"
+    monkeypatch.setattr(jax, "default_backend", lambda: "gpu")
+    assert machine.ray_kernel_of(None, 0.35) == "xla"
+    assert machine.ray_kernel_of(None, None) == machine.ray_kernel_of(None, 0.0) == "pallas"
+    assert machine.ray_setup(224) == ("pallas", 0.0)
+    assert machine.ray_setup(224, "xla") == ("xla", 0.35)
 
 
 def test_a_gpu_env_casts_through_the_kernel_and_a_cpu_env_through_xla(monkeypatch):
     """The default kernel is the one measured faster on the backend: "xla" on this CPU (the
     kernel would run interpreted), "pallas" on a GPU at every resolution, 224x224 included
     (the kernel beat the culled XLA caster there too)."""
-    from gesjax.sim import ray_kernel
-
-    assert ray_kernel.default_kernel() == "xla"
+    assert machine.default("ray_kernel") == "xla"
     on_cpu = GesThorEnv(EnvConfig(room_type="kitchen", resolution=64, num_envs=2))
-    assert not isinstance(on_cpu.batch_caster, BatchKernel)
+    assert not isinstance(on_cpu.renderer.keys, BatchKernel)
     monkeypatch.setattr(jax, "default_backend", lambda: "gpu")
-    assert ray_kernel.default_kernel() == "pallas"
+    assert machine.default("ray_kernel") == "pallas"
     for res in (64, 224):
         env = GesThorEnv(EnvConfig(room_type="kitchen", resolution=res, num_envs=2))
-        assert isinstance(env.batch_caster, BatchKernel)
+        assert isinstance(env.renderer.keys, BatchKernel) and env.renderer.kernel == "pallas"
 
 
 def test_a_run_casts_through_the_kernel_only_on_one_device(monkeypatch):

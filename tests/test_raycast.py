@@ -6,6 +6,7 @@ import mujoco
 import numpy as np
 import pytest
 
+from gesjax import machine
 from gesjax.scenes.mjcf import agent_body_lines
 from gesjax.sim import camera, raycast
 
@@ -257,7 +258,7 @@ def test_gpu_fast_math_matches_mjx_ray_in_a_batch(scenes):
     scene, res = scenes[0], 64
     body = int(scene.model.geom_bodyid[scene.agent])
     caster = raycast.Caster(scene.model, exclude_geoms=[scene.agent])
-    assert caster.unroll == raycast.GPU_UNROLL
+    assert caster.unroll == machine.default("caster_unroll", "gpu")
     mjx_model = mjx.put_model(scene.model)
     for pose in POSES:
         geom = scene.place_agent(*pose)

@@ -12,14 +12,14 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from gesjax import train
+from gesjax import machine, train
 from gesjax.errors import UserError
 from gesjax.experiment import CHECKPOINT_NAME, build_trainer, config_from_dict
 from gesjax.ppo.checkpoint import read_config as read_checkpoint_config
 from gesjax.ppo.seeds import SeedBatch, check_seeds
 from gesjax.ppo.trainer import NonFiniteLossError, without_episode_inputs
 from gesjax.runs import MetricsLog
-from gesjax.sim import METHODS, culling
+from gesjax.sim import METHODS
 
 pytestmark = pytest.mark.slow  # compiles batched trainers
 
@@ -226,7 +226,7 @@ def test_batches_naming_one_env_methods_set_compile_to_one_program(monkeypatch):
     without it they are two, and a set that lacks a trained method is refused by name.
     Images are cast without strip culling, as on a GPU (where the cache is carried): with it,
     a second lowering in the same process numbers a few helper functions differently."""
-    monkeypatch.setattr(culling, "default_fraction", lambda resolution: 0.0)
+    monkeypatch.setattr(machine, "cull_fraction", lambda resolution: 0.0)
     every = ",".join(METHODS)
     # The first lowered for a real state, the others for its shapes: an abstract lowering that
     # differed from a real one would fail the equality, so the inequality cannot pass by it.

@@ -177,7 +177,7 @@ def intervention(key, persona: Persona, gesture_id) -> jnp.ndarray:
     gain = persona.amplitude * persona.style_gain[gid]
     body, fingers, swing = (orient(pick(t)) for t in (tables.body, tables.fingers, tables.swing))
 
-    timing = noise.normal(seed, (4,), 5)
+    timing = noise.normal(seed, (4,), "timing")
     tempo = persona.tempo
     rise = RISE_FRAMES / tempo * (1.0 + 0.1 * timing[0])
     fall = FALL_FRAMES / tempo * (1.0 + 0.1 * timing[1])
@@ -187,7 +187,7 @@ def intervention(key, persona: Persona, gesture_id) -> jnp.ndarray:
     a = envelope(start, rise, hold, fall)
     f = envelope(start + 0.3 * rise, 0.5 * rise, hold + 0.2 * rise, 0.6 * fall)
     w = envelope(start + 0.6 * rise, 0.4 * rise, hold - 0.2 * rise, 0.4 * fall)
-    phase = 2.0 * jnp.pi * noise.uniform(seed, (), 6) * 0.2
+    phase = 2.0 * jnp.pi * noise.uniform(seed, (), "phase") * 0.2
     s = oscillation(start + rise, period, phase) * w
     envelopes = jnp.stack([a, f, s])                                  # [3, 100]
     pose_gain = 1.0 + POSE_GAIN_SHARE * (gain - 1.0)   # amplitude mostly shows in the swing

@@ -9,7 +9,6 @@ from gesjax.gestures import noise
 from gesjax.gestures.muscles import NUM_FRAMES, NUM_MUSCLES
 
 FRAMES = jnp.arange(NUM_FRAMES, dtype=jnp.float32)
-SWAY_STREAM, JITTER_STREAM = 50, 60   # noise streams (see gesjax.gestures.noise)
 
 
 def min_jerk(tau):
@@ -36,14 +35,14 @@ def oscillation(start, period, phase=0.0):
     return jnp.sin(2.0 * jnp.pi * (FRAMES - start) / jnp.maximum(period, 1.0) + phase)
 
 
-def sway_components(seed, amplitude, mask, stream: int = SWAY_STREAM):
+def sway_components(seed, amplitude, mask):
     """Idle sway as two slow sinusoids (2-5 s and 0.8-1.7 s at 30 fps) with random
     per-muscle weights on the tracked muscles: (waves [2, 100], weights [2, 95])."""
-    u = noise.uniform(seed, (4,), stream)
+    u = noise.uniform(seed, (4,), "sway")
     period = jnp.array([60.0, 25.0]) + u[:2] * jnp.array([90.0, 25.0])
     phase = 2.0 * jnp.pi * u[2:]
     waves = jnp.sin(2.0 * jnp.pi * FRAMES[None, :] / period[:, None] + phase[:, None])
-    weights = noise.normal(seed, (2, NUM_MUSCLES), stream + 1) * (amplitude * mask)
+    weights = noise.normal(seed, (2, NUM_MUSCLES), "sway_weights") * (amplitude * mask)
     return waves, weights
 
 
@@ -67,7 +66,7 @@ def compose(seed, rest, envelopes, deltas, sway, jitter, mask):
     rest, envelopes, deltas, seed, jitter_std = jax.lax.optimization_barrier(
         (rest, envelopes, deltas, seed, jitter * mask))
     # Uniform white noise with standard deviation ``jitter`` (sqrt(12) = 3.4641).
-    u = noise.uniform(seed, (NUM_FRAMES, NUM_MUSCLES), JITTER_STREAM) - 0.5
+    u = noise.uniform(seed, (NUM_FRAMES, NUM_MUSCLES), "jitter") - 0.5
     return finish(rest + mix(envelopes, deltas) + u * (3.4641016 * jitter_std))
 
 

@@ -87,9 +87,9 @@ def reference(key, persona: Persona, target_in_human_frame) -> jnp.ndarray:
     twist = jnp.sign(bearing) * TORSO_TWIST_GAIN * behind
 
     # Which hand(s) and which shape.
-    limit = persona.cross_limit_deg + 10.0 * (noise.uniform(seed, (), 1) - 0.5)
+    limit = persona.cross_limit_deg + 10.0 * (noise.uniform(seed, (), "cross_limit") - 0.5)
     use_left = jnp.where(persona.handedness > 0, bearing > limit, bearing > -limit)
-    shape = noise.categorical(seed, persona.shape_pref, 2)
+    shape = noise.categorical(seed, persona.shape_pref, "hand_shape")
     two = (shape == TWO_HANDS) & (jnp.abs(bearing) < TWO_HANDS_MAX_BEARING_DEG)
     open_hand = (shape == OPEN_HAND) | (shape == TWO_HANDS)     # two hands present, palms up
     active = jnp.stack([use_left | two, (~use_left) | two]).astype(jnp.float32)
@@ -101,10 +101,10 @@ def reference(key, persona: Persona, target_in_human_frame) -> jnp.ndarray:
     torso = _torso_block(rest, twist, head_yaw, persona.head_follow * head_pitch)
     twisted = jnp.concatenate([torso, rest[21:]])
     r_uc, _, upper_chest, _ = S.torso_chain(twisted)
-    error = persona.bias_deg + persona.accuracy_deg * noise.normal(seed, (2,), 3)
+    error = persona.bias_deg + persona.accuracy_deg * noise.normal(seed, (2,), "aim_error")
     flex = jnp.clip(persona.elbow_flex_deg * (2.0 - persona.amplitude), 5.0, 60.0)
     arms, fingers = [], []
-    shape_noise = 0.05 * noise.normal(seed, (2, 20), 4)
+    shape_noise = 0.05 * noise.normal(seed, (2, 20), "shape_noise")
     for side in (0, 1):
         shoulder = S.shoulder_position(twisted, side, r_uc, upper_chest)
         aim = _rotate_direction(target - shoulder, error[0], error[1])
@@ -124,7 +124,7 @@ def reference(key, persona: Persona, target_in_human_frame) -> jnp.ndarray:
 
     # Timing.
     tempo = persona.tempo
-    timing = noise.normal(seed, (4,), 5)
+    timing = noise.normal(seed, (4,), "timing")
     rise = RISE_FRAMES / tempo * (1.0 + 0.1 * timing[0])
     fall = FALL_FRAMES / tempo * (1.0 + 0.1 * timing[1])
     hold = persona.hold * (1.0 + 0.15 * timing[2])

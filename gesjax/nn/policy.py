@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import jax
 import jax.numpy as jnp
 
+from gesjax import machine
 from gesjax.nn.layers import (adaptive_avg_pool2d, conv1d, conv1d_init, conv2d, conv2d_init,
                               conv2d_space_to_depth, dense, dense_init, embed, embedding_init)
 from gesjax.nn.precision import compute_dtype
@@ -78,15 +79,11 @@ class PolicyConfig:
         compute_dtype(self.compute_dtype)
 
     def resolved_cnn_impl(self) -> str:
-        """``cnn_impl``, with "auto" resolved for the default JAX backend: space-to-depth on a
-        GPU (1.21x the training env steps/s of direct on an H200, learning 1.32x faster:
-        benchmarks/results/h200/train_throughput_cnn_impl.md), direct elsewhere: on the CPU,
-        with the channels-last gradients, space-to-depth trained the default CPU run 1.08x and
-        1.19x faster in two runs but compiled 9-14% longer, which a run of minutes does not
-        earn back (benchmarks/results/cpu/train_throughput_cnn_impl{,_reversed}.md)."""
+        """``cnn_impl``, with "auto" resolved for the default JAX backend
+        (``gesjax.machine.DEFAULTS``: space-to-depth on a GPU, direct elsewhere)."""
         if self.cnn_impl != "auto":
             return self.cnn_impl
-        return "space_to_depth" if jax.default_backend() == "gpu" else "direct"
+        return machine.default("cnn_impl")
 
     @property
     def min_resolution(self) -> int:

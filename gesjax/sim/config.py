@@ -6,10 +6,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from gesjax.scenes import ROOM_TYPES, SPLITS
+from gesjax.sim import methods
 from gesjax.sim.camera import MAX_RESOLUTION, MIN_RESOLUTION
+from gesjax.sim.methods import METHODS
 
-#: Gesture conditions, in the order of their integer ids.
-METHODS = ("baseline", "referencing", "intervention", "referencing+intervention")
 PERSONA_SPLITS = ("train", "val", "test", "all")
 #: Agent motion: MuJoCo MJX contact physics (the reference) or planar move-and-slide.
 PHYSICS = ("mjx", "planar")
@@ -26,8 +26,9 @@ class EnvConfig:
     split: str = "train"
     """Scene split: "train" (scenes 01-20), "val" (21-25) or "test" (26-30)."""
     method: str = "referencing"
-    """Gesture condition: baseline, referencing, intervention or referencing+intervention
-    (the condition of episodes that ``reset`` starts without an explicit method)."""
+    """Gesture condition: a registered method (``gesjax.sim.methods``; the paper's are baseline,
+    referencing, intervention and referencing+intervention), the condition of episodes that
+    ``reset`` starts without an explicit method."""
     batch_methods: tuple[str, ...] | None = None
     """Every method this env's states may carry, when one batch trains or evaluates several
     methods side by side (each env's method lives in its state; gestures are synthesized for
@@ -68,14 +69,14 @@ class EnvConfig:
     """Batched images are cast in strips of 8 columns, each against at most this fraction of
     its scene's geoms of each type that can show in it (``gesjax.sim.culling``; strips with
     more are cast again in full, so images are unchanged); 0: every pixel against every geom.
-    None: the fastest measured on the backend at this resolution (``culling.default_fraction``)."""
+    None: the backend's at this resolution (``gesjax.machine.cull_fraction``)."""
     ray_kernel: str | None = None
     """How batched images find each pixel's nearest geom: "xla" (``Caster.nearest_keys``
     vmapped over the batch, strip-culled per ``cull_fraction``) or "pallas" (one kernel a batch,
     each tile of an image held on the chip while it loops over the image's geoms:
     ``gesjax.sim.ray_kernel``; interpreted, so slow, off a GPU; no strip culling). None: "xla"
-    if ``cull_fraction`` asks for culling, else the fastest measured on the backend
-    (``ray_kernel.default_kernel``: "pallas" on a GPU). Images are the same either way."""
+    if ``cull_fraction`` asks for culling, else the backend's (``gesjax.machine.DEFAULTS``:
+    "pallas" on a GPU). Images are the same either way."""
     stop_capacity: int = 0
     """batch_step runs the success test for at most this many stopping envs at once (all of
     them when more stop together); 0: 30% of num_envs, at least 1 (random actions stop 25%)."""
@@ -142,7 +143,7 @@ class EnvConfig:
 
     @property
     def method_id(self) -> int:
-        return METHODS.index(self.method)
+        return methods.method_id(self.method)
 
     @property
     def carried_methods(self) -> tuple[str, ...]:
@@ -152,7 +153,7 @@ class EnvConfig:
     @property
     def batch_method_ids(self) -> tuple[int, ...]:
         """Ids of ``carried_methods``."""
-        return tuple(METHODS.index(m) for m in self.carried_methods)
+        return tuple(methods.method_id(m) for m in self.carried_methods)
 
     @property
     def personas_from(self) -> str:

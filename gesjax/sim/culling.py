@@ -21,24 +21,7 @@ from gesjax.sim import camera
 from gesjax.sim.raycast import BOX, CAPSULE, GROUPS, SPHERE, Caster, SceneGeometry, count_key
 
 STRIP_WIDTH = 8
-#: Whole env steps/s, culled against the full cast (benchmarks/results): at 64x64 and fraction
-#: 0.5, 2-core CPU 1.69x at 256 envs and 1.72x at 1024, H200 1.03x at 4096 envs and 1.00x at
-#: 16384 (20 s more compile); at 224x224 and fraction 0.35, H100 1.24x at 4096 envs (101k
-#: against 81k env steps/s; program memory 8.1 against 15.3 GB). So a CPU culls at every
-#: resolution, an accelerator from ACCELERATOR_CULL_RESOLUTION up (nothing between was measured).
-CPU_CULL_FRACTION = 0.5
-ACCELERATOR_CULL_FRACTION = 0.35
-ACCELERATOR_CULL_RESOLUTION = 224
 CULL_MARGIN = 1e-3   # metres added to every bounding radius (rounding of the pyramid test)
-
-
-def default_fraction(resolution: int) -> float:
-    """``EnvConfig.cull_fraction`` None at this image resolution, for the XLA caster (the Pallas
-    kernel, a GPU's default, never strip-culls): culling on a CPU; on an accelerator only at
-    the resolutions where it was measured to pay."""
-    if jax.default_backend() == "cpu":
-        return CPU_CULL_FRACTION
-    return ACCELERATOR_CULL_FRACTION if resolution >= ACCELERATOR_CULL_RESOLUTION else 0.0
 
 
 def bounding_radius(geom_type, size):

@@ -17,20 +17,19 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from gesjax.gestures import NUM_FRAMES, NUM_MUSCLES, intervention, load_personas, persona_at, reference
+from gesjax.gestures import NUM_FRAMES, NUM_MUSCLES, load_personas
 from gesjax.mjx_import import mjx
 from gesjax.scenes import load_scenes
 from gesjax.scenes.catalog import SUCCESS_DISTANCE
 from gesjax.selected import map_selected
-from gesjax.sim import culling, episodes, flip, human, methods, metrics, physics, planar, ray_kernel
+from gesjax.sim import episodes, flip, human, methods, metrics, physics, planar
 from gesjax.sim.camera import camera_frame
-from gesjax.sim.culling import StripCuller
-from gesjax.sim.config import METHODS, EnvConfig
+from gesjax.sim.config import EnvConfig
 from gesjax.sim.episodes import Episode
+from gesjax.sim.gesture_obs import GestureObs
 from gesjax.sim.posing import GeomPoser
 from gesjax.sim.raycast import Caster, SceneGeometry
-from gesjax.sim.recorded import load_recorded, recorded_pointing, recorded_rejective
-from gesjax.sim.render import render, shade_hits
+from gesjax.sim.renderer import Renderer, View, make_renderer
 
 STEP_PENALTY = 0.001
 COLLISION_PENALTY = 0.005
@@ -61,9 +60,10 @@ class EnvState(NamedTuple):
 
 class GesThorEnv:
     """The environment of one ``EnvConfig``; ``scenes`` (a SceneBatch) and ``personas`` may
-    be given instead of loading those of the config."""
+    be given instead of loading those of the config, and ``renderer`` (a ``Renderer``, or a
+    function of this env that makes one) instead of the config's (``make_renderer``)."""
 
-    def __init__(self, cfg: EnvConfig, scenes=None, personas=None):
+    def __init__(self, cfg: EnvConfig, scenes=None, personas=None, renderer=None):
         self.cfg = cfg
         if scenes is None:
             scenes = (load_scenes(None, names=list(cfg.scene_names)) if cfg.scene_names
@@ -86,20 +86,23 @@ class GesThorEnv:
                              scene_geom_quat=scenes.geom_fields["geom_quat"],
                              fast_math=cfg.fast_math)
         self.plan = {k: jnp.asarray(v) for k, v in self.caster.plan(self._active_geoms()).items()}
-        #: Casts batches of images (``batch_keys``): the Pallas kernel, the strip culler, or
-        #: None for the caster vmapped over the batch.
-        if ray_kernel.kernel_of(cfg.ray_kernel, cfg.cull_fraction) == "pallas":
-            self.batch_caster = ray_kernel.BatchKernel(self.caster)
-        else:
-            fraction = (culling.default_fraction(cfg.resolution) if cfg.cull_fraction is None
-                        else cfg.cull_fraction)
-            self.batch_caster = StripCuller(self.caster, self.plan, fraction) if fraction else None
+        if renderer is None:
+            renderer = make_renderer(cfg, self.caster, self.plan)
+        #: Renders the images of views (``view``), one at a time and in batches.
+        self.renderer: Renderer = renderer(self) if callable(renderer) else renderer
         self.method_id = cfg.method_id
         #: The gesture kinds any of this env's methods shows (``methods.kinds_shown``), in order.
         self.kinds_shown = methods.kinds_shown(cfg.batch_method_ids)
         self.recorded = (None if cfg.gesture_bank is None else
-                         load_recorded(cfg.gesture_bank, methods.POINTING in self.kinds_shown,
-                                       methods.REJECTIVE in self.kinds_shown))
+                         methods.load_bank_for(cfg.gesture_bank, self.kinds_shown))
+        #: The gesture observations (``gesture_obs.GestureObs``): the env's gesture methods
+        #: below are this object's.
+        self.gestures = GestureObs(self.kinds_shown, self.personas, self.recorded)
+        g = self.gestures
+        self.episode_gestures, self.shown_choice, self.shown_gesture = (
+            g.episode_gestures, g.shown_choice, g.shown_gesture)
+        self.gesture, self.episode_inputs, self.input_choice = g.gesture, g.episode_inputs, g.input_choice
+        self.expand_with, self.expand_obs = g.expand_with, g.expand_obs
 
     # -- scene pieces -------------------------------------------------------------------------
 
@@ -144,51 +147,28 @@ class GesThorEnv:
             "collision": jnp.asarray(state.collision, jnp.float32),
         }
 
-    def _view(self, state: EnvState):
-        """The geometry the camera sees in ``state`` and its scene's row of the cast plan."""
+    def view(self, state: EnvState) -> View:
+        """What the camera sees in ``state``: its scene's posed geometry and row of the cast
+        plan, and the camera pose (vmap it for a batch of states)."""
         scene = state.episode.scene
         m = self.scene_model(scene)
         xpos, xmat = self._geom_poses(state)
         geom = SceneGeometry(xpos=xpos, xmat=xmat, size=m.geom_size, rgba=m.geom_rgba)
-        return geom, {k: v[scene] for k, v in self.plan.items()}
+        return View(geom=geom, plan={k: v[scene] for k, v in self.plan.items()}, x=state.xy[0],
+                    y=state.xy[1], yaw=physics.heading_angle(state.heading), scene=scene)
 
-    def _images(self, state: EnvState) -> dict:
+    def images(self, state: EnvState) -> dict:
         """The images the learner sees in ``state`` (mirrored in a flipped episode)."""
-        geom, plan = self._view(state)
-        views = render(self.caster, geom, state.xy[0], state.xy[1],
-                       physics.heading_angle(state.heading), self.cfg.resolution, plan,
-                       segmentation=self.cfg.segmentation)
+        views = self.renderer.one(self.view(state))
         return views if state.flipped is None else flip.images(views, state.flipped)
 
-    def batch_images(self, state: EnvState) -> dict:
-        """The images of a batch of states, as ``jax.vmap(observe)`` gives them
-        (``images_of_views``, mirrored in flipped episodes)."""
-        if self.batch_caster is None:
-            return jax.vmap(self._images)(state)
-        geom, plan = jax.vmap(self._view)(state)
-        views = self.images_of_views(geom, plan, state.xy[:, 0], state.xy[:, 1],
-                                     physics.heading_angle(state.heading))
-        return views if state.flipped is None else jax.vmap(flip.images)(views, state.flipped)
-
-    def images_of_views(self, geom: SceneGeometry, plan: dict, x, y, yaw) -> dict:
-        """The images of a batch of views (``_view``'s geometry and plan rows, leading axis N)
-        from cameras at (x, y, yaw), cast by ``batch_caster`` (the Pallas kernel or strip
-        culling) when there is one, else by the caster vmapped."""
-        res, seg = self.cfg.resolution, self.cfg.segmentation
-        if self.batch_caster is None:
-            one = lambda g, p, a, b, c: render(self.caster, g, a, b, c, res, p, seg)  # noqa: E731
-            return jax.vmap(one)(geom, plan, x, y, yaw)
-        keys = self.batch_caster.batch_keys(geom, x, y, yaw, res, plan)
-        hits = jax.vmap(self.caster.finish, in_axes=(0, 0, 0, 0, 0, None))(keys, geom, x, y,
-                                                                            yaw, res)
-        return jax.vmap(lambda g, h: shade_hits(g, h, seg))(geom, hits)
-
-    def _final_images(self, state: EnvState) -> dict:
-        """The images of a group of finished envs: by the Pallas kernel when it casts, else
-        the caster vmapped (culling would pay little on a group of num_envs // 32)."""
-        if isinstance(self.batch_caster, ray_kernel.BatchKernel):
-            return self.batch_images(state)
-        return jax.vmap(self._images)(state)
+    def batch_images(self, state: EnvState, few: bool = False) -> dict:
+        """The images of a batch of states, as ``jax.vmap(observe)`` gives them (mirrored in
+        flipped episodes); by the renderer's ``few`` for a small group (``few``), else its
+        ``batch``."""
+        views = jax.vmap(self.view)(state)
+        images = (self.renderer.few if few else self.renderer.batch)(views)
+        return images if state.flipped is None else jax.vmap(flip.images)(images, state.flipped)
 
     def batch_observe(self, state: EnvState) -> dict:
         """``observe`` over a batch of states (``batch_images`` for the images)."""
@@ -196,50 +176,7 @@ class GesThorEnv:
 
     def observe(self, state: EnvState) -> dict:
         """The observation of a state (docs/interfaces.md), gesture as its spec."""
-        return {**self._images(state), **self._compact_obs(state)}
-
-    def episode_gestures(self, spec: dict) -> jnp.ndarray:
-        """float32[K, 100, 95]: the episode's gesture of each kind this env can show
-        (``kinds_shown``, K of them; K = 0 for baseline), as if shown. They depend only
-        on the episode (persona, key, target, rejective id), so a learner may make them once
-        per episode; from the recorded bank when ``cfg.gesture_bank`` is set, else synthesized;
-        mirrored when the spec's episode is flipped (``spec["mirrored"]``)."""
-        persona = persona_at(self.personas, spec["persona"])
-        key = jnp.asarray(spec["key"], jnp.uint32)
-        rec = self.recorded
-        made = []
-        for kind in self.kinds_shown:
-            if kind == methods.POINTING:
-                made.append(reference(key, persona, spec["target"]) if rec is None
-                            else recorded_pointing(rec, key, spec["target"]))
-            else:
-                made.append(intervention(key, persona, spec["gesture_id"]) if rec is None
-                            else recorded_rejective(rec, key, spec["gesture_id"]))
-        if not made:
-            return jnp.zeros((0, NUM_FRAMES, NUM_MUSCLES), jnp.float32)
-        made = jnp.stack(made).astype(jnp.float32)
-        return flip.gesture(made, spec["mirrored"]) if "mirrored" in spec else made
-
-    def shown_choice(self, spec: dict) -> jnp.ndarray:
-        """int32: which of the episode's ``episode_gestures`` a spec shows this step (its index
-        in ``kinds_shown``), or -1 when it shows none."""
-        choice = jnp.int32(-1)
-        for i, kind in enumerate(self.kinds_shown):
-            choice = jnp.where(spec["kind"] == kind, jnp.int32(i), choice)
-        return jnp.where(spec["visible"] > 0, choice, jnp.int32(-1))
-
-    def shown_gesture(self, spec: dict, by_kind: jnp.ndarray) -> jnp.ndarray:
-        """float32[100, 95]: what a spec shows this step, given its episode's
-        ``episode_gestures``: the one of ``shown_choice``, or zeros."""
-        if not self.kinds_shown:
-            return jnp.zeros((NUM_FRAMES, NUM_MUSCLES), jnp.float32)
-        choice = self.shown_choice(spec)
-        picked = by_kind[jnp.maximum(choice, 0)]
-        return jnp.where(choice >= 0, picked, 0.0).astype(jnp.float32)
-
-    def gesture(self, spec: dict) -> jnp.ndarray:
-        """float32[100, 95]: the gesture a spec stands for (zeros when none is shown)."""
-        return self.shown_gesture(spec, self.episode_gestures(spec))
+        return {**self.images(state), **self._compact_obs(state)}
 
     def mean_shown_gesture(self, key, count: int = 256) -> jnp.ndarray:
         """float32[100, 95]: the mean gesture over ``count`` freshly sampled episodes (persona,
@@ -256,7 +193,8 @@ class GesThorEnv:
         def shown(ep, kind):
             spec = methods.gesture_spec(methods.BASELINE, ep, self._target_pos(ep), ep.start_xy,
                                         physics.heading_angle(ep.start_heading))
-            return self.gesture({**spec, "kind": jnp.int32(kind), "visible": jnp.float32(1.0)})
+            return self.gestures.gesture({**spec, "kind": jnp.int32(kind),
+                                          "visible": jnp.float32(1.0)})
 
         @jax.jit
         def mean(keys):
@@ -265,39 +203,6 @@ class GesThorEnv:
 
         unflipped = mean(jax.random.split(key, count))
         return 0.5 * (unflipped + flip.gesture(unflipped, True)) if self.cfg.flip else unflipped
-
-    def episode_inputs(self, obs: dict) -> dict:
-        """What ``expand_obs`` needs that stays fixed through an episode, for a batch of
-        observations (leading axis M): {"gesture": float32[M, K, 100, 95]}
-        (``episode_gestures``), or {} when this env shows no gesture (baseline)."""
-        if not self.kinds_shown:
-            return {}
-        return {"gesture": jax.vmap(self.episode_gestures)(obs["gesture_spec"])}
-
-    def input_choice(self, obs: dict) -> jnp.ndarray:
-        """int32[M]: the ``shown_choice`` of each observation, which of its ``episode_inputs``
-        rows ``expand_with`` shows (-1: none, zeros); the learner's ``EnvFns.input_choice``."""
-        return jax.vmap(self.shown_choice)(obs["gesture_spec"])
-
-    def expand_with(self, obs: dict, inputs: dict) -> dict:
-        """``expand_obs(obs)`` from the ``episode_inputs`` of each observation's episode (leading
-        axis M; ``inputs`` may come from any observation of the same episode)."""
-        spec = obs["gesture_spec"]
-        m = jnp.shape(spec["kind"])[0]
-        if "gesture" in inputs:
-            g = jax.vmap(self.shown_gesture)(spec, inputs["gesture"])
-        else:
-            g = jnp.zeros((m, NUM_FRAMES, NUM_MUSCLES), jnp.float32)
-        return {**obs, "gesture": g}
-
-    def expand_obs(self, obs: dict) -> dict:
-        """The obs with ``gesture`` float32[..., 100, 95] filled in (any leading batch axes)."""
-        spec = obs["gesture_spec"]
-        batch = jnp.shape(spec["kind"])
-        flat = {"gesture_spec": jax.tree.map(lambda x: jnp.reshape(x, (-1,) + jnp.shape(x)[len(batch):]),
-                                             spec)}
-        g = self.expand_with(flat, self.episode_inputs(flat))["gesture"]
-        return {**obs, "gesture": g.reshape(batch + (NUM_FRAMES, NUM_MUSCLES))}
 
     # -- episodes -----------------------------------------------------------------------------
 
@@ -312,7 +217,9 @@ class GesThorEnv:
             if method not in self.cfg.carried_methods:
                 raise ValueError(f"method {method!r} is not among this env's methods "
                                  f"{self.cfg.carried_methods} (EnvConfig.batch_methods)")
-            return jnp.asarray(METHODS.index(method), jnp.int32)
+            return jnp.asarray(methods.method_id(method), jnp.int32)
+        if isinstance(method, (int, np.integer)):
+            methods.method_of_id(method)
         return jnp.asarray(method, jnp.int32)
 
     def start_state(self, episode: Episode, method=None, flipped=False) -> EnvState:
@@ -464,7 +371,8 @@ class GesThorEnv:
         obs = self.batch_observe(out)
         final_obs = {**obs, **jax.vmap(self._compact_obs)(after)}
         images = {k: obs[k] for k in IMAGE_KEYS if k in obs}
-        final_images = map_selected(self._final_images, done, capacity, images, after)
+        final_images = map_selected(lambda s: self.batch_images(s, few=True), done, capacity,
+                                    images, after)
         final_obs.update(final_images)
         info = {"final_obs": final_obs, "episode": jax.vmap(metrics.summary)(after.stats),
                 "success": succeeded}

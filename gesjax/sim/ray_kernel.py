@@ -21,6 +21,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax.experimental import pallas as pl
 
+from gesjax.machine import ray_kernel_of as kernel_of  # noqa: F401 (gesjax.train names it)
 from gesjax.sim import camera
 from gesjax.sim.culling import CULL_MARGIN, sphere_meets_pyramid
 from gesjax.sim.raycast import MISS_KEY, GROUPS, Caster, SceneGeometry, count_key, yaw_box_t
@@ -30,28 +31,6 @@ DEFAULT_WARPS = 4
 #: Per-geom row of the non-yaw groups: local origin (3), local forward/right/up (9), size (3),
 #: visible (1).
 _ROW = 16
-
-
-#: Whole env steps/s through the kernel against the XLA caster (``benchmarks/env_throughput.py
-#: --ray-kernels xla pallas``, H200, session 38): 2.30x at 16384 envs 64x64 (1.94M against
-#: 842k), 2.09x at 4096 (1.41M against 674k), 1.48x at 32x32 and 2.30x at 128x128 (4096 envs);
-#: 227,613 at 224x224 unculled; on an H100 at 224x224, 2.26x the culled XLA caster (223.5k
-#: against 98.7k). Off a GPU the kernel only runs in Pallas's interpreter.
-KERNEL_BACKENDS = ("gpu",)
-
-
-def default_kernel() -> str:
-    """``EnvConfig.ray_kernel`` None: "pallas" on a GPU (faster at every measured batch and
-    resolution), "xla" elsewhere."""
-    return "pallas" if jax.default_backend() in KERNEL_BACKENDS else "xla"
-
-
-def kernel_of(ray_kernel: str | None, cull_fraction: float | None) -> str:
-    """The ray kernel an env with these ``EnvConfig`` fields uses: the one named, else "xla"
-    where a cull fraction is asked for (only the XLA caster culls), else ``default_kernel``."""
-    if ray_kernel is not None:
-        return ray_kernel
-    return "xla" if cull_fraction else default_kernel()
 
 
 def _pow2(n: int) -> int:

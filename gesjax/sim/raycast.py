@@ -27,6 +27,7 @@ import jax.numpy as jnp
 import mujoco
 import numpy as np
 
+from gesjax import machine
 from gesjax.sim import camera
 
 BOX = int(mujoco.mjtGeom.mjGEOM_BOX)
@@ -39,7 +40,6 @@ _GROUP_TYPE = {"yaw_box": BOX, "box": BOX, "sphere": SPHERE, "capsule": CAPSULE,
                "ellipsoid": ELLIPSOID}
 _MINVAL = mujoco.mjMINVAL
 MISS_KEY = np.int32(np.iinfo(np.int32).max)
-GPU_UNROLL = 16   # H100, gesjax kitchen, 64x64, 4096 envs: 0.93M images/s vs 0.78M for 0
 
 
 def count_key(group: str) -> str:
@@ -262,18 +262,18 @@ class Caster:
     ``fast_math`` (default): hardware reciprocal square roots instead of IEEE division and
     square root (errors ~1e-6 m) and the capsule entry test, which assumes the camera is not
     inside a capsule (the agent's own geom is excluded; nothing else can hold the camera).
-    ``exact_t``: recompute the winner's t per pixel; off (~10% faster on an H100), t keeps the
+    ``exact_t``: recompute the winner's t per pixel; off (faster), t keeps the
     packed key's precision: relative 2^-(23 - id_bits), i.e. 1.5e-4 m at 10 m for up to 128
     geoms, 3e-4 m for up to 256. None (default): off for up to 256 geoms, else on.
     ``unroll``: 0 reduces each type group in one fused min-reduction; n > 0 keeps a running
     minimum image, n geoms per loop step (a group of at most n geoms is fully unrolled);
-    None (default): ``GPU_UNROLL`` on a GPU (fastest measured), 0 elsewhere (fastest compile).
+    None (default): the backend's ``caster_unroll`` of ``gesjax.machine.DEFAULTS``.
     """
 
     def __init__(self, mj_model, exclude_geoms=(), yaw_boxes=None, scene_geom_quat=None,
                  fast_math=True, exact_t=None, unroll=None):
         if unroll is None:
-            unroll = GPU_UNROLL if jax.default_backend() == "gpu" else 0
+            unroll = machine.default("caster_unroll")
         if isinstance(unroll, bool) or not isinstance(unroll, int) or unroll < 0:
             raise ValueError(f"unroll must be an int >= 0 or None, got {unroll!r}")
         self.unroll = unroll
