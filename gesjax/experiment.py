@@ -32,7 +32,6 @@ from gesjax.sim import METHODS, EnvConfig, GesThorEnv
 from gesjax.sim import methods as sim_methods
 from gesjax.sim.camera import MAX_RESOLUTION, MIN_RESOLUTION
 from gesjax.sim.config import PHYSICS, RAY_KERNELS
-from gesjax.sim.recorded import load_recorded
 
 #: Where a run dir keeps its checkpoints (and an export its parameters).
 CHECKPOINT_DIR = "checkpoints"
@@ -178,9 +177,9 @@ def check_gesture_bank(cfg: TrainConfig, methods: tuple[str, ...]) -> None:
         return
     if not Path(cfg.gesture_bank).is_file():
         raise UserError(f"--gesture-bank: no such file {cfg.gesture_bank}")
-    kinds = sim_methods.kinds_shown([METHODS.index(m) for m in methods])
+    kinds = sim_methods.kinds_shown([sim_methods.method_id(m) for m in methods])
     try:
-        load_recorded(cfg.gesture_bank, sim_methods.POINTING in kinds, sim_methods.REJECTIVE in kinds)
+        sim_methods.load_bank_for(cfg.gesture_bank, kinds)
     except ValueError as e:  # GestureFormatError included
         raise UserError(f"--gesture-bank: {e}") from None
 

@@ -9,10 +9,12 @@ gesture = env.gesture(obs["gesture_spec"])        # float32[100, 95]
 ```
 """
 
-from gesjax.sim.config import METHODS, EnvConfig
+from gesjax.sim.config import EnvConfig
 from gesjax.sim.env import EnvState, GesThorEnv
 from gesjax.sim.episodes import Episode
+from gesjax.sim.methods import METHODS, PAPER_METHODS, GestureKind, Method, register_kind, register_method
 from gesjax.sim.physics import ACTION_NAMES, MOVE_AHEAD, NUM_ACTIONS, ROTATE_LEFT, ROTATE_RIGHT, STOP
 
-__all__ = ["EnvConfig", "GesThorEnv", "EnvState", "Episode", "METHODS", "ACTION_NAMES",
+__all__ = ["EnvConfig", "GesThorEnv", "EnvState", "Episode", "METHODS", "PAPER_METHODS",
+           "GestureKind", "Method", "register_kind", "register_method", "ACTION_NAMES",
            "NUM_ACTIONS", "MOVE_AHEAD", "ROTATE_LEFT", "ROTATE_RIGHT", "STOP"]
