@@ -145,7 +145,7 @@ def breakdown(cfg, steps, scenes):
 
     def sample(state, key):
         def body(total, k):
-            fresh = jax.vmap(env._fresh)(jax.random.split(k, n), state)
+            fresh = jax.vmap(env.fresh)(jax.random.split(k, n), state)
             return total + fresh.xy.mean(), None
         return jax.lax.scan(body, jnp.zeros(()), jax.random.split(key, steps))[0]
 

@@ -99,7 +99,7 @@ def _greedy(env):
     def act(state, last_action):
         ep = state.episode
         geodesic = lambda xy: episodes.geodesic_at(env.tables, ep.scene, ep.instance, xy)  # noqa: E731
-        ahead = lambda h: geodesic(env._move(state._replace(heading=h), physics.MOVE_AHEAD).xy)  # noqa: E731
+        ahead = lambda h: geodesic(env.move(state._replace(heading=h), physics.MOVE_AHEAD).xy)  # noqa: E731
         g = jax.vmap(ahead)(headings) - 1e-3 * (headings == state.heading)
         diff = (jnp.argmin(g) - state.heading) % physics.NUM_HEADINGS
         turn = jnp.where(diff <= physics.NUM_HEADINGS // 2, physics.ROTATE_LEFT, physics.ROTATE_RIGHT)

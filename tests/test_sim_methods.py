@@ -105,8 +105,8 @@ def test_an_env_of_several_methods_shows_each_env_its_own(shared):
         for xy, heading in poses:
             start = mixed.start_state(episode, name)._replace(heading=jnp.int32(heading))
             assert int(start.method) == METHODS.index(name)
-            got = mixed._compact_obs(start)["gesture_spec"]
-            want = alone._compact_obs(alone.start_state(episode)._replace(heading=jnp.int32(heading)))["gesture_spec"]
+            got = mixed.compact_obs(start)["gesture_spec"]
+            want = alone.compact_obs(alone.start_state(episode)._replace(heading=jnp.int32(heading)))["gesture_spec"]
             for k in want:
                 np.testing.assert_array_equal(got[k], want[k], err_msg=f"{name} {k}")
             np.testing.assert_array_equal(mixed.gesture(got), alone.gesture(want))
@@ -114,7 +114,7 @@ def test_an_env_of_several_methods_shows_each_env_its_own(shared):
     assert seen_kinds == {methods.NO_GESTURE, methods.POINTING, methods.REJECTIVE}
     # The method survives an auto-reset (the fresh episode keeps the finished one's method).
     state = mixed.start_state(episode, "intervention")
-    fresh = mixed._continue_or_reset(jax.random.PRNGKey(9), state, jnp.bool_(True))
+    fresh = mixed.fresh(jax.random.PRNGKey(9), state)
     assert int(fresh.method) == methods.INTERVENTION
     assert not np.array_equal(fresh.episode.gesture_key, state.episode.gesture_key)  # a new episode
     with pytest.raises(ValueError, match="'referencing\\+intervention' is not among this env's methods"):

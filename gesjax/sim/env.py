@@ -1,11 +1,14 @@
-"""``GesThorEnv``: the batched Ges-THOR environment on MuJoCo MJX, in the gymnax-1.0 shape.
+"""``GesThorEnv``: the Ges-THOR environment core on MuJoCo MJX, in the gymnax-1.0 shape.
 
 ``reset(key) -> (obs, state)`` and ``step(key, state, action) -> (obs, state, reward,
 terminated, truncated, info)`` are pure functions of one env (jax.vmap them, or use
-``batch_reset`` / ``batch_step``). Each env runs on any scene of its split: the scene index
-in its state picks that scene's fields of the stacked MJX model. When an episode ends the
-step samples a fresh episode from its key; ``info["final_obs"]`` and ``info["episode"]``
-describe the finished one.
+``batch_reset`` / ``batch_step``, the ``wrappers.BatchedEnv`` around the core). Each env runs
+on any scene of its split: the scene index in its state picks that scene's fields of the
+stacked MJX model. ``transition`` is one step before any reset; ``step`` auto-resets
+(``wrappers.auto_reset_step``): when an episode ends it samples a fresh episode from its key,
+and ``info["final_obs"]`` and ``info["episode"]`` describe the finished one. Images come from
+the env's ``renderer`` (``sim.renderer``), gestures from its ``gestures``
+(``sim.gesture_obs``).
 """
 
 from __future__ import annotations
@@ -21,7 +24,6 @@ from gesjax.gestures import NUM_FRAMES, NUM_MUSCLES, load_personas
 from gesjax.mjx_import import mjx
 from gesjax.scenes import load_scenes
 from gesjax.scenes.catalog import SUCCESS_DISTANCE
-from gesjax.selected import map_selected
 from gesjax.sim import episodes, flip, human, methods, metrics, physics, planar
 from gesjax.sim.camera import camera_frame
 from gesjax.sim.config import EnvConfig
@@ -30,6 +32,7 @@ from gesjax.sim.gesture_obs import GestureObs
 from gesjax.sim.posing import GeomPoser
 from gesjax.sim.raycast import Caster, SceneGeometry
 from gesjax.sim.renderer import Renderer, View, make_renderer
+from gesjax.sim.wrappers import BatchedEnv, auto_reset_step
 
 STEP_PENALTY = 0.001
 COLLISION_PENALTY = 0.005
@@ -41,7 +44,6 @@ FOV_HALF_TAN = 1.0              # tan(45°): the 90° field of view, both axes (
 #: half-extents (the scene builder's line-of-sight samples).
 VISIBILITY_SAMPLES = np.array([[0, 0, 0]] + [[x, y, z] for x in (-0.7, 0.7) for y in (-0.7, 0.7)
                                              for z in (-0.7, 0.7)], np.float32)
-IMAGE_KEYS = ("rgb", "depth", "segmentation")
 
 
 class EnvState(NamedTuple):
@@ -95,14 +97,19 @@ class GesThorEnv:
         self.kinds_shown = methods.kinds_shown(cfg.batch_method_ids)
         self.recorded = (None if cfg.gesture_bank is None else
                          methods.load_bank_for(cfg.gesture_bank, self.kinds_shown))
-        #: The gesture observations (``gesture_obs.GestureObs``): the env's gesture methods
-        #: below are this object's.
+        #: The gesture observations (``gesture_obs.GestureObs``), whose methods the env's
+        #: gesture methods are.
         self.gestures = GestureObs(self.kinds_shown, self.personas, self.recorded)
         g = self.gestures
         self.episode_gestures, self.shown_choice, self.shown_gesture = (
             g.episode_gestures, g.shown_choice, g.shown_gesture)
         self.gesture, self.episode_inputs, self.input_choice = g.gesture, g.episode_inputs, g.input_choice
         self.expand_with, self.expand_obs = g.expand_with, g.expand_obs
+        #: ``cfg.num_envs`` envs stepped together (``wrappers.BatchedEnv``), whose methods
+        #: ``batch_reset``, ``batch_advance`` and ``batch_step`` are.
+        self.batch = BatchedEnv(self, cfg.num_envs, cfg.final_obs_capacity, cfg.stop_capacity)
+        self.batch_reset, self.batch_advance, self.batch_step = (
+            self.batch.reset, self.batch.advance, self.batch.step)
 
     # -- scene pieces -------------------------------------------------------------------------
 
@@ -132,7 +139,7 @@ class GesThorEnv:
 
     # -- observations -------------------------------------------------------------------------
 
-    def _compact_obs(self, state: EnvState) -> dict:
+    def compact_obs(self, state: EnvState) -> dict:
         ep = state.episode
         yaw = physics.heading_angle(state.heading)
         spec = methods.gesture_spec(state.method, ep, self._target_pos(ep), state.xy, yaw)
@@ -172,11 +179,11 @@ class GesThorEnv:
 
     def batch_observe(self, state: EnvState) -> dict:
         """``observe`` over a batch of states (``batch_images`` for the images)."""
-        return {**self.batch_images(state), **jax.vmap(self._compact_obs)(state)}
+        return {**self.batch_images(state), **jax.vmap(self.compact_obs)(state)}
 
     def observe(self, state: EnvState) -> dict:
         """The observation of a state (docs/interfaces.md), gesture as its spec."""
-        return {**self.images(state), **self._compact_obs(state)}
+        return {**self.images(state), **self.compact_obs(state)}
 
     def mean_shown_gesture(self, key, count: int = 256) -> jnp.ndarray:
         """float32[100, 95]: the mean gesture over ``count`` freshly sampled episodes (persona,
@@ -279,7 +286,7 @@ class GesThorEnv:
         return self.target_visible(m, d, state.episode, state.xy,
                                    physics.heading_angle(state.heading))
 
-    def _move(self, state: EnvState, action):
+    def move(self, state: EnvState, action):
         """The agent's move under the learner's ``action`` (its turns swapped in a flipped
         episode): xy, heading, displacement, collided."""
         ep = state.episode
@@ -293,14 +300,14 @@ class GesThorEnv:
                            state.heading, action, self.cfg.physics_substeps)
 
     @staticmethod
-    def _moved(state: EnvState, moved) -> EnvState:
+    def moved(state: EnvState, moved) -> EnvState:
         """``state`` with the agent at the end of its move."""
         return state._replace(xy=moved.xy, heading=moved.heading)
 
-    def _advance(self, state: EnvState, action, moved, succeeded):
+    def advance(self, state: EnvState, action, moved, succeeded):
         """The state after ``action`` (before any auto-reset), reward and episode flags, given
-        the agent's move (``_move``) and whether a Stop succeeds where it ends (the success
-        test of ``_moved``; any value where the action is not Stop)."""
+        the agent's move (``move``) and whether a Stop succeeds where it ends (the success
+        test of ``moved``; any value where the action is not Stop)."""
         action = jnp.asarray(action, jnp.int32)
         stopped = action == physics.STOP
         succeeded = stopped & succeeded
@@ -314,66 +321,21 @@ class GesThorEnv:
         geodesic_now = episodes.geodesic_at(self.tables, ep.scene, ep.instance, moved.xy)
         stats = metrics.update(state.stats, moved.displacement, moved.collided, stopped,
                                succeeded, geodesic_now)
-        after = self._moved(state, moved)._replace(
+        after = self.moved(state, moved)._replace(
             t=t, collision=moved.collided.astype(jnp.float32), stats=stats)
         return after, reward, terminated, truncated, succeeded
 
-    def _fresh(self, key, after: EnvState) -> EnvState:
+    def transition(self, state: EnvState, action):
+        """One step of one env, before any auto-reset: (state, reward, terminated, truncated,
+        succeeded)."""
+        moved = self.move(state, action)
+        return self.advance(state, action, moved, self.would_succeed(self.moved(state, moved)))
+
+    def fresh(self, key, after: EnvState) -> EnvState:
         """The start of the next episode an env plays after ``after`` (same method)."""
         return self.start_sampled(key, after.method)
 
-    def _continue_or_reset(self, key, after: EnvState, done):
-        return jax.tree.map(lambda a, b: jnp.where(done, a, b), self._fresh(key, after), after)
-
     def step(self, key, state: EnvState, action):
-        """One env step with auto-reset: (obs, state, reward, terminated, truncated, info)."""
-        moved = self._move(state, action)
-        succeeded = self.would_succeed(self._moved(state, moved))
-        after, reward, terminated, truncated, succeeded = self._advance(state, action, moved,
-                                                                        succeeded)
-        done = terminated | truncated
-        out = self._continue_or_reset(key, after, done)
-        info = {"final_obs": self.observe(after), "episode": metrics.summary(after.stats),
-                "success": succeeded}
-        return self.observe(out), out, reward, terminated, truncated, info
-
-    # -- batches ------------------------------------------------------------------------------
-
-    def batch_reset(self, key, method=None):
-        """(obs, state) of ``cfg.num_envs`` fresh episodes (leading axis num_envs), all under
-        ``method`` (default the config's)."""
-        method = self.method_of(method)
-        keys = jax.random.split(key, self.cfg.num_envs)
-        state = jax.vmap(lambda k: self.start_sampled(k, method))(keys)
-        return self.batch_observe(state), state
-
-    def batch_advance(self, state: EnvState, action):
-        """``_advance`` over a batch (no auto-reset), the success test run only for the
-        stopping envs, at most ``stop_capacity`` at a time."""
-        n = self.cfg.num_envs
-        moved = jax.vmap(self._move)(state, action)
-        stopped = jnp.asarray(action) == physics.STOP
-        succeeded = map_selected(jax.vmap(self.would_succeed), stopped,
-                                 self.cfg.stop_capacity or max(1, (3 * n) // 10),
-                                 jnp.zeros((n,), bool), jax.vmap(self._moved)(state, moved))
-        return jax.vmap(self._advance)(state, action, moved, succeeded)
-
-    def batch_step(self, key, state: EnvState, action):
-        """``step`` over a batch (``batch_advance``). Only the envs whose episode ended sample a
-        fresh one and render their final images, in groups of at most ``final_obs_capacity``
-        envs, as many groups as they fill."""
-        n = self.cfg.num_envs
-        keys = jax.random.split(key, n)
-        after, reward, terminated, truncated, succeeded = self.batch_advance(state, action)
-        done = terminated | truncated
-        capacity = self.cfg.final_obs_capacity or max(1, n // 32)
-        out = map_selected(jax.vmap(self._fresh), done, capacity, after, keys, after)
-        obs = self.batch_observe(out)
-        final_obs = {**obs, **jax.vmap(self._compact_obs)(after)}
-        images = {k: obs[k] for k in IMAGE_KEYS if k in obs}
-        final_images = map_selected(lambda s: self.batch_images(s, few=True), done, capacity,
-                                    images, after)
-        final_obs.update(final_images)
-        info = {"final_obs": final_obs, "episode": jax.vmap(metrics.summary)(after.stats),
-                "success": succeeded}
-        return obs, out, reward, terminated, truncated, info
+        """One env step with auto-reset (``wrappers.auto_reset_step``): (obs, state, reward,
+        terminated, truncated, info)."""
+        return auto_reset_step(self, key, state, action)
