@@ -44,7 +44,7 @@ import numpy as np  # noqa: E402
 from gesjax import errors, flags, machine
 from gesjax.runs import write_text_atomic
 from gesjax.mjx_import import mjx  # noqa: E402
-from gesjax.sim import EnvConfig, GesThorEnv, camera, physics  # noqa: E402
+from gesjax.sim import EnvConfig, GesThorEnv, camera, human, physics  # noqa: E402
 from gesjax.sim.config import PHYSICS, RAY_KERNELS  # noqa: E402
 from gesjax.sim.raycast import mjx_reference_cast  # noqa: E402
 from gesjax.sim.render import MAX_DEPTH  # noqa: E402
@@ -80,13 +80,24 @@ def mjx_ray_env(cfg, scenes=None):
     return GesThorEnv(cfg, scenes, renderer=MjxRayRenderer)
 
 
-class KinematicsPosedEnv(GesThorEnv):
-    """GesThorEnv whose geom poses come from ``mjx.kinematics`` of the whole model each time
-    (the generic path that ``GeomPoser`` replaces); everything else is the same."""
+class KinematicsPoser:
+    """Geom poses from ``mjx.kinematics`` of the whole model each time (the generic path that
+    ``GeomPoser`` replaces), with ``GeomPoser.pose``'s signature; made from the env it poses
+    for."""
 
-    def _geom_poses(self, state):
-        d = mjx.kinematics(self.scene_model(state.episode.scene), self._data(state))
+    def __init__(self, env):
+        self.env = env
+
+    def pose(self, scene, agent_xy, agent_yaw, human_xy, human_yaw):
+        env = self.env
+        d = physics.set_pose_yaw(env.layout, env.data0, agent_xy, agent_yaw)
+        d = mjx.kinematics(env.scene_model(scene), human.place(d, env.mocap, human_xy, human_yaw))
         return d.geom_xpos, d.geom_xmat.reshape(-1, 9)
+
+
+def kinematics_posed_env(cfg, scenes=None):
+    """The env whose geom poses come from ``KinematicsPoser``; everything else is the same."""
+    return GesThorEnv(cfg, scenes, poser=KinematicsPoser)
 
 
 def rollout_fn(env, steps):
@@ -459,7 +470,7 @@ def main(argv=None):
                 print(json.dumps(ratio), flush=True)
                 write(results, a.out_dir)
     peers = [] if a.no_peers else a.peers
-    for name, peer_cls in (("mjx_ray", mjx_ray_env), ("mjx_kinematics_posing", KinematicsPosedEnv)):
+    for name, peer_cls in (("mjx_ray", mjx_ray_env), ("mjx_kinematics_posing", kinematics_posed_env)):
         if name in peers:
             for res in a.peer_resolutions:
                 cfg = EnvConfig(**{**base.__dict__, "num_envs": a.peer_envs, "resolution": res,

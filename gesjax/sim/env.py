@@ -62,10 +62,11 @@ class EnvState(NamedTuple):
 
 class GesThorEnv:
     """The environment of one ``EnvConfig``; ``scenes`` (a SceneBatch) and ``personas`` may
-    be given instead of loading those of the config, and ``renderer`` (a ``Renderer``, or a
-    function of this env that makes one) instead of the config's (``make_renderer``)."""
+    be given instead of loading those of the config; ``renderer`` (a ``Renderer``, or a
+    function of this env that makes one) instead of the config's (``make_renderer``), and
+    ``poser`` (the same way) instead of the ``GeomPoser`` that poses the geoms of a state."""
 
-    def __init__(self, cfg: EnvConfig, scenes=None, personas=None, renderer=None):
+    def __init__(self, cfg: EnvConfig, scenes=None, personas=None, renderer=None, poser=None):
         self.cfg = cfg
         if scenes is None:
             scenes = (load_scenes(None, names=list(cfg.scene_names)) if cfg.scene_names
@@ -80,7 +81,9 @@ class GesThorEnv:
         self.mocap = human.mocap_index(tuned)
         self.tables = episodes.scene_tables(scenes)
         self.data0 = mjx.make_data(tuned)
-        self.poser = GeomPoser(tuned, scenes.geom_fields, self.layout, self.mocap)
+        #: Poses every geom of a state (``GeomPoser.pose``'s signature).
+        self.poser = (GeomPoser(tuned, scenes.geom_fields, self.layout, self.mocap) if poser is None
+                      else poser(self) if callable(poser) else poser)
         if cfg.physics == "planar":
             self.footprints = planar.scene_footprints(tuned, scenes.geom_fields)
             self.human_shape = planar.human_shape(tuned)

@@ -91,8 +91,12 @@ def turn(heading_index, action):
 
 def set_pose(layout: AgentLayout, data, xy, heading_index):
     """Data with the agent at ``xy`` facing ``heading_index`` and at rest."""
-    qpos = data.qpos.at[jnp.array(layout.qpos)].set(
-        jnp.concatenate([xy, heading_angle(heading_index)[None]]))
+    return set_pose_yaw(layout, data, xy, heading_angle(heading_index))
+
+
+def set_pose_yaw(layout: AgentLayout, data, xy, yaw):
+    """Data with the agent at ``xy`` facing ``yaw`` (radians) and at rest."""
+    qpos = data.qpos.at[jnp.array(layout.qpos)].set(jnp.concatenate([xy, yaw[None]]))
     return data.replace(qpos=qpos, qvel=jnp.zeros_like(data.qvel))
 
 
