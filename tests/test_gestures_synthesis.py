@@ -217,11 +217,13 @@ def test_legacy_and_typed_keys_give_distinct_deterministic_seeds():
     assert a.dtype == jnp.uint32 and int(a) != int(b)
     assert int(seed_from_key(jax.random.PRNGKey(1))) == int(a)
     assert int(seed_from_key(jax.random.key(1))) != int(seed_from_key(jax.random.key(2)))
-    u = np.asarray(uniform(a, (20000,), 0))
-    z = np.asarray(normal(a, (20000,), 1))
+    u = np.asarray(uniform(a, (20000,), "jitter"))
+    z = np.asarray(normal(a, (20000,), "aim_error"))
     assert abs(u.mean() - 0.5) < 0.01 and 0.0 <= u.min() and u.max() < 1.0
     assert abs(z.mean()) < 0.03 and abs(z.std() - 1.0) < 0.03
     assert abs(np.corrcoef(u[:-1], u[1:])[0, 1]) < 0.03
+    with pytest.raises(ValueError, match="unknown noise stream 'wobble'"):
+        uniform(a, (2,), "wobble")
 
 
 def test_head_turns_before_the_hand(error_free_pointing):
