@@ -193,7 +193,7 @@ def test_an_env_that_does_not_flip_is_unchanged(envs):
                 jnp.stack([reference(key, persona, spec["target"]),
                            intervention(key, persona, spec["gesture_id"])]),
                 plain.episode_gestures(spec),
-                plain._move(one, physics.ROTATE_LEFT).heading)
+                plain.move(one, physics.ROTATE_LEFT).heading)
 
     images, pose, gestures, shown, turned = jax.jit(jax.vmap(parts))(state, obs["gesture_spec"])
     # Tolerances: one program against another fuses float32 arithmetic differently.
