@@ -143,6 +143,8 @@ class GesThorEnv:
     # -- observations -------------------------------------------------------------------------
 
     def compact_obs(self, state: EnvState) -> dict:
+        """The observation of ``state`` but its images: target, gesture spec (mirrored in a
+        flipped episode), human pose and the last collision."""
         ep = state.episode
         yaw = physics.heading_angle(state.heading)
         spec = methods.gesture_spec(state.method, ep, self._target_pos(ep), state.xy, yaw)
