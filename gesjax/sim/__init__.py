@@ -7,6 +7,10 @@ obs, state = env.reset(key)                       # one env; jax.vmap or env.bat
 obs, state, reward, terminated, truncated, info = env.step(key, state, action)
 gesture = env.gesture(obs["gesture_spec"])        # float32[100, 95]
 ```
+
+Images come from the env's ``renderer`` (``sim.renderer.make_renderer`` of the config, or one
+passed as ``GesThorEnv(cfg, renderer=...)``); methods and gesture kinds from the registry of
+``sim.methods`` (``register_kind``, ``register_method``; ``PAPER_METHODS`` are the paper's).
 """
 
 from gesjax.sim.config import EnvConfig
