@@ -19,6 +19,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from gesjax import machine as machine_defaults
 from gesjax.errors import ArgumentParser, UserError
 from gesjax.nn.policy import CNN_IMPLS, GESTURE_ENCODERS, IMAGE_ENCODERS, PolicyConfig, make_policy
 from gesjax.nn.precision import COMPUTE_DTYPES
@@ -32,7 +33,6 @@ from gesjax.sim import METHODS, EnvConfig, GesThorEnv
 from gesjax.sim import methods as sim_methods
 from gesjax.sim.camera import MAX_RESOLUTION, MIN_RESOLUTION
 from gesjax.sim.config import PHYSICS, RAY_KERNELS
-from gesjax.sim.recorded import load_recorded
 
 @dataclass
 class TrainConfig:
@@ -158,17 +158,9 @@ def refuse_both_forms(given: dict) -> None:
                             f"({flag(several)} replaces {flag(one)})")
 
 
-def on_gpu() -> bool:
-    return jax.default_backend() == "gpu"
-
-
 def resolve_defaults(cfg: TrainConfig) -> TrainConfig:
     """Fill the machine-dependent defaults (``None`` fields)."""
-    gpu = on_gpu()
-    machine = dict(total_steps=10_000_000 if gpu else 6_144, num_envs=1024 if gpu else 16,
-                   num_steps=128 if gpu else 32, resolution=64 if gpu else 32,
-                   gru_size=512 if gpu else 128, updates_per_chunk=4 if gpu else 2,
-                   eval_episodes_per_scene=250 if gpu else 4)
+    machine = {k: machine_defaults.default(k) for k in machine_defaults.TRAINING_SIZES}
     filled = {k: (machine[k] if getattr(cfg, k) is None else getattr(cfg, k)) for k in machine}
     return dataclasses.replace(cfg, **filled)
 
@@ -219,9 +211,9 @@ def check_gesture_bank(cfg: TrainConfig, methods: tuple[str, ...]) -> None:
         return
     if not Path(cfg.gesture_bank).is_file():
         raise UserError(f"--gesture-bank: no such file {cfg.gesture_bank}")
-    kinds = sim_methods.kinds_shown([METHODS.index(m) for m in methods])
+    kinds = sim_methods.kinds_shown([sim_methods.method_id(m) for m in methods])
     try:
-        load_recorded(cfg.gesture_bank, sim_methods.POINTING in kinds, sim_methods.REJECTIVE in kinds)
+        sim_methods.load_bank_for(cfg.gesture_bank, kinds)
     except ValueError as e:  # GestureFormatError included
         raise UserError(f"--gesture-bank: {e}") from None
 
@@ -296,7 +288,7 @@ def env_ray_kernel(cfg: TrainConfig) -> str | None:
     if cfg.ray_kernel != "auto":
         return cfg.ray_kernel
     several = cfg.distributed or (cfg.num_devices or len(jax.devices())) > 1
-    return "xla" if several else None
+    return machine_defaults.default("sharded_ray_kernel") if several else None
 
 
 def policy_config(cfg: TrainConfig) -> PolicyConfig:

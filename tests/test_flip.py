@@ -99,7 +99,7 @@ def _greedy(env):
     def act(state, last_action):
         ep = state.episode
         geodesic = lambda xy: episodes.geodesic_at(env.tables, ep.scene, ep.instance, xy)  # noqa: E731
-        ahead = lambda h: geodesic(env._move(state._replace(heading=h), physics.MOVE_AHEAD).xy)  # noqa: E731
+        ahead = lambda h: geodesic(env.move(state._replace(heading=h), physics.MOVE_AHEAD).xy)  # noqa: E731
         g = jax.vmap(ahead)(headings) - 1e-3 * (headings == state.heading)
         diff = (jnp.argmin(g) - state.heading) % physics.NUM_HEADINGS
         turn = jnp.where(diff <= physics.NUM_HEADINGS // 2, physics.ROTATE_LEFT, physics.ROTATE_RIGHT)
@@ -183,7 +183,7 @@ def test_an_env_that_does_not_flip_is_unchanged(envs):
     assert plain.cfg.flip is False and EnvConfig().flip is False
     def parts(one, spec):
         """The unmirrored parts of one state's observation, from the env's pieces."""
-        geom, plan = plain._view(one)
+        geom, plan = plain.view(one)[:2]
         yaw = physics.heading_angle(one.heading)
         ep = one.episode
         persona = persona_at(plain.personas, spec["persona"])
@@ -193,7 +193,7 @@ def test_an_env_that_does_not_flip_is_unchanged(envs):
                 jnp.stack([reference(key, persona, spec["target"]),
                            intervention(key, persona, spec["gesture_id"])]),
                 plain.episode_gestures(spec),
-                plain._move(one, physics.ROTATE_LEFT).heading)
+                plain.move(one, physics.ROTATE_LEFT).heading)
 
     images, pose, gestures, shown, turned = jax.jit(jax.vmap(parts))(state, obs["gesture_spec"])
     # Tolerances: one program against another fuses float32 arithmetic differently.
