@@ -1,0 +1,33 @@
+"""examples/external_loop.py trains a linear actor-critic through ``gesjax.make`` and learns."""
+
+import importlib.util
+
+import numpy as np
+import pytest
+
+from gesjax import REPO_ROOT
+
+UPDATES = 24
+
+
+def _example():
+    spec = importlib.util.spec_from_file_location("external_loop", REPO_ROOT / "examples" / "external_loop.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.mark.slow
+def test_external_loop_learns_to_stop_less_than_a_random_policy():
+    """A random policy stops on 25% of its steps and pays the failed-stop penalty each time;
+    the loop must run every update with finite losses and learn to stop far less, which
+    raises its step reward above the random policy's (about -0.0042 a step here)."""
+    history = _example().train("kitchen/baseline", updates=UPDATES, num_envs=8, num_steps=16,
+                               lr=0.05, max_steps=30)
+    assert {k: np.shape(v) for k, v in history.items()} == {
+        "loss": (UPDATES,), "reward": (UPDATES,), "stop_fraction": (UPDATES,)}
+    assert np.isfinite(history["loss"]).all()
+    assert history["stop_fraction"][0] > 0.2           # zero weights: uniform over 4 actions
+    late = slice(UPDATES // 2, None)
+    assert history["stop_fraction"][late].mean() < 0.2, history["stop_fraction"]
+    assert history["reward"][late].mean() > -0.0035, history["reward"]
