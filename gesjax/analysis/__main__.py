@@ -4,6 +4,7 @@ gesture meaning was learned.
     python -m gesjax.analysis export --run-dir RUN --out checkpoints/kitchen/referencing
     python -m gesjax.analysis evidence --run-dir RUN [--baseline-run-dir BASE] --split test \\
         --episodes-per-scene 250 --out OUT
+    python -m gesjax.analysis video --run-dir RUN --episodes 4 --out ep.gif   # or ep.mp4
 
 ``evidence`` writes OUT/{shuffle,probe,personas,embedding}.{json,md} and OUT/evidence.md;
 the subcommands ``shuffle``, ``probe``, ``personas`` and ``embedding`` write one piece each.
@@ -22,6 +23,7 @@ from gesjax.analysis.evidence import (MARKDOWN, check_same_task, embedding_evide
                                       probe_evidence, run_conditions, shuffle_evidence)
 from gesjax.analysis.export import export_run, file_size_mb
 from gesjax.analysis.loading import eval_episodes, load_run
+from gesjax.analysis.video import render_video
 from gesjax import errors
 from gesjax.errors import UserError
 from gesjax.evaluation import check_episode_flags
@@ -45,6 +47,15 @@ def parse_args(argv=None) -> argparse.Namespace:
     e.add_argument("--out", required=True, help="the export directory to write")
     e.add_argument("--precision", choices=("float16", "int8"), default="float16",
                    help="float16, or int8 matrices with a scale per output column (half the size)")
+    v = sub.add_parser("video", help="episodes side by side: the agent's RGB-D view, the map with its path, "
+                                     "the gesture shown (.gif, or .mp4 with the video extra)")
+    v.add_argument("--run-dir", required=True, help="a run directory of python -m gesjax.train (or an export)")
+    v.add_argument("--out", required=True, help="the video to write, ending in .gif or .mp4")
+    v.add_argument("--episodes", type=int, default=4, help="episodes, the first saved one of each scene")
+    v.add_argument("--split", default="test", choices=SPLITS, help="scenes and saved episodes to use")
+    v.add_argument("--seed", type=int, default=0, help="seed of action sampling")
+    v.add_argument("--fps", type=float, default=4.0, help="env steps per second of video")
+    v.add_argument("--max-frames", type=int, default=None, help="stop the video after this many steps")
     for name in ("evidence",) + SECTIONS:
         s = sub.add_parser(name, help=HELP[name] + " (JSON + markdown)")
         s.add_argument("--run-dir", required=True, help="the gesture agent (a run dir or an export)")
@@ -157,6 +168,10 @@ def main(argv=None) -> int:
         if args.command == "export":
             path = export_run(args.run_dir, out, args.precision)
             print(f"exported {args.run_dir} -> {path} ({file_size_mb(path):.1f} MB)")
+            return 0
+        if args.command == "video":
+            path = render_video(args.run_dir, out, args.episodes, args.split, args.seed, args.fps, args.max_frames)
+            print(f"written: {path} ({file_size_mb(path):.1f} MB)")
             return 0
         refuse_foreign(out, EVIDENCE_FILES, "python -m gesjax.analysis", "--out")
         check_target(out, "--out")

@@ -141,6 +141,7 @@ def compose(scenes, traj: Trajectories, rows: list[EpisodeFrames], title: str,
 def write_video(frames: list[np.ndarray], out: Path, fps: float) -> Path:
     """``frames`` as a GIF (Pillow, looping) or an mp4 (imageio with ffmpeg), by suffix."""
     out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
     if out.suffix == ".gif":
         from PIL import Image
 
@@ -164,8 +165,9 @@ def render_video(run_dir, out, episodes: int = 4, split: str = "test", seed: int
     ``episodes`` scenes of ``split`` and writes their video to ``out`` (.gif or .mp4)."""
     if Path(out).suffix not in FORMATS:
         raise UserError(f"--out {out}: expected a file ending in {' or '.join(FORMATS)}")
-    if episodes < 1:
-        raise UserError(f"--episodes must be >= 1, got {episodes}")
+    if episodes < 1 or not fps > 0 or (max_frames is not None and max_frames < 1):
+        raise UserError(f"--episodes and --max-frames must be >= 1 and --fps > 0, got {episodes}, "
+                        f"{max_frames} and {fps}")
     run = load_run(run_dir, split)
     chosen = eval_episodes(run.env, 1)
     available = int(np.shape(chosen.scene)[0])
