@@ -1,20 +1,14 @@
 """examples/external_loop.py trains a linear actor-critic through ``gesjax.make`` and learns."""
 
-import importlib.util
+import runpy
 
 import numpy as np
 import pytest
 
 from gesjax import REPO_ROOT
 
+EXAMPLE = REPO_ROOT / "examples" / "external_loop.py"
 UPDATES = 24
-
-
-def _example():
-    spec = importlib.util.spec_from_file_location("external_loop", REPO_ROOT / "examples" / "external_loop.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
 
 
 @pytest.mark.slow
@@ -22,8 +16,8 @@ def test_external_loop_learns_to_stop_less_than_a_random_policy():
     """A random policy stops on 25% of its steps and pays the failed-stop penalty each time;
     the loop must run every update with finite losses and learn to stop far less, which
     raises its step reward above the random policy's (about -0.0042 a step here)."""
-    history = _example().train("kitchen/baseline", updates=UPDATES, num_envs=8, num_steps=16,
-                               lr=0.05, max_steps=30)
+    train = runpy.run_path(str(EXAMPLE))["train"]
+    history = train("kitchen/baseline", updates=UPDATES, num_envs=8, num_steps=16, lr=0.05, max_steps=30)
     assert {k: np.shape(v) for k, v in history.items()} == {
         "loss": (UPDATES,), "reward": (UPDATES,), "stop_fraction": (UPDATES,)}
     assert np.isfinite(history["loss"]).all()
