@@ -18,14 +18,16 @@ the collision flag), or one float vector with ``flat_obs=True``. Everything is b
 from __future__ import annotations
 
 import dataclasses
+import math
 from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
 
 from gesjax.errors import UserError
+from gesjax.experiment import TrainConfig, env_config, resolve_defaults, validate
 from gesjax.gestures import NUM_FRAMES, NUM_MUSCLES
-from gesjax.scenes import CATEGORIES, ROOM_TYPES, SPLITS
+from gesjax.scenes import CATEGORIES, ROOM_TYPES
 from gesjax.sim import METHODS, NUM_ACTIONS, EnvConfig, EnvState, GesThorEnv
 
 #: ``TrainConfig`` fields that shape the env (the name gives room_type and method).
@@ -81,19 +83,16 @@ class SpaceDict(NamedTuple):
 
 def _env_of(room_type: str, method: str, overrides: dict) -> GesThorEnv:
     """The one-env GesThorEnv of ``gesjax.train``'s config with ``overrides`` applied."""
-    from gesjax.experiment import TrainConfig, env_config, resolve_defaults, validate
-
     train = {k: overrides[k] for k in TRAIN_OVERRIDES if k in overrides}
     cfg = resolve_defaults(TrainConfig(room_type=room_type, method=method, **train))
     validate(cfg)
     env_fields = {k: overrides[k] for k in ENV_OVERRIDES if k in overrides}
-    if env_fields.get("split", "train") not in SPLITS:
-        raise UserError(f"split: unknown value {env_fields['split']!r}; expected one of {', '.join(SPLITS)}")
-    built = env_config(cfg, split=env_fields.pop("split", "train"), num_envs=1, flip=cfg.flip)
-    try:
-        return GesThorEnv(dataclasses.replace(built, **env_fields))
+    try:  # EnvConfig validates its fields on construction
+        built = env_config(cfg, split=env_fields.pop("split", "train"), num_envs=1, flip=cfg.flip)
+        built = dataclasses.replace(built, **env_fields)
     except (TypeError, ValueError) as e:
-        raise UserError(str(e)) from None
+        raise UserError(f"gesjax.make: {e}") from None
+    return GesThorEnv(built)
 
 
 class GymnaxEnv:
@@ -125,7 +124,7 @@ class GymnaxEnv:
                   "target": Box(0, len(CATEGORIES) - 1, (), jnp.int32)}
         if not self.flat_obs:
             return SpaceDict(spaces)
-        size = sum(int(jnp.prod(jnp.asarray(spaces[k].shape))) for k in OBS_KEYS[:-1])
+        size = sum(math.prod(spaces[k].shape) for k in OBS_KEYS[:-1])
         return Box(-jnp.inf, jnp.inf, (size + len(CATEGORIES),))
 
     def _obs(self, obs: dict):
@@ -158,7 +157,9 @@ def make(name: str, flat_obs: bool = False, **overrides) -> GymnaxEnv:
     """The env ``"room/method"`` (e.g. ``"kitchen/referencing"``; room ``all`` mixes every
     room type) as a ``GymnaxEnv``. ``overrides`` set config fields: those of ``gesjax.train``
     that shape the env (TRAIN_OVERRIDES: resolution, physics, flip, ...) and some of
-    ``EnvConfig`` (ENV_OVERRIDES: split, max_steps, ...); one env, so no num_envs (vmap)."""
+    ``EnvConfig`` (ENV_OVERRIDES: split, max_steps, ...). Defaults are the training env's
+    (its resolution for this machine, episodes mirrored half the time: ``flip=False`` turns
+    that off). One env, so no num_envs: vmap ``reset`` and ``step``."""
     room, sep, method = str(name).partition("/")
     rooms = (*ROOM_TYPES, "all")
     if not sep or room not in rooms or method not in METHODS:

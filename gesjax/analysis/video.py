@@ -22,6 +22,7 @@ from gesjax.gestures.render import draw_figure, skeleton_frames
 from gesjax.scenes import CATEGORIES
 from gesjax.sim import methods
 from gesjax.sim.physics import ACTION_NAMES, heading_angle
+from gesjax.sim.render import MAX_DEPTH
 
 FORMATS = (".gif", ".mp4")
 KIND_NAMES = {methods.NO_GESTURE: "no gesture", methods.POINTING: "pointing",
@@ -29,6 +30,8 @@ KIND_NAMES = {methods.NO_GESTURE: "no gesture", methods.POINTING: "pointing",
 #: Gesture clip frames advanced per env step in the stick-figure panel (a clip has 100).
 CLIP_FRAMES_PER_STEP = 10
 PANEL_INCHES = 1.6
+#: Depth shown black (0 m) to white (this far and beyond): rooms are a few metres across.
+DEPTH_SHOWN_M = 5.0
 
 
 @dataclass
@@ -68,10 +71,10 @@ class _Row:
     def __init__(self, axes, scenes, episode, frames: EpisodeFrames, name: str):
         self.f, self.ax_gesture = frames, axes[3]
         self.rgb = axes[0].imshow(frames.rgb[0], interpolation="nearest")
-        self.depth = axes[1].imshow(frames.depth[0, ..., 0], cmap="gray", vmin=0, vmax=1,
-                                    interpolation="nearest")
+        self.depth = axes[1].imshow(frames.depth[0, ..., 0], cmap="gray", vmin=0,
+                                    vmax=DEPTH_SHOWN_M / MAX_DEPTH, interpolation="nearest")
         axes[0].set_ylabel(name, fontsize=7)
-        axes[1].set_title("depth", fontsize=7)
+        axes[1].set_title(f"depth, 0-{DEPTH_SHOWN_M:g} m", fontsize=7)
         axes[2].set_title("map: path so far", fontsize=7)
         draw_room(axes[2], scenes, int(episode.scene))
         _episode_marks(axes[2], scenes, episode)
