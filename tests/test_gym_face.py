@@ -29,6 +29,7 @@ def test_unknown_and_bad_overrides_are_user_errors():
         gesjax.make("kitchen/baseline", max_steps=0)
 
 
+@pytest.mark.slow
 def test_reset_and_step_in_the_gymnax_shape():
     env = gesjax.make("kitchen/referencing", resolution=32, max_steps=3, split="val")
     params = env.default_params
@@ -59,5 +60,5 @@ def test_reset_and_step_in_the_gymnax_shape():
 
 def test_flat_observations_match_their_space():
     env = gesjax.make("kitchen/baseline", flat_obs=True, split="val")
-    obs, _ = env.reset(jax.random.PRNGKey(1), env.default_params)
+    obs, _ = jax.jit(env.reset)(jax.random.PRNGKey(1), env.default_params)
     assert obs.shape == env.observation_space().shape and obs.dtype == jnp.float32
