@@ -28,7 +28,7 @@ from gesjax.errors import UserError
 from gesjax.experiment import TrainConfig, env_config, resolve_defaults, validate
 from gesjax.gestures import NUM_FRAMES, NUM_MUSCLES
 from gesjax.scenes import CATEGORIES, ROOM_TYPES
-from gesjax.sim import METHODS, NUM_ACTIONS, EnvConfig, EnvState, GesThorEnv
+from gesjax.sim import METHODS, NUM_ACTIONS, EnvState, GesThorEnv
 
 #: ``TrainConfig`` fields that shape the env (the name gives room_type and method).
 TRAIN_OVERRIDES = ("resolution", "physics", "gesture_bank", "ray_kernel", "flip", "env_methods")
