@@ -50,7 +50,7 @@ def draw_room(ax, scenes, scene: int) -> None:
     ax.set_yticks([])
 
 
-def _episode_marks(ax, scenes, episode) -> None:
+def episode_marks(ax, scenes, episode) -> None:
     s, k = int(episode.scene), int(episode.instance)
     tx, ty = np.asarray(scenes.target_pos)[s, k, :2]
     ax.plot([tx], [ty], marker="*", ms=13, color="gold", mec="black", zorder=6)
@@ -81,7 +81,7 @@ def plot_trajectories(scenes, runs: dict, indices, title: str = "") -> Figure:
     for ax, i in zip(axes[0], indices):
         ep = first.episode(i)
         draw_room(ax, scenes, int(ep.scene))
-        _episode_marks(ax, scenes, ep)
+        episode_marks(ax, scenes, ep)
         for (label, traj), colour in zip(runs.items(), PATH_COLOURS):
             _path(ax, traj, i, colour, label)
         ax.set_title(f"{scenes.names[int(ep.scene)]}: {CATEGORIES[int(ep.category)]} (episode {i})", fontsize=9)
