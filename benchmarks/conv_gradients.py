@@ -21,7 +21,7 @@ import jax
 import jax.numpy as jnp
 
 from gesjax import errors, flags
-from gesjax.runs import write_text_atomic
+from gesjax.files import write_text_atomic
 from gesjax.nn.layers import conv_channels_last_grads
 from gesjax.nn.policy import PolicyConfig
 from learn_breakdown import timed

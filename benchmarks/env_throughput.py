@@ -42,7 +42,7 @@ import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
 from gesjax import errors, flags, machine
-from gesjax.runs import write_text_atomic
+from gesjax.files import write_text_atomic
 from gesjax.mjx_import import mjx  # noqa: E402
 from gesjax.sim import EnvConfig, GesThorEnv, camera, human, physics  # noqa: E402
 from gesjax.sim.config import PHYSICS, RAY_KERNELS  # noqa: E402

@@ -22,7 +22,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from gesjax import errors, flags
-from gesjax.runs import write_text_atomic
+from gesjax.files import write_text_atomic
 from gesjax.gestures import intervention, load_personas, reference
 
 RESULTS = Path(__file__).resolve().parent / "results"

@@ -40,7 +40,7 @@ import jax
 import jax.numpy as jnp
 
 from gesjax import errors, flags
-from gesjax.runs import write_text_atomic
+from gesjax.files import write_text_atomic
 from gesjax.experiment import env_fns
 from gesjax.ppo.rollout import encoded_sequence, expand_sequence
 from gesjax.nn.layers import gru_inputs, gru_update

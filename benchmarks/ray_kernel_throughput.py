@@ -26,7 +26,7 @@ import jax  # noqa: E402
 import numpy as np  # noqa: E402
 
 from gesjax import errors, flags  # noqa: E402
-from gesjax.runs import write_text_atomic  # noqa: E402
+from gesjax.files import write_text_atomic  # noqa: E402
 from gesjax.sim import EnvConfig, GesThorEnv, physics  # noqa: E402
 from gesjax.sim.ray_kernel import BatchKernel  # noqa: E402
 

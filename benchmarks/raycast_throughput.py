@@ -26,7 +26,7 @@ import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
 from gesjax import errors, flags  # noqa: E402
-from gesjax.runs import write_text_atomic  # noqa: E402
+from gesjax.files import write_text_atomic  # noqa: E402
 from gesjax.scenes.mjcf import agent_body_lines  # noqa: E402
 from gesjax.sim import raycast, render  # noqa: E402
 

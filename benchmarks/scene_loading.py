@@ -22,7 +22,7 @@ RESULTS = Path(__file__).resolve().parent / "results"
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))    # run from a checkout
 
 from gesjax import errors, flags  # noqa: E402
-from gesjax.runs import write_text_atomic  # noqa: E402
+from gesjax.files import write_text_atomic  # noqa: E402
 
 
 def _cpu_name() -> str:

@@ -23,7 +23,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from env_throughput import device_name, measure_jax  # noqa: E402
 
 from gesjax.errors import UserError, run  # noqa: E402
-from gesjax.runs import write_json_atomic, write_text_atomic  # noqa: E402
+from gesjax.files import write_json_atomic, write_text_atomic  # noqa: E402
 from gesjax.scenes import SceneError, load_scenes  # noqa: E402
 from gesjax.scenes.loader import read_manifest  # noqa: E402
 from gesjax.sim import EnvConfig, GesThorEnv  # noqa: E402

@@ -21,7 +21,7 @@ from pathlib import Path
 import jax
 
 from gesjax import errors, flags
-from gesjax.runs import write_text_atomic
+from gesjax.files import write_text_atomic
 from gesjax.errors import UserError
 from train_throughput import build, device_name
 

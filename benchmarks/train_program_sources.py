@@ -19,7 +19,7 @@ from jax.extend import core as jex_core
 
 import gesjax
 from gesjax import errors, flags
-from gesjax.runs import write_text_atomic
+from gesjax.files import write_text_atomic
 from train_program_size import add_program_args, program_trainer
 
 PACKAGE = Path(gesjax.__file__).resolve().parent  # where this process imports gesjax from

@@ -29,7 +29,7 @@ import jax
 import numpy as np
 
 from gesjax import errors, flags, machine
-from gesjax.runs import write_text_atomic
+from gesjax.files import write_text_atomic
 from gesjax.experiment import env_fns
 from gesjax.nn.policy import CNN_IMPLS, IMAGE_ENCODERS, PolicyConfig, make_policy
 from gesjax.ppo import PPOConfig, make_trainer

@@ -21,6 +21,7 @@ import numpy as np
 
 from gesjax import machine as machine_defaults
 from gesjax.errors import ArgumentParser, UserError
+from gesjax.tracking import TRACKERS
 from gesjax.nn.policy import CNN_IMPLS, GESTURE_ENCODERS, IMAGE_ENCODERS, PolicyConfig, make_policy
 from gesjax.nn.precision import COMPUTE_DTYPES
 from gesjax.ppo import PPOConfig, make_trainer
@@ -112,6 +113,9 @@ class TrainConfig:
                 "(continue with --resume); 0: run to --total-steps"})
     num_devices: int = field(default=0, metadata={"help": "devices to split envs over (0: all local devices)"})
     distributed: bool = field(default=False, metadata={"help": "call jax.distributed.initialize() (multi-host)"})
+    track: str = field(default="none", metadata={
+        "help": "also write each run's metrics to: none, or tensorboard (event files in the run's "
+                "tensorboard/; needs the [track] extra)"})
 
 
 #: What ``python -m gesjax.train --help`` says it does.
@@ -173,7 +177,7 @@ def validate(cfg: TrainConfig) -> None:
                ("cnn_impl", CNN_IMPLS), ("compute_dtype", tuple(COMPUTE_DTYPES)),
                ("ray_kernel", ("auto", *RAY_KERNELS)),
                # an unknown split would fail only after the compile, leaving an empty run dir
-               ("eval_split", SPLITS))
+               ("eval_split", SPLITS), ("track", TRACKERS))
     for name, allowed in choices:
         value = getattr(cfg, name)
         if value not in allowed:

@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Iterator
 
 from gesjax.errors import OutputError
-from gesjax.runs import check_writable
+from gesjax.files import check_writable
 
 #: How a staging directory is named (it is hidden, and removed on success or failure).
 STAGING_PREFIX = ".staging-"

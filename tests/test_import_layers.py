@@ -4,7 +4,7 @@ cycle, and no module imports a module of a later stage:
     helpers → scenes → gestures → sim → nn → ppo → runs → analysis → commands
 
 helpers are the top-level modules every stage may use (errors, staging, files, statistics,
-report, selected, mjx_import, the package itself); runs is the ``gesjax.runs`` package with
+report, selected, mjx_import, machine, tracking, the package itself); runs is the ``gesjax.runs`` package with
 the experiment's configuration, its evaluation and its episode records; commands are the
 command-line modules (``train``, ``evaluate``, every ``__main__``) and their flag helpers.
 """
@@ -24,7 +24,8 @@ STAGES = ("helpers", "scenes", "gestures", "sim", "nn", "ppo", "runs", "analysis
 TOP_LEVEL = {
     "gesjax": "helpers", "gesjax.errors": "helpers", "gesjax.staging": "helpers", "gesjax.files": "helpers",
     "gesjax.statistics": "helpers", "gesjax.report": "helpers", "gesjax.selected": "helpers",
-    "gesjax.mjx_import": "helpers",
+    "gesjax.mjx_import": "helpers", "gesjax.machine": "helpers", "gesjax.tracking": "helpers",
+    "gesjax.gym_face": "runs",  # gesjax.make: the env built as gesjax.train builds it
     "gesjax.experiment": "runs", "gesjax.evaluation": "runs", "gesjax.episode_records": "runs",
     "gesjax.train": "commands", "gesjax.evaluate": "commands",
     "gesjax.flags": "commands",  # the benchmarks' flag types: their choices come from scenes and sim
@@ -36,12 +37,9 @@ KNOWN = {
     # errors.expected_errors names the scene loader's error (a function-local import, which
     # runs the scenes package's __init__ too).
     ("gesjax.errors", "gesjax.scenes.loader"), ("gesjax.errors", "gesjax.scenes"),
-    # Lower stages write their files with the atomic helpers through gesjax.runs, which
-    # re-exports them from gesjax.files (the helpers' home, below every stage).
-    ("gesjax.staging", "gesjax.runs"),
-    ("gesjax.gestures.gesthor_io", "gesjax.runs"),
-    ("gesjax.sim.eval_sets", "gesjax.runs"),
-    ("gesjax.scenes.__main__", "gesjax.runs"),
+    # The package's make() is the ecosystem's face; it imports gesjax.gym_face when called,
+    # so that ``import gesjax`` stays light.
+    ("gesjax", "gesjax.gym_face"),
 }
 
 

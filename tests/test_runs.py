@@ -6,8 +6,8 @@ import pytest
 
 import numpy as np
 
-from gesjax.runs import (MetricsLog, format_duration, read_config, run_name, write_json_atomic,
-                        write_npz_atomic)
+from gesjax.files import write_json_atomic, write_npz_atomic
+from gesjax.runs import MetricsLog, format_duration, read_config, run_name
 
 
 def test_run_name_is_cleanrl_style():

@@ -31,7 +31,7 @@ def runs(tmp_path_factory):
     straight, split = trained_referencing(), root / "split"
     assert train.main(TINY + ["--run-dir", str(split), "--max-chunks", "1"]) == 0
     first_part = MetricsLog(split).rows()
-    assert train.main(["--resume", str(split)]) == 0
+    assert train.main(["--resume", str(split), "--track", "tensorboard"]) == 0
     return root, straight, split, first_part
 
 
@@ -72,6 +72,19 @@ def test_stop_and_resume_matches_the_uninterrupted_run(runs):
     resumed = MetricsLog(split).rows()
     assert [r["step"] for r in resumed] == [64, 128]
     assert _without_timing(resumed) == _without_timing(MetricsLog(straight).rows())
+
+
+@pytest.mark.slow
+def test_track_tensorboard_writes_the_resumed_chunks_metrics(runs):
+    """--track is a flag of one invocation: a resume may name it, and its event files carry
+    the metrics rows that invocation logged, under their own names and steps."""
+    from test_tracking import read_events
+    _, _, split, _ = runs
+    events = read_events(split / "tensorboard")
+    row = MetricsLog(split).rows()[-1]
+    assert row["step"] == 128
+    assert events["losses/value_loss"] == [(128, pytest.approx(row["losses/value_loss"]))]
+    assert events["charts/SPS"][0][0] == 128
 
 
 @pytest.mark.slow

@@ -27,7 +27,7 @@ from gesjax.runs.policies import eval_episodes, export_run, load_run
 from gesjax import errors
 from gesjax.errors import UserError
 from gesjax.evaluation import check_episode_flags
-from gesjax.runs import write_json_atomic
+from gesjax.files import write_json_atomic
 from gesjax.staging import check_target, refuse_foreign, staged
 from gesjax.scenes import SPLITS
 

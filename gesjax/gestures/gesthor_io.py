@@ -21,7 +21,7 @@ from typing import NamedTuple
 import numpy as np
 
 from gesjax.errors import UserError
-from gesjax.runs import write_npz_atomic
+from gesjax.files import write_npz_atomic
 from gesjax.gestures.muscles import NUM_FRAMES, NUM_MUSCLES
 
 POSITION_SCALE = 10.0     # the recorder divided positions by 10

@@ -35,8 +35,9 @@ def refuse_existing_run(run_dir: Path) -> None:
 #: What --resume may change: the run's length and when it checkpoints and evaluates. Every
 #: other setting (shapes, the task, the learner) is the run's own, fixed by its checkpoint.
 RESUME_CHANGES = ("total_steps", "checkpoint_every", "eval_every", "eval_split", "eval_episodes_per_scene")
-#: Flags of one invocation, never the run's: which run, and this command's share of it.
-INVOCATION = ("resume", "run_dir", "max_chunks")
+#: Flags of one invocation, never the run's: which run, this command's share of it, and
+#: where else its metrics go.
+INVOCATION = ("resume", "run_dir", "max_chunks", "track")
 
 
 def resumed_config(was: TrainConfig, given: dict, run_dir: Path) -> tuple[TrainConfig, dict]:
@@ -52,7 +53,8 @@ def resumed_config(was: TrainConfig, given: dict, run_dir: Path) -> tuple[TrainC
                           f"{', '.join(map(flag, RESUME_CHANGES))} may change on resume (start a new run for the rest)")
     changes = {k: (getattr(was, k), v) for k, v in given.items() if k in RESUME_CHANGES and v != getattr(was, k)}
     cfg = dataclasses.replace(was, **{k: new for k, (_, new) in changes.items()}, resume=str(run_dir),
-                              run_dir=str(run_dir), max_chunks=given.get("max_chunks", 0))
+                              run_dir=str(run_dir), max_chunks=given.get("max_chunks", 0),
+                              track=given.get("track", "none"))
     return cfg, changes
 
 

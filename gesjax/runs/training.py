@@ -18,6 +18,7 @@ from gesjax.errors import ResumeError
 from gesjax.evaluation import split_evaluator
 from gesjax.experiment import TrainConfig, check_one_device, env_ray_kernel, refuse_both_forms
 from gesjax.files import write_json_atomic, write_text_atomic
+from gesjax.tracking import make_tracker
 from gesjax.ppo.batch import RunBatch, fit
 from gesjax.ppo.trainer import NonFiniteLossError
 from gesjax.report import table2, to_markdown
@@ -87,14 +88,18 @@ def train_runs(cfg: TrainConfig, given: dict) -> int:
     evaluators = make_evaluators(runs, policy)
     remaining = ppo.chunks_left(batch.done_updates(state))
     chunks = min(cfg.max_chunks, remaining) if cfg.max_chunks else remaining
-    log = functools.partial(log_chunk, runs, labels, compile_s, total, time.perf_counter())
-    evaluate = None if evaluators is None else functools.partial(log_eval, runs, labels, evaluators)
+    trackers = [make_tracker(cfg.track, r.dir) for r in runs]
+    log = functools.partial(log_chunk, runs, labels, trackers, compile_s, total, time.perf_counter())
+    evaluate = None if evaluators is None else functools.partial(log_eval, runs, labels, trackers, evaluators)
     try:
         state, _ = fit(batch, state, chunks, [r.checkpoint for r in runs], head.checkpoint_every,
                        on_chunk=log, eval_every=head.eval_every, on_eval=evaluate)
     except NonFiniteLossError as e:
         print(f"error: {e}", file=sys.stderr)
         return 1
+    finally:
+        for tracker in trackers:
+            tracker.close()
     if chunks < remaining:
         print(f"stopped after --max-chunks {cfg.max_chunks} at step "
               f"{batch.done_updates(state) * ppo.steps_per_update:,d}; continue with: "
@@ -152,21 +157,26 @@ def make_evaluators(runs: list[Run], policy):
     return [functools.partial(evaluate_split, method=r.cfg.method) for r in runs]
 
 
-def log_chunk(runs: list[Run], labels: list[str], compile_s: float, total: int, start: float,
-              step: int, rows: list[dict]) -> None:
-    """``fit``'s on_chunk: each run's metrics row appended to its log and printed."""
-    for r, label, m in zip(runs, labels, rows):
-        r.log.append({"step": m["env_steps"], "time/compile_s": compile_s, **m})
+def log_chunk(runs: list[Run], labels: list[str], trackers: list, compile_s: float, total: int,
+              start: float, step: int, rows: list[dict]) -> None:
+    """``fit``'s on_chunk: each run's metrics row appended to its log, given to its tracker
+    (``--track``) and printed."""
+    for r, label, tracker, m in zip(runs, labels, trackers, rows):
+        row = {"step": m["env_steps"], "time/compile_s": compile_s, **m}
+        r.log.append(row)
+        tracker.log(row["step"], row)
         print(label + progress_line(m, total, time.perf_counter() - start), flush=True)
     if len(rows) > 1:  # the runs share the device: their rates add up
         print(f"batch of {len(rows)} runs: {sum(m['charts/SPS'] for m in rows):,.0f} env steps/s together",
               flush=True)
 
 
-def log_eval(runs: list[Run], labels: list[str], evaluators, step: int, states) -> None:
-    """``fit``'s on_eval: each run's SR@1 and SPL@1 on --eval-split, logged and printed."""
+def log_eval(runs: list[Run], labels: list[str], trackers: list, evaluators, step: int, states) -> None:
+    """``fit``'s on_eval: each run's SR@1 and SPL@1 on --eval-split, logged, tracked and printed."""
     split = runs[0].cfg.eval_split
-    for r, label, evaluate_run, one in zip(runs, labels, evaluators, states):
+    for r, label, tracker, evaluate_run, one in zip(runs, labels, trackers, evaluators, states):
         s = evaluate_run(one.params)["average"]["1"]
-        r.log.append({"step": step, f"eval/{split}_SR@1": s["SR"], f"eval/{split}_SPL@1": s["SPL"]})
+        row = {"step": step, f"eval/{split}_SR@1": s["SR"], f"eval/{split}_SPL@1": s["SPL"]}
+        r.log.append(row)
+        tracker.log(step, row)
         print(f"{label}eval on {split} at step {step:,d}: SR@1 {s['SR']:.1f}%  SPL@1 {s['SPL']:.1f}%", flush=True)

@@ -93,7 +93,7 @@ def _stats(args) -> int:
     if args.out is None:
         print(text, end="")
         return 0
-    from gesjax.runs import write_text_atomic
+    from gesjax.files import write_text_atomic
     write_text_atomic(args.out, text)
     print(f"wrote {args.out}")
     return 0

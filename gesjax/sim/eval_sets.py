@@ -16,7 +16,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from gesjax import REPO_ROOT
-from gesjax.runs import write_npz_atomic
+from gesjax.files import write_npz_atomic
 from gesjax.sim import episodes
 from gesjax.sim.episodes import Episode
 
