@@ -11,7 +11,6 @@ the two forms in the same run. Writes ``results/<device>/conv_gradients.{json,md
     python benchmarks/conv_gradients.py --batch 128 --resolution 32
 """
 
-import argparse
 import sys
 import json
 import platform

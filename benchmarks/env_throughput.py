@@ -27,7 +27,6 @@ Writes ``env_throughput.json`` and ``env_throughput.md`` (naming the device) to 
 rewritten after every configuration so a cut-off run keeps what it measured.
 """
 
-import argparse
 import json
 import os
 import platform

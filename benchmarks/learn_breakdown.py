@@ -29,7 +29,6 @@ Each row: compile time apart, then the best of ``--repeats`` timed calls, and it
 
 from __future__ import annotations
 
-import argparse
 import sys
 import json
 import platform

@@ -22,7 +22,7 @@ def _load(name: str) -> dict:
 
 
 def plot_h100() -> Path:
-    """The H100's sweep over batch sizes and resolutions (sessions 1 to 29)."""
+    """The H100's sweep over batch sizes and resolutions through the XLA caster."""
     env = _load("h100/env_throughput.json")
     dev = _load("env_throughput_h100_dev.json")
     render = _load("raycast_throughput.json")
@@ -48,9 +48,9 @@ def plot_h100() -> Path:
     ax.plot([r["num_envs"] for r in trainer["rows"]], [r["sps_median"] for r in trainer["rows"]],
             "D", color="tab:green", label="PPO training, 64x64 (end to end)")
     ax.plot([r["num_envs"] for r in culled], [r["steps_per_s"] for r in culled], "*", ms=11,
-            color="tab:orange", label="gesjax env, 224x224, planar, strip culling (session 29)")
+            color="tab:orange", label="gesjax env, 224x224, planar, strip culling 0.35")
     ax.plot([r["num_envs"] for r in latest_training], [r["sps_median"] for r in latest_training], "D",
-            mfc="none", color="tab:green", label="PPO training, 64x64 (session 29)")
+            mfc="none", color="tab:green", label="PPO training, 64x64, gesture encoded once an episode")
     for p in dev["peers"]:
         marker = "v" if p["peer"] == "mjx_ray" else "x"
         ax.plot([p.get("num_envs", 1)], [p["steps_per_s"]], marker, color="black",
@@ -63,14 +63,14 @@ def plot_h100() -> Path:
 
 
 def plot_h200() -> Path:
-    """The H200's env at 64x64 (sessions 6 and 32 through the XLA caster, session 38 through
-    the Pallas ray kernel) and end-to-end training with two CNNs or one RGB-D CNN (session 32;
-    session 38 through the kernel)."""
+    """The H200's env at 64x64 (through the XLA caster, posed by mjx.kinematics or by the geom
+    poser, and through the Pallas ray kernel) and end-to-end training with two CNNs or one
+    RGB-D CNN (through the XLA caster, and one RGB-D CNN through the kernel)."""
     fig, ax = plt.subplots(figsize=(7.5, 4.8))
-    sessions = (("h200/env_throughput_cull.json", "o--", None, "session 6"),
-                ("h200/env_throughput_posing.json", "o-", None, "session 32"),
-                ("h200/env_throughput_ray_kernel.json", "^-", "pallas", "Pallas ray kernel, session 38"))
-    for name, style, kernel, label in sessions:
+    env_rows = (("h200/env_throughput_cull.json", "o--", None, "XLA caster, mjx.kinematics posing"),
+                ("h200/env_throughput_posing.json", "o-", None, "XLA caster"),
+                ("h200/env_throughput_ray_kernel.json", "^-", "pallas", "Pallas ray kernel"))
+    for name, style, kernel, label in env_rows:
         rows = sorted((r for r in _load(name)["gesjax"] if r["resolution"] == 64 and not r["cull_fraction"]
                        and r.get("ray_kernel") == kernel), key=lambda r: r["num_envs"])
         ax.plot([r["num_envs"] for r in rows], [r["steps_per_s"] for r in rows], style, color="tab:blue",
@@ -78,7 +78,7 @@ def plot_h200() -> Path:
     through_kernel = [r for r in _load("h200/train_throughput_ray_kernel.json")["rows"]
                       if r["ray_kernel"] == "pallas"]
     ax.plot([r["num_envs"] for r in through_kernel], [r["sps_median"] for r in through_kernel], "*",
-            ms=11, color="tab:green", label="PPO training, one RGB-D CNN, Pallas ray kernel (session 38)")
+            ms=11, color="tab:green", label="PPO training, one RGB-D CNN, Pallas ray kernel")
     training = (_load("h200/train_throughput_image_encoder_2048.json")["rows"]
                 + _load("h200/train_throughput_rgbd_4096.json")["rows"]
                 + _load("h200/train_throughput_separate_4096.json")["rows"])
@@ -86,7 +86,7 @@ def plot_h200() -> Path:
                                   ("rgbd", "D--", "one RGB-D CNN")):
         rows = sorted((r for r in training if r["image_encoder"] == encoder), key=lambda r: r["num_envs"])
         ax.plot([r["num_envs"] for r in rows], [r["sps_median"] for r in rows], style, color="tab:green",
-                mfc="none" if encoder == "rgbd" else None, label=f"PPO training, 64x64, {label} (session 32)")
+                mfc="none" if encoder == "rgbd" else None, label=f"PPO training, 64x64, {label}, XLA caster")
     ax.axhline(1e6, color="grey", lw=0.8, ls=":")
     ax.text(2100, 1.03e6, "goal 1M (env, 64x64)", color="grey", fontsize=8)
     ax.axhline(2e5, color="grey", lw=0.8, ls=":")

@@ -12,7 +12,6 @@ difference where they agree (the two compilers may round a multiply-add differen
 Writes ``ray_kernel_throughput.json`` and ``.md`` (naming the device) to ``--out-dir``.
 """
 
-import argparse
 import itertools
 import json
 import os

@@ -11,7 +11,6 @@ real scene from ``gesjax.scenes.load_scenes`` when that package is present.
 Writes ``raycast_throughput.json`` and ``.md`` (naming the device) to ``--out-dir``.
 """
 
-import argparse
 import json
 import os
 import platform

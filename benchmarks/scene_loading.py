@@ -9,7 +9,6 @@ sets, geodesic fields, stacking), the MJCF compile alone, and ``stacked_model()`
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import platform

@@ -12,7 +12,6 @@ recast strips add to it. No timing, so it runs on any backend and gives the same
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 from pathlib import Path

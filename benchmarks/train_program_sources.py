@@ -9,7 +9,6 @@ again), and its size drives its compile time. This tells which module a cut woul
     python benchmarks/train_program_sources.py --method referencing --by function --top 25
 """
 
-import argparse
 import collections
 import sys
 from pathlib import Path

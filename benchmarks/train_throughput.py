@@ -17,7 +17,6 @@ once (the default) and, side by side, encoding the shown gesture at every step.
 
 from __future__ import annotations
 
-import argparse
 import itertools
 import json
 import platform

@@ -8,7 +8,6 @@ unlimited stops) is the same.
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 

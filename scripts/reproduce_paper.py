@@ -243,7 +243,7 @@ def aggregate(results_dir: Path, setup: dict) -> None:
         for split, rec in r["splits"].items():
             by_method.setdefault(r["method"], {}).setdefault(split, []).append((r["train_seed"], rec["summary"]))
     if other:
-        print(f"left out of the tables: " + ", ".join(f"{n} result(s) of {flags}"
+        print("left out of the tables: " + ", ".join(f"{n} result(s) of {flags}"
                                                      for flags, n in sorted(other.items())))
     if not by_method:
         print(f"no results of {setup_flags(setup)} in {results_dir} yet")

@@ -12,8 +12,8 @@ import tempfile
 
 os.environ.setdefault("XLA_PYTHON_CLIENT_PREALLOCATE", "false")
 # pytest-xdist workers that fill the cores (the CI: -n 2 on 2 cores) run XLA's CPU kernels on
-# one thread each: two workers each spreading their ops over both cores made the suite ~14%
-# slower (2026-12-18: 4 heavy files 295 s -> 255 s, the mean of two runs each).
+# one thread each: two workers each spreading their ops over both cores ran the suite slower
+# (benchmarks/results/cpu/test_suite.md).
 _EIGEN_FLAG = "--xla_cpu_multi_thread_eigen"
 _CORES = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
 if (int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1")) >= _CORES

@@ -43,7 +43,7 @@ HUMAN_YAW = -np.pi / 2               # facing the agent (south)
 EVAL_EPISODES = 128
 # The temporal gesture encoder (conv1d over the 100 frames): it trains this check in about
 # half the CPU time of the flatten one. The flatten encoder (Linear 9500 -> 32) learns the task
-# too: referencing SR@1 0.91, 0.97, 0.97 for seeds 0-2 with 45 updates (2026-12-13).
+# too, at about twice the CPU time.
 POLICY_CFG = PolicyConfig(cnn_channels=(4, 8), cnn_kernels=(8, 3), cnn_strides=(4, 2), cnn_pool=2,
                           image_dim=8, target_dim=4, gesture_encoder="temporal",
                           temporal_channels=(16, 16), gesture_dim=32, pose_dim=8, gru_size=32)
@@ -51,8 +51,8 @@ POLICY_CFG = PolicyConfig(cnn_channels=(4, 8), cnn_kernels=(8, 3), cnn_strides=(
 # short horizon keeps that bootstrap from making a wrong choice look almost as good as a
 # right one while the critic cannot yet read the gesture. A constant learning rate: with the
 # linear decay over 45 updates the referencing agent had only reached ~0.75 (vs ~0.95).
-# 35 updates (2026-12-18, this CPU): referencing eval SR@1 0.906, baseline 0.469; 45 updates gave
-# 0.977 and 0.469 at 30% more CPU time.
+# 35 updates are enough for the referencing agent to pass the bounds below with room; 45
+# cost 30% more CPU time.
 NUM_ENVS = 32
 NUM_UPDATES = 35
 PPO_CFG = PPOConfig(num_envs=NUM_ENVS, num_steps=8, total_steps=NUM_UPDATES * NUM_ENVS * 8,

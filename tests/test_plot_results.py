@@ -26,7 +26,7 @@ def test_figures_are_drawn_from_the_committed_results(tmp_path):
     rows = [r for name in ("train_throughput_image_encoder_2048", "train_throughput_rgbd_4096")
             for r in json.loads((plot.RESULTS / "h200" / f"{name}.json").read_text())["rows"]
             if r["image_encoder"] == "rgbd"]
-    rgbd = lines["PPO training, 64x64, one RGB-D CNN (session 32)"]
+    rgbd = lines["PPO training, 64x64, one RGB-D CNN, XLA caster"]
     assert list(rgbd.get_xdata()) == [2048, 4096]
     assert list(rgbd.get_ydata()) == [r["sps_median"] for r in sorted(rows, key=lambda r: r["num_envs"])]
     plt.close("all")

@@ -50,11 +50,9 @@ def conv_channels_last_grads(x: jax.Array, w: jax.Array, strides: tuple, pads: t
     input's over the dilated output with the flipped kernel (``_conv_grads``).
 
     XLA's CPU backend runs the gradient convolutions JAX derives (which read the operands in
-    other dimension orders) many times slower inside a loop, e.g. the update's scans: a 3x3
-    kernel's gradient over 128 32x32x16 images took 6.6 s in a ``lax.scan`` against 0.08 s
-    outside it, and 0.05 s either way in this form (2026-12-21, this project's CPU;
-    jax-ml/jax#12868). The same function and gradients; ``conv2d`` and ``conv1d`` use it on
-    the CPU."""
+    other dimension orders) many times slower inside a loop, e.g. the update's scans
+    (jax-ml/jax#12868; ``benchmarks/conv_gradients.py`` measures it). The same function and
+    gradients; ``conv2d`` and ``conv1d`` use it on the CPU."""
     return _conv(x, w, strides, pads)
 
 

@@ -14,6 +14,7 @@ import time
 
 import jax
 
+from gesjax import machine
 from gesjax.errors import ResumeError
 from gesjax.evaluation import split_evaluator
 from gesjax.experiment import TrainConfig, check_one_device, env_ray_kernel, refuse_both_forms
@@ -24,7 +25,6 @@ from gesjax.ppo.trainer import NonFiniteLossError
 from gesjax.report import table2, to_markdown
 from gesjax.runs.layout import format_duration
 from gesjax.runs.prepare import Run, apply_resume_changes, batch_engine, prepare_runs, resume_hint, run_methods
-from gesjax.sim import ray_kernel
 
 
 def progress_line(m: dict, total_steps: int, elapsed: float) -> str:
@@ -59,7 +59,7 @@ def write_final_eval(run: Run, summary: dict) -> None:
 
 def where(cfg: TrainConfig) -> str:
     """The head of the first line: backend, devices and the ray kernel that casts the images."""
-    kernel = ray_kernel.kernel_of(env_ray_kernel(cfg), None)
+    kernel = machine.ray_kernel_of(env_ray_kernel(cfg), None)
     return (f"gesjax.train on {jax.default_backend()} ({jax.device_count()} device(s), "
             f"images by the {kernel} ray kernel)")
 

@@ -15,7 +15,7 @@ import mujoco
 import numpy as np
 
 from .. import SCENES_DIR
-from . import nav, navfile, sight, starts
+from . import navfile, sight, starts
 from .errors import SceneError
 from .build import MANIFEST
 from .catalog import CATEGORIES, CATEGORY_ID, ROOM_TYPES, SPLITS, UNREACHABLE

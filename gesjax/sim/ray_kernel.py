@@ -21,7 +21,6 @@ import jax.numpy as jnp
 import numpy as np
 from jax.experimental import pallas as pl
 
-from gesjax.machine import ray_kernel_of as kernel_of  # noqa: F401 (gesjax.train names it)
 from gesjax.sim import camera
 from gesjax.sim.culling import CULL_MARGIN, sphere_meets_pyramid
 from gesjax.sim.raycast import MISS_KEY, GROUPS, Caster, SceneGeometry, count_key, yaw_box_t

@@ -4,7 +4,7 @@
 # A stage runs only if its minimum fits what is left of LIMIT, gets at most its own limit, and
 # comes back as $OUT/<stage>.tgz (its results and stamped log; a reproduction's compilation
 # cache is dropped, so that all stages stay inside the 8 files that may come back).
-# STAGES (default "mb4096 rgbd2") picks and orders them. Still open after session 38:
+# STAGES (default "mb4096 rgbd2") picks and orders them. Still open:
 #   mb4096       the kitchen's referencing, seed 1, one RGB-D CNN at 4096 envs with 16 minibatches
 #                (4x the gradient steps of rgbd4096 for the same data; #5)
 #   rgbd2        the kitchen's baseline and referencing, seed 2, one RGB-D CNN: the two runs
@@ -13,7 +13,7 @@
 #                (vmapped mjx.ray, the classic CPU MuJoCo loop; #4)
 #   trainscale   training through the default kernel at 4096 envs, separate CNNs (the
 #                original's structure) against one RGB-D CNN (#5)
-# Measured in session 38 (benchmarks/README.md; kernel224 on an H100), kept to repeat on another card:
+# Measured (benchmarks/README.md; kernel224 on an H100), kept to repeat on another card:
 #   kernel224    the env at 224x224, 4096 envs: the culled XLA caster against the kernel (#4)
 #   kernel       the Pallas ray kernel against the XLA caster's keys at 16384 envs, 64x64
 #                (tiles 32 and 16), then the env through both kernels at 16384 and 4096 envs (#4)
