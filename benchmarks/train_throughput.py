@@ -13,10 +13,18 @@ program of ``gesjax.train --methods``): its env steps/s are all the runs' togeth
 once (the default) and, side by side, encoding the shown gesture at every step.
 
     python benchmarks/train_throughput.py --num-envs 2048 --gesture-encoding episode step
+
+Every row trains the program ``gesjax.train`` compiles for the same flags (its TrainConfig,
+built by ``gesjax.runs.prepare.config_engine``). ``--scenes-dirs`` trains on each scene set in
+turn (e.g. version 1's kept in results/v1/scenes_mjcf against scenes_mjcf/), each row naming
+its set's version, with the ratio to the first set.
+
+    python benchmarks/train_throughput.py --num-envs 1024 --scenes-dirs results/v1/scenes_mjcf scenes_mjcf
 """
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import json
 import platform
@@ -28,12 +36,15 @@ import jax
 import numpy as np
 
 from gesjax import errors, flags, machine
+from gesjax.experiment import TrainConfig, env_ray_kernel, resolve_defaults
 from gesjax.files import write_text_atomic
-from gesjax.experiment import env_fns
-from gesjax.nn.policy import CNN_IMPLS, IMAGE_ENCODERS, PolicyConfig, make_policy
-from gesjax.ppo import PPOConfig, make_trainer
+from gesjax.nn.policy import CNN_IMPLS, IMAGE_ENCODERS, PolicyConfig
+from gesjax.ppo import make_trainer
 from gesjax.ppo.batch import RunBatch, split_states
-from gesjax.sim import METHODS, EnvConfig, GesThorEnv
+from gesjax.runs.prepare import config_engine
+from gesjax.scenes import SceneError, load_scenes
+from gesjax.scenes.loader import read_manifest
+from gesjax.sim import METHODS
 from gesjax.sim.config import RAY_KERNELS
 
 RESULTS = Path(__file__).resolve().parent / "results"
@@ -63,36 +74,38 @@ def rollout_seconds(trainer, ts, repeats: int = 3) -> float:
     return best
 
 
-def build(num_envs, resolution, num_steps, updates_per_chunk, method, room_type, gru_size,
-          compute_dtype, num_minibatches, batch_methods=None, cnn_impl="direct", image_encoder="separate",
-          gesture_encoding="episode", ray_kernel=None):
-    env = GesThorEnv(EnvConfig(room_type=room_type, method=method, resolution=resolution,
-                               num_envs=num_envs, batch_methods=batch_methods, ray_kernel=ray_kernel))
-    policy = make_policy(PolicyConfig(gru_size=gru_size, compute_dtype=compute_dtype, cnn_impl=cnn_impl,
-                                      image_encoder=image_encoder))
-    cfg = PPOConfig(num_envs=num_envs, num_steps=num_steps, num_updates_per_chunk=updates_per_chunk,
-                    num_minibatches=num_minibatches, total_steps=10_000_000,
-                    encode_per_episode=gesture_encoding == "episode")
-    return cfg, make_trainer(env_fns(env, policy), policy, cfg)
+def train_config(num_envs, resolution, num_steps, updates_per_chunk, method, room_type, gru_size,
+                 compute_dtype, num_minibatches, cnn_impl, image_encoder, ray_kernel) -> TrainConfig:
+    """The resolved TrainConfig of ``python -m gesjax.train`` with these flags (every other
+    flag at its default: flipping, centred gestures, planar physics, the paper's 10M steps)."""
+    return resolve_defaults(TrainConfig(
+        room_type=room_type, method=method, total_steps=10_000_000, num_envs=num_envs, num_steps=num_steps,
+        resolution=resolution, updates_per_chunk=updates_per_chunk, gru_size=gru_size,
+        compute_dtype=compute_dtype, num_minibatches=num_minibatches, cnn_impl=cnn_impl,
+        image_encoder=image_encoder, ray_kernel=ray_kernel))
 
 
-def measure(num_envs: int, resolution: int, num_steps: int, chunks: int, updates_per_chunk: int,
-            method: str, room_type: str, gru_size: int, compute_dtype: str,
-            num_minibatches: int = 4, breakdown: bool = False, batch_methods=None,
-            cnn_impl: str = "direct", image_encoder: str = "separate", gesture_encoding: str = "episode",
-            ray_kernel: str | None = None) -> dict:
+def build(cfg: TrainConfig, batch_methods=None, gesture_encoding="episode", scenes=None):
+    """(PPO config, trainer, RunBatch) as ``gesjax.train`` builds them for ``cfg`` (with
+    ``batch_methods``: as ``--methods``, one run per method; ``scenes``: another scene set's
+    batch). ``gesture_encoding`` "step" swaps in the learner that encodes the shown gesture at
+    every step."""
+    cfgs = ([dataclasses.replace(cfg, method=m) for m in batch_methods] if batch_methods else [cfg])
+    policy, trainer, engine = config_engine(cfgs, scenes=scenes)
+    if gesture_encoding != "episode":
+        ppo = dataclasses.replace(trainer.cfg, encode_per_episode=False)
+        trainer = make_trainer(trainer.env, policy, ppo, run_config=trainer.run_config)
+        engine = RunBatch(trainer, engine.seeds, env_args=engine.env_args, run_configs=engine.run_configs,
+                          labels=engine.labels)
+    return trainer.cfg, trainer, engine
+
+
+def measure(cfg: TrainConfig, chunks: int, breakdown: bool = False, batch_methods=None,
+            gesture_encoding: str = "episode", scenes=None, scenes_dir: str | None = None) -> dict:
     """One row; with ``batch_methods`` the runs of those methods train as one batch
-    (``RunBatch``, one program) and ``sps_*`` count all of their env steps together.
-    ``ray_kernel`` None: the backend's default, as the CLI and ``EnvConfig`` take it."""
-    ray_kernel = ray_kernel or machine.default("ray_kernel")
-    cfg, trainer = build(num_envs, resolution, num_steps, updates_per_chunk,
-                         batch_methods[0] if batch_methods else method, room_type, gru_size,
-                         compute_dtype, num_minibatches, batch_methods, cnn_impl, image_encoder, gesture_encoding,
-                         ray_kernel)
-    engine = RunBatch(trainer, [0]) if not batch_methods else RunBatch(
-        trainer, [0] * len(batch_methods), env_args=[{"method": METHODS.index(m)} for m in batch_methods],
-        labels=list(batch_methods))
-    runs = len(batch_methods) if batch_methods else 1
+    (``RunBatch``, one program) and ``sps_*`` count all of their env steps together."""
+    ppo, trainer, engine = build(cfg, batch_methods, gesture_encoding, scenes)
+    runs = engine.size
     t0 = time.perf_counter()
     ts = engine.init()
     jax.block_until_ready(ts)
@@ -107,19 +120,37 @@ def measure(num_envs: int, resolution: int, num_steps: int, chunks: int, updates
     if breakdown and not batch_methods:
         # Rollout alone vs the whole update: the rest of a chunk is GAE + the PPO epochs.
         t_roll = rollout_seconds(trainer, jax.device_put(split_states(ts)[0]))
-        t_update = cfg.steps_per_update / float(np.median(sps))
-        row = {"rollout_sps": cfg.steps_per_update / t_roll, "rollout_s": t_roll,
+        t_update = ppo.steps_per_update / float(np.median(sps))
+        row = {"rollout_sps": ppo.steps_per_update / t_roll, "rollout_s": t_roll,
                "learn_s": max(t_update - t_roll, 0.0)}
-    return {**row, "num_envs": num_envs, "resolution": resolution, "num_steps": num_steps,
-            "num_minibatches": num_minibatches,
-            "updates_per_chunk": updates_per_chunk, "method": ",".join(batch_methods) if batch_methods else method,
-            "runs": runs, "room_type": room_type,
-            "gru_size": gru_size, "compute_dtype": compute_dtype, "cnn_impl": cnn_impl,
-            "image_encoder": image_encoder, "gesture_encoding": gesture_encoding,
-            "ray_kernel": ray_kernel, "init_s": init_s,
+    if scenes_dir is not None:
+        row |= {"scenes_dir": scenes_dir, "scene_version": read_manifest(scenes_dir).get("version")}
+    return {**row, "num_envs": cfg.num_envs, "resolution": cfg.resolution, "num_steps": cfg.num_steps,
+            "num_minibatches": cfg.num_minibatches, "updates_per_chunk": cfg.updates_per_chunk,
+            "method": ",".join(batch_methods) if batch_methods else cfg.method, "runs": runs,
+            "room_type": cfg.room_type, "gru_size": cfg.gru_size, "compute_dtype": cfg.compute_dtype,
+            "cnn_impl": PolicyConfig(cnn_impl=cfg.cnn_impl).resolved_cnn_impl(),
+            "image_encoder": cfg.image_encoder, "gesture_encoding": gesture_encoding,
+            "ray_kernel": trainer_ray_kernel(cfg), "flip": cfg.flip, "init_s": init_s,
             "compile_s": compile_s, "sps_median": float(np.median(sps)), "sps_all": sps,
             "seconds_per_10M_steps": 1e7 / float(np.median(sps)),
             "peak_memory_gb": peak_memory_gb()}
+
+
+def trainer_ray_kernel(cfg: TrainConfig) -> str:
+    """The ray kernel the run's env casts with (``--ray-kernel auto`` resolved)."""
+    return env_ray_kernel(cfg) or machine.default("ray_kernel")
+
+
+def scene_sets(dirs, split: str, room_type: str) -> list:
+    """[(dir or None, scene batch or None)]: the scene sets to measure (None: scenes_mjcf/, as
+    ``gesjax.train`` loads it)."""
+    if not dirs:
+        return [(None, None)]
+    try:
+        return [(str(d), load_scenes(split, room_type, scenes_dir=d)) for d in dirs]
+    except SceneError as e:
+        raise errors.UserError(str(e)) from None
 
 
 def main(argv=None) -> None:
@@ -140,7 +171,7 @@ def main(argv=None) -> None:
     p.add_argument("--image-encoder", nargs="+", default=["separate"], choices=IMAGE_ENCODERS,
                    help="image encoder(s): separate RGB and depth CNNs (the original's) and/or one "
                         "RGB-D CNN (one row each)")
-    p.add_argument("--ray-kernel", nargs="+", default=[machine.default("ray_kernel")], choices=RAY_KERNELS,
+    p.add_argument("--ray-kernel", nargs="+", default=["auto"], choices=("auto", *RAY_KERNELS),
                    help="EnvConfig.ray_kernel value(s): the XLA caster and/or the Pallas kernel "
                         "(gesjax/sim/ray_kernel.py; with both, the pallas/xla ratio is reported; "
                         "default: the backend's)")
@@ -151,6 +182,9 @@ def main(argv=None) -> None:
                    help="also time the rollout alone (the rest of an update is learning)")
     p.add_argument("--batch-methods", default="",
                    help="comma-separated methods: also a row of them trained as one batch (gesjax.train --methods)")
+    p.add_argument("--scenes-dirs", nargs="+", default=[],
+                   help="scene folders to train on side by side (e.g. results/v1/scenes_mjcf scenes_mjcf; "
+                        "one row each, with the ratio to the first); default: scenes_mjcf/ as gesjax.train")
     p.add_argument("--out", default=str(RESULTS / "train_throughput"))
     args = p.parse_args(argv)
     batch = [m.strip() for m in args.batch_methods.split(",") if m.strip()]
@@ -158,16 +192,17 @@ def main(argv=None) -> None:
     if unknown or len(batch) == 1:
         p.error(f"--batch-methods: expected two or more of {', '.join(METHODS)}, got {args.batch_methods!r}")
     impls = list(dict.fromkeys(PolicyConfig(cnn_impl=i).resolved_cnn_impl() for i in args.cnn_impl))
+    sets = scene_sets(args.scenes_dirs, "train", args.room_type)
     rows = []
     for n in args.num_envs:
         for dtype in args.compute_dtype:
-            for impl, images, encoding, kernel, methods in itertools.product(
+            for impl, images, encoding, kernel, methods, (scenes_dir, scenes) in itertools.product(
                     impls, args.image_encoder, args.gesture_encoding, args.ray_kernel,
-                    [None] + ([batch] if batch else [])):
-                row = measure(n, args.resolution, args.num_steps, args.chunks, args.updates_per_chunk,
-                              args.method, args.room_type, args.gru_size, dtype,
-                              args.num_minibatches, args.breakdown, methods, impl, images, encoding,
-                              kernel)
+                    [None] + ([batch] if batch else []), sets):
+                cfg = train_config(n, args.resolution, args.num_steps, args.updates_per_chunk, args.method,
+                                   args.room_type, args.gru_size, dtype, args.num_minibatches, impl,
+                                   images, kernel)
+                row = measure(cfg, args.chunks, args.breakdown, methods, encoding, scenes, scenes_dir)
                 print(json.dumps(row), flush=True)
                 rows.append(row)
                 write(Path(args.out), rows, args)  # after every row: a cut-off run keeps what it measured
@@ -180,16 +215,17 @@ def write(out: Path, rows: list, args) -> None:
     write_text_atomic(out.with_suffix(".json"), json.dumps(result, indent=2) + "\n")
     lines = [f"# Training throughput (recurrent PPO, {args.method}, {args.resolution}x{args.resolution} RGB-D)",
              "", f"Device: **{result['device']}** (jax {jax.__version__}). Steady state excludes compile.", "",
-             "| num_envs | runs | dtype | CNN | images | gesture encoded per | ray kernel | minibatches "
+             "| num_envs | runs | scenes | dtype | CNN | images | gesture encoded per | ray kernel | minibatches "
              "| env steps/s | 10M steps in | rollout alone steps/s | learn s/update | compile (s) "
              "| peak GPU memory (GB) |",
-             "|---:|---|---|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|"]
+             "|---:|---|---|---|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|"]
     for r in rows:
         mem = "–" if r["peak_memory_gb"] is None else f"{r['peak_memory_gb']:.1f}"
         roll = f"{r['rollout_sps']:,.0f}" if "rollout_sps" in r else "–"
         learn = f"{r['learn_s']:.2f}" if "learn_s" in r else "–"
         runs = "1" if r.get("runs", 1) == 1 else f"{r['runs']} ({r['method']})"
-        lines.append(f"| {r['num_envs']} | {runs} | {r['compute_dtype']} | {r.get('cnn_impl', 'direct')} "
+        scenes = "scenes_mjcf" if "scenes_dir" not in r else f"{r['scenes_dir']} (v{r['scene_version']})"
+        lines.append(f"| {r['num_envs']} | {runs} | {scenes} | {r['compute_dtype']} | {r.get('cnn_impl', 'direct')} "
                      f"| {r.get('image_encoder', 'separate')} | {r.get('gesture_encoding', 'step')} "
                      f"| {r.get('ray_kernel', 'xla')} | {r['num_minibatches']} "
                      f"| {r['sps_median']:,.0f} | {r['seconds_per_10M_steps']:.0f} s | {roll} | {learn} "
@@ -197,12 +233,15 @@ def write(out: Path, rows: list, args) -> None:
     lines += (option_ratios(rows, "image_encoder", "rgbd", "separate")
               + option_ratios(rows, "gesture_encoding", "episode", "step")
               + option_ratios(rows, "ray_kernel", "pallas", "xla"))
+    dirs = list(dict.fromkeys(r["scenes_dir"] for r in rows if "scenes_dir" in r))
+    for d in dirs[1:]:
+        lines += option_ratios(rows, "scenes_dir", d, dirs[0])
     write_text_atomic(out.with_suffix(".md"), "\n".join(lines) + "\n")
 
 
 #: Row options, and their value in rows written before the option existed.
 OPTIONS = {"num_envs": None, "compute_dtype": None, "cnn_impl": "direct", "image_encoder": "separate",
-           "gesture_encoding": "step", "ray_kernel": "xla", "method": None}
+           "gesture_encoding": "step", "ray_kernel": "xla", "method": None, "scenes_dir": None}
 GESTURE_ENCODINGS = ("episode", "step")
 
 

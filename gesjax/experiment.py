@@ -413,14 +413,16 @@ def enable_compilation_cache() -> None:
     jax.config.update("jax_persistent_cache_min_compile_time_secs", 1.0)
 
 
-def build_trainer(cfg: TrainConfig, mesh=None, batch_methods=None):
-    """(env, policy, trainer) of a resolved config (``batch_methods``: see ``env_config``).
+def build_trainer(cfg: TrainConfig, mesh=None, batch_methods=None, scenes=None):
+    """(env, policy, trainer) of a resolved config (``batch_methods``: see ``env_config``;
+    ``scenes``: a loaded scene batch to train on instead of the config's room of scenes_mjcf/,
+    e.g. another scene set's for a benchmark).
 
     JAX's trace caches are cleared first: what was traced before in this process changes the
     names inside the lowered program, so without this a second identical build in one process
     (a resumed piece, the next seed, a test) would miss the persistent compilation cache."""
     jax.clear_caches()
-    env = GesThorEnv(env_config(cfg, batch_methods=batch_methods, flip=cfg.flip))
+    env = GesThorEnv(env_config(cfg, batch_methods=batch_methods, flip=cfg.flip), scenes=scenes)
     # The same mean for every seed and method of a batch: a property of the gestures shown.
     mean = env.mean_shown_gesture(jax.random.PRNGKey(0)) if cfg.centre_gestures else None
     policy = make_policy(policy_config(cfg), gesture_mean=mean)

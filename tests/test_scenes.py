@@ -427,3 +427,16 @@ def test_geometry_rules_and_slot_overflow_are_enforced():
     room.objects.append(Obj("Balls", -1, [ball] * (n_spheres + 1)))
     with pytest.raises(SlotOverflow, match=r"bathroom_04: more than \d+ 'sphere' geoms"):
         assign_slots(room)
+
+
+def test_a_scene_set_of_another_version_loads_with_its_own_slots(tmp_path):
+    """The version-1 set kept in results/v1/ (fewer slots) loads for side-by-side benchmarks;
+    a version-1 scene inside a set of this version is refused for breaking its slots."""
+    v1_dir = SCENES_DIR.parent / "results" / "v1" / "scenes_mjcf"
+    v1 = load_scenes(names=["kitchen_01", "kitchen_02"], scenes_dir=v1_dir)
+    v2 = load_scenes(names=["kitchen_01", "kitchen_02"])
+    assert v1.mj_model.ngeom < v2.mj_model.ngeom
+    d = _copy_scenes(tmp_path, ["kitchen_01", "kitchen_02"])
+    shutil.copy(v1_dir / "kitchen_02.xml", d / "kitchen_02.xml")
+    with pytest.raises(SceneError, match=r"kitchen_02\.xml: \d+ world geoms, but the slot structure"):
+        load_scenes(names=["kitchen_01", "kitchen_02"], scenes_dir=d)

@@ -208,20 +208,26 @@ def run_methods(runs: list[Run]) -> tuple[str, ...]:
 
 
 def batch_engine(runs: list[Run], batched: bool = True):
-    """(policy, trainer, RunBatch) of the runs: one env holding every method of the runs, each
-    run's envs starting under its own method and checkpointing under its own config. A plain
-    run (``batched`` off) may be sharded over the devices (``device_mesh``); a batch runs on one."""
-    methods = run_methods(runs)
-    seeds = [r.cfg.seed for r in runs]
+    """(policy, trainer, RunBatch) of the runs (``config_engine`` of their configs)."""
+    return config_engine([r.cfg for r in runs], batched)
+
+
+def config_engine(cfgs: list[TrainConfig], batched: bool = True, scenes=None):
+    """(policy, trainer, RunBatch) of runs with these resolved configs: one env holding every
+    method of the runs, each run's envs starting under its own method and checkpointing under
+    its own config. A plain run (``batched`` off) may be sharded over the devices
+    (``device_mesh``); a batch runs on one. ``scenes``: see ``build_trainer``."""
+    methods = tuple(dict.fromkeys(c.method for c in cfgs))
+    seeds = [c.seed for c in cfgs]
     if len(methods) == 1:
-        mesh = None if batched else device_mesh(runs[0].cfg)
-        _, policy, trainer = build_trainer(runs[0].cfg, mesh=mesh)
+        mesh = None if batched else device_mesh(cfgs[0])
+        _, policy, trainer = build_trainer(cfgs[0], mesh=mesh, scenes=scenes)
         return policy, trainer, RunBatch(trainer, seeds)
-    _, policy, trainer = build_trainer(runs[0].cfg, batch_methods=methods)
+    _, policy, trainer = build_trainer(cfgs[0], batch_methods=methods, scenes=scenes)
     return policy, trainer, RunBatch(
-        trainer, seeds, env_args=[{"method": METHODS.index(r.cfg.method)} for r in runs],
-        run_configs=[run_config_record(r.cfg) for r in runs],
-        labels=[f"{r.cfg.method} seed {r.cfg.seed}" for r in runs])
+        trainer, seeds, env_args=[{"method": METHODS.index(c.method)} for c in cfgs],
+        run_configs=[run_config_record(c) for c in cfgs],
+        labels=[f"{c.method} seed {c.seed}" for c in cfgs])
 
 
 def resume_hint(cfg: TrainConfig, runs: list[Run]) -> str:

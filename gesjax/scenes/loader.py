@@ -17,7 +17,7 @@ import numpy as np
 from .. import SCENES_DIR
 from . import navfile, sight, starts
 from .errors import SceneError
-from .build import MANIFEST
+from .build import MANIFEST, MANIFEST_VERSION
 from .catalog import CATEGORIES, CATEGORY_ID, ROOM_TYPES, SPLITS, UNREACHABLE
 from .mjcf import POOLS, slot_names
 from .sight import world_boxes
@@ -114,7 +114,9 @@ def select_scenes(manifest: dict, split: str | None, room_type: str | None,
     return out
 
 
-def compile_scene(path: Path) -> mujoco.MjModel:
+def compile_scene(path: Path, catalog_slots: bool = True) -> mujoco.MjModel:
+    """The compiled scene, checked for the template's names and castable geoms, and (with
+    ``catalog_slots``) for this version's slot structure (``check_slots``)."""
     if not path.is_file():
         raise SceneError(f"{path}: scene file not found")
     try:
@@ -125,7 +127,7 @@ def compile_scene(path: Path) -> mujoco.MjModel:
         for name in names:
             if mujoco.mj_name2id(m, objtype, name) < 0:
                 raise SceneError(f"{path}: template {objtype.name[6:].lower()} {name!r} missing")
-    check_slots(m, path)
+    check_slots(m, path, catalog_slots)
     return m
 
 
@@ -134,16 +136,19 @@ CASTABLE = {mujoco.mjtGeom.mjGEOM_BOX: "box", mujoco.mjtGeom.mjGEOM_SPHERE: "sph
             mujoco.mjtGeom.mjGEOM_CAPSULE: "capsule", mujoco.mjtGeom.mjGEOM_ELLIPSOID: "ellipsoid"}
 
 
-def check_slots(m: mujoco.MjModel, path) -> None:
+def check_slots(m: mujoco.MjModel, path, catalog_slots: bool = True) -> None:
     """Raise a SceneError naming the file and the geom unless every geom is a box, sphere,
-    capsule or ellipsoid and the world geoms are the catalog's slots (``mjcf.POOLS``): their
-    names in order, each of its pool's shape."""
+    capsule or ellipsoid and (``catalog_slots``) the world geoms are the catalog's slots
+    (``mjcf.POOLS``): their names in order, each of its pool's shape. A scene set of another
+    version has its own slots; its scenes are held to each other (``check_same_structure``)."""
     for g in range(m.ngeom):
         if int(m.geom_type[g]) not in CASTABLE:
             name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, g) or f"#{g}"
             kind = mujoco.mjtGeom(int(m.geom_type[g])).name[7:].lower()
             raise SceneError(f"{path}: geom {name!r} is a {kind}; scenes use only "
                              f"{', '.join(CASTABLE.values())} (MJX ray casts miss the rest)")
+    if not catalog_slots:
+        return
     world = [g for g in range(m.ngeom) if m.geom_bodyid[g] == 0]
     want = [(name, shape) for (_pool, shape, _solid, n), names in
             ((p, slot_names([p])) for p in POOLS) for name in names]
@@ -223,13 +228,14 @@ def _scene_targets(m, entry, path, manifest_path):
     return geom_instance, target_geom, target_category
 
 
-def load_scene(entry: dict, scenes_dir: Path, ref=None) -> _Scene:
+def load_scene(entry: dict, scenes_dir: Path, ref=None, catalog_slots: bool = True) -> _Scene:
     """Compile one scene, check it against the reference model, read its navigation sidecar
-    (or compute the navigation where the sidecar is missing or stale)."""
+    (or compute the navigation where the sidecar is missing or stale). ``catalog_slots``:
+    hold it to this version's slot structure (see ``check_slots``)."""
     scenes_dir = Path(scenes_dir)
     path = scenes_dir / entry["file"]
     manifest_path = scenes_dir / MANIFEST
-    m = compile_scene(path)
+    m = compile_scene(path, catalog_slots)
     if ref is not None:
         check_same_structure(ref[0], m, ref[1], path)
     geom_instance, target_geom, target_category = _scene_targets(m, entry, path, manifest_path)
@@ -255,17 +261,24 @@ def write_sidecars(scenes_dir: Path | str = SCENES_DIR) -> int:
     one (e.g. a hand-edited or older set); returns how many were written."""
     scenes_dir = Path(scenes_dir)
     written = 0
-    for e in read_manifest(scenes_dir)["scenes"]:
+    manifest = read_manifest(scenes_dir)
+    for e in manifest["scenes"]:
         path = scenes_dir / e["file"]
         xml = path.read_bytes()
         side = navfile.sidecar_path(scenes_dir, e["name"])
         if navfile.read_sidecar(side, xml) is not None:
             continue
-        s = load_scene(e, scenes_dir)
+        s = load_scene(e, scenes_dir, catalog_slots=is_current(manifest))
         side.parent.mkdir(exist_ok=True)
         navfile.write_sidecar(side, s.nav, xml)
         written += 1
     return written
+
+
+def is_current(manifest: dict) -> bool:
+    """True when a scene set's manifest is of this version (``build.MANIFEST_VERSION``), whose
+    scenes have the catalog's slot structure."""
+    return manifest.get("version", 1) == MANIFEST_VERSION
 
 
 def load_scenes(split: str | None = "train", room_type: str = "all", names=None,
@@ -276,7 +289,7 @@ def load_scenes(split: str | None = "train", room_type: str = "all", names=None,
     entries = select_scenes(manifest, split, room_type, names)
     scenes, ref = [], None
     for e in entries:
-        s = load_scene(e, scenes_dir, ref)
+        s = load_scene(e, scenes_dir, ref, is_current(manifest))
         if ref is None:
             ref = (s.model, scenes_dir / e["file"])
         scenes.append(s)
