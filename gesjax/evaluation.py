@@ -9,6 +9,7 @@ a fixed key, so a repeated evaluation of one checkpoint gives identical numbers.
 from __future__ import annotations
 
 import dataclasses
+import time
 from typing import Any
 
 import jax
@@ -135,15 +136,17 @@ class EpisodeEvaluator:
     default its config's) returns per-episode metrics (numpy, [N]): those of
     ``gesjax.sim.metrics.summary`` plus ``scene`` (index into the env's scenes).
     Episode i samples from ``keys[i]`` (default: ``episode_keys(seed, episodes)``), so the
-    numbers are deterministic and do not depend on the batch size."""
+    numbers are deterministic and do not depend on the batch size (None: every episode in one
+    batch, one device call)."""
 
-    def __init__(self, env, policy, episodes, seed: int = 0, batch_size: int = 256,
+    def __init__(self, env, policy, episodes, seed: int = 0, batch_size: int | None = 256,
                  transform_obs=None, trace=None, keys=None):
         self.episodes, self.seed = episodes, seed
         n = int(np.shape(episodes.scene)[0])
         self.keys = np.asarray(episode_keys(seed, episodes) if keys is None else keys)
         if self.keys.shape[0] != n:
             raise ValueError(f"keys has {self.keys.shape[0]} rows for {n} episodes")
+        batch_size = n if batch_size is None else batch_size
         if batch_size < 1 or n < 1:
             raise ValueError(f"an evaluation needs batch_size >= 1 and episodes, got {batch_size} and {n}")
         self.batch_size = min(batch_size, n)  # no idle padding
@@ -153,6 +156,14 @@ class EpisodeEvaluator:
 
     def __call__(self, params, method=None) -> dict[str, np.ndarray]:
         return self.evaluate_with_traces(params, method)[0]
+
+    def compile(self, params, method=None) -> float:
+        """Compile the episode runner for ``params``' shapes ahead of the first call (which then
+        reuses it); returns the seconds it took."""
+        _, (batch, keys) = next(_episode_batches((self.episodes, self.keys), self.batch_size))
+        start = time.perf_counter()
+        self.run.lower(params, batch, keys, self.env.method_of(method)).compile()
+        return time.perf_counter() - start
 
     def evaluate_with_traces(self, params, method=None) -> tuple[dict[str, np.ndarray], Any]:
         """(the metrics of ``__call__``, the ``trace`` records as numpy [T, N, ...]; None
@@ -185,12 +196,25 @@ def stop_limit_arrays(metrics: dict[str, np.ndarray], limits=(1, 2, 3)) -> tuple
 
 
 def split_evaluator(cfg: TrainConfig, policy, split: str, episodes_per_scene: int, seed: int = 0,
-                    batch_size: int = 256, methods=None):
+                    batch_size: int | None = 256, methods=None) -> "OneSplitEvaluator":
     """``evaluate(params, method=None) -> summary`` (``gesjax.report.summarize``) on the first
     ``episodes_per_scene`` saved episodes of every scene of the run's room type in ``split``.
     The env and the compiled episode runner are built once, however often it is called."""
-    evaluate = SplitsEvaluator(cfg, policy, (split,), episodes_per_scene, seed, batch_size, methods)
-    return lambda params, method=None: evaluate(params, method)[split]
+    return OneSplitEvaluator(SplitsEvaluator(cfg, policy, (split,), episodes_per_scene, seed, batch_size,
+                                             methods), split)
+
+
+@dataclasses.dataclass(frozen=True)
+class OneSplitEvaluator:
+    """A ``SplitsEvaluator`` of one split, called for that split's summary."""
+    evaluate: "SplitsEvaluator"
+    split: str
+
+    def __call__(self, params, method=None) -> dict:
+        return self.evaluate(params, method)[self.split]
+
+    def compile(self, params, method=None) -> float:
+        return self.evaluate.run.compile(params, method)
 
 
 class SplitsEvaluator:
@@ -201,7 +225,7 @@ class SplitsEvaluator:
     An episode's numbers are the same as in a one-split evaluator."""
 
     def __init__(self, cfg: TrainConfig, policy, splits, episodes_per_scene: int, seed: int = 0,
-                 batch_size: int = 256, methods=None):
+                 batch_size: int | None = 256, methods=None):
         self.splits = tuple(dict.fromkeys(splits))
         manifest = read_manifest()
         names = tuple(e["name"] for split in self.splits

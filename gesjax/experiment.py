@@ -27,6 +27,7 @@ from gesjax.nn.precision import COMPUTE_DTYPES
 from gesjax.ppo import PPOConfig, make_trainer
 from gesjax.ppo.env import EnvFns, EpisodeInputs, quantize_obs
 from gesjax.ppo.batch import check_seeds
+from gesjax.ppo.schedules import LR_SCALINGS, LR_SCHEDULES, lr_scale
 from gesjax.scenes import ROOM_TYPES, SPLITS
 from gesjax.scenes.build import MANIFEST_VERSION
 from gesjax.scenes.loader import read_manifest
@@ -61,7 +62,29 @@ class TrainConfig:
                 "only). Every seed gets its own ordinary run dir: runs/{room}__{method}__{seed}__{time}, "
                 "or --run-dir with {seed} in it, or BASE/seed{N} under --run-dir BASE. Resume all of "
                 "them with --resume BASE or --resume DIR1,DIR2,...; each also resumes alone"})
-    lr: float = field(default=3e-4, metadata={"help": "Adam learning rate (linear decay to 0)"})
+    lr: float = field(default=3e-4, metadata={
+        "help": "Adam learning rate at its peak, for a minibatch of --lr-reference-samples env steps "
+                "(scaled by --lr-scaling; the schedule is --lr-schedule)"})
+    lr_scaling: str = field(default="none", metadata={
+        "help": f"one of {tuple(LR_SCALINGS)}: the peak learning rate is --lr x (minibatch env steps / "
+                "--lr-reference-samples) ** p, p = 0, 0.5 (sqrt, the usual rule for Adam) or 1 (linear); "
+                "a minibatch holds --num-envs x --num-steps / --num-minibatches env steps"})
+    lr_reference_samples: int = field(default=32768, metadata={
+        "help": "the minibatch (env steps) that --lr is set for: 32768 is the GPU default's, 1024 envs x "
+                "128 steps / 4 minibatches"})
+    lr_schedule: str = field(default="linear", metadata={
+        "help": f"one of {LR_SCHEDULES}: after the warm-up the learning rate decays linearly to 0 over "
+                "the run, stays at its peak, or follows a half cosine to 0"})
+    lr_warmup: int = field(default=0, metadata={
+        "help": "PPO updates of linear warm-up from 0 to the peak learning rate (fewer than the run's updates)"})
+    norm_values: bool = field(default=False, metadata={
+        "help": "normalise the critic's targets by the running mean and std of every return seen (kept "
+                "in the checkpoint): the critic predicts normalised values, de-normalised for GAE"})
+    norm_adv: bool = field(default=True, metadata={"help": "normalise the advantages of each minibatch"})
+    clip_eps: float = field(default=0.1, metadata={"help": "PPO's clip of the probability ratio (and of the value update)"})
+    ent_coef: float = field(default=0.01, metadata={"help": "weight of the entropy bonus"})
+    vf_coef: float = field(default=0.5, metadata={"help": "weight of the value loss"})
+    max_grad_norm: float = field(default=0.5, metadata={"help": "clip of the gradient's global norm"})
     num_epochs: int = field(default=4, metadata={"help": "PPO epochs per rollout"})
     num_minibatches: int = field(default=4, metadata={"help": "minibatches per epoch (whole env sequences)"})
     updates_per_chunk: int | None = field(default=None, metadata={
@@ -173,6 +196,7 @@ def validate(cfg: TrainConfig) -> None:
     """Clear errors for flag values the components would reject later, or obscurely."""
     check_scene_version(cfg)
     choices = (("room_type", (*ROOM_TYPES, "all")), ("method", METHODS), ("physics", PHYSICS),
+               ("lr_scaling", tuple(LR_SCALINGS)), ("lr_schedule", LR_SCHEDULES),
                ("gesture_encoder", GESTURE_ENCODERS), ("image_encoder", IMAGE_ENCODERS),
                ("cnn_impl", CNN_IMPLS), ("compute_dtype", tuple(COMPUTE_DTYPES)),
                ("ray_kernel", ("auto", *RAY_KERNELS)),
@@ -186,26 +210,67 @@ def validate(cfg: TrainConfig) -> None:
     if not MIN_RESOLUTION <= cfg.resolution <= MAX_RESOLUTION:
         raise UserError(f"--resolution must lie in [{MIN_RESOLUTION}, {MAX_RESOLUTION}], got {cfg.resolution}")
     for name in ("total_steps", "num_envs", "num_steps", "num_epochs", "num_minibatches",
-                 "updates_per_chunk", "checkpoint_every", "gru_size"):
+                 "updates_per_chunk", "checkpoint_every", "gru_size", "lr_reference_samples"):
         if getattr(cfg, name) < 1:
             raise UserError(f"--{name.replace('_', '-')} must be >= 1, got {getattr(cfg, name)}")
-    batch = cfg.num_envs * cfg.num_steps
-    if cfg.total_steps < batch:
-        raise UserError(f"--total-steps {cfg.total_steps} is less than one update's batch: --num-envs "
-                        f"{cfg.num_envs} x --num-steps {cfg.num_steps} = {batch} env steps")
-    if not (math.isfinite(cfg.lr) and cfg.lr > 0):
-        raise UserError(f"--lr must be a finite number > 0, got {cfg.lr}")
+    check_total_steps(cfg)
+    for name in ("lr", "clip_eps", "vf_coef", "max_grad_norm"):
+        if not (math.isfinite(getattr(cfg, name)) and getattr(cfg, name) > 0):
+            raise UserError(f"{flag(name)} must be a finite number > 0, got {getattr(cfg, name)}")
+    if not (math.isfinite(cfg.ent_coef) and cfg.ent_coef >= 0):
+        raise UserError(f"--ent-coef must be a finite number >= 0, got {cfg.ent_coef}")
     if cfg.num_devices < 0:
         raise UserError(f"--num-devices must be >= 0 (0: all local devices), got {cfg.num_devices}")
     if cfg.num_envs % cfg.num_minibatches:
         raise UserError(f"--num-envs ({cfg.num_envs}) must be divisible by --num-minibatches "
                          f"({cfg.num_minibatches})")
+    check_learning_rate(cfg)
     if cfg.eval_every < 0 or cfg.eval_episodes_per_scene < 0 or cfg.max_chunks < 0:
         raise UserError("--eval-every, --eval-episodes-per-scene and --max-chunks must be >= 0")
     if cfg.seeds:
         parse_seeds(cfg.seeds)
     check_gesture_bank(cfg, carried_methods(cfg, parse_methods(cfg.methods) if cfg.methods else None))
     check_one_device(cfg)
+
+
+#: The share of --total-steps a run may leave out for want of a whole update before the
+#: command refuses it: the run trains the whole updates that fit (a few percent short is
+#: expected of a large batch), but a run cut by more than this would not be the run asked for.
+MAX_STEPS_DROPPED = 0.1
+
+
+def check_total_steps(cfg: TrainConfig) -> None:
+    """--total-steps against one update's batch (--num-envs x --num-steps): at least one
+    batch, and the whole updates that fit leave out at most MAX_STEPS_DROPPED of it (the
+    command names the nearest totals that fit; one within it is trained floored, with a
+    line saying so)."""
+    batch = cfg.num_envs * cfg.num_steps
+    if cfg.total_steps < batch:
+        raise UserError(f"--total-steps {cfg.total_steps} is less than one update's batch: --num-envs "
+                        f"{cfg.num_envs} x --num-steps {cfg.num_steps} = {batch} env steps")
+    updates = cfg.total_steps // batch
+    dropped = cfg.total_steps - updates * batch
+    if dropped > MAX_STEPS_DROPPED * cfg.total_steps:
+        raise UserError(f"--total-steps {cfg.total_steps:,d} is not a multiple of one update's batch (--num-envs "
+                        f"{cfg.num_envs} x --num-steps {cfg.num_steps} = {batch:,d} env steps): {updates} "
+                        f"update(s) would leave out {dropped / cfg.total_steps:.0%} of it; give --total-steps "
+                        f"{updates * batch} or {(updates + 1) * batch}, or a smaller batch")
+
+
+def check_learning_rate(cfg: TrainConfig) -> None:
+    """The learning-rate flags: --lr scaled by --lr-scaling is a finite number > 0, and the
+    warm-up ends before the run does."""
+    if cfg.lr_warmup < 0:
+        raise UserError(f"--lr-warmup must be >= 0 (updates), got {cfg.lr_warmup}")
+    samples = cfg.num_envs * cfg.num_steps // cfg.num_minibatches
+    peak = cfg.lr * lr_scale(samples, cfg.lr_reference_samples, cfg.lr_scaling)
+    if not (math.isfinite(peak) and peak > 0):
+        raise UserError(f"--lr {cfg.lr:g} with --lr-scaling {cfg.lr_scaling} ({samples} / "
+                        f"--lr-reference-samples {cfg.lr_reference_samples}) gives {peak}: not a finite number > 0")
+    updates = cfg.total_steps // (cfg.num_envs * cfg.num_steps)
+    if cfg.lr_warmup >= updates and cfg.lr_warmup:
+        raise UserError(f"--lr-warmup {cfg.lr_warmup} is not shorter than the run's {updates} update(s) "
+                        "(--total-steps / (--num-envs x --num-steps)): the learning rate would never reach its peak")
 
 
 def check_gesture_bank(cfg: TrainConfig, methods: tuple[str, ...]) -> None:
@@ -304,7 +369,11 @@ def policy_config(cfg: TrainConfig) -> PolicyConfig:
 def ppo_config(cfg: TrainConfig) -> PPOConfig:
     return PPOConfig(num_envs=cfg.num_envs, num_steps=cfg.num_steps, total_steps=cfg.total_steps,
                      num_updates_per_chunk=cfg.updates_per_chunk, num_epochs=cfg.num_epochs,
-                     num_minibatches=cfg.num_minibatches, lr=cfg.lr)
+                     num_minibatches=cfg.num_minibatches, lr=cfg.lr, lr_scaling=cfg.lr_scaling,
+                     lr_reference_samples=cfg.lr_reference_samples, lr_schedule=cfg.lr_schedule,
+                     lr_warmup_updates=cfg.lr_warmup, norm_values=cfg.norm_values, norm_adv=cfg.norm_adv,
+                     clip_eps=cfg.clip_eps, ent_coef=cfg.ent_coef, vf_coef=cfg.vf_coef,
+                     max_grad_norm=cfg.max_grad_norm)
 
 
 #: Rollout storage of the images: 1 byte per RGB value, 2 per depth value (float32 RGB at

@@ -1,5 +1,5 @@
-"""Pure-JAX recurrent PPO (no optax): clipped Adam with linear decay, GAE, rollout, trainer,
-batches of runs, checkpoints.
+"""Pure-JAX recurrent PPO (no optax): clipped Adam with a scheduled learning rate, GAE, value
+normalisation, rollout, trainer, batches of runs, checkpoints.
 
 Driving it::
 
@@ -45,9 +45,17 @@ Checkpoints store {"ppo": PPOConfig fields, **run_config}; load rejects any diff
 (total_steps aside: it sets the LR decay, and a resumed run may be given a new length),
 naming the differing fields.
 
-Modules: config (PPOConfig), env (EnvFns, EpisodeInputs, quantize_obs), adam, gae, losses, rollout
-(collect, Runner, Rollout), trainer (Trainer, TrainState, make_trainer, NonFiniteLossError),
-batch (RunBatch, fit), checkpoint (save/load, CheckpointError).
+The learning rate peaks at `PPOConfig.peak_lr` (`lr`, scaled with the minibatch by
+`lr_scaling` against `lr_reference_samples`) and follows `lr_schedule` (linear decay to 0,
+constant, cosine) after `lr_warmup_updates` of warm-up (`schedules`); `norm_values` keeps
+running statistics of the returns in `TrainState.value_norm` (`value_norm`), so the critic
+fits normalised targets. Fields added after the first checkpoints (`config.LATER_FIELDS`)
+enter a checkpoint's record only when they differ from their defaults.
+
+Modules: config (PPOConfig), env (EnvFns, EpisodeInputs, quantize_obs), adam, schedules, gae,
+value_norm, losses, rollout (collect, Runner, Rollout), trainer (Trainer, TrainState,
+make_trainer, lr_schedule, NonFiniteLossError), batch (RunBatch, fit), checkpoint (save/load,
+CheckpointError).
 """
 
 from gesjax.ppo.adam import AdamState, adam_init, adam_update, clip_by_global_norm, global_norm, linear_schedule
@@ -57,5 +65,7 @@ from gesjax.ppo.env import EnvFns, EpisodeInputs, identity, quantize_obs
 from gesjax.ppo.gae import gae
 from gesjax.ppo.losses import ppo_loss
 from gesjax.ppo.rollout import Rollout, Runner, collect
-from gesjax.ppo.trainer import NonFiniteLossError, Trainer, TrainState, make_trainer
+from gesjax.ppo.schedules import LR_SCALINGS, LR_SCHEDULES, make_lr_schedule
+from gesjax.ppo.trainer import NonFiniteLossError, Trainer, TrainState, lr_schedule, make_trainer
+from gesjax.ppo.value_norm import ValueNorm
 from gesjax.ppo.batch import RunBatch, fit

@@ -1,7 +1,9 @@
 """PPO hyperparameters (defaults: the original Ges-THOR config)."""
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, fields
+
+from gesjax.ppo.schedules import LR_SCALINGS, LR_SCHEDULES, lr_scale
 
 
 @dataclass(frozen=True)
@@ -16,8 +18,8 @@ class PPOConfig:
     num_minibatches: int = 4           # minibatches per epoch, split over envs (whole sequences)
     gamma: float = 0.99                # discount
     gae_lambda: float = 0.95           # GAE lambda
-    lr: float = 3e-4                   # Adam learning rate at the start
-    anneal_lr: bool = True             # decay the learning rate linearly to 0 over the run
+    lr: float = 3e-4                   # Adam learning rate at its peak (before lr_scaling)
+    anneal_lr: bool = True             # follow lr_schedule; False: constant whatever lr_schedule says
     adam_eps: float = 1e-5             # Adam epsilon
     clip_eps: float = 0.1              # PPO ratio clip
     clip_value_loss: bool = True       # clip the value update around the old value by clip_eps
@@ -32,6 +34,15 @@ class PPOConfig:
     # The update encodes each episode's inputs once (rollout.encoded_sequence) where the env and
     # policy allow it; False encodes the input each step shows, at every step (the same function).
     encode_per_episode: bool = True
+    # The fields below came later: checkpoints record each only when it differs from its
+    # default (``to_dict``), so those written before them still load.
+    # The peak learning rate is lr * (minibatch samples / lr_reference_samples) ** p, p of
+    # lr_scaling (schedules.LR_SCALINGS: none 0, sqrt 0.5, linear 1).
+    lr_scaling: str = "none"
+    lr_reference_samples: int = 32768   # the minibatch lr is set for: 1024 envs x 128 steps / 4
+    lr_schedule: str = "linear"         # after the warm-up: linear decay to 0, constant, or cosine to 0
+    lr_warmup_updates: int = 0          # updates of linear warm-up from 0 to the peak
+    norm_values: bool = False           # the critic predicts returns normalised by running statistics
 
     def __post_init__(self):
         for name in ("num_envs", "num_steps", "total_steps", "num_updates_per_chunk", "num_epochs",
@@ -47,6 +58,13 @@ class PPOConfig:
             raise ValueError(f"PPOConfig.final_value_capacity must be >= 0, got {self.final_value_capacity}")
         if self.lr <= 0 or self.clip_eps <= 0 or self.max_grad_norm <= 0:
             raise ValueError("PPOConfig.lr, clip_eps and max_grad_norm must be positive")
+        if self.lr_scaling not in LR_SCALINGS or self.lr_schedule not in LR_SCHEDULES:
+            raise ValueError(f"PPOConfig.lr_scaling must be one of {tuple(LR_SCALINGS)} and lr_schedule one of "
+                             f"{LR_SCHEDULES}, got {self.lr_scaling!r}, {self.lr_schedule!r}")
+        if int(self.lr_reference_samples) <= 0 or int(self.lr_warmup_updates) < 0:
+            raise ValueError("PPOConfig.lr_reference_samples must be positive and lr_warmup_updates >= 0")
+        if not (math.isfinite(self.peak_lr) and self.peak_lr > 0):
+            raise ValueError(f"PPOConfig: the scaled learning rate {self.peak_lr} is not a finite number > 0")
 
     @property
     def steps_per_update(self) -> int:
@@ -68,8 +86,30 @@ class PPOConfig:
 
     @property
     def optimizer_steps(self) -> int:
-        """Adam steps in the whole run: the length of the linear LR decay."""
+        """Adam steps in the whole run: the length of the learning rate's schedule."""
         return self.num_updates * self.num_epochs * self.num_minibatches
 
+    @property
+    def minibatch_samples(self) -> int:
+        """Env steps in one minibatch (the gradient's batch)."""
+        return self.num_envs * self.num_steps // self.num_minibatches
+
+    @property
+    def peak_lr(self) -> float:
+        """The learning rate after lr_scaling: the schedule's peak."""
+        return self.lr * lr_scale(self.minibatch_samples, self.lr_reference_samples, self.lr_scaling)
+
+    @property
+    def warmup_steps(self) -> int:
+        """Adam steps of the warm-up."""
+        return self.lr_warmup_updates * self.num_epochs * self.num_minibatches
+
     def to_dict(self) -> dict:
-        return asdict(self)
+        """The fields, those of LATER_FIELDS only where they differ from their default."""
+        defaults = {f.name: f.default for f in fields(self)}
+        return {k: v for k, v in asdict(self).items() if k not in LATER_FIELDS or v != defaults[k]}
+
+
+#: PPOConfig fields added after checkpoints were first written (``to_dict`` leaves them out at
+#: their defaults, so those checkpoints' records still match).
+LATER_FIELDS = ("lr_scaling", "lr_reference_samples", "lr_schedule", "lr_warmup_updates", "norm_values")

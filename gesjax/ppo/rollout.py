@@ -56,7 +56,7 @@ def renew_inputs(env, inputs, renew, obs, capacity: int = 0):
 
 
 def collect(policy, env, gamma: float, num_steps: int, params, runner: Runner, key: jax.Array,
-            final_value_capacity: int = 0):
+            final_value_capacity: int = 0, value_scale=None):
     """Run num_steps steps. Returns (runner', Rollout, episode_sums).
 
     The hidden state is zeroed at episode starts (via `reset`); a truncated episode's reward
@@ -69,13 +69,17 @@ def collect(policy, env, gamma: float, num_steps: int, params, runner: Runner, k
     V(obs_T) and whose env step is discarded: so the network (and the episode inputs) is
     compiled once, not once more for the last value. episode_sums: {"count", "return",
     "length", "episode/<name>"...} summed over the episodes that ended in this rollout.
+    ``value_scale`` (optional) maps the critic's output to the value (e.g. de-normalises it):
+    the buffer's values, V(obs_T) and the truncation bootstraps are its values.
     """
+    scale = (lambda v: v) if value_scale is None else value_scale  # noqa: E731
 
     def step(runner, xs):
         step_key, i = xs
         k_act, k_env = jax.random.split(step_key)
         inputs = renew_inputs(env, runner.episode_inputs, runner.inputs_stale, runner.obs, final_value_capacity)
         hidden, logits, value = forward_step(policy, env, params, runner.hidden, runner.obs, runner.reset, inputs)
+        value = scale(value)
         action = jax.random.categorical(k_act, logits).astype(jnp.int32)
         logp = jnp.take_along_axis(jax.nn.log_softmax(logits), action[:, None], axis=-1)[:, 0]
         obs, env_state, reward, terminated, truncated, info = env.step(k_env, runner.env_state, action)
@@ -84,8 +88,8 @@ def collect(policy, env, gamma: float, num_steps: int, params, runner: Runner, k
         truncated = jnp.asarray(truncated, bool) & ~terminated
         done = terminated | truncated
 
-        v_final = truncated_values(policy, env, params, hidden, info["final_obs"], truncated,
-                                   final_value_capacity, inputs)
+        v_final = scale(truncated_values(policy, env, params, hidden, info["final_obs"], truncated,
+                                         final_value_capacity, inputs))
         boot_reward = reward + gamma * jnp.where(truncated, v_final, 0.0)
 
         ep_return = runner.ep_return + reward

@@ -7,7 +7,7 @@ import jax
 import jax.numpy as jnp
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
-from gesjax.ppo.adam import AdamState, adam_init, adam_update, global_norm, linear_schedule
+from gesjax.ppo.adam import AdamState, adam_init, adam_update, global_norm
 from gesjax.ppo.checkpoint import load_checkpoint, save_checkpoint
 from gesjax.ppo.config import PPOConfig
 from gesjax.ppo.env import EnvFns
@@ -15,6 +15,8 @@ from gesjax.ppo.gae import gae
 from gesjax.ppo.losses import ppo_loss
 from gesjax.ppo.rollout import (Rollout, Runner, collect, empty_inputs, encodes_per_episode, encoded_sequence,
                                expand_sequence)
+from gesjax.ppo.schedules import make_lr_schedule
+from gesjax.ppo.value_norm import denormalise, init_value_norm, normalise, std_of, update_value_norm
 
 
 class TrainState(NamedTuple):
@@ -23,6 +25,7 @@ class TrainState(NamedTuple):
     key: jax.Array          # uint32[2] PRNG key
     runner: Runner          # per-env state (sharded over envs on a mesh)
     update: jax.Array       # int32: PPO updates done
+    value_norm: Any = ()    # ValueNorm of the returns with PPOConfig.norm_values, else () (no leaves)
 
 
 class NonFiniteLossError(RuntimeError):
@@ -53,7 +56,7 @@ class Trainer:
         if mesh is not None and cfg.num_envs % mesh.size:
             raise ValueError(f"PPOConfig.num_envs ({cfg.num_envs}) must be divisible by the "
                              f"number of devices in the mesh ({mesh.size})")
-        self.schedule = linear_schedule(cfg.lr, 0.0, cfg.optimizer_steps if cfg.anneal_lr else 0)
+        self.schedule = lr_schedule(cfg)
         self.donate = donate
         self._init = jax.jit(self._init_state, out_shardings=self.state_shardings() if mesh is not None else None)
         self._rollout = jax.jit(self._collect_only)
@@ -71,7 +74,8 @@ class Trainer:
         runner = Runner(env_state, obs, self.policy.initial_hidden(n), jnp.ones((n,), bool),
                         jnp.zeros((n,), jnp.float32), jnp.zeros((n,), jnp.int32))
         runner = with_stale_inputs(self.env, runner)
-        return TrainState(params, adam_init(params), k_train, runner, jnp.zeros((), jnp.int32))
+        value_norm = init_value_norm() if self.cfg.norm_values else ()
+        return TrainState(params, adam_init(params), k_train, runner, jnp.zeros((), jnp.int32), value_norm)
 
     def state_shardings(self) -> TrainState:
         """Where each leaf of a TrainState lives on the mesh: the per-env leaves split over its
@@ -86,7 +90,8 @@ class Trainer:
 
         return TrainState(jax.tree.map(lambda _: replicated, shapes.params),
                           jax.tree.map(lambda _: replicated, shapes.opt_state), replicated,
-                          jax.tree.map(env_axis, shapes.runner), replicated)
+                          jax.tree.map(env_axis, shapes.runner), replicated,
+                          jax.tree.map(lambda _: replicated, shapes.value_norm))
 
     def init(self, key: jax.Array, env_args: dict | None = None) -> TrainState:
         """A fresh TrainState: new params, Adam state, reset envs (every env at an episode start).
@@ -105,12 +110,22 @@ class Trainer:
         _, logits, values = self.policy.apply_sequence(params, buf.hidden0, obs, buf.resets)
         return ppo_loss(logits, values, buf.actions, buf.logp, buf.values, adv, ret, self.cfg)
 
+    def _value_scale(self, ts: TrainState):
+        """The rollout's map from the critic's output to values: de-normalisation by the
+        returns' statistics with PPOConfig.norm_values, else None (the output is the value)."""
+        return (lambda v: denormalise(ts.value_norm, v)) if self.cfg.norm_values else None
+
     def _update(self, ts: TrainState):
         cfg = self.cfg
         key, k_roll, k_epochs = jax.random.split(ts.key, 3)
         runner, buf, sums = collect(self.policy, self.env, cfg.gamma, cfg.num_steps, ts.params, ts.runner, k_roll,
-                                    cfg.final_value_capacity)
+                                    cfg.final_value_capacity, self._value_scale(ts))
         adv, ret = gae(buf.rewards, buf.values, buf.dones, buf.last_value, cfg.gamma, cfg.gae_lambda)
+        value_norm = ts.value_norm
+        if cfg.norm_values:  # the critic's targets and the clipping's centre, normalised
+            value_norm = update_value_norm(ts.value_norm, ret)
+            ret = normalise(value_norm, ret)
+            buf = buf._replace(values=normalise(value_norm, buf.values))
         grad_fn = jax.value_and_grad(self._minibatch_loss, has_aux=True)
         per_mb = cfg.num_envs // cfg.num_minibatches
 
@@ -135,7 +150,7 @@ class Trainer:
         (params, opt), metrics = jax.lax.scan(epoch, (ts.params, ts.opt_state),
                                               jax.random.split(k_epochs, cfg.num_epochs))
         metrics = {k: v.mean() for k, v in metrics.items()}
-        return TrainState(params, opt, key, runner, ts.update + 1), metrics, sums
+        return TrainState(params, opt, key, runner, ts.update + 1, value_norm), metrics, sums
 
     def _guarded_update(self, ts: TrainState):
         """``_update`` while ``ts.update < num_updates``, else ``ts`` unchanged with zero
@@ -173,6 +188,9 @@ class Trainer:
             if name.startswith("episode/"):
                 out["charts/" + name[len("episode/"):]] = mean(total)
         out["charts/learning_rate"] = jnp.asarray(self.schedule(ts.opt_state.count), jnp.float32)
+        if self.cfg.norm_values:
+            out["charts/return_mean"] = ts.value_norm.mean
+            out["charts/return_std"] = std_of(ts.value_norm)
         finite = jnp.all(jnp.stack([jnp.all(jnp.isfinite(x)) for x in jax.tree.leaves(ts.params)]))
         out["params_finite"] = finite.astype(jnp.float32)
         return ts, out
@@ -180,7 +198,7 @@ class Trainer:
     def _collect_only(self, ts: TrainState):
         key, k_roll = jax.random.split(ts.key)
         runner, buf, _ = collect(self.policy, self.env, self.cfg.gamma, self.cfg.num_steps, ts.params,
-                                 ts.runner, k_roll, self.cfg.final_value_capacity)
+                                 ts.runner, k_roll, self.cfg.final_value_capacity, self._value_scale(ts))
         buf = buf._replace(obs=jax.tree.map(lambda x: x[:self.cfg.num_steps], buf.obs))
         return ts._replace(key=key, runner=runner), buf
 
@@ -211,6 +229,14 @@ class Trainer:
         """What a checkpoint stores and must match: the PPO config and the run's record
         (``run_config`` replaces the trainer's own, e.g. for a member of a method batch)."""
         return self.run_config if run_config is None else {"ppo": self.cfg.to_dict(), **run_config}
+
+
+def lr_schedule(cfg: PPOConfig):
+    """count (Adam steps taken) -> the learning rate of ``cfg``: its ``lr_schedule`` from
+    ``peak_lr`` over the run's Adam steps after ``lr_warmup_updates`` of warm-up; constant
+    at ``peak_lr`` when ``anneal_lr`` is off."""
+    name = cfg.lr_schedule if cfg.anneal_lr else "constant"
+    return make_lr_schedule(name, cfg.peak_lr, cfg.optimizer_steps, cfg.warmup_steps)
 
 
 def without_episode_inputs(ts: TrainState) -> TrainState:

@@ -13,7 +13,7 @@ from gesjax.errors import ResumeError, UserError
 from gesjax.experiment import (TrainConfig, build_trainer, config_from_dict, device_mesh, flag, parse_methods,
                                parse_seeds, ppo_config, resolve_defaults, run_config_record, validate)
 from gesjax.files import check_writable, make_output_dir, write_json_atomic
-from gesjax.ppo.adam import linear_schedule
+from gesjax.ppo.trainer import lr_schedule
 from gesjax.ppo.batch import RunBatch
 from gesjax.ppo.checkpoint import remove_stale_saves
 from gesjax.runs.layout import (CHECKPOINT_DIR, CHECKPOINT_NAME, MetricsLog, method_slug, read_config, run_name,
@@ -250,10 +250,9 @@ def apply_resume_changes(run: Run, done_updates: int, ppo) -> None:
     print(f"--resume {run.dir}: " + ", ".join(f"{flag(k)} {old!r} -> {new!r}" for k, (old, new) in run.changes.items()))
     if "total_steps" in run.changes:
         old = ppo_config(dataclasses.replace(run.cfg, total_steps=run.changes["total_steps"][0]))
-        lr = lambda c: float(linear_schedule(c.lr, 0.0, c.optimizer_steps)(  # noqa: E731
-            done_updates * c.num_epochs * c.num_minibatches))
-        print(f"  the learning rate decays linearly from --lr {run.cfg.lr:g} to 0 over the whole run, now "
-              f"{ppo.num_updates} updates (was {old.num_updates}): at update {done_updates} it is "
+        lr = lambda c: float(lr_schedule(c)(done_updates * c.num_epochs * c.num_minibatches))  # noqa: E731
+        print(f"  the learning rate follows its {run.cfg.lr_schedule} schedule from {ppo.peak_lr:.3g} over the whole "
+              f"run, now {ppo.num_updates} updates (was {old.num_updates}): at update {done_updates} it is "
               f"{lr(ppo):.3g} (the old length's schedule: {lr(old):.3g})")
     stored = read_config(run.dir)
     write_json_atomic(run.dir / "config.json", {**stored, **{k: new for k, (_, new) in run.changes.items()}})

@@ -9,8 +9,10 @@ from __future__ import annotations
 import dataclasses
 import functools
 import json
+import os
 import sys
 import time
+from pathlib import Path
 
 import jax
 
@@ -18,6 +20,7 @@ from gesjax import machine
 from gesjax.errors import ResumeError
 from gesjax.evaluation import split_evaluator
 from gesjax.experiment import TrainConfig, check_one_device, env_ray_kernel, refuse_both_forms
+from gesjax.ppo.config import PPOConfig
 from gesjax.files import write_json_atomic, write_text_atomic
 from gesjax.tracking import make_tracker
 from gesjax.ppo.batch import RunBatch, fit
@@ -57,6 +60,36 @@ def write_final_eval(run: Run, summary: dict) -> None:
           f"({avg['1']['episodes']} episodes) -> {run_dir / 'eval'}")
 
 
+@functools.cache
+def process_start() -> float:
+    """The epoch seconds at which this process started (Linux: its start time in /proc, before
+    Python imported anything; elsewhere the first call, a little later)."""
+    try:
+        ticks = int(Path("/proc/self/stat").read_text().rsplit(")", 1)[1].split()[19])  # field 22
+        uptime = float(Path("/proc/uptime").read_text().split()[0])
+        return time.time() - uptime + ticks / os.sysconf("SC_CLK_TCK")
+    except (OSError, ValueError, IndexError):
+        return time.time()
+
+
+def wall_seconds() -> float:
+    """Seconds since this process started (``process_start``): a metrics row's ``time/wall_s``."""
+    return time.time() - process_start()
+
+
+def learner_line(ppo: PPOConfig) -> str:
+    """The learner's shape in one line: updates, Adam steps, minibatch and learning rate."""
+    scale = "" if ppo.lr_scaling == "none" else (
+        f" x ({ppo.minibatch_samples:,d} / {ppo.lr_reference_samples:,d}) ** "
+        f"{'0.5' if ppo.lr_scaling == 'sqrt' else '1'} = {ppo.peak_lr:.3g}")
+    schedule = ppo.lr_schedule if ppo.anneal_lr else "constant"
+    warmup = f" after {ppo.lr_warmup_updates} update(s) of warm-up" if ppo.lr_warmup_updates else ""
+    return (f"learner: {ppo.num_updates} updates x {ppo.num_epochs} epochs x {ppo.num_minibatches} minibatches of "
+            f"{ppo.minibatch_samples:,d} env steps = {ppo.optimizer_steps:,d} Adam steps; learning rate "
+            f"--lr {ppo.lr:g}{scale}, {schedule}{warmup}"
+            + ("; values normalised" if ppo.norm_values else ""))
+
+
 def where(cfg: TrainConfig) -> str:
     """The head of the first line: backend, devices and the ray kernel that casts the images."""
     kernel = machine.ray_kernel_of(env_ray_kernel(cfg), None)
@@ -71,9 +104,11 @@ def train_runs(cfg: TrainConfig, given: dict) -> int:
     check_one_device(cfg)
     if cfg.distributed:  # before anything asks JAX for its devices
         jax.distributed.initialize()
+    process_start()
     runs, resuming, batched = prepare_runs(cfg, given)
     announce(runs, batched)
     policy, trainer, batch = batch_engine(runs, batched)
+    print(learner_line(trainer.cfg))
     several_methods = len(run_methods(runs)) > 1
     labels = [f"{r.cfg.method} seed {r.cfg.seed}: " if several_methods else f"seed {r.cfg.seed}: " if batched else ""
               for r in runs]
@@ -86,11 +121,16 @@ def train_runs(cfg: TrainConfig, given: dict) -> int:
     compile_s = batch.compile(state)
     print(f"compile time: {compile_s:.1f} s")
     evaluators = make_evaluators(runs, policy)
+    eval_compile_s = None
+    if evaluators is not None and head.eval_every:
+        eval_compile_s = evaluators[0].compile(batch.split(state)[0].params)
+        print(f"compile time of the validation evaluation: {eval_compile_s:.1f} s")
     remaining = ppo.chunks_left(batch.done_updates(state))
     chunks = min(cfg.max_chunks, remaining) if cfg.max_chunks else remaining
     trackers = [make_tracker(cfg.track, r.dir) for r in runs]
     log = functools.partial(log_chunk, runs, labels, trackers, compile_s, total, time.perf_counter())
-    evaluate = None if evaluators is None else functools.partial(log_eval, runs, labels, trackers, evaluators)
+    evaluate = None if evaluators is None else functools.partial(log_eval, runs, labels, trackers, evaluators,
+                                                                 eval_compile_s)
     try:
         state, _ = fit(batch, state, chunks, [r.checkpoint for r in runs], head.checkpoint_every,
                        on_chunk=log, eval_every=head.eval_every, on_eval=evaluate)
@@ -108,7 +148,7 @@ def train_runs(cfg: TrainConfig, given: dict) -> int:
     if evaluators is not None:
         for r, label, evaluate_run, one in zip(runs, labels, evaluators, batch.split(state)):
             print(label, end="")
-            write_final_eval(r, evaluate_run(one.params))
+            write_final_eval(r, evaluate_run(one.params, method=r.cfg.method))
     for r in runs:
         print(f"done: {r.dir}")
     return 0
@@ -146,15 +186,17 @@ def resumed_state(batch: RunBatch, runs: list[Run], labels: list[str]):
 
 
 def make_evaluators(runs: list[Run], policy):
-    """One validation evaluator per run (None with --eval-episodes-per-scene 0), all of one
-    compile, each under its run's method; actions sampled with evaluate's default seed 0, so
-    the numbers equal ``python -m gesjax.evaluate`` on the same split."""
+    """The validation evaluator of the runs, as one per run (None with
+    --eval-episodes-per-scene 0): one compile, every episode of the split in one batch (a
+    single device call), each run called under its own method; actions sampled with
+    evaluate's default seed 0, so the numbers equal ``python -m gesjax.evaluate`` on the
+    same split (an episode's numbers do not depend on its batch)."""
     head = runs[0].cfg
     if not head.eval_episodes_per_scene:
         return None
     evaluate_split = split_evaluator(head, policy, head.eval_split, head.eval_episodes_per_scene,
-                                     methods=run_methods(runs))
-    return [functools.partial(evaluate_split, method=r.cfg.method) for r in runs]
+                                     batch_size=None, methods=run_methods(runs))
+    return [evaluate_split] * len(runs)
 
 
 def log_chunk(runs: list[Run], labels: list[str], trackers: list, compile_s: float, total: int,
@@ -162,7 +204,7 @@ def log_chunk(runs: list[Run], labels: list[str], trackers: list, compile_s: flo
     """``fit``'s on_chunk: each run's metrics row appended to its log, given to its tracker
     (``--track``) and printed."""
     for r, label, tracker, m in zip(runs, labels, trackers, rows):
-        row = {"step": m["env_steps"], "time/compile_s": compile_s, **m}
+        row = {"step": m["env_steps"], "time/compile_s": compile_s, "time/wall_s": wall_seconds(), **m}
         r.log.append(row)
         tracker.log(row["step"], row)
         print(label + progress_line(m, total, time.perf_counter() - start), flush=True)
@@ -171,12 +213,18 @@ def log_chunk(runs: list[Run], labels: list[str], trackers: list, compile_s: flo
               flush=True)
 
 
-def log_eval(runs: list[Run], labels: list[str], trackers: list, evaluators, step: int, states) -> None:
-    """``fit``'s on_eval: each run's SR@1 and SPL@1 on --eval-split, logged, tracked and printed."""
+def log_eval(runs: list[Run], labels: list[str], trackers: list, evaluators, compile_s, step: int,
+             states) -> None:
+    """``fit``'s on_eval: each run's SR@1 and SPL@1 on --eval-split, logged, tracked and printed,
+    with the evaluation's seconds (``time/eval_s``; its compile, done before training, is
+    ``time/eval_compile_s``) and the seconds since the command started (``time/wall_s``)."""
     split = runs[0].cfg.eval_split
     for r, label, tracker, evaluate_run, one in zip(runs, labels, trackers, evaluators, states):
-        s = evaluate_run(one.params)["average"]["1"]
-        row = {"step": step, f"eval/{split}_SR@1": s["SR"], f"eval/{split}_SPL@1": s["SPL"]}
+        start = time.perf_counter()
+        s = evaluate_run(one.params, method=r.cfg.method)["average"]["1"]
+        row = {"step": step, f"eval/{split}_SR@1": s["SR"], f"eval/{split}_SPL@1": s["SPL"],
+               "time/eval_s": time.perf_counter() - start, "time/eval_compile_s": compile_s,
+               "time/wall_s": wall_seconds()}
         r.log.append(row)
         tracker.log(step, row)
         print(f"{label}eval on {split} at step {step:,d}: SR@1 {s['SR']:.1f}%  SPL@1 {s['SPL']:.1f}%", flush=True)
