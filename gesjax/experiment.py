@@ -185,9 +185,9 @@ def refuse_both_forms(given: dict) -> None:
                             f"({flag(several)} replaces {flag(one)})")
 
 
-def resolve_defaults(cfg: TrainConfig) -> TrainConfig:
-    """Fill the machine-dependent defaults (``None`` fields)."""
-    machine = {k: machine_defaults.default(k) for k in machine_defaults.TRAINING_SIZES}
+def resolve_defaults(cfg: TrainConfig, backend: str | None = None) -> TrainConfig:
+    """Fill the machine-dependent defaults (``None`` fields) of ``backend`` (default: JAX's)."""
+    machine = {k: machine_defaults.default(k, backend) for k in machine_defaults.TRAINING_SIZES}
     filled = {k: (machine[k] if getattr(cfg, k) is None else getattr(cfg, k)) for k in machine}
     return dataclasses.replace(cfg, **filled)
 

@@ -31,6 +31,22 @@ SMALL = ["--total-steps", "64", "--num-envs", "4", "--num-steps", "16"]  # one u
     (["--cnn-impl", "winograd"], "--cnn-impl: unknown value 'winograd'; expected one of"),
     (["--image-encoder", "resnet18"], "--image-encoder: unknown value 'resnet18'; expected one of"),
     (["--ray-kernel", "cuda"], "--ray-kernel: unknown value 'cuda'; expected one of auto, xla, pallas"),
+    (["--lr-scaling", "cubic"], "--lr-scaling: unknown value 'cubic'; expected one of none, sqrt, linear"),
+    (["--lr-schedule", "step"], "--lr-schedule: unknown value 'step'; expected one of linear, constant, cosine"),
+    (["--lr-warmup", "-1"], r"--lr-warmup must be >= 0 \(updates\), got -1"),
+    (SMALL + ["--lr-warmup", "1"], r"--lr-warmup 1 is not shorter than the run's 1 update\(s\)"),
+    (["--lr-reference-samples", "0"], "--lr-reference-samples must be >= 1, got 0"),
+    # the CPU default's minibatch: 16 envs x 32 steps / 4 = 128 env steps, 128 x 1e308 overflows
+    (["--lr", "1e308", "--lr-scaling", "linear", "--lr-reference-samples", "1"],
+     r"--lr 1e\+308 with --lr-scaling linear \(128 / --lr-reference-samples 1\) gives inf: not a finite number > 0"),
+    (["--clip-eps", "0"], "--clip-eps must be a finite number > 0, got 0.0"),
+    (["--vf-coef", "nan"], "--vf-coef must be a finite number > 0, got nan"),
+    (["--max-grad-norm", "inf"], "--max-grad-norm must be a finite number > 0, got inf"),
+    (["--ent-coef", "-0.01"], "--ent-coef must be a finite number >= 0, got -0.01"),
+    # 100 env steps in batches of 64: one update would train 64 and leave out 36%
+    (["--total-steps", "100", "--num-envs", "4", "--num-steps", "16"],
+     r"--total-steps 100 is not a multiple of one update's batch \(--num-envs 4 x --num-steps 16 = 64 env steps\): "
+     r"1 update\(s\) would leave out 36% of it; give --total-steps 64 or 128"),
     (["--gesture-bank", "no/such/bank.npz"], "--gesture-bank: no such file"),
     (["--gesture-bank", str(README)], "--gesture-bank: .*README.md: not a gesture bank npz"),
     # The bank of rejective clips holds no pointing clip for referencing to show.
