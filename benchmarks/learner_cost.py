@@ -17,14 +17,20 @@ loops run once:
   once per ``--episode-length`` steps;
 - the update: the gradient of the PPO loss on a minibatch of one step (its GRU scan runs once,
   and every sample starts an episode, so its gesture is made and encoded), times the epochs; the
-  gesture's share (the same gradient under the baseline method, which shows none, subtracted)
-  counted only at the episode starts of a ``--num-steps`` rollout; plus Adam's step, once per
+  gesture's share (the gradient of the episode encodings alone, ``encoded_sequence``) counted
+  only at the episode starts of a ``--num-steps`` rollout; plus Adam's step, once per
   minibatch. GAE (a few element-wise operations per sample) is left out.
 
-Per-env costs are checked against a second size (``--check-envs``). Writes
-``results/cpu/learner_cost.{json,md}`` (``--out`` names another stem).
+The programs are compiled for the CPU unless JAX_PLATFORMS names another backend (e.g.
+``JAX_PLATFORMS=cuda`` on a GPU machine: the bytes of the GPU's own fusion; its ray caster then
+also reduces each group in one fused min-reduction, without a loop). FLOP counts are the same
+on either; the bytes that XLA:CPU's fusion moves are far more than a GPU's (the images' rays
+against every geom pass through memory between its fusions), an upper bound. Per-env costs
+are checked against a second size (``--check-envs``). Writes
+``results/<device>/learner_cost.{json,md}`` (``--out`` names another stem).
 
     python benchmarks/learner_cost.py --image-encoders separate rgbd --sps separate=120000
+    JAX_PLATFORMS=cuda python benchmarks/learner_cost.py --out "$OUT/learner_cost"   # a GPU's bytes
 """
 
 from __future__ import annotations
@@ -32,7 +38,7 @@ from __future__ import annotations
 import os
 
 if __name__ == "__main__":
-    os.environ["JAX_PLATFORMS"] = "cpu"   # lowered for the CPU backend, whatever the machine
+    os.environ.setdefault("JAX_PLATFORMS", "cpu")   # the CPU backend unless told otherwise
 
 import json  # noqa: E402
 import platform  # noqa: E402
@@ -43,14 +49,16 @@ from pathlib import Path  # noqa: E402
 import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 
-from gesjax import errors, flags  # noqa: E402
+from gesjax import errors, flags, machine  # noqa: E402
 from gesjax.errors import UserError  # noqa: E402
 from gesjax.experiment import env_fns  # noqa: E402
 from gesjax.files import write_text_atomic  # noqa: E402
 from gesjax.nn.policy import CNN_IMPLS, IMAGE_ENCODERS, PolicyConfig, make_policy  # noqa: E402
 from gesjax.ppo import PPOConfig, make_trainer  # noqa: E402
 from gesjax.ppo.adam import adam_update  # noqa: E402
+from gesjax.ppo.rollout import encoded_sequence  # noqa: E402
 from gesjax.sim import EnvConfig, GesThorEnv  # noqa: E402
+from train_program_size import results_dir  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results"
 
@@ -69,6 +77,13 @@ def analysed(fn, *args) -> dict:
     ca = ca[0] if isinstance(ca, (list, tuple)) else ca
     return {"flops": float(ca.get("flops", 0.0)), "transcendentals": float(ca.get("transcendentals", 0.0)),
             "bytes": float(ca.get("bytes accessed", 0.0)), "compile_s": seconds}
+
+
+def loop_free_caster() -> None:
+    """The XLA ray caster of this backend reduces each geom group in one fused min-reduction
+    (``caster_unroll`` 0, the CPU's default): a GPU's default keeps a running minimum in a
+    loop, whose body XLA would count once."""
+    machine.row()["caster_unroll"] = 0
 
 
 def build(args, image_encoder: str, num_envs: int, method: str, stop_rows: int = 1, end_rows: int = 1):
@@ -103,14 +118,32 @@ def env_step(args, num_envs: int) -> dict:
     return analysed(fns.step, jax.ShapeDtypeStruct((2,), jnp.uint32), ts.runner.env_state, action)
 
 
-def minibatch_gradient(args, image_encoder: str, batch: int, method: str) -> dict:
-    """The PPO loss's value and gradient on a minibatch of ``batch`` envs x one step."""
-    _, trainer = build(args, image_encoder, batch, method)
+def minibatch(args, image_encoder: str, batch: int):
+    """(trainer, parameters, one-step minibatch buffer) of ``batch`` envs, as shapes."""
+    _, trainer = build(args, image_encoder, batch, args.method)
     ts = shapes(trainer)
-    buf = jax.eval_shape(trainer._collect_only, ts)[1]
+    return trainer, ts.params, jax.eval_shape(trainer._collect_only, ts)[1]
+
+
+def minibatch_gradient(args, image_encoder: str, batch: int) -> dict:
+    """The PPO loss's value and gradient on a minibatch of ``batch`` envs x one step."""
+    trainer, params, buf = minibatch(args, image_encoder, batch)
     target = jax.ShapeDtypeStruct((1, batch), jnp.float32)
     grad = jax.value_and_grad(trainer._minibatch_loss, has_aux=True)
-    return analysed(grad, ts.params, (buf, target, target))
+    return analysed(grad, params, (buf, target, target))
+
+
+def episode_encoding_gradient(args, image_encoder: str, batch: int) -> dict:
+    """The part of ``minibatch_gradient`` done once per episode start: its episode inputs made
+    and encoded (``encoded_sequence``'s encodings alone, forward and backward; every sample of
+    a one-step minibatch starts an episode). The rest of the observation is never computed."""
+    trainer, params, buf = minibatch(args, image_encoder, batch)
+
+    def encodings(p, obs, resets):
+        encoded = encoded_sequence(trainer.env, p, obs, resets)["encoded"]
+        return sum(jnp.sum(v) for v in encoded.values())
+
+    return analysed(jax.grad(encodings), params, buf.obs, buf.resets)
 
 
 def adam_step(args, image_encoder: str) -> dict:
@@ -142,8 +175,8 @@ def measure(args, image_encoder: str, shared: dict) -> dict:
     batch = n // args.num_minibatches
     programs = {"rollout": rollout_step(args, image_encoder, n),
                 "rollout_end_rows": rollout_step(args, image_encoder, n, end_rows=rows),
-                "gradient": minibatch_gradient(args, image_encoder, batch, args.method),
-                "gradient_no_gesture": minibatch_gradient(args, image_encoder, batch, "baseline"),
+                "gradient": minibatch_gradient(args, image_encoder, batch),
+                "episode_encoding_gradient": episode_encoding_gradient(args, image_encoder, batch),
                 "adam": adam_step(args, image_encoder)}
     if "rollout_stop_rows" not in shared:
         shared["rollout_stop_rows"] = rollout_step(args, image_encoder, n, stop_rows=rows)
@@ -160,7 +193,7 @@ def measure(args, image_encoder: str, shared: dict) -> dict:
     env = per(combine((1, programs["env_step"]), (-1, stop_row)), n)   # its end-row groups are tiny
     t = args.num_steps
     starts = 1 / t + (1 - 1 / t) / args.episode_length     # episode starts per sample of a minibatch
-    gesture = per(combine((1, programs["gradient"]), (-1, programs["gradient_no_gesture"])), batch)
+    gesture = per(programs["episode_encoding_gradient"], batch)
     sample = combine((1, per(programs["gradient"], batch)), (-(1 - starts), gesture))
     adam = per(programs["adam"], n * t / args.num_minibatches)   # one Adam step a minibatch
     update = combine((args.num_epochs, sample), (args.num_epochs, adam))
@@ -176,7 +209,7 @@ def size_check(args, image_encoder: str) -> dict:
     n = args.check_envs
     batch = n // args.num_minibatches
     return {"num_envs": n, "rollout": per(rollout_step(args, image_encoder, n), n),
-            "gradient": per(minibatch_gradient(args, image_encoder, batch, args.method), batch)}
+            "gradient": per(minibatch_gradient(args, image_encoder, batch), batch)}
 
 
 def against_peaks(total: dict, sps: float, dtype: str) -> dict:
@@ -195,9 +228,12 @@ def against_peaks(total: dict, sps: float, dtype: str) -> dict:
 
 def to_markdown(result: dict) -> str:
     a = result["settings"]
+    cpu = result["backend"] == "cpu"
+    bytes_note = ("bytes of XLA:CPU's fused program, an upper bound of a GPU's" if cpu
+                  else "bytes of this backend's fused program")
     lines = ["# Learner cost per training env step (XLA cost analysis)", "",
-             f"Lowered and compiled for the CPU backend (jax {result['jax']}; FLOPs as the GPU's, bytes of "
-             "XLA:CPU's fused program) at the GPU's shapes: "
+             f"Compiled for the {result['backend']} backend ({result['device']}, jax {result['jax']}; FLOPs as on any "
+             f"backend, {bytes_note}) at the GPU's shapes: "
              f"{a['num_envs']} envs x {a['num_steps']} steps, {a['resolution']}x{a['resolution']}, GRU {a['gru_size']}, "
              f"{a['num_epochs']} epochs x {a['num_minibatches']} minibatches, {a['compute_dtype']}, CNN {a['cnn_impl']}, "
              f"{a['method']}; episodes of {a['episode_length']:g} steps, a stop every {1 / a['stop_rate']:g} steps. "
@@ -246,6 +282,10 @@ def to_markdown(result: dict) -> str:
             lines.append(f"| {name} | {q['sps']:,.0f} | {q['tflop_s']:.1f} | {f['tf32']:.1%} / {f['bf16']:.1%} / "
                          f"{f['fp32']:.0%} | {q['tb_s']:.2f} | {q['fraction_of_hbm']:.0%} | {q['intensity']:.0f} | "
                          f"{q['ridge']:.0f} ({q['matmul_peak']}) | {q['sps_at_roofline']:,.0f} |")
+        if cpu:
+            lines += ["", "The CPU's bytes are an upper bound of the GPU's: the HBM share above is an upper bound "
+                      "(over 100%: the GPU cannot move that much, so it moves less), the intensity and the roofline's "
+                      "env steps/s lower bounds. `JAX_PLATFORMS=cuda` on a GPU gives its own bytes."]
     return "\n".join(lines) + "\n"
 
 
@@ -281,17 +321,15 @@ def main(argv=None) -> None:
     p.add_argument("--group-rows", type=int, default=33, help="rows of the larger selected-row groups")
     p.add_argument("--sps", nargs="*", default=["separate=120000"],
                    help="measured training env steps/s per image encoder, e.g. separate=120000 rgbd=250000")
-    p.add_argument("--out", type=Path, default=RESULTS / "cpu" / "learner_cost")
+    p.add_argument("--out", type=Path, default=None, help="output stem (default results/<device>/learner_cost)")
     args = p.parse_args(argv)
-    if jax.default_backend() != "cpu":
-        raise UserError(f"learner_cost counts the CPU backend's programs; JAX runs on {jax.default_backend()} "
-                        "here: run it as a script (python benchmarks/learner_cost.py), which picks the CPU")
     for n in (args.num_envs, args.check_envs):
         if n and n % args.num_minibatches:
             raise UserError(f"--num-envs and --check-envs must be divisible by --num-minibatches, got {n}")
     if not (args.episode_length >= 1 and 0 <= args.stop_rate <= 1 and 2 <= args.group_rows <= args.num_envs):
         raise UserError("--episode-length must be >= 1, --stop-rate in [0, 1], --group-rows in [2, --num-envs]")
     sps = parse_sps(args.sps)
+    loop_free_caster()
     shared, rows, checks = {}, [], []
     for i, encoder in enumerate(args.image_encoders):
         rows.append(measure(args, encoder, shared))
@@ -299,12 +337,15 @@ def main(argv=None) -> None:
     peaks = {r["image_encoder"]: against_peaks(r["per_env_step"]["total"], sps[r["image_encoder"]],
                                                args.compute_dtype)
              for r in rows if r["image_encoder"] in sps}
-    result = {"device": "cpu (lowered for the CPU backend)", "jax": jax.__version__, "host": platform.node(),
+    device = jax.devices()[0]
+    result = {"device": getattr(device, "device_kind", device.platform), "backend": jax.default_backend(),
+              "jax": jax.__version__, "host": platform.node(),
               "settings": {k: v for k, v in vars(args).items() if k not in ("out", "sps")},
               "h100_sxm": H100_SXM, "rows": rows, "size_checks": checks, "peaks": peaks}
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    write_text_atomic(args.out.with_suffix(".json"), json.dumps(result, indent=1, default=str) + "\n")
-    write_text_atomic(args.out.with_suffix(".md"), to_markdown(result))
+    out = args.out or RESULTS / results_dir(result["device"]) / "learner_cost"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    write_text_atomic(out.with_suffix(".json"), json.dumps(result, indent=1, default=str) + "\n")
+    write_text_atomic(out.with_suffix(".md"), to_markdown(result))
     print(to_markdown(result))
 
 

@@ -107,12 +107,19 @@ def parse_targets(text: str) -> list[float]:
     return targets
 
 
+def common_flags(train_flags: list[str]) -> list[str]:
+    """BASE_FLAGS (flag-value pairs) without those ``train_flags`` give, then ``train_flags``."""
+    given = {f.split("=")[0] for f in train_flags if f.startswith("--")}
+    pairs = zip(BASE_FLAGS[::2], BASE_FLAGS[1::2])
+    return [x for flag, value in pairs if flag not in given for x in (flag, value)] + list(train_flags)
+
+
 def training_argv(config: Config, train_flags: list[str], backend: str, eval_every_steps: int) -> tuple[list, object]:
-    """(gesjax.train's flags for ``config``, its resolved TrainConfig): BASE_FLAGS, then the
-    command line's train flags, then the configuration's (a later flag wins), then
+    """(gesjax.train's flags for ``config``, its resolved TrainConfig): ``common_flags``, then
+    the configuration's (a later flag wins), then
     --eval-every in chunks of the resolved run (unless one of them gives it). Checked as
     gesjax.train checks them, so a bad configuration stops here, before anything runs."""
-    argv = BASE_FLAGS + train_flags + config.flags
+    argv = common_flags(train_flags) + config.flags
     cfg = resolve_defaults(parse_train_args(argv), backend)
     if "--eval-every" not in argv:
         chunk = cfg.num_envs * cfg.num_steps * cfg.updates_per_chunk
@@ -248,16 +255,17 @@ def to_markdown(result: dict) -> str:
              f"Device: **{result['device']}**. Seconds since `python -m gesjax.train` started (imports, "
              "compiles, evaluations and their checkpoints included; `train s` leaves the evaluations out); "
              f"each configuration stopped at SR@1 {100 * targets[-1]:g}% or after {result['max_seconds']:g} s.",
-             f"Every configuration: `{' '.join(result['common_flags'])}`.", "",
-             "| config | envs x steps / minibatches, epochs | peak lr | compile s (eval) "
+             f"Every configuration: `{' '.join(result['common_flags'])}`. `first chunk at`: the first chunk's "
+             "end (imports, env building, the first state, both compiles and the chunk itself).", "",
+             "| config | envs x steps / minibatches, epochs | peak lr | compile s (eval) | first chunk at s "
              + "".join(f"| s to {100 * t:g}% (train s) | env steps at {100 * t:g}% " for t in targets)
              + "| final SR@1 | best SR@1 | env steps/s | eval s | stopped |",
-             "|---|---|---:|---:|" + "---:|---:|" * len(targets) + "---:|---:|---:|---:|---|"]
+             "|---|---|---:|---:|---:|" + "---:|---:|" * len(targets) + "---:|---:|---:|---:|---|"]
     for r in result["rows"]:
         s = r["learner"]
         shape = f"{s['num_envs']} x {s['num_steps']} / {s['num_minibatches']}, {s['num_epochs']}"
         cells = [f"`{r['name']}`", shape, f"{s['peak_lr']:.3g}",
-                 f"{fmt(r['compile_s'])} ({fmt(r['eval_compile_s'])})"]
+                 f"{fmt(r['compile_s'])} ({fmt(r['eval_compile_s'])})", fmt(r["first_chunk_wall_s"])]
         for t in targets:
             hit = r["reached"].get(f"{t:g}")
             cells += ["–", "–"] if hit is None else [f"{hit['wall_s']:.0f} ({hit['train_s']:.0f})",
@@ -284,6 +292,7 @@ def plot(result: dict, path: Path) -> bool:
             ax.plot([c["wall_s"] for c in r["curve"]], [c["sr1"] for c in r["curve"]], marker=".", label=r["name"])
     for t in result["targets"]:
         ax.axhline(100 * t, color="grey", linestyle=":", linewidth=0.8)
+    ax.set_xlim(left=0)
     ax.set_xlabel("seconds since the train command started")
     ax.set_ylabel("validation SR@1 (%)")
     ax.set_title(f"{result['room_type']} / {result['method']}, {result['device']}", fontsize=9)
@@ -333,7 +342,7 @@ def main(argv=None) -> None:
     work.mkdir(parents=True, exist_ok=True)
     head = planned[0][1]
     result = {"device": device, "backend": args.backend, "room_type": head.room_type, "method": head.method,
-              "targets": targets, "max_seconds": args.max_seconds, "common_flags": BASE_FLAGS + train_flags,
+              "targets": targets, "max_seconds": args.max_seconds, "common_flags": common_flags(train_flags),
               "python": platform.python_version(), "rows": []}
     for config, (train_argv, cfg) in zip(configs, planned):
         run_dir = work / config.name
