@@ -170,7 +170,8 @@ def combine(*terms) -> dict:
 
 
 def measure(args, image_encoder: str, shared: dict) -> dict:
-    """Per env step costs of one image encoder (``shared``: the env-only programs, measured once)."""
+    """Per env step costs of one image encoder. ``shared`` holds what depends on the env alone
+    (the success test's cost per row, the env step), measured with the first encoder."""
     n, rows = args.num_envs, args.group_rows
     batch = n // args.num_minibatches
     programs = {"rollout": rollout_step(args, image_encoder, n),
@@ -178,19 +179,20 @@ def measure(args, image_encoder: str, shared: dict) -> dict:
                 "gradient": minibatch_gradient(args, image_encoder, batch),
                 "episode_encoding_gradient": episode_encoding_gradient(args, image_encoder, batch),
                 "adam": adam_step(args, image_encoder)}
-    if "rollout_stop_rows" not in shared:
-        shared["rollout_stop_rows"] = rollout_step(args, image_encoder, n, stop_rows=rows)
-        shared["env_step"] = env_step(args, n)
-    programs.update(shared)
+    base = programs["rollout"]
+    if not shared:
+        programs["rollout_stop_rows"] = rollout_step(args, image_encoder, n, stop_rows=rows)
+        programs["env_step"] = env_step(args, n)
+        shared["stop_row"] = combine((1 / (rows - 1), programs["rollout_stop_rows"]), (-1 / (rows - 1), base))
+        shared["env_step"] = programs["env_step"]
     for name, c in programs.items():
         print(json.dumps({"image_encoder": image_encoder, "program": name, **c}), flush=True)
-    base = programs["rollout"]
-    stop_row = combine((1 / (rows - 1), programs["rollout_stop_rows"]), (-1 / (rows - 1), base))
+    stop_row = shared["stop_row"]
     end_row = combine((1 / (rows - 1), programs["rollout_end_rows"]), (-1 / (rows - 1), base))
     # the one-row groups every step of ``base`` runs, taken out: a step where nobody stops or ends
     plain = per(combine((1, base), (-1, stop_row), (-1, end_row)), n)
     rollout = combine((1, plain), (args.stop_rate, stop_row), (1 / args.episode_length, end_row))
-    env = per(combine((1, programs["env_step"]), (-1, stop_row)), n)   # its end-row groups are tiny
+    env = per(combine((1, shared["env_step"]), (-1, stop_row)), n)   # its end-row groups are tiny
     t = args.num_steps
     starts = 1 / t + (1 - 1 / t) / args.episode_length     # episode starts per sample of a minibatch
     gesture = per(programs["episode_encoding_gradient"], batch)
@@ -200,7 +202,8 @@ def measure(args, image_encoder: str, shared: dict) -> dict:
     parts = {"env_step": env, "policy_and_rest_of_rollout": combine((1, plain), (-1, env)),
              "stop_test_per_stop": stop_row, "episode_end_per_end": end_row, "rollout": rollout,
              "gradient_per_sample": sample, "gesture_per_episode_start": gesture, "adam_per_env_step": adam,
-             "update": update, "total": combine((1, rollout), (1, update))}
+             "update": update, "total": combine((1, rollout), (1, update)),
+             "learner": combine((1, rollout), (1, update), (-1, env))}
     return {"image_encoder": image_encoder, "programs": programs, "per_env_step": parts}
 
 
@@ -239,9 +242,9 @@ def to_markdown(result: dict) -> str:
              f"{a['method']}; episodes of {a['episode_length']:g} steps, a stop every {1 / a['stop_rate']:g} steps. "
              "The env is the XLA ray caster's (the Pallas kernel is one custom call, which XLA cannot count).",
              "", "| image encoder | part | MFLOP / env step | MB / env step | FLOP / byte |", "|---|---|---:|---:|---:|"]
-    names = {"env_step": "env step", "policy_and_rest_of_rollout": "policy forward and the rest of the rollout",
+    names = {"env_step": "env step (no stop, no episode end)", "policy_and_rest_of_rollout": "policy forward and the rest of the rollout",
              "rollout": "rollout (with stops and episode ends)", "update": "update (epochs x forward + backward, Adam)",
-             "total": "**total**"}
+             "total": "**total**", "learner": "the total without the env step"}
     for r in result["rows"]:
         p = r["per_env_step"]
         for key, label in names.items():
@@ -274,7 +277,7 @@ def to_markdown(result: dict) -> str:
         lines += ["", f"Against an H100 SXM (datasheet, dense): FP32 {h['fp32'] / 1e12:g}, TF32 {h['tf32'] / 1e12:g}, "
                   f"BF16 {h['bf16'] / 1e12:g} TFLOP/s, HBM3 {h['hbm_bytes_per_s'] / 1e12:g} TB/s (float32 matmuls run "
                   "as TF32 by default):", "",
-                  "| image encoder | measured env steps/s | TFLOP/s | of TF32 / BF16 / FP32 peak | TB/s | of HBM "
+                  "| image encoder, part | measured env steps/s | TFLOP/s | of TF32 / BF16 / FP32 peak | TB/s | of HBM "
                   "| FLOP / byte | ridge | env steps/s at the roofline |",
                   "|---|---:|---:|---|---:|---:|---:|---:|---:|"]
         for name, q in result["peaks"].items():
@@ -334,9 +337,9 @@ def main(argv=None) -> None:
     for i, encoder in enumerate(args.image_encoders):
         rows.append(measure(args, encoder, shared))
         checks.append(size_check(args, encoder) if args.check_envs and i == 0 else None)
-    peaks = {r["image_encoder"]: against_peaks(r["per_env_step"]["total"], sps[r["image_encoder"]],
-                                               args.compute_dtype)
-             for r in rows if r["image_encoder"] in sps}
+    peaks = {f"{r['image_encoder']}, {part}": against_peaks(r["per_env_step"][part], sps[r["image_encoder"]],
+                                                            args.compute_dtype)
+             for r in rows if r["image_encoder"] in sps for part in ("total", "learner")}
     device = jax.devices()[0]
     result = {"device": getattr(device, "device_kind", device.platform), "backend": jax.default_backend(),
               "jax": jax.__version__, "host": platform.node(),
