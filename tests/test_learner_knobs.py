@@ -192,3 +192,17 @@ def test_flags_reach_the_ppo_config():
         ("linear", 128, "constant", 3, True, False, 0.2, 0.003, 1.0, 2.0)
     assert cfg.peak_lr == pytest.approx(1e-3 * 256 / 128)
     assert float(lr_schedule(cfg)(0)) == pytest.approx(cfg.peak_lr / (3 * 4 * 2))
+
+
+@pytest.mark.slow
+def test_value_normalised_cosine_ppo_solves_cartpole():
+    """The learning check of test_ppo_cartpole with the large-batch knobs on: the critic's
+    targets normalised (CartPole's discounted returns reach ~100), a warm-up then a cosine."""
+    from test_ppo_cartpole import CFG, POLICY
+    cfg = dataclasses.replace(CFG, norm_values=True, lr_schedule="cosine", lr_warmup_updates=4)
+    trainer = make_trainer(make_env(cfg.num_envs), POLICY, cfg)
+    batch = RunBatch(trainer, [0])
+    state, history = fit(batch, batch.init())
+    last = history[-1][0]
+    assert last["charts/episodic_return"] >= 475, [round(h[0]["charts/episodic_return"], 1) for h in history]
+    assert last["charts/return_mean"] > 10 and last["charts/learning_rate"] == pytest.approx(0.0, abs=1e-9)
