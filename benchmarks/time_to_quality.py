@@ -254,7 +254,8 @@ def to_markdown(result: dict) -> str:
     lines = [f"# Time to quality: validation SR@1 of {result['room_type']} / {result['method']}", "",
              f"Device: **{result['device']}**. Seconds since `python -m gesjax.train` started (imports, "
              "compiles, evaluations and their checkpoints included; `train s` leaves the evaluations out); "
-             f"each configuration stopped at SR@1 {100 * targets[-1]:g}% or after {result['max_seconds']:g} s.",
+             f"each configuration stopped at SR@1 {100 * targets[-1]:g}% or after {result['max_seconds']:g} s. "
+             f"Compilation cache: {result['compilation_cache']}.",
              f"Every configuration: `{' '.join(result['common_flags'])}`. `first chunk at`: the first chunk's "
              "end (imports, env building, the first state, both compiles and the chunk itself).", "",
              "| config | envs x steps / minibatches, epochs | peak lr | compile s (eval) | first chunk at s "
@@ -343,6 +344,8 @@ def main(argv=None) -> None:
     head = planned[0][1]
     result = {"device": device, "backend": args.backend, "room_type": head.room_type, "method": head.method,
               "targets": targets, "max_seconds": args.max_seconds, "common_flags": common_flags(train_flags),
+              "compilation_cache": "empty for each configuration" if args.fresh_cache else "the user's (warm where it "
+                                   "holds a configuration's programs)",
               "python": platform.python_version(), "rows": []}
     for config, (train_argv, cfg) in zip(configs, planned):
         run_dir = work / config.name

@@ -49,7 +49,7 @@ def test_seconds_to_each_target_are_the_first_evaluation_reaching_it():
     assert (s["compile_s"], s["eval_compile_s"], s["steps_per_s"], s["final_sr1"], s["eval_every_steps"]) == \
         (12.0, 5.0, 1001.0, 40.0, 100)
     result = {"device": "cpu", "room_type": "kitchen", "method": "referencing", "targets": [0.15, 0.4],
-              "max_seconds": 60, "common_flags": ttq.BASE_FLAGS, "rows": [{
+              "max_seconds": 60, "common_flags": ttq.BASE_FLAGS, "compilation_cache": "empty", "rows": [{
                   "name": "x", "flags": [], "stopped": "target", **s,
                   "learner": {"num_envs": 4, "num_steps": 8, "num_minibatches": 2, "num_epochs": 4, "peak_lr": 3e-4}}]}
     table = ttq.to_markdown(result)
