@@ -14,10 +14,10 @@ pytestmark = pytest.mark.slow  # a tiny training run (shared) and a 20-episode e
 
 # tests/test_train_end_to_end.py's TINY run (kitchen, referencing, 4 envs x 16 steps, two updates).
 PINNED_LOSSES = [  # (policy_loss, value_loss, entropy) after each of the two chunks
-    (-0.0009111086837947369, 0.1795007586479187, 1.386278510093689),
-    (-0.00037184450775384903, 0.010073529556393623, 1.3862497806549072),
+    (-0.0009112050756812096, 0.1794978678226471, 1.3862786293029785),
+    (-0.0003709492739289999, 0.010058058425784111, 1.3862496614456177),
 ]
-PINNED_PARAMS = {"leaves": 33, "l2": 76.83847967382465, "projection": 19.003832999088623}
+PINNED_PARAMS = {"leaves": 33, "l2": 76.83848077630189, "projection": 19.002620143391905}
 
 
 def params_fingerprint(path) -> dict:

@@ -179,6 +179,32 @@ def test_the_human_blocks_the_agent(tiny):
         assert hit[-2:].all()
 
 
+def test_a_step_takes_the_feasible_displacement_nearest_to_its_increment():
+    """A step's displacement meets every overlapping contact (normal · x >= penetration) and
+    no displacement that does is nearer to the increment (checked against a dense sample)."""
+    rng = np.random.default_rng(1)
+    grid = np.stack(np.meshgrid(*[np.linspace(-0.4, 0.4, 401)] * 2), -1).reshape(-1, 2)
+    found_some = False
+    for _ in range(30):
+        angle = rng.uniform(0, 2 * np.pi, 5)
+        normal = np.stack([np.cos(angle), np.sin(angle)], -1).astype(np.float32)
+        pen = rng.uniform(-0.05, 0.1, 5).astype(np.float32)
+        active = pen > 0
+        d = rng.normal(0.0, 0.1, 2).astype(np.float32)
+        x, found = planar._nearest_feasible(jnp.asarray(pen), jnp.asarray(normal),
+                                            jnp.asarray(active), jnp.asarray(d))
+        feasible = grid[np.all((grid @ normal.T >= pen) | ~active, axis=1)]
+        if not found:
+            assert len(feasible) == 0
+            continue
+        found_some = True
+        x = np.asarray(x)
+        assert np.all((normal @ x >= pen - 1e-5) | ~active), (x, pen, normal)
+        nearest = np.linalg.norm(feasible - d, axis=1).min() if len(feasible) else np.inf
+        assert np.linalg.norm(x - d) <= nearest + 1e-6
+    assert found_some
+
+
 # ----- against MJX on real scenes ------------------------------------------------------------
 
 SCENES = ("bathroom_01", "bedroom_02")
@@ -270,36 +296,51 @@ def agreement(env):
                 blind_xy=blind_xy, starts=starts)
 
 
-def _agrees(xy, ref_xy, actions):
-    """(fraction within 2 cm over all comparisons, over MoveAheads, MoveAhead 95th pct.)"""
+#: The issue's bounds: planar and MJX end within 1 cm of each other in 99.9% of the moves,
+#: and neither overlaps anything by more than 2 cm.
+AGREE_DISTANCE, AGREE_FRACTION, MAX_OVERLAP = 0.01, 0.999, 0.02
+
+
+def _agreement(xy, ref_xy, actions) -> dict:
+    """The xy error figures of ``xy`` against ``ref_xy``: fractions within 1 and 2 cm (all
+    moves, MoveAheads), 99th percentile and maximum (metres)."""
     err = np.linalg.norm(xy - ref_xy, axis=1)
     move = actions == physics.MOVE_AHEAD
-    return (err < 0.02).mean(), (err[move] < 0.02).mean(), np.percentile(err[move], 95)
+    return {"within_1cm": (err < AGREE_DISTANCE).mean(), "within_2cm": (err < 0.02).mean(),
+            "move_within_1cm": (err[move] < AGREE_DISTANCE).mean(),
+            "p99": np.percentile(err, 99), "max": err.max()}
+
+
+def _agrees(figures: dict) -> bool:
+    return figures["within_1cm"] >= AGREE_FRACTION and figures["p99"] < AGREE_DISTANCE
+
+
+def _show(label: str, f: dict) -> str:
+    return (f"{label}: within 1 cm {f['within_1cm']:.2%} (MoveAhead {f['move_within_1cm']:.2%}), "
+            f"within 2 cm {f['within_2cm']:.2%}, error p99 {f['p99']:.4f} m, max {f['max']:.4f} m")
 
 
 def test_planar_agrees_with_mjx_on_real_scenes(agreement):
     a = agreement
     err = np.linalg.norm(a["xy"] - a["ref_xy"], axis=1)
     move = a["actions"] == physics.MOVE_AHEAD
-    within, within_move, p95_move = _agrees(a["xy"], a["ref_xy"], a["actions"])
+    figures = _agreement(a["xy"], a["ref_xy"], a["actions"])
     flags = (a["hit"] == a["ref_hit"]).mean()
-    print(f"\nplanar vs MJX: {len(err)} moves ({move.sum()} MoveAhead, {a['ref_hit'].mean():.1%} "
-          f"collided): xy error max {err.max():.4f} m, p95 {np.percentile(err, 95):.4f}, "
-          f"p99 {np.percentile(err, 99):.4f}; within 2 cm {within:.2%} (MoveAhead {within_move:.2%}, "
-          f"p95 {p95_move:.4f}); collision flags agree {flags:.2%}")
+    print(f"\n{len(err)} moves ({move.sum()} MoveAhead, {a['ref_hit'][move].mean():.1%} of them "
+          f"collided); collision flags agree {flags:.2%}\n" + _show("planar vs MJX", figures))
     assert move.sum() >= 200 and a["ref_hit"][move].mean() > 0.2    # the sample tests contacts
-    # Measured: ~99.5% of all and ~98.5% of the MoveAheads within 2 cm (median 0); the rest
-    # are contacts MJX misses (its capsule-box collider at box corners, its max_geom_pairs
-    # broad phase near several walls) and deep hits of box corners.
-    assert within >= 0.98 and within_move >= 0.96 and p95_move < 0.01
-    assert flags >= 0.97
+    # What disagreement is left comes from the capsule's rounded end against a low box's
+    # edge: MJX's contact, linear in the 3-D depth, pushes the agent further than the
+    # horizontal clearance planar solves for exactly (both end clear of the box).
+    assert _agrees(figures), figures
+    assert flags >= 0.99
     for k in range(physics.NUM_ACTIONS):
         sel = a["actions"] == k
-        assert sel.sum() >= 100 and (err[sel] < 0.02).mean() >= 0.96, k
+        assert sel.sum() >= 100 and (err[sel] < AGREE_DISTANCE).mean() >= 0.99, k
     # The same criteria fail for motion that ignores the obstacles.
-    blind = _agrees(a["blind_xy"], a["ref_xy"], a["actions"])
-    print(f"ignoring obstacles: within 2 cm {blind[0]:.2%} (MoveAhead {blind[1]:.2%}, p95 {blind[2]:.4f})")
-    assert not (blind[0] >= 0.98 and blind[1] >= 0.96 and blind[2] < 0.01), blind
+    blind = _agreement(a["blind_xy"], a["ref_xy"], a["actions"])
+    print(_show("ignoring obstacles", blind))
+    assert not _agrees(blind), blind
 
 
 @pytest.fixture(scope="module")
@@ -339,8 +380,8 @@ def test_unknown_physics_is_rejected():
 
 def test_an_mjx_env_steps_like_the_planar_env(env, batch_fns):
     """The env's MJX branch moves as ``physics.act`` does; from the same starts its agents
-    end where the planar env's do, except where MJX sinks into an obstacle (MuJoCo's own
-    collider on the CPU measures the overlap). The MJX env is stepped through
+    end within 1 cm of where the planar env's do, overlapping nothing (MuJoCo's own collider
+    on the CPU measures the overlap), with the same rewards. The MJX env is stepped through
     ``batch_advance``, the step's move, success test and reward without the auto-reset and
     the images (the physics does not touch them; compiling them again took a minute)."""
     mjx_env = GesThorEnv(dataclasses.replace(env.cfg, physics="mjx"), scenes=env.scenes,
@@ -361,12 +402,10 @@ def test_an_mjx_env_steps_like_the_planar_env(env, batch_fns):
     state, xy, reward = jax.device_get((state, after.xy, reward))
     np.testing.assert_allclose(xy_m, xy_act, atol=1e-6)
     assert np.linalg.norm(xy - state.xy, axis=1)[:2].max() > 0.1          # the MoveAheads moved
-    apart = np.linalg.norm(xy_m - xy, axis=1) > 0.02
+    assert np.linalg.norm(xy_m - xy, axis=1).max() < AGREE_DISTANCE, (xy, xy_m)
     ep = state.episode
-    sunk = _deepest_overlap(env, ep.scene, xy_m, ep.human_xy, ep.human_yaw) > 0.02
-    assert not (apart & ~sunk).any(), (xy, xy_m)
-    assert apart.sum() <= 1
-    np.testing.assert_allclose(reward_m[~apart], reward[~apart], atol=1e-6)
+    assert _deepest_overlap(env, ep.scene, xy_m, ep.human_xy, ep.human_yaw).max() < MAX_OVERLAP
+    np.testing.assert_allclose(reward_m, reward, atol=1e-6)
 
 
 def _deepest_overlap(env, scene, xy, human_xy, human_yaw):
@@ -390,10 +429,11 @@ def _deepest_overlap(env, scene, xy, human_xy, human_yaw):
     return depth
 
 
-def test_planar_never_enters_furniture_where_mjx_does(env, agreement):
-    """Measured by MuJoCo's own collider on the CPU over the agreement sample: planar's end
-    poses overlap nothing by more than 2 cm; MJX's contact budget lets some of its poses sink
-    deeper into furniture beside long walls (the reason planar is the default)."""
+def test_neither_physics_enters_furniture(env, agreement):
+    """Measured by MuJoCo's own collider on the CPU over the agreement sample: neither
+    planar's nor MJX's end poses overlap anything by more than 2 cm (MJX's contacts are its
+    nearest geoms by true distance, not by bounding sphere, and none at a box corner is
+    missed: ``gesjax.sim.mjx_contacts``)."""
     a = agreement
     rng = np.random.default_rng(0)  # the agreement fixture's draw: the same scenes and humans
     scene, _, _, human_xy, human_yaw = _start_poses(env, N_POSES, rng)
@@ -401,7 +441,7 @@ def test_planar_never_enters_furniture_where_mjx_does(env, agreement):
     scene, human_xy, human_yaw = reps(scene), reps(human_xy), reps(human_yaw)
     ours = _deepest_overlap(env, scene, a["xy"], human_xy, human_yaw)
     ref = _deepest_overlap(env, scene, a["ref_xy"], human_xy, human_yaw)
-    print(f"\ndeepest overlap: planar {ours.max():.4f} m, MJX {ref.max():.4f} m "
-          f"(MJX > 2 cm in {(ref > 0.02).sum()} of {len(ref)} poses)")
-    assert ours.max() < 0.02
-    assert ref.max() > 0.05
+    print(f"\ndeepest overlap: planar {ours.max():.4f} m, MJX {ref.max():.4f} m (over 1 cm: "
+          f"planar {(ours > 0.01).sum()}, MJX {(ref > 0.01).sum()} of {len(ref)} poses)")
+    assert ours.max() < MAX_OVERLAP
+    assert ref.max() < MAX_OVERLAP

@@ -1,5 +1,6 @@
 """Agent motion through MJX physics on a tiny template scene (docs/interfaces.md layout):
-exact moves and turns in free space, no penetration, sliding along walls, collision flags."""
+exact moves and turns in free space, no penetration, sliding along walls, collision flags,
+and what MJX checks of the agent's contacts (its nearest geoms, a box corner's contact)."""
 
 import jax
 import jax.numpy as jnp
@@ -8,7 +9,7 @@ import numpy as np
 import pytest
 
 from gesjax.mjx_import import mjx
-from gesjax.sim import EnvConfig, physics
+from gesjax.sim import EnvConfig, mjx_contacts, physics
 from tiny_room import WALL_X, room_xml
 
 pytestmark = pytest.mark.slow  # steps MJX physics
@@ -115,3 +116,108 @@ def test_turn_wraps_and_layout_names_missing_parts():
     bare = mujoco.MjModel.from_xml_string("<mujoco><worldbody><geom size='1'/></worldbody></mujoco>")
     with pytest.raises(ValueError, match="agent_x"):
         physics.agent_layout(bare)
+
+
+# ----- what MJX checks of the agent's contacts (gesjax.sim.mjx_contacts) ---------------------
+
+#: The tiny room with two long partitions: near the crate their bounding spheres and the
+#: walls' come closer to the agent's than the crate's does, so MJX's own broad phase, kept to
+#: max_geom_pairs (4) pairs, would leave the crate out.
+CROWDED_XML = ROOM_XML.replace(
+    '<geom name="crate"',
+    '<geom name="bar_1" type="box" pos="0.5 0 0.5" size="0.05 2 0.5"/>\n    '
+    '<geom name="bar_2" type="box" pos="-0.2 0.3 0.5" size="1.5 0.05 0.5"/>\n    '
+    '<geom name="crate"')
+BESIDE_CRATE = (-0.69, -1.2)          # the agent 1 cm from the crate's east face
+
+
+def _place(mj, xy):
+    """MuJoCo data with the agent at ``xy`` (kinematics done)."""
+    d = mujoco.MjData(mj)
+    d.qpos[:2] = xy
+    mujoco.mj_kinematics(mj, d)
+    return d
+
+
+def _gap(mj, xy, geom):
+    """MuJoCo's (CPU) signed distance between the agent at ``xy`` and ``geom``."""
+    g = mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_GEOM, geom)
+    return mujoco.mj_geomDistance(mj, _place(mj, xy), physics.agent_layout(mj).geom, g, 5.0, None)
+
+
+@pytest.fixture(scope="module")
+def crowded():
+    mj = physics.tune_model(mujoco.MjModel.from_xml_string(CROWDED_XML), 0.05, 4)
+    return mj, mjx.put_model(mj), physics.agent_layout(mj), mjx.make_data(mj)
+
+
+def test_mjx_own_broad_phase_would_drop_the_crate(crowded):
+    """The crowded room exercises the broad phase: by MJX's bounding-sphere key the crate is
+    not among the max_geom_pairs pairs checked when the agent is beside it."""
+    mj, _, layout, _ = crowded
+    d = _place(mj, BESIDE_CRATE)
+    ids = np.asarray(layout.contacts.geom)
+    key = (np.linalg.norm(d.geom_xpos[ids] - d.geom_xpos[layout.geom], axis=1)
+           - mj.geom_rbound[ids] - mj.geom_rbound[layout.geom])
+    kept = {mujoco.mj_id2name(mj, mujoco.mjtObj.mjOBJ_GEOM, int(g))
+            for g in ids[np.argsort(key)[:4]]}
+    assert "crate" not in kept and len(ids) == 7, kept
+
+
+def test_ranked_keys_are_the_true_distances(crowded):
+    """With ``ranked_model`` the broad-phase key of every pair of the agent is MuJoCo's own
+    capsule-box distance, wherever the agent stands (touching, apart, slightly inside)."""
+    mj, model, layout, data0 = crowded
+    c = layout.contacts
+    ids = np.asarray(c.geom)
+    poses = np.array([BESIDE_CRATE, (-0.72, -1.2), (-0.75, -0.85), (1.75, 2.0), (0.0, 0.0)],
+                     np.float32)
+
+    @jax.jit
+    def keys(xy):
+        d = mjx.kinematics(model, physics.set_pose(layout, data0, xy, 0))
+        m = mjx_contacts.ranked_model(c, model, d)
+        return (jnp.linalg.norm(d.geom_xpos[ids] - d.geom_xpos[c.agent], axis=1)
+                - m.geom_rbound[ids] - m.geom_rbound[c.agent])
+
+    for xy in poses:
+        got = np.asarray(keys(jnp.asarray(xy)))
+        d = _place(mj, xy)
+        want = [mujoco.mj_geomDistance(mj, d, c.agent, int(g), 5.0, None) for g in ids]
+        np.testing.assert_allclose(got, want, atol=1e-4, err_msg=str(xy))
+
+
+def test_walking_into_a_crowded_crate_never_sinks_into_it(crowded):
+    _, model, layout, data0 = crowded
+
+    @jax.jit
+    def walk(xy):
+        def body(carry, _):
+            d, h = carry
+            r = physics.act(model, layout, d, h, physics.MOVE_AHEAD, SUBSTEPS)
+            return (r.data, r.heading), r.xy
+        return jax.lax.scan(body, (physics.set_pose(layout, data0, xy, 12), jnp.int32(12)),
+                            None, length=6)[1]
+
+    xy = np.asarray(walk(jnp.array([0.1, -1.2], jnp.float32)))       # heading 12: towards -x
+    mj = crowded[0]
+    gaps = np.array([_gap(mj, p, "crate") for p in xy])
+    assert gaps.min() > -0.02 and gaps[-1] < 0.02, gaps                # it reaches the crate
+
+
+def test_a_contact_beside_a_box_corner_is_found():
+    """Just past the end of the crate's east face, within a few degrees of its normal, the
+    agent overlaps the crate's vertical edge: MJX's own capsule-box collider finds no contact
+    there (a step with the crate among the checked pairs leaves the agent where it is);
+    ``mjx_contacts.step`` pushes it out."""
+    mj = physics.tune_model(mujoco.MjModel.from_xml_string(ROOM_XML), 0.05, 4)
+    model, layout = mjx.put_model(mj), physics.agent_layout(mj)
+    corner = np.array([-0.9, -0.9])                                    # the crate's (+x, +y) corner
+    xy = (corner + [0.1525, 0.0075]).astype(np.float32)        # 0.1527 m off: 4.7 cm inside
+    assert _gap(mj, xy, "crate") < -0.04
+    d = physics.set_pose(layout, mjx.make_data(mj), jnp.asarray(xy), 0)
+    ranked = jax.jit(lambda d: mjx.step(mjx_contacts.ranked_model(layout.contacts, model, d), d))
+    plain = np.asarray(ranked(d).qpos[:2])
+    fixed = np.asarray(jax.jit(lambda d: mjx_contacts.step(layout.contacts, model, d))(d).qpos[:2])
+    np.testing.assert_allclose(plain, xy, atol=1e-6)                   # no contact, no push
+    assert abs(_gap(mj, fixed, "crate")) < 0.002, fixed                # pushed out, touching

@@ -43,7 +43,7 @@ class EnvConfig:
     """Agent motion: "planar" (``gesjax.sim.planar``: MoveAhead as 2-D move-and-slide of the
     agent disk among the box footprints and the human, exact contacts, cheap) or "mjx"
     (MuJoCo MJX contact physics, the reference that tests/test_planar.py compares against;
-    its 8-pair contact budget can miss furniture beside long walls and box corners)."""
+    its contact pairs are the agent's nearest geoms by true distance, ``sim.mjx_contacts``)."""
     physics_substeps: int = 2
     """MJX steps that carry a MoveAhead (one more settles contacts); planar: its increments."""
     physics_timestep: float = 0.05

@@ -1,13 +1,18 @@
 """Agent motion through MJX physics: MoveAhead 0.25 m, RotateLeft/Right 15°, Stop.
 
-A MoveAhead drives the agent's x/y velocity actuators at the speed that covers 0.25 m in
-``substeps`` MJX steps (the joint velocity starts each step at the command, so free space
-gives the exact displacement), then one more step with zero command lets the contact solver
-push any residual penetration out. Contacts are frictionless (condim 1), so the agent slides
-along walls. Contact stiffness is set so one step removes the normal velocity and the
-penetration (timeconst 2·dt/dmax, damping ratio 0.5, dmax 0.99), which keeps penetration
-under a few millimetres at the default 0.05 s step. Rotations set the yaw joint to an exact
-multiple of 15° (the agent is a vertical capsule: turning never collides).
+A MoveAhead sets the agent's x/y joint velocity at the start of each of ``substeps`` MJX
+steps to the speed that covers 0.25 m in them (free space gives the exact displacement),
+then one more step with zero velocity lets the contact solver push any penetration out.
+Contacts are frictionless (condim 1), so the agent slides along walls. Contact stiffness is
+set so one step removes the normal velocity and the penetration (timeconst 2·dt/dmax,
+damping ratio 0.5, dmax 0.9999). The velocity actuators have zero gain: through the
+implicit integrator a servo's damping would weaken that push. The Newton solver solves the
+contacts on the agent's three joints within its few iterations, where CG can stop short of
+the solution when several contacts act at once. Each step checks the agent's nearest geoms
+by true distance and every capsule-box contact (``mjx_contacts``), so neither furniture
+beside long walls (MJX's ``max_geom_pairs`` budget) nor a box corner is missed. Rotations
+set the yaw joint to an exact multiple of 15° (the agent is a vertical capsule: turning
+never collides).
 """
 
 from __future__ import annotations
@@ -19,7 +24,7 @@ import jax.numpy as jnp
 import mujoco
 import numpy as np
 
-from gesjax.mjx_import import mjx
+from gesjax.sim import mjx_contacts
 
 MOVE_AHEAD, ROTATE_LEFT, ROTATE_RIGHT, STOP = 0, 1, 2, 3
 ACTION_NAMES = ("MoveAhead", "RotateLeft", "RotateRight", "Stop")
@@ -28,19 +33,21 @@ MOVE_DISTANCE = 0.25
 ROTATION_DEGREES = 15.0
 NUM_HEADINGS = 24                     # 360 / 15
 COLLISION_TOLERANCE = 0.01            # a move this much short of 0.25 m is a collision
-ACTUATOR_KV = 30.0                    # weak: the joint velocity is set; the solver dominates
-CONTACT_DMAX = 0.99
+ACTUATOR_KV = 0.0                     # the joint velocity is set; only contacts change it
+CONTACT_DMAX = 0.9999                 # MuJoCo's stiffest contact impedance
 CONTACT_DAMPRATIO = 0.5
 
 
 class AgentLayout(NamedTuple):
-    """Static indices of the agent's joints, actuators and geom in the template model."""
+    """Static indices of the agent's joints, actuators and geom in the template model, and
+    the geoms whose contact pairs with it each MJX step picks by distance."""
 
     qpos: tuple[int, int, int]        # qpos addresses of agent_x, agent_y, agent_yaw
     dof: tuple[int, int, int]         # dof addresses
     actuator: tuple[int, int, int]    # agent_vx, agent_vy, agent_wz
     geom: int                         # agent_geom
     body: int                         # agent
+    contacts: mjx_contacts.AgentContacts
 
 
 def agent_layout(mj_model: mujoco.MjModel) -> AgentLayout:
@@ -51,20 +58,25 @@ def agent_layout(mj_model: mujoco.MjModel) -> AgentLayout:
             raise ValueError(f"scene model has no {kind.name[6:].lower()} named {name!r}")
         return int(i)
     joints = [idx(mujoco.mjtObj.mjOBJ_JOINT, n) for n in ("agent_x", "agent_y", "agent_yaw")]
+    qpos = tuple(int(mj_model.jnt_qposadr[j]) for j in joints)
+    geom = idx(mujoco.mjtObj.mjOBJ_GEOM, "agent_geom")
     return AgentLayout(
-        qpos=tuple(int(mj_model.jnt_qposadr[j]) for j in joints),
+        qpos=qpos,
         dof=tuple(int(mj_model.jnt_dofadr[j]) for j in joints),
         actuator=tuple(idx(mujoco.mjtObj.mjOBJ_ACTUATOR, n)
                        for n in ("agent_vx", "agent_vy", "agent_wz")),
-        geom=idx(mujoco.mjtObj.mjOBJ_GEOM, "agent_geom"),
-        body=idx(mujoco.mjtObj.mjOBJ_BODY, "agent"))
+        geom=geom,
+        body=idx(mujoco.mjtObj.mjOBJ_BODY, "agent"),
+        contacts=mjx_contacts.agent_contacts(mj_model, geom, qpos))
 
 
 def tune_model(mj_model: mujoco.MjModel, timestep: float, iterations: int) -> mujoco.MjModel:
     """A copy of the template model with the env's physics settings (all scenes share them):
-    time step, solver iterations, the one-step contact stiffness and weak actuator gains."""
+    time step, Newton solver and its iterations, the one-step contact stiffness and the
+    actuator gains."""
     m = mj_model.__copy__()
     m.opt.timestep = timestep
+    m.opt.solver = mujoco.mjtSolver.mjSOL_NEWTON
     m.opt.iterations = iterations
     m.opt.ls_iterations = iterations
     m.opt.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
@@ -125,7 +137,7 @@ def act(model, layout: AgentLayout, data, heading_index, action, substeps: int) 
 
     def drive(d, cmd):
         d = d.replace(ctrl=d.ctrl.at[act_ids].set(cmd), qvel=d.qvel.at[dof].set(cmd))
-        return mjx.step(model, d)
+        return mjx_contacts.step(layout.contacts, model, d)
 
     data = jax.lax.fori_loop(0, substeps, lambda _, d: drive(d, command), data)
     data = drive(data, jnp.zeros(3, command.dtype))

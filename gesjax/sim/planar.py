@@ -3,15 +3,16 @@
 The agent is a vertical capsule and moves only in x, y; everything it collides with is a
 world box turned about z (``wall_*``, ``solid_*``) or a vertical sphere/capsule of the mocap
 human. Seen from above the agent is a disk among rotated rectangles and a few disks. A
-MoveAhead is the MJX path's step structure without the solver: ``substeps`` equal increments
-of the 0.25 m move and one settling step. Each step first takes the contacts at its start
-(signed distance of the agent disk to every obstacle), pushes out of any overlap along the
-obstacle's signed-distance gradient and drops the part of its increment that points into a
-touched obstacle (frictionless: a move at an angle to a wall slides along it; a few
-projection iterations handle the corner between two walls). What an increment runs into is
-pushed out by the next step, as an MJX step sees the contacts at its start; the settling
-step ends every action with no overlap. Rotations and Stop run the same steps with a zero
-increment and never count as collisions.
+MoveAhead is the MJX path's step structure: ``substeps`` equal increments of the 0.25 m move
+and one settling step. Each step takes the contacts at its start (signed distance of the
+agent disk to every obstacle; those it overlaps are in contact, as MJX's are) and solves
+what MJX's constraint solver solves with its one-step contact stiffness: the displacement
+nearest to the increment that leaves every overlap along the obstacle's signed-distance
+gradient (frictionless: a move at an angle to a wall slides along it, into a corner it
+stops). What an increment runs into is pushed out by the next step, as an MJX step sees the
+contacts at its start; the settling step ends every action without overlap (but for the
+residual ``CONTACT_RESIDUAL``). Rotations and Stop run the same steps with a zero increment
+and never count as collisions.
 
 Where an obstacle only reaches part of the agent's height (a geom below the capsule's
 cylinder, say a 4 cm floor mat) the capsule's rounded end meets it at a smaller horizontal
@@ -28,18 +29,27 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
+import jax
 import jax.numpy as jnp
 import mujoco
 import numpy as np
 
 from gesjax.sim import physics
 
-#: Projection iterations per step (each onto the most violated contact; a corner between two
-#: walls needs two).
+#: The contacts (those a step's increment violates most) whose constraints its solution may
+#: rest on (in 2-D at most two of them bind at once).
+QP_CONTACTS = 6
+#: Projection iterations of a step whose contacts cannot all be met (the agent overlapping
+#: obstacles on opposite sides): each onto the most violated contact.
 PROJECTION_ITERATIONS = 4
-#: Obstacles this close (metres) count as touching: a step does not move into them (MJX
-#: keeps a contact whose residual penetration its settling step left).
-CONTACT_SLOP = 1e-3
+#: A push-out leaves the agent this far (metres) inside what it touches, as MJX's soft
+#: contacts leave a residual overlap: the obstacle is still in contact at the next step, which
+#: then slides along it instead of moving into it.
+CONTACT_RESIDUAL = 1e-5
+#: Slack (metres) of the test that a candidate step meets every contact.
+_FEASIBLE = 1e-6
+#: Contact normals whose cross product is smaller than this are parallel (no corner).
+_PARALLEL = 1e-6
 #: A world geom's quaternion may deviate from a pure yaw by this much (x, y components).
 YAW_TOLERANCE = 1e-4
 _TINY = 1e-9
@@ -246,25 +256,56 @@ def contacts(footprints: Footprints, disks: Disks, p):
     return jnp.concatenate([pen_box, pen_disk]), jnp.concatenate([n_box, n_disk])
 
 
-def solve_step(footprints: Footprints, disks: Disks, p, delta,
-               iterations: int = PROJECTION_ITERATIONS):
-    """``p`` after one step that wants to move by ``delta`` [2], frictionless, against the
-    obstacles in contact at ``p`` (overlapping, or within CONTACT_SLOP of touching).
-
-    Each contact i (penetration pen_i, push-out direction n_i) asks for n_i · d >= pen_i: the
-    step leaves any overlap along the obstacle's signed-distance gradient and never moves
-    into a touched obstacle, keeping the motion along it (sliding). Each iteration projects
-    ``d`` onto the most violated of those half-planes (so two boxes sharing a face do not
-    push twice; a corner of two walls takes two iterations). Obstacles met during the step
-    are handled by the next one, as an MJX step sees the contacts at its start."""
-    pen, normal = contacts(footprints, disks, p)
-    active = pen > -CONTACT_SLOP
-    d = jnp.asarray(delta, p.dtype)
+def _project(pen, normal, active, d, iterations: int):
+    """``d`` after ``iterations`` projections onto the most violated contact half-plane."""
     for _ in range(iterations):
         violation = jnp.where(active, pen - normal @ d, -jnp.inf)
         k = jnp.argmax(violation)
         d = d + jnp.maximum(violation[k], 0.0) * normal[k]
-    return p + d
+    return d
+
+
+def _nearest_feasible(pen, normal, active, d):
+    """(the point nearest to ``d`` [2] of {x: normal_i · x >= pen_i for every active i},
+    whether one was found). In 2-D at most two constraints bind at the solution, so it is
+    ``d``, ``d`` projected onto one constraint's line, or two lines' intersection, of the
+    ``QP_CONTACTS`` constraints ``d`` violates most: the nearest candidate that meets all."""
+    m = min(QP_CONTACTS, pen.shape[0])
+    _, top = jax.lax.top_k(jnp.where(active, pen - normal @ d, -jnp.inf), m)
+    n, b, on = normal[top], pen[top], active[top]
+    onto = d + jnp.maximum(b - n @ d, 0.0)[:, None] * n
+    i, j = np.triu_indices(m, 1)
+    det = n[i, 0] * n[j, 1] - n[i, 1] * n[j, 0]
+    apart = jnp.abs(det) > _PARALLEL
+    corner = jnp.stack([b[i] * n[j, 1] - b[j] * n[i, 1], n[i, 0] * b[j] - n[j, 0] * b[i]], -1)
+    corner = corner / jnp.where(apart, det, 1.0)[:, None]
+    cand = jnp.concatenate([d[None], onto, corner])
+    usable = jnp.concatenate([jnp.ones(1, bool), on, on[i] & on[j] & apart])
+    meets = jnp.all((cand @ normal.T >= pen - _FEASIBLE) | ~active, axis=1)
+    cost = jnp.where(usable & meets, jnp.sum((cand - d) ** 2, -1), jnp.inf)
+    k = jnp.argmin(cost)
+    return cand[k], jnp.isfinite(cost[k])
+
+
+def solve_step(footprints: Footprints, disks: Disks, p, delta,
+               iterations: int = PROJECTION_ITERATIONS):
+    """``p`` after one step that wants to move by ``delta`` [2], frictionless, against the
+    obstacles the agent overlaps at ``p``.
+
+    Each overlapping contact i (penetration pen_i, push-out direction n_i) asks for
+    n_i · d >= pen_i - CONTACT_RESIDUAL: the step leaves the overlap along the obstacle's
+    signed-distance gradient and does not move further into it, keeping the motion along it
+    (sliding). ``d`` is the displacement nearest to ``delta`` that meets all of them, as MJX's
+    constraint solver finds it for contacts that remove their penetration in one step; where
+    none does (overlaps on opposite sides), ``iterations`` projections onto the most violated
+    one. Obstacles met during the step are handled by the next one, as an MJX step sees the
+    contacts at its start."""
+    pen, normal = contacts(footprints, disks, p)
+    active = pen > 0.0
+    pen = pen - CONTACT_RESIDUAL
+    d = jnp.asarray(delta, p.dtype)
+    nearest, found = _nearest_feasible(pen, normal, active, d)
+    return p + jnp.where(found, nearest, _project(pen, normal, active, d, iterations))
 
 
 def resolve(footprints: Footprints, disks: Disks, p, iterations: int = PROJECTION_ITERATIONS):
