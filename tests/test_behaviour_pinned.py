@@ -13,6 +13,9 @@ from gesjax.runs import MetricsLog
 pytestmark = pytest.mark.slow  # a tiny training run (shared) and a 20-episode evaluation
 
 # tests/test_train_end_to_end.py's TINY run (kitchen, referencing, 4 envs x 16 steps, two updates).
+# The values of planar physics whose step is the feasible displacement nearest to its increment
+# (sim.planar.solve_step): against the iterated projection before it, an agent stopped in a
+# corner or touching a wall ends up to 1 mm elsewhere, which moves the losses in the 6th digit.
 PINNED_LOSSES = [  # (policy_loss, value_loss, entropy) after each of the two chunks
     (-0.0009112050756812096, 0.1794978678226471, 1.3862786293029785),
     (-0.0003709492739289999, 0.010058058425784111, 1.3862496614456177),
