@@ -49,6 +49,7 @@ HIP_OFFSET = (0.0, 0.09, -0.05)
 THIGH = 0.44
 SHANK = 0.43
 FOOT = 0.16
+TOE_DROP = 0.15             # the toe sits this fraction of FOOT below the ankle's level
 
 ARM_ELEVATION_ZERO = -40.0   # deg: zero-pose elevation of the upper arm
 ARM_FORWARD_ZERO = 30.0      # deg: zero-pose angle in front of the coronal plane
@@ -56,6 +57,8 @@ ELBOW_FLEX_ZERO = 80.0       # deg: elbow flexion at Forearm Stretch 0
 THIGH_FLEX_ZERO = 30.0
 THIGH_ABDUCTION_ZERO = -8.0
 KNEE_FLEX_ZERO = 80.0
+SHOULDER_SHIFT = 0.12        # m: the shoulder moves this times the sine of Shoulder Front-Back / Down-Up
+INDEX_CURL_SHORTENING = 0.6  # fraction of HAND the index tip retracts when fully curled
 
 SIDE_SIGNS = (1.0, -1.0)     # left, right
 SIDES = ("left", "right")
@@ -193,7 +196,8 @@ def shoulder_position(pose, side: int, r_uc, upper_chest):
     sdu = jnp.deg2rad(_deg(pose, base + M.SHOULDER_DU))
     sfb = jnp.deg2rad(_deg(pose, base + M.SHOULDER_FB))
     x, y, z = SHOULDER_OFFSET
-    local = jnp.stack([x - 0.12 * jnp.sin(sfb), s * y * jnp.cos(sdu), z + 0.12 * jnp.sin(sdu)])
+    local = jnp.stack([x - SHOULDER_SHIFT * jnp.sin(sfb), s * y * jnp.cos(sdu),
+                       z + SHOULDER_SHIFT * jnp.sin(sdu)])
     return upper_chest + r_uc @ local
 
 
@@ -211,8 +215,16 @@ def _leg(pose, side: int, pelvis):
     shank = jnp.stack([jnp.sin(sh) * ca, s * jnp.sin(abd), -jnp.cos(sh) * ca])
     knee = hip + THIGH * thigh
     ankle = knee + SHANK * shank
-    toe = ankle + FOOT * jnp.stack([jnp.cos(foot_up), 0.0 * foot_up, jnp.sin(foot_up) - 0.15])
+    toe = ankle + FOOT * jnp.stack([jnp.cos(foot_up), 0.0 * foot_up, jnp.sin(foot_up) - TOE_DROP])
     return hip, knee, ankle, toe
+
+
+def index_curl(pose, side: int):
+    """How curled one index finger is, 0 (stretched) to 1 (curled): the mean of its three
+    phalanges' Stretched values mapped from [1, -1] to [0, 1]."""
+    idx = M.FINGERS[SIDES[side]] + 4
+    stretched = pose[..., idx] + pose[..., idx + 2] + pose[..., idx + 3]
+    return jnp.clip(0.5 - 0.5 * stretched / 3.0, 0.0, 1.0)
 
 
 def forward_kinematics(pose) -> Skeleton:
@@ -232,9 +244,8 @@ def forward_kinematics(pose) -> Skeleton:
         el = sh + UPPER_ARM * (r_uc @ fr.upper)
         wr = el + FOREARM * (r_uc @ fr.fore)
         tip = wr + HAND * (r_uc @ fr.hand)
-        idx = M.FINGERS[SIDES[side]] + 4
-        curl = jnp.clip(0.5 - 0.5 * (pose[idx] + pose[idx + 2] + pose[idx + 3]) / 3.0, 0.0, 1.0)
-        index_tip = wr + HAND * (1.0 - 0.6 * curl) * (r_uc @ fr.hand)
+        index_length = HAND * (1.0 - INDEX_CURL_SHORTENING * index_curl(pose, side))
+        index_tip = wr + index_length * (r_uc @ fr.hand)
         arms.append((sh, el, wr, tip, index_tip))
     legs = [_leg(pose, side, pelvis) for side in (0, 1)]
     pair = lambda parts, i: jnp.stack([parts[0][i], parts[1][i]])
