@@ -15,13 +15,14 @@ runs agree exactly.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 from pathlib import Path
 
-from gesjax import errors
+from gesjax import errors, flags
 from gesjax.errors import UserError
 from gesjax.evaluation import check_episode_flags
-from gesjax.experiment import enable_compilation_cache
+from gesjax.experiment import check_human, enable_compilation_cache
 from gesjax.report import STOP_LIMITS
 from gesjax.runs.layout import CHECKPOINT_DIR, CHECKPOINT_NAME, EXPORT_NAME, RunLoadError, checkpoint_of
 from gesjax.runs.policies import load_runs
@@ -45,6 +46,9 @@ def parse_args(argv=None) -> argparse.Namespace:
                    help="stop limits to report (the tables always hold 1,2,3,inf)")
     p.add_argument("--seed", type=int, default=0, help="seed of the policy's action sampling")
     p.add_argument("--batch-size", type=int, default=256)
+    p.add_argument("--human", type=flags.human, default=None,
+                   help="the human the policy sees, rigid or articulated (default: the run's own); "
+                        "results.json records it")
     p.add_argument("--out", help="output directory of one run (default RUN_DIR/eval)")
     p.add_argument("--out-root", help="write each run's tables to OUT_ROOT/<run dir name>")
     return p.parse_args(argv)
@@ -98,11 +102,24 @@ def main(argv=None) -> int:
     if args.out and len(sources) > 1:
         raise UserError("--out takes one run; with several --run-dir each run writes RUN_DIR/eval "
                          "(or use --out-root)")
-    loaded = load_runs(sources)  # every run readable before any output dir is made
+    loaded = with_human(load_runs(sources), args.human)  # all checked before any output dir is made
     outs = output_dirs(args, [run_dir for run_dir, _ in sources])
     evaluate_runs(sources, outs, splits, args.episodes_per_scene, seed=args.seed, batch_size=args.batch_size,
                   limits=limits, loaded=loaded)
     return 0
+
+
+def with_human(loaded, human: str | None):
+    """``load_runs``'s (configs, policy, params) with every config's human set to ``human``
+    (None: each run's own), checked as gesjax.train checks it (a method only seen needs the
+    articulated human)."""
+    if human is None:
+        return loaded
+    configs, policy, params = loaded
+    configs = [dataclasses.replace(c, human=human) for c in configs]
+    for cfg in configs:
+        check_human(cfg, (cfg.method,))
+    return configs, policy, params
 
 
 def output_dirs(args, run_dirs: list[Path]) -> list[tuple[Path, str]]:

@@ -34,7 +34,7 @@ from gesjax.scenes.loader import read_manifest
 from gesjax.sim import METHODS, EnvConfig, GesThorEnv
 from gesjax.sim import methods as sim_methods
 from gesjax.sim.camera import MAX_RESOLUTION, MIN_RESOLUTION
-from gesjax.sim.config import PHYSICS, RAY_KERNELS
+from gesjax.sim.config import HUMANS, PHYSICS, RAY_KERNELS
 
 @dataclass
 class TrainConfig:
@@ -102,6 +102,10 @@ class TrainConfig:
     physics: str = field(default="planar", metadata={
         "help": f"agent motion, one of {PHYSICS}: planar move-and-slide of the agent disk "
                 "(default: exact contacts, cheap), or MuJoCo MJX contact physics (the reference)"})
+    human: str = field(default="rigid", metadata={
+        "help": f"the human in the scene, one of {HUMANS}: the rigid standing figure, or the "
+                "articulated body that performs the episode's gesture in the agent's view (frame "
+                "t mod 100 every step); referencing-visual and intervention-visual need articulated"})
     compute_dtype: str = field(default="float32", metadata={"help": "float32 or bfloat16"})
     ray_kernel: str = field(default="auto", metadata={
         "help": f"how images find each pixel's nearest geom, one of {('auto', *RAY_KERNELS)}: the "
@@ -199,7 +203,7 @@ def validate(cfg: TrainConfig) -> None:
                ("lr_scaling", tuple(LR_SCALINGS)), ("lr_schedule", LR_SCHEDULES),
                ("gesture_encoder", GESTURE_ENCODERS), ("image_encoder", IMAGE_ENCODERS),
                ("cnn_impl", CNN_IMPLS), ("compute_dtype", tuple(COMPUTE_DTYPES)),
-               ("ray_kernel", ("auto", *RAY_KERNELS)),
+               ("ray_kernel", ("auto", *RAY_KERNELS)), ("human", HUMANS),
                # an unknown split would fail only after the compile, leaving an empty run dir
                ("eval_split", SPLITS), ("track", TRACKERS))
     for name, allowed in choices:
@@ -229,7 +233,9 @@ def validate(cfg: TrainConfig) -> None:
         raise UserError("--eval-every, --eval-episodes-per-scene and --max-chunks must be >= 0")
     if cfg.seeds:
         parse_seeds(cfg.seeds)
-    check_gesture_bank(cfg, carried_methods(cfg, parse_methods(cfg.methods) if cfg.methods else None))
+    carried = carried_methods(cfg, parse_methods(cfg.methods) if cfg.methods else None)
+    check_human(cfg, carried)
+    check_gesture_bank(cfg, carried)
     check_one_device(cfg)
 
 
@@ -271,6 +277,15 @@ def check_learning_rate(cfg: TrainConfig) -> None:
     if cfg.lr_warmup >= updates and cfg.lr_warmup:
         raise UserError(f"--lr-warmup {cfg.lr_warmup} is not shorter than the run's {updates} update(s) "
                         "(--total-steps / (--num-envs x --num-steps)): the learning rate would never reach its peak")
+
+
+def check_human(cfg: TrainConfig, methods: tuple[str, ...]) -> None:
+    """A UserError unless ``cfg.human`` can show ``methods``: a method only seen
+    (``sim.methods.Method.visual``) needs the articulated human."""
+    seen = sim_methods.visual_methods(methods)
+    if seen and cfg.human != "articulated":
+        raise UserError(f"method {seen[0]} shows its gesture only through the articulated human: "
+                        f"add --human articulated (got --human {cfg.human})")
 
 
 def check_gesture_bank(cfg: TrainConfig, methods: tuple[str, ...]) -> None:
@@ -347,7 +362,7 @@ def env_config(cfg: TrainConfig, split: str = "train", num_envs: int | None = No
                      resolution=cfg.resolution, num_envs=num_envs or cfg.num_envs,
                      gesture_bank=cfg.gesture_bank, physics=cfg.physics,
                      batch_methods=methods if len(methods) > 1 else None,
-                     ray_kernel=env_ray_kernel(cfg), flip=flip)
+                     ray_kernel=env_ray_kernel(cfg), flip=flip, human=cfg.human)
 
 
 def env_ray_kernel(cfg: TrainConfig) -> str | None:
@@ -433,6 +448,8 @@ def run_config_record(cfg: TrainConfig) -> dict:
         record["flip"] = True
     if cfg.scene_version != LEGACY_VALUES["scene_version"]:  # likewise
         record["scene_version"] = cfg.scene_version
+    if cfg.human != "rigid":  # likewise, only for the articulated human
+        record["human"] = cfg.human
     return record
 
 

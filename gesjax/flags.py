@@ -8,7 +8,7 @@ import argparse
 
 from gesjax.scenes import ROOM_TYPES, SPLITS
 from gesjax.sim.camera import MAX_RESOLUTION, MIN_RESOLUTION
-from gesjax.sim.config import METHODS
+from gesjax.sim.config import HUMANS, METHODS
 
 
 def _int(text: str) -> int:
@@ -48,3 +48,5 @@ room_type = _choice((*ROOM_TYPES, "all"))
 one_room_type = _choice(ROOM_TYPES)
 split = _choice(SPLITS)
 method = _choice(METHODS)
+#: The human in the scene (``EnvConfig.human``).
+human = _choice(HUMANS)

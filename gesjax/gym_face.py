@@ -31,7 +31,7 @@ from gesjax.scenes import CATEGORIES, ROOM_TYPES
 from gesjax.sim import METHODS, NUM_ACTIONS, EnvState, GesThorEnv
 
 #: ``TrainConfig`` fields that shape the env (the name gives room_type and method).
-TRAIN_OVERRIDES = ("resolution", "physics", "gesture_bank", "ray_kernel", "flip", "env_methods")
+TRAIN_OVERRIDES = ("resolution", "physics", "gesture_bank", "ray_kernel", "flip", "env_methods", "human")
 #: ``EnvConfig`` fields a caller may set directly.
 ENV_OVERRIDES = ("split", "max_steps", "persona_split", "scene_names", "physics_substeps",
                  "cull_fraction", "fast_math")

@@ -48,8 +48,11 @@ from gesjax.runs.layout import MetricsLog, checkpoint_of, method_slug, read_conf
 from gesjax.runs.tables import evaluate_runs
 from gesjax.runs.training import train_runs
 from gesjax.staging import check_target
-from gesjax.sim.config import METHODS, PHYSICS
+from gesjax.sim.config import PHYSICS
+from gesjax.sim.methods import PAPER_METHODS
 
+#: The methods this script trains and tables: the paper's.
+METHODS = PAPER_METHODS
 ROOMS = ("kitchen", "living_room", "bedroom", "bathroom")
 SPLITS = ("train", "val", "test")
 

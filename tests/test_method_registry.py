@@ -43,21 +43,22 @@ def noisy():
 
 
 def test_builtin_ids_and_kinds_are_those_of_the_records():
-    assert tuple(METHODS) == ("baseline", "referencing", "intervention", "referencing+intervention")
-    assert PAPER_METHODS == METHODS
-    assert [methods.method_id(m) for m in METHODS] == [0, 1, 2, 3]
+    paper = ("baseline", "referencing", "intervention", "referencing+intervention")
+    assert tuple(METHODS) == paper + ("referencing-visual", "intervention-visual")
+    assert tuple(PAPER_METHODS) == paper
+    assert [methods.method_id(m) for m in METHODS] == [0, 1, 2, 3, 4, 5]
     assert (methods.POINTING, methods.REJECTIVE) == (1, 2)
     assert methods.kinds_shown([0, 1, 2, 3]) == (1, 2)
     away = jnp.array([True, False])
-    assert [np.asarray(methods.gesture_kind(i, away)).tolist() for i in range(4)] == \
-        [[0, 0], [1, 1], [2, 0], [2, 1]]
+    assert [np.asarray(methods.gesture_kind(i, away)).tolist() for i in range(6)] == \
+        [[0, 0], [1, 1], [2, 0], [2, 1], [1, 1], [2, 0]]
 
 
 def test_unknown_methods_and_kinds_are_errors_never_fallbacks():
     with pytest.raises(ValueError, match="unknown method id 9"):
         methods.gesture_kind(9, True)
-    with pytest.raises(ValueError, match="unknown method id 4"):
-        methods.kinds_shown([0, 4])
+    with pytest.raises(ValueError, match="unknown method id 6"):
+        methods.kinds_shown([0, 6])
     with pytest.raises(ValueError, match="unknown gesture kind id 5"):
         methods.kind_of(5)
     with pytest.raises(ValueError, match="unknown gesture kind 'waving'"):
@@ -72,7 +73,7 @@ def test_unknown_methods_and_kinds_are_errors_never_fallbacks():
 
 def test_a_registered_method_shows_its_kind(noisy):
     kind, mid = noisy
-    assert (kind, mid) == (3, 4)
+    assert (kind, mid) == (3, 6)
     assert METHODS[-1] == NOISY and NOISY not in PAPER_METHODS
     env = GesThorEnv(EnvConfig(room_type="kitchen", method=NOISY, resolution=32))
     assert env.kinds_shown == (kind,)

@@ -20,7 +20,7 @@ from gesjax.ppo.batch import RunBatch, check_seeds, fit
 from gesjax.ppo.trainer import NonFiniteLossError, without_episode_inputs
 from gesjax.runs.layout import CHECKPOINT_NAME, MetricsLog
 from gesjax.runs.prepare import Run, batch_engine
-from gesjax.sim import METHODS
+from gesjax.sim import METHODS, PAPER_METHODS
 
 pytestmark = pytest.mark.slow  # compiles batched trainers
 
@@ -229,7 +229,7 @@ def test_batches_naming_one_env_methods_set_compile_to_one_program(monkeypatch):
     Images are cast without strip culling, as on a GPU (where the cache is carried): with it,
     a second lowering in the same process numbers a few helper functions differently."""
     monkeypatch.setattr(machine, "cull_fraction", lambda resolution: 0.0)
-    every = ",".join(METHODS)
+    every = ",".join(PAPER_METHODS)
     # The first lowered for a real state, the others for its shapes: an abstract lowering that
     # differed from a real one would fail the equality, so the inequality cannot pass by it.
     first = _lowered_batch(["baseline", "referencing"], every)

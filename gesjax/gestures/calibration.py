@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from functools import lru_cache
 
+import jax.numpy as jnp
 import numpy as np
 
 from gesjax import GESTURES_DIR
@@ -40,3 +41,10 @@ def tracked_mask() -> np.ndarray:
     moved = clip.max(axis=0) - clip.min(axis=0) > 0.0
     moved[M.FINGERS["left"]:] = False
     return moved.astype(np.float32)
+
+
+def persona_rest_pose(rest_offset) -> jnp.ndarray:
+    """float32[95]: a persona's standing rest pose, where its gestures start and end: the
+    calibrated rest pose plus its stance offset (``Persona.rest_offset``) on the tracked
+    muscles."""
+    return jnp.asarray(rest_pose()) + rest_offset * jnp.asarray(tracked_mask())

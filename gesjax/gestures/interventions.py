@@ -18,7 +18,7 @@ import numpy as np
 from gesjax.gestures import hand_shapes, noise
 from gesjax.gestures import muscles as M
 from gesjax.gestures import skeleton as S
-from gesjax.gestures.calibration import rest_pose, tracked_mask
+from gesjax.gestures.calibration import persona_rest_pose, rest_pose, tracked_mask
 from gesjax.gestures.motion import compose, envelope, oscillation
 from gesjax.gestures.personas import NUM_INTERVENTIONS, Persona
 
@@ -170,7 +170,7 @@ def intervention(key, persona: Persona, gesture_id) -> jnp.ndarray:
     gid = jnp.clip(jnp.asarray(gesture_id, jnp.int32), 0, NUM_INTERVENTIONS - 1)
     seed = noise.seed_from_key(key)
     mask = jnp.asarray(tracked_mask())
-    rest = jnp.asarray(rest_pose()) + persona.rest_offset * mask
+    rest = persona_rest_pose(persona.rest_offset)
     right_handed = persona.handedness > 0
     pick = lambda table: jnp.asarray(table)[gid]
     orient = lambda d: jnp.where(right_handed, d, M.mirror(d, xp=jnp))

@@ -18,7 +18,7 @@ import jax.numpy as jnp
 from gesjax.gestures import hand_shapes, noise
 from gesjax.gestures import muscles as M
 from gesjax.gestures import skeleton as S
-from gesjax.gestures.calibration import rest_pose, tracked_mask
+from gesjax.gestures.calibration import persona_rest_pose, tracked_mask
 from gesjax.gestures.motion import bump, compose, envelope
 from gesjax.gestures.personas import Persona
 
@@ -80,7 +80,7 @@ def reference(key, persona: Persona, target_in_human_frame) -> jnp.ndarray:
     target = jnp.asarray(target_in_human_frame, jnp.float32)
     seed = noise.seed_from_key(key)
     mask = jnp.asarray(tracked_mask())
-    rest = jnp.asarray(rest_pose()) + persona.rest_offset * mask
+    rest = persona_rest_pose(persona.rest_offset)
 
     bearing = jnp.rad2deg(jnp.arctan2(target[1], target[0]))
     behind = jnp.clip(jnp.abs(bearing) - BEHIND_START_DEG, 0.0, 90.0)

@@ -114,13 +114,20 @@ def select_scenes(manifest: dict, split: str | None, room_type: str | None,
     return out
 
 
-def compile_scene(path: Path, catalog_slots: bool = True) -> mujoco.MjModel:
+def compile_scene(path: Path, catalog_slots: bool = True, edit=None) -> mujoco.MjModel:
     """The compiled scene, checked for the template's names and castable geoms, and (with
-    ``catalog_slots``) for this version's slot structure (``check_slots``)."""
+    ``catalog_slots``) for this version's slot structure (``check_slots``). ``edit``: a
+    function that changes the file's ``mujoco.MjSpec`` in place before it compiles (the file
+    is not changed), e.g. ``gesjax.sim.human_body.with_articulated_human``."""
     if not path.is_file():
         raise SceneError(f"{path}: scene file not found")
     try:
-        m = mujoco.MjModel.from_xml_path(str(path))
+        if edit is None:
+            m = mujoco.MjModel.from_xml_path(str(path))
+        else:
+            spec = mujoco.MjSpec.from_file(str(path))
+            edit(spec)
+            m = spec.compile()
     except Exception as e:  # MuJoCo raises ValueError with the parser's message
         raise SceneError(f"{path}: cannot compile MJCF: {e}") from None
     for objtype, names in TEMPLATE_NAMES.items():
@@ -228,14 +235,16 @@ def _scene_targets(m, entry, path, manifest_path):
     return geom_instance, target_geom, target_category
 
 
-def load_scene(entry: dict, scenes_dir: Path, ref=None, catalog_slots: bool = True) -> _Scene:
-    """Compile one scene, check it against the reference model, read its navigation sidecar
-    (or compute the navigation where the sidecar is missing or stale). ``catalog_slots``:
-    hold it to this version's slot structure (see ``check_slots``)."""
+def load_scene(entry: dict, scenes_dir: Path, ref=None, catalog_slots: bool = True,
+               edit=None) -> _Scene:
+    """Compile one scene (its spec changed by ``edit`` first, see ``compile_scene``), check it
+    against the reference model, read its navigation sidecar (or compute the navigation where
+    the sidecar is missing or stale). ``catalog_slots``: hold it to this version's slot
+    structure (see ``check_slots``)."""
     scenes_dir = Path(scenes_dir)
     path = scenes_dir / entry["file"]
     manifest_path = scenes_dir / MANIFEST
-    m = compile_scene(path, catalog_slots)
+    m = compile_scene(path, catalog_slots, edit)
     if ref is not None:
         check_same_structure(ref[0], m, ref[1], path)
     geom_instance, target_geom, target_category = _scene_targets(m, entry, path, manifest_path)
@@ -282,14 +291,16 @@ def is_current(manifest: dict) -> bool:
 
 
 def load_scenes(split: str | None = "train", room_type: str = "all", names=None,
-                scenes_dir: Path | str = SCENES_DIR) -> SceneBatch:
-    """Load scenes of a split and room type ("all" for every type), or the given ``names``."""
+                scenes_dir: Path | str = SCENES_DIR, edit=None) -> SceneBatch:
+    """Load scenes of a split and room type ("all" for every type), or the given ``names``;
+    ``edit`` changes every scene's spec before it compiles (``compile_scene``), the files
+    staying as they are."""
     scenes_dir = Path(scenes_dir)
     manifest = read_manifest(scenes_dir)
     entries = select_scenes(manifest, split, room_type, names)
     scenes, ref = [], None
     for e in entries:
-        s = load_scene(e, scenes_dir, ref, is_current(manifest))
+        s = load_scene(e, scenes_dir, ref, is_current(manifest), edit)
         if ref is None:
             ref = (s.model, scenes_dir / e["file"])
         scenes.append(s)

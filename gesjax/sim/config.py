@@ -8,6 +8,7 @@ from pathlib import Path
 from gesjax.scenes import ROOM_TYPES, SPLITS
 from gesjax.sim import methods
 from gesjax.sim.camera import MAX_RESOLUTION, MIN_RESOLUTION
+from gesjax.sim.human_body import HUMANS
 from gesjax.sim.methods import METHODS
 
 PERSONA_SPLITS = ("train", "val", "test", "all")
@@ -84,6 +85,13 @@ class EnvConfig:
     """Mirror each fresh episode left-right for the learner with probability 1/2
     (``gesjax.sim.flip``: images, turns, gesture and human pose), as the original trained;
     saved episodes (``reset_to``) start unflipped. For training envs only."""
+    human: str = "rigid"
+    """The human the camera sees: "rigid" (the scene file's standing figure of 12 geoms,
+    moved as one body) or "articulated" (``sim.human_body``'s body tree attached to every
+    scene when it loads, the files unchanged, and posed every step by frame ``t mod 100`` of
+    the gesture it performs: ``sim.human_posing``). Either way the rigid figure is what the
+    agent collides with. Methods that are only seen (``methods.Method.visual``) need
+    "articulated"."""
 
     def __post_init__(self):
         if self.room_type != "all" and self.room_type not in ROOM_TYPES:
@@ -106,6 +114,12 @@ class EnvConfig:
                 raise ValueError(f"EnvConfig.batch_methods {tuple(self.batch_methods)} must include "
                                  f"method {self.method!r}")
             object.__setattr__(self, "batch_methods", tuple(self.batch_methods))
+        if self.human not in HUMANS:
+            raise ValueError(f"EnvConfig.human: unknown human {self.human!r}; expected one of {HUMANS}")
+        seen = methods.visual_methods(self.carried_methods)
+        if seen and self.human != "articulated":
+            raise ValueError(f"EnvConfig: method {seen[0]!r} shows its gesture only through the "
+                             f"articulated human; set human='articulated' (got {self.human!r})")
         if self.physics not in PHYSICS:
             raise ValueError(f"EnvConfig.physics: unknown physics {self.physics!r}; "
                              f"expected one of {PHYSICS}")

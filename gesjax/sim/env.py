@@ -9,6 +9,14 @@ stacked MJX model. ``transition`` is one step before any reset; ``step`` auto-re
 and ``info["final_obs"]`` and ``info["episode"]`` describe the finished one. Images come from
 the env's ``renderer`` (``sim.renderer``), gestures from its ``gestures``
 (``sim.gesture_obs``).
+
+With ``EnvConfig.human = "articulated"`` the scenes load with the articulated human beside
+the rigid figure (``human_body.attach_beside_rigid``; the files unchanged), and every pose of
+a state puts it in ``human_muscles(state)``: frame ``t mod 100`` of the gesture its method
+shows this step, as performed in the world (never mirrored: a flipped episode mirrors the
+images, so the agent sees a mirrored human performing the mirrored gesture, which is the
+gesture its observation carries), or the persona's rest pose while it shows none. The rigid
+figure stays what the agent collides with and is hidden from the cameras.
 """
 
 from __future__ import annotations
@@ -20,16 +28,18 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from gesjax.gestures import NUM_FRAMES, NUM_MUSCLES, load_personas
+from gesjax.gestures import NUM_FRAMES, NUM_MUSCLES, load_personas, persona_at
+from gesjax.gestures.calibration import persona_rest_pose
 from gesjax.mjx_import import mjx
 from gesjax.scenes import load_scenes
 from gesjax.scenes.catalog import SUCCESS_DISTANCE
-from gesjax.sim import episodes, flip, human, methods, metrics, physics, planar
+from gesjax.sim import episodes, flip, human, human_body, methods, metrics, physics, planar
 from gesjax.sim.camera import camera_frame
 from gesjax.sim.config import EnvConfig
 from gesjax.sim.episodes import Episode
 from gesjax.sim.gesture_obs import GestureObs
-from gesjax.sim.posing import GeomPoser
+from gesjax.sim.human_posing import pose_at_step
+from gesjax.sim.posing import ArticulatedPoser, GeomPoser
 from gesjax.sim.raycast import Caster, SceneGeometry
 from gesjax.sim.renderer import Renderer, View, make_renderer
 from gesjax.sim.wrappers import BatchedEnv, auto_reset_step
@@ -60,17 +70,35 @@ class EnvState(NamedTuple):
     # (``sim.flip``); None in an env that never flips, so its states keep their leaves
 
 
+def load_env_scenes(cfg: EnvConfig, scenes_dir=None):
+    """The SceneBatch an env of ``cfg`` runs on: its ``scene_names``, or its split and room
+    type, loaded with its human (``human_body.scene_edit(cfg.human)``), from ``scenes_dir``
+    (default: the committed scene set)."""
+    where = {} if scenes_dir is None else {"scenes_dir": scenes_dir}
+    edit = human_body.scene_edit(cfg.human)
+    if cfg.scene_names:
+        return load_scenes(None, names=list(cfg.scene_names), edit=edit, **where)
+    return load_scenes(cfg.split, cfg.room_type, edit=edit, **where)
+
+
 class GesThorEnv:
-    """The environment of one ``EnvConfig``; ``scenes`` (a SceneBatch) and ``personas`` may
-    be given instead of loading those of the config; ``renderer`` (a ``Renderer``, or a
-    function of this env that makes one) instead of the config's (``make_renderer``), and
-    ``poser`` (the same way) instead of the ``GeomPoser`` that poses the geoms of a state."""
+    """The environment of one ``EnvConfig``; ``scenes`` (a SceneBatch, loaded with the
+    config's human: ``load_env_scenes``) and ``personas`` may be given instead of loading
+    those of the config; ``renderer`` (a ``Renderer``, or a function of this env that makes
+    one) instead of the config's (``make_renderer``), and ``poser`` (the same way) instead of
+    the ``GeomPoser`` (``ArticulatedPoser`` for the articulated human, whose ``pose`` also
+    takes ``muscles``) that poses the geoms of a state."""
 
     def __init__(self, cfg: EnvConfig, scenes=None, personas=None, renderer=None, poser=None):
         self.cfg = cfg
+        #: True when the scenes carry the articulated human (``EnvConfig.human``).
+        self.articulated = cfg.human == "articulated"
         if scenes is None:
-            scenes = (load_scenes(None, names=list(cfg.scene_names)) if cfg.scene_names
-                      else load_scenes(cfg.split, cfg.room_type))
+            scenes = load_env_scenes(cfg)
+        if human_body.carries_articulated_human(scenes.mj_model) != self.articulated:
+            raise ValueError(f"GesThorEnv: EnvConfig.human is {cfg.human!r}, but the scenes given "
+                             f"{'lack' if self.articulated else 'carry'} the articulated human; load "
+                             "them with sim.env.load_env_scenes(cfg)")
         self.scenes = scenes
         self.personas = load_personas(cfg.personas_from) if personas is None else personas
         self.num_personas = int(jax.tree.leaves(self.personas)[0].shape[0])
@@ -81,13 +109,17 @@ class GesThorEnv:
         self.mocap = human.mocap_index(tuned)
         self.tables = episodes.scene_tables(scenes)
         self.data0 = mjx.make_data(tuned)
-        #: Poses every geom of a state (``GeomPoser.pose``'s signature).
-        self.poser = (GeomPoser(tuned, scenes.geom_fields, self.layout, self.mocap) if poser is None
-                      else poser(self) if callable(poser) else poser)
+        #: Poses every geom of a state (``GeomPoser.pose``'s signature; the articulated
+        #: human's ``ArticulatedPoser.pose`` also takes the muscle pose).
+        default_poser = ArticulatedPoser if self.articulated else GeomPoser
+        self.poser = (default_poser(tuned, scenes.geom_fields, self.layout, self.mocap)
+                      if poser is None else poser(self) if callable(poser) else poser)
         if cfg.physics == "planar":
             self.footprints = planar.scene_footprints(tuned, scenes.geom_fields)
             self.human_shape = planar.human_shape(tuned)
-        self.caster = Caster(tuned, exclude_geoms=[self.layout.geom],
+        # The rigid figure of an articulated env is never seen: no caster tests it.
+        hidden = list(human.rigid_geoms(tuned)) if self.articulated else []
+        self.caster = Caster(tuned, exclude_geoms=[self.layout.geom] + hidden,
                              scene_geom_quat=scenes.geom_fields["geom_quat"],
                              fast_math=cfg.fast_math)
         self.plan = {k: jnp.asarray(v) for k, v in self.caster.plan(self._active_geoms()).items()}
@@ -96,13 +128,22 @@ class GesThorEnv:
         #: Renders the images of views (``view``), one at a time and in batches.
         self.renderer: Renderer = renderer(self) if callable(renderer) else renderer
         self.method_id = cfg.method_id
-        #: The gesture kinds any of this env's methods shows (``methods.kinds_shown``), in order.
-        self.kinds_shown = methods.kinds_shown(cfg.batch_method_ids)
+        #: The gesture kinds an observation of this env's methods may carry
+        #: (``methods.kinds_observed``: those of its methods that are not only seen), in order.
+        self.kinds_shown = methods.kinds_observed(cfg.batch_method_ids)
+        performed = methods.kinds_shown(cfg.batch_method_ids)
         self.recorded = (None if cfg.gesture_bank is None else
-                         methods.load_bank_for(cfg.gesture_bank, self.kinds_shown))
+                         methods.load_bank_for(cfg.gesture_bank, performed))
         #: The gesture observations (``gesture_obs.GestureObs``), whose methods the env's
         #: gesture methods are.
         self.gestures = GestureObs(self.kinds_shown, self.personas, self.recorded)
+        #: The gestures the articulated human performs (every kind its methods show, seen
+        #: or also observed); None in an env of the rigid human.
+        self.performed = (GestureObs(performed, self.personas, self.recorded)
+                          if self.articulated else None)
+        #: Whether some method of this env is only seen: observations then pass through
+        #: ``methods.observed_spec``.
+        self.hides_gestures = bool(methods.visual_methods(cfg.carried_methods))
         g = self.gestures
         self.episode_gestures, self.shown_choice, self.shown_gesture = (
             g.episode_gestures, g.shown_choice, g.shown_gesture)
@@ -132,10 +173,35 @@ class GesThorEnv:
 
     def _geom_poses(self, state: EnvState):
         """(geom_xpos [G, 3], geom_xmat [G, 9]) of every geom in ``state`` (agent and human
-        placed), as ``mjx.kinematics`` gives them (``GeomPoser``)."""
+        placed, the articulated human posed by ``human_muscles``), as ``mjx.kinematics`` gives
+        them (``GeomPoser``, ``ArticulatedPoser``)."""
         ep = state.episode
+        posed = {"muscles": self.human_muscles(state)} if self.articulated else {}
         return self.poser.pose(ep.scene, state.xy, physics.heading_angle(state.heading),
-                               ep.human_xy, ep.human_yaw)
+                               ep.human_xy, ep.human_yaw, **posed)
+
+    def _performed_spec(self, state: EnvState) -> dict:
+        """The gesture spec of what the human performs in ``state`` (its method's kind this
+        step, as the world shows it: unmirrored, never hidden)."""
+        ep = state.episode
+        return methods.gesture_spec(state.method, ep, self._target_pos(ep), state.xy,
+                                    physics.heading_angle(state.heading))
+
+    def human_muscles(self, state: EnvState) -> jnp.ndarray:
+        """float32[95]: the muscle pose the articulated human holds in ``state``: frame
+        ``human_posing.shown_frame(state.t)`` (t mod 100) of the episode's gesture its method
+        shows this step, or, while it shows none (baseline always, intervention while the
+        agent faces the target), the persona's rest pose, where its gestures start and end
+        (``gestures.calibration.persona_rest_pose``)."""
+        if self.performed is None:
+            raise ValueError("human_muscles: this env shows the rigid human (EnvConfig.human)")
+        rest = persona_rest_pose(persona_at(self.personas, state.episode.persona).rest_offset)
+        if not self.performed.kinds_shown:
+            return rest.astype(jnp.float32)
+        spec = self._performed_spec(state)
+        choice = self.performed.shown_choice(spec)
+        clip = self.performed.episode_gestures(spec)[jnp.maximum(choice, 0)]
+        return jnp.where(choice >= 0, pose_at_step(clip, state.t), rest).astype(jnp.float32)
 
     def _target_pos(self, episode: Episode):
         return self.tables.target_pos[episode.scene, episode.instance]
@@ -144,10 +210,13 @@ class GesThorEnv:
 
     def compact_obs(self, state: EnvState) -> dict:
         """The observation of ``state`` but its images: target, gesture spec (mirrored in a
-        flipped episode), human pose and the last collision."""
+        flipped episode; all zeros under a method only seen, ``methods.observed_spec``), human
+        pose and the last collision."""
         ep = state.episode
         yaw = physics.heading_angle(state.heading)
-        spec = methods.gesture_spec(state.method, ep, self._target_pos(ep), state.xy, yaw)
+        spec = self._performed_spec(state)
+        if self.hides_gestures:
+            spec = methods.observed_spec(spec, state.method)
         pose = human.pose_in_agent_frame(ep.human_xy, ep.human_yaw, state.xy, yaw)
         if state.flipped is not None:
             spec["mirrored"] = state.flipped

@@ -54,6 +54,9 @@ from gesjax.scenes.mjcf import CLOTHES_RGBA, HUMAN_RGBA
 
 ROOT = "human"
 MODEL_NAME = "gesjax_human"
+#: The humans an env can show (``EnvConfig.human``): the scene file's rigid figure, or this
+#: body tree attached beside it.
+HUMANS = ("rigid", "articulated")
 SIDE_SUFFIX = ("l", "r")
 #: The skeleton's joint points, in ``skeleton.Skeleton`` order (the paired ones have a side).
 MIDLINE_JOINTS = ("pelvis", "chest", "upper_chest", "neck", "head", "head_top", "eye")
@@ -351,7 +354,7 @@ def _body_lines(bodies: tuple[Body, ...], parent: str | None, indent: int) -> li
     pad = " " * indent
     lines = []
     for b in (b for b in bodies if b.parent == parent):
-        lines.append(f'{pad}<body name="{b.name}" pos="{_nums(b.pos)}">')
+        lines.append(f'{pad}<body name="{b.name}" pos="{_nums(b.pos)}" gravcomp="1">')
         lines += [pad + "  " + _joint_line(j) for j in b.joints]
         lines += [f'{pad}  <site name="{site_name(label)}" pos="{_nums(p)}" size="0.01"/>'
                   for label, p in b.sites]
@@ -364,7 +367,9 @@ def _body_lines(bodies: tuple[Body, ...], parent: str | None, indent: int) -> li
 def human_mjcf(bodies: tuple[Body, ...] | None = None) -> str:
     """A standalone MJCF document holding the articulated human (``body_tree()`` by default)
     in an empty world, facing +x at the origin. Its geoms collide with nothing; the compiler
-    bounds mass and inertia so that bodies without geoms (the root) may move."""
+    bounds mass and inertia so that bodies without geoms (the root) may move, and every body
+    is gravity-compensated, so that dynamics (MJX physics stepping a scene it is attached to)
+    leave a human at rest where it is."""
     bodies = body_tree() if bodies is None else bodies
     lines = [f'<mujoco model="{MODEL_NAME}">',
              '  <compiler angle="radian" autolimits="true" boundmass="0.001" boundinertia="1e-6"/>',
@@ -404,3 +409,25 @@ def with_articulated_human(scene: mujoco.MjSpec, keep_rigid: bool = False,
     child = mujoco.MjSpec.from_string(human_mjcf(bodies))
     frame.attach_body(child.body(ROOT), prefix, "")
     return scene
+
+
+def attach_beside_rigid(scene: mujoco.MjSpec) -> mujoco.MjSpec:
+    """``with_articulated_human`` as every env scene carries it (``EnvConfig.human =
+    "articulated"``): the rigid figure kept, since it is what the agent collides with (planar
+    footprints and MJX contacts stay those of the rigid human); the env hides it from the
+    cameras (``sim.posing.ArticulatedPoser``)."""
+    return with_articulated_human(scene, keep_rigid=True)
+
+
+def scene_edit(human: str):
+    """The spec edit ``scenes.load_scenes(..., edit=)`` loads an env's scenes with for an
+    ``EnvConfig.human`` value: None for "rigid" (the files as they are), else
+    ``attach_beside_rigid``."""
+    if human not in HUMANS:
+        raise HumanBodyError(f"unknown human {human!r}; expected one of {HUMANS}")
+    return None if human == "rigid" else attach_beside_rigid
+
+
+def carries_articulated_human(mj_model: mujoco.MjModel, prefix: str = ATTACH_PREFIX) -> bool:
+    """True when a compiled scene carries the articulated human attached with ``prefix``."""
+    return mujoco.mj_name2id(mj_model, mujoco.mjtObj.mjOBJ_BODY, prefix + ROOT) >= 0

@@ -213,8 +213,10 @@ class HumanPoser:
                       **{j: np.array([site(f"{j}_{x}") for x in SIDE_SUFFIX]) for j in PAIRED_JOINTS}}
         self.frames = {"gaze": body(f"{ROOT}_head"), "chest_rotation": body(f"{ROOT}_upper_chest")}
         self.qpos0 = jnp.asarray(mj_model.qpos0, jnp.float32)
-        self.root_xy, self.root_yaw = _root_placement(mj_model, body(ROOT))
-        self.table = HumanKinematics(mj_model, body(ROOT))
+        #: The human's root body id (its placement slides and yaw hinge).
+        self.root = body(ROOT)
+        self.root_xy, self.root_yaw = _root_placement(mj_model, self.root)
+        self.table = HumanKinematics(mj_model, self.root)
         self.model = mjx.put_model(mj_model)
         self.data0 = mjx.make_data(self.model)
 

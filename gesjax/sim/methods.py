@@ -14,6 +14,14 @@ registration order. The paper's methods:
   target), else nothing;
 - referencing+intervention: rejective while heading away, pointing otherwise.
 
+Two more, not the paper's, are seen rather than sent (``Method.visual``): the articulated
+human in the scene (``EnvConfig.human = "articulated"``) performs what referencing /
+intervention show, and the observation carries no gesture (its gesture spec is all zeros,
+``observed_spec``), so the agent has only its RGB-D view of the human and the human's pose:
+
+- referencing-visual: the human points at the target every step;
+- intervention-visual: the human makes its rejective gesture while the agent heads away.
+
 ``register_kind`` and ``register_method`` add more from any module; ``METHODS`` and
 ``PAPER_METHODS`` are live views of the registry, so that commands that validate against
 them see a method registered in the same process.
@@ -61,12 +69,15 @@ class GestureKind:
 @dataclass(frozen=True)
 class Method:
     """One method: the gesture kind (a registered name, or None for nothing) shown while the
-    agent faces the target and while it heads away from it; ``paper``: one of the paper's."""
+    agent faces the target and while it heads away from it; ``paper``: one of the paper's;
+    ``visual``: the kind is only performed by the articulated human in the agent's view,
+    never placed in the observation (an env of such a method needs the articulated human)."""
 
     name: str
     facing: str | None
     away: str | None
     paper: bool = False
+    visual: bool = False
 
 
 _KINDS: dict[str, GestureKind] = {}
@@ -205,6 +216,27 @@ def kinds_shown(method_ids) -> tuple[int, ...]:
     return tuple(sorted(shown - {NO_GESTURE}))
 
 
+def kinds_observed(method_ids) -> tuple[int, ...]:
+    """The kind ids whose values an observation of these methods (an id or a sequence of
+    ids, static) can carry: ``kinds_shown`` of the methods that are not ``visual``."""
+    ids = (method_ids,) if isinstance(method_ids, (int, np.integer)) else tuple(method_ids)
+    return kinds_shown([i for i in ids if not method_of_id(i).visual])
+
+
+def visual_methods(names) -> tuple[str, ...]:
+    """The ``visual`` methods among method names, in the order given (unknown names are left
+    to the caller's own check)."""
+    return tuple(n for n in names if n in _METHODS and _METHODS[n].visual)
+
+
+def observed_spec(spec: dict, method_id) -> dict:
+    """The gesture spec an observation carries under ``method_id`` (may be traced): the spec
+    itself, or every field zero for a ``visual`` method, whose gesture only the human in the
+    scene shows (a zero spec shows no gesture: ``kind`` NO_GESTURE, ``visible`` 0)."""
+    visual = jnp.asarray([m.visual for m in _METHODS.values()])[jnp.asarray(method_id, jnp.int32)]
+    return {k: jnp.where(visual, jnp.zeros_like(v), v) for k, v in spec.items()}
+
+
 def load_bank_for(path, kinds) -> object:
     """The recorded bank at ``path`` as env tables (``sim.recorded.load_recorded``), checked to
     hold the clip sets of these kind ids; a ValueError naming the file otherwise."""
@@ -243,4 +275,8 @@ REFERENCING = register_method(Method("referencing", facing="pointing", away="poi
 INTERVENTION = register_method(Method("intervention", facing=None, away="rejective", paper=True))
 REFERENCING_INTERVENTION = register_method(
     Method("referencing+intervention", facing="pointing", away="rejective", paper=True))
+REFERENCING_VISUAL = register_method(
+    Method("referencing-visual", facing="pointing", away="pointing", visual=True))
+INTERVENTION_VISUAL = register_method(
+    Method("intervention-visual", facing=None, away="rejective", visual=True))
 _BUILTIN.update(_KINDS, _METHODS)
