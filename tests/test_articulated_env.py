@@ -24,6 +24,7 @@ from gesjax.gestures.calibration import persona_rest_pose
 from gesjax.runs.prepare import ResumeError, resumed_config
 from gesjax.sim import EnvConfig, GesThorEnv, human_body, methods, physics
 from gesjax.sim.env import load_env_scenes
+from gesjax.sim.renderer import CulledRenderer, KernelRenderer, Renderer
 
 TOLERANCE_M = 1e-3
 SCENE = ("kitchen_01",)
@@ -182,6 +183,33 @@ def test_a_flipped_episode_mirrors_the_images_of_the_human_performing_unmirrored
             want = want[:, ::-1]
         worst = max(worst, float(np.linalg.norm(got - want, axis=-1).max()))
     assert worst < TOLERANCE_M, f"mirrored body off by {worst * 1e3:.4f} mm"
+
+
+def _views_of_the_gesturing_human(env, episode):
+    """The camera views of 2 states facing the human mid-gesture (referencing, at two steps)."""
+    stroke = stroke_step(env, episode)
+    states = [facing_human(env, episode, "referencing", t) for t in (stroke // 2, stroke)]
+    return jax.vmap(env.view)(jax.tree.map(lambda *x: jnp.stack(x), *states))
+
+
+def _same_images(got: dict, want: dict):
+    np.testing.assert_array_equal(got["segmentation"], want["segmentation"])
+    for key in ("rgb", "depth"):
+        np.testing.assert_allclose(got[key], want[key], atol=1e-3)
+
+
+def test_the_strip_culler_renders_the_articulated_human_as_the_xla_caster(env, episode):
+    views = _views_of_the_gesturing_human(env, episode)
+    plain = jax.jit(Renderer(env.caster, 32, True).batch)(views)
+    assert np.isin(np.asarray(plain["segmentation"]), env.poser.human_geoms).sum() >= 40
+    _same_images(jax.jit(CulledRenderer(env.caster, 32, True, env.plan, 0.3).batch)(views), plain)
+
+
+@pytest.mark.slow  # the Pallas kernel runs interpreted on the CPU
+def test_the_pallas_kernel_renders_the_articulated_human_as_the_xla_caster(env, episode):
+    views = _views_of_the_gesturing_human(env, episode)
+    plain = jax.jit(Renderer(env.caster, 32, True).batch)(views)
+    _same_images(jax.jit(KernelRenderer(env.caster, 32, True).batch)(views), plain)
 
 
 def _zeroed(spec: dict) -> dict:
