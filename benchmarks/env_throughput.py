@@ -4,13 +4,17 @@
     python benchmarks/env_throughput.py --quick               # small smoke run (CPU ok)
     python benchmarks/env_throughput.py --num-envs 4096 --resolutions 64 224
     python benchmarks/env_throughput.py --physics mjx planar  # both physics, planar/mjx ratio
+    python benchmarks/env_throughput.py --humans rigid articulated   # both humans, their ratio
 
 Each configuration jit-compiles a ``lax.scan`` of ``--steps`` batched env steps (physics,
 auto-reset, RGB-D from the fused ray caster, success tests); compile time (first call) is
 reported apart from the steady state (best of ``--repeats`` later calls). ``--physics``
 names the agent physics to measure (``EnvConfig.physics``: mjx, planar or both; with both,
-each configuration runs under each and the planar/mjx ratio is reported). Side by side, in
-the same run and on the same scenes (with the first ``--physics``):
+each configuration runs under each and the planar/mjx ratio is reported). ``--humans`` names
+the humans in the scene (``EnvConfig.human``: rigid, articulated or both; with both, each
+configuration runs under each, on the same scenes loaded with each human, and the
+articulated/rigid ratio of env steps/s is reported with both compile times). Side by side, in
+the same run and on the same scenes (with the first ``--physics``, the rigid human):
 
 - ``mjx_ray``: the same env with its images rendered the generic way (``mjx.ray`` vmapped
   over pixels of the posed scene, flat colours: ``MjxRayRenderer``), for ``--peer-envs`` envs;
@@ -27,6 +31,7 @@ Writes ``env_throughput.json`` and ``env_throughput.md`` (naming the device) to 
 rewritten after every configuration so a cut-off run keeps what it measured.
 """
 
+import itertools
 import json
 import os
 import platform
@@ -44,6 +49,9 @@ from gesjax import errors, flags, machine
 from gesjax.files import write_text_atomic
 from gesjax.mjx_import import mjx  # noqa: E402
 from gesjax.sim import EnvConfig, GesThorEnv, camera, human, physics  # noqa: E402
+from gesjax.sim.env import load_env_scenes  # noqa: E402
+from gesjax.sim.human_body import HUMANS  # noqa: E402
+from gesjax.sim.methods import visual_methods  # noqa: E402
 from gesjax.sim.config import PHYSICS, RAY_KERNELS  # noqa: E402
 from gesjax.sim.raycast import mjx_reference_cast  # noqa: E402
 from gesjax.sim.render import MAX_DEPTH  # noqa: E402
@@ -270,11 +278,16 @@ def device_name():
 def write(results, out_dir):
     os.makedirs(out_dir, exist_ok=True)
     write_text_atomic(os.path.join(out_dir, "env_throughput.json"), json.dumps(results, indent=2))
-    # A physics column only where something other than the default mjx was measured.
+    # A physics column only where something other than the default mjx was measured, a human
+    # column only where the articulated human was.
     named = results["physics"] != ["mjx"]
+    humans = results.get("humans", ["rigid"]) != ["rigid"]
     col, rule = (" physics | cull | ray kernel |", " --- | ---: | --- |") if named else ("", "")
     cell = ((lambda r: f" {r['physics']} | {r.get('cull_fraction', 0)} | "
                        f"{r.get('ray_kernel') or 'default'} |") if named else (lambda r: ""))
+    if humans:
+        col, rule, named_cell = col + " human |", rule + " --- |", cell
+        cell = lambda r: named_cell(r) + f" {r.get('human', 'rigid')} |"  # noqa: E731
     lines = [f"# GesThorEnv throughput on {results['device']}", "",
              f"jax {results['jax']}, mujoco {results['mujoco']}, scenes {results['scenes']}, "
              f"{results['steps']} steps per timed call, random actions, method "
@@ -310,6 +323,16 @@ def write(results, out_dir):
                          f"{r['physics_ratio']:.2f}x |" if "planar_physics_steps_per_s" in r
                          else " n/a | n/a | n/a |")
             lines.append(line)
+    if results.get("human_ratio"):
+        lines += ["", "The articulated human against the rigid one (same run, same scenes and batch; "
+                  "compile time apart):", "",
+                  "| physics | num_envs | resolution | rigid steps/s | articulated steps/s | "
+                  "articulated / rigid | rigid compile s | articulated compile s |",
+                  "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"]
+        lines += [f"| {r['physics']} | {r['num_envs']} | {r['resolution']} | "
+                  f"{r['rigid_steps_per_s']:,.0f} | {r['articulated_steps_per_s']:,.0f} | "
+                  f"{r['ratio']:.3f}x | {r['rigid_compile_s']:.1f} | {r['articulated_compile_s']:.1f} |"
+                  for r in results["human_ratio"]]
     if results.get("cull_ratio"):
         lines += ["", "Strip culling against the full cast (same run; images unchanged):", "",
                   "| physics | num_envs | resolution | cull | full steps/s | culled steps/s | culled / full |",
@@ -350,6 +373,10 @@ def main(argv=None):
     p.add_argument("--physics", nargs="+", choices=PHYSICS, default=[EnvConfig.physics],
                    help="agent physics to measure (EnvConfig.physics); with mjx and planar both, "
                         "each configuration runs under each and the planar/mjx ratio is reported")
+    p.add_argument("--humans", type=flags.human, nargs="+", default=[EnvConfig.human],
+                   help=f"humans in the scene to measure (EnvConfig.human, of {', '.join(HUMANS)}); "
+                        "with both, each configuration runs under each and the articulated/rigid "
+                        "ratio is reported (the peers run with the rigid human)")
     p.add_argument("--cull-fractions", type=float, nargs="+", default=None,
                    help="EnvConfig.cull_fraction values to measure (default: the backend's default "
                         "at each resolution); with 0 and another, each configuration runs under "
@@ -373,25 +400,35 @@ def main(argv=None):
     p.add_argument("--out-dir", default=os.path.join(os.path.dirname(__file__), "results"))
     a = p.parse_args(argv)
     a.physics = list(dict.fromkeys(a.physics))
+    a.humans = list(dict.fromkeys(a.humans))
+    if visual_methods([a.method]):
+        p.error(f"--method {a.method} is only seen, and the peers run the rigid human: measure its "
+                "gesture as referencing or intervention does with --humans articulated")
     if a.cull_fractions is not None:
         a.cull_fractions = list(dict.fromkeys(a.cull_fractions))
     if a.quick:
         a.num_envs, a.resolutions, a.steps, a.repeats = [256], [32], 5, 1
         a.peer_envs, a.peer_resolutions, a.cpu_seconds = 64, [32], 1.0
-    from gesjax.scenes import load_scenes
-    scenes = load_scenes(a.split, a.room_type)
     base = EnvConfig(room_type=a.room_type, split=a.split, method=a.method,
                      physics_substeps=a.physics_substeps, solver_iterations=a.solver_iterations,
                      final_obs_capacity=a.final_obs_capacity, physics=a.physics[0])
+    # The same scenes loaded with each human measured (the peers' rigid ones included).
+    loaded = {h: load_env_scenes(EnvConfig(**{**base.__dict__, "human": h}))
+              for h in dict.fromkeys(a.humans + ["rigid"])}
+    scenes = loaded["rigid"]
     results = {"device": device_name(), "platform": platform.platform(), "jax": jax.__version__,
                "mujoco": mujoco.__version__, "scenes": f"{a.split}/{a.room_type} "
-               f"({len(scenes.names)} scenes, {scenes.mj_model.ngeom} geoms)",
+               f"({len(scenes.names)} scenes, {scenes.mj_model.ngeom} geoms"
+               + "".join(f"; {loaded[h].mj_model.ngeom} with the {h} human" for h in a.humans
+                         if h != "rigid") + ")",
                "steps": a.steps, "method": a.method,
                "physics_substeps": base.physics_substeps,
                "solver_iterations": base.solver_iterations, "physics": a.physics,
-               "gesjax": [], "peers": []}
+               "humans": a.humans, "gesjax": [], "peers": []}
     if len(a.physics) > 1:
         results["physics_ratio"] = []
+    if len(a.humans) > 1:
+        results["human_ratio"] = []
     results["cull_ratio"] = []
     results["kernel_ratio"] = []
     ours = {}
@@ -408,19 +445,21 @@ def main(argv=None):
                     out.append((frac, resolved))
         return out
 
+    first = a.humans[0]
     for res in a.resolutions:
         variants = variants_at(res)
         fractions = [f for f, k in variants if k != "pallas"]
         for n in a.num_envs:
             row = {}
             for phys in a.physics:
-                for frac, kernel in variants:
+                for (frac, kernel), who in itertools.product(variants, a.humans):
                     cfg = EnvConfig(**{**base.__dict__, "num_envs": n, "resolution": res,
                                        "physics": phys, "cull_fraction": frac,
-                                       "ray_kernel": kernel})
+                                       "ray_kernel": kernel, "human": who})
                     try:
                         r = {"physics": phys, "cull_fraction": frac, "ray_kernel": kernel,
-                             **measure_jax(GesThorEnv, cfg, a.steps, a.repeats, scenes)}
+                             "human": who,
+                             **measure_jax(GesThorEnv, cfg, a.steps, a.repeats, loaded[who])}
                     except Exception as exc:  # noqa: BLE001 - the opt-in kernel may not compile
                         if kernel != "pallas":
                             raise
@@ -428,17 +467,30 @@ def main(argv=None):
                               f"{type(exc).__name__}: {str(exc)[:300]}", flush=True)
                         continue
                     if a.breakdown:
-                        r.update(breakdown(cfg, a.steps, scenes))
-                    if phys == base.physics and (frac, kernel) == variants[0]:
+                        r.update(breakdown(cfg, a.steps, loaded[who]))
+                    if phys == base.physics and (frac, kernel) == variants[0] and who == "rigid":
                         ours[(n, res)] = r["steps_per_s"]
-                    row[phys, frac, kernel] = r
+                    row[phys, frac, kernel, who] = r
                     results["gesjax"].append(r)
                     print(json.dumps(r), flush=True)
                     write(results, a.out_dir)
+                    if who == a.humans[-1] and len(a.humans) > 1 and all(
+                            (phys, frac, kernel, h) in row for h in HUMANS):
+                        rigid, art = (row[phys, frac, kernel, h] for h in HUMANS)
+                        results["human_ratio"].append(
+                            {"num_envs": n, "resolution": res, "physics": phys,
+                             "cull_fraction": frac, "ray_kernel": kernel,
+                             "rigid_steps_per_s": rigid["steps_per_s"],
+                             "articulated_steps_per_s": art["steps_per_s"],
+                             "ratio": art["steps_per_s"] / rigid["steps_per_s"],
+                             "rigid_compile_s": rigid["compile_s"],
+                             "articulated_compile_s": art["compile_s"]})
+                        print(json.dumps(results["human_ratio"][-1]), flush=True)
+                        write(results, a.out_dir)
                 xla_kernel = [k for f, k in variants if k != "pallas"]
-                if 0 in fractions and len(fractions) > 1 and (phys, 0.0, "xla") in row:
+                if 0 in fractions and len(fractions) > 1 and (phys, 0.0, "xla", first) in row:
                     culled = [f for f in fractions if f][0]
-                    full, cut = row[phys, 0.0, "xla"], row[phys, culled, "xla"]
+                    full, cut = row[phys, 0.0, "xla", first], row[phys, culled, "xla", first]
                     results["cull_ratio"].append(
                         {"num_envs": n, "resolution": res, "physics": phys, "cull_fraction": culled,
                          "full_steps_per_s": full["steps_per_s"],
@@ -446,9 +498,9 @@ def main(argv=None):
                          "ratio": cut["steps_per_s"] / full["steps_per_s"]})
                     print(json.dumps(results["cull_ratio"][-1]), flush=True)
                     write(results, a.out_dir)
-                if (phys, 0.0, "pallas") in row and xla_kernel:
-                    xla = row[phys, fractions[0], "xla"]
-                    pallas = row[phys, 0.0, "pallas"]
+                if (phys, 0.0, "pallas", first) in row and xla_kernel:
+                    xla = row[phys, fractions[0], "xla", first]
+                    pallas = row[phys, 0.0, "pallas", first]
                     results["kernel_ratio"].append(
                         {"num_envs": n, "resolution": res, "physics": phys,
                          "cull_fraction": fractions[0], "xla_steps_per_s": xla["steps_per_s"],
@@ -457,7 +509,7 @@ def main(argv=None):
                     print(json.dumps(results["kernel_ratio"][-1]), flush=True)
                     write(results, a.out_dir)
             if len(a.physics) > 1:
-                mj, pl = row[("mjx",) + variants[0]], row[("planar",) + variants[0]]
+                mj, pl = (row[(phys,) + variants[0] + (first,)] for phys in ("mjx", "planar"))
                 ratio = {"num_envs": n, "resolution": res, "mjx_steps_per_s": mj["steps_per_s"],
                          "planar_steps_per_s": pl["steps_per_s"],
                          "ratio": pl["steps_per_s"] / mj["steps_per_s"]}

@@ -17,6 +17,8 @@
 #                version 2's (scenes_mjcf), 1024 envs, the GPU default configuration (#45)
 #   physics      the env at 4096 envs, 64x64, through the default kernel: MJX physics (contacts
 #                by true distance, sim.mjx_contacts) beside planar, one run (#49)
+#   humans       the env at 4096 envs, 64x64, the kitchen, with the articulated human beside the
+#                rigid figure, through the default kernel: its cost against the 15% budget (#49)
 # Measured (benchmarks/README.md; kernel224 on an H100), kept to repeat on another card:
 #   kernel224    the env at 224x224, 4096 envs: the culled XLA caster against the kernel (#4)
 #   kernel       the Pallas ray kernel against the XLA caster's keys at 16384 envs, 64x64
@@ -63,7 +65,7 @@ own_dirs() {
   mkdir -p runs_dev && echo "$1" > runs_dev/.stage
 }
 
-known=" mb4096 rgbd2 kernel224 peers trainscale trainversions physics kernel rgbd rgbd4096 trainkernel breakdown "
+known=" mb4096 rgbd2 kernel224 peers trainscale trainversions physics humans kernel rgbd rgbd4096 trainkernel breakdown "
 for stage in $STAGES; do   # a misspelt stage stops the command before anything runs
   [[ $known == *" $stage "* ]] || { echo "unknown stage '$stage' (one of:$known)" >&2; exit 2; }
 done
@@ -99,6 +101,10 @@ for stage in $STAGES; do
     physics)
       run_stage physics 150 250 TRAIN_ARGS=skip \
         ENV_ARGS="--num-envs 4096 --resolutions 64 --physics planar mjx --no-peers --steps 20 --repeats 2" \
+        bash "$here/benchmark_call.sh" ;;
+    humans)
+      run_stage humans 120 200 TRAIN_ARGS=skip \
+        ENV_ARGS="--num-envs 4096 --resolutions 64 --room-type kitchen --physics planar --humans rigid articulated --no-peers --steps 20 --repeats 2" \
         bash "$here/benchmark_call.sh" ;;
     kernel)
       run_stage kernel 130 230 TRAIN_ARGS=skip \
