@@ -24,6 +24,7 @@ from gesjax.gestures.calibration import persona_rest_pose
 from gesjax.runs.prepare import ResumeError, resumed_config
 from gesjax.sim import EnvConfig, GesThorEnv, human_body, methods, physics
 from gesjax.sim.env import load_env_scenes
+from gesjax.sim.eval_sets import scene_fingerprints
 from gesjax.sim.renderer import CulledRenderer, KernelRenderer, Renderer
 
 TOLERANCE_M = 1e-3
@@ -97,6 +98,11 @@ def test_given_scenes_must_carry_the_configs_human():
     articulated = load_env_scenes(EnvConfig(scene_names=SCENE, human="articulated"))
     with pytest.raises(ValueError, match="scenes given carry the articulated human"):
         GesThorEnv(EnvConfig(scene_names=SCENE), scenes=articulated)
+    # The saved evaluation episodes replay on either: a scene's fingerprint leaves the
+    # human's geoms out.
+    np.testing.assert_array_equal(scene_fingerprints(rigid), scene_fingerprints(articulated))
+    assert len(human_body.attached_geoms(articulated.mj_model)) == 26
+    assert len(human_body.attached_geoms(rigid.mj_model)) == 0
 
 
 def test_the_human_performs_frame_t_mod_100_of_the_gesture_observed(env, episode):
@@ -307,3 +313,24 @@ def test_the_human_flag_is_checked_recorded_and_fixed_on_resume(tmp_path):
         evaluate.with_human(loaded, "rigid")
     assert [c.human for c in evaluate.with_human(loaded, "articulated")[0]] == ["articulated"] * 2
     assert evaluate.with_human(loaded, None) is loaded
+
+
+@pytest.mark.slow
+def test_a_visual_method_trains_and_evaluates_with_the_articulated_human(tmp_path):
+    """gesjax.train --method referencing-visual --human articulated: the run records its
+    human, its checkpoint's record names it, and gesjax.evaluate evaluates it seeing it."""
+    from gesjax import train
+    run = tmp_path / "run"
+    tiny = ["--room-type", "kitchen", "--method", "referencing-visual", "--human", "articulated",
+            "--total-steps", "128", "--num-envs", "4", "--num-steps", "16", "--num-minibatches", "2",
+            "--updates-per-chunk", "1", "--resolution", "32", "--gru-size", "32",
+            "--eval-episodes-per-scene", "0", "--checkpoint-every", "1", "--run-dir", str(run)]
+    assert train.main(tiny) == 0
+    stored = json.loads((run / "config.json").read_text())
+    assert (stored["method"], stored["human"]) == ("referencing-visual", "articulated")
+    out = tmp_path / "eval"
+    assert evaluate.main(["--run-dir", str(run), "--out", str(out), "--split", "val",
+                          "--episodes-per-scene", "1", "--batch-size", "5"]) == 0
+    results = json.loads((out / "results.json").read_text())
+    assert (results["method"], results["human"]) == ("referencing-visual", "articulated")
+    assert results["splits"]["val"]["episodes"] == 5

@@ -19,6 +19,7 @@ from gesjax import REPO_ROOT
 from gesjax.files import write_npz_atomic
 from gesjax.sim import episodes
 from gesjax.sim.episodes import Episode
+from gesjax.sim.human_body import attached_geoms
 
 EPISODES_DIR = REPO_ROOT / "episodes"
 EPISODES_PER_SCENE = {"train": 25, "val": 250, "test": 250}
@@ -40,19 +41,21 @@ def generate(scenes, num_personas: int, per_scene: int, seed: int) -> Episode:
 
 
 def scene_fingerprints(scenes) -> np.ndarray:
-    """A short hash per scene of what an episode depends on (targets, start cells, geoms),
-    so a set saved against other scene files is refused instead of replayed wrongly. The same
-    scene gives the same fingerprint in any batch (padding excluded)."""
+    """A short hash per scene of what an episode depends on (targets, start cells, the scene
+    file's geoms), so a set saved against other scene files is refused instead of replayed
+    wrongly. The same scene gives the same fingerprint in any batch (padding excluded), with
+    the rigid or the articulated human (whose geoms loading adds are left out)."""
     import hashlib
 
     out = []
+    files = ~np.isin(np.arange(scenes.mj_model.ngeom), attached_geoms(scenes.mj_model))
     for s in range(len(scenes.names)):
         h = hashlib.sha1()
         # Only what does not depend on the batch's padding (I instances, GH x GW cells), so
         # one scene has one fingerprint in every batch that holds it.
         valid = np.asarray(scenes.target_valid[s], bool)
         for a in (np.asarray(scenes.target_pos[s])[valid], np.argwhere(scenes.start_mask[s]),
-                  scenes.grid_origin[s], scenes.geom_fields["geom_pos"][s]):
+                  scenes.grid_origin[s], scenes.geom_fields["geom_pos"][s][files]):
             h.update(np.ascontiguousarray(np.round(np.asarray(a, np.float64), 5)).tobytes())
         out.append(h.hexdigest()[:16])
     return np.asarray(out)

@@ -431,3 +431,12 @@ def scene_edit(human: str):
 def carries_articulated_human(mj_model: mujoco.MjModel, prefix: str = ATTACH_PREFIX) -> bool:
     """True when a compiled scene carries the articulated human attached with ``prefix``."""
     return mujoco.mj_name2id(mj_model, mujoco.mjtObj.mjOBJ_BODY, prefix + ROOT) >= 0
+
+
+def attached_geoms(mj_model: mujoco.MjModel, prefix: str = ATTACH_PREFIX) -> np.ndarray:
+    """int64[N]: the geom ids of the articulated human attached with ``prefix`` (none in a
+    scene that does not carry it): what loading added to the scene file's geoms."""
+    root = mujoco.mj_name2id(mj_model, mujoco.mjtObj.mjOBJ_BODY, prefix + ROOT)
+    if root < 0:
+        return np.zeros(0, np.int64)
+    return np.nonzero(mj_model.body_rootid[mj_model.geom_bodyid] == root)[0]
