@@ -334,3 +334,20 @@ def test_a_visual_method_trains_and_evaluates_with_the_articulated_human(tmp_pat
     results = json.loads((out / "results.json").read_text())
     assert (results["method"], results["human"]) == ("referencing-visual", "articulated")
     assert results["splits"]["val"]["episodes"] == 5
+
+
+@pytest.mark.slow  # MJX physics of a scene with the human's 52 joints compiles for a minute
+def test_mjx_physics_moves_the_agent_as_with_the_rigid_human():
+    """The articulated human's joints ride along in MJX physics at rest (gravity-compensated,
+    colliding with nothing): ten moves, turns among them, end where the rigid env's end."""
+    paths = {}
+    for who in human_body.HUMANS:
+        env = GesThorEnv(EnvConfig(resolution=32, scene_names=SCENE, physics="mjx", human=who))
+        state, move, path = env.start_sampled(jax.random.PRNGKey(3)), jax.jit(env.move), []
+        for action in (0, 0, 1, 0, 0, 0, 2, 0, 0, 0):
+            moved = move(state, action)
+            state = env.moved(state, moved)
+            path.append(np.asarray(moved.xy))
+        paths[who] = np.array(path)
+    assert np.abs(paths["rigid"][-1] - paths["rigid"][0]).max() > 0.5
+    np.testing.assert_allclose(paths["articulated"], paths["rigid"], atol=1e-6)
