@@ -336,18 +336,54 @@ def test_a_visual_method_trains_and_evaluates_with_the_articulated_human(tmp_pat
     assert results["splits"]["val"]["episodes"] == 5
 
 
-@pytest.mark.slow  # MJX physics of a scene with the human's 52 joints compiles for a minute
-def test_mjx_physics_moves_the_agent_as_with_the_rigid_human():
-    """The articulated human's joints ride along in MJX physics at rest (gravity-compensated,
-    colliding with nothing): ten moves, turns among them, end where the rigid env's end."""
-    paths = {}
+def _mujoco_walk(mj_model, xy, heading, actions, substeps):
+    """(agent xy after each action [A, 2], the qpos of every joint but the agent's after each
+    action [A, n]): ``physics.act``'s drive (the agent's joint velocity set each substep, one
+    settling step) in MuJoCo's own physics on the CPU."""
+    layout = physics.agent_layout(mj_model)
+    data = mujoco.MjData(mj_model)
+    mujoco.mj_forward(mj_model, data)
+    dof, qpos = list(layout.dof), list(layout.qpos)
+    others = np.setdiff1d(np.arange(mj_model.nq), qpos)
+    dt = mj_model.opt.timestep
+    path, rest = [], []
+    for action in actions:
+        heading = int(np.asarray(physics.turn(heading, action)))
+        yaw = float(np.asarray(physics.heading_angle(heading)))
+        data.qpos[qpos] = [*data.qpos[qpos[:2]], yaw] if path else [*xy, yaw]
+        data.qvel[:] = 0.0
+        speed = physics.MOVE_DISTANCE / (substeps * dt) if action == physics.MOVE_AHEAD else 0.0
+        for k in range(substeps + 1):
+            cmd = [speed * np.cos(yaw), speed * np.sin(yaw), 0.0] if k < substeps else [0.0] * 3
+            data.ctrl[list(layout.actuator)] = cmd
+            data.qvel[dof] = cmd
+            mujoco.mj_step(mj_model, data)
+        path.append(data.qpos[qpos[:2]].copy())
+        rest.append(data.qpos[others].copy())
+    return np.array(path), np.array(rest)
+
+
+def test_the_articulated_human_leaves_the_agents_physics_as_it_was():
+    """MJX physics moves the agent as with the rigid human: the agent's contact candidates
+    (``sim.mjx_contacts``, the pairs each MJX step checks) are the same geoms, and in MuJoCo's
+    own physics of the env's models (what an MJX step computes) ten moves, turns among them,
+    end where the rigid model's do while the human's joints stay at rest (gravity-compensated,
+    colliding with nothing)."""
+    models, paths = {}, {}
     for who in human_body.HUMANS:
         env = GesThorEnv(EnvConfig(resolution=32, scene_names=SCENE, physics="mjx", human=who))
-        state, move, path = env.start_sampled(jax.random.PRNGKey(3)), jax.jit(env.move), []
-        for action in (0, 0, 1, 0, 0, 0, 2, 0, 0, 0):
-            moved = move(state, action)
-            state = env.moved(state, moved)
-            path.append(np.asarray(moved.xy))
-        paths[who] = np.array(path)
-    assert np.abs(paths["rigid"][-1] - paths["rigid"][0]).max() > 0.5
-    np.testing.assert_allclose(paths["articulated"], paths["rigid"], atol=1e-6)
+        models[who] = env.mj_model
+        start = env.start_sampled(jax.random.PRNGKey(3))
+        paths[who] = _mujoco_walk(env.mj_model, np.asarray(start.xy, np.float64), int(start.heading),
+                                  (0, 0, 1, 0, 0, 0, 2, 0, 0, 0), env.cfg.physics_substeps)
+    names = {who: [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, int(g))
+                   for g in physics.agent_layout(m).contacts.geom] for who, m in models.items()}
+    assert names["articulated"] == names["rigid"] and len(names["rigid"]) > 10
+    rigid, articulated = paths["rigid"][0], paths["articulated"][0]
+    assert np.abs(rigid[-1] - rigid[0]).max() > 0.5
+    np.testing.assert_allclose(articulated, rigid, atol=1e-9)
+    at_rest = paths["articulated"][1]
+    assert at_rest.shape[1] >= 50 and paths["rigid"][1].shape[1] == 0
+    np.testing.assert_allclose(at_rest, np.broadcast_to(models["articulated"].qpos0[
+        np.setdiff1d(np.arange(models["articulated"].nq), list(physics.agent_layout(models["articulated"]).qpos))],
+        at_rest.shape), atol=1e-9)
