@@ -323,7 +323,7 @@ def test_a_visual_method_trains_and_evaluates_with_the_articulated_human(tmp_pat
     run = tmp_path / "run"
     tiny = ["--room-type", "kitchen", "--method", "referencing-visual", "--human", "articulated",
             "--total-steps", "128", "--num-envs", "4", "--num-steps", "16", "--num-minibatches", "2",
-            "--updates-per-chunk", "1", "--resolution", "32", "--gru-size", "32",
+            "--updates-per-chunk", "1", "--resolution", "32", "--gru-size", "32", "--image-encoder", "rgbd",
             "--eval-episodes-per-scene", "0", "--checkpoint-every", "1", "--run-dir", str(run)]
     assert train.main(tiny) == 0
     stored = json.loads((run / "config.json").read_text())
