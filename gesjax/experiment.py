@@ -428,7 +428,7 @@ LEGACY_PHYSICS = "mjx"
 #: What a run whose config.json or results.json lacks one of these keys ran: each flag's
 #: value before the flag existed (or, for ``centre_gestures``, before its default changed).
 LEGACY_VALUES = {"physics": LEGACY_PHYSICS, "gesture_encoder": "flatten", "centre_gestures": False,
-                 "image_encoder": "separate", "flip": False, "scene_version": 1}
+                 "image_encoder": "separate", "flip": False, "scene_version": 1, "human": "rigid"}
 
 
 def run_config_record(cfg: TrainConfig) -> dict:

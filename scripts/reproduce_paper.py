@@ -21,9 +21,18 @@ under the chosen setup, with ``per_scene.md`` (val and test SR@1 of each scene) 
 the paper's ordering as pairs of methods over the rooms)
 from the runs' per-scene numbers and ``episodes.npz`` records, and ``factors.md`` (the same
 test gains split by facts of the episodes, ``gesjax.analysis.episode_factors``). ``--physics`` and the flags
-after ``--`` choose the setup (``--gesture-encoder``, ``--no-centre-gestures``, ``--no-flip``:
-by default gestures are centred and half the training episodes are mirrored). A table never
-mixes setups; results of another setup are left in place and retrained, never counted.
+after ``--`` choose the setup (``--gesture-encoder``, ``--no-centre-gestures``, ``--no-flip``,
+``--human``: by default gestures are centred, half the training episodes are mirrored and the
+human is the rigid figure). A table never mixes setups; results of another setup are left in
+place and retrained, never counted.
+
+``--methods`` takes any registered method (``gesjax.sim.methods``), the paper's by default. A
+method beyond the paper's joins the env's methods of its call only (the paper's calls keep
+their program), and its rows follow the paper's: e.g. the visual methods beside the baseline
+and referencing, all seeing the articulated human, with paired differences from the baseline:
+
+    python scripts/reproduce_paper.py --rooms kitchen --methods baseline referencing \
+        referencing-visual intervention-visual --results-dir results/visual64 -- --human articulated
 """
 
 from __future__ import annotations
@@ -49,9 +58,11 @@ from gesjax.runs.tables import evaluate_runs
 from gesjax.runs.training import train_runs
 from gesjax.staging import check_target
 from gesjax.sim.config import PHYSICS
+from gesjax.sim.methods import METHODS as REGISTERED
 from gesjax.sim.methods import PAPER_METHODS
 
-#: The methods this script trains and tables: the paper's.
+#: The methods this script trains and tables by default, and the order of the tables' rows:
+#: the paper's (any other registered method follows them).
 METHODS = PAPER_METHODS
 ROOMS = ("kitchen", "living_room", "bedroom", "bathroom")
 SPLITS = ("train", "val", "test")
@@ -102,7 +113,8 @@ def check_train_flags(args) -> None:
     """The gesjax.train flags of this call's runs, checked as gesjax.train checks them, before
     any directory is made."""
     validate(resolve_defaults(parse_train_args(
-        ["--room-type", args.rooms[0], "--total-steps", str(args.total_steps), "--physics", args.physics]
+        ["--room-type", args.rooms[0], "--total-steps", str(args.total_steps), "--physics", args.physics,
+         "--methods", ",".join(args.methods), "--env-methods", ",".join(env_methods(args.methods))]
         + args.train_args)))
 
 
@@ -112,7 +124,7 @@ def setup_flags(setup: dict) -> str:
             + (" --centre-gestures" if setup["centre_gestures"] else " --no-centre-gestures")
             + f" --image-encoder {setup['image_encoder']}"
             + (" --flip" if setup["flip"] else " --no-flip")
-            + f" --scene-version {setup['scene_version']}")
+            + f" --human {setup['human']} --scene-version {setup['scene_version']}")
 
 
 def evaluated(results: Path, room: str, method: str, seed: int, setup: dict) -> bool:
@@ -135,6 +147,11 @@ def fresh_groups(members: list[tuple[str, int]]) -> list[tuple[list[str], list[i
     return [(methods, list(seeds)) for seeds, methods in by_seeds.items()]
 
 
+def env_methods(requested) -> list[str]:
+    """The methods every env of a call carries: the paper's, then any other ``requested``."""
+    return [*METHODS, *(m for m in dict.fromkeys(requested) if m not in METHODS)]
+
+
 def start_command(room: str, methods: list[str], seeds: list[int], runs: Path, args) -> list[str]:
     """``gesjax.train`` arguments that start the runs methods × seeds together in one jit
     (--methods/--seeds with a {method}/{seed} run-dir pattern, or the plain flags for one)."""
@@ -146,10 +163,10 @@ def start_command(room: str, methods: list[str], seeds: list[int], runs: Path, a
         which = (["--methods" if len(methods) > 1 else "--method", ",".join(methods)]
                  + ["--seeds", ",".join(map(str, seeds))]
                  + ["--run-dir", str(runs / f"{room}__{{method}}__{{seed}}")])
-    # Every batch carries all four methods' gestures: the same program for every batch of a
-    # room, so the compilation cache of one device command serves the next.
+    # Every batch carries the gestures of all the call's methods: the same program for every
+    # batch of a room, so the compilation cache of one device command serves the next.
     return (["--room-type", room, "--total-steps", str(args.total_steps), "--physics", args.physics,
-             "--eval-episodes-per-scene", "0", "--env-methods", ",".join(METHODS)]
+             "--eval-episodes-per-scene", "0", "--env-methods", ",".join(env_methods(args.methods))]
             + which + args.train_args + chunks)
 
 
@@ -259,7 +276,8 @@ def aggregate(results_dir: Path, setup: dict) -> None:
     note = (f"Agent physics: {setup['physics']}. Gesture encoder: {setup['gesture_encoder']}, "
             f"{'centred' if setup['centre_gestures'] else 'raw'} gestures. Images: "
             f"{'one RGB-D CNN' if setup['image_encoder'] == 'rgbd' else 'RGB and depth CNNs'}, "
-            f"{'half the training episodes mirrored' if setup['flip'] else 'never mirrored'}. Seeds per cell:"
+            f"{'half the training episodes mirrored' if setup['flip'] else 'never mirrored'}, "
+            f"{'the articulated human performing the gesture' if setup['human'] == 'articulated' else 'the rigid human'}. Seeds per cell:"
             f" {', '.join(map(str, sorted(seeds)))} (one seed shows no ± spread). An average over rooms "
             f"is taken over the seeds trained in every room it names.")
     lines = ["# Table 1 layout: SR / SPL at 1 stop (mean ± std over seeds, %)", "", note, ""]
@@ -433,7 +451,8 @@ def baseline_differences(room: str, split: str, records: dict[tuple[str, int], d
 def main(argv=None) -> int:
     p = errors.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--rooms", nargs="+", choices=ROOMS, default=list(ROOMS))
-    p.add_argument("--methods", nargs="+", choices=METHODS, default=list(METHODS))
+    p.add_argument("--methods", nargs="+", choices=REGISTERED, default=list(METHODS),
+                   help="registered methods (default: the paper's)")
     p.add_argument("--seeds", nargs="+", type=int, default=[1, 2, 3])
     p.add_argument("--seed-batch", type=int, default=0,
                    help="train this many seeds of one room and method together in one jit "

@@ -73,6 +73,7 @@ def stroke_step(env, episode) -> int:
     return int(np.abs(clip - clip[:1]).sum(axis=-1).argmax())
 
 
+@pytest.mark.slow  # compiles a whole batched reset and step
 def test_an_articulated_env_resets_and_steps_in_a_batch(env):
     """Batched reset and three steps; the rigid figure is never cast, the articulated
     human's geoms are in the model beside it, and the committed scene files are unchanged
@@ -204,6 +205,7 @@ def _same_images(got: dict, want: dict):
         np.testing.assert_allclose(got[key], want[key], atol=1e-3)
 
 
+@pytest.mark.slow  # compiles the strip culler beside the XLA caster
 def test_the_strip_culler_renders_the_articulated_human_as_the_xla_caster(env, episode):
     views = _views_of_the_gesturing_human(env, episode)
     plain = jax.jit(Renderer(env.caster, 32, True).batch)(views)

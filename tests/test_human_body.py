@@ -115,6 +115,7 @@ def test_the_body_loads_in_mujoco_and_mjx_and_stands_in_a_t_pose(model, poser):
                                                   + S.NECK_BASE + S.NECK_LENGTH + S.HEAD_TOP], atol=1e-9)
 
 
+@pytest.mark.slow  # compiles mjx.kinematics of the 52-joint tree
 def test_mjx_kinematics_puts_every_joint_where_skeleton_fk_does(poser, clips, random_poses, fk):
     """48 frames (each clip's stroke and mid-clip frame, 10 random poses), placed at random
     spots and headings, through one vmapped mjx.kinematics; the table's geom poses match

@@ -96,7 +96,7 @@ def test_batches_and_commands(tmp_path):
                                 ("referencing", 2), ("intervention", 2)]) == [
         (["baseline", "referencing"], [1, 2]), (["intervention"], [2])]
     args = SimpleNamespace(chunks_per_call=0, total_steps=128, train_args=["--num-envs", "4"],
-                           physics="planar")
+                           physics="planar", methods=["baseline", "referencing+intervention"])
     one = script.start_command("kitchen", ["baseline"], [1], tmp_path, args)
     assert one[one.index("--seed") + 1] == "1" and "--seeds" not in one and "--methods" not in one
     assert one[one.index("--run-dir") + 1] == str(tmp_path / "kitchen__baseline__1")
@@ -108,6 +108,11 @@ def test_batches_and_commands(tmp_path):
     assert mixed[mixed.index("--methods") + 1] == "baseline,referencing+intervention"
     # Every batch carries all four methods, so batches of one size are one program.
     assert {tuple(c[c.index("--env-methods") + 1].split(",")) for c in (one, two, mixed)} == {script.METHODS}
+    # A method beyond the paper's joins the env's methods of its own call only, after them.
+    args.methods = ["baseline", "referencing-visual", "intervention-visual", "referencing-visual"]
+    seen = script.start_command("kitchen", ["referencing-visual"], [1], tmp_path, args)
+    assert seen[seen.index("--env-methods") + 1].split(",") == [*script.METHODS, "referencing-visual",
+                                                                 "intervention-visual"]
     # The pattern names each run as run_name does ('+' becomes '-').
     from gesjax.runs.prepare import batch_run_dirs
     from gesjax.experiment import TrainConfig
@@ -218,8 +223,11 @@ def test_centred_or_temporal_gesture_runs_are_a_setup_of_their_own(tmp_path, cap
     rgbd = script.requested_setup("planar", ["--image-encoder", "rgbd"] + V1)
     flipped = script.requested_setup("planar", ["--no-centre-gestures", "--scene-version", "1"])
     assert raw == {"physics": "planar", "gesture_encoder": "flatten", "centre_gestures": False,
-                   "image_encoder": "separate", "flip": False, "scene_version": 1}
+                   "image_encoder": "separate", "flip": False, "scene_version": 1, "human": "rigid"}
     assert flipped == {**raw, "flip": True}
+    articulated = script.requested_setup("planar", ["--no-centre-gestures", "--human", "articulated"] + V1)
+    assert articulated == {**raw, "human": "articulated"}
+    assert not script.evaluated(tmp_path, "kitchen", "referencing", 1, articulated)
     assert not script.evaluated(tmp_path, "kitchen", "referencing", 1, flipped)
     assert not script.evaluated(tmp_path, "kitchen", "baseline", 1, flipped)
     assert centred["centre_gestures"] and temporal["gesture_encoder"] == "temporal"
@@ -231,7 +239,7 @@ def test_centred_or_temporal_gesture_runs_are_a_setup_of_their_own(tmp_path, cap
     assert not script.evaluated(tmp_path, "kitchen", "baseline", 1, temporal)
     script.aggregate(tmp_path, centred)
     assert ("1 result(s) of --physics planar --gesture-encoder flatten --no-centre-gestures "
-            "--image-encoder separate --no-flip") in capsys.readouterr().out
+            "--image-encoder separate --no-flip --human rigid") in capsys.readouterr().out
     table1 = (tmp_path / "table1.md").read_text()
     assert "## baseline" in table1 and "## referencing" not in table1
     script.aggregate(tmp_path, raw)
@@ -250,7 +258,7 @@ def test_a_run_stopped_before_its_first_checkpoint_starts_afresh(tmp_path, monke
     (stale / "checkpoints").mkdir(parents=True)
     (stale / "config.json").write_text(json.dumps({"method": "baseline", "seed": 1}))
     args = SimpleNamespace(chunks_per_call=0, total_steps=128, train_args=[], physics="planar",
-                           setup=script.requested_setup("planar", []))
+                           methods=["baseline"], setup=script.requested_setup("planar", []))
     script.train_members(tmp_path, "kitchen", [("baseline", 1)], args, deadline=float("inf"))
     assert len(calls) == 1 and "--resume" not in calls[0]
     assert calls[0][calls[0].index("--run-dir") + 1] == str(stale)
@@ -263,6 +271,8 @@ def test_bad_flags_fail_before_any_training(tmp_path, capsys):
     script = _script()
     for argv, message in ((["--rooms", "attic"], "invalid choice: 'attic'"),
                           (["--methods", "pointing"], "invalid choice: 'pointing'"),
+                          (["--methods", "baseline", "referencing-visual"],
+                           "method referencing-visual shows its gesture only through the articulated human"),
                           (["--episodes-per-scene", "0"], "--episodes-per-scene must be >= 1"),
                           (["--eval-batch-size", "0"], "--eval-batch-size must be >= 1"),
                           (["--chunks-per-call", "-1"], "--chunks-per-call must be >= 0")):
