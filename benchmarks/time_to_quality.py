@@ -167,9 +167,9 @@ def stop(proc: subprocess.Popen) -> None:
 
 
 def train_until(config: Config, argv: list[str], run_dir: Path, targets: list[float], max_seconds: float,
-                cache_dir: Path | None) -> dict:
-    """Run one configuration's training to its last target (or its end, or ``max_seconds``)
-    and return its measurements."""
+                cache_dir: Path | None, first_chunk_only: bool = False) -> dict:
+    """Run one configuration's training to its last target (or its end, or ``max_seconds``;
+    with ``first_chunk_only``, to its first chunk's metrics row) and return its measurements."""
     env = {k: v for k, v in os.environ.items() if k != "JAX_PLATFORMS"}
     if CHILD_PLATFORMS is not None:
         env["JAX_PLATFORMS"] = CHILD_PLATFORMS
@@ -189,6 +189,9 @@ def train_until(config: Config, argv: list[str], run_dir: Path, targets: list[fl
                 sr = [r[k] for r in rows for k in r if k.endswith("_SR@1")]
                 if sr and max(sr) >= 100 * targets[-1]:
                     reason = "target"
+                    break
+                if first_chunk_only and any("losses/loss" in r for r in rows):
+                    reason = "first chunk"
                     break
                 if proc.poll() is not None:
                     reason = "finished" if proc.returncode == 0 else f"failed (exit {proc.returncode})"
@@ -224,6 +227,7 @@ def summarise(rows: list[dict], targets: list[float]) -> dict:
                              "train_s": curve[hit]["wall_s"] - spent}
     sps = [r["charts/SPS"] for r in chunks]
     return {"compile_s": chunks[0]["time/compile_s"] if chunks else None,
+            "train_start_s": chunks[0].get("time/train_start_s") if chunks else None,
             "eval_compile_s": evals[0]["time/eval_compile_s"] if evals else None,
             "first_chunk_wall_s": chunks[0]["time/wall_s"] if chunks else None,
             "steps_per_s": float(np.median(sps)) if sps else None,
@@ -257,16 +261,20 @@ def to_markdown(result: dict) -> str:
              f"each configuration stopped at SR@1 {100 * targets[-1]:g}% or after {result['max_seconds']:g} s. "
              f"Compilation cache: {result['compilation_cache']}.",
              f"Every configuration: `{' '.join(result['common_flags'])}`. `first chunk at`: the first chunk's "
-             "end (imports, env building, the first state, both compiles and the chunk itself).", "",
+             "end (imports, env building, the first state, both compiles and the chunk itself). `warm start`: "
+             "when a second command with the same shapes began training, its programs loaded from the "
+             "compilation cache the first one filled (– where not measured).", "",
              "| config | envs x steps / minibatches, epochs | peak lr | compile s (eval) | first chunk at s "
+             "| training from s (warm start) "
              + "".join(f"| s to {100 * t:g}% (train s) | env steps at {100 * t:g}% " for t in targets)
              + "| final SR@1 | best SR@1 | env steps/s | eval s | stopped |",
-             "|---|---|---:|---:|---:|" + "---:|---:|" * len(targets) + "---:|---:|---:|---:|---|"]
+             "|---|---|---:|---:|---:|---:|" + "---:|---:|" * len(targets) + "---:|---:|---:|---:|---|"]
     for r in result["rows"]:
         s = r["learner"]
         shape = f"{s['num_envs']} x {s['num_steps']} / {s['num_minibatches']}, {s['num_epochs']}"
         cells = [f"`{r['name']}`", shape, f"{s['peak_lr']:.3g}",
-                 f"{fmt(r['compile_s'])} ({fmt(r['eval_compile_s'])})", fmt(r["first_chunk_wall_s"])]
+                 f"{fmt(r['compile_s'])} ({fmt(r['eval_compile_s'])})", fmt(r["first_chunk_wall_s"]),
+                 f"{fmt(r.get('train_start_s'), '{:.1f}')} ({fmt((r.get('warm') or {}).get('train_start_s'), '{:.1f}')})"]
         for t in targets:
             hit = r["reached"].get(f"{t:g}")
             cells += ["–", "–"] if hit is None else [f"{hit['wall_s']:.0f} ({hit['train_s']:.0f})",
@@ -324,6 +332,9 @@ def main(argv=None) -> None:
                    help="env steps between validation evaluations (rounded to whole chunks)")
     p.add_argument("--fresh-cache", action="store_true",
                    help="each configuration compiles into an empty compilation cache (cold, as a new machine)")
+    p.add_argument("--warm-start", action="store_true",
+                   help="after each configuration, run its command again to its first chunk on the compilation "
+                        "cache the first filled, and report when it began training")
     p.add_argument("--backend", choices=("gpu", "cpu"), default="gpu" if shutil.which("nvidia-smi") else "cpu",
                    help="whose machine defaults the runs take (default: gpu where nvidia-smi is found)")
     p.add_argument("--work-dir", type=Path, default=None, help="where the runs go (default: a temporary folder)")
@@ -354,6 +365,12 @@ def main(argv=None) -> None:
         print(f"{config.name}: python -m gesjax.train {' '.join(train_argv)}", flush=True)
         row = {**train_until(config, train_argv, run_dir, targets, args.max_seconds, cache),
                "learner": learner_summary(cfg)}
+        if args.warm_start:
+            warm_dir = work / f"{config.name}_warm"
+            shutil.rmtree(warm_dir, ignore_errors=True)
+            warm = train_until(config, train_argv, warm_dir, targets, args.max_seconds, cache, first_chunk_only=True)
+            row["warm"] = {k: warm[k] for k in ("train_start_s", "compile_s", "eval_compile_s", "first_chunk_wall_s",
+                                                "stopped")}
         result["rows"].append(row)
         print(json.dumps({k: v for k, v in row.items() if k not in ("curve", "log_tail")}), flush=True)
         write(out, result, not args.no_plot)   # after every configuration: a cut-off keeps what it measured

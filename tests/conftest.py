@@ -67,7 +67,21 @@ def _has_gpu() -> bool:
         return False
 
 
+#: The slowest test files (minutes each on the CI's 2 cores), handed out first: pytest-xdist's
+#: ``--dist loadfile`` gives files to workers in collection order, and one of these left for
+#: last would run alone while the other worker idles.
+LONGEST_FIRST = ("test_seed_batch.py", "test_fault_resume.py", "test_reproduce_script.py",
+                 "test_articulated_env.py", "test_large_batch_run.py", "test_method_registry.py",
+                 "test_gesture_learning_env.py")
+
+
+def _file_rank(item) -> int:
+    name = item.path.name
+    return LONGEST_FIRST.index(name) if name in LONGEST_FIRST else len(LONGEST_FIRST)
+
+
 def pytest_collection_modifyitems(config, items):
+    items.sort(key=_file_rank)      # stable: every other file keeps its order
     if _has_gpu():
         return
     skip_gpu = pytest.mark.skip(reason="needs a GPU (run on the device machine)")

@@ -48,7 +48,7 @@ def test_large_batch_settings_train_and_resume_exactly(tmp_path):
     lr = [r["charts/learning_rate"] for r in rows]
     assert lr[0] == pytest.approx(peak, rel=1e-5) and lr[-1] == pytest.approx(0.0, abs=1e-12)
     assert lr[1] == pytest.approx(peak * 0.5 * (1 + np.cos(np.pi / 3)), rel=1e-4)
-    assert all(r["time/wall_s"] > r["time/compile_s"] for r in rows)
+    assert all(r["time/wall_s"] > r["time/train_start_s"] > r["time/compile_s"] for r in rows)
     assert params_fingerprint(split / "checkpoints" / "latest.npz") == \
         params_fingerprint(straight / "checkpoints" / "latest.npz")
     config = json.loads((split / "config.json").read_text())

@@ -35,7 +35,7 @@ def rows():
     out = []
     for i, (sr, wall) in enumerate([(10.0, 30.0), (20.0, 40.0), (40.0, 50.0)]):
         out.append({"step": 100 * (i + 1), "losses/loss": 0.1, "charts/SPS": 1000.0 + i, "time/compile_s": 12.0,
-                    "time/wall_s": wall - 1})
+                    "time/train_start_s": 20.5, "time/wall_s": wall - 1})
         out.append({"step": 100 * (i + 1), "eval/val_SR@1": sr, "eval/val_SPL@1": sr / 2, "time/eval_s": 2.0,
                     "time/eval_compile_s": 5.0, "time/wall_s": wall})
     return out
@@ -50,7 +50,7 @@ def test_seconds_to_each_target_are_the_first_evaluation_reaching_it():
         (12.0, 5.0, 1001.0, 40.0, 100)
     result = {"device": "cpu", "room_type": "kitchen", "method": "referencing", "targets": [0.15, 0.4],
               "max_seconds": 60, "common_flags": ttq.BASE_FLAGS, "compilation_cache": "empty", "rows": [{
-                  "name": "x", "flags": [], "stopped": "target", **s,
+                  "name": "x", "flags": [], "stopped": "target", **s, "warm": {"train_start_s": 4.25},
                   "learner": {"num_envs": 4, "num_steps": 8, "num_minibatches": 2, "num_epochs": 4, "peak_lr": 3e-4}}]}
     table = ttq.to_markdown(result)
-    assert "| `x` | 4 x 8 / 2, 4 | 0.0003 | 12 (5) | 29 | 40 (36) | 200 | 50 (44) | 300 | 40.0 |" in table
+    assert "| `x` | 4 x 8 / 2, 4 | 0.0003 | 12 (5) | 29 | 20.5 (4.2) | 40 (36) | 200 | 50 (44) | 300 | 40.0 |" in table

@@ -18,7 +18,8 @@ TINY = ["--room-type", "kitchen", "--method", "referencing", "--total-steps", "1
         "--num-envs", "4", "--num-steps", "16", "--num-minibatches", "2",
         "--updates-per-chunk", "1", "--resolution", "32", "--gru-size", "32",
         "--eval-episodes-per-scene", "0", "--checkpoint-every", "1", "--seed", "3"]
-TIMING = ("charts/SPS", "time/compile_s", "time/wall_s", "time/eval_s", "time/eval_compile_s")  # vary run to run
+TIMING = ("charts/SPS", "time/compile_s", "time/train_start_s", "time/wall_s", "time/eval_s",  # vary run to run
+          "time/eval_compile_s")
 
 
 @pytest.fixture(scope="module")

@@ -128,7 +128,7 @@ def train_runs(cfg: TrainConfig, given: dict) -> int:
     remaining = ppo.chunks_left(batch.done_updates(state))
     chunks = min(cfg.max_chunks, remaining) if cfg.max_chunks else remaining
     trackers = [make_tracker(cfg.track, r.dir) for r in runs]
-    log = functools.partial(log_chunk, runs, labels, trackers, compile_s, total, time.perf_counter())
+    log = functools.partial(log_chunk, runs, labels, trackers, compile_s, wall_seconds(), total, time.perf_counter())
     evaluate = None if evaluators is None else functools.partial(log_eval, runs, labels, trackers, evaluators,
                                                                  eval_compile_s)
     try:
@@ -199,12 +199,15 @@ def make_evaluators(runs: list[Run], policy):
     return [evaluate_split] * len(runs)
 
 
-def log_chunk(runs: list[Run], labels: list[str], trackers: list, compile_s: float, total: int,
-              start: float, step: int, rows: list[dict]) -> None:
+def log_chunk(runs: list[Run], labels: list[str], trackers: list, compile_s: float, train_start_s: float,
+              total: int, start: float, step: int, rows: list[dict]) -> None:
     """``fit``'s on_chunk: each run's metrics row appended to its log, given to its tracker
-    (``--track``) and printed."""
+    (``--track``) and printed. A row carries the compile's seconds and when training began
+    (``time/train_start_s``, seconds since the command started: its imports, env building and
+    compiles, or their loading from the compilation cache)."""
     for r, label, tracker, m in zip(runs, labels, trackers, rows):
-        row = {"step": m["env_steps"], "time/compile_s": compile_s, "time/wall_s": wall_seconds(), **m}
+        row = {"step": m["env_steps"], "time/compile_s": compile_s, "time/train_start_s": train_start_s,
+               "time/wall_s": wall_seconds(), **m}
         r.log.append(row)
         tracker.log(row["step"], row)
         print(label + progress_line(m, total, time.perf_counter() - start), flush=True)

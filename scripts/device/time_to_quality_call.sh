@@ -6,7 +6,9 @@
 # MAX_S). Results (JSON + markdown naming the GPU, the SR@1-against-seconds plot) and a stamped
 # log go to $OUT. Needs .whl/site.tgz (make_site_bundle.sh). Example, one 10-minute command:
 #   LIMIT=590 CONFIGS="e4096_t32 e4096_t32_tuned e16384_t32_sqrt" bash scripts/device/time_to_quality_call.sh
-# ARGS goes to every training (e.g. ARGS="--seed 2"). Afterwards, here: copy
+# ARGS goes to time_to_quality.py (e.g. ARGS="--fresh-cache --warm-start": cold compiles, and each
+# configuration's command run again to its first chunk on the cache it filled; or ARGS="--seed 2",
+# which goes on to every training). Afterwards, here: copy
 # $OUT/results/time_to_quality.* into benchmarks/results/<gpu>/ under a name saying what was swept.
 set -u -o pipefail
 T0=$(date +%s)
@@ -20,7 +22,9 @@ if [[ $CONFIGS == *:* ]]; then mapfile -t configs < <(grep -v '^[[:space:]]*$' <
 else read -r -a configs <<< "$CONFIGS"; fi
 rm -rf /tmp/time_to_quality   # a warm machine keeps the last command's runs
 budget=$((LIMIT - 30 - $(date +%s) + T0))   # 30 s for stopping the last training and packing
-share=$(( budget / ${#configs[@]} - 15 ))   # 15 s a configuration for stopping its training
+stopping=15   # seconds a configuration for stopping its training
+[[ $ARGS == *--warm-start* ]] && stopping=60   # and for its second, warm-cache command to its first chunk
+share=$(( budget / ${#configs[@]} - stopping ))
 [ "$share" -gt "$MAX_S" ] && share=$MAX_S
 echo "${#configs[@]} configuration(s), at most $share s each"
 # shellcheck disable=SC2086  # ARGS is a word list
