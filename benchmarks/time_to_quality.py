@@ -107,9 +107,14 @@ def parse_targets(text: str) -> list[float]:
     return targets
 
 
+def flag_names(argv: list[str]) -> set[str]:
+    """The flags an argument list gives, in either form (``--flag value``, ``--flag=value``)."""
+    return {f.split("=")[0] for f in argv if f.startswith("--")}
+
+
 def common_flags(train_flags: list[str]) -> list[str]:
     """BASE_FLAGS (flag-value pairs) without those ``train_flags`` give, then ``train_flags``."""
-    given = {f.split("=")[0] for f in train_flags if f.startswith("--")}
+    given = flag_names(train_flags)
     pairs = zip(BASE_FLAGS[::2], BASE_FLAGS[1::2])
     return [x for flag, value in pairs if flag not in given for x in (flag, value)] + list(train_flags)
 
@@ -121,7 +126,7 @@ def training_argv(config: Config, train_flags: list[str], backend: str, eval_eve
     gesjax.train checks them, so a bad configuration stops here, before anything runs."""
     argv = common_flags(train_flags) + config.flags
     cfg = resolve_defaults(parse_train_args(argv), backend)
-    if "--eval-every" not in argv:
+    if "--eval-every" not in flag_names(argv):
         chunk = cfg.num_envs * cfg.num_steps * cfg.updates_per_chunk
         argv = argv + ["--eval-every", str(max(1, round(eval_every_steps / chunk)))]
         cfg = resolve_defaults(parse_train_args(argv), backend)

@@ -26,6 +26,7 @@ def test_a_custom_configuration_overrides_the_common_flags():
     config = ttq.parse_config("mine: --num-envs 2048 --eval-episodes-per-scene 10 --eval-every 3")
     argv, cfg = ttq.training_argv(config, ["--num-envs", "512"], "gpu", 1)
     assert (config.name, cfg.num_envs, cfg.eval_episodes_per_scene, cfg.eval_every) == ("mine", 2048, 10, 3)
+    assert ttq.training_argv(ttq.parse_config("eq: --eval-every=5"), [], "gpu", 1)[1].eval_every == 5
     with pytest.raises(UserError, match="name takes letters"):
         ttq.parse_config("two words: --num-envs 8")
 
