@@ -322,8 +322,9 @@ def main(argv=None) -> None:
     p.add_argument("--episode-length", type=float, default=50.0, help="mean steps of an episode")
     p.add_argument("--stop-rate", type=float, default=0.04, help="Stop actions per env step")
     p.add_argument("--group-rows", type=int, default=33, help="rows of the larger selected-row groups")
-    p.add_argument("--sps", nargs="*", default=["separate=120000"],
-                   help="measured training env steps/s per image encoder, e.g. separate=120000 rgbd=250000")
+    p.add_argument("--sps", nargs="*", default=[],
+                   help="measured training env steps/s per image encoder (ENCODER=STEPS_PER_S), to set the "
+                        "cost against the GPU's peaks (default: none)")
     p.add_argument("--out", type=Path, default=None, help="output stem (default results/<device>/learner_cost)")
     args = p.parse_args(argv)
     for n in (args.num_envs, args.check_envs):

@@ -49,8 +49,8 @@ The learning rate peaks at `PPOConfig.peak_lr` (`lr`, scaled with the minibatch 
 `lr_scaling` against `lr_reference_samples`) and follows `lr_schedule` (linear decay to 0,
 constant, cosine) after `lr_warmup_updates` of warm-up (`schedules`); `norm_values` keeps
 running statistics of the returns in `TrainState.value_norm` (`value_norm`), so the critic
-fits normalised targets. Fields added after the first checkpoints (`config.LATER_FIELDS`)
-enter a checkpoint's record only when they differ from their defaults.
+fits normalised targets. The learner's optional fields (`config.OMITTED_AT_DEFAULT`) enter a
+checkpoint's record only when they differ from their defaults.
 
 Modules: config (PPOConfig), env (EnvFns, EpisodeInputs, quantize_obs), adam, schedules, gae,
 value_norm, losses, rollout (collect, Runner, Rollout), trainer (Trainer, TrainState,

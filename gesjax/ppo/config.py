@@ -34,8 +34,8 @@ class PPOConfig:
     # The update encodes each episode's inputs once (rollout.encoded_sequence) where the env and
     # policy allow it; False encodes the input each step shows, at every step (the same function).
     encode_per_episode: bool = True
-    # The fields below came later: checkpoints record each only when it differs from its
-    # default (``to_dict``), so those written before them still load.
+    # Checkpoints record each field below only when it differs from its default (``to_dict``),
+    # so a record without them matches a run at their defaults.
     # The peak learning rate is lr * (minibatch samples / lr_reference_samples) ** p, p of
     # lr_scaling (schedules.LR_SCALINGS: none 0, sqrt 0.5, linear 1).
     lr_scaling: str = "none"
@@ -105,11 +105,11 @@ class PPOConfig:
         return self.lr_warmup_updates * self.num_epochs * self.num_minibatches
 
     def to_dict(self) -> dict:
-        """The fields, those of LATER_FIELDS only where they differ from their default."""
+        """The fields, those of OMITTED_AT_DEFAULT only where they differ from their default."""
         defaults = {f.name: f.default for f in fields(self)}
-        return {k: v for k, v in asdict(self).items() if k not in LATER_FIELDS or v != defaults[k]}
+        return {k: v for k, v in asdict(self).items() if k not in OMITTED_AT_DEFAULT or v != defaults[k]}
 
 
-#: PPOConfig fields added after checkpoints were first written (``to_dict`` leaves them out at
-#: their defaults, so those checkpoints' records still match).
-LATER_FIELDS = ("lr_scaling", "lr_reference_samples", "lr_schedule", "lr_warmup_updates", "norm_values")
+#: PPOConfig fields that ``to_dict`` leaves out at their defaults, so that a checkpoint record
+#: without them matches a run at their defaults.
+OMITTED_AT_DEFAULT = ("lr_scaling", "lr_reference_samples", "lr_schedule", "lr_warmup_updates", "norm_values")

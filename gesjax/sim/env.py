@@ -105,7 +105,7 @@ class GesThorEnv:
         tuned = physics.tune_model(scenes.mj_model, cfg.physics_timestep, cfg.solver_iterations)
         self.mj_model = tuned
         self.model, self.in_axes = dataclasses.replace(scenes, mj_model=tuned).stacked_model()
-        self.layout = physics.agent_layout(tuned)
+        self.layout = physics.agent_layout(tuned, with_contacts=cfg.physics == "mjx")
         self.mocap = human.mocap_index(tuned)
         self.tables = episodes.scene_tables(scenes)
         self.data0 = mjx.make_data(tuned)

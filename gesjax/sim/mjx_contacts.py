@@ -264,12 +264,6 @@ def _measure(c: AgentContacts, m: mjx.Model, d: mjx.Data):
     return 0.5 * (lo + hi), xpos, gap
 
 
-def distances(c: AgentContacts, m: mjx.Model, d: mjx.Data):
-    """float[C]: the signed distance between the agent (posed by ``d``'s qpos) and each
-    ranked geom of the model ``m`` (one scene's), negative where they overlap."""
-    return _measure(c, m, d)[2]
-
-
 def ranked_model(c: AgentContacts, m: mjx.Model, d: mjx.Data) -> mjx.Model:
     """``m`` whose broad phase, stepping ``d``, checks the agent's nearest geoms: each ranked
     geom's ``geom_rbound`` set so that its pair's key is the agent-geom signed distance."""

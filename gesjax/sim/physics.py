@@ -40,18 +40,20 @@ CONTACT_DAMPRATIO = 0.5
 
 class AgentLayout(NamedTuple):
     """Static indices of the agent's joints, actuators and geom in the template model, and
-    the geoms whose contact pairs with it each MJX step picks by distance."""
+    the geoms whose contact pairs with it each MJX step picks by distance (None where the
+    layout was made without them: planar physics needs none)."""
 
     qpos: tuple[int, int, int]        # qpos addresses of agent_x, agent_y, agent_yaw
     dof: tuple[int, int, int]         # dof addresses
     actuator: tuple[int, int, int]    # agent_vx, agent_vy, agent_wz
     geom: int                         # agent_geom
     body: int                         # agent
-    contacts: mjx_contacts.AgentContacts
+    contacts: mjx_contacts.AgentContacts | None
 
 
-def agent_layout(mj_model: mujoco.MjModel) -> AgentLayout:
-    """Looks up the template's agent joints, actuators, geom and body (by name)."""
+def agent_layout(mj_model: mujoco.MjModel, with_contacts: bool = True) -> AgentLayout:
+    """Looks up the template's agent joints, actuators, geom and body (by name), and with
+    ``with_contacts`` the agent's MJX contact candidates (``mjx_contacts.agent_contacts``)."""
     def idx(kind, name):
         i = mujoco.mj_name2id(mj_model, kind, name)
         if i < 0:
@@ -67,7 +69,7 @@ def agent_layout(mj_model: mujoco.MjModel) -> AgentLayout:
                        for n in ("agent_vx", "agent_vy", "agent_wz")),
         geom=geom,
         body=idx(mujoco.mjtObj.mjOBJ_BODY, "agent"),
-        contacts=mjx_contacts.agent_contacts(mj_model, geom, qpos))
+        contacts=mjx_contacts.agent_contacts(mj_model, geom, qpos) if with_contacts else None)
 
 
 def tune_model(mj_model: mujoco.MjModel, timestep: float, iterations: int) -> mujoco.MjModel:
@@ -82,7 +84,7 @@ def tune_model(mj_model: mujoco.MjModel, timestep: float, iterations: int) -> mu
     m.opt.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     m.geom_solref[:] = (2.0 * timestep / CONTACT_DMAX, CONTACT_DAMPRATIO)
     m.geom_solimp[:] = (CONTACT_DMAX, CONTACT_DMAX, 0.001, 0.5, 2.0)
-    layout = agent_layout(m)
+    layout = agent_layout(m, with_contacts=False)
     for a in layout.actuator:
         m.actuator_gainprm[a, 0] = ACTUATOR_KV
         m.actuator_biasprm[a, 1:3] = (0.0, -ACTUATOR_KV)

@@ -101,7 +101,7 @@ def _quat_z_axis(q) -> np.ndarray:
 
 def agent_shape(mj_model: mujoco.MjModel) -> AgentShape:
     """The agent capsule's radius and segment heights (it must be a vertical capsule)."""
-    g = physics.agent_layout(mj_model).geom
+    g = physics.agent_layout(mj_model, with_contacts=False).geom
     if mj_model.geom_type[g] != mujoco.mjtGeom.mjGEOM_CAPSULE:
         raise ValueError("planar physics: agent_geom must be a capsule")
     if abs(abs(_quat_z_axis(mj_model.geom_quat[g])[2]) - 1) > YAW_TOLERANCE:
@@ -130,7 +130,7 @@ def scene_footprints(mj_model: mujoco.MjModel, geom_fields: dict) -> Footprints:
     naming the geom. Valid footprints come first, padded to the largest count over scenes.
     """
     agent = agent_shape(mj_model)
-    g_agent = physics.agent_layout(mj_model).geom
+    g_agent = physics.agent_layout(mj_model, with_contacts=False).geom
     ngeom = mj_model.ngeom
     ids = np.nonzero((mj_model.geom_bodyid == 0)
                      & _collides_with(mj_model, g_agent, np.arange(ngeom)))[0]
@@ -184,7 +184,7 @@ def human_shape(mj_model: mujoco.MjModel) -> HumanShape:
     if body < 0:
         raise ValueError("scene model has no body named 'human'")
     agent = agent_shape(mj_model)
-    g_agent = physics.agent_layout(mj_model).geom
+    g_agent = physics.agent_layout(mj_model, with_contacts=False).geom
     ids = np.nonzero((mj_model.geom_bodyid == body)
                      & _collides_with(mj_model, g_agent, np.arange(mj_model.ngeom)))[0]
     offsets, reaches, kept = [], [], []
