@@ -430,6 +430,15 @@ LEGACY_PHYSICS = "mjx"
 LEGACY_VALUES = {"physics": LEGACY_PHYSICS, "gesture_encoder": "flatten", "centre_gestures": False,
                  "image_encoder": "separate", "flip": False, "scene_version": 1, "human": "rigid"}
 
+#: The learner every result written before results.json recorded it trained with: the
+#: paper-table runs' sizes and PPO settings (``scripts/reproduce_paper.py`` trains with these
+#: unless told otherwise, whatever ``gesjax.train``'s own defaults are).
+LEGACY_LEARNER = {"total_steps": 10_000_000, "num_envs": 1024, "num_steps": 128, "num_epochs": 4,
+                  "num_minibatches": 4, "resolution": 64, "gru_size": 512, "compute_dtype": "float32",
+                  "lr": 3e-4, "lr_scaling": "none", "lr_reference_samples": 32768, "lr_schedule": "linear",
+                  "lr_warmup": 0, "norm_values": False, "norm_adv": True, "clip_eps": 0.1, "ent_coef": 0.01,
+                  "vf_coef": 0.5, "max_grad_norm": 0.5}
+
 
 def run_config_record(cfg: TrainConfig) -> dict:
     """What a checkpoint must agree with on load (shapes and the task, not bookkeeping). The

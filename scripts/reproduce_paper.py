@@ -48,8 +48,8 @@ from pathlib import Path
 from gesjax import episode_records, errors
 from gesjax.errors import UserError
 from gesjax.analysis import episode_factors
-from gesjax.experiment import (LEGACY_VALUES, TrainConfig, enable_compilation_cache, given_train_flags, parse_train_args,
-                               resolve_defaults, validate)
+from gesjax.experiment import (LEGACY_LEARNER, LEGACY_VALUES, TrainConfig, enable_compilation_cache, flag,
+                               given_train_flags, parse_train_args, resolve_defaults, validate)
 from gesjax.report import (STOP_LIMITS, aggregate_seeds, average_label, mean_pm, room_label, in_room_order,
                            paper_comparison_table, per_scene_table, to_markdown)
 from gesjax.files import write_text_atomic
@@ -88,10 +88,28 @@ def run_finished(run_dir: Path) -> bool:
 
 def run_setup(record: dict) -> dict:
     """The setup of a run's config.json or results.json: what must agree, beside the task, for
-    results to share a table (the agent's physics, how the gesture enters the policy and
-    whether training mirrored episodes; the keys of LEGACY_VALUES). A record without a key ran
-    its legacy value."""
-    return {k: record.get(k, legacy) for k, legacy in LEGACY_VALUES.items()}
+    results to share a table (the agent's physics, how the gesture enters the policy, whether
+    training mirrored episodes, the human, and the learner: the keys of LEGACY_VALUES and
+    LEGACY_LEARNER). A record without a key ran its legacy value."""
+    return {k: record.get(k, legacy) for k, legacy in {**LEGACY_VALUES, **LEGACY_LEARNER}.items()}
+
+
+def learner_flags(values: dict) -> list[str]:
+    """gesjax.train flags that give each TrainConfig field of ``values`` its value."""
+    out = []
+    for name, value in values.items():
+        if isinstance(value, bool):
+            out.append(flag(name) if value else "--no-" + flag(name)[2:])
+        else:
+            out += [flag(name), str(value)]
+    return out
+
+
+def table_learner_flags(total_steps: int) -> list[str]:
+    """The learner every training of this script starts from (LEGACY_LEARNER, the paper-table
+    runs', with ``total_steps``): flags after '--' override it, gesjax.train's own defaults
+    never do."""
+    return learner_flags({**LEGACY_LEARNER, "total_steps": total_steps})
 
 
 def same_setup(method: str, record: dict, setup: dict) -> bool:
@@ -104,27 +122,41 @@ def same_setup(method: str, record: dict, setup: dict) -> bool:
     return all(stored[k] == v for k, v in setup.items() if k not in ignored)
 
 
-def requested_setup(physics: str, train_args: list[str]) -> dict:
-    """The setup the runs of this call get: ``--physics`` and the gesjax.train flags."""
-    return run_setup(dataclasses.asdict(parse_train_args(list(train_args) + ["--physics", physics])))
+def requested_setup(physics: str, train_args: list[str], total_steps: int = LEGACY_LEARNER["total_steps"]) -> dict:
+    """The setup the runs of this call get: the table learner for ``total_steps``, then the
+    gesjax.train flags, then ``--physics``."""
+    argv = table_learner_flags(total_steps) + list(train_args) + ["--physics", physics]
+    return run_setup(dataclasses.asdict(parse_train_args(argv)))
 
 
 def check_train_flags(args) -> None:
     """The gesjax.train flags of this call's runs, checked as gesjax.train checks them, before
     any directory is made."""
     validate(resolve_defaults(parse_train_args(
-        ["--room-type", args.rooms[0], "--total-steps", str(args.total_steps), "--physics", args.physics,
-         "--methods", ",".join(args.methods), "--env-methods", ",".join(env_methods(args.methods))]
+        table_learner_flags(args.total_steps)
+        + ["--room-type", args.rooms[0], "--physics", args.physics,
+           "--methods", ",".join(args.methods), "--env-methods", ",".join(env_methods(args.methods))]
         + args.train_args)))
 
 
-def setup_flags(setup: dict) -> str:
-    """The gesjax.train flags of a setup, e.g. ``--physics planar --gesture-encoder flatten``."""
+def learner_note(setup: dict) -> str:
+    """The learner flags of ``setup`` beyond its sizes that differ from the table learner's,
+    for a table's note (``, --resolution 128 --norm-values``; empty when none do)."""
+    other = {k: setup[k] for k, legacy in LEGACY_LEARNER.items()
+             if k not in ("num_envs", "num_steps", "total_steps") and setup[k] != legacy}
+    return f", {' '.join(learner_flags(other))}" if other else ""
+
+
+def setup_flags(setup: dict, against: dict = LEGACY_LEARNER) -> str:
+    """The gesjax.train flags of a setup, e.g. ``--physics planar --gesture-encoder flatten``,
+    with its learner flags where they differ from ``against``'s (default: the table learner)."""
     return (f"--physics {setup['physics']} --gesture-encoder {setup['gesture_encoder']}"
             + (" --centre-gestures" if setup["centre_gestures"] else " --no-centre-gestures")
             + f" --image-encoder {setup['image_encoder']}"
             + (" --flip" if setup["flip"] else " --no-flip")
-            + f" --human {setup['human']} --scene-version {setup['scene_version']}")
+            + f" --human {setup['human']} --scene-version {setup['scene_version']}"
+            + "".join(f" {f}" for f in learner_flags({k: setup[k] for k in LEGACY_LEARNER
+                                                       if setup[k] != against[k]})))
 
 
 def evaluated(results: Path, room: str, method: str, seed: int, setup: dict) -> bool:
@@ -165,8 +197,9 @@ def start_command(room: str, methods: list[str], seeds: list[int], runs: Path, a
                  + ["--run-dir", str(runs / f"{room}__{{method}}__{{seed}}")])
     # Every batch carries the gestures of all the call's methods: the same program for every
     # batch of a room, so the compilation cache of one device command serves the next.
-    return (["--room-type", room, "--total-steps", str(args.total_steps), "--physics", args.physics,
-             "--eval-episodes-per-scene", "0", "--env-methods", ",".join(env_methods(args.methods))]
+    return (table_learner_flags(args.total_steps)
+            + ["--room-type", room, "--physics", args.physics,
+               "--eval-episodes-per-scene", "0", "--env-methods", ",".join(env_methods(args.methods))]
             + which + args.train_args + chunks)
 
 
@@ -197,8 +230,9 @@ def train_members(runs: Path, room: str, members: list[tuple[str, int]], args,
     for ms in filter(started, members):
         stored = read_config(dirs[ms])
         if not same_setup(ms[0], stored, args.setup):
-            raise UserError(f"{dirs[ms]} was started with {setup_flags(run_setup(stored))}, not "
-                             f"{setup_flags(args.setup)}: move it away or pass its flags")
+            theirs = run_setup(stored)
+            raise UserError(f"{dirs[ms]} was started with {setup_flags(theirs, args.setup)}, not "
+                            f"{setup_flags(args.setup, theirs)}: move it away or pass its flags")
     finished = lambda: [ms for ms in members if started(ms) and run_finished(dirs[ms])]
     while time.time() < deadline:
         pending = [ms for ms in members if ms not in finished()]
@@ -256,7 +290,7 @@ def aggregate(results_dir: Path, setup: dict) -> None:
     for path in sorted(results_dir.glob("*/results.json")):
         r = json.loads(path.read_text())
         if not same_setup(r["method"], r, setup):
-            flags = setup_flags(run_setup(r))
+            flags = setup_flags(run_setup(r), setup)
             other[flags] = other.get(flags, 0) + 1
             continue
         kept.append((path.parent, r))
@@ -277,7 +311,10 @@ def aggregate(results_dir: Path, setup: dict) -> None:
             f"{'centred' if setup['centre_gestures'] else 'raw'} gestures. Images: "
             f"{'one RGB-D CNN' if setup['image_encoder'] == 'rgbd' else 'RGB and depth CNNs'}, "
             f"{'half the training episodes mirrored' if setup['flip'] else 'never mirrored'}, "
-            f"{'the articulated human performing the gesture' if setup['human'] == 'articulated' else 'the rigid human'}. Seeds per cell:"
+            + ("the articulated human performing the gesture. " if setup["human"] == "articulated"
+               else "the rigid human. ") +
+            f"Learner: {setup['num_envs']} envs x {setup['num_steps']} steps, {setup['total_steps']:,d} env steps"
+            f"{learner_note(setup)}. Seeds per cell:"
             f" {', '.join(map(str, sorted(seeds)))} (one seed shows no ± spread). An average over rooms "
             f"is taken over the seeds trained in every room it names.")
     lines = ["# Table 1 layout: SR / SPL at 1 stop (mean ± std over seeds, %)", "", note, ""]
@@ -481,7 +518,7 @@ def main(argv=None) -> int:
                    help="after '--': more flags for python -m gesjax.train (e.g. --num-envs 2048)")
     args = p.parse_args(argv)
     args.train_args = [a for a in args.train_args if a != "--"]
-    args.setup = requested_setup(args.physics, args.train_args)
+    args.setup = requested_setup(args.physics, args.train_args, args.total_steps)
     if args.seed_batch < 0 or args.method_batch < 0:
         p.error(f"--seed-batch and --method-batch must be >= 0, got {args.seed_batch}, {args.method_batch}")
     for name in ("total_steps", "episodes_per_scene", "eval_batch_size"):

@@ -175,6 +175,34 @@ def test_tables_list_methods_in_the_papers_order(tmp_path):
     assert f"| intervention | Kitchen | {sr1:.1f}" in table2
 
 
+def test_tables_never_mix_learners(tmp_path, capsys):
+    """The learner is part of a table's setup: a result without learner keys trained with the
+    paper-table learner (1024 envs x 128 steps, 10M steps); one trained with other flags is
+    left out, named by them; every training starts from that learner, whatever gesjax.train's
+    own defaults, and flags after '--' override it."""
+    import shutil
+    script = _script()
+    legacy = REPO_ROOT / "results" / "v1" / "kitchen__baseline__1"
+    shutil.copytree(legacy, tmp_path / "kitchen__baseline__1")
+    assert "num_envs" not in json.loads((legacy / "results.json").read_text())
+    table = script.requested_setup("planar", V1)
+    assert (table["num_envs"], table["num_steps"], table["total_steps"], table["norm_values"]) == \
+        (1024, 128, 10_000_000, False)
+    assert script.evaluated(tmp_path, "kitchen", "baseline", 1, table)
+    for other in (["--norm-values"], ["--num-envs", "4096", "--num-steps", "32"], ["--resolution", "128"]):
+        assert not script.evaluated(tmp_path, "kitchen", "baseline", 1, script.requested_setup("planar", V1 + other))
+    assert not script.evaluated(tmp_path, "kitchen", "baseline", 1, script.requested_setup("planar", V1, 5_000_000))
+    script.aggregate(tmp_path, script.requested_setup("planar", V1 + ["--resolution", "128", "--lr-scaling", "sqrt"]))
+    assert "--scene-version 1 --resolution 64 --lr-scaling none" in capsys.readouterr().out
+    script.aggregate(tmp_path, table)
+    assert "Learner: 1024 envs x 128 steps, 10,000,000 env steps. Seeds" in (tmp_path / "table1.md").read_text()
+    args = SimpleNamespace(chunks_per_call=0, total_steps=2048, physics="planar", methods=["baseline"],
+                           train_args=["--num-envs", "8", "--no-norm-adv"])
+    command = script.start_command("kitchen", ["baseline"], [1], tmp_path, args)
+    cfg = script.parse_train_args(command)
+    assert (cfg.num_envs, cfg.num_steps, cfg.total_steps, cfg.norm_adv, cfg.lr_schedule) == (8, 128, 2048, False, "linear")
+
+
 def test_tables_of_several_rooms_keep_each_room_and_average_common_seeds(tmp_path):
     """Kitchen's three committed baseline seeds beside one living-room seed: each room is its
     own row over its own seeds, and the average over rooms is over seed 1 alone, the one

@@ -8,7 +8,7 @@ from pathlib import Path
 
 from gesjax import episode_records
 from gesjax.evaluation import SplitsEvaluator
-from gesjax.experiment import TrainConfig
+from gesjax.experiment import LEGACY_LEARNER, TrainConfig
 from gesjax.files import write_json_atomic
 from gesjax.report import STOP_LIMITS, table1, table2, to_csv, to_markdown
 from gesjax.runs.policies import load_runs
@@ -57,6 +57,7 @@ def write_tables(out: tuple[Path, str], summaries: dict, records: dict, splits, 
                                                  "flip": cfg.flip,
                                                  "human": cfg.human,
                                                  "scene_version": cfg.scene_version,
+                                                 **{k: getattr(cfg, k) for k in LEGACY_LEARNER},
                                                  "seed": seed,
                                                  "train_seed": cfg.seed,
                                                  "episodes_per_scene": episodes_per_scene,
