@@ -70,9 +70,9 @@ def _has_gpu() -> bool:
 #: The slowest test files (minutes each on the CI's 2 cores), handed out first: pytest-xdist's
 #: ``--dist loadfile`` gives files to workers in collection order, and one of these left for
 #: last would run alone while the other worker idles.
-LONGEST_FIRST = ("test_seed_batch.py", "test_fault_resume.py", "test_reproduce_script.py",
-                 "test_articulated_env.py", "test_large_batch_run.py", "test_method_registry.py",
-                 "test_gesture_learning_env.py")
+LONGEST_FIRST = ("test_seed_batch.py", "test_articulated_env.py", "test_gesture_learning_env.py",
+                 "test_reproduce_script.py", "test_fault_resume.py", "test_large_batch_run.py",
+                 "test_method_registry.py", "test_notebook.py")
 
 
 def _file_rank(item) -> int:

@@ -103,7 +103,7 @@ def test_the_body_loads_in_mujoco_and_mjx_and_stands_in_a_t_pose(model, poser):
     assert (model.nbody, model.njnt, model.nq, model.ngeom, model.nsite) == (24, 52, 58, 26, 25)
     assert set(int(t) for t in model.geom_type) <= set(CASTABLE)
     assert not model.geom_contype.any() and not model.geom_conaffinity.any()
-    assert poser.model.nq == model.nq
+    assert poser.mjx[0].nq == model.nq          # loads in MJX
     d = mujoco.MjData(model)
     mujoco.mj_kinematics(model, d)          # qpos0: every turn at zero
     site = lambda label: d.site_xpos[model.site(HB.site_name(label)).id]

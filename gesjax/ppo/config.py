@@ -100,6 +100,12 @@ class PPOConfig:
         return self.lr * lr_scale(self.minibatch_samples, self.lr_reference_samples, self.lr_scaling)
 
     @property
+    def schedule_name(self) -> str:
+        """What the learning rate follows after the warm-up: lr_schedule, or "constant" with
+        anneal_lr off."""
+        return self.lr_schedule if self.anneal_lr else "constant"
+
+    @property
     def warmup_steps(self) -> int:
         """Adam steps of the warm-up."""
         return self.lr_warmup_updates * self.num_epochs * self.num_minibatches

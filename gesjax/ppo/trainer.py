@@ -235,8 +235,7 @@ def lr_schedule(cfg: PPOConfig):
     """count (Adam steps taken) -> the learning rate of ``cfg``: its ``lr_schedule`` from
     ``peak_lr`` over the run's Adam steps after ``lr_warmup_updates`` of warm-up; constant
     at ``peak_lr`` when ``anneal_lr`` is off."""
-    name = cfg.lr_schedule if cfg.anneal_lr else "constant"
-    return make_lr_schedule(name, cfg.peak_lr, cfg.optimizer_steps, cfg.warmup_steps)
+    return make_lr_schedule(cfg.schedule_name, cfg.peak_lr, cfg.optimizer_steps, cfg.warmup_steps)
 
 
 def without_episode_inputs(ts: TrainState) -> TrainState:

@@ -251,7 +251,7 @@ def apply_resume_changes(run: Run, done_updates: int, ppo) -> None:
     if "total_steps" in run.changes:
         old = ppo_config(dataclasses.replace(run.cfg, total_steps=run.changes["total_steps"][0]))
         lr = lambda c: float(lr_schedule(c)(done_updates * c.num_epochs * c.num_minibatches))  # noqa: E731
-        print(f"  the learning rate follows its {run.cfg.lr_schedule} schedule from {ppo.peak_lr:.3g} over the whole "
+        print(f"  the learning rate follows its {ppo.schedule_name} schedule from {ppo.peak_lr:.3g} over the whole "
               f"run, now {ppo.num_updates} updates (was {old.num_updates}): at update {done_updates} it is "
               f"{lr(ppo):.3g} (the old length's schedule: {lr(old):.3g})")
     stored = read_config(run.dir)

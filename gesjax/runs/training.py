@@ -21,6 +21,7 @@ from gesjax.errors import ResumeError
 from gesjax.evaluation import split_evaluator
 from gesjax.experiment import TrainConfig, check_one_device, env_ray_kernel, refuse_both_forms
 from gesjax.ppo.config import PPOConfig
+from gesjax.ppo.schedules import LR_SCALINGS
 from gesjax.files import write_json_atomic, write_text_atomic
 from gesjax.tracking import make_tracker
 from gesjax.ppo.batch import RunBatch, fit
@@ -81,8 +82,8 @@ def learner_line(ppo: PPOConfig) -> str:
     """The learner's shape in one line: updates, Adam steps, minibatch and learning rate."""
     scale = "" if ppo.lr_scaling == "none" else (
         f" x ({ppo.minibatch_samples:,d} / {ppo.lr_reference_samples:,d}) ** "
-        f"{'0.5' if ppo.lr_scaling == 'sqrt' else '1'} = {ppo.peak_lr:.3g}")
-    schedule = ppo.lr_schedule if ppo.anneal_lr else "constant"
+        f"{LR_SCALINGS[ppo.lr_scaling]:g} = {ppo.peak_lr:.3g}")
+    schedule = ppo.schedule_name
     warmup = f" after {ppo.lr_warmup_updates} update(s) of warm-up" if ppo.lr_warmup_updates else ""
     return (f"learner: {ppo.num_updates} updates x {ppo.num_epochs} epochs x {ppo.num_minibatches} minibatches of "
             f"{ppo.minibatch_samples:,d} env steps = {ppo.optimizer_steps:,d} Adam steps; learning rate "

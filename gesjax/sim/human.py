@@ -37,12 +37,17 @@ def mocap_index(mj_model: mujoco.MjModel) -> int:
     return int(mj_model.body_mocapid[body])
 
 
+def geoms_below(mj_model: mujoco.MjModel, body: int) -> np.ndarray:
+    """int64[N]: the ids of every geom in the tree of ``body``, a child of the world."""
+    return np.nonzero(mj_model.body_rootid[mj_model.geom_bodyid] == body)[0]
+
+
 def rigid_geoms(mj_model: mujoco.MjModel) -> np.ndarray:
     """int64[N]: the geom ids of the rigid figure (every geom below the mocap body ``human``)."""
     body = mujoco.mj_name2id(mj_model, mujoco.mjtObj.mjOBJ_BODY, "human")
     if body < 0:
         raise ValueError("scene model has no body named 'human'")
-    return np.nonzero(mj_model.body_rootid[mj_model.geom_bodyid] == body)[0]
+    return geoms_below(mj_model, body)
 
 
 def bearing(from_xy, to_xy):

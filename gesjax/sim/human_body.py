@@ -51,6 +51,7 @@ import numpy as np
 from gesjax.gestures import muscles as M
 from gesjax.gestures import skeleton as S
 from gesjax.scenes.mjcf import CLOTHES_RGBA, HUMAN_RGBA
+from gesjax.sim.human import geoms_below
 
 ROOT = "human"
 MODEL_NAME = "gesjax_human"
@@ -439,4 +440,4 @@ def attached_geoms(mj_model: mujoco.MjModel, prefix: str = ATTACH_PREFIX) -> np.
     root = mujoco.mj_name2id(mj_model, mujoco.mjtObj.mjOBJ_BODY, prefix + ROOT)
     if root < 0:
         return np.zeros(0, np.int64)
-    return np.nonzero(mj_model.body_rootid[mj_model.geom_bodyid] == root)[0]
+    return geoms_below(mj_model, root)

@@ -20,6 +20,8 @@ At episode step ``t`` the human shows frame ``t mod NUM_FRAMES`` of the episode'
 
 from __future__ import annotations
 
+import functools
+
 import jax
 import jax.numpy as jnp
 import mujoco
@@ -216,8 +218,7 @@ class HumanPoser:
         self.root = body(ROOT)
         self.root_xy, self.root_yaw = _root_placement(mj_model, self.root)
         self.table = HumanKinematics(mj_model, self.root)
-        self.model = mjx.put_model(mj_model)
-        self.data0 = mjx.make_data(self.model)
+        self._mj_model = mj_model
 
     def _address_joints(self, mj_model, prefix: str, joints) -> None:
         """The qpos addresses of every role's joints and the muscle hinges' weights."""
@@ -275,10 +276,19 @@ class HumanPoser:
         local = to_human_frame(point, self.root_xy, self.root_yaw)
         return jnp.stack([local[0], local[1], jnp.asarray(yaw, jnp.float32) - self.root_yaw])
 
+    @functools.cached_property
+    def mjx(self):
+        """(mjx.Model, mjx.Data) of the model, put on the device at the first ``kinematics``:
+        posing in the env reads the table, and only the tests that hold the two to each
+        other need MJX's own kinematics."""
+        model = mjx.put_model(self._mj_model)
+        return model, mjx.make_data(model)
+
     def kinematics(self, pose, xy=(0.0, 0.0), yaw=0.0):
         """mjx.Data of the model with the human posed (``qpos``) after ``mjx.kinematics``:
         body, geom and site poses filled in."""
-        return mjx.kinematics(self.model, self.data0.replace(qpos=self.qpos(pose, xy, yaw)))
+        model, data0 = self.mjx
+        return mjx.kinematics(model, data0.replace(qpos=self.qpos(pose, xy, yaw)))
 
     def _skeleton(self, site_xpos, xmat, site_row, body_row) -> S.Skeleton:
         """A Skeleton from site positions and body frames indexed by ``site_row`` /
