@@ -12,6 +12,7 @@ import json
 import os
 import sys
 import time
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import jax
@@ -119,19 +120,18 @@ def train_runs(cfg: TrainConfig, given: dict) -> int:
     if head.total_steps % ppo.steps_per_update:
         print(f"--total-steps {head.total_steps:,d} is not a multiple of one update's {ppo.steps_per_update:,d} "
               f"env steps: the run trains {total:,d}")
+    evaluators = make_evaluators(runs, policy)
+    eval_compiled = None
+    if evaluators is not None and head.eval_every:
+        eval_compiled = compile_beside(evaluators[0], batch.split(state)[0].params)
     compile_s = batch.compile(state)
     print(f"compile time: {compile_s:.1f} s")
-    evaluators = make_evaluators(runs, policy)
-    eval_compile_s = None
-    if evaluators is not None and head.eval_every:
-        eval_compile_s = evaluators[0].compile(batch.split(state)[0].params)
-        print(f"compile time of the validation evaluation: {eval_compile_s:.1f} s")
     remaining = ppo.chunks_left(batch.done_updates(state))
     chunks = min(cfg.max_chunks, remaining) if cfg.max_chunks else remaining
     trackers = [make_tracker(cfg.track, r.dir) for r in runs]
     log = functools.partial(log_chunk, runs, labels, trackers, compile_s, wall_seconds(), total, time.perf_counter())
     evaluate = None if evaluators is None else functools.partial(log_eval, runs, labels, trackers, evaluators,
-                                                                 eval_compile_s)
+                                                                 eval_compiled)
     try:
         state, _ = fit(batch, state, chunks, [r.checkpoint for r in runs], head.checkpoint_every,
                        on_chunk=log, eval_every=head.eval_every, on_eval=evaluate)
@@ -146,6 +146,8 @@ def train_runs(cfg: TrainConfig, given: dict) -> int:
               f"{batch.done_updates(state) * ppo.steps_per_update:,d}; continue with: "
               f"python -m gesjax.train --resume {resume_hint(cfg, runs)}")
         return 0
+    if eval_compiled is not None:
+        eval_compiled()   # the final evaluation runs the program compiled beside training
     if evaluators is not None:
         for r, label, evaluate_run, one in zip(runs, labels, evaluators, batch.split(state)):
             print(label, end="")
@@ -217,11 +219,30 @@ def log_chunk(runs: list[Run], labels: list[str], trackers: list, compile_s: flo
               flush=True)
 
 
-def log_eval(runs: list[Run], labels: list[str], trackers: list, evaluators, compile_s, step: int,
+def compile_beside(evaluator, params):
+    """Compile the validation evaluator for ``params``' shapes on a thread of its own, beside
+    the training program's compile and first chunks (XLA compiles without holding Python's
+    lock), so that training does not wait for both. Returns a function that waits for the
+    compile and returns its seconds, printing them the first time."""
+    future = ThreadPoolExecutor(max_workers=1, thread_name_prefix="eval-compile").submit(evaluator.compile, params)
+    printed = []
+
+    def seconds() -> float:
+        s = future.result()
+        if not printed:
+            print(f"compile time of the validation evaluation: {s:.1f} s (beside training)", flush=True)
+            printed.append(s)
+        return s
+    return seconds
+
+
+def log_eval(runs: list[Run], labels: list[str], trackers: list, evaluators, eval_compiled, step: int,
              states) -> None:
     """``fit``'s on_eval: each run's SR@1 and SPL@1 on --eval-split, logged, tracked and printed,
-    with the evaluation's seconds (``time/eval_s``; its compile, done before training, is
-    ``time/eval_compile_s``) and the seconds since the command started (``time/wall_s``)."""
+    with the evaluation's seconds (``time/eval_s``; its compile, beside training:
+    ``compile_beside``, is ``time/eval_compile_s``) and the seconds since the command started
+    (``time/wall_s``)."""
+    compile_s = eval_compiled()
     split = runs[0].cfg.eval_split
     for r, label, tracker, evaluate_run, one in zip(runs, labels, trackers, evaluators, states):
         start = time.perf_counter()

@@ -5,14 +5,15 @@
 # CONFIGS), one after another within LIMIT, each given an equal share of what is left (at most
 # MAX_S). Results (JSON + markdown naming the GPU, the SR@1-against-seconds plot) and a stamped
 # log go to $OUT. Needs .whl/site.tgz (make_site_bundle.sh). Example, one 10-minute command:
-#   LIMIT=590 CONFIGS="e4096_t32 e4096_t32_tuned e16384_t32_sqrt" bash scripts/device/time_to_quality_call.sh
+#   LIMIT=590 CONFIGS="e1024_t128 e4096_t32" ARGS="--fresh-cache --warm-start" bash scripts/device/time_to_quality_call.sh
+# A cold configuration needs about 200 s on an H100 before its first evaluation: give each 280 s.
 # ARGS goes to time_to_quality.py (e.g. ARGS="--fresh-cache --warm-start": cold compiles, and each
 # configuration's command run again to its first chunk on the cache it filled; or ARGS="--seed 2",
 # which goes on to every training). Afterwards, here: copy
 # $OUT/results/time_to_quality.* into benchmarks/results/<gpu>/ under a name saying what was swept.
 set -u -o pipefail
 T0=$(date +%s)
-: "${OUT:=device_out}" "${LIMIT:=590}" "${CONFIGS:=e4096_t32 e4096_t32_tuned e16384_t32_sqrt}" "${MAX_S:=300}" \
+: "${OUT:=device_out}" "${LIMIT:=590}" "${CONFIGS:=e1024_t128 e4096_t32}" "${MAX_S:=300}" \
   "${ARGS:=}"
 mkdir -p "$OUT/results"
 source "$(dirname "$0")/common.sh"
