@@ -259,15 +259,16 @@ def agreement(env):
     scene, xy, heading, human_xy, human_yaw = _start_poses(env, N_POSES, rng)
     second = (np.arange(N_POSES) % physics.NUM_ACTIONS).astype(np.int32)
     sub = env.cfg.physics_substeps
+    layout = physics.agent_layout(env.mj_model)   # with MJX's contact candidates
 
     def mjx_two(scene, xy, heading, human_xy, human_yaw, second):
         m = env.scene_model(scene)
-        d = human.place(physics.set_pose(env.layout, env.data0, xy, heading), env.mocap,
+        d = human.place(physics.set_pose(layout, env.data0, xy, heading), env.mocap,
                         human_xy, human_yaw)
 
         def body(carry, action):
             d, h = carry
-            r = physics.act(m, env.layout, d, h, action, sub)
+            r = physics.act(m, layout, d, h, action, sub)
             return (r.data, r.heading), (r.xy, r.heading, r.collided)
 
         return jax.lax.scan(body, (d, heading), jnp.stack([jnp.int32(physics.MOVE_AHEAD), second]))[1]

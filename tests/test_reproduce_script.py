@@ -251,7 +251,8 @@ def test_centred_or_temporal_gesture_runs_are_a_setup_of_their_own(tmp_path, cap
     rgbd = script.requested_setup("planar", ["--image-encoder", "rgbd"] + V1)
     flipped = script.requested_setup("planar", ["--no-centre-gestures", "--scene-version", "1"])
     assert raw == {"physics": "planar", "gesture_encoder": "flatten", "centre_gestures": False,
-                   "image_encoder": "separate", "flip": False, "scene_version": 1, "human": "rigid"}
+                   "image_encoder": "separate", "flip": False, "scene_version": 1, "human": "rigid",
+                   **script.LEGACY_LEARNER}
     assert flipped == {**raw, "flip": True}
     articulated = script.requested_setup("planar", ["--no-centre-gestures", "--human", "articulated"] + V1)
     assert articulated == {**raw, "human": "articulated"}
