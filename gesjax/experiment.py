@@ -62,31 +62,34 @@ class TrainConfig:
                 "only). Every seed gets its own ordinary run dir: runs/{room}__{method}__{seed}__{time}, "
                 "or --run-dir with {seed} in it, or BASE/seed{N} under --run-dir BASE. Resume all of "
                 "them with --resume BASE or --resume DIR1,DIR2,...; each also resumes alone"})
-    lr: float = field(default=3e-4, metadata={
+    lr: float = field(default=PPOConfig.lr, metadata={
         "help": "Adam learning rate at its peak, for a minibatch of --lr-reference-samples env steps "
                 "(scaled by --lr-scaling; the schedule is --lr-schedule)"})
-    lr_scaling: str = field(default="none", metadata={
+    lr_scaling: str = field(default=PPOConfig.lr_scaling, metadata={
         "help": f"one of {tuple(LR_SCALINGS)}: the peak learning rate is --lr x (minibatch env steps / "
                 "--lr-reference-samples) ** p, p = 0, 0.5 (sqrt, the usual rule for Adam) or 1 (linear); "
                 "a minibatch holds --num-envs x --num-steps / --num-minibatches env steps"})
-    lr_reference_samples: int = field(default=32768, metadata={
+    lr_reference_samples: int = field(default=PPOConfig.lr_reference_samples, metadata={
         "help": "the minibatch (env steps) that --lr is set for: 32768 is the GPU default's, 1024 envs x "
                 "128 steps / 4 minibatches"})
-    lr_schedule: str = field(default="linear", metadata={
+    lr_schedule: str = field(default=PPOConfig.lr_schedule, metadata={
         "help": f"one of {LR_SCHEDULES}: after the warm-up the learning rate decays linearly to 0 over "
                 "the run, stays at its peak, or follows a half cosine to 0"})
-    lr_warmup: int = field(default=0, metadata={
+    lr_warmup: int = field(default=PPOConfig.lr_warmup_updates, metadata={
         "help": "PPO updates of linear warm-up from 0 to the peak learning rate (fewer than the run's updates)"})
-    norm_values: bool = field(default=False, metadata={
+    norm_values: bool = field(default=PPOConfig.norm_values, metadata={
         "help": "normalise the critic's targets by the running mean and std of every return seen (kept "
                 "in the checkpoint): the critic predicts normalised values, de-normalised for GAE"})
-    norm_adv: bool = field(default=True, metadata={"help": "normalise the advantages of each minibatch"})
-    clip_eps: float = field(default=0.1, metadata={"help": "PPO's clip of the probability ratio (and of the value update)"})
-    ent_coef: float = field(default=0.01, metadata={"help": "weight of the entropy bonus"})
-    vf_coef: float = field(default=0.5, metadata={"help": "weight of the value loss"})
-    max_grad_norm: float = field(default=0.5, metadata={"help": "clip of the gradient's global norm"})
-    num_epochs: int = field(default=4, metadata={"help": "PPO epochs per rollout"})
-    num_minibatches: int = field(default=4, metadata={"help": "minibatches per epoch (whole env sequences)"})
+    norm_adv: bool = field(default=PPOConfig.norm_adv, metadata={"help": "normalise the advantages of each minibatch"})
+    clip_eps: float = field(default=PPOConfig.clip_eps, metadata={
+        "help": "PPO's clip of the probability ratio (and of the value update)"})
+    ent_coef: float = field(default=PPOConfig.ent_coef, metadata={"help": "weight of the entropy bonus"})
+    vf_coef: float = field(default=PPOConfig.vf_coef, metadata={"help": "weight of the value loss"})
+    max_grad_norm: float = field(default=PPOConfig.max_grad_norm, metadata={
+        "help": "clip of the gradient's global norm"})
+    num_epochs: int = field(default=PPOConfig.num_epochs, metadata={"help": "PPO epochs per rollout"})
+    num_minibatches: int = field(default=PPOConfig.num_minibatches, metadata={
+        "help": "minibatches per epoch (whole env sequences)"})
     updates_per_chunk: int | None = field(default=None, metadata={
         "help": "PPO updates inside one jitted call; the host logs between chunks"})
     gru_size: int | None = field(default=None, metadata={"help": "GRU width (GPU 512 as the paper, CPU 128)"})
