@@ -139,11 +139,15 @@ def check_train_flags(args) -> None:
         + args.train_args)))
 
 
+def learner_differences(setup: dict, against: dict = LEGACY_LEARNER) -> dict:
+    """The learner fields of ``setup`` whose values differ from ``against``'s."""
+    return {k: setup[k] for k in LEGACY_LEARNER if setup[k] != against[k]}
+
+
 def learner_note(setup: dict) -> str:
     """The learner flags of ``setup`` beyond its sizes that differ from the table learner's,
     for a table's note (``, --resolution 128 --norm-values``; empty when none do)."""
-    other = {k: setup[k] for k, legacy in LEGACY_LEARNER.items()
-             if k not in ("num_envs", "num_steps", "total_steps") and setup[k] != legacy}
+    other = {k: v for k, v in learner_differences(setup).items() if k not in ("num_envs", "num_steps", "total_steps")}
     return f", {' '.join(learner_flags(other))}" if other else ""
 
 
@@ -155,8 +159,7 @@ def setup_flags(setup: dict, against: dict = LEGACY_LEARNER) -> str:
             + f" --image-encoder {setup['image_encoder']}"
             + (" --flip" if setup["flip"] else " --no-flip")
             + f" --human {setup['human']} --scene-version {setup['scene_version']}"
-            + "".join(f" {f}" for f in learner_flags({k: setup[k] for k in LEGACY_LEARNER
-                                                       if setup[k] != against[k]})))
+            + "".join(f" {f}" for f in learner_flags(learner_differences(setup, against))))
 
 
 def evaluated(results: Path, room: str, method: str, seed: int, setup: dict) -> bool:

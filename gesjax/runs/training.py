@@ -84,11 +84,10 @@ def learner_line(ppo: PPOConfig) -> str:
     scale = "" if ppo.lr_scaling == "none" else (
         f" x ({ppo.minibatch_samples:,d} / {ppo.lr_reference_samples:,d}) ** "
         f"{LR_SCALINGS[ppo.lr_scaling]:g} = {ppo.peak_lr:.3g}")
-    schedule = ppo.schedule_name
     warmup = f" after {ppo.lr_warmup_updates} update(s) of warm-up" if ppo.lr_warmup_updates else ""
     return (f"learner: {ppo.num_updates} updates x {ppo.num_epochs} epochs x {ppo.num_minibatches} minibatches of "
             f"{ppo.minibatch_samples:,d} env steps = {ppo.optimizer_steps:,d} Adam steps; learning rate "
-            f"--lr {ppo.lr:g}{scale}, {schedule}{warmup}"
+            f"--lr {ppo.lr:g}{scale}, {ppo.schedule_name}{warmup}"
             + ("; values normalised" if ppo.norm_values else ""))
 
 
@@ -225,13 +224,11 @@ def compile_beside(evaluator, params):
     lock), so that training does not wait for both. Returns a function that waits for the
     compile and returns its seconds, printing them the first time."""
     future = ThreadPoolExecutor(max_workers=1, thread_name_prefix="eval-compile").submit(evaluator.compile, params)
-    printed = []
 
+    @functools.cache
     def seconds() -> float:
         s = future.result()
-        if not printed:
-            print(f"compile time of the validation evaluation: {s:.1f} s (beside training)", flush=True)
-            printed.append(s)
+        print(f"compile time of the validation evaluation: {s:.1f} s (beside training)", flush=True)
         return s
     return seconds
 

@@ -9,7 +9,8 @@ index slide ``INDEX_CURL_SHORTENING * HAND * index_curl``. ``mjx.kinematics`` of
 
 ``HumanKinematics`` is the same forward kinematics for the human's bodies alone, as a fixed
 table unrolled into 3 x 3 algebra: MJX's generic tree scan compiles this tree into a large
-program, slow to compile and to run under vmap, the table into a small one. The tests hold the two to each other.
+program, slow to compile and to run under vmap, the table into a small one. The tests hold
+the two to each other.
 
 The human is placed by its root's slide x, slide y and yaw hinge rather than as a mocap body:
 ``mjx.kinematics`` moves a mocap body but not the bodies below it.
